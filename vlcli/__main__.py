@@ -1,0 +1,3 @@
+from vlcli.cli import main
+
+main()

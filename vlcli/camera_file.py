@@ -1,0 +1,221 @@
+"""Reading and writing camera files: ROS ``camera_info`` YAML and OpenCV FileStorage YAML/XML.
+
+``load_camera`` also accepts the name of a preset shipped with vl (``seed-002``,
+``generic-720p``).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from vlcli.camera import FISHEYE, PINHOLE, ROS_MODELS, CameraModel
+from vlcli.errors import InputError
+
+
+def presets() -> list[str]:
+    return sorted(p.name.removesuffix(".yaml") for p in resources.files("vlcli.cameras").iterdir()
+                  if p.name.endswith(".yaml"))
+
+
+def load_camera(spec: str | Path) -> CameraModel:
+    """A camera from a file path (ROS or OpenCV format, told apart by content) or a preset name."""
+    path = Path(spec)
+    if not path.exists() and str(spec) in presets():
+        with resources.as_file(resources.files("vlcli.cameras") / f"{spec}.yaml") as preset:
+            return _load_ros(preset, preset.read_text(encoding="utf-8"))
+    if not path.exists():
+        raise InputError(f"no such file, and not a camera preset (presets: {', '.join(presets())})",
+                         source=str(spec))
+    try:
+        text = path.read_text(encoding="utf-8", errors="replace")
+    except OSError as exc:
+        raise InputError(f"cannot read: {exc}", source=str(path)) from None
+    if text.lstrip().startswith("%YAML") or path.suffix.lower() == ".xml" or "opencv-matrix" in text:
+        return _load_opencv(path)
+    return _load_ros(path, text)
+
+
+def _matrix(data: dict, key: str, source: str, shape: tuple[int, ...] | None = None) -> np.ndarray:
+    if key not in data:
+        raise InputError("missing", source=source, field=key)
+    value = data[key]
+    values = value.get("data") if isinstance(value, dict) else value
+    try:
+        arr = np.asarray(values, dtype=float).ravel()
+    except (TypeError, ValueError):
+        raise InputError(f"{values!r} is not a list of numbers", source=source, field=key) from None
+    if not np.all(np.isfinite(arr)):
+        raise InputError(f"{values!r} has a value that is not a finite number", source=source,
+                         field=key)
+    if shape is not None:
+        if arr.size != int(np.prod(shape)):
+            raise InputError(f"needs {int(np.prod(shape))} numbers, got {arr.size}", source=source,
+                             field=key)
+        arr = arr.reshape(shape)
+    return arr
+
+
+def _size(data: dict, key: str, source: str) -> int:
+    value = data.get(key)
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or value <= 0 \
+            or int(value) != value:
+        raise InputError(f"{value!r} is not a positive whole number of pixels" if key in data
+                         else "missing", source=source, field=key)
+    return int(value)
+
+
+def _build(data: dict, source: str, model: str, K: np.ndarray, dist: np.ndarray,
+           name: str) -> CameraModel:
+    width, height = _size(data, "image_width", source), _size(data, "image_height", source)
+    fx, fy, cx, cy = K[0, 0], K[1, 1], K[0, 2], K[1, 2]
+    if fx <= 0 or fy <= 0:
+        raise InputError(f"focal lengths must be positive, got fx={fx:g}, fy={fy:g}",
+                         source=source, field="camera_matrix")
+    if model == FISHEYE and dist.size not in (0, 4):
+        raise InputError(f"a fisheye model has 4 coefficients, got {dist.size}", source=source,
+                         field="distortion_coefficients")
+    if model == PINHOLE and dist.size not in (0, 4, 5, 8, 12, 14):
+        raise InputError(f"{dist.size} coefficients is not an OpenCV distortion model "
+                         "(4, 5, 8, 12 or 14)", source=source, field="distortion_coefficients")
+    metadata = data.get("vl") if isinstance(data.get("vl"), dict) else {}
+    return CameraModel(width, height, float(fx), float(fy), float(cx), float(cy),
+                       tuple(float(v) for v in dist), model, name, dict(metadata))
+
+
+def _load_ros(path: Path, text: str) -> CameraModel:
+    import yaml
+
+    source = str(path)
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"line {mark.line + 1}: " if mark else ""
+        raise InputError(f"invalid YAML: {where}{getattr(exc, 'problem', exc)}", source=source) from None
+    if not isinstance(data, dict):
+        raise InputError("a camera file must be a YAML mapping", source=source)
+    distortion_model = str(data.get("distortion_model", "plumb_bob"))
+    if distortion_model not in ROS_MODELS:
+        raise InputError(f"{distortion_model!r} is not supported (one of: plumb_bob, "
+                         "rational_polynomial, equidistant)", source=source, field="distortion_model")
+    K = _matrix(data, "camera_matrix", source, (3, 3))
+    dist = (_matrix(data, "distortion_coefficients", source)
+            if "distortion_coefficients" in data else np.zeros(0))
+    name = str(data.get("camera_name") or path.stem)
+    return _build(data, source, ROS_MODELS[distortion_model], K, dist, name)
+
+
+def _load_opencv(path: Path) -> CameraModel:
+    import cv2
+
+    source = str(path)
+    try:
+        fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ)
+    except cv2.error as exc:
+        raise InputError(f"not a readable OpenCV FileStorage file ({exc.err})", source=source) from None
+    try:
+        if not fs.isOpened():
+            raise InputError("not a readable OpenCV FileStorage file", source=source)
+        data: dict[str, Any] = {}
+        for key in ("image_width", "image_height"):
+            node = fs.getNode(key)
+            data[key] = None if node.empty() else node.real()
+        for key in ("camera_matrix", "distortion_coefficients"):
+            node = fs.getNode(key)
+            if not node.empty():
+                data[key] = node.mat()
+        model_node = fs.getNode("distortion_model")
+        model_name = model_node.string() if not model_node.empty() else "plumb_bob"
+        name_node = fs.getNode("camera_name")
+        name = name_node.string() if not name_node.empty() else path.stem
+    finally:
+        fs.release()
+    if data.get("camera_matrix") is None:
+        raise InputError("missing", source=source, field="camera_matrix")
+    if model_name not in ROS_MODELS:
+        raise InputError(f"{model_name!r} is not supported", source=source, field="distortion_model")
+    K = _matrix(data, "camera_matrix", source, (3, 3))
+    dist = (_matrix(data, "distortion_coefficients", source)
+            if data.get("distortion_coefficients") is not None else np.zeros(0))
+    return _build(data, source, ROS_MODELS[model_name], K, dist, name)
+
+
+def camera_to_ros_dict(camera: CameraModel) -> dict:
+    K = camera.K
+    P = np.hstack([K, np.zeros((3, 1))])
+    dist = list(camera.distortion) or [0.0] * (4 if camera.model == FISHEYE else 5)
+    out = {
+        "image_width": camera.width_px,
+        "image_height": camera.height_px,
+        "camera_name": camera.name,
+        "camera_matrix": {"rows": 3, "cols": 3, "data": [float(v) for v in K.ravel()]},
+        "distortion_model": camera.ros_distortion_model,
+        "distortion_coefficients": {"rows": 1, "cols": len(dist), "data": [float(v) for v in dist]},
+        "rectification_matrix": {"rows": 3, "cols": 3, "data": [float(v) for v in np.eye(3).ravel()]},
+        "projection_matrix": {"rows": 3, "cols": 4, "data": [float(v) for v in P.ravel()]},
+    }
+    if camera.metadata:
+        out["vl"] = camera.metadata
+    return out
+
+
+def _atomic_write(path: Path, write) -> None:
+    """Write through a temporary file in the same folder so no half-written file is left."""
+    path = Path(path)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent or ".")
+    except OSError as exc:
+        raise InputError(f"cannot write here: {exc.strerror}", source=str(path)) from None
+    os.close(fd)
+    try:
+        write(Path(tmp))
+        os.replace(tmp, path)
+    except OSError as exc:
+        raise InputError(f"cannot write: {exc.strerror}", source=str(path)) from None
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def save_camera(camera: CameraModel, path: str | Path, fmt: str = "ros") -> None:
+    """Write ``camera`` as ROS camera_info YAML (``fmt="ros"``) or OpenCV YAML (``"opencv"``)."""
+    path = Path(path)
+    if fmt == "ros":
+        import yaml
+
+        text = yaml.safe_dump(camera_to_ros_dict(camera), sort_keys=False)
+        _atomic_write(path, lambda p: p.write_text(text, encoding="utf-8"))
+    elif fmt == "opencv":
+        import cv2
+
+        def write(p: Path) -> None:
+            fs = cv2.FileStorage(str(p), cv2.FILE_STORAGE_WRITE | cv2.FILE_STORAGE_FORMAT_YAML)
+            fs.write("image_width", camera.width_px)
+            fs.write("image_height", camera.height_px)
+            fs.write("camera_name", camera.name)
+            fs.write("camera_matrix", camera.K)
+            fs.write("distortion_model", camera.ros_distortion_model)
+            fs.write("distortion_coefficients", camera.D.reshape(1, -1))
+            for key, value in camera.metadata.items():
+                if isinstance(value, (int, float)) and not isinstance(value, bool):
+                    fs.write(f"vl_{key}", float(value))
+                elif isinstance(value, str):
+                    fs.write(f"vl_{key}", value)
+            fs.release()
+
+        _atomic_write(path, write)
+    else:
+        raise InputError(f"unknown camera file format {fmt!r} (ros or opencv)")
+
+
+def fov_deg(camera: CameraModel) -> tuple[float, float]:
+    """Horizontal and vertical field of view of the undistorted pinhole, in degrees."""
+    return (math.degrees(2 * math.atan(camera.width_px / 2 / camera.fx)),
+            math.degrees(2 * math.atan(camera.height_px / 2 / camera.fy)))

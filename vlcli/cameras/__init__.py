@@ -1,0 +1,1 @@
+"""Camera presets shipped with vl (ROS camera_info YAML)."""

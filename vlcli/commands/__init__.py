@@ -1,0 +1,1 @@
+"""One module per ``vl`` subcommand; each has ``register(app)`` adding its command."""

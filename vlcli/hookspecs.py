@@ -1,0 +1,72 @@
+"""The hooks a vl plugin may implement.
+
+Every hook *registers* things: it is called once per run with a ``register`` callable and does
+no per-frame work. Per-frame work calls the registered objects directly.
+
+``register(name, factory)`` adds one thing under ``name`` (a short lower-case word users type,
+e.g. ``--detector aruco``). What ``factory`` must be is said by each hook.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Callable
+
+import pluggy
+
+hookspec = pluggy.HookspecMarker("vl")
+hookimpl = pluggy.HookimplMarker("vl")
+
+Register = Callable[[str, Any], None]
+
+
+@hookspec
+def register_pads(register: Register) -> None:
+    """Register built-in pad layouts.
+
+    ``factory`` is a zero-argument callable returning a :class:`vlcli.pad.Pad`.
+    The name is what ``vl make-pad NAME`` and ``--pad NAME`` accept.
+    """
+
+
+@hookspec
+def register_detectors(register: Register) -> None:
+    """Register marker detectors.
+
+    ``factory(pad, camera)`` returns an object with ``detect(image) -> list[Detection]``; ``pad``
+    is a :class:`vlcli.pad.Pad`, ``camera`` a :class:`vlcli.camera.CameraModel` or ``None``.
+    """
+
+
+@hookspec
+def register_estimators(register: Register) -> None:
+    """Register pose estimators.
+
+    ``factory(pad, camera)`` returns an object with
+    ``estimate(detections, attitude=None) -> PoseEstimate | None``.
+    """
+
+
+@hookspec
+def register_filters(register: Register) -> None:
+    """Register state filters (vision + attitude + rangefinder fusion).
+
+    ``factory(config)`` returns an object with ``predict(t_s)`` and ``update(measurement)`` and a
+    ``state`` property giving the current ``TargetState``.
+    """
+
+
+@hookspec
+def register_camera_sources(register: Register) -> None:
+    """Register camera sources (device, file, simulator).
+
+    ``factory(spec, camera)`` returns an iterable of ``Frame`` objects with a ``close()`` method;
+    ``spec`` is the string the user gave, e.g. ``0`` or ``video.mp4``.
+    """
+
+
+@hookspec
+def register_controllers(register: Register) -> None:
+    """Register landing controllers (``precland``, ``servo``, ...).
+
+    ``factory(config)`` returns an object with ``step(state, telemetry) -> Command``.
+    """

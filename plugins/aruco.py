@@ -1,0 +1,1 @@
+"""Built-in plugin: the aruco detector (issue 3). Registers nothing yet."""

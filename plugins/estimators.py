@@ -1,0 +1,1 @@
+"""Built-in plugin: the pose estimators ippe, lmve, joint, area, planar (issue 3). Registers nothing yet."""

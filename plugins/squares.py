@@ -1,0 +1,1 @@
+"""Built-in plugin: the nested-squares detector (issue 3). Registers nothing yet."""

@@ -12,7 +12,7 @@ import click
 import typer
 from typer.core import TyperGroup
 
-from vlcli import __version__
+from vlcli import __version__, plugins
 from vlcli.errors import VlError
 
 
@@ -24,6 +24,7 @@ class VlGroup(TyperGroup):
     """Runs a command; a :class:`VlError` becomes one ``error:`` line and its exit status."""
 
     def invoke(self, ctx: click.Context):
+        plugins.reset()  # a fresh plugin manager per run
         with warnings.catch_warnings():
             warnings.simplefilter("always")
             warnings.showwarning = _show_warning

@@ -338,7 +338,7 @@ def pad_from_dict(data: Any, source: str | None = None) -> Pad:
     version = data.get("vl_pad", FORMAT_VERSION)
     if version != FORMAT_VERSION:
         check.fail("vl_pad", f"format version {version!r} is not supported (this vl reads {FORMAT_VERSION})")
-    name = data.get("name") or (Path(source).stem if source else None)
+    name = data.get("name") or (Path(source).stem if source else "pad")
     if not isinstance(name, str) or not name:
         check.fail("name", f"{name!r} must be a non-empty string")
         name = "pad"

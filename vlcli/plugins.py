@@ -111,14 +111,20 @@ def get_plugin_manager(entry_points: Iterable[Any] | None = None) -> PluginManag
             warnings.warn(f"plugin {ep.name!r} failed to load and was skipped ({reason})",
                           PluginLoadWarning, stacklevel=2)
             continue
-        pm.register(module, name=ep.name)
+        try:
+            pm.register(module, name=ep.name)
+            pm.check_pending()  # a misspelled hook name fails loudly here
+        except pluggy.PluginValidationError as exc:
+            pm.unregister(name=ep.name)
+            pm.failed.append((ep.name, str(exc)))
+            warnings.warn(f"plugin {ep.name!r} was skipped: {exc}", PluginLoadWarning, stacklevel=2)
+            continue
         dist = getattr(ep, "dist", None)
         pm.info[ep.name] = PluginInfo(
             name=ep.name,
             package=dist.metadata["Name"] if dist is not None else ep.value.split(".")[0],
             version=dist.version if dist is not None else "unknown",
         )
-    pm.check_pending()  # a misspelled hook name fails loudly here
     return pm
 
 
@@ -139,7 +145,16 @@ def collect(pm: PluginManager) -> Registry:
             def register(name: str, factory: Any, _info: PluginInfo = info) -> None:
                 things[name] = Registered(name, KINDS[hook_name], factory, _info)
 
-            impl.function(register=register)
+            staged = dict(things)
+            try:
+                impl.function(register=register)
+            except Exception as exc:  # a broken plugin must never take the CLI down
+                things.clear()
+                things.update(staged)
+                reason = f"register_{hook_name} raised {type(exc).__name__}: {exc}"
+                registry.failed.append((plugin_name, reason))
+                warnings.warn(f"plugin {plugin_name!r}: {reason}; its {hook_name} were skipped",
+                              PluginLoadWarning, stacklevel=2)
         registry.items[hook_name] = things
     return registry
 

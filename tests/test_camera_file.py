@@ -1,0 +1,115 @@
+"""Camera files: ROS camera_info and OpenCV FileStorage, presets, errors."""
+
+import numpy as np
+import pytest
+import yaml
+
+from vlcli.camera import CameraModel
+from vlcli.camera_file import fov_deg, load_camera, presets, save_camera
+from vlcli.errors import InputError
+
+ROS_FISHEYE = """
+image_width: 640
+image_height: 480
+camera_name: fish
+camera_matrix: {rows: 3, cols: 3, data: [300.0, 0, 320.5, 0, 301.0, 240.25, 0, 0, 1]}
+distortion_model: equidistant
+distortion_coefficients: {rows: 1, cols: 4, data: [0.1, -0.02, 0.003, -0.0004]}
+rectification_matrix: {rows: 3, cols: 3, data: [1, 0, 0, 0, 1, 0, 0, 0, 1]}
+projection_matrix: {rows: 3, cols: 4, data: [300.0, 0, 320.5, 0, 0, 301.0, 240.25, 0, 0, 0, 1, 0]}
+"""
+
+
+def test_seed_002_preset_has_the_papers_values():
+    cam = load_camera("seed-002")
+    assert (cam.width_px, cam.height_px) == (1280, 720)
+    assert (cam.fx, cam.fy, cam.cx, cam.cy) == (912.5796, 909.4341, 669.2593, 322.0985)
+    assert cam.distortion == (0.0486, -0.0907, 0.0003, -0.0009, 0.0)
+    assert set(presets()) >= {"seed-002", "generic-720p"}
+
+
+def test_generic_preset_is_90_degrees_diagonal():
+    cam = load_camera("generic-720p")
+    half_diag = np.hypot(cam.width_px, cam.height_px) / 2
+    assert np.degrees(2 * np.arctan(half_diag / cam.fx)) == pytest.approx(90, abs=0.01)
+    assert fov_deg(cam)[0] > fov_deg(cam)[1]
+
+
+def test_ros_fisheye_reads(tmp_path):
+    path = tmp_path / "fish.yaml"
+    path.write_text(ROS_FISHEYE)
+    cam = load_camera(path)
+    assert cam.model == "fisheye" and cam.D.shape == (4,)
+    assert (cam.fx, cam.fy, cam.cx, cam.cy) == (300.0, 301.0, 320.5, 240.25)
+
+
+@pytest.mark.parametrize("fmt", ["ros", "opencv"])
+@pytest.mark.parametrize("model, dist", [("pinhole", (0.1, -0.2, 0.001, 0.002, 0.03)),
+                                         ("pinhole", tuple(np.linspace(-0.1, 0.1, 8))),
+                                         ("fisheye", (0.1, -0.02, 0.003, -0.0004))])
+def test_round_trip(tmp_path, fmt, model, dist):
+    cam = CameraModel(1920, 1080, 1400.5, 1399.25, 960.1, 540.2, tuple(float(d) for d in dist),
+                      model, "cam", {"rms_px": 0.21, "views": 25})
+    path = tmp_path / f"cam-{fmt}.yaml"
+    save_camera(cam, path, fmt)
+    again = load_camera(path)
+    assert again == cam
+    if fmt == "ros":
+        assert again.metadata == {"rms_px": 0.21, "views": 25}
+        assert yaml.safe_load(path.read_text())["distortion_model"] == cam.ros_distortion_model
+
+
+def test_opencv_xml(tmp_path):
+    import cv2
+
+    path = tmp_path / "cam.xml"
+    fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_WRITE)
+    fs.write("image_width", 800)
+    fs.write("image_height", 600)
+    fs.write("camera_matrix", np.array([[500.0, 0, 400], [0, 500, 300], [0, 0, 1]]))
+    fs.write("distortion_coefficients", np.array([[0.01, 0.02, 0, 0, 0]]))
+    fs.release()
+    cam = load_camera(path)
+    assert (cam.width_px, cam.fx, cam.cy) == (800, 500.0, 300.0)
+    assert cam.distortion[:2] == (0.01, 0.02)
+
+
+def test_project_and_undistort_are_inverse():
+    cam = load_camera("seed-002")
+    rng = np.random.default_rng(1)
+    pts = np.column_stack([rng.uniform(-0.5, 0.5, 50), rng.uniform(-0.3, 0.3, 50), np.ones(50)])
+    px = cam.project(pts)
+    assert np.allclose(cam.undistort_points(px), pts[:, :2], atol=1e-7)
+
+
+@pytest.mark.parametrize("text, message", [
+    ("image_width: 640\n", "camera_matrix: missing"),
+    ("image_width: 0\nimage_height: 1\ncamera_matrix: [1,0,0,0,1,0,0,0,1]\n",
+     "image_width: 0 is not a positive whole number"),
+    ("image_width: 640\nimage_height: 480\ncamera_matrix: [1,2,3]\n", "camera_matrix: needs 9 numbers, got 3"),
+    ("image_width: 640\nimage_height: 480\ncamera_matrix: [1,0,0,0,1,0,0,0,1]\n"
+     "distortion_model: bogus\n", "distortion_model: 'bogus' is not supported"),
+    ("image_width: 640\nimage_height: 480\ncamera_matrix: [1,0,0,0,1,0,0,0,1]\n"
+     "distortion_coefficients: [1, 2, 3]\n", "3 coefficients is not an OpenCV distortion model"),
+    ("{{{", "invalid YAML"),
+])
+def test_bad_camera_files(tmp_path, text, message):
+    path = tmp_path / "bad.yaml"
+    path.write_text(text)
+    with pytest.raises(InputError, match="bad.yaml") as info:
+        load_camera(path)
+    assert message in str(info.value)
+
+
+def test_unknown_preset_lists_presets():
+    with pytest.raises(InputError, match="seed-002"):
+        load_camera("no-such-camera")
+
+
+def test_unwritable_output_leaves_nothing(tmp_path):
+    cam = load_camera("seed-002")
+    with pytest.raises(InputError, match="cannot write"):
+        save_camera(cam, tmp_path / "missing-dir" / "cam.yaml")
+    assert not (tmp_path / "missing-dir").exists()
+    save_camera(cam, tmp_path / "cam.yaml")
+    assert [p.name for p in tmp_path.iterdir()] == ["cam.yaml"]  # no temporary file left

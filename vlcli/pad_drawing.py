@@ -157,17 +157,26 @@ def sample(shapes: list[Shape], x: np.ndarray, y: np.ndarray, background: int = 
     """The printed grey level (uint8) at pad points ``(x, y)`` (metres, any equal shapes)."""
     x = np.asarray(x, dtype=float)
     y = np.asarray(y, dtype=float)
+    shape_of_input = x.shape
+    x, y = x.ravel(), y.ravel()
     out = np.full(x.shape, background, dtype=np.uint8)
     if x.size == 0:
-        return out
-    xmin, xmax, ymin, ymax = x.min(), x.max(), y.min(), y.max()
+        return out.reshape(shape_of_input)
+    # Points sorted by x let each shape find its candidates by bisection, not a full scan.
+    order = np.argsort(x, kind="stable")
+    xs = x[order]
     for shape in shapes:
         bx0, by0, bx1, by1 = shape_bounds(shape)
-        if bx0 > xmax or bx1 < xmin or by0 > ymax or by1 < ymin:
+        lo, hi = np.searchsorted(xs, bx0, "left"), np.searchsorted(xs, bx1, "right")
+        if lo >= hi:
             continue
-        mask, values = _inside(shape, x, y)
-        out[mask] = shape.color if values is None else values
-    return out
+        idx = order[lo:hi]
+        idx = idx[(y[idx] >= by0) & (y[idx] <= by1)]
+        if idx.size == 0:
+            continue
+        mask, values = _inside(shape, x[idx], y[idx])
+        out[idx[mask]] = shape.color if values is None else values
+    return out.reshape(shape_of_input)
 
 
 def rasterize(pad: Pad | None, px_per_m: float,

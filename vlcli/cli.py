@@ -8,7 +8,6 @@ from __future__ import annotations
 import sys
 import warnings
 
-import click
 import typer
 from typer.core import TyperGroup
 
@@ -23,7 +22,7 @@ def report_error(message: str) -> None:
 class VlGroup(TyperGroup):
     """Runs a command; a :class:`VlError` becomes one ``error:`` line and its exit status."""
 
-    def invoke(self, ctx: click.Context):
+    def invoke(self, ctx: typer.Context):
         plugins.reset()  # a fresh plugin manager per run
         with warnings.catch_warnings():
             warnings.simplefilter("always")

@@ -220,13 +220,18 @@ def _square_meets_annulus(square: np.ndarray, ring: Ring) -> bool:
     c = np.asarray(ring.center_m)
     far = np.linalg.norm(square - c, axis=1).max()
     # nearest point of the (convex) square to the ring centre
-    inside = all(np.cross(square[(i + 1) % 4] - square[i], c - square[i]) <= 0 for i in range(4)) or \
-        all(np.cross(square[(i + 1) % 4] - square[i], c - square[i]) >= 0 for i in range(4))
+    sides = [_cross2(square[(i + 1) % 4] - square[i], c - square[i]) for i in range(4)]
+    inside = all(s <= 0 for s in sides) or all(s >= 0 for s in sides)
     if inside:
         near = 0.0
     else:
         near = min(_point_segment_distance(c, square[i], square[(i + 1) % 4]) for i in range(4))
     return far > ring.inner_radius_m + 1e-9 and near < ring.radius_m - 1e-9
+
+
+def _cross2(a: np.ndarray, b: np.ndarray) -> float:
+    """z of the cross product of two 2-D vectors (np.cross of 2-D vectors is deprecated)."""
+    return float(a[0] * b[1] - a[1] * b[0])
 
 
 def _point_segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:

@@ -195,16 +195,26 @@ def rasterize(pad: Pad | None, px_per_m: float,
     height = max(1, int(round((ymax - ymin) * px_per_m)))
     k = max(1, int(oversample))
     offsets = (np.arange(k) + 0.5) / k
-    acc = np.zeros((height, width), dtype=np.float64)
-    rows_per_block = max(1, 4_000_000 // max(1, width * k * k))
-    for r0 in range(0, height, rows_per_block):
-        r1 = min(height, r0 + rows_per_block)
-        block = np.zeros((r1 - r0, width), dtype=np.float64)
-        for oy in offsets:
-            y = ymax - (np.arange(r0, r1) + oy) / px_per_m
-            for ox in offsets:
-                x = xmin + (np.arange(width) + ox) / px_per_m
+    acc = np.zeros((height, width), dtype=np.float32) if k > 1 else None
+    for oy in offsets:
+        for ox in offsets:
+            layer = np.full((height, width), WHITE, dtype=np.uint8)
+            for shape in shapes:
+                # Only the pixels whose sample point can fall inside the shape's box.
+                bx0, by0, bx1, by1 = shape_bounds(shape)
+                c0 = max(0, int(math.floor((bx0 - xmin) * px_per_m - ox)))
+                c1 = min(width, int(math.ceil((bx1 - xmin) * px_per_m - ox)) + 1)
+                r0 = max(0, int(math.floor((ymax - by1) * px_per_m - oy)))
+                r1 = min(height, int(math.ceil((ymax - by0) * px_per_m - oy)) + 1)
+                if c0 >= c1 or r0 >= r1:
+                    continue
+                x = xmin + (np.arange(c0, c1) + ox) / px_per_m
+                y = ymax - (np.arange(r0, r1) + oy) / px_per_m
                 xx, yy = np.meshgrid(x, y)
-                block += sample(shapes, xx, yy)
-        acc[r0:r1] = block / (k * k)
-    return np.clip(np.round(acc), 0, 255).astype(np.uint8)
+                mask, values = _inside(shape, xx, yy)
+                window = layer[r0:r1, c0:c1]
+                window[mask] = shape.color if values is None else values
+            if acc is None:
+                return layer
+            acc += layer
+    return np.clip(np.round(acc / (k * k)), 0, 255).astype(np.uint8)

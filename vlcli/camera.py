@@ -71,7 +71,10 @@ class CameraModel:
         if self.model == FISHEYE:
             out = cv2.fisheye.undistortPoints(pts, self.K, self.D)
         else:
-            out = cv2.undistortPoints(pts, self.K, self.D)
+            # OpenCV's default is 5 fixed iterations: 0.4 px off at the corners of a wide lens.
+            criteria = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 50, 1e-12)
+            out = cv2.undistortPoints(pts, self.K, self.D, R=np.eye(3), P=np.eye(3),
+                                      criteria=criteria)
         return out.reshape(-1, 2)
 
     def scaled(self, width_px: int, height_px: int) -> "CameraModel":

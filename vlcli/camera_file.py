@@ -135,6 +135,10 @@ def _load_opencv(path: Path) -> CameraModel:
         model_name = model_node.string() if not model_node.empty() else "plumb_bob"
         name_node = fs.getNode("camera_name")
         name = name_node.string() if not name_node.empty() else path.stem
+        # save_camera writes metadata as vl_* scalars; read them back the same way.
+        data["vl"] = {key[3:]: (fs.getNode(key).string() if fs.getNode(key).isString()
+                                else fs.getNode(key).real())
+                      for key in fs.root().keys() if key.startswith("vl_")}
     finally:
         fs.release()
     if data.get("camera_matrix") is None:

@@ -1,0 +1,61 @@
+"""The verdict and advice follow from how the views were taken."""
+
+import numpy as np
+import pytest
+
+from vlcli.calibration.quality import GOOD, assess, board_tilt_deg
+from vlcli.calibration.robust import calibrate_views
+from vlcli.calibration.synthetic import ViewSpec, board_pose, scenario, standard_specs
+from vlcli.calibration.views import BoardView
+from vlcli.synth.render import project
+from vlcli.synth.target import board_points_to_target
+
+SC = scenario("charuco-seed002")
+
+
+def views_for(specs, jitter_px=0.05):
+    """Exact corner projections plus jitter: a detector's output without rendering."""
+    rng = np.random.default_rng(0)
+    points = SC.board.corners_board_m()
+    out = []
+    for i, spec in enumerate(specs):
+        px = project(board_points_to_target(SC.board, points), SC.camera,
+                     board_pose(SC.camera, spec))
+        inside = ((px[:, 0] >= 0) & (px[:, 0] < SC.camera.width_px) & (px[:, 1] >= 0)
+                  & (px[:, 1] < SC.camera.height_px))
+        ids = np.flatnonzero(inside)
+        out.append(BoardView(f"v{i}", SC.camera.size, ids,
+                             px[ids] + rng.normal(0, jitter_px, (len(ids), 2)), points[ids]))
+    return out
+
+
+def test_a_careful_set_of_views_is_good_with_nothing_to_advise():
+    quality = assess(calibrate_views(views_for(standard_specs(16, 0.3)), "pinhole"))
+    assert quality.verdict == GOOD
+    assert quality.advice == ()
+    assert set(quality.corner_cells_seen) == {"top-left", "top-right", "bottom-left",
+                                              "bottom-right"}
+    assert sum(t > 20 for t in quality.tilts_deg) >= 8
+
+
+def test_flat_views_in_the_middle_get_told_to_tilt_and_reach_the_corners():
+    rng = np.random.default_rng(1)
+    specs = [ViewSpec(0.5 + rng.uniform(-0.05, 0.05), 0.5 + rng.uniform(-0.05, 0.05),
+                      0.45 * rng.uniform(0.9, 1.1), rng.uniform(-5, 5), rng.uniform(-5, 5),
+                      rng.uniform(-40, 40)) for _ in range(6)]
+    quality = assess(calibrate_views(views_for(specs), "pinhole"))
+    assert quality.verdict != GOOD
+    text = " | ".join(quality.advice)
+    assert "tilt the board more" in text
+    assert "few views near the image corners" in text
+    assert "only 6 views" in text
+    assert max(quality.tilts_deg) < 10
+
+
+@pytest.mark.parametrize("tilt", [0.0, 30.0, 60.0])
+def test_board_tilt_is_the_angle_between_board_and_image(tilt):
+    import cv2
+
+    pose = board_pose(SC.camera, ViewSpec(0.5, 0.5, 0.3, tilt, 0.0, 25.0))
+    rvec, _ = cv2.Rodrigues(pose.R_pad_cam.T)
+    assert board_tilt_deg(rvec.ravel()) == pytest.approx(tilt, abs=1e-6)

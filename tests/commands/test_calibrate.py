@@ -1,0 +1,180 @@
+"""`vl calibrate` and `vl calibrate check` from the command line, good input and bad."""
+
+import json
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from vlcli.board import dump_board
+from vlcli.calibration.synthetic import render_set, scenario
+from vlcli.camera_file import load_camera
+from vlcli.cli import app
+
+SC = scenario("charuco-seed002")
+BOARD_ARGS = ["--squares", "7x5", "--square-size", "30mm", "--marker-size", "22mm"]
+
+
+def vl(*args):
+    return CliRunner().invoke(app, [str(a) for a in args])
+
+
+@pytest.fixture(scope="module")
+def images(tmp_path_factory):
+    import cv2
+
+    folder = tmp_path_factory.mktemp("views")
+    for i, (image, _) in enumerate(render_set(SC.board, SC.camera, SC.specs)):
+        cv2.imwrite(str(folder / f"view{i:02d}.png"), image)
+    return folder
+
+
+@pytest.fixture(scope="module")
+def video(tmp_path_factory):
+    """Eight still places, three frames each, as a handheld board would give them."""
+    import cv2
+
+    path = tmp_path_factory.mktemp("video") / "sweep.avi"
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 10, SC.camera.size,
+                             False)
+    for image, _ in render_set(SC.board, SC.camera, SC.specs)[:8]:
+        for _ in range(3):
+            writer.write(np.ascontiguousarray(image))
+    writer.release()
+    return path
+
+
+def assert_camera(cam):
+    for name in ("fx", "fy", "cx", "cy"):
+        assert abs(getattr(cam, name) - getattr(SC.camera, name)) < 0.003 * getattr(SC.camera, name)
+
+
+def test_calibrate_images_writes_a_ros_camera_file_with_its_record(images, tmp_path):
+    out = tmp_path / "camera.yaml"
+    result = vl("calibrate", images / "*.png", *BOARD_ARGS, "-o", out, "--report", tmp_path / "r")
+    assert result.exit_code == 0, result.output
+    cam = load_camera(out)
+    assert_camera(cam)
+    assert cam.ros_distortion_model == "plumb_bob"
+    assert cam.metadata["board"] == SC.board.describe()
+    assert cam.metadata["model"] == "pinhole" and cam.metadata["views"] == 20
+    assert 0 < cam.metadata["rms_px"] < 0.2 and cam.metadata["std_fx_px"] > 0
+    assert "RMS reprojection error" in result.stdout and "verdict: good" in result.stdout
+    assert "fx (px)" in result.stdout and f"wrote {out}" in result.stdout
+    assert sorted(p.name for p in (tmp_path / "r").iterdir()) == [
+        "coverage.png", "undistorted.png", "view_errors.png"]
+
+
+def test_opencv_format_and_a_board_file_from_make_pad(images, tmp_path):
+    board_file = tmp_path / "board.yaml"
+    board_file.write_text(dump_board(SC.board))
+    out = tmp_path / "camera.yml"
+    result = vl("calibrate", images, "--board", board_file, "--format", "opencv", "-o", out,
+                "--model", "rational")
+    assert result.exit_code == 0, result.output
+    assert out.read_text().startswith("%YAML")
+    cam = load_camera(out)
+    assert_camera(cam)
+    assert len(cam.distortion) == 8
+    assert cam.metadata["board_squares"] == "7x5" and cam.metadata["model"] == "rational"
+
+
+def test_json_lists_every_view_and_the_standard_deviations(images, tmp_path):
+    result = vl("calibrate", images, *BOARD_ARGS, "-o", tmp_path / "c.yaml", "--json")
+    assert result.exit_code == 0, result.output
+    summary = json.loads(result.stdout)
+    assert len(summary["views"]) == 20 and summary["rejected"] == []
+    assert set(summary["std"]) == {"fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3"}
+    assert summary["camera"]["distortion_model"] == "plumb_bob"
+    assert summary["verdict"] == "good"
+
+
+def test_check_reads_the_board_from_the_camera_file(images, tmp_path):
+    out = tmp_path / "camera.yaml"
+    assert vl("calibrate", images, *BOARD_ARGS, "-o", out).exit_code == 0
+    result = vl("calibrate", "check", out, images / "view1*.png", "--json")
+    assert result.exit_code == 0, result.output
+    summary = json.loads(result.stdout)
+    assert len(summary["views"]) == 10
+    assert summary["rms_px"] < 0.2 and summary["verdict"] == "good"
+    assert summary["recorded_rms_px"] == pytest.approx(load_camera(out).metadata["rms_px"])
+
+    table = vl("calibrate", "check", out, images / "view0*.png")
+    assert table.exit_code == 0 and "RMS reprojection error" in table.stdout
+
+
+def test_check_of_a_preset_needs_the_board_and_the_right_image_size(images):
+    result = vl("calibrate", "check", "seed-002", images)
+    assert result.exit_code == 2 and "does not say which board" in result.stderr
+    result = vl("calibrate", "check", "seed-002", images, *BOARD_ARGS)
+    assert result.exit_code == 2
+    assert "800x450 but the camera file is for 1280x720" in result.stderr
+
+
+def test_live_capture_from_a_stream_keeps_still_views_headless(video, tmp_path):
+    out = tmp_path / "camera.yaml"
+    result = vl("calibrate", "--live", video, "--views", 6, *BOARD_ARGS, "-o", out, "--json")
+    assert result.exit_code == 0, result.output
+    assert "no display: views are kept automatically" in result.stderr
+    assert "kept view 6/6" in result.stderr
+    summary = json.loads(result.stdout)
+    assert [v["source"] for v in summary["views"]] == [f"live#{3 * i + 2}" for i in range(6)]
+    assert load_camera(out).metadata["views"] == 6
+
+
+def test_a_video_file_as_input(video, tmp_path):
+    result = vl("calibrate", video, "--video-step", 1, *BOARD_ARGS, "-o", tmp_path / "c.yaml",
+                "--json")
+    assert result.exit_code == 0, result.output
+    sources = [v["source"] for v in json.loads(result.stdout)["views"]]
+    assert sources == [f"{video}#{3 * i + 2}" for i in range(8)]
+
+
+def test_help_shows_both_forms():
+    result = vl("calibrate", "--help")
+    assert result.exit_code == 0
+    assert "vl calibrate [OPTIONS]" in result.stdout and "vl calibrate check" in result.stdout
+    result = vl("calibrate", "check", "--help")
+    assert result.exit_code == 0 and "CAMERA" in result.stdout
+
+
+def _blank(path, size=(800, 450)):
+    import cv2
+
+    cv2.imwrite(str(path), np.full((size[1], size[0]), 128, np.uint8))
+    return path
+
+
+@pytest.mark.parametrize("case", ["no board", "too few", "mixed sizes", "unreadable",
+                                  "wrong squares", "missing file", "no output", "no squares",
+                                  "bad camera"])
+def test_bad_input_is_one_error_line_exit_2_and_nothing_written(case, images, tmp_path):
+    out = tmp_path / "camera.yaml"
+    out.write_text("the old calibration\n")
+    views = sorted(images.glob("*.png"))
+    args, expected = {
+        "no board": ([_blank(tmp_path / "a.png"), _blank(tmp_path / "b.png"), *BOARD_ARGS],
+                     "no charuco 7x5 squares"),
+        "too few": ([*views[:3], *BOARD_ARGS], "needs at least 4"),
+        "mixed sizes": ([*views[:5], _blank(tmp_path / "small.png", (640, 360)), *BOARD_ARGS],
+                        "small.png: the image is 640x360"),
+        "unreadable": ([*views[:5], tmp_path / "notes.png", *BOARD_ARGS],
+                       "notes.png: not an image"),
+        "wrong squares": ([*views[:5], "--squares", "5x7", "--square-size", "30mm",
+                           "--marker-size", "22mm"], "check --squares"),
+        "missing file": ([tmp_path / "gone.png", *BOARD_ARGS], "gone.png: no such file"),
+        "no output": ([*views[:5], *BOARD_ARGS, "-o", None], "-o: missing"),
+        "no squares": ([*views[:5], "--square-size", "30mm"], "--squares"),
+        "bad camera": (["--live", tmp_path / "nothing.mp4", *BOARD_ARGS], "cannot open camera"),
+    }[case]
+    (tmp_path / "notes.png").write_text("not a picture")
+    if args[-2:] == ["-o", None]:
+        result = vl("calibrate", *args[:-2])
+    else:
+        result = vl("calibrate", *args, "-o", out, "--report", tmp_path / "report")
+    assert result.exit_code == 2, result.output
+    assert result.stderr.startswith("error: ") and result.stderr.count("\n") == 1, result.stderr
+    assert expected in result.stderr
+    assert "Traceback" not in result.output
+    assert out.read_text() == "the old calibration\n"
+    assert not (tmp_path / "report").exists()

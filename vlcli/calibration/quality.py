@@ -1,0 +1,86 @@
+"""A plain verdict on a calibration and what to do to make it better."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from vlcli.calibration.robust import Calibration
+
+GOOD, USABLE, POOR = "good", "usable", "poor"
+RECOMMENDED_VIEWS = 10
+TILTED_DEG = 20.0  # a view counts as tilted beyond this angle between board and image plane
+CORNER_CELL = 0.25  # the image corners: this fraction of width and height from each corner
+
+
+@dataclass(frozen=True)
+class Quality:
+    verdict: str
+    advice: tuple[str, ...]
+    tilts_deg: tuple[float, ...]  # per used view: angle between board and image plane
+    corner_cells_seen: tuple[str, ...]  # which image corners have board corners in them
+    coverage: float  # fraction of a 10x10 grid over the image with any corner in it
+
+
+def board_tilt_deg(rvec: np.ndarray) -> float:
+    """Angle between the board plane and the image plane for an OpenCV board-to-camera rvec."""
+    import cv2
+
+    R, _ = cv2.Rodrigues(np.asarray(rvec, dtype=float).reshape(3, 1))
+    return math.degrees(math.acos(min(1.0, abs(float(R[2, 2])))))
+
+
+def assess(calibration: Calibration) -> Quality:
+    solution = calibration.solution
+    camera = solution.camera
+    w, h = camera.width_px, camera.height_px
+    corners = np.concatenate([v.corners_px for v in calibration.views])
+    u, v = corners[:, 0] / w, corners[:, 1] / h
+    cells = {"top-left": (u < CORNER_CELL) & (v < CORNER_CELL),
+             "top-right": (u > 1 - CORNER_CELL) & (v < CORNER_CELL),
+             "bottom-left": (u < CORNER_CELL) & (v > 1 - CORNER_CELL),
+             "bottom-right": (u > 1 - CORNER_CELL) & (v > 1 - CORNER_CELL)}
+    seen = tuple(name for name, inside in cells.items() if inside.any())
+    grid = np.zeros((10, 10), dtype=bool)
+    grid[np.clip((v * 10).astype(int), 0, 9), np.clip((u * 10).astype(int), 0, 9)] = True
+    coverage = float(grid.mean())
+    tilts = tuple(board_tilt_deg(r) for r in solution.rvecs)
+
+    advice = []
+    n = len(calibration.views)
+    if n < RECOMMENDED_VIEWS:
+        advice.append(f"only {n} views were used: take {RECOMMENDED_VIEWS}-20")
+    missing = [name for name in cells if name not in seen]
+    if missing:
+        advice.append(f"few views near the image corners ({', '.join(missing)} not covered): "
+                      "distortion is worst there")
+    elif coverage < 0.5:
+        advice.append(f"the board covered {coverage:.0%} of the image: move it into the "
+                      "empty parts")
+    tilted = sum(t > TILTED_DEG for t in tilts)
+    if tilted < min(3, n):
+        advice.append(f"tilt the board more: {tilted} of {n} views are tilted over "
+                      f"{TILTED_DEG:g} degrees; turn it 30-45 degrees toward each side")
+    f_rel = max(solution.std["fx"] / camera.fx, solution.std["fy"] / camera.fy)
+    if f_rel > 0.005:
+        advice.append(f"the focal length is uncertain (±{f_rel:.1%}): more tilted views "
+                      "at several distances pin it down")
+    c_rel = max(solution.std["cx"] / w, solution.std["cy"] / h)
+    if c_rel > 0.01:
+        advice.append(f"the image centre is uncertain (±{c_rel:.1%} of the image): show the "
+                      "board tilted in all parts of the image")
+    rms = solution.rms_px
+    if rms > 1.0:
+        advice.append(f"corners are found {rms:.2f} px from where the model puts them: blurred "
+                      "or moving shots, a board that is not flat, or the wrong --model")
+
+    if rms <= 0.5 and f_rel <= 0.005 and c_rel <= 0.01 and n >= RECOMMENDED_VIEWS \
+            and not missing:
+        verdict = GOOD
+    elif rms <= 1.0 and f_rel <= 0.02 and c_rel <= 0.03:
+        verdict = USABLE
+    else:
+        verdict = POOR
+    return Quality(verdict, tuple(advice), tilts, seen, coverage)

@@ -1,0 +1,219 @@
+"""The whole calibration job as ``vl calibrate`` runs it: frames in, a calibrated camera out,
+or one clear error saying what was wrong with the input."""
+
+from __future__ import annotations
+
+import datetime
+from collections import Counter
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from vlcli import __version__
+from vlcli.board import CHARUCO, CHESSBOARD, KINDS, Board, load_board_file, make_board
+from vlcli.calibration.capture import AutoCapture
+from vlcli.calibration.quality import Quality, assess
+from vlcli.calibration.robust import (
+    Calibration,
+    Rejected,
+    RejectionRule,
+    calibrate_views,
+    usable_views,
+)
+from vlcli.calibration.solve import MIN_VIEWS, CalibrationFailed
+from vlcli.calibration.views import BoardView, detect_view, markers_of_any_dictionary
+from vlcli.camera import CameraModel
+from vlcli.errors import InputError
+
+
+def resolve_board(board: str, squares: str | None = None, square_size: str | None = None,
+                  marker_size: str | None = None, dictionary: str | None = None) -> Board:
+    """``--board charuco|chessboard`` with its sizes, or ``--board FILE`` from make-pad."""
+    if board.lower() not in KINDS:
+        given = [name for name, value in (("--squares", squares), ("--square-size", square_size),
+                                          ("--marker-size", marker_size), ("--dict", dictionary))
+                 if value is not None]
+        if given:
+            raise InputError(f"the board file defines the board; leave out {', '.join(given)}",
+                             field=given[0])
+        return load_board_file(board)
+    for name, value, example in (("--squares", squares, "7x5"),
+                                 ("--square-size", square_size, "30mm")):
+        if value is None:
+            raise InputError(f"a {board.lower()} board needs {name} (e.g. {example}), or give "
+                             "--board FILE as written by vl make-pad --board", field=name)
+    return make_board(board, squares, square_size, marker_size, dictionary)
+
+
+@dataclass
+class Detected:
+    """Every view of the board found in the frames read."""
+
+    views: list[BoardView] = field(default_factory=list)
+    frames_read: int = 0
+    video_frames_skipped: int = 0  # not still, or not in a new place
+    images: dict[str, np.ndarray] = field(default_factory=dict)  # report samples: first views
+    first_image: np.ndarray | None = None
+
+    @property
+    def image_size(self) -> tuple[int, int] | None:
+        return self.views[0].image_size if self.views else None
+
+
+def detect_frames(frames: Iterable[tuple[str, np.ndarray, str | None]], board: Board,
+                  keep_images: int = 20) -> Detected:
+    """Find the board in each frame; all frames must have one size. Frames of a video are
+    kept only when the board is still and somewhere new (see :class:`AutoCapture`)."""
+    out = Detected()
+    first_source = None
+    selectors: dict[str, AutoCapture] = {}
+    for source, image, video in frames:
+        size = (image.shape[1], image.shape[0])
+        if out.first_image is None:
+            out.first_image, first_source = image, source
+        elif size != (out.first_image.shape[1], out.first_image.shape[0]):
+            w0, h0 = out.first_image.shape[1], out.first_image.shape[0]
+            raise InputError(f"the image is {size[0]}x{size[1]} but {first_source} is "
+                             f"{w0}x{h0}: all views must come from one camera at one "
+                             "resolution", source=source)
+        out.frames_read += 1
+        view = detect_view(image, board, source)
+        if video is not None:
+            selector = selectors.setdefault(video, AutoCapture(board, size))
+            if not selector.offer(view):
+                out.video_frames_skipped += 1
+                continue
+        out.views.append(view)
+        if view.count and len(out.images) < keep_images:
+            out.images[source] = image
+    return out
+
+
+@dataclass
+class Outcome:
+    camera: CameraModel  # with its metadata
+    board: Board
+    model: str
+    calibration: Calibration
+    quality: Quality
+    unusable: list[Rejected]
+    detected: Detected
+
+
+def calibrate_detected(detected: Detected, board: Board, model: str, *,
+                       keep_outliers: bool = False, name: str = "camera") -> Outcome:
+    if not detected.views:
+        raise InputError("no images were read")
+    usable, unusable = usable_views(detected.views)
+    if not any(v.count for v in detected.views):
+        raise no_board_error(detected, board)
+    needed = MIN_VIEWS[model]
+    if len(usable) < needed:
+        reasons = _summary(unusable)
+        if detected.video_frames_skipped:
+            reasons += (f"; {detected.video_frames_skipped} video frames passed over, the "
+                        "board moving or where it had been seen")
+        noun = "view" if len(usable) == 1 else "views"
+        raise InputError(f"only {len(usable)} usable {noun} of {len(detected.views)} "
+                         f"({reasons}); a {model} calibration needs at least {needed}, "
+                         "and 10-20 give a good one")
+    try:
+        calibration = calibrate_views(usable, model,
+                                      rule=None if keep_outliers else RejectionRule())
+    except CalibrationFailed as exc:
+        raise InputError(f"the views do not determine a {model} camera ({exc}): show the "
+                         "board tilted, at several places and distances") from None
+    quality = assess(calibration)
+    solved = calibration.solution.camera
+    camera = CameraModel(solved.width_px, solved.height_px, solved.fx, solved.fy, solved.cx,
+                         solved.cy, solved.distortion, solved.model, name,
+                         metadata(board, model, calibration, quality, len(detected.views)))
+    return Outcome(camera, board, model, calibration, quality, unusable, detected)
+
+
+def _summary(rejected: list[Rejected]) -> str:
+    counts = Counter(r.kind for r in rejected)
+    return ", ".join(f"{n} with {kind}" for kind, n in counts.items()) or "none unusable"
+
+
+def no_board_error(detected: Detected, board: Board) -> InputError:
+    """Why no board was found, with the likeliest mistake in the board definition."""
+    n = len(detected.views)
+    hints = []
+    sx, sy = board.squares_x, board.squares_y
+    if board.kind == CHARUCO:
+        foreign = sorted({i for v in detected.views for i in v.foreign_ids})
+        with_markers = sum(1 for v in detected.views if v.markers)
+        if foreign:
+            hints.append(f"markers with ids up to {foreign[-1]} were seen, which a {sx}x{sy} "
+                         "board does not have: check --squares (across x down)")
+        elif with_markers:
+            hints.append(f"the board's markers were found in {with_markers} of them but their "
+                         f"layout is not a {sx}x{sy} board: check --squares (across x down; "
+                         f"{sy}x{sx}?), --marker-size, or whether the board was printed by "
+                         "OpenCV older than 4.6")
+    if detected.first_image is not None and not hints:
+        others = markers_of_any_dictionary(detected.first_image, board)
+        if others and board.kind == CHESSBOARD:
+            hints.append(f"the images show {others[0].removeprefix('DICT_')} markers: is it a "
+                         "ChArUco board (--board charuco)?")
+        elif others:
+            hints.append(f"the images show {others[0].removeprefix('DICT_')} markers, not "
+                         f"{board.dictionary.removeprefix('DICT_')}: check --dict")
+    if board.kind == CHESSBOARD and not hints:
+        cx, cy = board.inner_corners
+        hints.append(f"--squares counts squares, {cx}x{cy} inner corners here; the whole "
+                     "chessboard must be in view")
+    text = f"no {board.describe()} found in any of the {n} images"
+    return InputError(text + (": " + "; ".join(hints) if hints else ""), field="--board")
+
+
+def metadata(board: Board, model: str, calibration: Calibration, quality: Quality,
+             images: int) -> dict:
+    """What the camera file records besides the camera (flat, so both formats keep it)."""
+    solution = calibration.solution
+    out = {"calibrated_by": f"vl {__version__}",
+           "calibrated_utc": datetime.datetime.now(datetime.timezone.utc)
+           .replace(microsecond=0).isoformat(),
+           "board": board.describe(), "board_kind": board.kind,
+           "board_squares": f"{board.squares_x}x{board.squares_y}",
+           "board_square_mm": round(board.square_m * 1000, 6)}
+    if board.kind == CHARUCO:
+        out["board_marker_mm"] = round(board.marker_m * 1000, 6)
+        out["board_dictionary"] = board.dictionary
+    out.update({"model": model, "rms_px": round(solution.rms_px, 5),
+                "views": len(calibration.views), "views_rejected": len(calibration.rejected),
+                "images": images, "verdict": quality.verdict})
+    for name, value in solution.std.items():
+        out[f"std_{name}" + ("_px" if name in ("fx", "fy", "cx", "cy") else "")] = float(
+            f"{value:.6g}")
+    return out
+
+
+def board_from_metadata(camera: CameraModel, source: str) -> Board:
+    """The board a camera file says it was calibrated with."""
+    m = camera.metadata
+    if "board_kind" not in m:
+        raise InputError("the camera file does not say which board it was calibrated with: "
+                         "give --board", source=source)
+    marker = m.get("board_marker_mm")
+    return make_board(str(m["board_kind"]), str(m.get("board_squares")),
+                      f"{m.get('board_square_mm')}mm",
+                      None if marker is None else f"{marker}mm", m.get("board_dictionary"))
+
+
+def default_name(output: Path) -> str:
+    return output.stem or "camera"
+
+
+def detected_from_live(kept: list[tuple[str, np.ndarray, BoardView]]) -> Detected:
+    """The views a live capture kept, as :func:`detect_frames` would give them."""
+    out = Detected(frames_read=len(kept))
+    for source, image, view in kept:
+        out.views.append(view)
+        out.images[source] = image
+        if out.first_image is None:
+            out.first_image = image
+    return out

@@ -1,0 +1,312 @@
+"""``vl calibrate``: a camera file from views of a board; ``vl calibrate check``: how well a
+camera file fits new views."""
+
+from __future__ import annotations
+
+import json
+from enum import Enum
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+from typer.core import TyperCommand, TyperGroup
+
+_DEFAULT = "calibrate"
+
+
+class _PathContext(typer.Context):
+    @property
+    def command_path(self) -> str:
+        return super().command_path.rstrip()
+
+
+class _DefaultCommand(TyperCommand):
+    """The calibration itself, run when the first word is not a sub-command."""
+
+    context_class = _PathContext
+
+
+class _CalibrateGroup(TyperGroup):
+    """``vl calibrate IMAGES...`` calibrates; ``vl calibrate check CAMERA IMAGES...`` checks."""
+
+    def parse_args(self, ctx: typer.Context, args: list[str]) -> list[str]:
+        if not args:
+            args = ["--help"]
+        if args[0] not in self.commands or args[0] == _DEFAULT:
+            args = [_DEFAULT, *args]
+        return super().parse_args(ctx, args)
+
+    def resolve_command(self, ctx: typer.Context, args: list[str]):
+        name, command, rest = super().resolve_command(ctx, args)
+        return ("" if name == _DEFAULT else name), command, rest
+
+
+class Model(str, Enum):
+    pinhole = "pinhole"
+    rational = "rational"
+    fisheye = "fisheye"
+
+
+class Format(str, Enum):
+    ros = "ros"
+    opencv = "opencv"
+
+
+BoardOpt = Annotated[str, typer.Option(
+    "--board", help="charuco (default), chessboard, or a board file written by "
+                    "'vl make-pad --board'.", rich_help_panel="Board")]
+SquaresOpt = Annotated[Optional[str], typer.Option(
+    "--squares", help="Squares across x down, e.g. 7x5 (not inner corners).",
+    rich_help_panel="Board")]
+SquareSizeOpt = Annotated[Optional[str], typer.Option(
+    "--square-size", help="Printed square side, e.g. 30mm (mm, cm, m or in).",
+    rich_help_panel="Board")]
+MarkerSizeOpt = Annotated[Optional[str], typer.Option(
+    "--marker-size", help="ChArUco marker side, e.g. 22mm.", rich_help_panel="Board")]
+DictOpt = Annotated[Optional[str], typer.Option(
+    "--dict", help="ChArUco marker dictionary, e.g. 6x6_250 (the default).",
+    rich_help_panel="Board")]
+VideoStepOpt = Annotated[int, typer.Option(
+    "--video-step", min=1, help="Examine every N-th frame of a video input.")]
+JsonOpt = Annotated[bool, typer.Option("--json", help="One JSON document for scripts.")]
+
+
+def calibrate(
+    inputs: Annotated[Optional[list[str]], typer.Argument(
+        metavar="INPUT...", help="Images, globs ('frames/*.jpg'), folders or video files.",
+        show_default=False)] = None,
+    output: Annotated[Optional[Path], typer.Option(
+        "-o", "--output", help="The camera file to write.", show_default=False)] = None,
+    board: BoardOpt = "charuco",
+    squares: SquaresOpt = None,
+    square_size: SquareSizeOpt = None,
+    marker_size: MarkerSizeOpt = None,
+    dictionary: DictOpt = None,
+    model: Annotated[Model, typer.Option(
+        "--model", help="pinhole: plumb-bob distortion (k1 k2 p1 p2 k3); rational: 8 "
+                        "coefficients; fisheye: equidistant (k1..k4).")] = Model.pinhole,
+    fmt: Annotated[Format, typer.Option(
+        "--format", help="ROS camera_info YAML or OpenCV FileStorage YAML.")] = Format.ros,
+    report: Annotated[Optional[Path], typer.Option(
+        "--report", help="Folder for coverage.png, undistorted.png and view_errors.png.",
+        show_default=False)] = None,
+    live: Annotated[Optional[str], typer.Option(
+        "--live", help="Capture from a camera: an OpenCV index (0) or a URL. Views are kept "
+                       "automatically when the board is still and somewhere new (works "
+                       "headless); with a display, space keeps a view and q stops.",
+        rich_help_panel="Live capture", show_default=False)] = None,
+    views: Annotated[int, typer.Option(
+        "--views", min=1, help="Live capture: stop after this many views.",
+        rich_help_panel="Live capture")] = 20,
+    live_seconds: Annotated[Optional[float], typer.Option(
+        "--live-seconds", min=0, help="Live capture: stop after this many seconds.",
+        rich_help_panel="Live capture", show_default=False)] = None,
+    video_step: VideoStepOpt = 5,
+    keep_outliers: Annotated[bool, typer.Option(
+        "--keep-outliers", help="Use every view; do not reject views that fit badly.")] = False,
+    as_json: JsonOpt = False,
+) -> None:
+    """Calibrate a camera from views of a board: vl calibrate frames/*.jpg --squares 7x5
+    --square-size 30mm --marker-size 22mm -o camera.yaml
+
+    To check an existing calibration on new views: vl calibrate check CAMERA INPUT...
+    """
+    from vlcli.calibration import run as core
+    from vlcli.camera_file import save_camera
+    from vlcli.errors import InputError
+
+    if output is None:
+        raise InputError("missing: the camera file to write, e.g. -o camera.yaml", field="-o")
+    if live is not None and inputs:
+        raise InputError("give images or --live, not both", field="--live")
+    if live is None and not inputs:
+        raise InputError("give images, a video or --live CAMERA", field="INPUT")
+    the_board = core.resolve_board(board, squares, square_size, marker_size, dictionary)
+    if live is not None:
+        detected = _live(live, the_board, views, live_seconds)
+    else:
+        detected = _read(inputs, the_board, video_step)
+    outcome = core.calibrate_detected(detected, the_board, model.value,
+                                      keep_outliers=keep_outliers,
+                                      name=core.default_name(output))
+    written = []
+    if report is not None:
+        from vlcli.calibration.report import write_report
+
+        written = write_report(report, outcome)
+    save_camera(outcome.camera, output, fmt.value)
+    if as_json:
+        typer.echo(json.dumps(_outcome_json(outcome, output, written), indent=2))
+    else:
+        _print_outcome(outcome, output, fmt.value, written)
+
+
+def check(
+    camera: Annotated[str, typer.Argument(
+        metavar="CAMERA", help="A camera file (ROS or OpenCV YAML) or preset.",
+        show_default=False)],
+    inputs: Annotated[list[str], typer.Argument(
+        metavar="INPUT...", help="New images, globs, folders or video files.",
+        show_default=False)],
+    board: Annotated[Optional[str], typer.Option(
+        "--board", help="charuco, chessboard or a board file; default: the board the camera "
+                        "file records.", rich_help_panel="Board", show_default=False)] = None,
+    squares: SquaresOpt = None,
+    square_size: SquareSizeOpt = None,
+    marker_size: MarkerSizeOpt = None,
+    dictionary: DictOpt = None,
+    video_step: VideoStepOpt = 5,
+    as_json: JsonOpt = False,
+) -> None:
+    """The error of an existing calibration on new views of the board."""
+    from vlcli.calibration import run as core
+    from vlcli.calibration.check import check_views
+    from vlcli.camera_file import load_camera
+
+    cam = load_camera(camera)
+    if board is None and any(v is not None for v in (squares, square_size, marker_size)):
+        board = "charuco" if marker_size is not None else "chessboard"
+    the_board = (core.board_from_metadata(cam, camera) if board is None
+                 else core.resolve_board(board, squares, square_size, marker_size, dictionary))
+    detected = _read(inputs, the_board, video_step)
+    if not any(v.count for v in detected.views):
+        raise core.no_board_error(detected, the_board)
+    result = check_views(cam, detected.views, camera)
+    if as_json:
+        typer.echo(json.dumps({
+            "camera": camera, "rms_px": result.rms_px, "recorded_rms_px": result.recorded_rms_px,
+            "verdict": result.verdict, "advice": list(result.advice),
+            "views": [{"source": v.source, "corners": v.corners, "rms_px": v.rms_px}
+                      for v in result.views],
+            "unusable": [{"source": r.source, "reason": r.reason} for r in result.unusable]},
+            indent=2))
+        return
+    from rich.console import Console
+    from rich.table import Table
+
+    console = Console()
+    table = Table(title=f"{camera} on {len(detected.views)} new images")
+    for column in ("view", "corners", "error px"):
+        table.add_column(column, justify="right" if column != "view" else "left")
+    for v in result.views:
+        table.add_row(v.source, str(v.corners), f"{v.rms_px:.3f}")
+    for r in result.unusable:
+        table.add_row(r.source, "-", r.reason)
+    console.print(table)
+    recorded = (f" (calibrated at {result.recorded_rms_px:.3f} px)"
+                if result.recorded_rms_px is not None else "")
+    console.print(f"RMS reprojection error {result.rms_px:.3f} px on {len(result.views)} "
+                  f"views{recorded}: {result.verdict}")
+    for line in result.advice:
+        console.print(f"  - {line}")
+
+
+def _read(inputs: list[str], board, video_step: int):
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
+
+    from vlcli.calibration import run as core
+    from vlcli.calibration.inputs import Frames, expand
+
+    frames = Frames(expand(inputs), video_step)
+    total = frames.estimated_count()
+    console = Console(stderr=True)
+    progress = Progress(TextColumn("reading"), BarColumn(), MofNCompleteColumn(),
+                        TextColumn("{task.description}"), console=console, transient=True,
+                        disable=not console.is_terminal)
+
+    def tracked():
+        with progress:
+            task = progress.add_task("", total=total)
+            for frame in frames:
+                progress.update(task, advance=1, description=Path(frame[0]).name)
+                yield frame
+
+    return core.detect_frames(tracked(), board)
+
+
+def _live(spec: str, board, views: int, seconds: float | None):
+    from vlcli.calibration import run as core
+    from vlcli.calibration.capture import has_display, live_frames, open_live
+
+    capture = open_live(spec)
+    display = has_display()
+    if not display:
+        typer.echo("no display: views are kept automatically when the board is still and "
+                   "somewhere new (Ctrl-C to stop early)", err=True)
+    try:
+        kept = live_frames(capture, views_wanted=views, board=board, max_seconds=seconds,
+                           display=display,
+                           on_keep=lambda n, source: typer.echo(f"kept view {n}/{views}",
+                                                                err=True))
+    finally:
+        capture.release()
+    return core.detected_from_live(kept)
+
+
+def _outcome_json(outcome, output: Path, written: list[Path]) -> dict:
+    cam, cal, q = outcome.camera, outcome.calibration, outcome.quality
+    return {
+        "output": str(output), "report": [str(p) for p in written],
+        "board": outcome.board.describe(), "model": outcome.model,
+        "camera": {"width_px": cam.width_px, "height_px": cam.height_px, "fx": cam.fx,
+                   "fy": cam.fy, "cx": cam.cx, "cy": cam.cy,
+                   "distortion": list(cam.distortion), "distortion_model":
+                   cam.ros_distortion_model},
+        "rms_px": cal.solution.rms_px, "std": cal.solution.std,
+        "verdict": q.verdict, "advice": list(q.advice),
+        "views": [{"source": v.source, "corners": v.count, "rms_px": float(e)}
+                  for v, e in zip(cal.views, cal.solution.per_view_rms_px)],
+        "rejected": [{"source": r.source, "kind": r.kind, "reason": r.reason,
+                      "rms_px": r.rms_px} for r in outcome.unusable + cal.rejected],
+    }
+
+
+def _print_outcome(outcome, output: Path, fmt: str, written: list[Path]) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    console = Console()
+    cam, cal, q = outcome.camera, outcome.calibration, outcome.quality
+    table = Table(title=f"views of the {outcome.board.describe()}")
+    for column in ("view", "corners", "error px", "status"):
+        table.add_column(column, justify="right" if column in ("corners", "error px") else "left")
+    for v, e in zip(cal.views, cal.solution.per_view_rms_px):
+        table.add_row(v.source, str(v.count), f"{e:.3f}", "used")
+    counts = {v.source: str(v.count) for v in outcome.detected.views}
+    for r in cal.rejected:
+        table.add_row(r.source, counts.get(r.source, ""), f"{r.rms_px:.3f}",
+                      f"[red]rejected[/red]: {r.reason}")
+    for r in outcome.unusable:
+        table.add_row(r.source, counts.get(r.source, ""), "", f"unusable: {r.reason}")
+    console.print(table)
+
+    std = cal.solution.std
+    params = Table(title=f"{outcome.model} camera, {cam.width_px}x{cam.height_px}")
+    params.add_column("parameter")
+    params.add_column("value", justify="right")
+    params.add_column("± std", justify="right")
+    for name in ("fx", "fy", "cx", "cy"):
+        params.add_row(f"{name} (px)", f"{getattr(cam, name):.3f}", f"{std[name]:.3f}")
+    names = [n for n in std if n not in ("fx", "fy", "cx", "cy")]
+    for name, value in zip(names, cam.distortion):
+        params.add_row(name, f"{value:.6f}", f"{std[name]:.6f}")
+    console.print(params)
+    console.print(f"RMS reprojection error {cal.solution.rms_px:.3f} px over {len(cal.views)} "
+                  f"views ({len(cal.rejected)} rejected, {len(outcome.unusable)} unusable)")
+    console.print(f"verdict: [bold]{q.verdict}[/bold]")
+    for line in q.advice:
+        console.print(f"  - {line}")
+    console.print(f"wrote {output} ({'ROS camera_info' if fmt == 'ros' else 'OpenCV'} YAML)")
+    for path in written:
+        console.print(f"wrote {path}")
+
+
+def register(app: typer.Typer) -> None:
+    group = typer.Typer(cls=_CalibrateGroup, help="Calibrate a camera from views of a board "
+                        "(vl calibrate INPUT... -o camera.yaml), or check a calibration "
+                        "(vl calibrate check CAMERA INPUT...).",
+                        context_settings={"help_option_names": ["-h", "--help"]})
+    group.command(_DEFAULT, cls=_DefaultCommand, hidden=True)(calibrate)
+    group.command("check")(check)
+    app.add_typer(group, name="calibrate")

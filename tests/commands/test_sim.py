@@ -1,0 +1,138 @@
+"""`vl sim` from the command line: a subprocess flown by an ArduPilot-SITL-style pymavlink
+script, its summary, and one error line (exit 2) for each kind of bad input."""
+
+import json
+import math
+import re
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+from typer.testing import CliRunner
+
+from vlcli.cli import app
+
+
+def run(*args):
+    return CliRunner().invoke(app, ["sim", *args])
+
+
+def one_error_line(result, starts):
+    assert result.exit_code == 2, result.output
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: " + starts), result.stderr
+    assert "Traceback" not in result.output
+
+
+@pytest.mark.parametrize("args, starts", [
+    (["--mavlink", "serial0"], "--mavlink: 'serial0' is not a MAVLink connection string"),
+    (["--mavlink", "tcpin:127.0.0.1"], "--mavlink: 'tcpin:127.0.0.1': expected tcpin:HOST:PORT"),
+    (["--mavlink", "/dev/ttyVL_NONE"], "--mavlink /dev/ttyVL_NONE: no such device"),
+    (["--speedup", "-2"], "--speedup: -2.0 is not in (0, 1000]"),
+    (["--wind-mps", "40"], "wind.speed_mps: 40.0 is out of range [0, 25]"),
+    (["--set", "camera.fps=30"], "camera.fps: unknown field (known: model, width_px"),
+    (["--set", "oops"], "--set: 'oops': expected SECTION.FIELD=VALUE"),
+    (["--mode-change-to", "FLIP"], "faults.mode_change_to: 'FLIP' is not one of"),
+    (["--signing-key", "/nonexistent/key"], "/nonexistent/key: --signing-key: cannot read"),
+])
+def test_bad_input_is_one_line_and_exit_2(args, starts):
+    one_error_line(run("--duration-s", "0.1", *args), starts)
+
+
+def test_bad_scenario_file(tmp_path):
+    path = tmp_path / "s.yaml"
+    path.write_text("pad: {north_m: 3, yaw: 10}\n")
+    one_error_line(run("--scenario", str(path)),
+                   f"{path}: pad.yaw: unknown field (known: name, north_m, east_m, yaw_deg)")
+
+
+def test_port_in_use():
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen(1)
+        port = s.getsockname()[1]
+        one_error_line(run("--mavlink", f"tcpin:127.0.0.1:{port}"),
+                       f"--mavlink tcpin:127.0.0.1:{port}: port in use")
+
+
+def test_duration_and_json_summary():
+    result = run("--mavlink", "tcpin:127.0.0.1:0", "--duration-s", "2", "--speedup", "50",
+                 "--json", "--pad-north-m", "3", "--pad-east-m", "4")
+    assert result.exit_code == 0, result.output
+    summary = json.loads(result.stdout)
+    assert summary["t_s"] == 2.0 and summary["mode"] == "STABILIZE" and not summary["armed"]
+    assert summary["distance_from_pad_m"] == 5.0
+    assert re.search(r"vl sim: serving MAVLink on tcpin:127.0.0.1:0 \(clients: tcp:127.0.0.1:\d+\)",
+                     result.stderr)
+
+
+def test_subprocess_flown_by_a_sitl_script(tmp_path):
+    """The same script that flies ArduPilot SITL: heartbeat, GUIDED, arm, takeoff, LAND."""
+    from pymavlink import mavutil
+
+    log = tmp_path / "stderr.txt"
+    with open(log, "w") as err:
+        proc = subprocess.Popen([sys.executable, "-m", "vlcli", "sim", "--mavlink",
+                                 "tcpin:127.0.0.1:0", "--speedup", "10", "--json",
+                                 "--set", "vehicle.ekf_ready_s=2"],
+                                stdout=subprocess.PIPE, stderr=err, text=True)
+    try:
+        address = None
+        deadline = time.monotonic() + 30
+        while address is None and time.monotonic() < deadline and proc.poll() is None:
+            m = re.search(r"clients: (tcp:127\.0\.0\.1:\d+)", log.read_text())
+            address = m.group(1) if m else time.sleep(0.1)
+        assert address, log.read_text()
+
+        master = mavutil.mavlink_connection(address)
+        assert master.wait_heartbeat(timeout=10) is not None
+        master.set_mode_apm("GUIDED")
+
+        def heartbeat():
+            return master.recv_match(type="HEARTBEAT", blocking=True, timeout=5)
+        deadline = time.monotonic() + 20
+        while not master.motors_armed():  # arming fails until the EKF has a position
+            assert time.monotonic() < deadline
+            master.arducopter_arm()
+            heartbeat()
+        master.mav.command_long_send(master.target_system, master.target_component,
+                                     mavutil.mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, math.nan,
+                                     0, 0, 5)
+        pos = None
+        while pos is None or pos.relative_alt < 4800:
+            pos = master.recv_match(type="GLOBAL_POSITION_INT", blocking=True, timeout=5)
+            assert pos is not None
+        t_end = pos.time_boot_ms + 3000
+        north0 = None
+        while True:  # 3 s north at 1 m/s, re-sent as GUIDED wants
+            master.mav.set_position_target_local_ned_send(
+                0, master.target_system, master.target_component,
+                mavutil.mavlink.MAV_FRAME_LOCAL_NED, 0b110111000111, 0, 0, 0, 1, 0, 0, 0, 0, 0,
+                0, 0)
+            local = master.recv_match(type="LOCAL_POSITION_NED", blocking=True, timeout=5)
+            north0 = local.x if north0 is None else north0
+            if local.time_boot_ms >= t_end:
+                break
+        assert local.x - north0 > 2.0
+        master.set_mode_apm("LAND")
+        deadline = time.monotonic() + 30
+        while master.motors_armed() or master.flightmode != "LAND":
+            assert time.monotonic() < deadline, "did not land and disarm"
+            heartbeat()
+        master.close()
+        proc.send_signal(signal.SIGINT)
+        out, _ = proc.communicate(timeout=10)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 0, log.read_text()
+    summary = json.loads(out)
+    assert summary["mode"] == "LAND" and not summary["armed"] and summary["landed"]
+    [touchdown] = summary["touchdowns"]
+    assert touchdown["speed_mps"] < 0.7 and touchdown["position_ned_m"][0] > 2.0
+    assert "Traceback" not in log.read_text()

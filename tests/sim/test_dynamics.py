@@ -1,0 +1,117 @@
+"""The rigid body against seed 002's equations of motion, and the inner loops that fly it."""
+
+import math
+
+import numpy as np
+import pytest
+
+from vlcli.geometry import matrix_from_rpy
+from vlcli.sim.dynamics import (G_MPS2, Airframe, InnerLoops, RigidBody, Setpoint, State, Wind,
+                                sqrt_controller)
+
+DT = 1 / 200
+
+
+def airborne(R=np.eye(3), thrust_n=0.0, omega=(0, 0, 0), down_m=-50.0, airframe=Airframe()):
+    s = State(p_ned_m=np.array([0.0, 0.0, down_m]), R_ned_body=np.array(R, dtype=float),
+              omega_body_radps=np.array(omega, dtype=float), thrust_n=thrust_n, on_ground=False)
+    return RigidBody(airframe, s)
+
+
+@pytest.mark.parametrize("roll_deg, pitch_deg, yaw_deg", [(10, -5, 30), (-20, 15, -120), (0, 0, 0)])
+def test_translational_acceleration_is_seed_002_eq_22_to_24(roll_deg, pitch_deg, yaw_deg):
+    phi, theta, psi = (math.radians(a) for a in (roll_deg, pitch_deg, yaw_deg))
+    f, m = 20.0, Airframe().mass_kg
+    body = airborne(matrix_from_rpy(phi, theta, psi), thrust_n=f)
+    body.step(DT, f, np.zeros(3), np.zeros(3))  # at rest: no drag
+    s, c = math.sin, math.cos
+    expected = np.array([
+        -(f / m) * (s(phi) * s(psi) + c(phi) * s(theta) * c(psi)),  # (22)
+        -(f / m) * (-s(phi) * c(psi) + c(phi) * s(theta) * s(psi)),  # (23)
+        G_MPS2 - (f / m) * c(phi) * c(theta),  # (24)
+    ])
+    assert body.state.accel_ned_mps2 == pytest.approx(expected, abs=1e-9)
+    assert body.state.v_ned_mps == pytest.approx(expected * DT, abs=1e-12)  # eq. 19-20 integrated
+
+
+def test_rotation_follows_eq_21_euler_equations():
+    J = np.diag(Airframe().inertia_kgm2)
+    w0 = np.array([1.0, -2.0, 3.0])
+    body = airborne(omega=w0)
+    body.step(1e-4, 0.0, np.zeros(3), np.zeros(3))
+    w_dot = (body.state.omega_body_radps - w0) / 1e-4
+    assert w_dot == pytest.approx(np.linalg.solve(J, -np.cross(w0, J @ w0)), rel=1e-9)
+    tau = np.array([0.1, -0.2, 0.05])
+    body = airborne()
+    body.step(1e-3, 0.0, tau, np.zeros(3))
+    assert body.state.omega_body_radps == pytest.approx(np.linalg.solve(J, tau) * 1e-3, rel=1e-9)
+
+
+def test_free_fall_from_two_metres_touches_down_as_physics_says():
+    body = airborne(down_m=-2.0, airframe=Airframe(drag_kgps=0.0))
+    t = 0.0
+    while not body.state.on_ground:
+        body.step(DT, 0.0, np.zeros(3), np.zeros(3))
+        t += DT
+    [touchdown] = body.touchdowns
+    assert t == pytest.approx(math.sqrt(2 * 2.0 / G_MPS2), abs=2 * DT)
+    assert touchdown["speed_mps"] == pytest.approx(math.sqrt(2 * G_MPS2 * 2.0), rel=0.02)
+    for _ in range(100):  # resting: no sinking, no bouncing
+        body.step(DT, 0.0, np.zeros(3), np.zeros(3))
+    assert body.state.p_ned_m[2] == 0.0 and not body.state.v_ned_mps.any()
+    assert len(body.touchdowns) == 1
+
+
+def fly(body, loops, sp, seconds, wind=None):
+    wind = wind or Wind()
+    for _ in range(int(round(seconds / DT))):
+        f, tau = loops.control(body.state, sp, DT)
+        body.step(DT, f, tau, wind.step(DT))
+
+
+def test_hover_holds_position_with_the_weight_as_thrust():
+    body, loops = airborne(down_m=-5.0, thrust_n=15.0), InnerLoops(Airframe())
+    fly(body, loops, Setpoint("position", (1.0, -2.0, -6.0), yaw_rad=0.5), 15.0)
+    s = body.state
+    assert s.p_ned_m == pytest.approx([1.0, -2.0, -6.0], abs=0.01)
+    assert s.thrust_n == pytest.approx(Airframe().mass_kg * G_MPS2, rel=0.01)
+    assert s.yaw_rad == pytest.approx(0.5, abs=0.01)
+
+
+def test_position_hold_leans_into_a_steady_wind():
+    body, loops = airborne(down_m=-5.0, thrust_n=15.0), InnerLoops(Airframe())
+    wind = Wind(speed_mps=6.0, from_deg=270.0)  # from the west: blows east
+    fly(body, loops, Setpoint("position", (0.0, 0.0, -5.0)), 20.0, wind)
+    s = body.state
+    assert np.hypot(*s.p_ned_m[:2]) < 0.05
+    b3 = s.R_ned_body @ np.array([0.0, 0.0, 1.0])
+    drag = Airframe().drag_kgps * 6.0
+    assert b3[1] * s.thrust_n == pytest.approx(drag, rel=0.05)  # tilt balances the drag
+
+
+def test_level_attitude_drifts_with_the_wind_and_gusts_are_seeded():
+    body, loops = airborne(down_m=-5.0, thrust_n=15.7), InnerLoops(Airframe())
+    fly(body, loops, Setpoint("attitude"), 8.0, Wind(4.0, 270.0))
+    assert body.state.v_ned_mps[1] > 2.0  # carried east
+    gusts = [Wind(0, 0, 2.0, rng=np.random.default_rng(s)) for s in (1, 1, 2)]
+    series = [np.array([w.step(DT) for _ in range(2000)]) for w in gusts]
+    assert np.array_equal(series[0], series[1]) and not np.array_equal(series[0], series[2])
+    assert series[0][:, 0].std() == pytest.approx(2.0, rel=0.5)
+
+
+def test_velocity_target_is_tracked_within_the_limits():
+    body, loops = airborne(down_m=-10.0, thrust_n=15.7), InnerLoops(Airframe())
+    fly(body, loops, Setpoint("velocity", (0, 0, -10.0), (3.0, -2.0, 0.5)), 10.0)
+    assert body.state.v_ned_mps == pytest.approx([3.0, -2.0, 0.5], abs=0.05)
+    fly(body, loops, Setpoint("velocity", (0, 0, -10.0), (20.0, 0.0, -9.0)), 6.0)
+    v = body.state.v_ned_mps
+    assert v[0] == pytest.approx(loops.limits.max_speed_xy_mps, abs=0.1)
+    assert v[2] == pytest.approx(-loops.limits.max_climb_mps, abs=0.1)
+    tilt = math.degrees(math.acos(body.state.R_ned_body[2, 2]))
+    assert tilt <= loops.limits.max_tilt_deg + 1.0
+
+
+def test_sqrt_controller_is_linear_near_and_square_root_far():
+    out = sqrt_controller(np.array([0.5, -1.0, 10.0]), 1.0, 2.5)
+    assert out[:2] == pytest.approx([0.5, -1.0])
+    assert out[2] == pytest.approx(math.sqrt(2 * 2.5 * (10.0 - 1.25)))

@@ -1,0 +1,75 @@
+"""Scenarios from YAML and flags: defaults, overrides, and one clear line for each problem."""
+
+import math
+
+import pytest
+
+from vlcli.errors import InputError
+from vlcli.sim.scenario import Scenario, load_scenario, parse_set_option, scenario_from_dict
+
+
+def test_defaults_are_a_calm_day_at_sitl_s_field():
+    s = load_scenario()
+    assert s == Scenario()
+    assert s.pad.name == "aruco-8" and s.wind.speed_mps == 0.0
+    assert (s.origin.lat_deg, s.origin.lon_deg) == (-35.363261, 149.165230)
+    assert math.isnan(s.faults.dropout_at_s) and math.isnan(s.faults.mode_change_at_s)
+
+
+def test_file_then_flags(tmp_path):
+    path = tmp_path / "windy.yaml"
+    path.write_text("seed: 7\npad: {name: aruco-nested, north_m: 3, yaw_deg: 30}\n"
+                    "wind: {speed_mps: 4, from_deg: 270}\nfaults: {dropout_at_s: 20, "
+                    "dropout_s: 3, mode_change_at_s: 30, mode_change_to: rtl}\n")
+    s = load_scenario(path, {"wind.speed_mps": 6, "camera.rate_hz": 30})
+    assert s.seed == 7 and s.pad.name == "aruco-nested" and s.pad.north_m == 3.0
+    assert s.wind.speed_mps == 6.0 and s.wind.from_deg == 270.0 and s.camera.rate_hz == 30.0
+    assert s.faults.dropout_at_s == 20.0 and s.faults.mode_change_to == "rtl"
+
+
+@pytest.mark.parametrize("text, message", [
+    ("wind: {sped_mps: 3}", "windy.yaml: wind.sped_mps: unknown field (known: speed_mps, from_deg,"
+                            " gust_mps, gust_tau_s)"),
+    ("wind: {speed_mps: 90}", "windy.yaml: wind.speed_mps: 90 is out of range [0, 25]"),
+    ("seed: 1.5", "windy.yaml: seed: 1.5 is not a whole number"),
+    ("camera: {rate_hz: fast}", "windy.yaml: camera.rate_hz: 'fast' is not a number"),
+    ("vehicle: {plnd_enabled: maybe}",
+     "windy.yaml: vehicle.plnd_enabled: 'maybe' is not true or false"),
+    ("faults: {mode_change_to: ACRO}", "windy.yaml: faults.mode_change_to: 'ACRO' is not one of "
+                                       "STABILIZE, GUIDED, LOITER, RTL, LAND"),
+    ("rangefinder: {min_m: 5, max_m: 4}",
+     "windy.yaml: rangefinder.min_m: 5 is not below max_m (4)"),
+    ("pad: {name: nowhere}", "windy.yaml: pad.name: unknown pad 'nowhere'"),
+    ("camera: {floor: lava}", "windy.yaml: camera.floor: 'lava' is not one of asphalt, grass, "
+                              "concrete"),
+    ("bogus: 1", "windy.yaml: bogus: unknown field (known: seed, start, pad,"),
+    ("wind: 3", "windy.yaml: wind: expected a mapping of fields, got 3"),
+    ("- 1\n- 2", "windy.yaml: a scenario file is a mapping of sections"),
+    ("wind: {speed_mps: [1", "windy.yaml: not valid YAML at line 1"),
+])
+def test_bad_scenarios_name_file_field_and_value(tmp_path, text, message):
+    path = tmp_path / "windy.yaml"
+    path.write_text(text)
+    with pytest.raises(InputError) as exc:
+        load_scenario(path)
+    assert str(exc.value).replace(str(tmp_path) + "/", "").startswith(message)
+    assert exc.value.exit_code == 2
+
+
+def test_every_problem_is_reported_at_once():
+    with pytest.raises(InputError) as exc:
+        scenario_from_dict({"wind": {"speed_mps": -1}, "noise": {"gyro": 1}}, source="s.yaml")
+    assert str(exc.value).startswith("s.yaml: 2 problems: wind.speed_mps: -1 is out of range")
+
+
+def test_missing_file():
+    with pytest.raises(InputError, match="nope.yaml: cannot read scenario"):
+        load_scenario("nope.yaml")
+
+
+def test_set_option():
+    assert parse_set_option("wind.speed_mps=3.5") == ("wind.speed_mps", 3.5)
+    assert parse_set_option("faults.mode_change_to=LAND") == ("faults.mode_change_to", "LAND")
+    with pytest.raises(InputError, match="--set: 'wind' : expected SECTION.FIELD=VALUE"
+                       .replace(" : ", ": ")):
+        parse_set_option("wind")

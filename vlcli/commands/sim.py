@@ -1,0 +1,133 @@
+"""``vl sim``: a simulated ArduPilot Copter with a downward camera, for any MAVLink client."""
+
+from __future__ import annotations
+
+import json
+import math
+import signal
+import threading
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+DEFAULT_ENDPOINT = "tcpin:127.0.0.1:5760"
+
+
+def sim(
+    mavlink: Annotated[Optional[list[str]], typer.Option(
+        "--mavlink", help="Serve on this pymavlink connection string; repeat for more (e.g. "
+        "tcpin:127.0.0.1:5760, udpin:127.0.0.1:14550, udpout:127.0.0.1:14550). Default "
+        f"{DEFAULT_ENDPOINT}, where ArduPilot SITL serves.", show_default=False)] = None,
+    scenario: Annotated[Optional[Path], typer.Option(
+        help="Scenario YAML (docs/sim.md); the options below override it.",
+        show_default=False)] = None,
+    speedup: Annotated[float, typer.Option(
+        help="Simulated seconds per wall-clock second.")] = 1.0,
+    duration_s: Annotated[Optional[float], typer.Option(
+        help="Stop after this many simulated seconds (default: run until Ctrl-C).",
+        show_default=False)] = None,
+    seed: Annotated[Optional[int], typer.Option(help="Random seed (wind gusts, noise, faults).",
+                                                 show_default=False)] = None,
+    signing_key: Annotated[Optional[Path], typer.Option(
+        help="MAVLink 2 signing key file: sign everything, refuse unsigned messages.",
+        show_default=False)] = None,
+    pad: Annotated[Optional[str], typer.Option(help="Pad name or YAML file.",
+                                               show_default=False)] = None,
+    pad_north_m: Annotated[Optional[float], typer.Option(
+        help="Pad centre in the local NED frame, m.",
+        show_default=False)] = None,
+    pad_east_m: Annotated[Optional[float], typer.Option(show_default=False)] = None,
+    pad_yaw_deg: Annotated[Optional[float], typer.Option(
+        help="Compass heading of the pad's top edge, degrees.", show_default=False)] = None,
+    start_north_m: Annotated[Optional[float], typer.Option(
+        help="Where the vehicle sits at start, local NED, m (default: the origin).",
+        show_default=False)] = None,
+    start_east_m: Annotated[Optional[float], typer.Option(show_default=False)] = None,
+    start_yaw_deg: Annotated[Optional[float], typer.Option(
+        help="Its heading at start, compass degrees.", show_default=False)] = None,
+    wind_mps: Annotated[Optional[float], typer.Option(help="Steady wind speed, m/s.",
+                                                      show_default=False)] = None,
+    wind_from_deg: Annotated[Optional[float], typer.Option(
+        help="Where the wind blows from, compass degrees.", show_default=False)] = None,
+    gust_mps: Annotated[Optional[float], typer.Option(help="Gust standard deviation, m/s.",
+                                                      show_default=False)] = None,
+    latency_ms: Annotated[Optional[float], typer.Option(
+        help="Fault: link latency each way, milliseconds.", show_default=False)] = None,
+    packet_loss_percent: Annotated[Optional[float], typer.Option(
+        help="Fault: packets lost each way, percent.", show_default=False)] = None,
+    dropout_at_s: Annotated[Optional[float], typer.Option(
+        help="Fault: the link goes dead at this simulated time...", show_default=False)] = None,
+    dropout_s: Annotated[Optional[float], typer.Option(
+        help="...for this many seconds.", show_default=False)] = None,
+    garbage_hz: Annotated[Optional[float], typer.Option(
+        help="Fault: bursts of random bytes per second on the link.", show_default=False)] = None,
+    mode_change_at_s: Annotated[Optional[float], typer.Option(
+        help="Fault: the pilot flips the mode switch at this simulated time...",
+        show_default=False)] = None,
+    mode_change_to: Annotated[Optional[str], typer.Option(
+        help="...to this mode (default LOITER).", show_default=False)] = None,
+    set_: Annotated[Optional[list[str]], typer.Option(
+        "--set", help="Any scenario field, SECTION.FIELD=VALUE (e.g. camera.rate_hz=30); "
+        "repeatable.", show_default=False)] = None,
+    as_json: Annotated[bool, typer.Option(
+        "--json", help="Print the final summary as JSON.")] = False,
+) -> None:
+    """Fly a simulated quadrotor that speaks MAVLink like ArduPilot Copter (GUIDED = 4,
+    LAND = 9, arming, takeoff, precision landing on LANDING_TARGET). Connect MAVProxy, a
+    ground station or `vl land`; stop with Ctrl-C. Its camera is the `sim` camera source."""
+    from vlcli.mavlink.signing import load_key
+    from vlcli.sim.scenario import load_scenario, parse_set_option
+    from vlcli.sim.server import serve
+
+    flags = {
+        "seed": seed, "pad.name": pad, "pad.north_m": pad_north_m, "pad.east_m": pad_east_m,
+        "pad.yaw_deg": pad_yaw_deg, "start.north_m": start_north_m,
+        "start.east_m": start_east_m, "start.yaw_deg": start_yaw_deg,
+        "wind.speed_mps": wind_mps, "wind.from_deg": wind_from_deg, "wind.gust_mps": gust_mps,
+        "faults.latency_s": None if latency_ms is None else latency_ms / 1000.0,
+        "faults.packet_loss": None if packet_loss_percent is None else packet_loss_percent / 100,
+        "faults.dropout_at_s": dropout_at_s, "faults.dropout_s": dropout_s,
+        "faults.garbage_hz": garbage_hz, "faults.mode_change_at_s": mode_change_at_s,
+        "faults.mode_change_to": mode_change_to,
+    }
+    overrides = dict(parse_set_option(text) for text in set_ or [])
+    overrides.update({k: v for k, v in flags.items() if v is not None})
+    world = load_scenario(scenario, overrides)
+    key = load_key(signing_key) if signing_key is not None else None
+    endpoints = mavlink or [DEFAULT_ENDPOINT]
+
+    def ready(server) -> None:
+        if threading.current_thread() is threading.main_thread():
+            signal.signal(signal.SIGTERM, lambda *_: server.stop())
+        for ep in server.endpoints:
+            where = f" (clients: {ep.address})" if ep.address else ""
+            typer.echo(f"vl sim: serving MAVLink on {ep.spec}{where}", err=True)
+        pace = "" if speedup == 1 else f" at {speedup:g}x real time"
+        typer.echo(f"vl sim: simulated Copter, pad {world.pad.name} at "
+                   f"N {world.pad.north_m:g} m E {world.pad.east_m:g} m{pace}; Ctrl-C to stop",
+                   err=True)
+
+    summary = serve(world, endpoints, speedup=speedup, duration_s=duration_s, signing_key=key,
+                    on_ready=ready)
+    if as_json:
+        typer.echo(json.dumps(summary, indent=2))
+        return
+    _print_summary(summary)
+
+
+def _print_summary(s: dict) -> None:
+    n, e, d = s["position_ned_m"]
+    state = "armed" if s["armed"] else "disarmed"
+    landed = "on the ground" if s["landed"] else f"{-d:.2f} m up"
+    typer.echo(f"vl sim: stopped at t = {s['t_s']:.1f} s, {s['mode']}, {state}, {landed}, "
+               f"N {n:.2f} m E {e:.2f} m, {s['distance_from_pad_m']:.3f} m from the pad centre")
+    for td in s["touchdowns"]:
+        tn, te, _ = td["position_ned_m"]
+        typer.echo(f"  touchdown at N {tn:.3f} m E {te:.3f} m, {td['speed_mps']:.2f} m/s")
+    if s["behind_s"] > 0 and not math.isclose(s["behind_s"], 0.0):
+        typer.echo(f"  (the machine fell {s['behind_s']:.1f} s behind the requested speedup)")
+
+
+def register(app: typer.Typer) -> None:
+    app.command("sim")(sim)

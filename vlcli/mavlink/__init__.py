@@ -1,0 +1,1 @@
+"""The MAVLink edge: connections, the companion link ``vl land`` uses, ArduPilot facts."""

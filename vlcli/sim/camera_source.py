@@ -1,0 +1,219 @@
+"""Camera source ``sim``: the pad as a body-fixed camera sees it, from a simulator's truth.
+
+Any simulator that reports its true pose as SIM_STATE (``vl sim``; ArduPilot SITL when asked
+with SET_MESSAGE_INTERVAL) drives it: the true quaternion and lat_int/lon_int/alt are turned
+into the local NED frame relative to GPS_GLOBAL_ORIGIN (:mod:`vlcli.sim.frames`), composed
+with the camera mount and the pad's placement into the camera's pose in the pad frame, and
+rendered by :mod:`vlcli.synth`.
+
+Frames are captured on the vehicle's clock at ``rate_hz`` and delivered ``latency_s`` later
+(or when the render is done, if later); a frame that cannot keep up is skipped, as a real
+camera drops frames. ``exposure_s`` > 0 averages renders across the shutter's open time from
+the vehicle's velocity and body rates: motion blur; the scenario's ``camera.effects`` adds a
+real camera's noise, softness and vignetting (:mod:`vlcli.synth.effects`).
+``Frame.t_capture_s`` is on the vehicle's clock (the ``time_boot_s`` of the link's
+telemetry); ``Frame.truth`` holds the true pose and marker corners, and the vehicle's state.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from vlcli.camera import CameraModel
+from vlcli.errors import VlError
+from vlcli.pad import Pad
+from vlcli.sim.dynamics import exp_so3
+from vlcli.sim.frames import (CameraMount, Origin, PadPlacement, R_ned_body_from_quaternion,
+                              camera_pose_in_pad, global_to_ned)
+from vlcli.synth.capture import SyntheticCamera
+from vlcli.synth.effects import Effects
+from vlcli.types import Frame
+
+TRUTH_RATE_HZ = 50.0
+BLUR_SAMPLES = 5
+
+
+@dataclass(frozen=True)
+class TruePose:
+    """One SIM_STATE in the local frame."""
+
+    time_boot_s: float
+    p_ned_m: np.ndarray
+    R_ned_body: np.ndarray
+    v_ned_mps: np.ndarray
+    omega_body_radps: np.ndarray
+
+    def at(self, dt_s: float) -> "TruePose":
+        """Extrapolated ``dt_s`` later at constant velocity and body rates."""
+        return TruePose(self.time_boot_s + dt_s, self.p_ned_m + self.v_ned_mps * dt_s,
+                        self.R_ned_body @ exp_so3(self.omega_body_radps * dt_s),
+                        self.v_ned_mps, self.omega_body_radps)
+
+
+def true_pose(msg, origin: Origin, time_boot_s: float) -> TruePose:
+    """SIM_STATE -> :class:`TruePose`. lat_int/lon_int (1e-7 degree) when sent, else lat/lon."""
+    lat = msg.lat_int if getattr(msg, "lat_int", 0) else int(round(msg.lat * 1e7))
+    lon = msg.lon_int if getattr(msg, "lon_int", 0) else int(round(msg.lon * 1e7))
+    return TruePose(time_boot_s, global_to_ned(origin, lat, lon, msg.alt),
+                    R_ned_body_from_quaternion((msg.q1, msg.q2, msg.q3, msg.q4)),
+                    np.array([msg.vn, msg.ve, msg.vd], dtype=float),
+                    np.array([msg.xgyro, msg.ygyro, msg.zgyro], dtype=float))
+
+
+def origin_from(msg) -> Origin:
+    """GPS_GLOBAL_ORIGIN -> :class:`Origin`."""
+    return Origin(msg.latitude * 1e-7, msg.longitude * 1e-7, msg.altitude * 1e-3)
+
+
+class BodyCamera:
+    """A camera fixed to the body: captures the pad from a vehicle's true pose (pure but for
+    its seeded noise), through :class:`vlcli.synth.capture.SyntheticCamera`."""
+
+    def __init__(self, camera: CameraModel, pad: Pad, placement: PadPlacement,
+                 mount: CameraMount = CameraMount(), *, exposure_s: float = 0.0,
+                 oversample: int = 2, effects: Effects | None = None, seed: int = 0):
+        self.camera = camera
+        self.pad = pad
+        self.placement = placement
+        self.mount = mount
+        self.exposure_s = exposure_s
+        self.effects = Effects.none() if effects is None else effects
+        self.synth = SyntheticCamera(camera, pad, oversample=oversample)
+        self.rng = np.random.default_rng(seed)
+
+    def pose_of(self, truth: TruePose):
+        """The camera's pose in the pad frame."""
+        return camera_pose_in_pad(truth.p_ned_m, truth.R_ned_body, self.mount, self.placement)
+
+    def render(self, truth: TruePose):
+        """(uint8 image, :class:`vlcli.synth.capture.Truth` at mid-exposure). With an
+        exposure, the poses across it make one image: motion blur."""
+        offsets = [0.0]
+        if self.exposure_s > 0:
+            offsets = (np.arange(BLUR_SAMPLES) / (BLUR_SAMPLES - 1) - 0.5) * self.exposure_s
+        poses = [self.pose_of(truth.at(float(dt))) for dt in offsets]
+        return self.synth.capture(poses, self.effects, self.rng)
+
+
+class SimCamera:
+    """Camera source ``sim``: an iterable of :class:`Frame` from a link's SIM_STATE; ``close()``
+    it when done (it closes the link too if it owns it)."""
+
+    def __init__(self, link, view: BodyCamera, *, rate_hz: float = 15.0,
+                 latency_s: float = 0.05, origin: Origin | None = None,
+                 timeout_s: float = 10.0, owns_link: bool = False):
+        self.link = link
+        self.view = view
+        self.camera = view.camera
+        self.pad = view.pad
+        self.period_s = 1.0 / rate_hz
+        self.latency_s = latency_s
+        self.origin = origin
+        self.timeout_s = timeout_s
+        self.owns_link = owns_link
+        self.index = 0
+        self._next_capture_s: float | None = None
+        self._sub = link.subscribe("SIM_STATE", maxlen=500)
+        # SIM_STATE has no time field: ATTITUDE at the same rate dates each one.
+        link.request_message_interval("SIM_STATE", TRUTH_RATE_HZ)
+        link.request_message_interval("ATTITUDE", TRUTH_RATE_HZ)
+
+    def __iter__(self):
+        return self
+
+    def __next__(self) -> Frame:
+        return self.next_frame()
+
+    def close(self) -> None:
+        self.link.unsubscribe(self._sub)
+        if self.owns_link:
+            self.link.close()
+
+    def _origin(self) -> Origin:
+        deadline = time.monotonic() + self.timeout_s
+        next_ask = 0.0
+        while self.origin is None:
+            got = self.link.last("GPS_GLOBAL_ORIGIN")
+            if got is not None:
+                self.origin = origin_from(got.msg)
+                break
+            if time.monotonic() > deadline:
+                raise VlError(f"sim camera: no GPS_GLOBAL_ORIGIN from {self.link.spec} within "
+                              f"{self.timeout_s:g} s (has the vehicle's EKF got a position?)")
+            if time.monotonic() >= next_ask:
+                self.link.request_message("GPS_GLOBAL_ORIGIN")
+                next_ask = time.monotonic() + 1.0
+            time.sleep(0.02)
+        return self.origin
+
+    def _next_truth(self, not_before_s: float) -> TruePose:
+        """The first SIM_STATE at or after vehicle time ``not_before_s``."""
+        origin = self._origin()
+        deadline = time.monotonic() + self.timeout_s
+        while True:
+            item = self._sub.get(timeout_s=max(0.0, deadline - time.monotonic()))
+            if item is None:
+                if self._sub.closed:
+                    raise StopIteration
+                raise VlError(f"sim camera: no SIM_STATE from {self.link.spec} within "
+                              f"{self.timeout_s:g} s (does the simulator send it?)")
+            t = item.vehicle_time_s
+            if t is not None and t + 1e-6 >= not_before_s:
+                return true_pose(item.msg, origin, t)
+
+    def _wait_vehicle_time(self, t_s: float) -> None:
+        deadline = time.monotonic() + self.timeout_s
+        while (self.link.telemetry().vehicle_time_s or 0.0) + 1e-6 < t_s:
+            if time.monotonic() > deadline:
+                return
+            time.sleep(0.002)
+
+    def next_frame(self) -> Frame:
+        first = self._next_capture_s is None
+        start = self.link.telemetry().vehicle_time_s if first else self._next_capture_s
+        truth = self._next_truth(-math.inf if start is None else start)
+        t_capture = truth.time_boot_s
+        image, shown = self.view.render(truth)
+        self._wait_vehicle_time(t_capture + self.latency_s)
+        now = self.link.telemetry().vehicle_time_s or t_capture
+        # The next capture on the camera's own grid; frames it could not keep up with are skipped.
+        nxt = t_capture + self.period_s
+        if nxt < now:
+            nxt += math.ceil((now - nxt) / self.period_s) * self.period_s
+        self._next_capture_s = nxt
+        frame = Frame(image, t_capture, self.index, truth={
+            **shown.as_dict(), "t_vehicle_s": t_capture, "p_ned_m": truth.p_ned_m,
+            "v_ned_mps": truth.v_ned_mps, "R_ned_body": truth.R_ned_body,
+            "omega_body_radps": truth.omega_body_radps,
+            "pad_ned_m": self.view.placement.origin_ned_m,
+            "pad_yaw_deg": self.view.placement.yaw_deg,
+        })
+        self.index += 1
+        return frame
+
+
+def sim_camera_from_scenario(link, scenario, *, camera: CameraModel | None = None,
+                             owns_link: bool = False, timeout_s: float = 10.0) -> SimCamera:
+    """The camera a scenario describes (its ``camera`` and ``pad`` sections)."""
+    from vlcli.camera_file import load_camera
+    from vlcli.pads import resolve_pad
+
+    c = scenario.camera
+    if camera is None:
+        camera = load_camera(c.model)
+        if c.width_px and c.height_px:
+            camera = camera.scaled(c.width_px, c.height_px)
+    p = scenario.pad
+    placement = PadPlacement(p.north_m, p.east_m, scenario.vehicle.gear_height_m, p.yaw_deg)
+    mount = CameraMount(c.roll_deg, c.pitch_deg, c.yaw_deg, c.forward_m, c.right_m, c.down_m)
+    effects = (Effects() if c.effects else Effects.none()).with_(
+        background=c.floor or c.background, background_seed=scenario.seed)
+    view = BodyCamera(camera, resolve_pad(p.name), placement, mount, exposure_s=c.exposure_s,
+                      oversample=c.oversample, effects=effects,
+                      seed=np.random.SeedSequence([scenario.seed, 1]).generate_state(1)[0])
+    return SimCamera(link, view, rate_hz=c.rate_hz, latency_s=c.latency_s, owns_link=owns_link,
+                     timeout_s=timeout_s)

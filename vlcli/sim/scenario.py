@@ -1,0 +1,312 @@
+"""A simulation scenario: from a YAML file, flags, or both (flags win), validated completely.
+
+Every section and field is below with its unit and range; a file with an unknown field or a
+value out of range is refused with one line naming the file, the field and the value::
+
+    seed: 7
+    start: {north_m: 0, east_m: 0, yaw_deg: 0}           # on the ground
+    pad: {name: aruco-8, north_m: 3, east_m: -2, yaw_deg: 30}
+    wind: {speed_mps: 3, from_deg: 270, gust_mps: 1, gust_tau_s: 2}
+    camera: {model: seed-002, width_px: 640, height_px: 360, rate_hz: 15, latency_s: 0.05}
+    faults: {latency_s: 0.1, packet_loss: 0.05, dropout_at_s: 20, dropout_s: 3,
+             garbage_hz: 2, mode_change_at_s: 30, mode_change_to: LOITER}
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from vlcli.errors import InputError, InputErrors
+
+
+def _f(default, lo=None, hi=None, *, doc: str = "", optional: bool = False):
+    return field(default=default, metadata={"range": (lo, hi), "doc": doc, "optional": optional})
+
+
+@dataclass(frozen=True)
+class Start:
+    north_m: float = _f(0.0, -1e4, 1e4)
+    east_m: float = _f(0.0, -1e4, 1e4)
+    yaw_deg: float = _f(0.0, -360, 360)
+
+
+@dataclass(frozen=True)
+class PadSection:
+    name: str = _f("aruco-8", doc="a pad name (vl plugins) or pad YAML file")
+    north_m: float = _f(0.0, -1e4, 1e4)
+    east_m: float = _f(0.0, -1e4, 1e4)
+    yaw_deg: float = _f(0.0, -360, 360, doc="compass heading of the pad's top edge")
+
+
+@dataclass(frozen=True)
+class WindSection:
+    speed_mps: float = _f(0.0, 0, 25)
+    from_deg: float = _f(0.0, -360, 360, doc="where the wind blows from, compass degrees")
+    gust_mps: float = _f(0.0, 0, 15, doc="gust standard deviation")
+    gust_tau_s: float = _f(2.0, 0.1, 60)
+
+
+@dataclass(frozen=True)
+class VehicleSection:
+    mass_kg: float = _f(1.6, 0.2, 30)
+    gear_height_m: float = _f(0.1, 0.0, 1.0, doc="centre of mass above the ground when landed")
+    ekf_ready_s: float = _f(3.0, 0, 120, doc="arming refused until the EKF has a position")
+    land_speed_mps: float = _f(0.5, 0.1, 5, doc="LAND_SPEED")
+    land_speed_high_mps: float = _f(1.5, 0.1, 5, doc="LAND_SPEED_HIGH above land_alt_low_m")
+    land_alt_low_m: float = _f(10.0, 0, 100)
+    rtl_alt_m: float = _f(15.0, 1, 300)
+    disarm_delay_s: float = _f(10.0, 0, 127, doc="DISARM_DELAY, 0 to never auto-disarm")
+    plnd_enabled: bool = _f(True)
+    plnd_lag_s: float = _f(0.02, 0, 0.25)
+    plnd_xy_dist_max_m: float = _f(2.5, 0, 10)
+
+
+@dataclass(frozen=True)
+class NoiseSection:
+    attitude_deg: float = _f(0.1, 0, 10, doc="standard deviation of reported roll/pitch/yaw")
+    gyro_dps: float = _f(0.5, 0, 50)
+    position_m: float = _f(0.02, 0, 10, doc="LOCAL_POSITION_NED noise")
+    velocity_mps: float = _f(0.02, 0, 5)
+
+
+@dataclass(frozen=True)
+class RangefinderSection:
+    enabled: bool = _f(True)
+    min_m: float = _f(0.05, 0, 10, doc="the ultrasonic sensor's minimum range")
+    max_m: float = _f(4.0, 0.1, 50)
+    noise_m: float = _f(0.01, 0, 1)
+    rate_hz: float = _f(20.0, 0.1, 100)
+
+
+@dataclass(frozen=True)
+class CameraSection:
+    model: str = _f("seed-002", doc="camera preset or calibration file")
+    width_px: int = _f(0, 0, 8192, doc="render size; 0: the model's own")
+    height_px: int = _f(0, 0, 8192)
+    rate_hz: float = _f(15.0, 0.2, 120)
+    latency_s: float = _f(0.05, 0, 2, doc="capture to delivery")
+    exposure_s: float = _f(0.0, 0, 0.1, doc="motion blur: the shutter's open time")
+    oversample: int = _f(2, 1, 5)
+    roll_deg: float = _f(0.0, -180, 180, doc="mount rotation from straight down, image top forward")
+    pitch_deg: float = _f(0.0, -180, 180)
+    yaw_deg: float = _f(0.0, -180, 180)
+    forward_m: float = _f(0.0, -5, 5, doc="mount offset from the centre of mass, body FRD")
+    right_m: float = _f(0.0, -5, 5)
+    down_m: float = _f(0.0, -5, 5)
+    background: float = _f(96.0, 0, 255, doc="grey level of the floor around the pad")
+    floor: str = _f("", doc="a floor texture instead: asphalt, grass or concrete")
+    effects: bool = _f(True, doc="a real camera's noise, softness, vignetting (vlcli.synth)")
+
+
+@dataclass(frozen=True)
+class FaultsSection:
+    latency_s: float = _f(0.0, 0, 10, doc="added to every packet, both ways")
+    packet_loss: float = _f(0.0, 0, 1, doc="fraction of packets dropped, both ways")
+    dropout_at_s: float = _f(math.nan, 0, 1e6, optional=True, doc="the link goes dead at this time")
+    dropout_s: float = _f(0.0, 0, 1e6)
+    garbage_hz: float = _f(0.0, 0, 1000, doc="bursts of random bytes sent per second")
+    mode_change_at_s: float = _f(math.nan, 0, 1e6, optional=True, doc="pilot flips the mode switch")
+    mode_change_to: str = _f("LOITER", doc="STABILIZE, GUIDED, LOITER, RTL or LAND")
+
+
+@dataclass(frozen=True)
+class OriginSection:
+    lat_deg: float = _f(-35.363261, -89, 89)
+    lon_deg: float = _f(149.165230, -180, 180)
+    alt_m: float = _f(584.0, -500, 9000)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    seed: int = _f(1, 0, 2 ** 32 - 1)
+    start: Start = field(default_factory=Start)
+    pad: PadSection = field(default_factory=PadSection)
+    wind: WindSection = field(default_factory=WindSection)
+    vehicle: VehicleSection = field(default_factory=VehicleSection)
+    noise: NoiseSection = field(default_factory=NoiseSection)
+    rangefinder: RangefinderSection = field(default_factory=RangefinderSection)
+    camera: CameraSection = field(default_factory=CameraSection)
+    faults: FaultsSection = field(default_factory=FaultsSection)
+    origin: OriginSection = field(default_factory=OriginSection)
+
+
+def _is_section(tp) -> bool:
+    return isinstance(tp, type) and dataclasses.is_dataclass(tp)
+
+
+def _types(cls) -> dict[str, Any]:
+    import typing
+
+    return typing.get_type_hints(cls)
+
+
+def _convert(value: Any, tp, meta: dict, where: str, problems: list[str]):
+    if tp is bool:
+        if isinstance(value, bool):
+            return value
+        if isinstance(value, str) and value.lower() in ("true", "false", "yes", "no", "1", "0"):
+            return value.lower() in ("true", "yes", "1")
+        problems.append(f"{where}: {value!r} is not true or false")
+        return None
+    if tp is str:
+        if isinstance(value, (str, int, float)) and not isinstance(value, bool):
+            return str(value)
+        problems.append(f"{where}: {value!r} is not a string")
+        return None
+    try:
+        if isinstance(value, bool):
+            raise ValueError
+        number = float(value)
+        if tp is int:
+            if number != int(number):
+                raise ValueError
+            number = int(number)
+    except (TypeError, ValueError):
+        kind = "a whole number" if tp is int else "a number"
+        problems.append(f"{where}: {value!r} is not {kind}")
+        return None
+    if isinstance(number, float) and not math.isfinite(number):
+        problems.append(f"{where}: {value!r} is not a finite number")
+        return None
+    lo, hi = meta.get("range", (None, None))
+    if (lo is not None and number < lo) or (hi is not None and number > hi):
+        problems.append(f"{where}: {value!r} is out of range [{lo:g}, {hi:g}]")
+        return None
+    return number
+
+
+def _build(cls, data: Any, prefix: str, problems: list[str]):
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        where = prefix.rstrip(".") or "scenario"
+        problems.append(f"{where}: expected a mapping of fields, got {data!r}")
+        return cls()
+    types = _types(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    kwargs = {}
+    for key, value in data.items():
+        where = f"{prefix}{key}"
+        if key not in fields:
+            problems.append(f"{where}: unknown field (known: {', '.join(fields)})")
+            continue
+        tp = types[key]
+        if _is_section(tp):
+            kwargs[key] = _build(tp, value, f"{where}.", problems)
+            continue
+        meta = fields[key].metadata
+        if value is None and meta.get("optional"):
+            continue
+        converted = _convert(value, tp, meta, where, problems)
+        if converted is not None:
+            kwargs[key] = converted
+    return cls(**kwargs)
+
+
+def scenario_from_dict(data: Any, *, source: str | None = None) -> Scenario:
+    """A :class:`Scenario` from nested dicts; every problem is reported at once."""
+    problems: list[str] = []
+    scenario = _build(Scenario, data, "", problems)
+    if not problems:
+        problems.extend(_cross_checks(scenario))
+    if problems:
+        raise InputErrors(problems, source=source)
+    return scenario
+
+
+def _cross_checks(s: Scenario) -> list[str]:
+    from vlcli.mavlink.modes import mode_number
+    from vlcli.sim.vehicle import SIMULATED_MODES
+
+    problems = []
+    try:
+        if mode_number(s.faults.mode_change_to) not in SIMULATED_MODES:
+            raise InputError("")
+    except InputError:
+        problems.append(f"faults.mode_change_to: {s.faults.mode_change_to!r} is not one of "
+                        "STABILIZE, GUIDED, LOITER, RTL, LAND")
+    if s.rangefinder.min_m >= s.rangefinder.max_m:
+        problems.append(f"rangefinder.min_m: {s.rangefinder.min_m:g} is not below max_m "
+                        f"({s.rangefinder.max_m:g})")
+    from vlcli.synth.texture import KINDS
+
+    if s.camera.floor and s.camera.floor not in KINDS:
+        problems.append(f"camera.floor: {s.camera.floor!r} is not one of {', '.join(KINDS)}")
+    if (s.camera.width_px == 0) != (s.camera.height_px == 0):
+        problems.append("camera.width_px: give both width_px and height_px, or neither")
+    problems.extend(_resolvable(s))
+    return problems
+
+
+def _resolvable(s: Scenario) -> list[str]:
+    """The pad and the camera model must exist."""
+    from vlcli.camera_file import load_camera
+    from vlcli.pads import resolve_pad
+
+    problems = []
+    for where, load, value in (("pad.name", resolve_pad, s.pad.name),
+                               ("camera.model", load_camera, s.camera.model)):
+        try:
+            load(value)
+        except InputError as exc:
+            problems.append(f"{where}: {exc}")
+    return problems
+
+
+def load_scenario(path: str | Path | None = None, overrides: dict | None = None) -> Scenario:
+    """The scenario in ``path`` (or the default one) with ``overrides`` (dotted keys such as
+    ``"wind.speed_mps"``, from flags) applied on top."""
+    data: dict = {}
+    source = None
+    if path is not None:
+        source = str(path)
+        try:
+            text = Path(path).read_text(encoding="utf-8")
+        except OSError as exc:
+            raise InputError(f"cannot read scenario: {exc.strerror}", source=source) from None
+        try:
+            data = yaml.safe_load(text) or {}
+        except yaml.YAMLError as exc:
+            mark = getattr(exc, "problem_mark", None)
+            at = f" at line {mark.line + 1}" if mark else ""
+            raise InputError(f"not valid YAML{at}", source=source) from None
+        if not isinstance(data, dict):
+            raise InputError("a scenario file is a mapping of sections", source=source)
+    for key, value in (overrides or {}).items():
+        _set_dotted(data, key, value)
+    return scenario_from_dict(data, source=source)
+
+
+def _set_dotted(data: dict, key: str, value: Any) -> None:
+    parts = key.split(".")
+    node = data
+    for part in parts[:-1]:
+        child = node.get(part)
+        if not isinstance(child, dict):
+            child = {}
+            node[part] = child
+        node = child
+    node[parts[-1]] = value
+
+
+def parse_set_option(text: str) -> tuple[str, Any]:
+    """``--set wind.speed_mps=3``: (dotted key, YAML value)."""
+    key, sep, value = text.partition("=")
+    if not sep or not key.strip():
+        raise InputError(f"{text!r}: expected SECTION.FIELD=VALUE, e.g. wind.speed_mps=3",
+                         field="--set")
+    try:
+        parsed = yaml.safe_load(value) if value.strip() else None
+    except yaml.YAMLError:
+        parsed = value
+    return key.strip(), parsed
+
+
+def dump_scenario(s: Scenario) -> dict:
+    return dataclasses.asdict(s)

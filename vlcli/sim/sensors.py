@@ -1,0 +1,207 @@
+"""What the simulated autopilot reports: MAVLink messages built from the vehicle's state,
+with the scenario's sensor noise (its own seeded stream, so asking for more telemetry never
+changes the flight) and the rangefinder's range limits. SIM_STATE carries the truth."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from pymavlink.dialects.v20 import ardupilotmega as mav
+
+from vlcli.geometry import rpy_from_matrix
+from vlcli.mavlink.modes import GUIDED
+from vlcli.sim.dynamics import E3, G_MPS2
+from vlcli.sim.frames import Origin, ned_to_global, quaternion_from_R
+from vlcli.sim.scenario import Scenario
+from vlcli.sim.vehicle import Vehicle
+
+ARDUPILOT_VERSION = (4, 5, 0)
+_SENSORS = (mav.MAV_SYS_STATUS_SENSOR_3D_GYRO | mav.MAV_SYS_STATUS_SENSOR_3D_ACCEL
+            | mav.MAV_SYS_STATUS_SENSOR_3D_MAG | mav.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
+            | mav.MAV_SYS_STATUS_SENSOR_GPS | mav.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
+            | mav.MAV_SYS_STATUS_SENSOR_LASER_POSITION | mav.MAV_SYS_STATUS_AHRS)
+_EKF_ATTITUDE_ONLY = mav.EKF_ATTITUDE | mav.EKF_VELOCITY_VERT | mav.EKF_POS_VERT_ABS
+_EKF_ALL = (_EKF_ATTITUDE_ONLY | mav.EKF_VELOCITY_HORIZ | mav.EKF_POS_HORIZ_REL
+            | mav.EKF_POS_HORIZ_ABS | mav.EKF_PRED_POS_HORIZ_REL | mav.EKF_PRED_POS_HORIZ_ABS)
+
+
+class Sensors:
+    def __init__(self, vehicle: Vehicle, scenario: Scenario, rng: np.random.Generator):
+        self.v = vehicle
+        self.sc = scenario
+        self.rng = rng
+        o = scenario.origin
+        self.origin = Origin(o.lat_deg, o.lon_deg, o.alt_m)
+        self._range_sample: tuple[float, int] | None = None  # (time, cm): the sensor's own rate
+
+    def _noise(self, sigma: float, n: int = 3) -> np.ndarray:
+        return self.rng.standard_normal(n) * sigma if sigma > 0 else np.zeros(n)
+
+    @property
+    def time_boot_ms(self) -> int:
+        return int(round(self.v.t_s * 1000)) & 0xFFFFFFFF
+
+    def heartbeat(self):
+        v = self.v
+        base = mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | mav.MAV_MODE_FLAG_STABILIZE_ENABLED
+        if v.mode == GUIDED:
+            base |= mav.MAV_MODE_FLAG_GUIDED_ENABLED
+        if v.armed:
+            base |= mav.MAV_MODE_FLAG_SAFETY_ARMED
+        status = mav.MAV_STATE_ACTIVE if v.armed else mav.MAV_STATE_STANDBY
+        return mav.MAVLink_heartbeat_message(mav.MAV_TYPE_QUADROTOR,
+                                             mav.MAV_AUTOPILOT_ARDUPILOTMEGA,
+                                             base, v.mode, status, 3)
+
+    def sys_status(self):
+        health = _SENSORS if self.v.ekf_ready else _SENSORS & ~mav.MAV_SYS_STATUS_SENSOR_GPS
+        return mav.MAVLink_sys_status_message(_SENSORS, _SENSORS, health, 150, 12400,
+                                              1500 if self.v.armed else 100, 90, 0, 0, 0, 0, 0, 0)
+
+    def attitude(self):
+        s = self.v.state
+        roll, pitch, yaw = np.array(rpy_from_matrix(s.R_ned_body)) + self._noise(
+            math.radians(self.sc.noise.attitude_deg))
+        w = s.omega_body_radps + self._noise(math.radians(self.sc.noise.gyro_dps))
+        return mav.MAVLink_attitude_message(self.time_boot_ms, roll, pitch,
+                                            math.remainder(yaw, 2 * math.pi), *w)
+
+    def local_position_ned(self):
+        if not self.v.ekf_ready:
+            return None
+        s = self.v.state
+        p = s.p_ned_m + self._noise(self.sc.noise.position_m)
+        vel = s.v_ned_mps + self._noise(self.sc.noise.velocity_mps)
+        return mav.MAVLink_local_position_ned_message(self.time_boot_ms, *p, *vel)
+
+    def global_position_int(self):
+        if not self.v.ekf_ready:
+            return None
+        s = self.v.state
+        lat, lon, alt = ned_to_global(self.origin, s.p_ned_m)
+        rel = self.v.home_ned_m[2] - s.p_ned_m[2]
+        hdg = int(round(math.degrees(s.yaw_rad) % 360 * 100)) % 36000
+        vn, ve, vd = (int(round(x * 100)) for x in s.v_ned_mps)
+        return mav.MAVLink_global_position_int_message(self.time_boot_ms, lat, lon,
+                                                       int(round(alt * 1000)),
+                                                       int(round(rel * 1000)), vn, ve, vd, hdg)
+
+    def extended_sys_state(self):
+        return mav.MAVLink_extended_sys_state_message(mav.MAV_VTOL_STATE_UNDEFINED,
+                                                      self.v.landed_state)
+
+    def rangefinder_m(self) -> float | None:
+        """The downward rangefinder's reading (metres), ``None`` out of range or disabled."""
+        rf = self.sc.rangefinder
+        if not rf.enabled:
+            return None
+        d = self._rangefinder_raw()
+        return d if d is not None and rf.min_m <= d <= rf.max_m else None
+
+    def _rangefinder_raw(self) -> float | None:
+        s = self.v.state
+        down = float((s.R_ned_body @ E3)[2])  # cosine of the tilt
+        if down < 0.1:
+            return None  # looking at the horizon
+        return (self.sc.vehicle.gear_height_m - s.p_ned_m[2]) / down
+
+    def distance_sensor(self):
+        rf = self.sc.rangefinder
+        if not rf.enabled:
+            return None
+        lo, hi = int(round(rf.min_m * 100)), int(round(rf.max_m * 100))
+        last = self._range_sample
+        if last is None or self.v.t_s - last[0] >= 1 / rf.rate_hz - 1e-9:
+            d = self._rangefinder_raw()
+            if d is None or d > rf.max_m:
+                cm = hi + 1  # MAVLink: max_distance + 1 means nothing in range
+            else:
+                d = max(rf.min_m, d + float(self._noise(rf.noise_m, 1)[0]))
+                cm = int(round(d * 100))
+            self._range_sample = (self.v.t_s, cm)
+        cm = self._range_sample[1]
+        return mav.MAVLink_distance_sensor_message(
+            self.time_boot_ms, lo, hi, min(cm, 65535), mav.MAV_DISTANCE_SENSOR_ULTRASOUND, 0,
+            mav.MAV_SENSOR_ROTATION_PITCH_270, 255, 0, 0, [0.0] * 4, 0)
+
+    def ekf_status_report(self):
+        flags = _EKF_ALL if self.v.ekf_ready else _EKF_ATTITUDE_ONLY
+        var = 0.05 if self.v.ekf_ready else 1.0
+        return mav.MAVLink_ekf_status_report_message(flags, var, var, var, 0.05, 0.0, 0.0)
+
+    def _home_global(self):
+        return ned_to_global(self.origin, self.v.home_ned_m)
+
+    def home_position(self):
+        if not self.v.ekf_ready:
+            return None
+        lat, lon, alt = self._home_global()
+        x, y, z = self.v.home_ned_m
+        return mav.MAVLink_home_position_message(lat, lon, int(round(alt * 1000)), x, y, z,
+                                                 [1.0, 0.0, 0.0, 0.0], 0, 0, 0,
+                                                 int(self.v.t_s * 1e6))
+
+    def gps_global_origin(self):
+        if not self.v.ekf_ready:
+            return None
+        o = self.origin
+        return mav.MAVLink_gps_global_origin_message(int(round(o.lat_deg * 1e7)),
+                                                     int(round(o.lon_deg * 1e7)),
+                                                     int(round(o.alt_m * 1000)),
+                                                     int(self.v.t_s * 1e6))
+
+    def sim_state(self):
+        """The truth, as ArduPilot's SITL reports it (SIM_STATE, common message 108)."""
+        s = self.v.state
+        q = quaternion_from_R(s.R_ned_body)
+        roll, pitch, yaw = rpy_from_matrix(s.R_ned_body)
+        specific_force = s.R_ned_body.T @ (s.accel_ned_mps2 - G_MPS2 * E3)
+        lat, lon, alt = ned_to_global(self.origin, s.p_ned_m)
+        return mav.MAVLink_sim_state_message(
+            *q, roll, pitch, yaw, *specific_force, *s.omega_body_radps, lat * 1e-7, lon * 1e-7,
+            alt, 0.0, 0.0, *s.v_ned_mps, lat, lon)
+
+    def vfr_hud(self):
+        s = self.v.state
+        ground = math.hypot(s.v_ned_mps[0], s.v_ned_mps[1])
+        air = float(np.linalg.norm(s.v_ned_mps - self.v.wind_ned_mps))
+        mg = self.v.body.airframe.mass_kg * G_MPS2
+        throttle = int(min(100, max(0, round(50 * s.thrust_n / mg))))
+        heading = int(round(math.degrees(s.yaw_rad))) % 360
+        alt = self.origin.alt_m - s.p_ned_m[2]
+        return mav.MAVLink_vfr_hud_message(air, ground, heading, throttle, alt, -s.v_ned_mps[2])
+
+    def system_time(self):
+        return mav.MAVLink_system_time_message(int(time.time() * 1e6), self.time_boot_ms)
+
+    def autopilot_version(self):
+        major, minor, patch = ARDUPILOT_VERSION
+        caps = (mav.MAV_PROTOCOL_CAPABILITY_MAVLINK2 | mav.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
+                | mav.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
+                | mav.MAV_PROTOCOL_CAPABILITY_SET_ATTITUDE_TARGET
+                | mav.MAV_PROTOCOL_CAPABILITY_MISSION_INT)
+        official = 255  # FIRMWARE_VERSION_TYPE_OFFICIAL
+        version = (major << 24) | (minor << 16) | (patch << 8) | official
+        return mav.MAVLink_autopilot_version_message(caps, version, 0, 0, 0, [0] * 8, [0] * 8,
+                                                     [0] * 8, 0, 0, 0)
+
+
+# Messages the server can stream, by name -> Sensors method.
+STREAMABLE = {
+    "HEARTBEAT": Sensors.heartbeat,
+    "SYS_STATUS": Sensors.sys_status,
+    "ATTITUDE": Sensors.attitude,
+    "LOCAL_POSITION_NED": Sensors.local_position_ned,
+    "GLOBAL_POSITION_INT": Sensors.global_position_int,
+    "EXTENDED_SYS_STATE": Sensors.extended_sys_state,
+    "DISTANCE_SENSOR": Sensors.distance_sensor,
+    "EKF_STATUS_REPORT": Sensors.ekf_status_report,
+    "HOME_POSITION": Sensors.home_position,
+    "GPS_GLOBAL_ORIGIN": Sensors.gps_global_origin,
+    "SIM_STATE": Sensors.sim_state,
+    "VFR_HUD": Sensors.vfr_hud,
+    "SYSTEM_TIME": Sensors.system_time,
+    "AUTOPILOT_VERSION": Sensors.autopilot_version,
+}

@@ -1,0 +1,413 @@
+"""``vl sim``'s MAVLink edge: the simulated Copter served on one or more connection strings.
+
+The simulation runs on its own clock in fixed steps (200 Hz physics, 100 Hz ticks for the
+link); ``speedup`` paces the ticks against the wall clock (2 = twice real time). Each endpoint
+(``tcpin:``, ``udpin:``, ``udpout:``, ...) has its own message rates (SET_MESSAGE_INTERVAL,
+REQUEST_DATA_STREAM), command acks go back where the command came from, and STATUSTEXTs go
+everywhere. ``udpin:`` answers every peer that has sent to it, so a ground station and
+``vl land`` can share one; ``tcpin:`` serves one client at a time (pymavlink).
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from collections import Counter
+from dataclasses import dataclass, field
+
+import numpy as np
+from pymavlink.dialects.v20 import ardupilotmega as mav
+
+from vlcli.mavlink import signing
+from vlcli.mavlink.connection import bound_address, open_connection
+from vlcli.mavlink.modes import LAND, RTL, mode_name, mode_number
+from vlcli.sim.dynamics import Airframe, Wind
+from vlcli.sim.faults import LinkFaults
+from vlcli.sim.scenario import Scenario
+from vlcli.sim.sensors import STREAMABLE, Sensors
+from vlcli.sim.vehicle import ARM_FORCE_MAGIC, Params, Vehicle
+
+SYSTEM_ID, COMPONENT_ID = 1, mav.MAV_COMP_ID_AUTOPILOT1
+PHYSICS_HZ = 200
+TICK_STEPS = 2  # physics steps per link tick (100 Hz)
+
+DEFAULT_RATES_HZ = {
+    "HEARTBEAT": 1.0, "SYS_STATUS": 1.0, "EXTENDED_SYS_STATE": 1.0, "EKF_STATUS_REPORT": 1.0,
+    "ATTITUDE": 10.0, "LOCAL_POSITION_NED": 10.0, "GLOBAL_POSITION_INT": 5.0,
+    "DISTANCE_SENSOR": 10.0, "VFR_HUD": 4.0, "SYSTEM_TIME": 1.0,
+    "HOME_POSITION": 0.2, "GPS_GLOBAL_ORIGIN": 0.2, "SIM_STATE": 0.0,
+}
+# REQUEST_DATA_STREAM groups, as ArduPilot files these messages.
+STREAM_GROUPS = {
+    mav.MAV_DATA_STREAM_EXTENDED_STATUS: ("SYS_STATUS", "EXTENDED_SYS_STATE"),
+    mav.MAV_DATA_STREAM_POSITION: ("LOCAL_POSITION_NED", "GLOBAL_POSITION_INT"),
+    mav.MAV_DATA_STREAM_EXTRA1: ("ATTITUDE", "SIM_STATE"),
+    mav.MAV_DATA_STREAM_EXTRA2: ("VFR_HUD",),
+    mav.MAV_DATA_STREAM_EXTRA3: ("SYSTEM_TIME", "DISTANCE_SENSOR", "EKF_STATUS_REPORT"),
+}
+MSG_NAMES = {getattr(mav, f"MAVLINK_MSG_ID_{name}"): name for name in STREAMABLE}
+MAX_RATE_HZ = PHYSICS_HZ / TICK_STEPS
+
+# A few parameters for ground stations that fetch them (read-only in effect).
+PARAMS = {"PLND_ENABLED": 1.0, "PLND_TYPE": 1.0, "PLND_EST_TYPE": 0.0, "LAND_SPEED": 50.0,
+          "LAND_SPEED_HIGH": 150.0, "LAND_ALT_LOW": 1000.0, "RTL_ALT": 1500.0,
+          "DISARM_DELAY": 10.0, "RNGFND1_TYPE": 10.0, "RNGFND1_ORIENT": 25.0,
+          "SYSID_THISMAV": 1.0, "FRAME_CLASS": 1.0}
+
+
+@dataclass
+class Endpoint:
+    spec: str
+    conn: object
+    faults: LinkFaults
+    rates_hz: dict[str, float] = field(default_factory=lambda: dict(DEFAULT_RATES_HZ))
+    next_due_s: dict[str, float] = field(default_factory=dict)
+    received: int = 0
+    received_types: Counter = field(default_factory=Counter)  # what clients sent, by type
+    bad_data: int = 0
+    errors: int = 0
+    sent: int = 0
+
+    @property
+    def address(self) -> str | None:
+        """What a client connects to, for listening endpoints."""
+        return bound_address(self.conn)
+
+
+def build_vehicle(scenario: Scenario, rng: np.random.Generator) -> Vehicle:
+    v, w, st = scenario.vehicle, scenario.wind, scenario.start
+    params = Params(ekf_ready_s=v.ekf_ready_s, land_speed_mps=v.land_speed_mps,
+                    land_speed_high_mps=v.land_speed_high_mps, land_alt_low_m=v.land_alt_low_m,
+                    rtl_alt_m=v.rtl_alt_m, disarm_delay_s=v.disarm_delay_s,
+                    plnd_enabled=v.plnd_enabled, plnd_lag_s=v.plnd_lag_s,
+                    plnd_xy_dist_max_m=v.plnd_xy_dist_max_m)
+    wind = Wind(w.speed_mps, w.from_deg, w.gust_mps, w.gust_tau_s, rng=rng)
+    return Vehicle(params=params, airframe=Airframe(mass_kg=v.mass_kg), wind=wind,
+                   start_ned_m=(st.north_m, st.east_m, 0.0),
+                   start_yaw_rad=math.radians(st.yaw_deg), dt_s=1.0 / PHYSICS_HZ)
+
+
+class SimServer:
+    """The simulated vehicle on its endpoints. ``start()`` runs it in a thread, ``run()`` in
+    the caller's; ``stop()``/``close()`` end it. Always close (or use ``with``)."""
+
+    def __init__(self, scenario: Scenario, endpoints: list[str], *, speedup: float = 1.0,
+                 signing_key: bytes | None = None, option: str = "--mavlink"):
+        if not endpoints:
+            raise ValueError("at least one endpoint")
+        self.scenario = scenario
+        self.speedup = float(speedup)
+        seeds = np.random.SeedSequence(scenario.seed).spawn(2 + len(endpoints))
+        self.vehicle = build_vehicle(scenario, np.random.default_rng(seeds[0]))
+        self.sensors = Sensors(self.vehicle, scenario, np.random.default_rng(seeds[1]))
+        self.endpoints: list[Endpoint] = []
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._mode_change_done = False
+        self.behind_s = 0.0  # how far the wall clock got ahead of the paced simulation
+        try:
+            for spec, seed in zip(endpoints, seeds[2:]):
+                conn = open_connection(spec, source_system=SYSTEM_ID,
+                                       source_component=COMPONENT_ID, option=option)
+                if signing_key is not None:
+                    signing.setup_signing(conn, signing_key)
+                self.endpoints.append(Endpoint(spec, conn, LinkFaults(
+                    scenario.faults, np.random.default_rng(seed))))
+        except BaseException:
+            self.close()
+            raise
+
+    # --- running ---
+
+    @property
+    def t_s(self) -> float:
+        return self.vehicle.t_s
+
+    def start(self, duration_s: float | None = None) -> "SimServer":
+        self._thread = threading.Thread(target=self.run, args=(duration_s,), name="vl-sim",
+                                        daemon=True)
+        self._thread.start()
+        return self
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not None and self._thread is not threading.current_thread():
+            self._thread.join(timeout=5.0)
+
+    def close(self) -> None:
+        self.stop()
+        for ep in self.endpoints:
+            try:
+                ep.conn.close()
+            except Exception:
+                pass
+
+    def __enter__(self) -> "SimServer":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def run(self, duration_s: float | None = None) -> None:
+        """Tick until ``stop()`` or ``duration_s`` of simulated time, paced by ``speedup``."""
+        wall0, sim0 = time.monotonic(), self.t_s
+        while not self._stop.is_set():
+            if duration_s is not None and self.t_s >= duration_s:
+                break
+            self.tick()
+            ahead = wall0 + (self.t_s - sim0) / self.speedup - time.monotonic()
+            if ahead > 0:
+                self._stop.wait(ahead)
+            elif ahead < -0.25:  # too slow for this speedup: slip rather than burst
+                self.behind_s += -ahead
+                wall0 += -ahead
+
+    def tick(self) -> None:
+        """One link tick: read and handle messages, step the physics, send what is due."""
+        v = self.vehicle
+        for ep in self.endpoints:
+            self._read(ep)
+        self._pilot_fault()
+        for _ in range(TICK_STEPS):
+            v.step()
+        self._send_statustexts()
+        for ep in self.endpoints:
+            self._stream(ep)
+            self._flush(ep)
+
+    def _pilot_fault(self) -> None:
+        f = self.scenario.faults
+        if not self._mode_change_done and not math.isnan(f.mode_change_at_s) and \
+                self.t_s >= f.mode_change_at_s:
+            self._mode_change_done = True
+            self.vehicle.set_mode(mode_number(f.mode_change_to), reason="pilot")
+
+    # --- receiving ---
+
+    def _read(self, ep: Endpoint) -> None:
+        for _ in range(500):
+            try:
+                msg = ep.conn.recv_msg()
+            except Exception:
+                ep.errors += 1
+                break
+            if msg is None:
+                break
+            if msg.get_type() == "BAD_DATA":
+                ep.bad_data += 1
+                continue
+            ep.received += 1
+            ep.received_types[msg.get_type()] += 1
+            ep.faults.receive(msg, self.t_s)
+        for msg in ep.faults.due_in(self.t_s):
+            try:
+                self._handle(ep, msg)
+            except Exception:  # a malformed but parseable message never stops the sim
+                ep.errors += 1
+
+    def _for_us(self, msg) -> bool:
+        target = getattr(msg, "target_system", 0)
+        return target in (0, SYSTEM_ID)
+
+    def _handle(self, ep: Endpoint, msg) -> None:
+        kind = msg.get_type()
+        if not self._for_us(msg):
+            return
+        v = self.vehicle
+        if kind in ("COMMAND_LONG", "COMMAND_INT"):
+            params = [msg.param1, msg.param2, msg.param3, msg.param4]
+            if kind == "COMMAND_LONG":
+                params += [msg.param5, msg.param6, msg.param7]
+            else:
+                params += [msg.x, msg.y, msg.z]
+            replies: list = []
+            result = self._command(ep, msg.command, params, replies)
+            self._send_statustexts()  # a refusal's reason comes before its ack, as in ArduPilot
+            self._send(ep, mav.MAVLink_command_ack_message(msg.command, result, 0, 0,
+                                                           msg.get_srcSystem(),
+                                                           msg.get_srcComponent()))
+            for reply in replies:  # requested messages follow the ack, as in ArduPilot
+                self._send(ep, reply)
+        elif kind == "SET_MODE":
+            ok = msg.base_mode & mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+            result = v.set_mode(msg.custom_mode) if ok else mav.MAV_RESULT_FAILED
+            self._send_statustexts()
+            self._send(ep, mav.MAVLink_command_ack_message(mav.MAVLINK_MSG_ID_SET_MODE, result,
+                                                           0, 0, msg.get_srcSystem(),
+                                                           msg.get_srcComponent()))
+        elif kind == "SET_POSITION_TARGET_LOCAL_NED":
+            v.position_target(msg.coordinate_frame, msg.type_mask, (msg.x, msg.y, msg.z),
+                              (msg.vx, msg.vy, msg.vz), msg.yaw, msg.yaw_rate)
+        elif kind == "LANDING_TARGET":
+            v.landing_target(msg.frame, bool(msg.position_valid), msg.x, msg.y, msg.z,
+                             msg.angle_x, msg.angle_y, msg.distance,
+                             self.sensors.rangefinder_m())
+        elif kind == "VISION_POSITION_ESTIMATE":
+            v.vision_position()
+        elif kind == "REQUEST_DATA_STREAM":
+            self._request_data_stream(ep, msg.req_stream_id, msg.req_message_rate,
+                                      msg.start_stop)
+        elif kind == "PARAM_REQUEST_LIST":
+            for i, name in enumerate(PARAMS):
+                self._send(ep, self._param_value(name, i))
+        elif kind == "PARAM_REQUEST_READ":
+            name = msg.param_id if msg.param_index < 0 else (
+                list(PARAMS)[msg.param_index] if msg.param_index < len(PARAMS) else None)
+            if name in PARAMS:
+                self._send(ep, self._param_value(name, list(PARAMS).index(name)))
+        elif kind == "PARAM_SET":
+            if msg.param_id in PARAMS:  # answered with the (unchanged) value, as a read-only one
+                self._send(ep, self._param_value(msg.param_id, list(PARAMS).index(msg.param_id)))
+        elif kind == "MISSION_REQUEST_LIST":
+            self._send(ep, mav.MAVLink_mission_count_message(msg.get_srcSystem(),
+                                                             msg.get_srcComponent(), 0,
+                                                             msg.mission_type))
+        elif kind == "TIMESYNC" and msg.tc1 == 0:
+            self._send(ep, mav.MAVLink_timesync_message(int(self.t_s * 1e9), msg.ts1))
+
+    def _param_value(self, name: str, index: int):
+        return mav.MAVLink_param_value_message(name.encode(), PARAMS[name],
+                                               mav.MAV_PARAM_TYPE_REAL32, len(PARAMS), index)
+
+    def _command(self, ep: Endpoint, command: int, p: list[float], replies: list) -> int:
+        v = self.vehicle
+        if command == mav.MAV_CMD_COMPONENT_ARM_DISARM:
+            force = int(round(p[1])) == ARM_FORCE_MAGIC
+            return v.arm(force) if p[0] >= 0.5 else v.disarm(force)
+        if command == mav.MAV_CMD_DO_SET_MODE:
+            if not int(p[0]) & mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
+                return mav.MAV_RESULT_FAILED
+            return v.set_mode(int(p[1]))
+        if command == mav.MAV_CMD_NAV_TAKEOFF:
+            return v.takeoff(p[6])
+        if command == mav.MAV_CMD_NAV_LAND:
+            return v.set_mode(LAND)
+        if command == mav.MAV_CMD_NAV_RETURN_TO_LAUNCH:
+            return v.set_mode(RTL)
+        if command == mav.MAV_CMD_SET_MESSAGE_INTERVAL:
+            name = MSG_NAMES.get(int(p[0]))
+            if name is None:
+                return mav.MAV_RESULT_FAILED
+            interval_us = p[1]
+            if interval_us < 0:
+                rate = 0.0
+            elif interval_us == 0:
+                rate = DEFAULT_RATES_HZ.get(name, 0.0)
+            else:
+                rate = min(MAX_RATE_HZ, 1e6 / interval_us)
+            self._set_rate(ep, name, rate)
+            return mav.MAV_RESULT_ACCEPTED
+        if command == mav.MAV_CMD_REQUEST_MESSAGE:
+            name = MSG_NAMES.get(int(p[0]))
+            msg = STREAMABLE[name](self.sensors) if name else None
+            if msg is None:
+                return mav.MAV_RESULT_FAILED
+            replies.append(msg)
+            return mav.MAV_RESULT_ACCEPTED
+        if command == mav.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
+            replies.append(self.sensors.autopilot_version())
+            return mav.MAV_RESULT_ACCEPTED
+        if command == mav.MAV_CMD_GET_HOME_POSITION:
+            msg = self.sensors.home_position()
+            if msg is None:
+                return mav.MAV_RESULT_FAILED
+            replies.append(msg)
+            return mav.MAV_RESULT_ACCEPTED
+        return mav.MAV_RESULT_UNSUPPORTED
+
+    def _set_rate(self, ep: Endpoint, name: str, rate_hz: float) -> None:
+        ep.rates_hz[name] = rate_hz
+        ep.next_due_s.pop(name, None)
+
+    def _request_data_stream(self, ep: Endpoint, stream_id: int, rate_hz: int, start: int):
+        groups = STREAM_GROUPS if stream_id == mav.MAV_DATA_STREAM_ALL else {
+            stream_id: STREAM_GROUPS.get(stream_id, ())}
+        for names in groups.values():
+            for name in names:
+                self._set_rate(ep, name, min(MAX_RATE_HZ, float(rate_hz)) if start else 0.0)
+
+    # --- sending ---
+
+    def _send(self, ep: Endpoint, msg) -> None:
+        m = ep.conn.mav
+        buf = msg.pack(m)
+        m.seq = (m.seq + 1) % 256
+        ep.faults.send(bytes(buf), self.t_s)
+
+    def _send_statustexts(self) -> None:
+        while self.vehicle.statustexts:
+            severity, text = self.vehicle.statustexts.popleft()
+            msg = mav.MAVLink_statustext_message(severity, text.encode()[:50], 0, 0)
+            for ep in self.endpoints:
+                self._send(ep, msg)
+
+    def _stream(self, ep: Endpoint) -> None:
+        t = self.t_s
+        for name, rate in ep.rates_hz.items():
+            if rate <= 0:
+                continue
+            due = ep.next_due_s.get(name, t)
+            if t + 1e-9 < due:
+                continue
+            period = 1.0 / rate
+            ep.next_due_s[name] = due + period if due + period > t else t + period
+            msg = STREAMABLE[name](self.sensors)
+            if msg is not None:
+                self._send(ep, msg)
+
+    def _flush(self, ep: Endpoint) -> None:
+        t = self.t_s
+        for buf in ep.faults.garbage(t, TICK_STEPS / PHYSICS_HZ) + ep.faults.due_out(t):
+            try:
+                ep.conn.write(buf)
+                ep.sent += 1
+            except Exception:
+                ep.errors += 1
+
+    # --- reporting ---
+
+    def summary(self) -> dict:
+        v = self.vehicle
+        s = v.state
+        pad = self.scenario.pad
+        off = s.p_ned_m[:2] - np.array([pad.north_m, pad.east_m])
+        return {
+            "t_s": round(v.t_s, 3),
+            "mode": mode_name(v.mode),
+            "armed": v.armed,
+            "landed": v.land_complete,
+            "position_ned_m": [round(float(x), 4) for x in s.p_ned_m],
+            "distance_from_pad_m": round(float(np.hypot(*off)), 4),
+            "touchdowns": [{"position_ned_m": [round(float(x), 4) for x in t["p_ned_m"]],
+                            "speed_mps": round(t["speed_mps"], 3)} for t in v.body.touchdowns],
+            "landing_targets": v.precland.measurements,
+            "landing_targets_rejected": v.precland.rejected,
+            "vision_estimates": v.vision_estimates,
+            "events": [{"t_s": round(t, 3), "event": e} for t, e in v.events],
+            "endpoints": [{"spec": ep.spec, "received": ep.received, "bad_data": ep.bad_data,
+                           "sent": ep.sent, "dropped_out": ep.faults.dropped_out,
+                           "dropped_in": ep.faults.dropped_in,
+                           "garbage_bytes": ep.faults.garbage_bytes, "errors": ep.errors}
+                          for ep in self.endpoints],
+            "behind_s": round(self.behind_s, 3),
+        }
+
+
+def serve(scenario: Scenario, endpoints: list[str], *, speedup: float = 1.0,
+          duration_s: float | None = None, signing_key: bytes | None = None,
+          on_ready=None) -> dict:
+    """Run the simulator in this thread until ``duration_s`` (simulated) or ``stop()``;
+    ``on_ready(server)`` is called once every endpoint is open. Returns :meth:`summary`."""
+    if not speedup > 0 or speedup > 1000:
+        from vlcli.errors import InputError
+
+        raise InputError(f"{speedup!r} is not in (0, 1000]", field="--speedup")
+    with SimServer(scenario, endpoints, speedup=speedup, signing_key=signing_key) as server:
+        if on_ready is not None:
+            on_ready(server)
+        try:
+            server.run(duration_s)
+        except KeyboardInterrupt:
+            pass
+        return server.summary()

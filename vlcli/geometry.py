@@ -44,6 +44,30 @@ def matrix_from_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
     return rot_z(yaw) @ rot_y(pitch) @ rot_x(roll)
 
 
+def camera_rpy_deg(R_pad_cam: np.ndarray) -> tuple[float, float, float]:
+    """The camera's (roll, pitch, yaw) in degrees, as ``vl locate`` reports them.
+
+    The camera's level frame has x = image right, y = image top, z = out of the camera's back
+    (``R_pad_cam @ R_PAD_CAM_DOWN``); it is ``rot_z(yaw) @ rot_x(pitch) @ rot_y(roll)`` in the
+    pad frame. A camera looking straight down with the image top toward the pad's +y reads
+    (0, 0, 0); yaw is counter-clockwise seen from above; pitch > 0 turns the view toward the
+    image top, roll > 0 lowers the image's right side. ``look_down_pose(yaw_deg=a,
+    tilt_x_deg=b, tilt_y_deg=c)`` reads exactly (-c, b, a).
+    """
+    M = np.asarray(R_pad_cam, dtype=float) @ R_PAD_CAM_DOWN
+    pitch = math.asin(max(-1.0, min(1.0, M[2, 1])))
+    roll = math.atan2(-M[2, 0], M[2, 2])
+    yaw = math.atan2(-M[0, 1], M[1, 1])
+    return math.degrees(roll), math.degrees(pitch), math.degrees(yaw)
+
+
+def R_pad_cam_from_rpy_deg(roll_deg: float, pitch_deg: float, yaw_deg: float) -> np.ndarray:
+    """The inverse of :func:`camera_rpy_deg`."""
+    level = rot_z(math.radians(yaw_deg)) @ rot_x(math.radians(pitch_deg)) \
+        @ rot_y(math.radians(roll_deg))
+    return level @ R_PAD_CAM_DOWN
+
+
 @dataclass(frozen=True)
 class CameraPose:
     """Where the camera is in the pad frame."""

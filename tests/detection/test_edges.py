@@ -1,0 +1,64 @@
+"""Sub-pixel corner refinement against quadrilaterals drawn with known corners.
+
+From starts up to 1 px off, the refined corners are measured within ~0.17 px (0.2 allowed);
+part of that is the drawing's own 1/16-px rasterisation.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from vlcli.detection.edges import refine_quads
+
+SUPER = 8  # drawn at 8x and averaged down: anti-aliased edges, exact corners
+TOL_PX = 0.2
+
+
+def _draw(corners_px: np.ndarray, dark_inside: bool, blur_px: float = 0.0) -> np.ndarray:
+    import cv2
+
+    h, w = 120, 160
+    fine = np.full((h * SUPER, w * SUPER), 0 if not dark_inside else 220, np.uint8)
+    # pixel centres at whole numbers: fine pixel j covers [j/S - 1/2, (j+1)/S - 1/2)
+    pts = np.round(((corners_px + 0.5) * SUPER - 0.5) * 16).astype(np.int32)
+    cv2.fillPoly(fine, [pts], 30 if dark_inside else 230, cv2.LINE_8, 4)
+    image = fine.reshape(h, SUPER, w, SUPER).mean(axis=(1, 3)).astype(np.float32)
+    if blur_px:
+        image = cv2.GaussianBlur(image, (0, 0), blur_px)
+    return np.clip(np.round(image), 0, 255).astype(np.uint8)
+
+
+QUAD = np.array([[40.3, 30.7], [111.2, 38.1], [104.6, 95.4], [35.9, 88.2]])  # clockwise
+
+
+@pytest.mark.parametrize("dark_inside", [True, False])
+@pytest.mark.parametrize("blur_px", [0.0, 1.0])
+def test_refines_perturbed_corners(dark_inside, blur_px):
+    image = _draw(QUAD, dark_inside, blur_px)
+    start = QUAD + np.random.default_rng(1).uniform(-1.0, 1.0, QUAD.shape)
+    out = refine_quads(image, start[None], np.array([dark_inside]), np.array([3.0]))[0]
+    assert np.abs(start - QUAD).max() > 0.5  # the start is really off
+    assert np.abs(out - QUAD).max() < TOL_PX
+
+
+def test_wrong_polarity_is_not_refined():
+    """Asked for a dark square where there is a light one, no edge of that kind is found."""
+    image = _draw(QUAD, dark_inside=False)
+    start = QUAD + 0.7
+    out = refine_quads(image, start[None], np.array([True]), np.array([3.0]))[0]
+    np.testing.assert_array_equal(out, start)
+
+
+def test_several_quadrilaterals_at_once():
+    image = _draw(QUAD, True)
+    other = np.array([[5.0, 5.0], [20.0, 5.0], [20.0, 20.0], [5.0, 20.0]])  # plain white there
+    out = refine_quads(image, np.stack([QUAD + 0.6, other]), np.array([True, True]),
+                       np.array([3.0, 3.0]))
+    assert np.abs(out[0] - QUAD).max() < TOL_PX
+    np.testing.assert_array_equal(out[1], other)  # nothing to refine against: kept
+
+
+def test_no_quadrilaterals():
+    assert refine_quads(np.zeros((10, 10), np.uint8), np.zeros((0, 4, 2)), np.zeros(0, bool),
+                        np.zeros(0)).shape == (0, 4, 2)

@@ -1,0 +1,203 @@
+"""vl locate's core: inputs (files, globs, videos), the pipeline per image, rpy_deg, results."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from vlcli.camera import CameraModel
+from vlcli.camera_file import load_camera
+from vlcli.geometry import (
+    R_PAD_CAM_DOWN,
+    R_pad_cam_from_rpy_deg,
+    camera_rpy_deg,
+    look_down_pose,
+    rot_z,
+)
+from vlcli.locate import Item, Located, Locator, exit_status, expand
+from vlcli.pads import resolve_pad
+from vlcli.synth.render import render
+from vlcli.synth.target import PlanarTarget
+
+CAMERA = load_camera("seed-002").scaled(640, 360)
+# A camera exactly as the uncalibrated path assumes: square pixels, centred, no distortion.
+IDEAL = CameraModel(640, 360, 460.0, 460.0, 319.5, 179.5)
+
+
+def _frame(pad, camera, pose, noise=0.0, seed=0) -> np.ndarray:
+    image = render(PlanarTarget.from_pad(pad), camera, pose, oversample=3)
+    if noise:
+        image = image + np.random.default_rng(seed).normal(0, noise, image.shape)
+    return np.clip(np.round(image), 0, 255).astype(np.uint8)
+
+
+@pytest.fixture(scope="module")
+def aruco8():
+    return resolve_pad("aruco-8")
+
+
+# --- rpy_deg ---------------------------------------------------------------------------------
+
+
+def test_straight_down_image_top_to_pad_top_reads_zero():
+    assert camera_rpy_deg(R_PAD_CAM_DOWN) == pytest.approx((0.0, 0.0, 0.0), abs=1e-12)
+
+
+@pytest.mark.parametrize("yaw, tilt_x, tilt_y", [(30, 0, 0), (-150, 0, 0), (0, 12, 0),
+                                                 (0, 0, -9), (75, 14, -18), (200, -5, 7)])
+def test_rpy_matches_look_down_pose(yaw, tilt_x, tilt_y):
+    pose = look_down_pose(0.3, -0.2, 2.0, yaw, tilt_x, tilt_y)
+    roll, pitch, got_yaw = camera_rpy_deg(pose.R_pad_cam)
+    assert (roll, pitch) == pytest.approx((-tilt_y, tilt_x), abs=1e-9)
+    assert math.remainder(got_yaw - yaw, 360) == pytest.approx(0, abs=1e-9)
+    np.testing.assert_allclose(R_pad_cam_from_rpy_deg(roll, pitch, got_yaw), pose.R_pad_cam,
+                               atol=1e-12)
+
+
+def test_yaw_is_counter_clockwise_seen_from_above():
+    # the image top (-y of the camera) turns from pad +y toward pad -x: counter-clockwise
+    R = rot_z(math.radians(10)) @ R_PAD_CAM_DOWN
+    image_top_in_pad = R @ np.array([0.0, -1.0, 0.0])
+    assert image_top_in_pad[0] < 0 and camera_rpy_deg(R)[2] == pytest.approx(10)
+
+
+def test_pitch_turns_the_view_toward_the_image_top():
+    R = R_pad_cam_from_rpy_deg(0, 10, 0)
+    optical_axis = R[:, 2]
+    assert optical_axis[1] > 0  # looks ahead of the camera, toward pad +y (the image top)
+    R = R_pad_cam_from_rpy_deg(10, 0, 0)
+    assert (R @ np.array([1.0, 0.0, 0.0]))[2] < 0  # the image's right side goes down
+
+
+# --- inputs ----------------------------------------------------------------------------------
+
+
+def test_expand_files_globs_and_problems(tmp_path):
+    import cv2
+
+    for name in ("b.png", "a.png"):
+        cv2.imwrite(str(tmp_path / name), np.full((20, 30), 128, np.uint8))
+    (tmp_path / "corrupt.png").write_bytes(b"\x89PNG\r\n\x1a\n not really")
+    (tmp_path / "empty.jpg").write_bytes(b"")
+    (tmp_path / "sub").mkdir()
+    items = list(expand([str(tmp_path / "*.png"), str(tmp_path / "missing.png"),
+                         str(tmp_path / "nothing*.tif"), str(tmp_path / "sub"),
+                         str(tmp_path / "empty.jpg")]))
+    names = [i.name.replace(str(tmp_path) + "/", "") for i in items]
+    assert names == ["a.png", "b.png", "corrupt.png", "missing.png", "nothing*.tif", "sub",
+                     "empty.jpg"]
+    assert [i.image.shape for i in items[:2]] == [(20, 30, 3), (20, 30, 3)]
+    errors = [i.error for i in items[2:]]
+    assert "cannot read as an image" in errors[0] and errors[1] == "no such file"
+    assert "no files match" in errors[2] and "is a directory" in errors[3]
+    assert "cannot read as an image" in errors[4]
+    assert all(i.error is None for i in items[:2])
+
+
+def test_expand_video_gives_every_frame(tmp_path):
+    import cv2
+
+    path = tmp_path / "clip.mkv"
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"FFV1"), 10, (32, 24))
+    assert writer.isOpened()
+    for level in (0, 100, 200):
+        writer.write(np.full((24, 32, 3), level, np.uint8))
+    writer.release()
+    items = list(expand([str(path)]))
+    assert [i.name for i in items] == [f"{path}#0", f"{path}#1", f"{path}#2"]
+    assert [int(i.image.mean()) for i in items] == [0, 100, 200]
+    assert [i.t_s for i in items] == pytest.approx([0.0, 0.1, 0.2], abs=1e-6)
+    (tmp_path / "bad.mp4").write_bytes(b"nope")
+    (bad,) = expand([str(tmp_path / "bad.mp4")])
+    assert bad.image is None and "video" in bad.error
+
+
+# --- the pipeline ----------------------------------------------------------------------------
+
+
+def test_calibrated_position_and_attitude(aruco8):
+    pose = look_down_pose(0.1, -0.05, 1.2, 20, 12, -8)
+    locator = Locator(aruco8, CAMERA)
+    assert locator.estimator_name == "joint" and locator.calibrated
+    r = locator.locate(Item("frame", _frame(aruco8, CAMERA, pose, noise=2.0, seed=1)))
+    assert r.found and r.error is None and len(r.pose.marker_ids) >= 4
+    # measured: 1 mm and 0.05 deg with noise sigma 2
+    np.testing.assert_allclose(r.position_m, pose.t_pad_cam_m, atol=0.005)
+    np.testing.assert_allclose(r.rpy_deg, (8.0, 12.0, 20.0), atol=0.3)
+
+
+def test_uncalibrated_planar_path(aruco8):
+    """No camera file: the planar estimator, its focal length from the homography. With a
+    camera as it assumes (square pixels, centred principal point, no distortion) it finds the
+    pose; measured within 1 mm and 0.1 deg here (the focal length is only as good as the
+    perspective the markers show: with fewer, closer markers errors of centimetres)."""
+    pose = look_down_pose(0.0, -0.4, 1.2, 20, 35, 0)
+    locator = Locator(aruco8, None)
+    assert locator.estimator_name == "planar" and not locator.calibrated
+    r = locator.locate(Item("frame", _frame(aruco8, IDEAL, pose)))
+    assert r.found and not r.calibrated
+    assert any("uncalibrated" in note for note in r.pose.notes)
+    np.testing.assert_allclose(r.position_m, pose.t_pad_cam_m, atol=0.01)
+    np.testing.assert_allclose(r.rpy_deg, camera_rpy_deg(pose.R_pad_cam), atol=0.5)
+    assert r.to_json()["calibrated"] is False
+
+
+def test_squares_detector_through_the_pipeline():
+    pad = resolve_pad("nested-squares")
+    pose = look_down_pose(0.05, 0.02, 1.8, 33, 6, -4)
+    r = Locator(pad, CAMERA, "squares", "joint").locate(
+        Item("frame", _frame(pad, CAMERA, pose, noise=2.0)))
+    assert r.found and r.detections[0].kind == "squares"
+    np.testing.assert_allclose(r.position_m, pose.t_pad_cam_m, atol=0.01)
+    np.testing.assert_allclose(r.rpy_deg[2], 33.0, atol=0.5)
+
+
+def test_problems_per_item(aruco8):
+    locator = Locator(aruco8, CAMERA, camera_label="cam.yaml")
+    wrong_size = locator.locate(Item("big.png", np.zeros((720, 1280, 3), np.uint8)))
+    assert not wrong_size.found
+    assert wrong_size.error == "image is 1280x720 px but the camera file cam.yaml is for " \
+                               "640x360 px"
+    unread = locator.locate(Item("x.png", error="no such file"))
+    assert unread.error == "no such file" and unread.size_px is None
+    blank = locator.locate(Item("blank.png", np.full((360, 640, 3), 200, np.uint8)))
+    assert not blank.found and blank.error is None and blank.reason == "no pad marker found"
+
+
+def test_unknown_plugins_and_unusable_pads(aruco8):
+    from vlcli.errors import InputError
+
+    with pytest.raises(InputError, match="unknown detector 'nope'"):
+        Locator(aruco8, CAMERA, "nope")
+    with pytest.raises(InputError, match="needs a camera file"):
+        Locator(aruco8, None, "aruco", "joint")
+    with pytest.raises(InputError, match="no ArUco/AprilTag markers"):
+        Locator(resolve_pad("nested-squares"), CAMERA, "aruco")
+
+
+def test_exit_status():
+    ok = Located("a", True)
+    none = Located("b", False, reason="no pad marker found")
+    bad = Located("c", False, error="no such file")
+    assert exit_status([ok, ok]) == 0
+    assert exit_status([ok, none]) == 1
+    assert exit_status([none, bad, ok]) == 2
+    assert exit_status([]) == 0
+
+
+def test_json_object_fields(aruco8):
+    pose = look_down_pose(0.0, 0.0, 1.0, -45, 5, 5)
+    r = Locator(aruco8, CAMERA).locate(Item("f.png", _frame(aruco8, CAMERA, pose)))
+    obj = json.loads(json.dumps(r.to_json()))
+    for key in ("image", "found", "position_m", "rpy_deg", "marker_ids", "reprojection_px",
+                "estimator"):
+        assert key in obj
+    assert obj["image"] == "f.png" and obj["found"] is True and obj["estimator"] == "joint"
+    assert obj["position_m"] == pytest.approx(list(pose.t_pad_cam_m), abs=0.005)
+    assert obj["rpy_deg"] == pytest.approx([-5.0, 5.0, -45.0], abs=0.3)
+    assert sorted(obj["marker_ids"]) == sorted(d["id"] for d in obj["detections"])
+    assert 0 <= obj["reprojection_px"] < 0.5
+    assert obj["size_px"] == [640, 360]

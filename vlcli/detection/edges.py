@@ -1,0 +1,117 @@
+"""Sub-pixel corners of dark or light quadrilaterals: where their edges, fitted to sub-pixel
+edge points, meet.
+
+Each edge point is the centroid of the grey-level gradient across the edge, counting only the
+step of the quadrilateral's own dark-to-light kind: neighbouring edges that step the other way
+(a marker's inner cells, a pattern's next square, the sheet's edge) do not pull it. The work is
+a few array operations for all quadrilaterals of a frame together.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+MAX_REACH_PX = 3.0  # how far across an edge it is searched, each way
+_STEP_PX = 0.5
+_POINTS_PER_EDGE = 8
+_ALONG = np.linspace(0.12, 0.88, _POINTS_PER_EDGE)  # where on each edge, away from corners
+_OFFSETS = np.arange(-MAX_REACH_PX, MAX_REACH_PX + 1e-9, _STEP_PX)
+_MIDS = (_OFFSETS[1:] + _OFFSETS[:-1]) / 2
+_MIN_STEP = 8.0  # grey levels: weaker edges are not measured
+_MIN_POINTS = 3  # per edge
+CURVED_EDGE_PX = 120.0  # edges this long are fitted with a curve: lens distortion bends them
+
+
+def refine_quads(gray: np.ndarray, corners_px: np.ndarray, dark_inside: np.ndarray,
+                 reach_px: np.ndarray) -> np.ndarray:
+    """Refined corners (M, 4, 2) of quadrilaterals (M, 4, 2), clockwise on screen.
+
+    ``dark_inside`` (M,) says which side is dark; ``reach_px`` (M,) how far from each edge the
+    image belongs to that edge alone (clipped to 1..MAX_REACH_PX). A quadrilateral whose edges
+    cannot all be measured keeps its corners.
+    """
+    quads = np.asarray(corners_px, dtype=np.float64).reshape(-1, 4, 2)
+    m = len(quads)
+    if m == 0:
+        return quads.copy()
+    along = quads[:, _NEXT] - quads  # (M, 4, 2): edge i runs from corner i to corner i+1
+    normal = along[..., ::-1] * _FLIP  # outward for a clockwise quadrilateral
+    normal /= np.maximum(np.hypot(normal[..., 0], normal[..., 1]), 1e-9)[..., None]
+    # sample points: P along each edge, K across it
+    base = quads[:, :, None, :] + _ALONG_COL * along[:, :, None, :]  # (M, 4, P, 2)
+    mx = (base[..., 0, None] + _OFFSETS * normal[:, :, None, None, 0]).astype(np.float32)
+    my = (base[..., 1, None] + _OFFSETS * normal[:, :, None, None, 1]).astype(np.float32)
+    k = len(_OFFSETS)
+    profile = _bilinear(gray, mx, my).reshape(-1, k)
+    reach = np.clip(np.asarray(reach_px, dtype=np.float32).reshape(m, 1), 1.0, MAX_REACH_PX)
+    sign = np.where(np.asarray(dark_inside, dtype=bool).reshape(m, 1), 1.0, -1.0)
+    window = ((_ABS_MIDS <= reach) * sign).astype(np.float32)  # (M, K-1)
+    step = (profile[:, 1:] - profile[:, :-1]).reshape(m, -1, k - 1)
+    weight = np.maximum(step * window[:, None, :], 0.0)
+    total = weight.sum(axis=2)  # (M, 4P)
+    ok = (total > _MIN_STEP).reshape(m, 4, -1)
+    shift = ((weight @ _MIDS32) / np.maximum(total, 1e-6)).reshape(m, 4, -1)
+    # Each edge as shift = alpha + beta t (+ gamma t^2 on long edges, which lens distortion
+    # bends) across its initial line, t running 0..1 from its first corner to the next.
+    w = ok.astype(np.float64)
+    ws = w * shift
+    s0, s1, s2 = w.sum(axis=2), w @ _ALONG, w @ _ALONG_SQ
+    sy, sty = ws.sum(axis=2), ws @ _ALONG
+    with np.errstate(invalid="ignore", divide="ignore"):
+        beta = (s0 * sty - s1 * sy) / (s0 * s2 - s1 * s1)
+        alpha = (sy - beta * s1) / s0
+        gamma = np.zeros_like(alpha)
+        long = (np.hypot(along[..., 0], along[..., 1]).min(axis=1) >= CURVED_EDGE_PX) \
+            & (s0 >= 4).all(axis=1)
+        if long.any():
+            alpha[long], beta[long], gamma[long] = _quadratic(w[long], ws[long])
+        # the tangents at both ends of each edge; corner i: edge i-1's end, edge i's start
+        start_p = quads + alpha[..., None] * normal
+        start_d = along + beta[..., None] * normal
+        end_p = (quads + along + (alpha + beta + gamma)[..., None] * normal)[:, _PREV]
+        end_d = (along + (beta + 2 * gamma)[..., None] * normal)[:, _PREV]
+        u = _cross(start_p - end_p, start_d) / _cross(end_d, start_d)
+        out = end_p + u[..., None] * end_d
+    good = (s0 >= _MIN_POINTS).all(axis=1) & np.isfinite(out).all(axis=(1, 2)) \
+        & (np.abs(out - quads).max(axis=(1, 2)) <= reach[:, 0] + 1.5)
+    return np.where(good[:, None, None], out, quads)
+
+
+def _quadratic(w: np.ndarray, ws: np.ndarray):
+    """Weighted least-squares alpha, beta, gamma of shift = alpha + beta t + gamma t^2."""
+    powers = _ALONG[None, :] ** np.arange(5)[:, None]  # (5, P): t^0 .. t^4
+    sums = w @ powers.T  # (..., 5)
+    A = sums[..., _HANKEL]  # (..., 3, 3)
+    b = ws @ powers[:3].T  # (..., 3)
+    x = np.linalg.solve(A, b[..., None])[..., 0]
+    return x[..., 0], x[..., 1], x[..., 2]
+
+
+def _bilinear(gray: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Grey levels (float32) at sub-pixel points (float32 arrays, clipped in place to the
+    image). cv2.remap costs ~60 us a call, more than this for a frame's few thousand points."""
+    h, w = gray.shape
+    np.clip(x, 0, w - 1.001, out=x)
+    np.clip(y, 0, h - 1.001, out=y)
+    x0, y0 = np.floor(x), np.floor(y)
+    fx, fy = x - x0, y - y0
+    i = y0.astype(np.intp) * w + x0.astype(np.intp)
+    flat = np.ascontiguousarray(gray).reshape(-1)
+    a, b = flat.take(i).astype(np.float32), flat.take(i + 1).astype(np.float32)
+    c, d = flat.take(i + w).astype(np.float32), flat.take(i + w + 1).astype(np.float32)
+    top = a + (b - a) * fx
+    return top + (c + (d - c) * fx - top) * fy
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+
+
+_HANKEL = np.add.outer(np.arange(3), np.arange(3))
+_NEXT = np.array([1, 2, 3, 0])
+_PREV = np.array([3, 0, 1, 2])
+_FLIP = np.array([1.0, -1.0])
+_ALONG_COL = _ALONG[:, None]
+_ALONG_SQ = _ALONG**2
+_ABS_MIDS = np.abs(_MIDS).astype(np.float32)
+_MIDS32 = _MIDS.astype(np.float32)

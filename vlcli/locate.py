@@ -1,0 +1,253 @@
+"""``vl locate``'s core: where the camera was, in the pad frame, for each image of a list.
+
+Inputs are image files, globs and video files (every frame). Each item is read, checked (an
+unreadable image, a size that does not match the camera file) and run through one detector and
+one estimator built once. A bad item gives a :class:`Located` carrying its error; the other
+items still run. No typer or rich here: the command formats what this returns.
+"""
+
+from __future__ import annotations
+
+import glob
+import inspect
+import math
+import os
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from vlcli import plugins
+from vlcli.camera import CameraModel
+from vlcli.geometry import camera_rpy_deg
+from vlcli.pad import Pad
+from vlcli.types import Detection, PoseEstimate
+
+VIDEO_SUFFIXES = {".mp4", ".avi", ".mov", ".mkv", ".webm", ".m4v", ".mpg", ".mpeg", ".wmv",
+                  ".flv", ".mjpeg", ".mjpg", ".ts"}
+_GLOB_CHARS = set("*?[")
+
+CALIBRATED_ESTIMATOR = "joint"
+UNCALIBRATED_ESTIMATOR = "planar"
+
+
+@dataclass(frozen=True)
+class Item:
+    """One image to locate: a file or one frame of a video."""
+
+    name: str  # the path as given, or "video.mp4#frame" for a frame
+    image: np.ndarray | None = None  # BGR uint8
+    error: str | None = None  # why it could not be read
+    t_s: float | None = None  # the frame's time in its video, seconds
+
+
+@dataclass(frozen=True)
+class Located:
+    """What ``vl locate`` found in one image."""
+
+    image: str
+    found: bool
+    pose: PoseEstimate | None = None
+    detections: tuple[Detection, ...] = ()
+    error: str | None = None  # an input problem with this item (exit status 2)
+    reason: str | None = None  # why a readable image gave no position
+    size_px: tuple[int, int] | None = None  # width, height
+    detector: str = ""
+    estimator: str = ""
+    calibrated: bool = True
+    t_s: float | None = None
+
+    @property
+    def position_m(self) -> np.ndarray | None:
+        return None if self.pose is None else np.asarray(self.pose.t_pad_cam_m, dtype=float)
+
+    @property
+    def rpy_deg(self) -> tuple[float, float, float] | None:
+        return None if self.pose is None else camera_rpy_deg(self.pose.R_pad_cam)
+
+    def to_json(self) -> dict:
+        """The JSON object documented in docs/locate.md."""
+        pose = self.pose
+        out = {
+            "image": self.image,
+            "found": self.found,
+            "position_m": _floats(self.position_m),
+            "rpy_deg": _floats(self.rpy_deg),
+            "marker_ids": list(pose.marker_ids) if pose is not None else [],
+            "reprojection_px": _float(pose.reprojection_px) if pose is not None else None,
+            "estimator": self.estimator,
+            "detector": self.detector,
+            "calibrated": self.calibrated,
+            "position_sigma_m": _floats(np.sqrt(np.clip(np.diag(pose.covariance)[:3], 0, None)))
+            if pose is not None and pose.covariance is not None else None,
+            "size_px": list(self.size_px) if self.size_px else None,
+            "detections": [{"id": int(d.marker_id), "kind": d.kind,
+                            "corners_px": np.round(np.asarray(d.corners_px), 3).tolist()}
+                           for d in self.detections],
+            "notes": list(pose.notes) if pose is not None else [],
+        }
+        if self.t_s is not None:
+            out["t_s"] = round(self.t_s, 6)
+        if self.error is not None:
+            out["error"] = self.error
+        if self.reason is not None:
+            out["reason"] = self.reason
+        return out
+
+
+def _float(x) -> float | None:
+    x = float(x)
+    return round(x, 6) if math.isfinite(x) else None
+
+
+def _floats(values) -> list | None:
+    return None if values is None else [_float(v) for v in values]
+
+
+# --- Inputs ----------------------------------------------------------------------------------
+
+
+def expand(specs: Iterable[str]) -> Iterator[Item]:
+    """Every image named by ``specs`` (files, globs, videos), read, in order."""
+    for spec in specs:
+        path = Path(spec)
+        if not path.exists() and _GLOB_CHARS & set(spec):
+            matches = sorted(glob.glob(spec, recursive=True))
+            files = [m for m in matches if os.path.isfile(m)]
+            if not files:
+                yield Item(spec, error="no files match this pattern")
+            for match in files:
+                yield from _read(Path(match), match)
+        else:
+            yield from _read(path, spec)
+
+
+def _read(path: Path, name: str) -> Iterator[Item]:
+    import cv2
+
+    if not path.exists():
+        yield Item(name, error="no such file")
+        return
+    if path.is_dir():
+        yield Item(name, error="is a directory (give its images, e.g. DIR/*.png)")
+        return
+    if path.suffix.lower() in VIDEO_SUFFIXES:
+        yield from _read_video(path, name)
+        return
+    try:
+        data = np.fromfile(path, dtype=np.uint8)
+    except OSError as exc:
+        yield Item(name, error=f"cannot read: {exc.strerror or exc}")
+        return
+    image = cv2.imdecode(data, cv2.IMREAD_COLOR) if data.size else None
+    if image is None:
+        yield Item(name, error="cannot read as an image (corrupt, empty or not an image file)")
+        return
+    yield Item(name, image)
+
+
+def _read_video(path: Path, name: str) -> Iterator[Item]:
+    import cv2
+
+    capture = cv2.VideoCapture(str(path))
+    try:
+        if not capture.isOpened():
+            yield Item(name, error="cannot open as a video (corrupt or unsupported format)")
+            return
+        index = 0
+        while True:
+            ok, frame = capture.read()
+            if not ok:
+                break
+            t_s = capture.get(cv2.CAP_PROP_POS_MSEC) / 1000.0
+            yield Item(f"{name}#{index}", frame, t_s=t_s)
+            index += 1
+        if index == 0:
+            yield Item(name, error="no frames could be read from this video")
+    finally:
+        capture.release()
+
+
+# --- The pipeline ----------------------------------------------------------------------------
+
+
+@dataclass
+class Locator:
+    """A detector and an estimator for one pad and camera, built once, run per image."""
+
+    pad: Pad
+    camera: CameraModel | None = None
+    detector_name: str = "aruco"
+    estimator_name: str | None = None  # default: joint with a camera, planar without
+    camera_label: str | None = None  # how the user named the camera file, for messages
+    registry: plugins.Registry | None = None
+    _detector: object = field(init=False, repr=False)
+    _estimator: object = field(init=False, repr=False)
+    _wants_size: bool = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        registry = self.registry or plugins.registry()
+        if self.estimator_name is None:
+            self.estimator_name = CALIBRATED_ESTIMATOR if self.camera is not None \
+                else UNCALIBRATED_ESTIMATOR
+        detector = registry.get("detectors", self.detector_name)
+        estimator = registry.get("estimators", self.estimator_name)
+        self._detector = detector.factory(self.pad, self.camera)
+        self._estimator = estimator.factory(self.pad, self.camera)
+        try:
+            params = inspect.signature(self._estimator.estimate).parameters
+        except (TypeError, ValueError):
+            params = {}
+        # Without a camera file the planar estimator needs each image's size.
+        self._wants_size = "image_size_px" in params
+
+    @property
+    def calibrated(self) -> bool:
+        return self.camera is not None
+
+    def locate(self, item: Item) -> Located:
+        base = {"image": item.name, "detector": self.detector_name,
+                "estimator": self.estimator_name, "calibrated": self.calibrated, "t_s": item.t_s}
+        if item.error is not None:
+            return Located(found=False, error=item.error, **base)
+        h, w = item.image.shape[:2]
+        base["size_px"] = (w, h)
+        if self.camera is not None and (w, h) != self.camera.size:
+            label = self.camera_label or self.camera.name
+            return Located(found=False, error=(
+                f"image is {w}x{h} px but the camera file {label} is for "
+                f"{self.camera.width_px}x{self.camera.height_px} px"), **base)
+        from vlcli.errors import VlError
+
+        detections = tuple(self._detector.detect(item.image))
+        if not detections:
+            return Located(found=False, reason="no pad marker found", **base)
+        try:
+            if self._wants_size:
+                pose = self._estimator.estimate(list(detections), image_size_px=(w, h))
+            else:
+                pose = self._estimator.estimate(list(detections))
+        except VlError as exc:
+            return Located(found=False, detections=detections, reason=str(exc), **base)
+        if pose is None:
+            return Located(found=False, detections=detections,
+                           reason=f"the {self.estimator_name} estimator found no pose from "
+                                  f"markers {', '.join(str(d.marker_id) for d in detections)}",
+                           **base)
+        return Located(found=True, pose=pose, detections=detections, **base)
+
+    def run(self, specs: Iterable[str]) -> Iterator[tuple[Item, Located]]:
+        for item in expand(specs):
+            yield item, self.locate(item)
+
+
+def exit_status(results: Iterable[Located]) -> int:
+    """0 when every image was located, 1 when some had no pad, 2 when some could not be used."""
+    status = 0
+    for r in results:
+        if r.error is not None:
+            return 2
+        if not r.found:
+            status = 1
+    return status

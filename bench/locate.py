@@ -1,0 +1,555 @@
+"""Locate benchmark (issue 3): detection rate, position error against the Cramer-Rao bound, and
+time per 1280x720 frame against OpenCV's bare detectMarkers, on rendered frames with exact
+ground truth (seed 002's camera, the aruco-8 pad).
+
+    python bench/locate.py            # the default sweep, a few minutes on 2 cores
+    python bench/locate.py --quick    # a smoke run
+    python bench/locate.py --full     # the whole sweep (several times the default)
+
+Every frame: a random pose (height, tilt up to a maximum in a random direction, any yaw, the
+optical axis aimed near a random marker), rendered exactly, blurred (Gaussian, sigma in px)
+and noised (Gaussian, sigma in grey levels, seeded), rounded to 8 bits. Corner noise sigma is
+measured from detected-vs-true corners of the same frames; the bound is the position block of
+the inverse Fisher information sum J^T J / sigma^2 over the detected corners at the true pose.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+TARGET_HEIGHTS_M = (0.3, 0.5, 1.0, 2.0, 3.0, 5.0, 8.0)
+REPORT_HEIGHTS_M = TARGET_HEIGHTS_M + (10.0,)
+ESTIMATORS = ("joint", "lmve", "ippe", "area", "planar")
+ATTITUDE_SIGMA_DEG = 0.5  # noise on the roll/pitch handed to the estimators
+
+
+@dataclass(frozen=True)
+class Shot:
+    """One frame to render: where the camera is and what the image suffers."""
+
+    group: str
+    height_m: float
+    tilt_deg: float
+    noise_sigma: float
+    blur_px: float
+    seed: int
+    hover: bool = False
+    tilt_min_deg: float | None = None  # oblique views aimed near the centre (uncalibrated)
+    lens: str = "seed-002"  # or "pinhole": its K without distortion; "centred": and the
+    #                          principal point at the image centre
+
+    def pose(self, pad):
+        return _random_pose(np.random.default_rng(self.seed), pad, self.height_m,
+                            self.tilt_deg, self.hover, self.tilt_min_deg)
+
+
+def _random_pose(rng, pad, height_m, tilt_max_deg, hover, tilt_min_deg=None):
+    from vlcli.geometry import CameraPose, look_down_pose
+
+    yaw = rng.uniform(0.0, 360.0)
+    if hover:  # hovering over the pad centre, nearly level
+        tilt, aim = rng.uniform(0.0, tilt_max_deg), rng.uniform(-0.1, 0.1, 2)
+    elif tilt_min_deg is not None:
+        tilt, aim = rng.uniform(tilt_min_deg, tilt_max_deg), rng.uniform(-0.2, 0.2, 2)
+    else:
+        tilt = tilt_max_deg * math.sqrt(rng.uniform())  # uniform over the disc of tilts
+        marker = pad.markers[rng.integers(len(pad.markers))]
+        r, a = 0.25 * height_m * math.sqrt(rng.uniform()), rng.uniform(0, 2 * math.pi)
+        aim = np.asarray(marker.center_m) + r * np.array([math.cos(a), math.sin(a)])
+    direction = rng.uniform(0, 2 * math.pi)
+    pose = look_down_pose(0.0, 0.0, height_m, yaw, tilt * math.cos(direction),
+                          tilt * math.sin(direction))
+    axis = pose.R_pad_cam[:, 2]
+    hit = pose.t_pad_cam_m[:2] - pose.t_pad_cam_m[2] / axis[2] * axis[:2]
+    return CameraPose(pose.R_pad_cam, pose.t_pad_cam_m + np.append(aim - hit, 0.0))
+
+
+def _effects(image: np.ndarray, noise_sigma: float, blur_px: float, seed: int) -> np.ndarray:
+    import cv2
+
+    if blur_px > 0:
+        image = cv2.GaussianBlur(image, (0, 0), blur_px)
+    if noise_sigma > 0:
+        image = image + np.random.default_rng(seed + 7919).normal(0.0, noise_sigma, image.shape)
+    return np.clip(np.round(image), 0, 255).astype(np.uint8)
+
+
+_CONTEXT: dict = {}
+
+
+def _setup(oversample: int):
+    from vlcli.camera_file import load_camera
+    from vlcli.pads import resolve_pad
+    from vlcli.synth.target import PlanarTarget
+
+    pad = resolve_pad("aruco-8")
+    camera = load_camera("seed-002")
+    _CONTEXT.update(pad=pad, camera=camera, target=PlanarTarget.from_pad(pad),
+                    oversample=oversample, lenses=_lenses(camera))
+
+
+def _lenses(camera):
+    pinhole = dataclasses.replace(camera, distortion=(), name="seed-002 K, no distortion")
+    centred = dataclasses.replace(pinhole, cx=(camera.width_px - 1) / 2,
+                                  cy=(camera.height_px - 1) / 2,
+                                  name="seed-002 focal, central principal point, no distortion")
+    return {"seed-002": camera, "pinhole": pinhole, "centred": centred}
+
+
+def _render(shot: Shot) -> np.ndarray:
+    import cv2
+
+    cv2.setNumThreads(1)
+    from vlcli.synth.render import render
+
+    c = _CONTEXT
+    camera = c["lenses"][shot.lens]
+    ideal = render(c["target"], camera, shot.pose(c["pad"]), oversample=c["oversample"])
+    return _effects(ideal, shot.noise_sigma, shot.blur_px, shot.seed)
+
+
+def render_all(shots: list[Shot], workers: int, oversample: int) -> list[np.ndarray]:
+    if workers <= 1:
+        _setup(oversample)
+        return [_render(s) for s in shots]
+    import multiprocessing
+
+    ctx = multiprocessing.get_context("fork")
+    with ctx.Pool(workers, initializer=_setup, initargs=(oversample,)) as pool:
+        return pool.map(_render, shots, chunksize=1)
+
+
+def whole_marker_in_view(pad, camera, pose) -> bool:
+    """Some marker, with a one-cell white margin around it, lies wholly inside the image.
+    Points beyond the lens's field of view can land inside the image through the distortion
+    polynomial folding back; they are recognised by not undistorting back to their ray."""
+    from vlcli.synth.render import project
+
+    for m in pad.markers:
+        outline = m.outline_pad_m(m.cell_m)
+        pts = np.column_stack([outline, np.zeros(4)])
+        cam_pts = pose.pad_to_cam(pts)
+        if np.any(cam_pts[:, 2] <= 0):
+            continue
+        px = project(pts, camera, pose)
+        inside = px.min() >= 0 and px[:, 0].max() <= camera.width_px - 1 \
+            and px[:, 1].max() <= camera.height_px - 1
+        rays = cam_pts[:, :2] / cam_pts[:, 2:3]
+        if inside and np.allclose(camera.undistort_points(px), rays, atol=1e-6):
+            return True
+    return False
+
+
+@dataclass
+class Record:
+    """What happened on one frame."""
+
+    shot: Shot
+    in_view: bool
+    detected: bool
+    ids: tuple
+    corner_errors_px: np.ndarray  # (N, 2) detected minus true
+    corner_sides_px: np.ndarray  # (N,) the size in the image of each corner's marker
+    crb_unit_trace_m2: float | None  # trace of the position bound for sigma = 1 px
+    errors_m: dict = field(default_factory=dict)  # estimator -> position error vector
+    nees: dict = field(default_factory=dict)  # estimator -> err^T C^-1 err / 3
+    notes: dict = field(default_factory=dict)
+
+
+def make_detector(pad, camera):
+    """The registered ``aruco`` detector; before it exists, the core detector it wraps."""
+    from vlcli import plugins
+
+    registry = plugins.registry()
+    if "aruco" in registry.names("detectors"):
+        return registry.get("detectors", "aruco").factory(pad, camera), "registered aruco"
+    try:
+        from vlcli.detection.aruco import ArucoPadDetector
+
+        return ArucoPadDetector(pad, camera), "vlcli.detection.aruco (plugin not registered yet)"
+    except ImportError:
+        pass
+    from vlcli.marker_detection import detect_pad_markers
+    from vlcli.types import Detection
+
+    class _Fallback:
+        def detect(self, image):
+            return [Detection(h.marker.id, h.corners_px, h.marker.corners_pad_m(),
+                              h.marker.size_m, "aruco", h.marker.dictionary)
+                    for h in detect_pad_markers(image, pad)]
+
+    return _Fallback(), "vlcli.marker_detection (no aruco plugin registered)"
+
+
+def make_estimators(pad, camera):
+    from vlcli import plugins
+
+    registry = plugins.registry()
+    return {name: registry.get("estimators", name).factory(pad, camera)
+            for name in ESTIMATORS if name in registry.names("estimators")}
+
+
+def _rms_mm(errors) -> float:
+    return 1000 * math.sqrt(np.mean(np.sum(np.square(errors), axis=1))) if errors else math.nan
+
+
+def evaluate_uncalibrated(shots, images, pad, camera, detector) -> list[str]:
+    """``planar`` without a camera file on a distortion-free lens: the focal length it
+    estimates and the position error, beside ``planar`` with the camera file."""
+    from vlcli.estimation.planar_estimator import PlanarEstimator
+
+    blind = PlanarEstimator(pad, None, (camera.width_px, camera.height_px))
+    known = PlanarEstimator(pad, camera)
+    lines = []
+    for h in sorted({s.height_m for s in shots}):
+        f_err, e_blind, e_known = [], [], []
+        for shot, image in zip(shots, images):
+            if shot.height_m != h:
+                continue
+            pose = shot.pose(pad)
+            dets = detector.detect(image)
+            solution = blind.solve(dets) if dets else None
+            if solution is None:
+                continue
+            f_err.append(100 * (solution.camera.focal_px / camera.fx - 1))
+            e_blind.append(blind.estimate(dets).t_pad_cam_m - pose.t_pad_cam_m)
+            e_known.append(known.estimate(dets).t_pad_cam_m - pose.t_pad_cam_m)
+        lines.append(f"| {camera.name} | {h:g} | {len(f_err)} | "
+                     f"{_fmt(math.sqrt(np.mean(np.square(f_err))), 2)} "
+                     f"| {_fmt(_rms_mm(e_blind), 2)} | {_fmt(_rms_mm(e_known), 2)} |")
+    return lines
+
+
+def evaluate(shots, images, pad, camera, detector, estimators) -> list[Record]:
+    from vlcli.estimation.attitude import Attitude, attitude_of
+    from vlcli.estimation.jacobian import cramer_rao_position
+    from vlcli.estimation.noise import side_px
+    from vlcli.synth.render import project
+
+    records = []
+    for shot, image in zip(shots, images):
+        pose = shot.pose(pad)
+        detections = detector.detect(image)
+        errors = [np.asarray(d.corners_px) - project(d.points_pad_m, camera, pose)
+                  for d in detections]
+        sides = [np.full(len(d.corners_px), side_px(d.corners_px)) for d in detections]
+        rec = Record(shot, whole_marker_in_view(pad, camera, pose), bool(detections),
+                     tuple(sorted(d.marker_id for d in detections)),
+                     np.concatenate(errors) if errors else np.zeros((0, 2)),
+                     np.concatenate(sides) if sides else np.zeros(0), None)
+        if detections:
+            points = np.concatenate([d.points_pad_m for d in detections])
+            rec.crb_unit_trace_m2 = float(np.trace(cramer_rao_position(camera, pose, points, 1.0)))
+        true_att = attitude_of(pose.R_pad_cam)
+        rng = np.random.default_rng(shot.seed + 104729)
+        att = Attitude(true_att.roll_rad + math.radians(rng.normal(0, ATTITUDE_SIGMA_DEG)),
+                       true_att.pitch_rad + math.radians(rng.normal(0, ATTITUDE_SIGMA_DEG)),
+                       sigma_rad=math.radians(ATTITUDE_SIGMA_DEG))
+        for name, estimator in estimators.items():
+            est = estimator.estimate(detections, attitude=att) if detections else None
+            if est is None:
+                continue
+            err = est.t_pad_cam_m - pose.t_pad_cam_m
+            rec.errors_m[name] = err
+            try:
+                rec.nees[name] = float(err @ np.linalg.solve(est.covariance[:3, :3], err)) / 3
+            except np.linalg.LinAlgError:
+                pass
+            if est.notes:
+                rec.notes[name] = est.notes
+        records.append(rec)
+    return records
+
+
+# --- Summaries -----------------------------------------------------------------------------
+
+
+def corner_sigma_px(records) -> float:
+    e = np.concatenate([r.corner_errors_px for r in records]) if records else np.zeros((0, 2))
+    return float(np.sqrt(np.mean(e**2))) if len(e) else float("nan")
+
+
+def rmse_mm(records, name) -> tuple[float, int]:
+    errs = [r.errors_m[name] for r in records if name in r.errors_m]
+    if not errs:
+        return float("nan"), 0
+    return 1000 * float(np.sqrt(np.mean(np.sum(np.square(errs), axis=1)))), len(errs)
+
+
+def crb_mm(records, sigma_px, name="joint") -> float:
+    t = [r.crb_unit_trace_m2 for r in records if name in r.errors_m and r.crb_unit_trace_m2]
+    return 1000 * sigma_px * math.sqrt(np.mean(t)) if t else float("nan")
+
+
+def detection_rate(records) -> tuple[int, int]:
+    seen = [r for r in records if r.in_view]
+    return sum(r.detected for r in seen), len(seen)
+
+
+def _fmt(x, digits=1):
+    return "-" if x is None or not np.isfinite(x) else f"{x:.{digits}f}"
+
+
+def report_heights(records, estimators) -> list[str]:
+    lines = []
+    names = [n for n in ESTIMATORS if n in estimators]
+    head = ["height m", "frames", "in view", "detected %", "corner sigma px", "CRB mm",
+            *[f"{n} mm" for n in names], "joint/CRB", "joint NEES"]
+    lines.append("| " + " | ".join(head) + " |")
+    lines.append("|" + "---|" * len(head))
+    for h in sorted({r.shot.height_m for r in records}):
+        rs = [r for r in records if r.shot.height_m == h]
+        det, seen = detection_rate(rs)
+        sigma = corner_sigma_px(rs)
+        bound = crb_mm(rs, sigma)
+        joint, _ = rmse_mm(rs, "joint")
+        nees = [r.nees["joint"] for r in rs if "joint" in r.nees]
+        row = [f"{h:g}", str(len(rs)), str(seen), _fmt(100 * det / seen if seen else None),
+               _fmt(sigma, 3), _fmt(bound, 2), *[_fmt(rmse_mm(rs, n)[0], 2) for n in names],
+               _fmt(joint / bound if bound else None, 2), _fmt(np.mean(nees) if nees else None, 2)]
+        lines.append("| " + " | ".join(row) + " |")
+    return lines
+
+
+def report_corner_noise(records) -> list[str]:
+    """RMS corner error per axis against the marker's size in the image, beside the noise
+    model's prior (vlcli/estimation/noise.py)."""
+    from vlcli.estimation.noise import prior_sigma_px
+
+    errors = np.concatenate([r.corner_errors_px for r in records])
+    sides = np.concatenate([r.corner_sides_px for r in records])
+    edges = (0, 20, 25, 30, 40, 50, 70, 100, 150, 250, 1000)
+    lines = ["| side px | corners | RMS error px | median px | max px | model prior px |",
+             "|---|---|---|---|---|---|"]
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        k = (sides >= lo) & (sides < hi)
+        if not k.any():
+            continue
+        e = errors[k]
+        per = np.sqrt(np.mean(e**2, axis=1))
+        mid = math.sqrt(max(lo, 10) * hi) if hi < 1000 else 2 * lo
+        lines.append(f"| {lo}-{hi} | {k.sum()} | {np.sqrt(np.mean(e**2)):.3f} | "
+                     f"{np.median(per):.3f} | {np.abs(e).max():.2f} | {prior_sigma_px(mid):.3f} |")
+    return lines
+
+
+def report_groups(records, estimators, key, label) -> list[str]:
+    names = [n for n in ("joint", "lmve", "ippe") if n in estimators]
+    head = [label, "frames", "detected %", "corner sigma px", "CRB mm", *[f"{n} mm" for n in names],
+            "joint/CRB"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for value in sorted({key(r) for r in records}):
+        rs = [r for r in records if key(r) == value]
+        det, seen = detection_rate(rs)
+        sigma = corner_sigma_px(rs)
+        bound = crb_mm(rs, sigma)
+        joint, _ = rmse_mm(rs, "joint")
+        row = [f"{value:g}", str(len(rs)), _fmt(100 * det / seen if seen else None),
+               _fmt(sigma, 3), _fmt(bound, 2), *[_fmt(rmse_mm(rs, n)[0], 2) for n in names],
+               _fmt(joint / bound if bound else None, 2)]
+        lines.append("| " + " | ".join(row) + " |")
+    return lines
+
+
+# --- Timing --------------------------------------------------------------------------------
+
+
+def time_pipeline(images, pad, camera, detector, joint, repeats: int) -> dict:
+    """Per-frame times (s) of OpenCV's bare detectMarkers (its default parameters, and vl's
+    detector parameters) and of the whole pipeline (registered detector + joint), single
+    thread, interleaved frame by frame so that both see the same machine state. The clock is
+    this process's CPU time: other processes sharing the machine do not count."""
+    import cv2
+
+    from vlcli import dictionaries
+
+    cv2.setNumThreads(1)
+    dictionary = dictionaries.get(pad.dictionaries[0])
+    bare_default = cv2.aruco.ArucoDetector(dictionary, cv2.aruco.DetectorParameters())
+    params = getattr(detector, "params", None)
+    bare_same = cv2.aruco.ArucoDetector(dictionary, params) if params is not None else None
+
+    def pipeline(image):
+        joint.estimate(detector.detect(image))
+
+    def estimate_only(dets):
+        joint.estimate(dets)
+
+    runs = {"bare (OpenCV defaults)": lambda im: bare_default.detectMarkers(im),
+            "pipeline (detect + joint)": pipeline}
+    if bare_same is not None:
+        runs["bare (vl's detector parameters)"] = lambda im: bare_same.detectMarkers(im)
+    totals = {k: 0.0 for k in runs}
+    est_total = 0.0
+    for image in images:
+        dets = detector.detect(image)  # warm up
+        best = {k: math.inf for k in runs}
+        best_est = math.inf
+        for _ in range(repeats):
+            for k, fn in runs.items():
+                t0 = time.process_time()
+                fn(image)
+                best[k] = min(best[k], time.process_time() - t0)
+            t0 = time.process_time()
+            estimate_only(dets)
+            best_est = min(best_est, time.process_time() - t0)
+        for k in runs:
+            totals[k] += best[k]
+        est_total += best_est
+    n = len(images)
+    out = {k: v / n for k, v in totals.items()}
+    out["joint estimate alone"] = est_total / n
+    return out
+
+
+# --- The run -------------------------------------------------------------------------------
+
+
+def build_shots(per_cell: int, hover_frames: int, sweep_frames: int, seed: int) -> list[Shot]:
+    shots: list[Shot] = []
+    k = seed * 1_000_000
+
+    def add(group, h, tilt, noise, blur, n, hover=False):
+        nonlocal k
+        for _ in range(n):
+            shots.append(Shot(group, h, tilt, noise, blur, k, hover))
+            k += 1
+
+    for h in REPORT_HEIGHTS_M:
+        add("height", h, 20.0, 3.0, 1.0, per_cell)
+    add("hover", 1.0, 5.0, 3.0, 1.0, hover_frames, hover=True)
+    for tilt in (0.0, 10.0, 25.0):
+        add("tilt", 2.0, tilt, 3.0, 1.0, sweep_frames)
+    for noise in (0.0, 6.0, 10.0):
+        add("noise", 2.0, 20.0, noise, 1.0, sweep_frames)
+    for blur in (0.0, 2.0):
+        add("blur", 2.0, 20.0, 3.0, blur, sweep_frames)
+    for lens in ("centred", "pinhole"):
+        for h in (1.0, 2.0, 3.0):
+            for _ in range(sweep_frames):
+                shots.append(Shot("uncalibrated", h, 40.0, 3.0, 1.0, k, tilt_min_deg=20.0,
+                                  lens=lens))
+                k += 1
+    return shots
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    size = parser.add_mutually_exclusive_group()
+    size.add_argument("--quick", action="store_true", help="a smoke run (few frames)")
+    size.add_argument("--full", action="store_true", help="the whole sweep")
+    parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1),
+                        help="processes rendering frames (timing always runs single-threaded)")
+    parser.add_argument("--oversample", type=int, default=3, help="renderer rays per pixel side")
+    parser.add_argument("--repeats", type=int, default=3, help="timing repeats per frame")
+    args = parser.parse_args(argv)
+    per_cell, hover, sweep = (4, 6, 3) if args.quick else (100, 100, 30) if args.full \
+        else (40, 30, 10)
+
+    import cv2
+
+    _setup(args.oversample)
+    pad, camera = _CONTEXT["pad"], _CONTEXT["camera"]
+    shots = build_shots(per_cell, hover, sweep, args.seed)
+    t0 = time.perf_counter()
+    images = render_all(shots, args.workers, args.oversample)
+    t_render = time.perf_counter() - t0
+    cv2.setNumThreads(1)
+    detector, detector_name = make_detector(pad, camera)
+    estimators = make_estimators(pad, camera)
+    main_shots = [(s, im) for s, im in zip(shots, images) if s.group != "uncalibrated"]
+    records = evaluate([s for s, _ in main_shots], [im for _, im in main_shots], pad, camera,
+                       detector, estimators)
+    uncalibrated = ["| lens | height m | frames | focal error % (RMS) | uncalibrated mm | "
+                    "with the camera file mm |", "|---|---|---|---|---|---|"]
+    for lens in ("centred", "pinhole"):
+        blind = [(s, im) for s, im in zip(shots, images)
+                 if s.group == "uncalibrated" and s.lens == lens]
+        cam = _CONTEXT["lenses"][lens]
+        uncalibrated += evaluate_uncalibrated([s for s, _ in blind], [im for _, im in blind],
+                                              pad, cam, make_detector(pad, cam)[0])
+
+    print(f"# vl locate benchmark: pad {pad.name}, camera {camera.name} "
+          f"({camera.width_px}x{camera.height_px}), detector: {detector_name}")
+    print(f"# {len(shots)} frames rendered in {t_render:.0f} s (oversample {args.oversample}, "
+          f"{args.workers} workers); seed {args.seed}; estimators: {', '.join(estimators)}")
+    print(f"# attitude handed to the estimators: truth + N(0, {ATTITUDE_SIGMA_DEG} deg) "
+          "roll and pitch\n")
+    by_group = {g: [r for r in records if r.shot.group == g] for g in
+                ("height", "hover", "tilt", "noise", "blur")}
+    print("## Against height (tilt up to 20 deg, any yaw, noise sigma 3, blur 1 px)\n")
+    print("\n".join(report_heights(by_group["height"], estimators)))
+    target = [r for r in by_group["height"] + by_group["hover"]
+              if r.shot.height_m <= max(TARGET_HEIGHTS_M)]
+    det, seen = detection_rate(target)
+    print(f"\ndetection rate 0.3-8 m (whole marker in view): {det}/{seen} = "
+          f"{100 * det / max(seen, 1):.2f} % (target >= 99.5 %)")
+    ratios = []
+    for h in TARGET_HEIGHTS_M:
+        rs = [r for r in by_group["height"] if r.shot.height_m == h]
+        bound = crb_mm(rs, corner_sigma_px(rs))
+        ratios.append(rmse_mm(rs, "joint")[0] / bound if bound else float("nan"))
+    print(f"joint RMSE / CRB, worst over 0.3-8 m: {_fmt(max(ratios), 2)} (target <= 1.25)")
+
+    print("\n## Corner error against marker size (height sweep; noise 3, blur 1 px)\n")
+    print("\n".join(report_corner_noise(by_group["height"])))
+
+    print("\n## Hovering at 1 m (within 0.1 m of the centre, tilt up to 5 deg)\n")
+    print("\n".join(report_groups(by_group["hover"], estimators, lambda r: r.shot.height_m,
+                                  "height m")))
+    joint_hover, n_hover = rmse_mm(by_group["hover"], "joint")
+    print(f"\njoint RMSE hovering at 1 m: {_fmt(joint_hover, 2)} mm over {n_hover} frames "
+          "(target <= 3 mm; seed 002: 22.2 mm fused, 54.4 mm single marker)")
+    print("\n## Tilt at 2 m (noise 3, blur 1 px)\n")
+    print("\n".join(report_groups(by_group["tilt"] + [r for r in by_group["height"]
+                                                      if r.shot.height_m == 2.0],
+                                  estimators, lambda r: r.shot.tilt_deg, "tilt max deg")))
+    print("\n## Noise at 2 m (tilt up to 20 deg, blur 1 px)\n")
+    print("\n".join(report_groups(by_group["noise"] + [r for r in by_group["height"]
+                                                       if r.shot.height_m == 2.0],
+                                  estimators, lambda r: r.shot.noise_sigma, "noise sigma")))
+    print("\n## Blur at 2 m (tilt up to 20 deg, noise 3)\n")
+    print("\n".join(report_groups(by_group["blur"] + [r for r in by_group["height"]
+                                                      if r.shot.height_m == 2.0],
+                                  estimators, lambda r: r.shot.blur_px, "blur px")))
+    print("\n## planar without a camera file (distortion-free lenses, tilt 20-40 deg, noise 3, "
+          "blur 1 px)\n")
+    print("\n".join(uncalibrated))
+    print("\n## joint frames reporting an unresolved planar ambiguity, by height\n")
+    counts = {}
+    for r in records:
+        if any("unresolved" in n for n in r.notes.get("joint", ())):
+            counts[r.shot.height_m] = counts.get(r.shot.height_m, 0) + 1
+    print(", ".join(f"{h:g} m: {n}" for h, n in sorted(counts.items())) or "none")
+
+    if "joint" in estimators:
+        timed = [im for s, im in zip(shots, images)
+                 if s.group in ("height", "hover") and s.height_m <= max(TARGET_HEIGHTS_M)]
+        times = time_pipeline(timed, pad, camera, detector, estimators["joint"], args.repeats)
+        base = times["bare (OpenCV defaults)"]
+        print(f"\n## Time per 1280x720 frame ({len(timed)} frames, 0.3-8 m, single thread, best "
+              f"of {args.repeats})\n")
+        print("| run | ms/frame | ratio to bare (defaults) |")
+        print("|---|---|---|")
+        for k, v in times.items():
+            print(f"| {k} | {1000 * v:.2f} | {v / base:.3f} |")
+        print(f"\npipeline / OpenCV's bare detectMarkers: "
+              f"{times['pipeline (detect + joint)'] / base:.3f} (target <= 1.15)")
+        same = times.get("bare (vl's detector parameters)")
+        if same:
+            print(f"pipeline / detectMarkers run with vl's detector parameters (the part of the "
+                  f"detector inside OpenCV): {times['pipeline (detect + joint)'] / same:.3f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,126 @@
+"""One planar pose fit over some markers' corners, shared by ``ippe`` (one marker at a time) and
+``joint`` (every corner at once): IPPE's candidates, Levenberg-Marquardt, the planar ambiguity
+resolved (:mod:`.ambiguity`), per-marker corner noise (:mod:`.noise`) and the covariance from
+the Jacobian at the solution.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from vlcli.camera import CameraModel
+from vlcli.estimation import ambiguity, noise
+from vlcli.estimation.attitude import Attitude
+from vlcli.estimation.refine import Candidate, ippe_candidates, refine_lm, stack
+from vlcli.geometry import CameraPose
+from vlcli.types import Detection
+
+
+@dataclass(frozen=True)
+class Fit:
+    """A solved pose and everything the estimators report about it."""
+
+    pose: CameraPose
+    covariance: np.ndarray  # (6, 6), position then rotation vector, pad frame
+    rms_px: float  # RMS reprojection error over the points used (distorted pixels)
+    sigma_px: list[float]  # corner-noise std per marker (noise model)
+    side_px: list[float]  # size of each marker in the image
+    choice: ambiguity.Choice
+    n_points: int
+
+    @property
+    def position_variance_m2(self) -> float:
+        return float(np.trace(self.covariance[:3, :3]))
+
+    @property
+    def rotation_sigma_rad(self) -> float:
+        return math.sqrt(max(float(np.trace(self.covariance[3:, 3:])) / 3.0, 0.0))
+
+
+def _evaluate(cand: Candidate, corners: np.ndarray, counts: list[int], sides: list[float]):
+    """Per-marker noise and the sandwich covariance at one refined candidate.
+
+    This runs every frame right after the detector has flushed the caches, where each NumPy
+    call costs tens of microseconds: per-marker sums are plain Python and the 6x6 algebra is
+    OpenCV's."""
+    import cv2
+
+    d = cand.projected_px - corners
+    sq = np.einsum("ij,ij->i", d, d).tolist()
+    n = len(sq)
+    share = (2 * n - 6) / n  # residual degrees of freedom per point
+    sigma, row_sd, i = [], [], 0
+    for count, side in zip(counts, sides):
+        s = noise.corner_sigma_px(side, sum(sq[i:i + count]), count * share)
+        sigma.append(s)
+        row_sd += [s] * (2 * count)
+        i += count
+    J = cand.J
+    # Unweighted least squares under per-marker noise: (J'J)^-1 J' S J (J'J)^-1.
+    ok, inv = cv2.invert(cv2.mulTransposed(J, True), flags=cv2.DECOMP_CHOLESKY)
+    if not ok:
+        _, inv = cv2.invert(cv2.mulTransposed(J, True), flags=cv2.DECOMP_SVD)
+    middle = cv2.mulTransposed(J * np.array(row_sd)[:, None], True)
+    return inv @ middle @ inv, sigma, math.sqrt(sum(sq) / n)
+
+
+def _sides(corners: np.ndarray, counts: list[int]) -> list[float]:
+    pts = corners.tolist()
+    out, i = [], 0
+    for count in counts:
+        out.append(noise.side_px(pts[i:i + count]))
+        i += count
+    return out
+
+
+_HOPELESS = 20.0 * ambiguity.DECISIVE
+
+
+def _same(a: Candidate, b: Candidate, cov: np.ndarray) -> bool:
+    """The two branches ended in one minimum: they differ by far less than the pose's own
+    uncertainty (a quarter of a standard deviation)."""
+    dR = a.pose.R_pad_cam.T @ b.pose.R_pad_cam
+    angle = math.acos(max(-1.0, min(1.0, (np.trace(dR) - 1) / 2)))
+    shift = float(np.linalg.norm(a.pose.t_pad_cam_m - b.pose.t_pad_cam_m))
+    return (angle <= 0.25 * math.sqrt(max(np.trace(cov[3:, 3:]), 1e-24))
+            and shift <= 0.25 * math.sqrt(max(np.trace(cov[:3, :3]), 1e-24)))
+
+
+def solve(camera: CameraModel, detections: list[Detection], attitude: Attitude | None = None,
+          references: tuple[ambiguity.Reference, ...] = ()) -> Fit | None:
+    """The pose from the corners of ``detections`` (all coplanar on the pad, >= 4 points)."""
+    points, corners = stack(detections)
+    if len(points) < 4:
+        return None
+    counts = [len(d.points_pad_m) for d in detections]
+    sides = _sides(corners, counts)
+    found = ippe_candidates(camera, points, corners)
+    if not found:
+        return None
+    best = refine_lm(camera, points, corners, found[0])
+    cov, sigma, rms = _evaluate(best, corners, counts, sides)
+    pooled = math.sqrt(sum(s * s * c for s, c in zip(sigma, counts)) / len(points))
+    candidates = [best]
+    if len(found) > 1:
+        # The other branch is refined too unless it fits so badly already (odds beyond
+        # 10^60 against it, by IPPE's own error figure) that it can only be the same minimum
+        # seen from far away.
+        other = found[1]
+        rss_other = len(points) * other.rms_px**2
+        if (rss_other - len(points) * rms**2) / pooled**2 < _HOPELESS:
+            other = refine_lm(camera, points, corners, other)
+            if not _same(best, other, cov):  # else both branches ended in one minimum
+                candidates.append(other)
+        else:
+            candidates.append(other)
+    if attitude is not None:
+        references = (*references, ambiguity.Reference(attitude.down_cam(), attitude.sigma_rad,
+                                                       "attitude"))
+    rot_sigma = math.sqrt(max(float(np.trace(cov[3:, 3:])) / 3.0, 0.0))
+    choice = ambiguity.resolve(candidates, len(points), pooled, references, rot_sigma)
+    if choice.best is not best:
+        cov, sigma, rms = _evaluate(choice.best, corners, counts, sides)
+    return Fit(choice.best.pose, cov, rms, sigma, sides, choice, len(points))

@@ -1,0 +1,32 @@
+"""``joint``: one PnP over every corner of every detected marker, refined by Levenberg-Marquardt,
+its covariance from the Jacobian (beyond the seeds; the most accurate of vl's estimators)."""
+
+from __future__ import annotations
+
+from vlcli.camera import CameraModel
+from vlcli.errors import InputError
+from vlcli.estimation import fit
+from vlcli.estimation.attitude import as_attitude
+from vlcli.pad import Pad
+from vlcli.types import Detection, PoseEstimate
+
+
+class JointEstimator:
+    name = "joint"
+
+    def __init__(self, pad: Pad, camera: CameraModel | None) -> None:
+        if camera is None:
+            raise InputError("the joint estimator needs a camera file (--camera); without one "
+                             "use --estimator planar")
+        self.pad, self.camera = pad, camera
+
+    def estimate(self, detections: list[Detection], attitude=None) -> PoseEstimate | None:
+        if not detections:
+            return None
+        result = fit.solve(self.camera, detections, as_attitude(attitude))
+        if result is None:
+            return None
+        ids = tuple(d.marker_id for d in detections)
+        note = result.choice.note("markers " + ", ".join(map(str, ids)))
+        return PoseEstimate(result.pose.R_pad_cam, result.pose.t_pad_cam_m, result.covariance,
+                            ids, result.rms_px, self.name, (note,) if note else ())

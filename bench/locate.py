@@ -73,13 +73,12 @@ def _random_pose(rng, pad, height_m, tilt_max_deg, hover, tilt_min_deg=None):
 
 
 def _effects(image: np.ndarray, noise_sigma: float, blur_px: float, seed: int) -> np.ndarray:
-    import cv2
+    from vlcli.synth.effects import add_noise, gaussian_blur, quantize
 
-    if blur_px > 0:
-        image = cv2.GaussianBlur(image, (0, 0), blur_px)
+    image = gaussian_blur(image, blur_px)
     if noise_sigma > 0:
-        image = image + np.random.default_rng(seed + 7919).normal(0.0, noise_sigma, image.shape)
-    return np.clip(np.round(image), 0, 255).astype(np.uint8)
+        image = add_noise(image, np.random.default_rng(seed + 7919), noise_sigma)
+    return quantize(image)
 
 
 _CONTEXT: dict = {}
@@ -165,28 +164,10 @@ class Record:
 
 
 def make_detector(pad, camera):
-    """The registered ``aruco`` detector; before it exists, the core detector it wraps."""
+    """The registered ``aruco`` detector, as ``vl locate`` runs it."""
     from vlcli import plugins
 
-    registry = plugins.registry()
-    if "aruco" in registry.names("detectors"):
-        return registry.get("detectors", "aruco").factory(pad, camera), "registered aruco"
-    try:
-        from vlcli.detection.aruco import ArucoPadDetector
-
-        return ArucoPadDetector(pad, camera), "vlcli.detection.aruco (plugin not registered yet)"
-    except ImportError:
-        pass
-    from vlcli.marker_detection import detect_pad_markers
-    from vlcli.types import Detection
-
-    class _Fallback:
-        def detect(self, image):
-            return [Detection(h.marker.id, h.corners_px, h.marker.corners_pad_m(),
-                              h.marker.size_m, "aruco", h.marker.dictionary)
-                    for h in detect_pad_markers(image, pad)]
-
-    return _Fallback(), "vlcli.marker_detection (no aruco plugin registered)"
+    return plugins.registry().get("detectors", "aruco").factory(pad, camera), "registered aruco"
 
 
 def make_estimators(pad, camera):

@@ -144,7 +144,7 @@ def speed(camera, pad, target, poses, repeat: int) -> None:
 def accuracy(camera, pad, target, poses) -> None:
     from vlcli.camera_file import load_camera
     from vlcli.geometry import look_down_pose
-    from vlcli.marker_detection import detect_pad_markers
+    from vlcli.detection.aruco import detect_pad_markers
     from vlcli.pad_drawing import BLACK, Polygon
     from vlcli.synth import PlanarTarget, project
     from vlcli.synth.effects import quantize

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from vlcli import dictionaries
-from vlcli.marker_detection import detect_pad_markers
+from vlcli.detection.aruco import detect_pad_markers
 from vlcli.pad import Marker, Pad
 from vlcli.pad_drawing import BLACK, WHITE, Grid, Polygon, pad_shapes, rasterize, sample
 from vlcli.pads import resolve_pad

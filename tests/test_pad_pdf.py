@@ -12,7 +12,7 @@ import pytest
 from vlcli import pad_pdf
 from vlcli.board import make_board
 from vlcli.errors import InputError
-from vlcli.marker_detection import detect_pad_markers
+from vlcli.detection.aruco import detect_pad_markers
 from vlcli.pad_drawing import BLACK, WHITE, Polygon, sample
 from vlcli.pad_file import pad_from_dict
 from vlcli.pads import resolve_pad

@@ -25,7 +25,9 @@ class Detection:
     """Image points of one thing on the pad, each paired with its position on the pad."""
 
     marker_id: int  # ArUco id; for a nested-squares pattern, its index on the pad
-    corners_px: np.ndarray  # (N, 2) distorted pixel coordinates
+    # (N, 2) distorted pixel coordinates; the first four are the outer square's corners in
+    # OpenCV's order (a marker has just those; nested squares add their inner squares' corners)
+    corners_px: np.ndarray
     points_pad_m: np.ndarray  # (N, 3) the same points in the pad frame
     size_m: float  # edge length of the marker or outer square
     kind: str = "aruco"  # "aruco" | "squares"

@@ -74,8 +74,8 @@ def rendered(pad, camera, pose: CameraPose, noise_sigma: float = 3.0, blur_px: f
 
 
 def detect(pad, image) -> list[Detection]:
-    """The pad's markers in ``image`` (vlcli.marker_detection: OpenCV + nested markers)."""
-    from vlcli.marker_detection import detect_pad_markers
+    """The pad's markers in ``image`` (vlcli.detection.aruco: OpenCV + nested markers)."""
+    from vlcli.detection.aruco import detect_pad_markers
 
     return [Detection(h.marker.id, h.corners_px, h.marker.corners_pad_m(), h.marker.size_m,
                       "aruco", h.marker.dictionary) for h in detect_pad_markers(image, pad)]

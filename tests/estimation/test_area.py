@@ -56,3 +56,22 @@ def test_rendered_frame_with_attitude(pad, camera, scenes):
 def test_needs_a_camera(pad, scenes):
     with pytest.raises(InputError, match="needs a camera file"):
         scenes.estimator("area", pad, None)
+
+
+def test_seed_001_pipeline_squares_detector_then_area(camera, scenes):
+    """Seed 001 end to end: the nested-squares pad, the `squares` detector, `area`."""
+    from vlcli import plugins
+    from vlcli.pads import resolve_pad
+
+    pad = resolve_pad("nested-squares")
+    pose = look_down_pose(0.1, -0.06, 1.8, yaw_deg=120.0, tilt_x_deg=4.0, tilt_y_deg=-3.0)
+    image = scenes.rendered(pad, camera, pose)
+    detector = plugins.registry().get("detectors", "squares").factory(pad, camera)
+    dets = detector.detect(image)
+    assert len(dets) == 1 and len(dets[0].corners_px) > 4  # outer square first, then inner ones
+    est = scenes.estimator("area", pad, camera).estimate(dets, attitude=attitude_of(pose.R_pad_cam))
+    # measured 4.2 mm at this pose (noise 3, blur 1 px); seed 001 reports ~25 mm mean error
+    assert np.linalg.norm(est.t_pad_cam_m - pose.t_pad_cam_m) < 0.01
+    yaw_error = np.degrees(np.arctan2(est.R_pad_cam[1, 0], est.R_pad_cam[0, 0])
+                           - np.arctan2(pose.R_pad_cam[1, 0], pose.R_pad_cam[0, 0]))
+    assert abs((yaw_error + 180) % 360 - 180) < 1.0

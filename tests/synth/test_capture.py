@@ -5,7 +5,7 @@ import pytest
 
 from vlcli.board import make_board
 from vlcli.geometry import look_down_pose
-from vlcli.marker_detection import detect_pad_markers
+from vlcli.detection.aruco import detect_pad_markers
 from vlcli.pads import resolve_pad
 from vlcli.synth import Effects, SyntheticCamera, interpolate_poses, project
 from vlcli.synth.effects import quantize

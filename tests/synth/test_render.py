@@ -6,7 +6,7 @@ import pytest
 
 from vlcli.board import make_board
 from vlcli.geometry import look_down_pose
-from vlcli.marker_detection import detect_pad_markers
+from vlcli.detection.aruco import detect_pad_markers
 from vlcli.pad_drawing import BLACK, Polygon
 from vlcli.pads import resolve_pad
 from vlcli.synth import PlanarTarget, project

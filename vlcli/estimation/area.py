@@ -87,12 +87,13 @@ class AreaEstimator:
         self.pad, self.camera = pad, camera
 
     def estimate(self, detections: list[Detection], attitude=None) -> PoseEstimate | None:
-        squares = [d for d in detections if len(np.asarray(d.corners_px).reshape(-1, 2)) == 4]
+        # The first four points of a detection are its outer square's corners (vlcli.types).
+        squares = [d for d in detections if len(np.asarray(d.corners_px).reshape(-1, 2)) >= 4]
         if not squares:
             return None
-        det = max(squares, key=lambda d: noise.side_px(np.asarray(d.corners_px)))
-        corners = np.asarray(det.corners_px, dtype=float).reshape(4, 2)
-        pts = np.asarray(det.points_pad_m, dtype=float).reshape(4, 3)
+        det = max(squares, key=lambda d: noise.side_px(np.asarray(d.corners_px)[:4]))
+        corners = np.asarray(det.corners_px, dtype=float).reshape(-1, 2)[:4]
+        pts = np.asarray(det.points_pad_m, dtype=float).reshape(-1, 3)[:4]
         e = np.roll(pts, -1, axis=0) - pts
         edge_angles = np.arctan2(e[:, 1], e[:, 0])
         centre = pts.mean(axis=0)

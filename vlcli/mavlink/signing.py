@@ -42,11 +42,13 @@ def load_key(path: str | Path, *, option: str = "--signing-key") -> bytes:
 
 
 def _is_text(raw: bytes) -> bool:
+    """Printable ASCII, line ends and tabs allowed (a 31-character passphrase and a newline
+    is a passphrase, not a raw key)."""
     try:
         text = raw.decode("ascii")
     except UnicodeDecodeError:
         return False
-    return text.isprintable()
+    return all(c.isprintable() or c in "\t\r\n" for c in text)
 
 
 def initial_timestamp() -> int:

@@ -20,6 +20,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from vlcli.geometry import rot_z
+
 G_MPS2 = 9.80665
 E3 = np.array([0.0, 0.0, 1.0])
 
@@ -70,11 +72,6 @@ class State:
     thrust_n: float = 0.0
     accel_ned_mps2: np.ndarray = field(default_factory=lambda: np.zeros(3))
     on_ground: bool = True
-
-    def copy(self) -> "State":
-        return State(self.p_ned_m.copy(), self.v_ned_mps.copy(), self.R_ned_body.copy(),
-                     self.omega_body_radps.copy(), self.thrust_n, self.accel_ned_mps2.copy(),
-                     self.on_ground)
 
     @property
     def yaw_rad(self) -> float:
@@ -305,9 +302,7 @@ class RigidBody:
         s.p_ned_m = np.array([s.p_ned_m[0], s.p_ned_m[1], 0.0])
         s.v_ned_mps = np.zeros(3)
         s.omega_body_radps = np.zeros(3)
-        yaw = s.yaw_rad
-        s.R_ned_body = np.array([[math.cos(yaw), -math.sin(yaw), 0.0],
-                                 [math.sin(yaw), math.cos(yaw), 0.0], [0.0, 0.0, 1.0]])
+        s.R_ned_body = rot_z(s.yaw_rad)
         s.on_ground = True
 
 

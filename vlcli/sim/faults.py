@@ -51,10 +51,13 @@ class LinkFaults:
         self._in.append((t_s + self.faults.latency_s, msg))
 
     def due_out(self, t_s: float) -> list[bytes]:
-        """Packets to write now, garbage bursts mixed in."""
+        """Packets to write now (their latency served); during a dropout they are lost."""
         out = []
         while self._out and self._out[0][0] <= t_s:
             out.append(self._out.popleft()[1])
+        if out and self.dead(t_s):
+            self.dropped_out += len(out)
+            return []
         return out
 
     def garbage(self, t_s: float, dt_s: float) -> list[bytes]:
@@ -69,7 +72,11 @@ class LinkFaults:
         return bursts
 
     def due_in(self, t_s: float) -> list:
+        """Messages to handle now (their latency served); during a dropout they are lost."""
         msgs = []
         while self._in and self._in[0][0] <= t_s:
             msgs.append(self._in.popleft()[1])
+        if msgs and self.dead(t_s):
+            self.dropped_in += len(msgs)
+            return []
         return msgs

@@ -307,6 +307,3 @@ def parse_set_option(text: str) -> tuple[str, Any]:
         parsed = value
     return key.strip(), parsed
 
-
-def dump_scenario(s: Scenario) -> dict:
-    return dataclasses.asdict(s)

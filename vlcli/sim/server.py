@@ -49,11 +49,17 @@ STREAM_GROUPS = {
 MSG_NAMES = {getattr(mav, f"MAVLINK_MSG_ID_{name}"): name for name in STREAMABLE}
 MAX_RATE_HZ = PHYSICS_HZ / TICK_STEPS
 
-# A few parameters for ground stations that fetch them (read-only in effect).
-PARAMS = {"PLND_ENABLED": 1.0, "PLND_TYPE": 1.0, "PLND_EST_TYPE": 0.0, "LAND_SPEED": 50.0,
-          "LAND_SPEED_HIGH": 150.0, "LAND_ALT_LOW": 1000.0, "RTL_ALT": 1500.0,
-          "DISARM_DELAY": 10.0, "RNGFND1_TYPE": 10.0, "RNGFND1_ORIENT": 25.0,
-          "SYSID_THISMAV": 1.0, "FRAME_CLASS": 1.0}
+
+def ardupilot_params(scenario: Scenario) -> dict[str, float]:
+    """A few parameters for ground stations that fetch them (read-only in effect), in
+    ArduPilot's units, with the scenario's values."""
+    v = scenario.vehicle
+    return {"PLND_ENABLED": float(v.plnd_enabled), "PLND_TYPE": 1.0, "PLND_EST_TYPE": 0.0,
+            "LAND_SPEED": v.land_speed_mps * 100, "LAND_SPEED_HIGH": v.land_speed_high_mps * 100,
+            "LAND_ALT_LOW": v.land_alt_low_m * 100, "RTL_ALT": v.rtl_alt_m * 100,
+            "DISARM_DELAY": v.disarm_delay_s,
+            "RNGFND1_TYPE": 10.0 if scenario.rangefinder.enabled else 0.0,
+            "RNGFND1_ORIENT": 25.0, "SYSID_THISMAV": float(SYSTEM_ID), "FRAME_CLASS": 1.0}
 
 
 @dataclass
@@ -101,6 +107,7 @@ class SimServer:
         seeds = np.random.SeedSequence(scenario.seed).spawn(2 + len(endpoints))
         self.vehicle = build_vehicle(scenario, np.random.default_rng(seeds[0]))
         self.sensors = Sensors(self.vehicle, scenario, np.random.default_rng(seeds[1]))
+        self.params = ardupilot_params(scenario)
         self.endpoints: list[Endpoint] = []
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
@@ -249,16 +256,17 @@ class SimServer:
             self._request_data_stream(ep, msg.req_stream_id, msg.req_message_rate,
                                       msg.start_stop)
         elif kind == "PARAM_REQUEST_LIST":
-            for i, name in enumerate(PARAMS):
-                self._send(ep, self._param_value(name, i))
+            for name in self.params:
+                self._send(ep, self._param_value(name))
         elif kind == "PARAM_REQUEST_READ":
+            names = list(self.params)
             name = msg.param_id if msg.param_index < 0 else (
-                list(PARAMS)[msg.param_index] if msg.param_index < len(PARAMS) else None)
-            if name in PARAMS:
-                self._send(ep, self._param_value(name, list(PARAMS).index(name)))
+                names[msg.param_index] if msg.param_index < len(names) else None)
+            if name in self.params:
+                self._send(ep, self._param_value(name))
         elif kind == "PARAM_SET":
-            if msg.param_id in PARAMS:  # answered with the (unchanged) value, as a read-only one
-                self._send(ep, self._param_value(msg.param_id, list(PARAMS).index(msg.param_id)))
+            if msg.param_id in self.params:  # answered with the unchanged value: read-only
+                self._send(ep, self._param_value(msg.param_id))
         elif kind == "MISSION_REQUEST_LIST":
             self._send(ep, mav.MAVLink_mission_count_message(msg.get_srcSystem(),
                                                              msg.get_srcComponent(), 0,
@@ -266,9 +274,10 @@ class SimServer:
         elif kind == "TIMESYNC" and msg.tc1 == 0:
             self._send(ep, mav.MAVLink_timesync_message(int(self.t_s * 1e9), msg.ts1))
 
-    def _param_value(self, name: str, index: int):
-        return mav.MAVLink_param_value_message(name.encode(), PARAMS[name],
-                                               mav.MAV_PARAM_TYPE_REAL32, len(PARAMS), index)
+    def _param_value(self, name: str):
+        return mav.MAVLink_param_value_message(name.encode(), self.params[name],
+                                               mav.MAV_PARAM_TYPE_REAL32, len(self.params),
+                                               list(self.params).index(name))
 
     def _command(self, ep: Endpoint, command: int, p: list[float], replies: list) -> int:
         v = self.vehicle
@@ -347,11 +356,15 @@ class SimServer:
         for name, rate in ep.rates_hz.items():
             if rate <= 0:
                 continue
-            due = ep.next_due_s.get(name, t)
+            due = ep.next_due_s.get(name)
+            if due is None:  # newly (re)started: from the next point of its grid
+                due = ep.next_due_s[name] = math.ceil(t * rate - 1e-6) / rate
             if t + 1e-9 < due:
                 continue
-            period = 1.0 / rate
-            ep.next_due_s[name] = due + period if due + period > t else t + period
+            # The next multiple of the period on the simulated clock: streams of one rate go
+            # out in the same tick whenever they were requested, so a SIM_STATE is always
+            # dated by the ATTITUDE sent just before it (the camera source relies on that).
+            ep.next_due_s[name] = (math.floor(t * rate + 1e-6) + 1) / rate
             msg = STREAMABLE[name](self.sensors)
             if msg is not None:
                 self._send(ep, msg)

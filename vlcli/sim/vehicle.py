@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
+from vlcli.geometry import rot_z
 from vlcli.mavlink.modes import GUIDED, LAND, LOITER, RTL, STABILIZE, mode_name
 from vlcli.sim.dynamics import (Airframe, InnerLoops, Limits, RigidBody, Setpoint, State, Wind,
                                 norm)
@@ -37,7 +38,6 @@ class Params:
     """ArduPilot's behaviour, by its parameter names where it has one."""
 
     ekf_ready_s: float = 3.0  # the EKF reports a position this long after boot
-    takeoff_speed_mps: float = 2.5  # WPNAV_SPEED_UP
     land_speed_mps: float = 0.5  # LAND_SPEED
     land_speed_high_mps: float = 1.5  # LAND_SPEED_HIGH, above LAND_ALT_LOW
     land_alt_low_m: float = 10.0  # LAND_ALT_LOW
@@ -85,8 +85,7 @@ class Vehicle:
         state = State()
         state.p_ned_m = np.array(start_ned_m, dtype=float)
         state.p_ned_m[2] = 0.0  # starts on the ground
-        c, s = math.cos(start_yaw_rad), math.sin(start_yaw_rad)
-        state.R_ned_body = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        state.R_ned_body = rot_z(start_yaw_rad)
         self.body = RigidBody(airframe, state)
         self.loops = InnerLoops(airframe, limits)
         self.wind = wind if wind is not None else Wind()
@@ -216,8 +215,7 @@ class Vehicle:
         s = self.state
         p, v = np.array(position, dtype=float), np.array(velocity, dtype=float)
         if frame in (mav.MAV_FRAME_BODY_NED, mav.MAV_FRAME_BODY_OFFSET_NED):
-            c, sn = math.cos(s.yaw_rad), math.sin(s.yaw_rad)
-            Rz = np.array([[c, -sn, 0.0], [sn, c, 0.0], [0.0, 0.0, 1.0]])
+            Rz = rot_z(s.yaw_rad)
             p, v = Rz @ p, Rz @ v
         if frame in (mav.MAV_FRAME_LOCAL_OFFSET_NED, mav.MAV_FRAME_BODY_OFFSET_NED):
             p = p + s.p_ned_m
@@ -254,11 +252,10 @@ class Vehicle:
         else:
             los = np.array([-math.tan(angle_y), math.tan(angle_x), 1.0])
             los /= norm(los)
-        p_then, R_then = self._state_at(self.t_s - self.params.plnd_lag_s)
+        p_then, R_body_then = self._state_at(self.t_s - self.params.plnd_lag_s)
+        R_then = R_body_then
         if frame == mav.MAV_FRAME_LOCAL_FRD:  # heading-aligned, level
-            yaw = math.atan2(R_then[1, 0], R_then[0, 0])
-            c, s = math.cos(yaw), math.sin(yaw)
-            R_then = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+            R_then = rot_z(math.atan2(R_then[1, 0], R_then[0, 0]))
         los_ned = R_then @ los
         if los_ned[2] <= 0:
             pl.rejected += 1
@@ -266,7 +263,9 @@ class Vehicle:
         if distance > 0:
             dist = distance
         else:
-            height = rangefinder_m if rangefinder_m is not None else self.home_ned_m[2] - p_then[2]
+            # the rangefinder reads along body z: tilt-corrected into a height, as Copter does
+            height = rangefinder_m * R_body_then[2, 2] if rangefinder_m is not None \
+                else self.home_ned_m[2] - p_then[2]
             dist = max(height, 0.0) / los_ned[2]
         target = p_then + los_ned * dist
         target[2] = self.home_ned_m[2]

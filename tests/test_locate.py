@@ -201,3 +201,14 @@ def test_json_object_fields(aruco8):
     assert sorted(obj["marker_ids"]) == sorted(d["id"] for d in obj["detections"])
     assert 0 <= obj["reprojection_px"] < 0.5
     assert obj["size_px"] == [640, 360]
+
+
+def test_annotated_file_names():
+    from pathlib import Path
+
+    from vlcli.annotate import output_path
+
+    taken: set[str] = set()
+    names = ["clip.mp4#3", "shot#1.png", "a/x.png", "b/x.png", "v#2.mkv#12"]
+    assert [output_path(Path("out"), n, taken).name for n in names] == \
+        ["clip_000003.png", "shot#1.png", "x.png", "x-2.png", "v#2_000012.png"]

@@ -64,7 +64,7 @@ def _draw_axes(out: np.ndarray, result: Located, pad: Pad, camera: CameraModel |
                thick: int) -> None:
     import cv2
 
-    cam = camera or _estimated_camera(result, out.shape[1], out.shape[0])
+    cam = camera or _estimated_camera(result, pad, out.shape[1], out.shape[0])
     if cam is None:
         return
     length = _axis_length_m(pad)
@@ -82,18 +82,18 @@ def _draw_axes(out: np.ndarray, result: Located, pad: Pad, camera: CameraModel |
         cv2.line(out, origin, tip, _AXES[k], thick + 1, cv2.LINE_AA, 4)
 
 
-def _estimated_camera(result: Located, width: int, height: int) -> CameraModel | None:
+def _estimated_camera(result: Located, pad: Pad, width: int,
+                      height: int) -> CameraModel | None:
     """The camera the uncalibrated path implies: focal length from the pad's homography."""
-    from vlcli.estimation.planar import camera_from_homography, fit_ground_homography
+    from vlcli.estimation.planar_estimator import PlanarEstimator
 
-    points = np.concatenate([np.asarray(d.points_pad_m)[:, :2] for d in result.detections])
-    corners = np.concatenate([np.asarray(d.corners_px).reshape(-1, 2) for d in result.detections])
     try:
-        fit = fit_ground_homography(points, corners)
-        cam = camera_from_homography(fit, None, (width, height))
+        solution = PlanarEstimator(pad, None).solve(list(result.detections), (width, height))
     except VlError:
         return None
-    (cx, cy), f = cam.principal_point_px, cam.focal_px
+    if solution is None:
+        return None
+    (cx, cy), f = solution.camera.principal_point_px, solution.camera.focal_px
     return CameraModel(width, height, f, f, cx, cy)
 
 
@@ -123,8 +123,10 @@ def _text(out: np.ndarray, text: str, at, font_scale: float, thick: int,
 def output_path(directory: Path, image_name: str, taken: set[str]) -> Path:
     """Where the annotated copy of ``image_name`` goes: DIR/<stem>.png, frames of a video as
     DIR/<stem>_<frame>.png, a numbered suffix when two inputs share a name."""
-    stem, _, frame = image_name.partition("#")
-    name = Path(stem).stem + (f"_{int(frame):06d}" if frame.isdigit() else "")
+    stem, sep, frame = image_name.rpartition("#")
+    if not (sep and frame.isdigit()):  # not a video frame ("a#b.png" is a file name)
+        stem, frame = image_name, ""
+    name = Path(stem).stem + (f"_{int(frame):06d}" if frame else "")
     candidate, n = name, 1
     while candidate in taken:
         n += 1

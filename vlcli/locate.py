@@ -20,6 +20,7 @@ import numpy as np
 
 from vlcli import plugins
 from vlcli.camera import CameraModel
+from vlcli.errors import VlError
 from vlcli.geometry import camera_rpy_deg
 from vlcli.pad import Pad
 from vlcli.types import Detection, PoseEstimate
@@ -218,8 +219,6 @@ class Locator:
             return Located(found=False, error=(
                 f"image is {w}x{h} px but the camera file {label} is for "
                 f"{self.camera.width_px}x{self.camera.height_px} px"), **base)
-        from vlcli.errors import VlError
-
         detections = tuple(self._detector.detect(item.image))
         if not detections:
             return Located(found=False, reason="no pad marker found", **base)

@@ -1,7 +1,7 @@
 """``vl locate --points CSV``: seed 000's reference points, read and checked.
 
-The CSV has a header with ``x_m,y_m,u_px,v_px`` (any order; an optional ``name`` column labels
-rows). A row with all four numbers is a reference: a point on the ground plane (metres) and
+The CSV has a header with ``x_m,y_m,u_px,v_px`` (any order, each once; an optional ``name``
+column labels rows; unnamed columns, as trailing commas leave, are ignored). A row with all four numbers is a reference: a point on the ground plane (metres) and
 where the image shows it (pixels). A row with ``x_m`` and ``y_m`` empty is an image point to
 position on the ground. Every problem is reported with its line and column.
 """
@@ -50,15 +50,18 @@ def read_points(path: str | Path) -> PointsTable:
     if not rows:
         raise InputError(f"empty; needs a header {','.join(COLUMNS)}", source=source)
     header = [c.strip() for c in rows[0]]
+    named = [c for c in header if c]  # unnamed columns (a trailing comma) are ignored
     missing = [c for c in COLUMNS if c not in header]
-    unknown = [c for c in header if c not in COLUMNS + OPTIONAL]
-    if missing or unknown:
+    unknown = [c for c in named if c not in COLUMNS + OPTIONAL]
+    repeated = sorted({c for c in named if named.count(c) > 1})
+    if missing or unknown or repeated:
         what = "; ".join(filter(None, [
             f"missing column(s) {', '.join(missing)}" if missing else "",
-            f"unknown column(s) {', '.join(unknown)}" if unknown else ""]))
+            f"unknown column(s) {', '.join(unknown)}" if unknown else "",
+            f"repeated column(s) {', '.join(repeated)}" if repeated else ""]))
         raise InputError(f"header {','.join(header)!r}: {what} (needs {','.join(COLUMNS)}, "
                          "optionally name)", source=source, field="line 1")
-    col = {c: header.index(c) for c in header}
+    col = {c: header.index(c) for c in named}
     problems: list[str] = []
     refs, ref_names, queries, query_names = [], [], [], []
     for line, row in enumerate(rows[1:], start=2):

@@ -174,12 +174,22 @@ def test_points_table_output(tmp_path):
     assert "P3" in result.stdout and "B" in result.stdout
 
 
+def test_points_csv_with_trailing_commas(tmp_path):
+    """Spreadsheets often end every line with a comma: an unnamed, empty column is ignored."""
+    csv = tmp_path / "table1.csv"
+    csv.write_text("".join(line + ",\n" for line in TABLE_1.splitlines()))
+    result = runner().invoke(app, ["locate", "--points", str(csv), "--json"])
+    assert result.exit_code == 0, result.stderr
+    assert json.loads(result.stdout)["rms_px"] == pytest.approx(1.887, abs=5e-4)
+
+
 @pytest.mark.parametrize("text, message", [
     ("x_m,y_m,u_px,v_px\n0,0,1,1\n1,0,5,1\n0,1,1,5\n", "3 reference point(s)"),
     ("x_m,y_m,u_px,v_px\n0,0,1,1\n1,0,2,1\n2,0,3,1\n3,0,4,1\n", "collinear"),
     ("x_m,y_m,u_px\n0,0,1\n", "missing column(s) v_px"),
     ("x_m,y_m,u_px,v_px\n0,0,1,1\n1,zero,5,1\n", "line 3, y_m: 'zero' is not a number"),
     ("x_m,y_m,u_px,v_px\n0,,1,1\n", "line 2: y_m empty"),
+    ("x_m,y_m,u_px,v_px,x_m\n0,0,1,1,2\n", "repeated column(s) x_m"),
 ])
 def test_bad_points_csv(tmp_path, text, message):
     csv = tmp_path / "p.csv"

@@ -1,6 +1,6 @@
 """The squares detector (seed 001's pipeline) against exact renders of the nested-squares pad.
 
-Measured on 640x360 renders with noise sigma 3: the inner squares' corners within ~0.35 px, the
+Measured on 640x360 renders with noise sigma 3: the inner squares' corners within ~0.55 px, the
 outer square's within ~0.65 px (its sheet ends 10 mm outside it, which leaves its edge search
 little room); 0.6 and 1.0 px are allowed.
 """

@@ -158,7 +158,8 @@ class ArucoPadDetector:
             key = (name, int(marker_id))
             if key in self._entries:
                 c = c.reshape(4, 2).astype(np.float64)
-                if key not in found or _area(c) > _area(found[key]):  # a marker's outline
+                # the same id twice: the larger is the marker's outline
+                if key not in found or edge_px(c[None])[0] > edge_px(found[key][None])[0]:
                     found[key] = c
         rejected = np.array(rejected, dtype=np.float64).reshape(-1, 4, 2)
         return found, rejected
@@ -209,11 +210,6 @@ class ArucoPadDetector:
                                            _REACH_CELLS * edge_px(corners) / outer.cells)
                 return corners[0]
         return None
-
-
-def _area(quad: np.ndarray) -> float:
-    (a, b), (c, d) = quad[2] - quad[0], quad[3] - quad[1]
-    return abs(a * d - b * c) / 2
 
 
 @dataclass(frozen=True)

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from vlcli.detection.aruco import to_gray
+from vlcli.detection.edges import MAX_REACH_PX, refine_quads
 from vlcli.errors import InputError
 from vlcli.pad import NestedSquares, Pad
 from vlcli.types import Detection
@@ -26,7 +27,7 @@ _CENTRE_TOLERANCE = 0.06  # of the smaller square's edge, plus _CENTRE_TOLERANCE
 _CENTRE_TOLERANCE_PX = 1.5
 # Share of the clear space around a square's edge that its sub-pixel edge search may cover.
 _WINDOW_SHARE = 0.7
-_EDGE_REACH_PX = 3.0
+_MIN_REACH_PX = 1.5  # the edge search's reach, at least (at most edges.MAX_REACH_PX)
 _BORDER_PX = 2  # a quadrilateral this near the image's edge is cut off by it
 
 _UNIT_SQUARE = np.array([[-0.5, 0.5], [0.5, 0.5], [0.5, -0.5], [-0.5, -0.5]])  # TL TR BR BL
@@ -142,7 +143,7 @@ def _quadrilaterals(dark: np.ndarray) -> list[_Quad]:
         depth, p = 0, parents[i]
         while p >= 0:
             depth, p = depth + 1, parents[p]
-        quads.append(_Quad(corners, area2 / 2, _diagonal_crossing(corners), depth % 2 == 0))
+        quads.append(_Quad(corners, area2 / 2, diagonal_crossing(corners), depth % 2 == 0))
     return quads
 
 
@@ -151,7 +152,8 @@ def _shoelace(p: np.ndarray) -> float:
     return float(np.sum(p[:, 0] * q[:, 1] - q[:, 0] * p[:, 1]))
 
 
-def _diagonal_crossing(p: np.ndarray) -> np.ndarray:
+def diagonal_crossing(p: np.ndarray) -> np.ndarray:
+    """Where a quadrilateral's (4, 2) diagonals cross: the image of a square's centre."""
     a, b = np.cross(np.append(p[0], 1), np.append(p[2], 1)), \
         np.cross(np.append(p[1], 1), np.append(p[3], 1))
     x = np.cross(a, b)
@@ -217,17 +219,22 @@ def _orient(gray: np.ndarray, dark: np.ndarray, levels: dict[int, _Quad],
         rotation = int(np.argmax(offsets @ np.array([-1.0, -1.0])
                                  / np.linalg.norm(offsets, axis=1)))
     H = homographies[rotation]
-    image_points, pad_points = [], []
-    for level in sorted(levels):
+    order = sorted(levels)
+    quads, pad_points = [], []
+    for level in order:
         local = _UNIT_SQUARE * sizes[level]
         expected = cv2.perspectiveTransform(local[None].astype(np.float32), H)[0]
         corners = levels[level].corners_px
         shift = int(np.argmin(np.linalg.norm(corners - expected[0], axis=1)))
-        corners = _refine(gray, np.roll(corners, -shift, axis=0), levels[level].dark,
-                          pattern.window_share[level] * levels[level].edge_px)
-        image_points.append(corners)
+        quads.append(np.roll(corners, -shift, axis=0))
         pad_points.append(pattern.to_pad(local))
-    return Detection(marker_id=pattern.index, corners_px=np.vstack(image_points),
+    # One sub-pixel pass for all squares (vlcli.detection.edges), each edge search kept within
+    # a share of the clear space around that square.
+    reach = np.clip([pattern.window_share[k] * levels[k].edge_px for k in order],
+                    _MIN_REACH_PX, MAX_REACH_PX)
+    refined = refine_quads(gray, np.array(quads), np.array([levels[k].dark for k in order]),
+                           reach)
+    return Detection(marker_id=pattern.index, corners_px=refined.reshape(-1, 2),
                      points_pad_m=np.vstack(pad_points), size_m=float(sizes[top]),
                      kind="squares", dictionary=None)
 
@@ -248,50 +255,3 @@ def _reads_cue(dark: np.ndarray, H: np.ndarray, pattern: _Pattern) -> bool:
     white = dark[uv[inside, 1], uv[inside, 0]] == 0
     votes = int(white.sum()) if pattern.cue_white else int((~white).sum())
     return votes * 2 > int(inside.sum())
-
-
-def _refine(gray: np.ndarray, corners: np.ndarray, dark: bool, clear_px: float) -> np.ndarray:
-    """Corners where the square's edges, each fitted to sub-pixel edge points, meet.
-
-    Each edge point is the centroid of the grey-level gradient across the edge, counting only
-    the gradient of this square's own dark-to-light step: neighbouring edges of the pattern and
-    the sheet's edge step the other way and so do not pull it.
-    """
-    import cv2
-
-    reach = float(np.clip(clear_px, 1.5, _EDGE_REACH_PX))
-    offsets = np.arange(-reach, reach + 1e-9, 0.5)
-    lines = []
-    for i in range(4):
-        a, b = corners[i], corners[(i + 1) % 4]
-        along = b - a
-        length = float(np.linalg.norm(along))
-        if length < 4:
-            return corners
-        normal = np.array([along[1], -along[0]]) / length  # outward for a clockwise square
-        t = np.linspace(0.2, 0.8, int(np.clip(length / 3, 3, 24)))
-        base = a + t[:, None] * along
-        samples = base[:, None, :] + offsets[None, :, None] * normal
-        maps = samples.astype(np.float32)
-        profile = cv2.remap(gray, maps[..., 0], maps[..., 1], cv2.INTER_LINEAR,
-                            borderMode=cv2.BORDER_REPLICATE).astype(np.float64)
-        step = np.diff(profile, axis=1) * (1.0 if dark else -1.0)
-        weight = np.clip(step, 0.0, None)
-        total = weight.sum(axis=1)
-        ok = total > 1e-6
-        if ok.sum() < 2:
-            return corners
-        mid = (offsets[1:] + offsets[:-1]) / 2
-        shift = (weight[ok] @ mid) / total[ok]
-        points = base[ok] + shift[:, None] * normal
-        vx, vy, x0, y0 = cv2.fitLine(points.astype(np.float32), cv2.DIST_L2, 0, 0.01, 0.01).ravel()
-        lines.append(np.cross([x0, y0, 1.0], [x0 + vx, y0 + vy, 1.0]))
-    out = np.empty_like(corners)
-    for i in range(4):
-        x = np.cross(lines[i - 1], lines[i])
-        if abs(x[2]) < 1e-12:
-            return corners
-        out[i] = x[:2] / x[2]
-    if np.abs(out - corners).max() > reach + 1.5:
-        return corners  # the fit went astray: keep the polygon's own corners
-    return out

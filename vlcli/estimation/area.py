@@ -21,8 +21,8 @@ import math
 import numpy as np
 
 from vlcli.camera import CameraModel
-from vlcli.errors import InputError
-from vlcli.estimation import noise
+from vlcli.detection.squares import diagonal_crossing
+from vlcli.estimation import noise, require_camera
 from vlcli.estimation.attitude import as_attitude
 from vlcli.estimation.jacobian import rotation_vector
 from vlcli.estimation.refine import reprojection_rms_px
@@ -48,14 +48,6 @@ def _rotation_to_down(d: np.ndarray) -> np.ndarray:
     return np.eye(3) + s * K + (1 - c) * K @ K
 
 
-def _centre(q: np.ndarray) -> np.ndarray:
-    """Where a quadrilateral's diagonals cross."""
-    l1 = np.cross(np.append(q[0], 1), np.append(q[2], 1))
-    l2 = np.cross(np.append(q[1], 1), np.append(q[3], 1))
-    p = np.cross(l1, l2)
-    return p[:2] / p[2]
-
-
 def area_pose(camera: CameraModel, detection: Detection, edge_angles_pad: np.ndarray,
               centre_pad: np.ndarray, down_cam: np.ndarray, corners_px: np.ndarray) -> CameraPose:
     """Seed 001's formulas for one square."""
@@ -64,7 +56,7 @@ def area_pose(camera: CameraModel, detection: Detection, edge_angles_pad: np.nda
     s_image = noise.side_px(ideal) ** 2
     cos_tilt = float(down_cam[2] / np.linalg.norm(down_cam))
     z = math.sqrt(camera.fx * camera.fy * detection.size_m**2 * cos_tilt / s_image)
-    u, v = _centre(ideal)
+    u, v = diagonal_crossing(ideal)
     p_cam = np.array([z * (u - camera.cx) / camera.fx, z * (v - camera.cy) / camera.fy, z])
     Q = _rotation_to_down(down_cam)
     rays = np.column_stack([n, np.ones(4)]) @ Q.T
@@ -81,10 +73,7 @@ class AreaEstimator:
     name = "area"
 
     def __init__(self, pad: Pad, camera: CameraModel | None) -> None:
-        if camera is None:
-            raise InputError("the area estimator needs a camera file (--camera); without one "
-                             "use --estimator planar")
-        self.pad, self.camera = pad, camera
+        self.pad, self.camera = pad, require_camera(self.name, camera)
 
     def estimate(self, detections: list[Detection], attitude=None) -> PoseEstimate | None:
         # The first four points of a detection are its outer square's corners (vlcli.types).

@@ -8,8 +8,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from vlcli.camera import CameraModel
-from vlcli.errors import InputError
-from vlcli.estimation import fit
+from vlcli.estimation import fit, require_camera
 from vlcli.estimation.ambiguity import Reference
 from vlcli.estimation.attitude import Attitude, as_attitude, down_cam_of
 from vlcli.pad import Pad
@@ -50,10 +49,7 @@ class IppeEstimator:
     name = "ippe"
 
     def __init__(self, pad: Pad, camera: CameraModel | None) -> None:
-        if camera is None:
-            raise InputError("the ippe estimator needs a camera file (--camera); without one "
-                             "use --estimator planar")
-        self.pad, self.camera = pad, camera
+        self.pad, self.camera = pad, require_camera(self.name, camera)
 
     def estimate(self, detections: list[Detection], attitude=None) -> PoseEstimate | None:
         fits = marker_fits(self.camera, detections, as_attitude(attitude))

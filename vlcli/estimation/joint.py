@@ -4,8 +4,7 @@ its covariance from the Jacobian (beyond the seeds; the most accurate of vl's es
 from __future__ import annotations
 
 from vlcli.camera import CameraModel
-from vlcli.errors import InputError
-from vlcli.estimation import fit
+from vlcli.estimation import fit, require_camera
 from vlcli.estimation.attitude import as_attitude
 from vlcli.pad import Pad
 from vlcli.types import Detection, PoseEstimate
@@ -15,10 +14,7 @@ class JointEstimator:
     name = "joint"
 
     def __init__(self, pad: Pad, camera: CameraModel | None) -> None:
-        if camera is None:
-            raise InputError("the joint estimator needs a camera file (--camera); without one "
-                             "use --estimator planar")
-        self.pad, self.camera = pad, camera
+        self.pad, self.camera = pad, require_camera(self.name, camera)
 
     def estimate(self, detections: list[Detection], attitude=None) -> PoseEstimate | None:
         if not detections:

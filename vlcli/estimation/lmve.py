@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from vlcli.camera import CameraModel
-from vlcli.errors import InputError
+from vlcli.estimation import require_camera
 from vlcli.estimation.attitude import as_attitude
 from vlcli.estimation.ippe import marker_fits
 from vlcli.estimation.refine import reprojection_rms_px, stack
@@ -44,10 +44,7 @@ class LmveEstimator:
     name = "lmve"
 
     def __init__(self, pad: Pad, camera: CameraModel | None) -> None:
-        if camera is None:
-            raise InputError("the lmve estimator needs a camera file (--camera); without one "
-                             "use --estimator planar")
-        self.pad, self.camera = pad, camera
+        self.pad, self.camera = pad, require_camera(self.name, camera)
 
     def estimate(self, detections: list[Detection], attitude=None) -> PoseEstimate | None:
         fits = marker_fits(self.camera, detections, as_attitude(attitude))

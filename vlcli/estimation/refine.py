@@ -15,6 +15,7 @@ import numpy as np
 
 from vlcli.camera import FISHEYE, CameraModel
 from vlcli.estimation.jacobian import pixel_jacobian
+from vlcli.estimation.planar import ideal_pixels
 from vlcli.geometry import CameraPose
 from vlcli.types import Detection
 
@@ -55,8 +56,7 @@ def cv_inputs(camera: CameraModel, corners_px: np.ndarray):
     """(image points, K, D) to hand OpenCV's pinhole PnP solvers."""
     K, D = _K_D(camera)
     if camera.model == FISHEYE:
-        n = camera.undistort_points(corners_px)
-        return n * [camera.fx, camera.fy] + [camera.cx, camera.cy], K, D
+        return ideal_pixels(camera, corners_px), K, D
     return corners_px, K, D
 
 

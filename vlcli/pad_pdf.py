@@ -278,6 +278,7 @@ def free_runs(blockers: list[Shape], p0, p1, clearance_m: float) -> list[tuple[f
 def alignment_marks(artwork: Artwork, layout: Layout) -> Marks:
     """The trim outline, cut lines and crosshairs of a layout, where the paper is white."""
     blockers = list(artwork.shapes) + [Polygon(p, BLACK) for p in artwork.keep_out_m]
+    clearance = MARK_CLEARANCE_MM / 1000
     outline = []
     if artwork.outline and layout.paper != "fit":
         x0, y0, x1, y1 = artwork.bounds_m
@@ -285,10 +286,9 @@ def alignment_marks(artwork: Artwork, layout: Layout) -> Marks:
         for a, b in zip(corners, corners[1:] + corners[:1]):
             d = (b - a) / np.linalg.norm(b - a)
             outline += [(tuple(a + s * d), tuple(a + e * d))
-                        for s, e in free_runs(blockers, a, b, 0.001)]
+                        for s, e in free_runs(blockers, a, b, clearance)]
     if not layout.tiled:
         return Marks(outline_runs_m=tuple(outline))
-    clearance = MARK_CLEARANCE_MM / 1000
     overlap = layout.overlap_mm / 1000
     arm = overlap / 2 - 0.001
     ylo, yhi = layout.sheets[-1].window_m[1], layout.sheets[0].window_m[3]

@@ -1,4 +1,4 @@
-"""OpenCV's own four ChArUco photos (see /work/shared/realdata/opencv_charuco_calib/)."""
+"""OpenCV's own four ChArUco photos (../shared/realdata/opencv_charuco_calib/)."""
 
 from pathlib import Path
 
@@ -8,15 +8,13 @@ from vlcli.board import make_board
 from vlcli.calibration.inputs import Frames, expand
 from vlcli.calibration.run import calibrate_detected, detect_frames
 
-FOLDER = Path("/work/shared/realdata/opencv_charuco_calib")
-pytestmark = pytest.mark.skipif(not FOLDER.is_dir(), reason="real photos not present")
-
 BOARD = make_board("charuco", "5x7", "40mm", "20mm", "6x6_250")
 
 
-def test_every_corner_and_marker_is_found_and_the_fit_is_tight():
+def test_every_corner_and_marker_is_found_and_the_fit_is_tight(realdata):
+    folder = realdata / "opencv_charuco_calib"
     # Four views do not pin down the focal length (PROVENANCE.md): check detection and RMS.
-    detected = detect_frames(Frames(expand([str(FOLDER / "img_0*.jpg")])), BOARD)
+    detected = detect_frames(Frames(expand([str(folder / "img_0*.jpg")])), BOARD)
     assert [(v.count, v.markers) for v in detected.views] == [(24, 17)] * 4
     outcome = calibrate_detected(detected, BOARD, "pinhole")
     assert outcome.calibration.rejected == []

@@ -114,3 +114,26 @@ def test_video_frames_are_kept_only_when_still_and_somewhere_new():
     detected = detect_frames(video, SC.board)
     assert [v.source for v in detected.views] == ["clip.avi#2", "clip.avi#6", "clip.avi#13"]
     assert detected.frames_read == 14 and detected.video_frames_skipped == 11
+
+
+def test_a_video_whose_board_never_holds_still_says_so():
+    images = [image for image, _ in render_set(SC.board, SC.camera, SC.specs)[:6]]
+    video = [(f"clip.avi#{i}", image, "clip.avi") for i, image in enumerate(images)]
+    detected = detect_frames(video, SC.board)
+    assert detected.views == [] and detected.video_frames_skipped_with_board == 6
+    with pytest.raises(InputError, match="found in 6 of the 6 frames but never held still"):
+        calibrate_detected(detected, SC.board, "pinhole")
+
+
+def test_check_takes_the_board_from_the_options_or_else_the_camera_file():
+    from dataclasses import replace
+
+    from vlcli.calibration.run import check_board
+
+    recorded = replace(SC.camera, metadata={"board_kind": "chessboard", "board_squares": "9x6",
+                                            "board_square_mm": 25.0})
+    assert check_board(recorded, "cam.yaml") == make_board("chessboard", "9x6", "25mm")
+    assert check_board(recorded, "cam.yaml", None, "7x5", "30mm", "22mm") == SC.board
+    with pytest.raises(InputError) as info:  # a dictionary alone is not ignored
+        check_board(recorded, "cam.yaml", dictionary="4x4_50")
+    assert info.value.field == "--squares"

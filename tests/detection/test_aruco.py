@@ -197,13 +197,9 @@ def test_detect_pad_markers_still_works(synth, aruco8):
     assert {h.marker.id for h in hits} == {164, 246}
 
 
-REALDATA = Path(__file__).resolve().parents[2].parent / "shared" / "realdata" / "apriltag_nasa"
-
-
-@pytest.mark.skipif(not REALDATA.is_dir(), reason="../shared/realdata is not here")
 @pytest.mark.parametrize("photo", ["33369213973_9d9bb4cc96_c", "34085369442_304b6bafd9_c",
                                    "34139872896_defdb2f8d9_c"])
-def test_real_photos_match_the_reference_detector(photo):
+def test_real_photos_match_the_reference_detector(photo, realdata):
     """NASA photos with many tag36h11 id-0 tags: the tag found (a pad holds each id once) is
     one the AprilTag library found, corners within 0.75 px (measured 0.4-0.63 px; the library's
     own corners are not exact either). Its corners put pixel centres at +0.5, ours at 0."""
@@ -211,10 +207,11 @@ def test_real_photos_match_the_reference_detector(photo):
 
     import cv2
 
+    folder = realdata / "apriltag_nasa"
     refs = [np.array([float(v) for v in re.findall(r"[-\d.]+", line)[1:]]).reshape(4, 2) - 0.5
-            for line in (REALDATA / f"{photo}.txt").read_text().splitlines() if line.strip()]
+            for line in (folder / f"{photo}.txt").read_text().splitlines() if line.strip()]
     pad = Pad("tag", markers=(Marker(0, 0.16, (0.0, 0.0), "DICT_APRILTAG_36H11"),))
-    (d,) = ArucoPadDetector(pad).detect(cv2.imread(str(REALDATA / f"{photo}.jpg")))
+    (d,) = ArucoPadDetector(pad).detect(cv2.imread(str(folder / f"{photo}.jpg")))
     error = min(np.abs(np.roll(q[::s], k, axis=0) - d.corners_px).max()
                 for q in refs for k in range(4) for s in (1, -1))
     assert error < 0.75

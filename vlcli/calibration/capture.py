@@ -17,6 +17,7 @@ import numpy as np
 
 from vlcli.board import Board
 from vlcli.calibration.views import MIN_CORNERS, BoardView, detect_view
+from vlcli.detection.aruco import to_gray
 from vlcli.errors import InputError
 
 
@@ -124,22 +125,21 @@ def live_frames(capture, *, views_wanted: int, board: Board, max_seconds: float 
             ok, frame = capture.read()
             if not ok:
                 break
-            gray = frame if frame.ndim == 2 else cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY)
+            gray = to_gray(frame)
             source = f"live#{index}"
             index += 1
             view = detect_view(gray, board, source)
             auto = auto or AutoCapture(board, view.image_size)
             keep = auto.offer(view)
-            if display:
-                key = _preview(gray, view, len(kept), views_wanted)
-                if key in (ord("q"), 27):
-                    break
-                if key == ord(" ") and not keep:
-                    keep = auto.force(view)
+            key = _preview(gray, view, len(kept), views_wanted) if display else 0xFF
+            if key == ord(" ") and not keep:
+                keep = auto.force(view)
             if keep:
                 kept.append((source, gray, view))
                 if on_keep:
                     on_keep(len(kept), source)
+            if key in (ord("q"), 27):
+                break
     except KeyboardInterrupt:
         pass
     finally:

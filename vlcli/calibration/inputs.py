@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from vlcli.detection.aruco import to_gray
 from vlcli.errors import InputError
 
 IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp", ".pgm", ".ppm",
@@ -25,10 +26,11 @@ def expand(inputs: list[str]) -> list[Path]:
     paths: list[Path] = []
     for item in inputs:
         if any(ch in item for ch in "*?["):
-            matches = sorted(glob.glob(item, recursive=True))
+            matches = [Path(m) for m in sorted(glob.glob(item, recursive=True))
+                       if Path(m).is_file()]
             if not matches:
                 raise InputError("no files match", source=item)
-            paths.extend(Path(m) for m in matches if Path(m).is_file())
+            paths.extend(matches)
         elif Path(item).is_dir():
             found = sorted(p for p in Path(item).iterdir()
                            if p.suffix.lower() in IMAGE_SUFFIXES | VIDEO_SUFFIXES)
@@ -107,8 +109,7 @@ def video_frames(path: Path, step: int) -> Iterator[tuple[str, np.ndarray]]:
                 break
             any_frame = True
             if index % step == 0:
-                gray = frame if frame.ndim == 2 else cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY)
-                yield f"{path}#{index}", gray
+                yield f"{path}#{index}", to_gray(frame)
             index += 1
         if not any_frame:
             raise InputError("no frames could be read from the video", source=str(path))

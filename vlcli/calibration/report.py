@@ -135,6 +135,14 @@ def _text(canvas: np.ndarray, text: str, origin: tuple[int, int]) -> None:
                 cv2.LINE_AA)
 
 
+def check_report_dir(directory: str | Path) -> None:
+    """Refuse a report folder that cannot be one, before anything else is written."""
+    directory = Path(directory)
+    if directory.exists() and not directory.is_dir():
+        raise InputError("cannot make the report folder: a file of that name exists",
+                         source=str(directory))
+
+
 def write_report(directory: str | Path, outcome: Outcome) -> list[Path]:
     """Write the three PNGs into ``directory`` (made if missing); returns their paths."""
     import cv2

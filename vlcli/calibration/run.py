@@ -14,6 +14,7 @@ import numpy as np
 from vlcli import __version__
 from vlcli.board import CHARUCO, CHESSBOARD, KINDS, Board, load_board_file, make_board
 from vlcli.calibration.capture import AutoCapture
+from vlcli.calibration.check import CheckResult, check_views
 from vlcli.calibration.quality import Quality, assess
 from vlcli.calibration.robust import (
     Calibration,
@@ -54,6 +55,7 @@ class Detected:
     views: list[BoardView] = field(default_factory=list)
     frames_read: int = 0
     video_frames_skipped: int = 0  # not still, or not in a new place
+    video_frames_skipped_with_board: int = 0  # of those, the ones the board was found in
     images: dict[str, np.ndarray] = field(default_factory=dict)  # report samples: first views
     first_image: np.ndarray | None = None
 
@@ -84,6 +86,7 @@ def detect_frames(frames: Iterable[tuple[str, np.ndarray, str | None]], board: B
             selector = selectors.setdefault(video, AutoCapture(board, size))
             if not selector.offer(view):
                 out.video_frames_skipped += 1
+                out.video_frames_skipped_with_board += view.count > 0
                 continue
         out.views.append(view)
         if view.count and len(out.images) < keep_images:
@@ -104,11 +107,8 @@ class Outcome:
 
 def calibrate_detected(detected: Detected, board: Board, model: str, *,
                        keep_outliers: bool = False, name: str = "camera") -> Outcome:
-    if not detected.views:
-        raise InputError("no images were read")
+    require_board(detected, board)
     usable, unusable = usable_views(detected.views)
-    if not any(v.count for v in detected.views):
-        raise no_board_error(detected, board)
     needed = MIN_VIEWS[model]
     if len(usable) < needed:
         reasons = _summary(unusable)
@@ -138,9 +138,22 @@ def _summary(rejected: list[Rejected]) -> str:
     return ", ".join(f"{n} with {kind}" for kind, n in counts.items()) or "none unusable"
 
 
+def require_board(detected: Detected, board: Board) -> None:
+    """Refuse frames none of which gives a view of the board, saying why."""
+    if detected.frames_read == 0:
+        raise InputError("no images were read")
+    if any(v.count for v in detected.views):
+        return
+    if detected.video_frames_skipped_with_board:
+        raise InputError(f"the board was found in {detected.video_frames_skipped_with_board} "
+                         f"of the {detected.frames_read} frames but never held still: hold it "
+                         "still for a moment in each place (or give still images)")
+    raise no_board_error(detected, board)
+
+
 def no_board_error(detected: Detected, board: Board) -> InputError:
     """Why no board was found, with the likeliest mistake in the board definition."""
-    n = len(detected.views)
+    n = detected.frames_read
     hints = []
     sx, sy = board.squares_x, board.squares_y
     if board.kind == CHARUCO:
@@ -202,6 +215,27 @@ def board_from_metadata(camera: CameraModel, source: str) -> Board:
     return make_board(str(m["board_kind"]), str(m.get("board_squares")),
                       f"{m.get('board_square_mm')}mm",
                       None if marker is None else f"{marker}mm", m.get("board_dictionary"))
+
+
+def check_board(camera: CameraModel, source: str, board: str | None = None,
+                squares: str | None = None, square_size: str | None = None,
+                marker_size: str | None = None, dictionary: str | None = None) -> Board:
+    """``vl calibrate check``'s board: the one the options describe (a marker size or a
+    dictionary without ``--board`` means ChArUco, other sizes a chessboard), else the one the
+    camera file records."""
+    if board is None and any(v is not None for v in (squares, square_size, marker_size,
+                                                     dictionary)):
+        board = CHARUCO if marker_size is not None or dictionary is not None else CHESSBOARD
+    if board is None:
+        return board_from_metadata(camera, source)
+    return resolve_board(board, squares, square_size, marker_size, dictionary)
+
+
+def check_detected(camera: CameraModel, detected: Detected, board: Board,
+                   source: str = "camera") -> CheckResult:
+    """How well ``camera`` fits the views found, or why no board was found in them."""
+    require_board(detected, board)
+    return check_views(camera, detected.views, source)
 
 
 def default_name(output: Path) -> str:

@@ -11,6 +11,7 @@ import numpy as np
 from vlcli.board import Board, make_board
 from vlcli.camera import FISHEYE, CameraModel
 from vlcli.geometry import CameraPose, rot_x, rot_y, rot_z
+from vlcli.synth.effects import add_noise, quantize
 from vlcli.synth.render import project, render
 from vlcli.synth.target import PlanarTarget, board_points_to_target
 
@@ -84,9 +85,9 @@ def render_view(board: Board, camera: CameraModel, spec: ViewSpec, *, oversample
     pose = board_pose(camera, spec)
     image = render(PlanarTarget.from_board(board), camera, pose, oversample=oversample)
     if noise_grey > 0:
-        image = image + np.random.default_rng(seed).normal(0.0, noise_grey, image.shape)
+        image = add_noise(image, np.random.default_rng(seed), noise_grey)
     truth_px = project(board_points_to_target(board, board.corners_board_m()), camera, pose)
-    return np.clip(np.rint(image), 0, 255).astype(np.uint8), truth_px
+    return quantize(image), truth_px
 
 
 @functools.lru_cache(maxsize=16)

@@ -9,6 +9,7 @@ import numpy as np
 
 from vlcli import dictionaries
 from vlcli.board import CHARUCO, Board
+from vlcli.detection.aruco import to_gray
 
 # Fewest corners a view may have to be used: a pose needs 4, a useful view rather more.
 MIN_CORNERS = 6
@@ -43,12 +44,10 @@ def _charuco_detector(board: Board):
 
 
 def _to_gray(image: np.ndarray) -> np.ndarray:
-    import cv2
-
-    if image.ndim == 3:
-        code = cv2.COLOR_BGRA2GRAY if image.shape[2] == 4 else cv2.COLOR_BGR2GRAY
-        image = cv2.cvtColor(image, code)
-    return image if image.dtype == np.uint8 else np.clip(image, 0, 255).astype(np.uint8)
+    """A grey uint8 image, whatever the channels (BGR, BGRA) and type (a float render)."""
+    if image.dtype != np.uint8:
+        image = np.clip(image, 0, 255).astype(np.uint8)
+    return to_gray(image)
 
 
 def detect_view(image: np.ndarray, board: Board, source: str = "image") -> BoardView:

@@ -131,10 +131,12 @@ def calibrate(
                                       name=core.default_name(output))
     written = []
     if report is not None:
-        from vlcli.calibration.report import write_report
+        from vlcli.calibration.report import check_report_dir, write_report
 
-        written = write_report(report, outcome)
+        check_report_dir(report)
     save_camera(outcome.camera, output, fmt.value)
+    if report is not None:
+        written = write_report(report, outcome)
     if as_json:
         typer.echo(json.dumps(_outcome_json(outcome, output, written), indent=2))
     else:
@@ -160,18 +162,13 @@ def check(
 ) -> None:
     """The error of an existing calibration on new views of the board."""
     from vlcli.calibration import run as core
-    from vlcli.calibration.check import check_views
     from vlcli.camera_file import load_camera
 
     cam = load_camera(camera)
-    if board is None and any(v is not None for v in (squares, square_size, marker_size)):
-        board = "charuco" if marker_size is not None else "chessboard"
-    the_board = (core.board_from_metadata(cam, camera) if board is None
-                 else core.resolve_board(board, squares, square_size, marker_size, dictionary))
+    the_board = core.check_board(cam, camera, board, squares, square_size, marker_size,
+                                 dictionary)
     detected = _read(inputs, the_board, video_step)
-    if not any(v.count for v in detected.views):
-        raise core.no_board_error(detected, the_board)
-    result = check_views(cam, detected.views, camera)
+    result = core.check_detected(cam, detected, the_board, camera)
     if as_json:
         typer.echo(json.dumps({
             "camera": camera, "rms_px": result.rms_px, "recorded_rms_px": result.recorded_rms_px,

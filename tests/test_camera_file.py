@@ -113,3 +113,14 @@ def test_unwritable_output_leaves_nothing(tmp_path):
     assert not (tmp_path / "missing-dir").exists()
     save_camera(cam, tmp_path / "cam.yaml")
     assert [p.name for p in tmp_path.iterdir()] == ["cam.yaml"]  # no temporary file left
+
+
+def test_written_file_gets_the_usual_permissions(tmp_path):
+    import os
+
+    umask = os.umask(0o022)
+    try:
+        save_camera(load_camera("seed-002"), tmp_path / "cam.yaml")
+    finally:
+        os.umask(umask)
+    assert (tmp_path / "cam.yaml").stat().st_mode & 0o777 == 0o644

@@ -7,12 +7,11 @@ path estimates (focal length from the homography, principal point at the image c
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from vlcli.atomic import atomic_write
 from vlcli.camera import CameraModel
 from vlcli.errors import InputError, VlError
 from vlcli.geometry import CameraPose
@@ -139,18 +138,13 @@ def write_image(path: Path, image: np.ndarray) -> None:
     """Write atomically: a temporary file beside ``path``, then renamed over it."""
     import cv2
 
-    tmp = None
+    def write(tmp: Path) -> None:
+        if not cv2.imwrite(str(tmp), image):
+            raise InputError("cannot write the annotated image", source=str(path))
+
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
-        os.close(fd)
-        if not cv2.imwrite(tmp, image):
-            raise InputError("cannot write the annotated image", source=str(path))
-        os.replace(tmp, path)
-        tmp = None
     except OSError as exc:
         raise InputError(f"cannot write the annotated image: {exc.strerror or exc}",
                          source=str(path)) from None
-    finally:
-        if tmp is not None and os.path.exists(tmp):
-            os.unlink(tmp)
+    atomic_write(path, write)

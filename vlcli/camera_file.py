@@ -7,14 +7,13 @@
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from vlcli.atomic import atomic_write
 from vlcli.camera import FISHEYE, PINHOLE, ROS_MODELS, CameraModel
 from vlcli.errors import InputError
 
@@ -170,24 +169,6 @@ def camera_to_ros_dict(camera: CameraModel) -> dict:
     return out
 
 
-def _atomic_write(path: Path, write) -> None:
-    """Write through a temporary file in the same folder so no half-written file is left."""
-    path = Path(path)
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent or ".")
-    except OSError as exc:
-        raise InputError(f"cannot write here: {exc.strerror}", source=str(path)) from None
-    os.close(fd)
-    try:
-        write(Path(tmp))
-        os.replace(tmp, path)
-    except OSError as exc:
-        raise InputError(f"cannot write: {exc.strerror}", source=str(path)) from None
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-
-
 def save_camera(camera: CameraModel, path: str | Path, fmt: str = "ros") -> None:
     """Write ``camera`` as ROS camera_info YAML (``fmt="ros"``) or OpenCV YAML (``"opencv"``)."""
     path = Path(path)
@@ -195,7 +176,7 @@ def save_camera(camera: CameraModel, path: str | Path, fmt: str = "ros") -> None
         import yaml
 
         text = yaml.safe_dump(camera_to_ros_dict(camera), sort_keys=False)
-        _atomic_write(path, lambda p: p.write_text(text, encoding="utf-8"))
+        atomic_write(path, lambda p: p.write_text(text, encoding="utf-8"))
     elif fmt == "opencv":
         import cv2
 
@@ -214,7 +195,7 @@ def save_camera(camera: CameraModel, path: str | Path, fmt: str = "ros") -> None
                     fs.write(f"vl_{key}", value)
             fs.release()
 
-        _atomic_write(path, write)
+        atomic_write(path, write)
     else:
         raise InputError(f"unknown camera file format {fmt!r} (ros or opencv)")
 

@@ -15,6 +15,7 @@ from typing import Callable
 import numpy as np
 
 from vlcli import pad_pdf
+from vlcli.atomic import umask
 from vlcli.errors import InputError, VlError
 
 DEFAULT_DPI = 300
@@ -211,7 +212,7 @@ class _Staging:
     def commit(self) -> None:
         try:
             for tmp, target in self._staged:
-                os.chmod(tmp, 0o666 & ~_umask())
+                os.chmod(tmp, 0o666 & ~umask())
                 os.replace(tmp, target)
                 self._placed.append(target)
         except OSError as exc:
@@ -223,12 +224,6 @@ class _Staging:
     def __exit__(self, *exc) -> None:
         for tmp, _ in self._staged:
             Path(tmp).unlink(missing_ok=True)
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
 
 
 # ---- PNG ----------------------------------------------------------------------------------

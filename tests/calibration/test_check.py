@@ -53,3 +53,18 @@ def test_views_of_another_size_are_refused():
     sc, vs = views("charuco-seed002")
     with pytest.raises(InputError, match="800x450 but the camera file is for 1280x720"):
         check_views(replace(sc.camera, width_px=1280, height_px=720), vs, "cam.yaml")
+
+
+def test_a_view_no_pose_fits_is_listed_not_averaged_in(monkeypatch):
+    import math
+
+    from vlcli.calibration import check
+
+    sc, vs = views("charuco-seed002")
+    real = check.view_error_px
+    monkeypatch.setattr(check, "view_error_px",
+                        lambda camera, view: math.inf if view.source == "v0" else real(camera, view))
+    result = check_views(sc.camera, vs)
+    assert math.isfinite(result.rms_px) and result.rms_px < 0.25
+    assert "v0" not in [v.source for v in result.views]
+    assert ("v0", "no pose") in [(u.source, u.kind) for u in result.unusable]

@@ -61,7 +61,16 @@ def check_views(camera: CameraModel, views: list[BoardView], source: str = "came
     if not usable:
         raise InputError(f"no usable view of the board in the {len(views)} images "
                          f"({len(unusable)} without enough corners)", field="--board")
-    checks = [ViewCheck(v.source, v.count, view_error_px(camera, v)) for v in usable]
+    checks = []
+    for view in usable:
+        error = view_error_px(camera, view)
+        if np.isfinite(error):
+            checks.append(ViewCheck(view.source, view.count, error))
+        else:
+            unusable.append(Rejected(view.source, "no pose", "no board pose fits this view"))
+    if not checks:
+        raise InputError(f"no board pose fits any of the {len(usable)} views with this camera",
+                         source=source)
     counts = np.array([c.corners for c in checks])
     errors = np.array([c.rms_px for c in checks])
     rms = float(np.sqrt(np.sum(counts * errors ** 2) / counts.sum()))

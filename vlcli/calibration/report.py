@@ -9,7 +9,7 @@ import numpy as np
 
 from vlcli.calibration.run import Outcome
 from vlcli.camera import FISHEYE, CameraModel
-from vlcli.camera_file import _atomic_write
+from vlcli.atomic import atomic_write
 from vlcli.errors import InputError
 
 COVERAGE = "coverage.png"
@@ -159,6 +159,6 @@ def write_report(directory: str | Path, outcome: Outcome) -> list[Path]:
     for name, image in images.items():
         _ok, data = cv2.imencode(".png", image)
         path = directory / name
-        _atomic_write(path, lambda p, data=data: p.write_bytes(data.tobytes()))
+        atomic_write(path, lambda p, data=data: p.write_bytes(data.tobytes()))
         written.append(path)
     return written

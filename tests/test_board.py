@@ -77,6 +77,13 @@ def test_charuco_needs_marker_smaller_than_square_and_enough_ids():
         make_board("circles", "7x5", "30mm")
 
 
+def test_boards_too_small_to_print():
+    with pytest.raises(InputError, match="--square-size: '0.1mm' is too small"):
+        make_board("chessboard", "10x7", "0.1mm")
+    with pytest.raises(InputError, match="--marker-size: 6 mm is too small to print"):
+        make_board("charuco", "7x5", "8mm", "6mm", "6x6_250")
+
+
 def test_board_file_round_trip(tmp_path):
     for board in (make_board("charuco", "7x5", "30mm", "22mm", "5x5_100"),
                   make_board("chessboard", "10x7", "25mm")):

@@ -17,11 +17,13 @@ import numpy as np
 
 from vlcli import dictionaries
 from vlcli.errors import InputError, InputErrors
+from vlcli.pad_file import MIN_CELL_MM
 
 CHESSBOARD = "chessboard"
 CHARUCO = "charuco"
 KINDS = (CHARUCO, CHESSBOARD)
 FORMAT_VERSION = 1
+MIN_SQUARE_MM = 3.0
 
 
 @dataclass(frozen=True)
@@ -137,6 +139,9 @@ def make_board(kind: str, squares: str, square_size: str, marker_size: str | Non
         raise InputError(f"unknown board {kind!r} (known: {', '.join(KINDS)})", field="--board")
     sx, sy = parse_squares(squares, "--squares")
     square_mm = parse_length_mm(square_size, "--square-size")
+    if square_mm < MIN_SQUARE_MM:
+        raise InputError(f"{square_size!r} is too small to print and detect (at least "
+                         f"{MIN_SQUARE_MM:g} mm)", field="--square-size")
     if kind == CHESSBOARD:
         return Board(CHESSBOARD, sx, sy, square_mm / 1000)
     if marker_size is None:
@@ -154,6 +159,10 @@ def _checked_charuco(sx, sy, square_mm, marker_mm, dictionary, error) -> Board:
         name = dictionaries.canonical_name(dictionary)
     except InputError as exc:
         raise error("--dict", str(exc)) from None
+    cells = dictionaries.bits_per_side(name) + 2
+    if marker_mm / cells < MIN_CELL_MM:
+        raise error("--marker-size", f"{marker_mm:g} mm is too small to print: its cells would "
+                                     f"be {marker_mm / cells:.2f} mm (at least {MIN_CELL_MM:g} mm)")
     needed = (sx * sy) // 2
     if needed > dictionaries.size(name):
         raise error("--dict", f"{name} has {dictionaries.size(name)} ids; a {sx}x{sy} board "

@@ -23,7 +23,6 @@ import argparse
 import os
 import sys
 import time
-from dataclasses import replace
 
 import numpy as np
 
@@ -33,14 +32,12 @@ SCENARIOS = ("charuco-seed002", "chessboard-wide", "charuco-fisheye")
 
 
 def degrade(image: np.ndarray, noise: float, blur_px: float, seed: int) -> np.ndarray:
-    import cv2
+    from vlcli.synth.effects import add_noise, gaussian_blur, quantize
 
-    out = image.astype(np.float32)
-    if blur_px > 0:
-        out = cv2.GaussianBlur(out, (0, 0), blur_px)
+    out = gaussian_blur(image.astype(np.float32), blur_px)
     if noise > 0:
-        out = out + np.random.default_rng(seed).normal(0, noise, out.shape).astype(np.float32)
-    return np.clip(np.rint(out), 0, 255).astype(np.uint8)
+        out = add_noise(out, np.random.default_rng(seed), noise)
+    return quantize(out)
 
 
 def renders(sc, seed: int, count: int) -> list[np.ndarray]:
@@ -54,17 +51,10 @@ def renders(sc, seed: int, count: int) -> list[np.ndarray]:
     return [render(target, sc.camera, board_pose(sc.camera, s), oversample=3) for s in specs]
 
 
-def distortion_error_px(true, estimated, views) -> float:
-    seen = np.concatenate([v.corners_px for v in views])
-    rays = true.undistort_points(seen)
-    moved = replace(true, distortion=estimated.distortion).project(
-        np.column_stack([rays, np.ones(len(rays))]))
-    return float(np.abs(moved - seen).max())
-
-
 def evaluate(sc, images, noise, blur_px, seed, rule=True, extra=()):
     """Detect, calibrate; the errors of the result. ``extra``: outlier images to add."""
     from vlcli.calibration.robust import RejectionRule, calibrate_views, usable_views
+    from vlcli.calibration.synthetic import distortion_error_px
     from vlcli.calibration.views import detect_view
 
     views = [detect_view(degrade(im, noise, blur_px, seed * 1000 + i), sc.board, f"v{i}")

@@ -59,36 +59,6 @@ def best_ms(fn, repeat: int) -> float:
     return 1000 * best
 
 
-def brute_force(target, camera, pose, offsets, background=96.0, converged=True):
-    """The renderer as it was: all k² rays of every pixel undistorted and traced (then with
-    OpenCV's default five iterations: ``converged=False``)."""
-    import cv2
-
-    from vlcli.pad_drawing import sample
-    from vlcli.synth.lens import normalized
-
-    ox, oy = (np.asarray(a).ravel() for a in offsets)
-    h, w = camera.height_px, camera.width_px
-    vv, uu = np.mgrid[0:h, 0:w]
-    px = np.column_stack([(uu.reshape(-1, 1) + ox).ravel(), (vv.reshape(-1, 1) + oy).ravel()])
-    if converged:
-        xy = normalized(camera, px)
-    else:
-        xy = cv2.undistortPoints(px.reshape(-1, 1, 2), camera.K, camera.D).reshape(-1, 2)
-    d = np.column_stack([xy, np.ones(len(xy))]) @ pose.R_pad_cam.T
-    t = pose.t_pad_cam_m
-    with np.errstate(divide="ignore", invalid="ignore"):
-        s = -t[2] / d[:, 2]
-    x, y = t[0] + s * d[:, 0], t[1] + s * d[:, 1]
-    xmin, ymin, xmax, ymax = target.bounds_m
-    on = (s > 0) & (x >= xmin) & (x <= xmax) & (y >= ymin) & (y <= ymax)
-    grey = np.zeros(len(x))
-    grey[on] = sample(list(target.shapes), x[on], y[on])
-    n = len(ox)
-    return (grey.reshape(h, w, n).mean(axis=2)
-            + (1 - on.reshape(h, w, n).mean(axis=2)) * background)
-
-
 def warp_baseline(pad, camera):
     """A pad raster at 1 mm/px, warped by the pinhole homography of each pose."""
     import cv2
@@ -112,6 +82,7 @@ def warp_baseline(pad, camera):
 
 def speed(camera, pad, target, poses, repeat: int) -> None:
     from vlcli.synth import Effects, SyntheticCamera
+    from vlcli.synth.reference import trace_every_sample
     from vlcli.synth.render import render, sample_offsets
     from vlcli.synth.texture import Floor, floor_image
 
@@ -131,7 +102,7 @@ def speed(camera, pad, target, poses, repeat: int) -> None:
     for name, fn in rows:
         times = [best_ms(lambda fn=fn, p=p: fn(p), repeat) for p in poses]
         results.append((name, statistics.median(times)))
-    brute = best_ms(lambda: brute_force(target, camera, poses[0], sample_offsets(3),
+    brute = best_ms(lambda: trace_every_sample(target, camera, poses[0], sample_offsets(3),
                                         converged=False), 1)
     base = results[0][1]
     print(f"\n### Speed, 1280x720 ({len(poses)} poses, best of {repeat})\n")
@@ -148,10 +119,12 @@ def accuracy(camera, pad, target, poses) -> None:
     from vlcli.pad_drawing import BLACK, Polygon
     from vlcli.synth import PlanarTarget, project
     from vlcli.synth.effects import quantize
+    from vlcli.synth.reference import trace_every_sample
     from vlcli.synth.render import render, sample_offsets
 
     small = camera.scaled(320, 180)
-    worst = max(np.abs(render(target, small, p) - brute_force(target, small, p, sample_offsets(3)))
+    worst = max(np.abs(render(target, small, p)
+                       - trace_every_sample(target, small, p, sample_offsets(3)))
                 .max() for p in poses)
     print("\n### Exact mode against the brute force (320x180, k=3)\n")
     print(f"largest difference over {len(poses)} poses: {worst:.2g} grey levels")

@@ -1,12 +1,11 @@
 """Calibration recovers the camera that rendered the views (Zhang's method via OpenCV)."""
 
-from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from vlcli.calibration.solve import MIN_VIEWS, CalibrationFailed, intrinsic_std, solve
-from vlcli.calibration.synthetic import render_set, scenario
+from vlcli.calibration.synthetic import distortion_error_px, render_set, scenario
 from vlcli.calibration.views import detect_view
 
 # fx, fy, cx, cy within 0.3% of the truth, as the issue asks.
@@ -28,14 +27,6 @@ def solved(name: str, model: str | None = None):
     solution = solve([v.points_board_m for v in views], [v.corners_px for v in views],
                      sc.camera.size, model or sc.model)
     return sc, views, solution
-
-
-def distortion_error_px(true, estimated, views) -> float:
-    seen = np.concatenate([v.corners_px for v in views])
-    rays = true.undistort_points(seen)
-    moved = replace(true, distortion=estimated.distortion).project(
-        np.column_stack([rays, np.ones(len(rays))]))
-    return float(np.abs(moved - seen).max())
 
 
 def assert_intrinsics(true, estimated):

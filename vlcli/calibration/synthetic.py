@@ -159,3 +159,13 @@ def wobble(image: np.ndarray, amplitude_px: float = 3.0, period_px: float = 150.
     map_y = yy + amplitude_px * np.sin(2 * np.pi * xx / period_px)
     return cv2.remap(np.ascontiguousarray(image), map_x, map_y, cv2.INTER_LINEAR,
                      borderMode=cv2.BORDER_REPLICATE)
+
+
+def distortion_error_px(true: CameraModel, estimated: CameraModel, views) -> float:
+    """How far ``estimated``'s distortion moves any corner seen from where ``true``'s puts it,
+    with the true intrinsics: the distortion error in pixels where it matters."""
+    seen = np.concatenate([v.corners_px for v in views])
+    rays = true.undistort_points(seen)
+    moved = replace(true, distortion=estimated.distortion).project(
+        np.column_stack([rays, np.ones(len(rays))]))
+    return float(np.abs(moved - seen).max())

@@ -68,6 +68,14 @@ def R_pad_cam_from_rpy_deg(roll_deg: float, pitch_deg: float, yaw_deg: float) ->
     return level @ R_PAD_CAM_DOWN
 
 
+def diagonal_crossing(p: np.ndarray) -> np.ndarray:
+    """Where a quadrilateral's (4, 2) diagonals cross: the image of a square's centre."""
+    a, b = np.cross(np.append(p[0], 1), np.append(p[2], 1)), \
+        np.cross(np.append(p[1], 1), np.append(p[3], 1))
+    x = np.cross(a, b)
+    return x[:2] / x[2] if abs(x[2]) > 1e-12 else p.mean(axis=0)
+
+
 @dataclass(frozen=True)
 class CameraPose:
     """Where the camera is in the pad frame."""

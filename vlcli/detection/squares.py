@@ -16,6 +16,7 @@ import numpy as np
 from vlcli.detection.aruco import to_gray
 from vlcli.detection.edges import MAX_REACH_PX, refine_quads
 from vlcli.errors import InputError
+from vlcli.geometry import diagonal_crossing
 from vlcli.pad import NestedSquares, Pad
 from vlcli.types import Detection
 
@@ -150,14 +151,6 @@ def _quadrilaterals(dark: np.ndarray) -> list[_Quad]:
 def _shoelace(p: np.ndarray) -> float:
     q = np.roll(p, -1, axis=0)
     return float(np.sum(p[:, 0] * q[:, 1] - q[:, 0] * p[:, 1]))
-
-
-def diagonal_crossing(p: np.ndarray) -> np.ndarray:
-    """Where a quadrilateral's (4, 2) diagonals cross: the image of a square's centre."""
-    a, b = np.cross(np.append(p[0], 1), np.append(p[2], 1)), \
-        np.cross(np.append(p[1], 1), np.append(p[3], 1))
-    x = np.cross(a, b)
-    return x[:2] / x[2] if abs(x[2]) > 1e-12 else p.mean(axis=0)
 
 
 def _clusters(quads: list[_Quad]) -> list[list[_Quad]]:

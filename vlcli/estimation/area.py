@@ -21,12 +21,11 @@ import math
 import numpy as np
 
 from vlcli.camera import CameraModel
-from vlcli.detection.squares import diagonal_crossing
 from vlcli.estimation import noise, require_camera
 from vlcli.estimation.attitude import as_attitude
 from vlcli.estimation.jacobian import rotation_vector
 from vlcli.estimation.refine import reprojection_rms_px
-from vlcli.geometry import R_PAD_CAM_DOWN, CameraPose, rot_z
+from vlcli.geometry import R_PAD_CAM_DOWN, CameraPose, diagonal_crossing, rot_z
 from vlcli.pad import Pad
 from vlcli.types import Detection, PoseEstimate
 

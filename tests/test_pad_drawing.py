@@ -55,11 +55,8 @@ def test_every_marker_is_found_in_a_raster_nested_ones_included(name, px_per_m):
     pad = resolve_pad(name)
     image = rasterize(pad, px_per_m)
     hits = detect_pad_markers(image, pad)
-    found = {h.marker.id for h in hits}
-    if name == "aruco-nested":  # the smallest (14 mm) is 56 px: found; all four nest
-        assert found == {m.id for m in pad.markers}
-    else:
-        assert found == {m.id for m in pad.markers}
+    # every marker, nested ones included (aruco-nested's 14 mm marker is 56 px here)
+    assert {h.marker.id for h in hits} == {m.id for m in pad.markers}
     xmin, _, _, ymax = pad.bounds_m
     for hit in hits:
         truth = hit.marker.corners_pad_m()

@@ -45,3 +45,32 @@ class PoseEstimate:
     reprojection_px: float  # RMS over the points used
     estimator: str
     notes: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class TargetState:
+    """Where the pad is relative to the vehicle, as a filter estimates it.
+
+    The frame is the local level frame: north, east, down axes (the autopilot's local NED) with
+    the origin at the vehicle's centre, so ``position_ned_m`` is the pad centre minus the vehicle
+    centre and does not turn when the vehicle tilts.
+    """
+
+    t_s: float  # the time the state holds at, on the vehicle's clock (seconds since boot)
+    position_ned_m: np.ndarray  # (3,) pad centre relative to the vehicle centre
+    velocity_ned_mps: np.ndarray  # (3,) rate of change of position_ned_m
+    covariance: np.ndarray  # (6, 6): position (m) then velocity (m/s)
+    yaw_pad_rad: float | None  # the pad's +y axis heading, radians from north; None if unknown
+    stale_s: float  # time since the last accepted vision update
+    valid: bool  # False before the first fix or once too stale to act on
+    height_source: str = "vision"  # "vision" | "rangefinder"
+    marker_ids: tuple[int, ...] = ()  # the markers of the last accepted update
+
+    @property
+    def horizontal_error_m(self) -> float:
+        return float(np.hypot(self.position_ned_m[0], self.position_ned_m[1]))
+
+    @property
+    def height_m(self) -> float:
+        """Height of the vehicle above the pad."""
+        return float(self.position_ned_m[2])

@@ -103,7 +103,7 @@ def camera() -> dict[str, float]:
     from vlcli.camera_file import load_camera
     from vlcli.pads import resolve_pad
     from vlcli.sim.camera_source import BodyCamera, TruePose
-    from vlcli.sim.frames import PadPlacement
+    from vlcli.frames import PadPlacement
     from vlcli.synth.effects import Effects
     from vlcli.synth.render import render
     from vlcli.synth.target import PlanarTarget

@@ -16,7 +16,7 @@ from vlcli.mavlink.dialect import mavlink
 from vlcli.mavlink.link import Link
 from vlcli.pads import resolve_pad
 from vlcli.sim.camera_source import BodyCamera, SimCamera, TruePose, true_pose
-from vlcli.sim.frames import Origin, PadPlacement, ned_to_global, quaternion_from_R
+from vlcli.frames import Origin, PadPlacement, ned_to_global, quaternion_from_R
 
 mav = mavlink()
 

@@ -7,7 +7,7 @@ import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from vlcli.geometry import matrix_from_rpy
-from vlcli.sim.frames import Origin, global_to_ned
+from vlcli.frames import Origin, global_to_ned
 from vlcli.sim.scenario import load_scenario
 from vlcli.sim.sensors import Sensors
 from vlcli.sim.vehicle import Vehicle

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
-from vlcli.sim.frames import Origin, global_to_ned
+from vlcli.frames import Origin, global_to_ned
 
 GUIDED, LOITER, LAND = 4, 5, 9
 
@@ -149,7 +149,7 @@ def test_precision_landing_on_landing_target(start_sim, gcs):
 
 
 def _R_from_q(w, x, y, z):
-    from vlcli.sim.frames import R_ned_body_from_quaternion
+    from vlcli.frames import R_ned_body_from_quaternion
 
     return R_ned_body_from_quaternion((w, x, y, z))
 

@@ -2,7 +2,7 @@
 
 Any simulator that reports its true pose as SIM_STATE (``vl sim``; ArduPilot SITL when asked
 with SET_MESSAGE_INTERVAL) drives it: the true quaternion and lat_int/lon_int/alt are turned
-into the local NED frame relative to GPS_GLOBAL_ORIGIN (:mod:`vlcli.sim.frames`), composed
+into the local NED frame relative to GPS_GLOBAL_ORIGIN (:mod:`vlcli.frames`), composed
 with the camera mount and the pad's placement into the camera's pose in the pad frame, and
 rendered by :mod:`vlcli.synth`.
 
@@ -27,7 +27,7 @@ from vlcli.camera import CameraModel
 from vlcli.errors import VlError
 from vlcli.pad import Pad
 from vlcli.sim.dynamics import exp_so3
-from vlcli.sim.frames import (CameraMount, Origin, PadPlacement, R_ned_body_from_quaternion,
+from vlcli.frames import (CameraMount, Origin, PadPlacement, R_ned_body_from_quaternion,
                               camera_pose_in_pad, global_to_ned)
 from vlcli.synth.capture import SyntheticCamera
 from vlcli.synth.effects import Effects

@@ -13,7 +13,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mav
 from vlcli.geometry import rpy_from_matrix
 from vlcli.mavlink.modes import GUIDED
 from vlcli.sim.dynamics import E3, G_MPS2
-from vlcli.sim.frames import Origin, ned_to_global, quaternion_from_R
+from vlcli.frames import Origin, ned_to_global, quaternion_from_R
 from vlcli.sim.scenario import Scenario
 from vlcli.sim.vehicle import Vehicle
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from vlcli.geometry import R_PAD_CAM_DOWN, look_down_pose, matrix_from_rpy
-from vlcli.sim.frames import (LOCATION_SCALING_FACTOR_M, CameraMount, Origin, PadPlacement,
+from vlcli.frames import (LOCATION_SCALING_FACTOR_M, CameraMount, Origin, PadPlacement,
                               R_ned_body_from_quaternion, camera_pose_in_pad, global_to_ned,
                               ned_to_global, quaternion_from_R)
 

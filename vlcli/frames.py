@@ -1,4 +1,5 @@
-"""Local NED <-> latitude/longitude, and local NED -> pad -> camera for the sim camera.
+"""Frames shared by the simulator, the sim camera and `vl land`: local NED <-> latitude/longitude,
+and local NED -> pad -> camera (the pad's placement, the camera mount).
 
 Geodesy is ArduPilot's own flat-earth model (``Location::offset`` and ``get_distance_NE``:
 1e-7 degree = 0.011131884502145034 m, longitude scaled by the cosine of the mean latitude),

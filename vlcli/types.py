@@ -74,3 +74,18 @@ class TargetState:
     def height_m(self) -> float:
         """Height of the vehicle above the pad."""
         return float(self.position_ned_m[2])
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """What a filter fuses for one camera frame: the pose and the vehicle's state at capture.
+
+    Attitude and rangefinder are taken at ``t_s`` (interpolated from telemetry), not the latest.
+    """
+
+    t_s: float  # capture time on the vehicle's clock (seconds since boot)
+    pose: PoseEstimate | None  # camera in the pad frame, already through the validity gate
+    R_ned_body: np.ndarray | None  # (3, 3) vehicle attitude at t_s; None if unknown
+    R_body_cam: np.ndarray  # (3, 3) camera mount rotation (vlcli.frames.CameraMount)
+    t_body_cam_m: np.ndarray  # (3,) camera offset from the vehicle centre, body FRD
+    rangefinder_m: float | None = None  # downward range at t_s, None when out of range/absent

@@ -89,3 +89,24 @@ class Measurement:
     R_body_cam: np.ndarray  # (3, 3) camera mount rotation (vlcli.frames.CameraMount)
     t_body_cam_m: np.ndarray  # (3,) camera offset from the vehicle centre, body FRD
     rangefinder_m: float | None = None  # downward range at t_s, None when out of range/absent
+
+
+@dataclass(frozen=True)
+class Command:
+    """What a controller asks the link to send for one :class:`TargetState`.
+
+    ``kind`` "landing_target": LANDING_TARGET in MAV_FRAME_BODY_FRD, the pad centre from the
+    vehicle centre (``position_body_frd_m``, ``distance_m``, and the same direction as
+    ``angle_x_rad``/``angle_y_rad`` the way ArduPilot reads them); "velocity": a GUIDED velocity
+    setpoint in local NED; "none": nothing to send for this state (``reason`` says why).
+    """
+
+    kind: str
+    t_s: float  # capture time of the state it answers, vehicle clock
+    position_body_frd_m: np.ndarray | None = None
+    distance_m: float = 0.0
+    angle_x_rad: float = 0.0
+    angle_y_rad: float = 0.0
+    velocity_ned_mps: np.ndarray | None = None
+    yaw_rate_radps: float | None = None
+    reason: str = ""

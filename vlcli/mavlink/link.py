@@ -144,6 +144,7 @@ class Link:
         self._stop = threading.Event()
         self._threads: list[threading.Thread] = []
         self._confirmation = 0
+        self.rx_bytes_handled = 0  # input bytes parsed and dispatched (a lockstep waits on it)
 
     # --- opening and closing ---
 
@@ -252,6 +253,8 @@ class Link:
             now = time.monotonic()
             if msg is not None:
                 self._dispatch(msg, now)
+            m = self.conn.mav
+            self.rx_bytes_handled = m.total_bytes_received - m.buf_len()
             self._check_lost(now)
 
     def _dispatch(self, msg, t_s: float) -> None:
@@ -326,6 +329,11 @@ class Link:
         """Send one message (thread-safe)."""
         with self._io_lock:
             self.conn.mav.send(msg)
+
+    @property
+    def tx_bytes(self) -> int:
+        """Bytes sent so far."""
+        return self.conn.mav.total_bytes_sent
 
     def _heartbeat_loop(self) -> None:
         while not self._stop.is_set():

@@ -117,6 +117,8 @@ class SimCamera:
         self.owns_link = owns_link
         self.index = 0
         self._next_capture_s: float | None = None
+        self._pending: TruePose | None = None  # poll(): captured, not yet delivered
+        self._origin_asked_s: float | None = None
         self._sub = link.subscribe("SIM_STATE", maxlen=500)
         # SIM_STATE has no time field: ATTITUDE at the same rate dates each one.
         link.request_message_interval("SIM_STATE", TRUTH_RATE_HZ)
@@ -180,6 +182,41 @@ class SimCamera:
         image, shown = self.view.render(truth)
         self._wait_vehicle_time(t_capture + self.latency_s)
         now = self.link.telemetry().vehicle_time_s or t_capture
+        return self._deliver(truth, image, shown, now)
+
+    def poll(self) -> Frame | None:
+        """The next frame if the vehicle clock has reached its delivery time, else ``None``;
+        never waits (for a loop that watches other things too, and for a lockstep)."""
+        if self._pending is None:
+            if self.origin is None:
+                got = self.link.last("GPS_GLOBAL_ORIGIN")
+                if got is None:
+                    now = self.link.telemetry().vehicle_time_s or 0.0
+                    if self._origin_asked_s is None or now >= self._origin_asked_s + 1.0:
+                        self._origin_asked_s = now
+                        self.link.request_message("GPS_GLOBAL_ORIGIN")
+                    return None
+                self.origin = origin_from(got.msg)
+            start = self.link.telemetry().vehicle_time_s if self._next_capture_s is None \
+                else self._next_capture_s
+            start = -math.inf if start is None else start
+            while self._pending is None:
+                item = self._sub.get(timeout_s=0)
+                if item is None:
+                    return None
+                t = item.vehicle_time_s
+                if t is not None and t + 1e-6 >= start:
+                    self._pending = true_pose(item.msg, self.origin, t)
+        truth = self._pending
+        now = self.link.telemetry().vehicle_time_s or 0.0
+        if now + 1e-6 < truth.time_boot_s + self.latency_s:
+            return None
+        self._pending = None
+        image, shown = self.view.render(truth)
+        return self._deliver(truth, image, shown, now)
+
+    def _deliver(self, truth: TruePose, image, shown, now: float) -> Frame:
+        t_capture = truth.time_boot_s
         # The next capture on the camera's own grid; frames it could not keep up with are skipped.
         nxt = t_capture + self.period_s
         if nxt < now:

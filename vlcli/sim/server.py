@@ -24,6 +24,7 @@ from vlcli.mavlink.connection import bound_address, open_connection
 from vlcli.mavlink.modes import LAND, RTL, mode_name, mode_number
 from vlcli.sim.dynamics import Airframe, Wind
 from vlcli.sim.faults import LinkFaults
+from vlcli.sim.lockstep import Lockstep
 from vlcli.sim.scenario import Scenario
 from vlcli.sim.sensors import STREAMABLE, Sensors
 from vlcli.sim.vehicle import ARM_FORCE_MAGIC, Params, Vehicle
@@ -74,6 +75,7 @@ class Endpoint:
     bad_data: int = 0
     errors: int = 0
     sent: int = 0
+    bytes_written: int = 0  # to the connection, garbage included (lockstep counts them)
 
     @property
     def address(self) -> str | None:
@@ -99,7 +101,8 @@ class SimServer:
     the caller's; ``stop()``/``close()`` end it. Always close (or use ``with``)."""
 
     def __init__(self, scenario: Scenario, endpoints: list[str], *, speedup: float = 1.0,
-                 signing_key: bytes | None = None, option: str = "--mavlink"):
+                 signing_key: bytes | None = None, option: str = "--mavlink",
+                 lockstep: Lockstep | None = None):
         if not endpoints:
             raise ValueError("at least one endpoint")
         self.scenario = scenario
@@ -113,6 +116,9 @@ class SimServer:
         self._thread: threading.Thread | None = None
         self._mode_change_done = False
         self.behind_s = 0.0  # how far the wall clock got ahead of the paced simulation
+        # With a lockstep, the first endpoint's client decides how far time may run.
+        self.lockstep = lockstep
+        self._greeted = False
         try:
             for spec, seed in zip(endpoints, seeds[2:]):
                 conn = open_connection(spec, source_system=SYSTEM_ID,
@@ -162,13 +168,40 @@ class SimServer:
         while not self._stop.is_set():
             if duration_s is not None and self.t_s >= duration_s:
                 break
+            if self.lockstep is not None:
+                self._lockstep_wait()
+                if self._stop.is_set():
+                    break
             self.tick()
+            if self.lockstep is not None:
+                self.lockstep.stepped(self.t_s)
+            if math.isinf(self.speedup):
+                continue
             ahead = wall0 + (self.t_s - sim0) / self.speedup - time.monotonic()
             if ahead > 0:
                 self._stop.wait(ahead)
             elif ahead < -0.25:  # too slow for this speedup: slip rather than burst
                 self.behind_s += -ahead
                 wall0 += -ahead
+
+    def _lockstep_wait(self) -> None:
+        """Paused until the lockstep allows the next tick; meanwhile the client's messages are
+        read and handled at the current time and the replies go out (vlcli.sim.lockstep)."""
+        ls, ep = self.lockstep, self.endpoints[0]
+        t_next = self.t_s + TICK_STEPS / PHYSICS_HZ
+        while not self._stop.is_set():
+            if ls.may_step(t_next, _rx_bytes(ep)):
+                return
+            for e in self.endpoints:
+                self._read(e)
+            if not self._greeted and ep.received:
+                # a paused vehicle still greets its client, so that it can connect at all
+                self._greeted = True
+                self._send(ep, STREAMABLE["HEARTBEAT"](self.sensors))
+            self._send_statustexts()
+            for e in self.endpoints:
+                self._flush(e)
+            ls.pause(self.t_s, ep.bytes_written, 0.0005)
 
     def tick(self) -> None:
         """One link tick: read and handle messages, step the physics, send what is due."""
@@ -375,6 +408,7 @@ class SimServer:
             try:
                 ep.conn.write(buf)
                 ep.sent += 1
+                ep.bytes_written += len(buf)
             except Exception:
                 ep.errors += 1
 
@@ -405,6 +439,12 @@ class SimServer:
                           for ep in self.endpoints],
             "behind_s": round(self.behind_s, 3),
         }
+
+
+def _rx_bytes(ep: Endpoint) -> int:
+    """Bytes of the endpoint's input the parser has finished with."""
+    m = ep.conn.mav
+    return m.total_bytes_received - m.buf_len()
 
 
 def serve(scenario: Scenario, endpoints: list[str], *, speedup: float = 1.0,

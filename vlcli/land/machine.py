@@ -1,0 +1,225 @@
+"""The landing's state machine (pure: observations in, events and actions out).
+
+search -> approach -> descend -> final -> landed -> disarmed, with ``hold`` (a climb and a
+retry after the target, the camera or the estimate failed above the final height), ``link_lost``
+(nothing can be sent: ArduPilot's LAND and failsafes carry on), and two ends: ``released`` (the
+pilot took over, or vl gave up holding) and ``disarmed``. Each transition is an Event with its
+reason. The runner turns actions into MAVLink and feeds back what the vehicle reports.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from vlcli.land.events import Event
+from vlcli.mavlink.modes import GUIDED, LAND, mode_name
+
+SEARCH, APPROACH, DESCEND, FINAL = "search", "approach", "descend", "final"
+HOLD, LINK_LOST, LANDED, DISARMED, RELEASED = "hold", "link_lost", "landed", "disarmed", "released"
+TERMINAL = (DISARMED, RELEASED)
+LANDING_MODES = (LAND,)  # vl's own mode changes: LAND, and GUIDED for a hold
+
+
+@dataclass(frozen=True)
+class Limits:
+    target_lost_s: float = 1.5  # no fix this long above final_height_m: hold and retry
+    camera_stall_s: float = 1.0  # no frame this long: the same
+    link_lost_s: float = 2.0
+    final_height_m: float = 1.0  # below this a loss does not stop the descent
+    over_target_m: float = 0.3  # approach -> descend once the pad is this close horizontally
+    diverging_sigma_m: float = 2.0  # a horizontal sigma above this is a diverging estimate
+    max_retries: int = 4  # as ArduPilot's PLND_RET_MAX
+    climb_m: float = 1.0  # a hold climbs this much (never above max_hold_height_m)
+    max_hold_height_m: float = 10.0
+    hold_timeout_s: float = 20.0  # a hold without re-acquiring the target gives up
+    min_hold_s: float = 2.0  # a hold lasts at least this long before a retry
+    search_timeout_s: float = 60.0
+    mode_change_s: float = 2.0  # the autopilot has this long to enter a commanded mode
+
+
+@dataclass(frozen=True)
+class Observation:
+    t_s: float
+    mode: int | None
+    armed: bool
+    on_ground: bool
+    height_m: float | None  # above the pad (vision, rangefinder or local position)
+    horizontal_error_m: float | None  # None without a fresh target
+    target_age_s: float  # since the last accepted fix
+    camera_age_s: float  # since the last frame
+    link_age_s: float  # since the last message from the vehicle
+    locked: bool  # the controller's lock on the target
+    sigma_m: float | None = None
+    rc_override: bool = False
+
+
+@dataclass(frozen=True)
+class Action:
+    kind: str  # "set_mode" | "hold" | "send_targets" | "stop_targets"
+    mode: int | None = None
+    climb_m: float = 0.0
+
+
+@dataclass
+class Machine:
+    engage: str = "land"  # "land": vl switches to LAND once locked; "auto": the pilot does
+    limits: Limits = field(default_factory=Limits)
+    state: str = SEARCH
+    retries: int = 0
+    events: list[Event] = field(default_factory=list)
+    _expected_mode: int | None = None  # the mode vl asked for (or found at hand-over)
+    _mode_deadline_s: float = -math.inf
+    _entered_s: float = 0.0
+    _before_link_loss: str | None = None
+    _was_airborne: bool = False
+    _diverging_since_s: float | None = None
+
+    def start(self, t_s: float, mode: int | None, reason: str) -> list[Event]:
+        self._expected_mode = mode
+        self._entered_s = t_s
+        return self._go(t_s, SEARCH, reason)
+
+    @property
+    def in_control(self) -> bool:
+        return self.state not in TERMINAL
+
+    @property
+    def sends_targets(self) -> bool:
+        return self.state not in TERMINAL + (LINK_LOST,)
+
+    def _go(self, t_s: float, state: str, reason: str, kind: str = "state", **data) -> list:
+        previous, self.state = self.state, state
+        self._entered_s = t_s
+        event = Event(t_s, kind, reason, state=state, previous=previous, data=data)
+        self.events.append(event)
+        return [event]
+
+    def _command_mode(self, t_s: float, mode: int) -> Action:
+        self._expected_mode = mode
+        self._mode_deadline_s = t_s + self.limits.mode_change_s
+        return Action("set_mode", mode)
+
+    def step(self, o: Observation) -> tuple[list[Event], list[Action]]:
+        if not self.in_control:
+            return [], []
+        L = self.limits
+        events: list[Event] = []
+        actions: list[Action] = []
+        if not o.on_ground:
+            self._was_airborne = True
+
+        # The link: without it nothing can be sent or known.
+        if self.state == LINK_LOST:
+            if o.link_age_s < L.link_lost_s:
+                back = self._before_link_loss or SEARCH
+                events += self._go(o.t_s, back, "link regained: vl resumes")
+            else:
+                return events, actions
+        elif o.link_age_s >= L.link_lost_s:
+            self._before_link_loss = self.state
+            events += self._go(o.t_s, LINK_LOST, f"link lost: nothing heard for "
+                               f"{o.link_age_s:.1f} s; the autopilot's LAND and failsafes carry "
+                               "on, vl sends nothing until it hears the vehicle", kind="abort")
+            return events, actions
+
+        # The pilot: a mode vl did not choose, or the sticks, end vl's control at once.
+        if o.rc_override:
+            events += self._go(o.t_s, RELEASED, "pilot's RC input: vl's control ends; nothing "
+                               "more is sent", kind="abort")
+            return events, actions
+        if self._expected_mode is not None and o.mode is not None and \
+                o.mode != self._expected_mode and self.engage == "land":
+            if o.t_s > self._mode_deadline_s:
+                if self.state in (LANDED,) or not o.armed:
+                    pass  # the autopilot leaves LAND itself once disarmed
+                else:
+                    events += self._go(o.t_s, RELEASED, f"mode changed to {mode_name(o.mode)} "
+                                       "(not by vl): vl's control ends; nothing more is sent",
+                                       kind="abort")
+                    return events, actions
+
+        # The ground.
+        if self.state != LANDED and self._was_airborne and o.on_ground:
+            events += self._go(o.t_s, LANDED, "touchdown: the autopilot reports landed")
+        if self.state == LANDED:
+            if not o.armed:
+                events += self._go(o.t_s, DISARMED, "disarmed after landing")
+            return events, actions
+
+        landing = o.mode in LANDING_MODES
+        fix_ok = o.horizontal_error_m is not None and o.target_age_s < L.target_lost_s
+        problem = None
+        if o.camera_age_s >= L.camera_stall_s:
+            problem = f"camera stalled: no frame for {o.camera_age_s:.1f} s"
+        elif o.target_age_s >= L.target_lost_s:
+            problem = f"target lost for {min(o.target_age_s, 99):.1f} s"
+        elif self._diverging(o):
+            problem = f"estimate diverging: sigma {o.sigma_m:.2f} m for {L.target_lost_s:g} s"
+
+        if self.state == SEARCH:
+            if o.locked and fix_ok:
+                if self.engage == "land":
+                    actions.append(self._command_mode(o.t_s, LAND))
+                    events += self._go(o.t_s, APPROACH, "target locked: LAND")
+                elif landing:
+                    events += self._go(o.t_s, APPROACH, "target locked and the pilot chose LAND")
+            elif o.t_s - self._entered_s > L.search_timeout_s:
+                events += self._give_up(o, f"no target within {L.search_timeout_s:g} s", actions)
+            return events, actions
+
+        if self.state == HOLD:
+            if o.locked and fix_ok and problem is None and \
+                    o.t_s - self._entered_s >= L.min_hold_s:
+                actions.append(self._command_mode(o.t_s, LAND))
+                events += self._go(o.t_s, APPROACH, f"target re-acquired: LAND (retry "
+                                   f"{self.retries} of {L.max_retries})")
+            elif o.t_s - self._entered_s > L.hold_timeout_s:
+                events += self._give_up(o, f"target not re-acquired within "
+                                        f"{L.hold_timeout_s:g} s", actions)
+            return events, actions
+
+        # approach, descend, final
+        low = o.height_m is not None and o.height_m < L.final_height_m
+        if problem is not None and not low:
+            if self.engage == "auto":
+                return events, actions  # the pilot flies; the autopilot times the target out
+            if self.retries >= L.max_retries:
+                events += self._give_up(o, f"{problem} after {self.retries} retries", actions)
+                return events, actions
+            self.retries += 1
+            climb = max(0.0, min(L.climb_m, L.max_hold_height_m - (o.height_m or 0.0)))
+            actions.append(self._command_mode(o.t_s, GUIDED))
+            actions.append(Action("hold", climb_m=climb))
+            events += self._go(o.t_s, HOLD, f"{problem} at {o.height_m or float('nan'):.1f} m: "
+                               f"climb {climb:.1f} m and hold, retry {self.retries} of "
+                               f"{L.max_retries}", kind="abort")
+            return events, actions
+        if problem is not None and low and self.state != FINAL:
+            events += self._go(o.t_s, FINAL, f"{problem} below {L.final_height_m:g} m: the "
+                               "autopilot lands straight down")
+            return events, actions
+        if self.state == APPROACH and fix_ok and o.horizontal_error_m < L.over_target_m:
+            events += self._go(o.t_s, DESCEND, f"over the pad ({o.horizontal_error_m:.2f} m)")
+        if self.state in (APPROACH, DESCEND) and low:
+            events += self._go(o.t_s, FINAL, f"below {L.final_height_m:g} m: final descent")
+        return events, actions
+
+    def _diverging(self, o: Observation) -> bool:
+        """A sigma above the limit on every fix for ``target_lost_s`` (one uncertain frame, a
+        single far marker, is not a divergence)."""
+        if o.sigma_m is None or o.sigma_m <= self.limits.diverging_sigma_m:
+            self._diverging_since_s = None
+            return False
+        if self._diverging_since_s is None:
+            self._diverging_since_s = o.t_s
+        return o.t_s - self._diverging_since_s >= self.limits.target_lost_s
+
+    def _give_up(self, o: Observation, why: str, actions: list[Action]) -> list[Event]:
+        if self.engage != "land":
+            return self._go(o.t_s, RELEASED, f"{why}: vl stops; the pilot flies", kind="abort")
+        if o.mode != GUIDED:
+            actions.append(self._command_mode(o.t_s, GUIDED))
+        actions.append(Action("hold", climb_m=0.0))
+        return self._go(o.t_s, RELEASED, f"{why}: holding position in GUIDED; the pilot takes "
+                        "over", kind="abort")

@@ -1,0 +1,118 @@
+"""The one path a frame takes: detector -> estimator -> filter (-> controller, by the runner).
+
+Pure: a :class:`Frame` and the vehicle's attitude and range at its capture time in, a
+:class:`FrameResult` out. ``vl land`` runs it live, ``vl replay`` on recorded frames; the
+plugins are found once (by name) and called directly per frame.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from vlcli import plugins
+from vlcli.camera import CameraModel
+from vlcli.errors import InputError, VlError
+from vlcli.estimation.attitude import Attitude
+from vlcli.frames import CameraMount
+from vlcli.geometry import rot_x, rot_y, rot_z
+from vlcli.pad import Pad
+from vlcli.types import Detection, Frame, Measurement, PoseEstimate, TargetState
+
+
+@dataclass(frozen=True)
+class FrameResult:
+    frame_index: int
+    t_capture_s: float
+    detections: tuple[Detection, ...]
+    pose: PoseEstimate | None
+    accepted: bool  # the filter took the measurement
+    state: TargetState
+    compute_s: float  # wall time the pipeline spent on this frame
+    reason: str = ""  # why there is no pose, if there is none
+
+
+class Pipeline:
+    def __init__(self, pad: Pad, camera: CameraModel, mount: CameraMount, *, detector,
+                 estimator, filter, names: dict[str, str] | None = None):
+        self.pad = pad
+        self.camera = camera
+        self.mount = mount
+        self.detector = detector
+        self.estimator = estimator
+        self.filter = filter
+        self.names = names or {}
+
+    @classmethod
+    def from_plugins(cls, pad: Pad, camera: CameraModel, mount: CameraMount = CameraMount(), *,
+                     detector: str = "aruco", estimator: str = "joint", filter: str = "none",
+                     filter_config: dict | None = None,
+                     registry: plugins.Registry | None = None) -> "Pipeline":
+        registry = registry or plugins.registry()
+        found = {}
+        for hook, name, flag in (("detectors", detector, "--detector"),
+                                 ("estimators", estimator, "--estimator"),
+                                 ("filters", filter, "--filter")):
+            try:
+                found[hook] = registry.get(hook, name)
+            except InputError as exc:
+                raise InputError(str(exc), field=flag) from None
+        config = {"mount": mount, "camera": camera, **(filter_config or {})}
+        return cls(pad, camera, mount,
+                   detector=found["detectors"].factory(pad, camera),
+                   estimator=found["estimators"].factory(pad, camera),
+                   filter=found["filters"].factory(config),
+                   names={"detector": detector, "estimator": estimator, "filter": filter})
+
+    def check_frame_size(self, frame: Frame, source: str) -> None:
+        h, w = frame.image.shape[:2]
+        if (w, h) != self.camera.size:
+            raise InputError(f"frames are {w}x{h} px but the camera model "
+                             f"{self.camera.name} is for {self.camera.width_px}x"
+                             f"{self.camera.height_px} px", field=f"--source {source}")
+
+    def estimate(self, detections: list[Detection], attitude=None) -> PoseEstimate | None:
+        """The camera's pose from the detections: the one place an estimator is called (the
+        pose-validity gate wraps the estimator here)."""
+        try:
+            return self.estimator.estimate(detections, attitude)
+        except VlError:
+            return None
+
+    def process(self, frame: Frame, attitude=None,
+                rangefinder_m: float | None = None) -> FrameResult:
+        """One frame; ``attitude`` (a :class:`vlcli.mavlink.telemetry.Attitude`) and
+        ``rangefinder_m`` at its capture time, ``None`` when unknown."""
+        start = time.perf_counter()
+        R_ned_body = None if attitude is None else R_ned_body_of(attitude)
+        detections = tuple(self.detector.detect(frame.image))
+        pose, reason = None, ""
+        if detections:
+            prior = None if attitude is None else Attitude(attitude.roll_rad, attitude.pitch_rad,
+                                                           self.mount.R_body_cam)
+            pose = self.estimate(list(detections), prior)
+            if pose is None:
+                reason = "no pose from markers " + ", ".join(str(d.marker_id) for d in detections)
+        else:
+            reason = "no pad marker in view"
+        self.filter.predict(frame.t_capture_s)
+        accepted = False
+        if pose is not None:
+            accepted = bool(self.filter.update(Measurement(
+                frame.t_capture_s, pose, R_ned_body, self.mount.R_body_cam,
+                self.mount.t_body_cam_m, rangefinder_m)))
+            if not accepted:
+                reason = "the filter refused the pose"
+        return FrameResult(frame.index, frame.t_capture_s, detections, pose, accepted,
+                           self.filter.state, time.perf_counter() - start, reason)
+
+    def predict(self, t_s: float) -> TargetState:
+        self.filter.predict(t_s)
+        return self.filter.state
+
+
+def R_ned_body_of(attitude) -> np.ndarray:
+    """Body-to-NED rotation of an ATTITUDE record (ZYX Euler angles, as MAVLink)."""
+    return rot_z(attitude.yaw_rad) @ rot_y(attitude.pitch_rad) @ rot_x(attitude.roll_rad)

@@ -1,0 +1,109 @@
+"""``vl land --sim``: the built-in simulator in this process, in lockstep with the landing loop.
+
+The simulator serves MAVLink on a local TCP port exactly as it does for any client; the run
+connects to it with the same Link, camera source (``sim``, rendering from SIM_STATE), pipeline,
+controller and runner as a real flight. Only the clock differs: the loop lets simulated time
+pass (vlcli.sim.lockstep), frames come at the scenario's camera rate in simulated time and each
+frame's processing is charged to the simulated clock as a fixed modelled time, so a seed lands
+in the same place at any ``--speedup``. vl arms and takes off here because ``--sim`` says so.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+
+from vlcli import plugins
+from vlcli.errors import InputError
+from vlcli.frames import CameraMount
+from vlcli.land.camera_faults import CameraFaults, FaultyCamera
+from vlcli.land.clock import LockstepClock
+from vlcli.land.events import Event
+from vlcli.land.pipeline import Pipeline
+from vlcli.land.runner import LandOptions, Runner
+from vlcli.land.sources import polling
+from vlcli.mavlink.link import Link
+from vlcli.sim.camera_source import sim_camera_from_scenario
+from vlcli.sim.lockstep import Lockstep
+from vlcli.sim.scenario import Scenario
+from vlcli.sim.server import SimServer
+
+
+def controller_from(strategy: str, registry=None, config: dict | None = None):
+    registry = registry or plugins.registry()
+    try:
+        found = registry.get("controllers", strategy)
+    except InputError as exc:
+        raise InputError(str(exc), field="--strategy") from None
+    return found.factory(config or {})
+
+
+def land_sim(scenario: Scenario, sinks, *, speedup: float = math.inf, start_height_m: float = 5.0,
+             options: LandOptions | None = None, camera_faults: CameraFaults = CameraFaults(),
+             detector: str = "aruco", estimator: str = "joint", filter: str = "none",
+             strategy: str = "precland", camera=None, truth_fed: bool = False) -> dict:
+    """Fly one landing; returns the summary (``event: summary``) with the simulator's truth.
+    ``truth_fed``: LANDING_TARGET from the simulator's true pose instead of the camera pipeline
+    (the benchmark's baseline)."""
+    options = options or LandOptions()
+    options = replace(options, arm=True, takeoff_m=start_height_m)
+    lockstep = Lockstep()
+    server = SimServer(scenario, ["tcpin:127.0.0.1:0"], speedup=speedup, lockstep=lockstep)
+    link = None
+    source = None
+    try:
+        server.start()
+        link = Link.open(server.endpoints[0].address, heartbeat_timeout_s=10.0)
+        clock = LockstepClock(lockstep, link)
+        cam = sim_camera_from_scenario(link, scenario, camera=camera)
+        source = polling(cam)
+        if camera_faults.any:
+            source = FaultyCamera(source, camera_faults)
+        c = scenario.camera
+        mount = CameraMount(c.roll_deg, c.pitch_deg, c.yaw_deg, c.forward_m, c.right_m, c.down_m)
+        pipeline = Pipeline.from_plugins(cam.pad, cam.camera, mount, detector=detector,
+                                         estimator=estimator, filter=filter)
+        if truth_fed:
+            from vlcli.land.truth import TruthPipeline
+
+            pipeline = TruthPipeline(pipeline, cam.view.placement)
+        controller = controller_from(strategy)
+        runner = Runner(link, source, pipeline, controller, clock, sinks, options,
+                        device="vl sim (built in)", source="sim")
+        result = runner.run()
+        runner.finish()
+        # let the autopilot finish what it is doing (disarm after touchdown) on the record
+        end = clock.now_s() + 0.5
+        while clock.now_s() < end:
+            clock.sleep(0.0)
+        truth = server.summary()
+    finally:
+        lockstep.close()
+        if source is not None:
+            source.close()
+        if link is not None:
+            link.close()
+        server.close()
+    pad = np.array([scenario.pad.north_m, scenario.pad.east_m])
+    touchdowns = truth["touchdowns"]
+    error = None
+    if touchdowns:
+        error = float(np.hypot(*(np.array(touchdowns[0]["position_ned_m"][:2]) - pad)))
+    summary = {
+        "event": "summary", "landed": bool(result.landed and truth["landed"]),
+        "touchdown_error_m": None if error is None else round(error, 4),
+        "duration_s": round(result.end_t_s - result.start_t_s, 3),
+        "frames": result.frames,
+        "latency_ms_median": None if result.latency_ms_median is None
+        else round(result.latency_ms_median, 2),
+        "pipeline_ms_median": None if result.compute_ms_median is None
+        else round(result.compute_ms_median, 2),
+        "state": result.state, "fixes": result.fixes, "targets_sent": result.targets_sent,
+        "landing_targets_received": truth["landing_targets"],
+        "seed": scenario.seed,
+    }
+    sinks.event(Event(result.end_t_s, "summary", "landed" if summary["landed"] else "not landed",
+                      data=summary))
+    return summary

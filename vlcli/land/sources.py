@@ -1,0 +1,69 @@
+"""Frames without blocking the landing loop: ``poll()`` gives the newest frame or ``None``.
+
+A source with its own ``poll()`` (the ``sim`` camera) is used as it is; any other camera source
+(an iterable of Frames, as the hook says) is read in a thread that keeps only the newest frame,
+so a slow pipeline drops frames rather than falling behind.
+"""
+
+from __future__ import annotations
+
+import threading
+
+from vlcli.types import Frame
+
+
+class ThreadedSource:
+    def __init__(self, source):
+        self.source = source
+        self._cv = threading.Condition()
+        self._latest: Frame | None = None
+        self.error: BaseException | None = None
+        self.ended = False
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="vl-camera", daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        try:
+            for frame in self.source:
+                if self._stop.is_set():
+                    break
+                with self._cv:
+                    self._latest = frame
+                    self._cv.notify_all()
+        except BaseException as exc:  # reported by poll(); the loop treats it as a stall
+            self.error = exc
+        finally:
+            self.ended = True
+
+    def poll(self, timeout_s: float = 0.0) -> Frame | None:
+        with self._cv:
+            if self._latest is None and timeout_s > 0:
+                self._cv.wait(timeout_s)
+            frame, self._latest = self._latest, None
+            return frame
+
+    def close(self) -> None:
+        self._stop.set()
+        close = getattr(self.source, "close", None)
+        if close is not None:
+            close()
+
+
+class DirectSource:
+    """A source that polls by itself."""
+
+    def __init__(self, source):
+        self.source = source
+        self.error = None
+        self.ended = False
+
+    def poll(self, timeout_s: float = 0.0) -> Frame | None:
+        return self.source.poll()
+
+    def close(self) -> None:
+        self.source.close()
+
+
+def polling(source):
+    return DirectSource(source) if hasattr(source, "poll") else ThreadedSource(source)

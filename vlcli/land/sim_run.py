@@ -102,7 +102,7 @@ def land_sim(scenario: Scenario, sinks, *, speedup: float = math.inf, start_heig
         else round(result.compute_ms_median, 2),
         "state": result.state, "fixes": result.fixes, "targets_sent": result.targets_sent,
         "landing_targets_received": truth["landing_targets"],
-        "seed": scenario.seed,
+        "seed": scenario.seed, "mode": truth["mode"], "sim_events": truth["events"],
     }
     sinks.event(Event(result.end_t_s, "summary", "landed" if summary["landed"] else "not landed",
                       data=summary))

@@ -1,0 +1,45 @@
+import math
+
+import pytest
+
+from vlcli.land.events import Sinks
+from vlcli.sim.scenario import load_scenario
+
+
+class ListSink:
+    """Keeps every event; ignores the rest."""
+
+    def __init__(self):
+        self.events = []
+
+    def event(self, event):
+        self.events.append(event)
+
+    def status(self, status):
+        pass
+
+    def frame(self, frame):
+        pass
+
+    def record(self, stream, t_s, item):
+        pass
+
+    def close(self):
+        pass
+
+    def states(self):
+        return [e.state for e in self.events if e.kind in ("state", "abort") and e.state]
+
+
+@pytest.fixture
+def fly():
+    """fly(overrides, **land_sim kwargs) -> (summary, events sink)."""
+    from vlcli.land.sim_run import land_sim
+
+    def run(overrides=None, **kwargs):
+        sink = ListSink()
+        kwargs.setdefault("speedup", math.inf)
+        summary = land_sim(load_scenario(None, overrides or {}), Sinks(sink), **kwargs)
+        return summary, sink
+
+    return run

@@ -1,0 +1,62 @@
+"""``vl land --device ...``: a real autopilot (or ArduPilot's SITL, or a separate ``vl sim``)."""
+
+from __future__ import annotations
+
+from vlcli import plugins
+from vlcli.errors import InputError
+from vlcli.frames import CameraMount
+from vlcli.land.clock import WallClock
+from vlcli.land.pipeline import Pipeline
+from vlcli.land.runner import LandOptions, Runner
+from vlcli.land.sim_run import controller_from
+from vlcli.land.sources import polling
+from vlcli.mavlink.link import Link
+
+
+def open_source(spec: str, camera, *, link, scenario=None, registry=None):
+    """A camera source for ``--source SPEC`` through the camera-source plugins: ``sim`` renders
+    from the vehicle's SIM_STATE over ``link`` (ArduPilot SITL, vl sim)."""
+    registry = registry or plugins.registry()
+    names = registry.names("camera_sources")
+    if spec == "sim":
+        return registry.get("camera_sources", "sim").factory("sim", camera, link=link,
+                                                             scenario=scenario)
+    resolve = getattr(registry.get("camera_sources", names[0]).factory, "resolve", None) \
+        if names else None
+    for name in names:
+        if spec == name or spec.startswith(name + ":"):
+            return registry.get("camera_sources", name).factory(spec, camera)
+    if resolve is not None:
+        return resolve(spec, camera)
+    raise InputError(f"no camera source plugin opens {spec!r} (installed: "
+                     f"{', '.join(names) or 'none'})", field="--source")
+
+
+def land_device(device: str, source: str, *, pad, camera, mount: CameraMount, sinks,
+                options: LandOptions, baud: int = 115200, signing_key=None, scenario=None,
+                detector: str = "aruco", estimator: str = "joint", filter: str = "none",
+                strategy: str = "precland", heartbeat_timeout_s: float = 10.0) -> dict:
+    controller = controller_from(strategy)
+    link = Link.open(device, baud=baud, signing_key=signing_key,
+                     heartbeat_timeout_s=heartbeat_timeout_s)
+    cam = None
+    try:
+        raw = open_source(source, camera, link=link, scenario=scenario)
+        cam = polling(raw)
+        camera_model = camera if camera is not None else getattr(raw, "camera", None)
+        if camera_model is None:
+            raise InputError("give the camera model (--camera FILE|PRESET)", field="--camera")
+        pipeline = Pipeline.from_plugins(pad, camera_model, mount, detector=detector,
+                                         estimator=estimator, filter=filter)
+        runner = Runner(link, cam, pipeline, controller, WallClock(), sinks, options,
+                        device=device, source=source)
+        result = runner.run()
+        runner.finish()
+    finally:
+        if cam is not None:
+            cam.close()
+        link.close()
+    return {"event": "summary", "landed": result.landed, "state": result.state,
+            "duration_s": round(result.end_t_s - result.start_t_s, 3), "frames": result.frames,
+            "latency_ms_median": None if result.latency_ms_median is None
+            else round(result.latency_ms_median, 2)}

@@ -74,6 +74,7 @@ class Machine:
     _before_link_loss: str | None = None
     _was_airborne: bool = False
     _diverging_since_s: float | None = None
+    _regained_s: float = -math.inf
 
     def start(self, t_s: float, mode: int | None, reason: str) -> list[Event]:
         self._expected_mode = mode
@@ -113,7 +114,15 @@ class Machine:
         if self.state == LINK_LOST:
             if o.link_age_s < L.link_lost_s:
                 back = self._before_link_loss or SEARCH
-                events += self._go(o.t_s, back, "link regained: vl resumes")
+                if o.mode in LANDING_MODES and self._expected_mode != o.mode and \
+                        back not in (SEARCH,):
+                    # the autopilot kept landing while vl could not reach it: go along with it
+                    self._expected_mode = o.mode
+                    back = DESCEND if back == HOLD else back
+                    actions.append(Action("resync"))
+                self._regained_s = o.t_s
+                events += self._go(o.t_s, back, "link regained: vl resumes in "
+                                   f"{mode_name(o.mode) if o.mode is not None else '?'}")
             else:
                 return events, actions
         elif o.link_age_s >= L.link_lost_s:
@@ -150,9 +159,11 @@ class Machine:
         landing = o.mode in LANDING_MODES
         fix_ok = o.horizontal_error_m is not None and o.target_age_s < L.target_lost_s
         problem = None
-        if o.camera_age_s >= L.camera_stall_s:
+        if o.link_age_s >= 0.5 * L.camera_stall_s:
+            pass  # a quiet link silences a sim camera too: the link's verdict comes first
+        elif o.camera_age_s >= L.camera_stall_s and o.t_s - self._regained_s >= L.camera_stall_s:
             problem = f"camera stalled: no frame for {o.camera_age_s:.1f} s"
-        elif o.target_age_s >= L.target_lost_s:
+        elif o.target_age_s >= L.target_lost_s and o.t_s - self._regained_s >= L.target_lost_s:
             problem = f"target lost for {min(o.target_age_s, 99):.1f} s"
         elif self._diverging(o):
             problem = f"estimate diverging: sigma {o.sigma_m:.2f} m for {L.target_lost_s:g} s"

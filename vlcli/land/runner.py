@@ -340,6 +340,9 @@ class Runner:
             self.link.set_mode(action.mode, wait_s=None)
             self._mode_sent = (action.mode, self.clock.now_s())
             self._hold_target = None
+        elif action.kind == "resync":
+            self._mode_sent = None
+            self._hold_target = None
         elif action.kind == "hold":
             lp = tel.local_position
             if lp is not None:

@@ -197,7 +197,11 @@ class SimServer:
             if not self._greeted and ep.received:
                 # a paused vehicle still greets its client, so that it can connect at all
                 self._greeted = True
-                self._send(ep, STREAMABLE["HEARTBEAT"](self.sensors))
+                m = ep.conn.mav
+                buf = bytes(STREAMABLE["HEARTBEAT"](self.sensors).pack(m))
+                m.seq = (m.seq + 1) % 256
+                ep.conn.write(buf)  # past the link faults: time stands still until it arrives
+                ep.bytes_written += len(buf)
             self._send_statustexts()
             for e in self.endpoints:
                 self._flush(e)

@@ -57,13 +57,13 @@ def land_sim(scenario: Scenario, sinks, *, speedup: float = math.inf, start_heig
         server.start()
         link = Link.open(server.endpoints[0].address, heartbeat_timeout_s=10.0)
         clock = LockstepClock(lockstep, link)
-        cam = sim_camera_from_scenario(link, scenario, camera=camera)
+        cam = sim_camera_from_scenario(link, scenario)  # renders the scenario's camera
         source = polling(cam)
         if camera_faults.any:
             source = FaultyCamera(source, camera_faults)
         c = scenario.camera
         mount = CameraMount(c.roll_deg, c.pitch_deg, c.yaw_deg, c.forward_m, c.right_m, c.down_m)
-        pipeline = Pipeline.from_plugins(cam.pad, cam.camera, mount, detector=detector,
+        pipeline = Pipeline.from_plugins(cam.pad, camera or cam.camera, mount, detector=detector,
                                          estimator=estimator, filter=filter)
         if truth_fed:
             from vlcli.land.truth import TruthPipeline

@@ -1,0 +1,56 @@
+"""vl land's bad input: one line before anything flies, exit 2."""
+
+import socket
+
+from typer.testing import CliRunner
+
+from vlcli.cli import app
+
+
+def _run(*args):
+    return CliRunner().invoke(app, ["land", *args])
+
+
+def _one_error_line(result):
+    lines = [l for l in result.output.splitlines() if l.startswith("error:")]
+    assert len(lines) == 1, result.output
+    assert "Traceback" not in result.output
+    return lines[0]
+
+
+def test_precision_landing_disabled_is_refused_with_the_parameters_to_set():
+    result = _run("--sim", "--set", "vehicle.plnd_enabled=false")
+    assert result.exit_code == 2
+    line = _one_error_line(result)
+    assert "PLND_ENABLED=1" in line and "PLND_TYPE=1" in line and "reboot" in line
+
+
+def test_frames_not_matching_the_camera_model_are_refused():
+    result = _run("--sim", "--camera", "seed-002", "--set", "camera.width_px=640",
+                  "--set", "camera.height_px=360")
+    assert result.exit_code == 2
+    line = _one_error_line(result)
+    assert "640x360" in line and "1280x720" in line and "--source" in line
+
+
+def test_no_heartbeat_within_the_timeout():
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    result = _run("--device", f"udpin:127.0.0.1:{port}", "--heartbeat-timeout-s", "1")
+    assert result.exit_code == 2
+    assert "no heartbeat" in _one_error_line(result)
+
+
+def test_pad_file_error(tmp_path):
+    bad = tmp_path / "pad.yaml"
+    bad.write_text("markers: [1, 2\n")
+    result = _run("--sim", "--pad", str(bad))
+    assert result.exit_code == 2
+    assert "pad.yaml" in _one_error_line(result)
+
+
+def test_takeoff_needs_arm_and_sim_excludes_device():
+    assert _run("--device", "tcp:127.0.0.1:1", "--takeoff", "5").exit_code == 2
+    assert _run("--sim", "--device", "tcp:127.0.0.1:1").exit_code == 2
+    assert _run().exit_code == 2

@@ -6,7 +6,7 @@ OpenCV calls on the same data.
     python bench/calibrate.py --quick    # a smoke run
     python bench/calibrate.py --full     # more view sets per point (several times the default)
 
-Views are those of vlcli.calibration.synthetic (the tests' scenarios): the board placed over
+Views are those of support.calibration_views (the tests' scenarios): the board placed over
 the whole image, tilted 20-45 degrees in turn about both axes, at a few distances; rendered
 exactly, then blurred (Gaussian, sigma in px), noised (Gaussian, sigma in grey levels, seeded)
 and rounded to 8 bits. Each point of a table is the mean over independent view sets.
@@ -27,6 +27,7 @@ import time
 import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "tests"))  # support: test-only helpers
 
 SCENARIOS = ("charuco-seed002", "chessboard-wide", "charuco-fisheye")
 
@@ -42,7 +43,7 @@ def degrade(image: np.ndarray, noise: float, blur_px: float, seed: int) -> np.nd
 
 def renders(sc, seed: int, count: int) -> list[np.ndarray]:
     """Float renders (no noise) of the first ``count`` views of view set ``seed``."""
-    from vlcli.calibration.synthetic import board_pose, scenario
+    from support.calibration_views import board_pose, scenario
     from vlcli.synth.render import render
     from vlcli.synth.target import PlanarTarget
 
@@ -54,7 +55,7 @@ def renders(sc, seed: int, count: int) -> list[np.ndarray]:
 def evaluate(sc, images, noise, blur_px, seed, rule=True, extra=()):
     """Detect, calibrate; the errors of the result. ``extra``: outlier images to add."""
     from vlcli.calibration.robust import RejectionRule, calibrate_views, usable_views
-    from vlcli.calibration.synthetic import distortion_error_px
+    from support.calibration_views import distortion_error_px
     from vlcli.calibration.views import detect_view
 
     views = [detect_view(degrade(im, noise, blur_px, seed * 1000 + i), sc.board, f"v{i}")
@@ -134,7 +135,7 @@ def main() -> None:
     size.add_argument("--quick", action="store_true")
     size.add_argument("--full", action="store_true")
     args = parser.parse_args()
-    from vlcli.calibration.synthetic import scenario, wobble
+    from support.calibration_views import scenario, wobble
 
     sets = 1 if args.quick else (6 if args.full else 3)
     counts = (5, 10, 20) if args.quick else (5, 8, 12, 20, 30)

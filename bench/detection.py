@@ -55,8 +55,8 @@ def _in_view(pad, camera, pose, border_px=3.0):
 def _frame(seed: int):
     import cv2
 
-    from vlcli.camera_file import load_camera
-    from vlcli.pads import resolve_pad
+    from vlcli.camera.file import load_camera
+    from vlcli.pad.resolve import resolve_pad
     from vlcli.synth.render import render
     from vlcli.synth.target import PlanarTarget
 
@@ -76,7 +76,7 @@ def _opencv_alone(pad):
     """OpenCV's detector with its defaults and its own subpixel refinement, pad ids only."""
     import cv2
 
-    from vlcli import dictionaries
+    from vlcli.pad import dictionaries
     from vlcli.types import Detection
 
     params = cv2.aruco.DetectorParameters()
@@ -125,7 +125,7 @@ def evaluate(detector, frames, pad, camera):
 def timing(frames, pad, camera, vl):
     import cv2
 
-    from vlcli import dictionaries
+    from vlcli.pad import dictionaries
     from vlcli.detection.aruco import default_parameters
 
     cv2.setNumThreads(1)
@@ -159,9 +159,9 @@ def main(argv=None) -> int:
 
     import multiprocessing
 
-    from vlcli.camera_file import load_camera
+    from vlcli.camera.file import load_camera
     from vlcli.detection.aruco import ArucoPadDetector
-    from vlcli.pads import resolve_pad
+    from vlcli.pad.resolve import resolve_pad
 
     pad, camera = resolve_pad("aruco-8"), load_camera("seed-002")
     seeds = [args.seed * 1_000_003 + i for i in range(n)]

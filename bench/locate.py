@@ -85,8 +85,8 @@ _CONTEXT: dict = {}
 
 
 def _setup(oversample: int):
-    from vlcli.camera_file import load_camera
-    from vlcli.pads import resolve_pad
+    from vlcli.camera.file import load_camera
+    from vlcli.pad.resolve import resolve_pad
     from vlcli.synth.target import PlanarTarget
 
     pad = resolve_pad("aruco-8")
@@ -350,7 +350,7 @@ def time_pipeline(images, pad, camera, detector, joint, repeats: int) -> dict:
     this process's CPU time: other processes sharing the machine do not count."""
     import cv2
 
-    from vlcli import dictionaries
+    from vlcli.pad import dictionaries
 
     cv2.setNumThreads(1)
     dictionary = dictionaries.get(pad.dictionaries[0])

@@ -33,11 +33,12 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))  # support: test-only helpers
 
 
 def setup(frames: int):
-    from vlcli.camera_file import load_camera
-    from vlcli.pads import resolve_pad
+    from vlcli.camera.file import load_camera
+    from vlcli.pad.resolve import resolve_pad
     from vlcli.synth import PlanarTarget, sample_pose
 
     camera = load_camera("seed-002")
@@ -63,7 +64,7 @@ def warp_baseline(pad, camera):
     """A pad raster at 1 mm/px, warped by the pinhole homography of each pose."""
     import cv2
 
-    from vlcli.pad_drawing import rasterize
+    from vlcli.pad.drawing import rasterize
 
     raster = rasterize(pad, 1000.0)
     xmin, ymax = pad.bounds_m[0], pad.bounds_m[3]
@@ -82,7 +83,7 @@ def warp_baseline(pad, camera):
 
 def speed(camera, pad, target, poses, repeat: int) -> None:
     from vlcli.synth import Effects, SyntheticCamera
-    from vlcli.synth.reference import trace_every_sample
+    from support.reference import trace_every_sample
     from vlcli.synth.render import render, sample_offsets
     from vlcli.synth.texture import Floor, floor_image
 
@@ -113,13 +114,13 @@ def speed(camera, pad, target, poses, repeat: int) -> None:
 
 
 def accuracy(camera, pad, target, poses) -> None:
-    from vlcli.camera_file import load_camera
+    from vlcli.camera.file import load_camera
     from vlcli.geometry import look_down_pose
     from vlcli.detection.aruco import detect_pad_markers
-    from vlcli.pad_drawing import BLACK, Polygon
+    from vlcli.pad.drawing import BLACK, Polygon
     from vlcli.synth import PlanarTarget, project
     from vlcli.synth.effects import quantize
-    from vlcli.synth.reference import trace_every_sample
+    from support.reference import trace_every_sample
     from vlcli.synth.render import render, sample_offsets
 
     small = camera.scaled(320, 180)

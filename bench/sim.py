@@ -100,8 +100,8 @@ def server_and_link(seconds: float) -> float:
 
 def camera() -> dict[str, float]:
     """Best-of-5 seconds per 1280x720 frame: bare render, then the sim camera's variants."""
-    from vlcli.camera_file import load_camera
-    from vlcli.pads import resolve_pad
+    from vlcli.camera.file import load_camera
+    from vlcli.pad.resolve import resolve_pad
     from vlcli.sim.camera_source import BodyCamera, TruePose
     from vlcli.frames import PadPlacement
     from vlcli.synth.effects import Effects

@@ -9,7 +9,7 @@ from vlcli.hookspecs import hookimpl
 
 
 def _load(name: str):
-    from vlcli.pad_file import load_pad_file
+    from vlcli.pad.file import load_pad_file
 
     with resources.as_file(resources.files("vl_pads") / f"{name}.yaml") as path:
         return load_pad_file(path)

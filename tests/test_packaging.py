@@ -15,3 +15,28 @@ def test_every_package_directory_is_listed_in_pyproject():
     assert on_disk == listed, f"missing from pyproject: {on_disk - listed}, stale: {listed - on_disk}"
     assert config["package-dir"]["vl_plugins"] == "plugins"
     assert config["package-dir"]["vl_pads"] == "pads"
+
+
+# The top level shows the house's rooms: capabilities are packages, only cross-cutting modules
+# stand beside them.
+TOP_LEVEL_MODULES = {"__init__", "__main__", "atomic", "cli", "errors", "frames", "geometry",
+                     "hookspecs", "plugins", "types"}
+CAPABILITIES = {"calibration", "camera", "commands", "detection", "estimation", "land", "mavlink",
+                "pad", "pipeline", "sim", "synth"}
+
+
+def test_the_top_level_is_grouped_by_capability():
+    vlcli = ROOT / "vlcli"
+    modules = {p.stem for p in vlcli.glob("*.py")}
+    packages = {p.name for p in vlcli.iterdir() if (p / "__init__.py").exists()}
+    assert modules <= TOP_LEVEL_MODULES, f"loose modules at the top: {modules - TOP_LEVEL_MODULES}"
+    assert packages <= CAPABILITIES | {"replay"}, f"unexpected packages: {packages - CAPABILITIES}"
+
+
+def test_test_only_helpers_are_not_shipped():
+    shipped = [p.relative_to(ROOT).as_posix() for p in (ROOT / "vlcli").rglob("*.py")]
+    helpers = {"vlcli/synth/reference.py", "vlcli/calibration/synthetic.py"}
+    assert not helpers & set(shipped)
+    for path in shipped:
+        text = (ROOT / path).read_text()
+        assert "from support" not in text and "import support" not in text, path

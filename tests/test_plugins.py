@@ -10,7 +10,7 @@ from typer.testing import CliRunner
 from vlcli import plugins
 from vlcli.cli import app
 from vlcli.errors import InputError
-from vlcli.pads import resolve_pad
+from vlcli.pad.resolve import resolve_pad
 
 DEMO_PLUGIN = '''
 from vlcli.hookspecs import hookimpl

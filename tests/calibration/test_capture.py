@@ -10,7 +10,7 @@ from vlcli.calibration.capture import (
     outline_distance_px,
     outline_px,
 )
-from vlcli.calibration.synthetic import ViewSpec, board_pose, render_view, scenario
+from support.calibration_views import ViewSpec, board_pose, render_view, scenario
 from vlcli.calibration.views import BoardView
 from vlcli.errors import InputError
 from vlcli.synth.render import project

@@ -6,7 +6,7 @@ import pytest
 
 from vlcli.calibration.check import check_views, view_error_px
 from vlcli.calibration.quality import GOOD, POOR
-from vlcli.calibration.synthetic import render_set, scenario
+from support.calibration_views import render_set, scenario
 from vlcli.calibration.views import detect_view
 from vlcli.errors import InputError
 

@@ -5,7 +5,7 @@ import pytest
 
 from vlcli.calibration.quality import GOOD, assess, board_tilt_deg
 from vlcli.calibration.robust import calibrate_views
-from vlcli.calibration.synthetic import ViewSpec, board_pose, scenario, standard_specs
+from support.calibration_views import ViewSpec, board_pose, scenario, standard_specs
 from vlcli.calibration.views import BoardView
 from vlcli.synth.render import project
 from vlcli.synth.target import board_points_to_target

@@ -4,7 +4,7 @@ from pathlib import Path
 
 import pytest
 
-from vlcli.board import make_board
+from vlcli.pad.board import make_board
 from vlcli.calibration.inputs import Frames, expand
 from vlcli.calibration.run import calibrate_detected, detect_frames
 

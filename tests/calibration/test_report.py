@@ -10,7 +10,7 @@ from vlcli.calibration.report import (
     write_report,
 )
 from vlcli.calibration.run import calibrate_detected, detect_frames
-from vlcli.calibration.synthetic import (
+from support.calibration_views import (
     ViewSpec,
     render_set,
     render_view,

@@ -3,7 +3,7 @@
 import numpy as np
 
 from vlcli.calibration.robust import RejectionRule, calibrate_views, usable_views
-from vlcli.calibration.synthetic import render_set, scenario, wobble
+from support.calibration_views import render_set, scenario, wobble
 from vlcli.calibration.views import BoardView, detect_view
 
 

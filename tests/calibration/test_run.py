@@ -3,14 +3,14 @@
 import numpy as np
 import pytest
 
-from vlcli.board import dump_board, make_board
+from vlcli.pad.board import dump_board, make_board
 from vlcli.calibration.run import (
     board_from_metadata,
     calibrate_detected,
     detect_frames,
     resolve_board,
 )
-from vlcli.calibration.synthetic import ViewSpec, render_set, render_view, scenario
+from support.calibration_views import ViewSpec, render_set, render_view, scenario
 from vlcli.errors import InputError
 
 SC = scenario("charuco-seed002")

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from vlcli.calibration.solve import MIN_VIEWS, CalibrationFailed, intrinsic_std, solve
-from vlcli.calibration.synthetic import distortion_error_px, render_set, scenario
+from support.calibration_views import distortion_error_px, render_set, scenario
 from vlcli.calibration.views import detect_view
 
 # fx, fy, cx, cy within 0.3% of the truth, as the issue asks.

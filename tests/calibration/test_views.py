@@ -2,8 +2,8 @@
 
 import numpy as np
 
-from vlcli.board import make_board
-from vlcli.calibration.synthetic import ViewSpec, render_set, render_view, scenario
+from vlcli.pad.board import make_board
+from support.calibration_views import ViewSpec, render_set, render_view, scenario
 from vlcli.calibration.views import detect_view, markers_of_any_dictionary
 
 

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from vlcli.board import dump_board
-from vlcli.calibration.synthetic import render_set, scenario
-from vlcli.camera_file import load_camera
+from vlcli.pad.board import dump_board
+from support.calibration_views import render_set, scenario
+from vlcli.camera.file import load_camera
 from vlcli.cli import app
 
 SC = scenario("charuco-seed002")

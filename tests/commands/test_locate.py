@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from vlcli.camera_file import load_camera, save_camera
+from vlcli.camera.file import load_camera, save_camera
 from vlcli.cli import app
 from vlcli.geometry import look_down_pose
-from vlcli.pads import resolve_pad
+from vlcli.pad.resolve import resolve_pad
 from vlcli.synth.render import render
 from vlcli.synth.target import PlanarTarget
 

@@ -7,7 +7,7 @@ import pytest
 from typer.testing import CliRunner
 
 from vlcli.cli import app
-from vlcli.pad_file import load_pad_file
+from vlcli.pad.file import load_pad_file
 
 
 def run(args, cwd):

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from vlcli import dictionaries
+from vlcli.pad import dictionaries
 from vlcli.detection.aruco import (
     ArucoPadDetector,
     default_parameters,
@@ -24,7 +24,7 @@ from vlcli.detection.aruco import (
 from vlcli.errors import InputError
 from vlcli.geometry import look_down_pose
 from vlcli.pad import Marker, Pad
-from vlcli.pads import resolve_pad
+from vlcli.pad.resolve import resolve_pad
 
 CLEAN_TOL_PX = 0.35
 NOISY_TOL_PX = 0.8

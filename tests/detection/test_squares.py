@@ -13,7 +13,7 @@ import pytest
 from vlcli.detection.squares import SquaresPadDetector
 from vlcli.errors import InputError
 from vlcli.geometry import look_down_pose
-from vlcli.pads import resolve_pad
+from vlcli.pad.resolve import resolve_pad
 
 INNER_TOL_PX = 0.6
 OUTER_TOL_PX = 1.0

@@ -7,9 +7,9 @@ import functools
 import numpy as np
 import pytest
 
-from vlcli.camera_file import load_camera
+from vlcli.camera.file import load_camera
 from vlcli.geometry import CameraPose
-from vlcli.pads import resolve_pad
+from vlcli.pad.resolve import resolve_pad
 from vlcli.types import Detection
 
 

@@ -61,7 +61,7 @@ def test_needs_a_camera(pad, scenes):
 def test_seed_001_pipeline_squares_detector_then_area(camera, scenes):
     """Seed 001 end to end: the nested-squares pad, the `squares` detector, `area`."""
     from vlcli import plugins
-    from vlcli.pads import resolve_pad
+    from vlcli.pad.resolve import resolve_pad
 
     pad = resolve_pad("nested-squares")
     pose = look_down_pose(0.1, -0.06, 1.8, yaw_deg=120.0, tilt_x_deg=4.0, tilt_y_deg=-3.0)

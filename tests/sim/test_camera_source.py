@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 
 from vlcli import plugins
-from vlcli.camera_file import load_camera
+from vlcli.camera.file import load_camera
 from vlcli.geometry import matrix_from_rpy
 from vlcli.mavlink.dialect import mavlink
 from vlcli.mavlink.link import Link
-from vlcli.pads import resolve_pad
+from vlcli.pad.resolve import resolve_pad
 from vlcli.sim.camera_source import BodyCamera, SimCamera, TruePose, true_pose
 from vlcli.frames import Origin, PadPlacement, ned_to_global, quaternion_from_R
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from vlcli.camera import FISHEYE, CameraModel
-from vlcli.synth.reference import trace_every_sample
+from support.reference import trace_every_sample
 
 PINHOLE = CameraModel(240, 180, 200.0, 200.0, 119.5, 89.5, name="small-pinhole")
 # Strong barrel distortion (about 9 px at the corners of this 240x180 image) and a fisheye.

@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from vlcli.board import make_board
+from vlcli.pad.board import make_board
 from vlcli.geometry import look_down_pose
 from vlcli.detection.aruco import detect_pad_markers
-from vlcli.pads import resolve_pad
+from vlcli.pad.resolve import resolve_pad
 from vlcli.synth import Effects, SyntheticCamera, interpolate_poses, project
 from vlcli.synth.effects import quantize
 from vlcli.synth.render import render

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from vlcli.camera import FISHEYE, CameraModel
-from vlcli.camera_file import load_camera
+from vlcli.camera.file import load_camera
 from vlcli.synth.lens import distort, lens, normalized, subpixel_normalized
 
 MODELS = {

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from vlcli.geometry import look_down_pose
-from vlcli.pads import resolve_pad
+from vlcli.pad.resolve import resolve_pad
 from vlcli.synth import PlanarTarget, project, sample_pose, view_of, visible_markers
 from vlcli.synth.poses import interpolate_poses
 

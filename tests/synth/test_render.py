@@ -4,11 +4,11 @@ markers found where :func:`project` puts them."""
 import numpy as np
 import pytest
 
-from vlcli.board import make_board
+from vlcli.pad.board import make_board
 from vlcli.geometry import look_down_pose
 from vlcli.detection.aruco import detect_pad_markers
-from vlcli.pad_drawing import BLACK, Polygon
-from vlcli.pads import resolve_pad
+from vlcli.pad.drawing import BLACK, Polygon
+from vlcli.pad.resolve import resolve_pad
 from vlcli.synth import PlanarTarget, project
 from vlcli.synth.effects import quantize
 from vlcli.synth.render import render, sample_offsets

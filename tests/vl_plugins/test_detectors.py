@@ -6,9 +6,9 @@ from __future__ import annotations
 import numpy as np
 
 from vlcli import plugins
-from vlcli.camera_file import load_camera
+from vlcli.camera.file import load_camera
 from vlcli.geometry import look_down_pose
-from vlcli.pads import resolve_pad
+from vlcli.pad.resolve import resolve_pad
 from vlcli.synth.render import project, render
 from vlcli.synth.target import PlanarTarget
 

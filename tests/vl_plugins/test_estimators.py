@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from vlcli import plugins
-from vlcli.camera_file import load_camera
+from vlcli.camera.file import load_camera
 from vlcli.errors import InputError
 from vlcli.geometry import look_down_pose
-from vlcli.pads import resolve_pad
+from vlcli.pad.resolve import resolve_pad
 from vlcli.synth.render import project
 from vlcli.types import Detection, PoseEstimate
 

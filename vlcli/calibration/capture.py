@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from vlcli.board import Board
+from vlcli.pad.board import Board
 from vlcli.calibration.views import MIN_CORNERS, BoardView, detect_view
 from vlcli.detection.aruco import to_gray
 from vlcli.errors import InputError

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from vlcli import __version__
-from vlcli.board import CHARUCO, CHESSBOARD, KINDS, Board, load_board_file, make_board
+from vlcli.pad.board import CHARUCO, CHESSBOARD, KINDS, Board, load_board_file, make_board
 from vlcli.calibration.capture import AutoCapture
 from vlcli.calibration.check import CheckResult, check_views
 from vlcli.calibration.quality import Quality, assess

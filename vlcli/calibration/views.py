@@ -7,8 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vlcli import dictionaries
-from vlcli.board import CHARUCO, Board
+from vlcli.pad import dictionaries
+from vlcli.pad.board import CHARUCO, Board
 from vlcli.detection.aruco import to_gray
 
 # Fewest corners a view may have to be used: a pose needs 4, a useful view rather more.

@@ -112,7 +112,7 @@ def calibrate(
     To check an existing calibration on new views: vl calibrate check CAMERA INPUT...
     """
     from vlcli.calibration import run as core
-    from vlcli.camera_file import save_camera
+    from vlcli.camera.file import save_camera
     from vlcli.errors import InputError
 
     if output is None:
@@ -162,7 +162,7 @@ def check(
 ) -> None:
     """The error of an existing calibration on new views of the board."""
     from vlcli.calibration import run as core
-    from vlcli.camera_file import load_camera
+    from vlcli.camera.file import load_camera
 
     cam = load_camera(camera)
     the_board = core.check_board(cam, camera, board, squares, square_size, marker_size,

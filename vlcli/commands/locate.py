@@ -54,10 +54,10 @@ def locate(
 
 
 def _images(images, pad_spec, camera_spec, detector, estimator, as_json, annotate_dir) -> int:
-    from vlcli.camera_file import load_camera
+    from vlcli.camera.file import load_camera
     from vlcli.cli import report_error
-    from vlcli.locate import Locator, exit_status
-    from vlcli.pads import resolve_pad
+    from vlcli.pipeline.locate import Locator, exit_status
+    from vlcli.pad.resolve import resolve_pad
 
     pad = resolve_pad(pad_spec)
     camera = load_camera(camera_spec) if camera_spec is not None else None
@@ -75,7 +75,7 @@ def _images(images, pad_spec, camera_spec, detector, estimator, as_json, annotat
         else:
             table.add(result)
         if annotate_dir is not None and item.image is not None:
-            from vlcli.annotate import annotate, output_path, write_image
+            from vlcli.pipeline.annotate import annotate, output_path, write_image
 
             write_image(output_path(annotate_dir, result.image, taken),
                         annotate(item.image, result, pad, camera))
@@ -132,7 +132,7 @@ def _console():
 
 
 def _points(path: Path, as_json: bool) -> None:
-    from vlcli.points_csv import locate_points, read_points
+    from vlcli.pipeline.points_csv import locate_points, read_points
 
     result = locate_points(read_points(path))
     if as_json:

@@ -48,7 +48,7 @@ def make_pad(
 ) -> None:
     """Write a pad (or calibration board) as a vector PDF at exact scale, tiled across sheets
     when it is larger than the page, with its YAML file beside it."""
-    from vlcli.make_pad import make_pad as core
+    from vlcli.pad.make import make_pad as core
 
     with _ProgressBar(enabled=not as_json) as bar:
         made = core(output, pad=pad, board=board, squares=squares, square_size=square_size,

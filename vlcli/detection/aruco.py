@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vlcli import dictionaries
+from vlcli.pad import dictionaries
 from vlcli.detection.edges import refine_quads
 from vlcli.detection.small_markers import SmallMarkerReader, edge_px, worth_reading
 from vlcli.errors import InputError

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from vlcli import dictionaries
+from vlcli.pad import dictionaries
 from vlcli.pad import Marker
 
 MIN_EDGE_PX = 8.0  # smaller candidates carry too little to read

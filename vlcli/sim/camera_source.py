@@ -199,8 +199,8 @@ class SimCamera:
 def sim_camera_from_scenario(link, scenario, *, camera: CameraModel | None = None,
                              owns_link: bool = False, timeout_s: float = 10.0) -> SimCamera:
     """The camera a scenario describes (its ``camera`` and ``pad`` sections)."""
-    from vlcli.camera_file import load_camera
-    from vlcli.pads import resolve_pad
+    from vlcli.camera.file import load_camera
+    from vlcli.pad.resolve import resolve_pad
 
     c = scenario.camera
     if camera is None:

@@ -246,8 +246,8 @@ def _cross_checks(s: Scenario) -> list[str]:
 
 def _resolvable(s: Scenario) -> list[str]:
     """The pad and the camera model must exist."""
-    from vlcli.camera_file import load_camera
-    from vlcli.pads import resolve_pad
+    from vlcli.camera.file import load_camera
+    from vlcli.pad.resolve import resolve_pad
 
     problems = []
     for where, load, value in (("pad.name", resolve_pad, s.pad.name),

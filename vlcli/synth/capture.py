@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vlcli.board import Board
+from vlcli.pad.board import Board
 from vlcli.camera import CameraModel
 from vlcli.geometry import CameraPose
 from vlcli.pad import Marker, Pad

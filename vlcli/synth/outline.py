@@ -17,7 +17,7 @@ import numpy as np
 
 from vlcli.camera import CameraModel
 from vlcli.geometry import CameraPose
-from vlcli.pad_drawing import Disc
+from vlcli.pad.drawing import Disc
 from vlcli.synth.lens import distort, lens
 from vlcli.synth.target import PlanarTarget
 

@@ -8,7 +8,7 @@ construction. Two ways to compute the same samples:
 - ``mode="exact"``: the target's outlines (:mod:`.outline`) are filled at one sample per
   pixel (:mod:`.raster`); only pixels next to an outline (the only ones whose samples can
   differ) are then sampled ``oversample``² times, each sample's ray traced to the plane and
-  read from the printed shapes (:func:`vlcli.pad_drawing.sample`). Identical to tracing
+  read from the printed shapes (:func:`vlcli.pad.drawing.sample`). Identical to tracing
   every sample (tested).
 - ``mode="fast"``: the outlines are filled at ``oversample`` times the resolution and
   averaged down, each sample decided by the outline polygon through projected vertices
@@ -24,7 +24,7 @@ import numpy as np
 
 from vlcli.camera import CameraModel
 from vlcli.geometry import CameraPose
-from vlcli.pad_drawing import sample
+from vlcli.pad.drawing import sample
 from vlcli.synth.lens import subpixel_normalized
 from vlcli.synth.outline import project_layers
 from vlcli.synth.raster import paint

@@ -7,9 +7,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vlcli.board import CHARUCO, Board, board_shapes
+from vlcli.pad.board import CHARUCO, Board, board_shapes
 from vlcli.pad import Marker, Pad
-from vlcli.pad_drawing import WHITE, Disc, Grid, Polygon, Shape, pad_shapes, shape_bounds
+from vlcli.pad.drawing import WHITE, Disc, Grid, Polygon, Shape, pad_shapes, shape_bounds
 
 
 @dataclass(frozen=True, eq=False)

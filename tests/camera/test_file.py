@@ -5,7 +5,7 @@ import pytest
 import yaml
 
 from vlcli.camera import CameraModel
-from vlcli.camera_file import fov_deg, load_camera, presets, save_camera
+from vlcli.camera.file import fov_deg, load_camera, presets, save_camera
 from vlcli.errors import InputError
 
 ROS_FISHEYE = """

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vlcli import dictionaries
+from vlcli.pad import dictionaries
 from vlcli.pad import Marker, Pad
 
 BLACK = 0

@@ -8,7 +8,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from vlcli.board import Board, make_board
+from vlcli.pad.board import Board, make_board
 from vlcli.camera import FISHEYE, CameraModel
 from vlcli.geometry import CameraPose, rot_x, rot_y, rot_z
 from vlcli.synth.effects import add_noise, quantize
@@ -117,7 +117,7 @@ class Scenario:
 
 
 def _seed_002_camera() -> CameraModel:
-    from vlcli.camera_file import load_camera
+    from vlcli.camera.file import load_camera
 
     return load_camera("seed-002").scaled(800, 450)
 

@@ -11,7 +11,7 @@ from vlcli.pad import Pad
 
 def resolve_pad(spec: str, registry: plugins.Registry | None = None) -> Pad:
     """The pad named ``spec`` (see ``vl plugins``) or read from the YAML file ``spec``."""
-    from vlcli.pad_file import load_pad_file
+    from vlcli.pad.file import load_pad_file
 
     registry = registry or plugins.registry()
     path = Path(spec)

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vlcli import dictionaries
+from vlcli.pad import dictionaries
 
 
 @dataclass(frozen=True)

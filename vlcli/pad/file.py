@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from vlcli import dictionaries
+from vlcli.pad import dictionaries
 from vlcli.errors import InputError, InputErrors
 from vlcli.pad import Marker, NestedSquares, Pad, Ring, Square
 

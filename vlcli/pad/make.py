@@ -14,7 +14,7 @@ from typing import Callable
 
 import numpy as np
 
-from vlcli import pad_pdf
+from vlcli.pad import pdf as pad_pdf
 from vlcli.atomic import umask
 from vlcli.errors import InputError, VlError
 
@@ -36,7 +36,7 @@ class MadePad:
     yaml_path: Path
     yaml_written: bool  # False when the YAML beside the PDF is the input pad file itself
     pad: object | None = None  # vlcli.pad.Pad
-    board: object | None = None  # vlcli.board.Board
+    board: object | None = None  # vlcli.pad.board.Board
     png_path: Path | None = None
     png_size_px: tuple[int, int] | None = None
     dpi: int | None = None
@@ -86,13 +86,13 @@ def make_pad(output: str | Path | None = None, *, pad: str | None = None, board:
     the_pad, the_board = _subject(pad, board, squares, square_size, marker_size, dictionary,
                                   registry)
     if the_board is not None:
-        from vlcli.board import dump_board
+        from vlcli.pad.board import dump_board
 
         artwork, yaml_text = pad_pdf.board_artwork(the_board), dump_board(the_board)
         sx, sy = the_board.squares_x, the_board.squares_y
         default_name = f"{the_board.kind}-{sx}x{sy}.pdf"
     else:
-        from vlcli.pad_file import dump_pad
+        from vlcli.pad.file import dump_pad
 
         artwork, yaml_text = pad_pdf.pad_artwork(the_pad), dump_pad(the_pad)
         default_name = f"{the_pad.name}.pdf"
@@ -142,12 +142,12 @@ def _subject(pad, board, squares, square_size, marker_size, dictionary, registry
             known = ", ".join((registry or plugins.registry()).names("pads")) or "none"
             raise InputError(f"say what to print: a pad (built-in: {known}; or a YAML file) or "
                              "--board charuco|chessboard")
-        from vlcli.pads import resolve_pad
+        from vlcli.pad.resolve import resolve_pad
 
         return resolve_pad(pad, registry), None
     if pad is not None:
         raise InputError(f"give a pad ({pad!r}) or --board, not both", field="--board")
-    from vlcli.board import make_board
+    from vlcli.pad.board import make_board
 
     if squares is None:
         raise InputError("--board needs --squares, counted as printed (e.g. 7x5)",
@@ -233,7 +233,7 @@ def write_png(file, shapes, bounds_m, dpi: int, progress: Progress | None = None
               band_px: int = 2_000_000) -> tuple[int, int]:
     """The artwork as an 8-bit grey PNG at ``dpi``, its resolution stored (pHYs), rasterised
     in bands so that even a pad metres across fits in memory."""
-    from vlcli.pad_drawing import rasterize
+    from vlcli.pad.drawing import rasterize
 
     px_per_m = dpi / 0.0254
     xmin, ymin, xmax, ymax = bounds_m

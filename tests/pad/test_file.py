@@ -8,11 +8,11 @@ import yaml
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from vlcli.camera_file import load_camera
+from vlcli.camera.file import load_camera
 from vlcli.errors import InputError
 from vlcli.geometry import look_down_pose
-from vlcli.pad_file import centre_black_ids, dump_pad, load_pad_file, pad_from_dict
-from vlcli.pads import resolve_pad
+from vlcli.pad.file import centre_black_ids, dump_pad, load_pad_file, pad_from_dict
+from vlcli.pad.resolve import resolve_pad
 from vlcli.synth.render import project
 
 

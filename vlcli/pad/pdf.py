@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from vlcli.errors import InputError
-from vlcli.pad_drawing import BLACK, WHITE, Disc, Grid, Polygon, Shape, sample, shape_bounds
+from vlcli.pad.drawing import BLACK, WHITE, Disc, Grid, Polygon, Shape, sample, shape_bounds
 
 PAPER_MM = {  # portrait width, height
     "a0": (841.0, 1189.0), "a1": (594.0, 841.0), "a2": (420.0, 594.0), "a3": (297.0, 420.0),
@@ -79,7 +79,7 @@ class Artwork:
 
 
 def pad_artwork(pad) -> Artwork:
-    from vlcli.pad_drawing import pad_shapes
+    from vlcli.pad.drawing import pad_shapes
 
     keep_out = [m.outline_pad_m(m.quiet_zone_m) for m in pad.markers]
     keep_out += [p.squares()[0].outline_pad_m() for p in pad.nested_squares]
@@ -87,7 +87,7 @@ def pad_artwork(pad) -> Artwork:
 
 
 def board_artwork(board) -> Artwork:
-    from vlcli.board import board_shapes
+    from vlcli.pad.board import board_shapes
 
     w, h = board.size_m
     bounds = (-w / 2, -h / 2, w / 2, h / 2)

@@ -19,7 +19,7 @@ from vlcli.errors import InputError
 
 
 def presets() -> list[str]:
-    return sorted(p.name.removesuffix(".yaml") for p in resources.files("vlcli.cameras").iterdir()
+    return sorted(p.name.removesuffix(".yaml") for p in resources.files("vlcli.camera.presets").iterdir()
                   if p.name.endswith(".yaml"))
 
 
@@ -27,7 +27,7 @@ def load_camera(spec: str | Path) -> CameraModel:
     """A camera from a file path (ROS or OpenCV format, told apart by content) or a preset name."""
     path = Path(spec)
     if not path.exists() and str(spec) in presets():
-        with resources.as_file(resources.files("vlcli.cameras") / f"{spec}.yaml") as preset:
+        with resources.as_file(resources.files("vlcli.camera.presets") / f"{spec}.yaml") as preset:
             return _load_ros(preset, preset.read_text(encoding="utf-8"))
     if not path.exists():
         raise InputError(f"no such file, and not a camera preset (presets: {', '.join(presets())})",

@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from vlcli import make_pad as core
-from vlcli.board import load_board_file, make_board
+from vlcli.pad import make as core
+from vlcli.pad.board import load_board_file, make_board
 from vlcli.errors import InputError
-from vlcli.pad_drawing import pad_shapes, rasterize
-from vlcli.pad_file import load_pad_file
-from vlcli.pads import resolve_pad
+from vlcli.pad.drawing import pad_shapes, rasterize
+from vlcli.pad.file import load_pad_file
+from vlcli.pad.resolve import resolve_pad
 
 SMALL_PAD = """\
 vl_pad: 1

@@ -7,7 +7,7 @@ import numpy as np
 
 from vlcli.camera import CameraModel
 from vlcli.geometry import CameraPose
-from vlcli.pad_drawing import sample
+from vlcli.pad.drawing import sample
 from vlcli.synth.lens import normalized
 from vlcli.synth.target import PlanarTarget
 

@@ -15,9 +15,9 @@ from typing import Any
 
 import numpy as np
 
-from vlcli import dictionaries
+from vlcli.pad import dictionaries
 from vlcli.errors import InputError, InputErrors
-from vlcli.pad_file import MIN_CELL_MM
+from vlcli.pad.file import MIN_CELL_MM
 
 CHESSBOARD = "chessboard"
 CHARUCO = "charuco"
@@ -81,7 +81,7 @@ class Board:
 def board_shapes(board: Board):
     """The board's printed shapes, origin at the board centre, x right, y up (as a pad)."""
     from vlcli.pad import Marker
-    from vlcli.pad_drawing import BLACK, Polygon, marker_shapes
+    from vlcli.pad.drawing import BLACK, Polygon, marker_shapes
 
     w, h = board.size_m
     shapes = []

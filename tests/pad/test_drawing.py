@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from vlcli import dictionaries
+from vlcli.pad import dictionaries
 from vlcli.detection.aruco import detect_pad_markers
 from vlcli.pad import Marker, Pad
-from vlcli.pad_drawing import BLACK, WHITE, Grid, Polygon, pad_shapes, rasterize, sample
-from vlcli.pads import resolve_pad
+from vlcli.pad.drawing import BLACK, WHITE, Grid, Polygon, pad_shapes, rasterize, sample
+from vlcli.pad.resolve import resolve_pad
 
 
 def test_marker_cells_land_where_the_dictionary_says():

@@ -15,7 +15,7 @@ from vlcli.atomic import atomic_write
 from vlcli.camera import CameraModel
 from vlcli.errors import InputError, VlError
 from vlcli.geometry import CameraPose
-from vlcli.locate import Located
+from vlcli.pipeline.locate import Located
 from vlcli.pad import Pad
 
 _OUTLINE = (0, 255, 0)

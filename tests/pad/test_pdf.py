@@ -9,13 +9,13 @@ import pypdfium2 as pdfium
 import pypdfium2.raw as pdfium_c
 import pytest
 
-from vlcli import pad_pdf
-from vlcli.board import make_board
+from vlcli.pad import pdf as pad_pdf
+from vlcli.pad.board import make_board
 from vlcli.errors import InputError
 from vlcli.detection.aruco import detect_pad_markers
-from vlcli.pad_drawing import BLACK, WHITE, Polygon, sample
-from vlcli.pad_file import pad_from_dict
-from vlcli.pads import resolve_pad
+from vlcli.pad.drawing import BLACK, WHITE, Polygon, sample
+from vlcli.pad.file import pad_from_dict
+from vlcli.pad.resolve import resolve_pad
 
 PT_PER_MM = 72 / 25.4
 TOLERANCE_MM = 0.2

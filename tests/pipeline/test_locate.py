@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from vlcli.camera import CameraModel
-from vlcli.camera_file import load_camera
+from vlcli.camera.file import load_camera
 from vlcli.geometry import (
     R_PAD_CAM_DOWN,
     R_pad_cam_from_rpy_deg,
@@ -17,8 +17,8 @@ from vlcli.geometry import (
     look_down_pose,
     rot_z,
 )
-from vlcli.locate import Item, Located, Locator, exit_status, expand
-from vlcli.pads import resolve_pad
+from vlcli.pipeline.locate import Item, Located, Locator, exit_status, expand
+from vlcli.pad.resolve import resolve_pad
 from vlcli.synth.render import render
 from vlcli.synth.target import PlanarTarget
 
@@ -206,7 +206,7 @@ def test_json_object_fields(aruco8):
 def test_annotated_file_names():
     from pathlib import Path
 
-    from vlcli.annotate import output_path
+    from vlcli.pipeline.annotate import output_path
 
     taken: set[str] = set()
     names = ["clip.mp4#3", "shot#1.png", "a/x.png", "b/x.png", "v#2.mkv#12"]

@@ -4,10 +4,10 @@ import cv2
 import numpy as np
 import pytest
 
-from vlcli.board import (board_from_dict, board_shapes, dump_board, load_board_file, make_board,
+from vlcli.pad.board import (board_from_dict, board_shapes, dump_board, load_board_file, make_board,
                          parse_length_mm, parse_squares)
 from vlcli.errors import InputError
-from vlcli.pad_drawing import rasterize
+from vlcli.pad.drawing import rasterize
 
 PX_PER_M = 8000
 

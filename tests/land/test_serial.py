@@ -13,7 +13,7 @@ from vlcli.frames import CameraMount
 from vlcli.land.device_run import land_device
 from vlcli.land.events import Sinks
 from vlcli.land.runner import LandOptions
-from vlcli.pads import resolve_pad
+from vlcli.pad.resolve import resolve_pad
 from vlcli.sim.scenario import load_scenario
 from vlcli.sim.server import SimServer
 

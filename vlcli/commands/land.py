@@ -135,7 +135,7 @@ def land(
         else:
             from vlcli.frames import CameraMount
             from vlcli.land.device_run import land_device
-            from vlcli.pads import resolve_pad
+            from vlcli.pad.resolve import resolve_pad
 
             summary = land_device(device, source, pad=resolve_pad(pad), camera=cam_model,
                                   mount=_mount(mount), sinks=sinks, options=opts, baud=baud,
@@ -159,7 +159,7 @@ def _summary_event(summary: dict):
 def _camera(spec: str | None):
     if spec is None:
         return None
-    from vlcli.camera_file import load_camera
+    from vlcli.camera.file import load_camera
     from vlcli.errors import InputError
 
     try:

@@ -39,7 +39,9 @@ def fly():
     def run(overrides=None, **kwargs):
         sink = ListSink()
         kwargs.setdefault("speedup", math.inf)
-        summary = land_sim(load_scenario(None, overrides or {}), Sinks(sink), **kwargs)
+        # half seed 002's resolution keeps CI fast; the 1280x720 landing is test_sim_landing's
+        world = {"camera.width_px": 640, "camera.height_px": 360, **(overrides or {})}
+        summary = land_sim(load_scenario(None, world), Sinks(sink), **kwargs)
         return summary, sink
 
     return run

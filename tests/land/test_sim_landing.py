@@ -28,8 +28,9 @@ def test_vl_land_sim_json_lands_within_5_cm_from_5_m_in_calm_air():
 
 
 def test_same_seed_lands_in_the_same_place_whatever_the_speed(fly):
-    fast, _ = fly(OFFSET_WINDY, speedup=math.inf)
-    paced, _ = fly(OFFSET_WINDY, speedup=8.0)
-    assert fast["landed"] and paced["landed"]
-    for key in ("touchdown_error_m", "duration_s", "frames", "fixes", "targets_sent"):
-        assert fast[key] == paced[key], key
+    runs = [fly(OFFSET_WINDY, speedup=speed)[0] for speed in (math.inf, 8.0, 1.0)]
+    assert all(r["landed"] for r in runs)
+    assert runs[0]["touchdown_error_m"] > 0.001  # wind and an offset: not trivially zero
+    for key in ("touchdown_error_m", "duration_s", "frames", "fixes", "targets_sent",
+                "landing_targets_received"):
+        assert runs[0][key] == runs[1][key] == runs[2][key], key

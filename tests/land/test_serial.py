@@ -65,3 +65,20 @@ def test_land_over_a_serial_device():
     assert truth["landing_targets"] > 20
     n, e, _ = truth["touchdowns"][0]["position_ned_m"]
     assert ((n - 0.5) ** 2 + e ** 2) ** 0.5 < 0.15
+
+
+def test_without_arm_vl_waits_for_the_pilot_and_never_arms():
+    from vlcli.errors import VlError
+
+    scenario = load_scenario(None, {"seed": 4, "camera.width_px": 640, "camera.height_px": 360})
+    with SimServer(scenario, ["tcpin:127.0.0.1:0"], speedup=4.0) as server:
+        server.start()
+        sink = ListSink()
+        with pytest.raises(VlError, match="never became airborne"):
+            land_device(server.endpoints[0].address, "sim", pad=resolve_pad("aruco-8"),
+                        camera=None, mount=CameraMount(), sinks=Sinks(sink),
+                        options=LandOptions(handover_timeout_s=3.0), scenario=scenario)
+        events = [e for _, e in server.vehicle.events]
+        assert not server.vehicle.armed
+        assert not any("Arming" in e or "takeoff" in e or "(GCS)" in e for e in events), events
+    assert any("waiting for the pilot" in e.reason for e in sink.events)

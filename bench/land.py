@@ -37,6 +37,9 @@ def stats(errors: list[float]) -> str:
 
 
 def main() -> None:
+    import cv2
+
+    cv2.setNumThreads(1)  # the pipeline's figures are for one core
     ap = argparse.ArgumentParser()
     ap.add_argument("--trials", type=int, default=20)
     ap.add_argument("--first-seed", type=int, default=100)

@@ -9,7 +9,7 @@ from vlcli.land.clock import WallClock
 from vlcli.land.pipeline import Pipeline
 from vlcli.land.runner import LandOptions, Runner
 from vlcli.land.sim_run import controller_from
-from vlcli.land.sources import polling
+from vlcli.land.sources import host_to_vehicle_clock, polling
 from vlcli.mavlink.link import Link
 
 
@@ -42,7 +42,7 @@ def land_device(device: str, source: str, *, pad, camera, mount: CameraMount, si
     cam = None
     try:
         raw = open_source(source, camera, link=link, scenario=scenario)
-        cam = polling(raw)
+        cam = polling(raw, host_to_vehicle_clock(link))
         camera_model = camera if camera is not None else getattr(raw, "camera", None)
         if camera_model is None:
             raise InputError("give the camera model (--camera FILE|PRESET)", field="--camera")

@@ -269,8 +269,11 @@ class Runner:
         if res.accepted:
             self.result.fixes += 1
             self._last_fix_vehicle_s = frame.t_capture_s
-        self.sinks.record("detections", frame.t_capture_s,
-                          {"ids": [int(d.marker_id) for d in res.detections]})
+        self.sinks.record("detections", frame.t_capture_s, list(res.detections))
+        if res.pose is not None:
+            self.sinks.record("estimates", frame.t_capture_s, res.pose)
+        if frame.truth:
+            self.sinks.record("truth", frame.t_capture_s, frame.truth)
         self.sinks.record("filter", frame.t_capture_s, res.state)
         command = self.controller.step(res.state, replace(tel, attitude=att))
         self.sinks.record("commands", frame.t_capture_s, command)

@@ -8,13 +8,18 @@ so a slow pipeline drops frames rather than falling behind.
 from __future__ import annotations
 
 import threading
+from dataclasses import replace
 
 from vlcli.types import Frame
 
 
 class ThreadedSource:
-    def __init__(self, source):
+    """``to_vehicle_s(t_host_s)``, when given, restamps each frame's capture time (a live
+    camera's monotonic clock) onto the vehicle's clock."""
+
+    def __init__(self, source, to_vehicle_s=None):
         self.source = source
+        self.to_vehicle_s = to_vehicle_s
         self._cv = threading.Condition()
         self._latest: Frame | None = None
         self.error: BaseException | None = None
@@ -28,6 +33,8 @@ class ThreadedSource:
             for frame in self.source:
                 if self._stop.is_set():
                     break
+                if self.to_vehicle_s is not None:
+                    frame = replace(frame, t_capture_s=self.to_vehicle_s(frame.t_capture_s))
                 with self._cv:
                     self._latest = frame
                     self._cv.notify_all()
@@ -65,5 +72,19 @@ class DirectSource:
         self.source.close()
 
 
-def polling(source):
-    return DirectSource(source) if hasattr(source, "poll") else ThreadedSource(source)
+def polling(source, to_vehicle_s=None):
+    return DirectSource(source) if hasattr(source, "poll") else ThreadedSource(source,
+                                                                               to_vehicle_s)
+
+
+def host_to_vehicle_clock(link):
+    """Host monotonic time -> the vehicle's clock, from the newest message's two stamps (the
+    link delay is not removed: a TIMESYNC offset does better)."""
+
+    def convert(t_host_s: float) -> float:
+        tel = link.telemetry()
+        if tel.vehicle_time_s is None or tel.last_message_t_s is None:
+            return t_host_s
+        return tel.vehicle_time_s + (t_host_s - tel.last_message_t_s)
+
+    return convert

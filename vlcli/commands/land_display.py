@@ -65,9 +65,9 @@ def status_panel(status: Status | None, last_event: Event | None = None,
                  recorder=None) -> Panel:
     """The live panel for the latest status (and the last event, when the status names none)."""
     grid = Table.grid(padding=(0, 2))
-    grid.add_column(min_width=7)
+    grid.add_column(min_width=7, no_wrap=True)
     for _ in range(3):
-        grid.add_column()
+        grid.add_column(no_wrap=True)  # rich clips short cells of grids with empty ones otherwise
     if status is None:
         grid.add_row("state", "connecting", "", "")
     else:

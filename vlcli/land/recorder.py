@@ -1,12 +1,12 @@
 """The flight recorder: a :class:`~vlcli.land.events.Sink` that writes a log directory
 (docs/logs.md) which stays readable whatever moment the process dies at.
 
-Every JSON line is written whole with one flush, so a kill leaves at most the last line of a
-stream cut short (the reader, :mod:`vlcli.land.log`, skips it and says so). Frame images are
-encoded and written by one background thread fed through a bounded queue: when the queue is
-full the frame is dropped, counted and listed as dropped, and the flight loop never waits. An
-image is written under a temporary name and renamed, and its index line follows the rename,
-so every indexed frame is a whole file.
+Every JSON line goes to the operating system in one unbuffered write, so a kill leaves at
+most the last line of a stream cut short (the reader, :mod:`vlcli.land.log`, skips it and
+says so). Frame images are encoded and written by one background thread fed through a bounded
+queue: when the queue is full the frame is dropped, counted and listed as dropped, and the
+flight loop never waits. An image is written under a temporary name and renamed, and its
+index line follows the rename, so every indexed frame is a whole file.
 
 Nothing here raises into the flight loop once recording has started: a full disk or an
 unwritable value is warned about once and counted, and the flight goes on.
@@ -22,7 +22,7 @@ import re
 import threading
 import warnings
 from pathlib import Path
-from typing import Any, TextIO
+from typing import Any, BinaryIO
 
 from vlcli.atomic import atomic_write
 from vlcli.errors import InputError
@@ -73,7 +73,7 @@ class Recorder:
         self.frame_format = frame_format
         self._params = _encode_params(frame_format, jpeg_quality)
         self._lock = threading.Lock()
-        self._files: dict[str, TextIO] = {}
+        self._files: dict[str, BinaryIO] = {}
         self._lines: dict[str, int] = {}
         self._closed = False
         self._warned: set[str] = set()
@@ -182,7 +182,7 @@ class Recorder:
 
     def _line(self, stream: str, t_s: float, item: Any) -> None:
         try:
-            line = dumps({"t_s": t_s, "value": item}) + "\n"
+            line = (dumps({"t_s": t_s, "value": item}) + "\n").encode("utf-8")
         except (TypeError, ValueError) as exc:
             self._warn(f"encode:{stream}", f"recorder: {stream}: {exc}; such items are skipped")
             return
@@ -192,10 +192,11 @@ class Recorder:
             try:
                 f = self._files.get(stream)
                 if f is None:
-                    f = self._files[stream] = open(self.path / f"{stream}.jsonl", "a",
-                                                   encoding="utf-8")
-                f.write(line)
-                f.flush()
+                    # unbuffered: each line is one write() system call, whole or not at all
+                    f = self._files[stream] = open(self.path / f"{stream}.jsonl", "ab",
+                                                   buffering=0)
+                if f.write(line) != len(line):
+                    raise OSError(28, "short write (disk full?)")
                 self._lines[stream] = self._lines.get(stream, 0) + 1
             except OSError as exc:
                 self._warn(f"io:{stream}", f"recorder: cannot write {stream}.jsonl: "

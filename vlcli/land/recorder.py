@@ -246,7 +246,10 @@ def _encode_params(frame_format: str, jpeg_quality: int) -> list[int]:
     import cv2
 
     if frame_format == "png":
-        return [cv2.IMWRITE_PNG_COMPRESSION, 1]  # lossless at either level; 1 is the fastest
+        # Lossless whatever the settings; Huffman-only is the fastest and, on a camera's noisy
+        # frames, also the smallest (bench/recorder.py).
+        return [cv2.IMWRITE_PNG_COMPRESSION, 1,
+                cv2.IMWRITE_PNG_STRATEGY, cv2.IMWRITE_PNG_STRATEGY_HUFFMAN_ONLY]
     return [cv2.IMWRITE_JPEG_QUALITY, int(jpeg_quality)]
 
 

@@ -173,3 +173,35 @@ def test_default_log_dir_is_utc_time_and_unique(tmp_path):
     assert first == tmp_path / "2026-12-15T19-04-05Z"
     Recorder(first).close()
     assert default_log_dir(tmp_path, now) == tmp_path / "2026-12-15T19-04-05Z-2"
+
+
+def test_a_synthetic_cameras_truth_comes_back_with_its_frame(tmp_path):
+    from vlcli.geometry import CameraPose
+    from vlcli.synth.capture import SyntheticCamera
+    from vlcli.synth.effects import Effects
+
+    camera = load_camera("seed-002").scaled(320, 180)
+    pose = CameraPose(np.diag([1.0, -1.0, -1.0]), np.array([0.05, -0.1, 2.0]))
+    image, truth = SyntheticCamera(camera, resolve_pad("aruco-8")).capture(
+        pose, Effects.none(), np.random.default_rng(0))
+    with Recorder(tmp_path / "run") as rec:
+        rec.frame(Frame(image, 4.0, 9, truth={**truth.as_dict(), "pad_yaw_deg": 30.0}))
+    (frame,) = Log(tmp_path / "run").frames()
+    assert frame.index == 9 and np.array_equal(frame.image, image)
+    assert np.array_equal(frame.truth["t_pad_cam_m"], pose.t_pad_cam_m)
+    assert np.array_equal(frame.truth["R_pad_cam"], pose.R_pad_cam)
+    assert np.array_equal(frame.truth["corner_ids"], truth.corner_ids)
+    assert frame.truth["markers"].keys() == {m.marker.id for m in truth.markers} != set()
+    for m in truth.markers:
+        assert np.array_equal(frame.truth["markers"][m.marker.id], m.corners_px)
+    assert frame.truth["pad_yaw_deg"] == 30.0
+
+
+def test_a_refused_start_leaves_nothing_behind(tmp_path):
+    with pytest.raises(TypeError):
+        Recorder(tmp_path / "runs" / "one", config={"x": object()})
+    assert list((tmp_path / "runs").iterdir()) == []
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(TypeError):
+        Recorder(tmp_path / "empty", config={"x": object()})
+    assert (tmp_path / "empty").is_dir() and list((tmp_path / "empty").iterdir()) == []

@@ -118,12 +118,13 @@ class LandDisplay:
         self.last_status: Status | None = None
         self.last_event: Event | None = None
         self._live: Live | None = None
+        self._closed = False
 
     def __rich__(self) -> Panel:
         return status_panel(self.last_status, self.last_event, self.recorder)
 
     def _start(self) -> None:
-        if self.is_live and self._live is None:
+        if self.is_live and self._live is None and not self._closed:
             self._live = Live(self, console=self.console, auto_refresh=True,
                               refresh_per_second=self.refresh_per_second, transient=False)
             self._live.start()
@@ -148,6 +149,7 @@ class LandDisplay:
         pass
 
     def close(self) -> None:
+        self._closed = True
         if self._live is not None:
             self._live.stop()  # draws the final panel once more, then leaves it on screen
             self._live = None

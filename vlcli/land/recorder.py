@@ -60,7 +60,8 @@ class Recorder:
     ``config`` is the run's configuration (JSON-ready or dataclasses); ``pad`` and ``camera``
     the models used, written out as ``pad.yaml`` and ``camera.yaml`` so that the log is
     complete without the files they came from. ``frame_format`` is ``"png"`` (lossless: a
-    replay sees exactly the pixels the flight saw) or ``"jpg"`` (about 5x smaller, lossy).
+    replay sees exactly the pixels the flight saw) or ``"jpg"`` (faster to encode and smaller, lossy;
+    bench/recorder.py).
     ``queue_frames`` bounds the frames waiting to be written (memory: that many images).
     """
 
@@ -79,23 +80,12 @@ class Recorder:
         self._warned: set[str] = set()
         self.errors: list[str] = []
         self.frames_queued = self.frames_written = self.frames_dropped = self.frames_failed = 0
-        self._make_dir()
-        started = now or _dt.datetime.now(_dt.timezone.utc)
-        self._write_json("meta.json", {
-            "format": FORMAT, "version": VERSION, "vl_version": _vl_version(),
-            "started_utc": started.astimezone(_dt.timezone.utc).isoformat(timespec="seconds"),
-            "frame_format": frame_format, "sim": bool(sim)})
-        self._write_json("config.json", config or {})
-        if pad is not None:
-            from vlcli.pad_file import dump_pad
-
-            text = dump_pad(pad)
-            atomic_write(self.path / "pad.yaml", lambda p: p.write_text(text, encoding="utf-8"))
-        if camera is not None:
-            from vlcli.camera_file import save_camera
-
-            save_camera(camera, self.path / "camera.yaml", "ros")
-        (self.path / "frames").mkdir()
+        created = self._make_dir()
+        try:
+            self._write_header(config, pad, camera, sim, frame_format, now)
+        except BaseException:
+            self._remove_header(created)  # a refused run leaves nothing behind
+            raise
         self._queue: queue.Queue = queue.Queue(maxsize=max(1, int(queue_frames)))
         self._writer = threading.Thread(target=self._write_frames, name="vl-recorder-frames",
                                         daemon=True)
@@ -163,15 +153,45 @@ class Recorder:
 
     # --- internals ------------------------------------------------------------------------
 
-    def _make_dir(self) -> None:
+    def _write_header(self, config, pad, camera, sim, frame_format, now) -> None:
+        started = now or _dt.datetime.now(_dt.timezone.utc)
+        self._write_json("meta.json", {
+            "format": FORMAT, "version": VERSION, "vl_version": _vl_version(),
+            "started_utc": started.astimezone(_dt.timezone.utc).isoformat(timespec="seconds"),
+            "frame_format": frame_format, "sim": bool(sim)})
+        self._write_json("config.json", config or {})
+        if pad is not None:
+            from vlcli.pad_file import dump_pad
+
+            text = dump_pad(pad)
+            atomic_write(self.path / "pad.yaml", lambda p: p.write_text(text, encoding="utf-8"))
+        if camera is not None:
+            from vlcli.camera_file import save_camera
+
+            save_camera(camera, self.path / "camera.yaml", "ros")
+        (self.path / "frames").mkdir()
+
+    def _remove_header(self, created: bool) -> None:
+        for name in ("meta.json", "config.json", "pad.yaml", "camera.yaml"):
+            (self.path / name).unlink(missing_ok=True)
+        for path in ([self.path / "frames"] + ([self.path] if created else [])):
+            try:
+                path.rmdir()
+            except OSError:
+                pass
+
+    def _make_dir(self) -> bool:
+        """Creates the log directory (True) or checks that the existing one is empty."""
         path = self.path
         if path.exists() and not path.is_dir():
             raise InputError("exists and is not a directory", source=str(path), field="--log-dir")
         if path.is_dir() and any(path.iterdir()):
             raise InputError("already holds files; a log needs a new or empty directory",
                              source=str(path), field="--log-dir")
+        existed = path.is_dir()
         try:
             path.mkdir(parents=True, exist_ok=True)
+            return not existed
         except OSError as exc:
             raise InputError(f"cannot create the log directory: {exc.strerror}",
                              source=str(path), field="--log-dir") from None

@@ -32,9 +32,9 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 
 def frames(count: int):
-    from vlcli.camera_file import load_camera
+    from vlcli.camera.file import load_camera
     from vlcli.geometry import CameraPose
-    from vlcli.pads import resolve_pad
+    from vlcli.pad.resolve import resolve_pad
     from vlcli.synth.capture import SyntheticCamera
     from vlcli.synth.effects import Effects
     from vlcli.types import Frame

@@ -42,9 +42,9 @@ def state(i: int) -> TargetState:
 
 
 def main(log_dir: str) -> None:
-    from vlcli.camera_file import load_camera
+    from vlcli.camera.file import load_camera
     from vlcli.land.recorder import Recorder
-    from vlcli.pads import resolve_pad
+    from vlcli.pad.resolve import resolve_pad
 
     rec = Recorder(log_dir, config={"source": "synthetic", "rate_hz": 1 / PERIOD_S},
                    pad=resolve_pad("aruco-8"), camera=load_camera("seed-002"), sim=True)

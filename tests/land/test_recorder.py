@@ -7,12 +7,12 @@ import cv2
 import numpy as np
 import pytest
 
-from vlcli.camera_file import load_camera
+from vlcli.camera.file import load_camera
 from vlcli.errors import InputError
 from vlcli.land.events import Event, Status
 from vlcli.land.log import Log, Record
 from vlcli.land.recorder import Recorder, default_log_dir, utc_stamp
-from vlcli.pads import resolve_pad
+from vlcli.pad.resolve import resolve_pad
 from vlcli.types import Detection, Frame, PoseEstimate, TargetState
 
 

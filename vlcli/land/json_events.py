@@ -10,7 +10,7 @@ from __future__ import annotations
 import sys
 from typing import Any, TextIO
 
-from vlcli.jsonable import dumps, to_json
+from vlcli.land.jsonable import dumps, to_json
 from vlcli.land.events import Event, Status
 from vlcli.types import Frame
 

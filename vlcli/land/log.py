@@ -13,7 +13,7 @@ from typing import Any, Iterator
 import numpy as np
 
 from vlcli.errors import InputError
-from vlcli.jsonable import from_json
+from vlcli.land.jsonable import from_json
 from vlcli.land.events import Event
 from vlcli.land.recorder import FORMAT, VERSION
 from vlcli.types import Frame
@@ -83,7 +83,7 @@ class Log:
 
     def read(self, stream: str, *, decode: bool = True) -> list[Record]:
         """Every whole line of ``<stream>.jsonl`` in order; [] when the stream is absent.
-        With ``decode``, dataclasses come back as themselves (:func:`vlcli.jsonable.from_json`)."""
+        With ``decode``, dataclasses come back as themselves (:func:`vlcli.land.jsonable.from_json`)."""
         key = f"{stream}:{decode}"
         if key not in self._cache:
             self._cache[key] = [Record(t, from_json(v) if decode else v)
@@ -135,12 +135,12 @@ class Log:
         return out
 
     def pad(self):
-        from vlcli.pad_file import load_pad_file
+        from vlcli.pad.file import load_pad_file
 
         return load_pad_file(self._required("pad.yaml"))
 
     def camera(self):
-        from vlcli.camera_file import load_camera
+        from vlcli.camera.file import load_camera
 
         return load_camera(self._required("camera.yaml"))
 

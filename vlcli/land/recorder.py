@@ -26,7 +26,7 @@ from typing import Any, BinaryIO
 
 from vlcli.atomic import atomic_write
 from vlcli.errors import InputError
-from vlcli.jsonable import dumps, to_json
+from vlcli.land.jsonable import dumps, to_json
 from vlcli.land.events import Event, Status
 from vlcli.types import Frame
 
@@ -161,12 +161,12 @@ class Recorder:
             "frame_format": frame_format, "sim": bool(sim)})
         self._write_json("config.json", config or {})
         if pad is not None:
-            from vlcli.pad_file import dump_pad
+            from vlcli.pad.file import dump_pad
 
             text = dump_pad(pad)
             atomic_write(self.path / "pad.yaml", lambda p: p.write_text(text, encoding="utf-8"))
         if camera is not None:
-            from vlcli.camera_file import save_camera
+            from vlcli.camera.file import save_camera
 
             save_camera(camera, self.path / "camera.yaml", "ros")
         (self.path / "frames").mkdir()

@@ -5,7 +5,7 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from vlcli.jsonable import dumps, from_json, to_json
+from vlcli.land.jsonable import dumps, from_json, to_json
 from vlcli.land.events import Event, Status
 from vlcli.types import Measurement, PoseEstimate
 

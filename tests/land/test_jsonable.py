@@ -63,3 +63,11 @@ def test_unknown_types_are_refused_and_unknown_dataclasses_stay_dicts():
 
     assert roundtrip(Other(np.ones(2))) == {"_type": "Other", "v": [1.0, 1.0]}
     assert from_json(to_json(Other(np.ones(2))), types={"Other": Other}).v.tolist() == [1.0, 1.0]
+
+
+def test_telemetry_records_come_back_as_themselves():
+    from vlcli.mavlink.telemetry import Attitude, Rangefinder, Telemetry
+
+    tel = Telemetry(attitude=Attitude(1.0, 2.0, 0.1, -0.2, 3.0), vehicle_time_s=2.0,
+                    rangefinder=Rangefinder(1.0, 2.0, 1.5, 0.2, 8.0, True))
+    assert roundtrip(tel) == tel

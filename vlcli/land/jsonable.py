@@ -62,9 +62,10 @@ def dumps(value: Any) -> str:
 
 
 def known_types() -> dict[str, type]:
-    """The dataclasses :func:`from_json` rebuilds by default: the pipeline's types and the
-    landing loop's events (whatever those modules define when called, so new types join)."""
-    modules = ["vlcli.types", "vlcli.land.events"]
+    """The dataclasses :func:`from_json` rebuilds by default: the pipeline's types, the
+    landing loop's events and the link's telemetry records (whatever those modules define
+    when called, so new types join)."""
+    modules = ["vlcli.types", "vlcli.land.events", "vlcli.mavlink.telemetry"]
     found: dict[str, type] = {}
     for name in modules:
         module = sys.modules.get(name) or __import__(name, fromlist=["_"])

@@ -17,8 +17,9 @@ SEQUENCE = [
     FLYING,
     Event(13.0, "warning", "target lost for 0.4 s"),
     Status(13.5, "descend", link_ok=False, mode="LAND", armed=True),
-    Event(40.0, "summary", "landed", data={"landed": True, "touchdown_error_m": 0.0213,
-                                           "frames": 1180}),
+    Event(40.0, "summary", "landed", data={"event": "summary", "landed": True,
+                                           "touchdown_error_m": 0.0213, "frames": 1180,
+                                           "latency_ms_median": 11.9}),
 ]
 
 
@@ -68,7 +69,8 @@ def test_not_a_terminal_one_plain_line_per_event():
         "     0.00 s  start -> connect: heartbeat from system 1",
         "     5.00 s  search -> approach: pad seen in 10 frames",
         "    13.00 s  warning: target lost for 0.4 s",
-        "    40.00 s  summary: landed yes, touchdown_error_m 0.0213, frames 1180"]
+        "    40.00 s  summary: landed yes, touchdown error 0.0213 m, frames 1180, latency median "
+        "11.9 ms"]
 
 
 def test_on_a_terminal_live_panel_with_events_above_it():

@@ -36,14 +36,25 @@ def _num(value: float | None, fmt: str, unit: str = "") -> str:
     return f"{value:{fmt}}{unit}"
 
 
+UNITS = ("m", "s", "ms", "hz", "mps", "deg", "rad", "px", "percent")
+
+
 def _data_text(data: dict[str, Any]) -> str:
+    """``{"touchdown_error_m": 0.021, "landed": True}`` -> "touchdown error 0.021 m, landed yes"."""
     parts = []
     for key, value in data.items():
+        if key == "event":
+            continue
+        words = key.split("_")
+        unit = next((w for w in words if w in UNITS), None)
+        name = " ".join(w for w in words if w != unit) if unit else " ".join(words)
         if isinstance(value, bool):
             value = "yes" if value else "no"
         elif isinstance(value, float):
             value = _num(value, ".4g")
-        parts.append(f"{key} {value}")
+        elif value is None:
+            value = "-"
+        parts.append(f"{name} {value}" + (f" {'Hz' if unit == 'hz' else unit}" if unit else ""))
     return ", ".join(parts)
 
 

@@ -71,3 +71,10 @@ def test_telemetry_records_come_back_as_themselves():
     tel = Telemetry(attitude=Attitude(1.0, 2.0, 0.1, -0.2, 3.0), vehicle_time_s=2.0,
                     rangefinder=Rangefinder(1.0, 2.0, 1.5, 0.2, 8.0, True))
     assert roundtrip(tel) == tel
+
+
+def test_an_object_that_no_longer_fits_its_class_stays_a_dict():
+    missing = {"_type": "Event", "t_s": 1.0, "kind": "info"}  # no reason
+    assert from_json(missing) == missing
+    extra = {"_type": "Event", "t_s": 1.0, "kind": "info", "reason": "r", "new_field": 3}
+    assert from_json(extra) == Event(1.0, "info", "r")

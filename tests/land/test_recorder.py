@@ -205,3 +205,11 @@ def test_a_refused_start_leaves_nothing_behind(tmp_path):
     with pytest.raises(TypeError):
         Recorder(tmp_path / "empty", config={"x": object()})
     assert (tmp_path / "empty").is_dir() and list((tmp_path / "empty").iterdir()) == []
+
+
+def test_models_known_later_are_written_later(tmp_path):
+    pad, camera = resolve_pad("aruco-8"), load_camera("generic-720p")
+    with Recorder(tmp_path / "run") as rec:
+        rec.write_models(pad=pad, camera=camera)
+    log = Log(tmp_path / "run")
+    assert log.pad().markers == pad.markers and np.array_equal(log.camera().K, camera.K)

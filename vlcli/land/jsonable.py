@@ -78,7 +78,8 @@ def known_types() -> dict[str, type]:
 
 def from_json(value: Any, types: dict[str, type] | None = None) -> Any:
     """The inverse of :func:`to_json` for objects whose ``_type`` is in ``types`` (default
-    :func:`known_types`); objects of other types stay dicts (with their ``_type``)."""
+    :func:`known_types`); objects of other types, and objects that no longer fit their class
+    (a field missing), stay dicts with their ``_type``; fields the class lacks are dropped."""
     return _decode(value, known_types() if types is None else types)
 
 
@@ -91,12 +92,11 @@ def _decode(value: Any, types: dict[str, type]) -> Any:
     if cls is None:
         return {k: _decode(v, types) for k, v in value.items()}
     kinds = _field_kinds(cls)
-    kwargs = {}
-    for name, raw in value.items():
-        if name == TYPE_KEY or name not in kinds:
-            continue
-        kwargs[name] = _convert(_decode(raw, types), kinds[name])
-    return cls(**kwargs)
+    plain = {k: _decode(v, types) for k, v in value.items()}
+    try:  # fields this version does not know are left out
+        return cls(**{k: _convert(v, kinds[k]) for k, v in plain.items() if k in kinds})
+    except (TypeError, ValueError):  # a field missing or malformed: the dict as it was
+        return plain
 
 
 def _convert(value: Any, kind: str) -> Any:

@@ -79,7 +79,7 @@ class Recorder:
         self._closed = False
         self._warned: set[str] = set()
         self.errors: list[str] = []
-        self.frames_queued = self.frames_written = self.frames_dropped = self.frames_failed = 0
+        self.frames_written = self.frames_dropped = self.frames_failed = 0
         created = self._make_dir()
         try:
             self._write_header(config, pad, camera, sim, frame_format, now)
@@ -115,7 +115,6 @@ class Recorder:
             self._line("truth", frame.t_capture_s, {"frame": frame.index, **frame.truth})
         try:
             self._queue.put_nowait(frame)
-            self.frames_queued += 1
         except queue.Full:
             self.frames_dropped += 1
             self._line("frames", frame.t_capture_s, {
@@ -160,6 +159,12 @@ class Recorder:
             "started_utc": started.astimezone(_dt.timezone.utc).isoformat(timespec="seconds"),
             "frame_format": frame_format, "sim": bool(sim)})
         self._write_json("config.json", config or {})
+        self.write_models(pad, camera)
+        (self.path / "frames").mkdir()
+
+    def write_models(self, pad=None, camera=None) -> None:
+        """Writes pad.yaml and camera.yaml (whole files, replaced if written before), for a
+        loop that knows its models only once its camera is open."""
         if pad is not None:
             from vlcli.pad.file import dump_pad
 
@@ -169,7 +174,6 @@ class Recorder:
             from vlcli.camera.file import save_camera
 
             save_camera(camera, self.path / "camera.yaml", "ros")
-        (self.path / "frames").mkdir()
 
     def _remove_header(self, created: bool) -> None:
         for name in ("meta.json", "config.json", "pad.yaml", "camera.yaml"):

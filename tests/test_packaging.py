@@ -35,8 +35,8 @@ def test_the_top_level_is_grouped_by_capability():
 
 def test_test_only_helpers_are_not_shipped():
     shipped = [p.relative_to(ROOT).as_posix() for p in (ROOT / "vlcli").rglob("*.py")]
-    helpers = {"vlcli/synth/reference.py", "vlcli/calibration/synthetic.py"}
-    assert not helpers & set(shipped)
+    for helper in (("synth", "reference.py"), ("calibration", "synthetic.py")):
+        assert not (ROOT / "vlcli").joinpath(*helper).exists(), helper
     for path in shipped:
         text = (ROOT / path).read_text()
         assert "from support" not in text and "import support" not in text, path

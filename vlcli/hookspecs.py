@@ -48,10 +48,16 @@ def register_estimators(register: Register) -> None:
 
 @hookspec
 def register_filters(register: Register) -> None:
-    """Register state filters (vision + attitude + rangefinder fusion).
+    """Register state filters (vision + attitude + rangefinder fusion), docs/filters.md.
 
     ``factory(config)`` returns an object with ``predict(t_s)`` and ``update(measurement)`` and a
-    ``state`` property giving the current ``TargetState``.
+    ``state`` property giving the current ``TargetState``. ``config`` is a
+    :class:`vlcli.filtering.FilterConfig` (a small frozen dataclass whose defaults suit a
+    landing: process noise, attitude error, outlier gate probability, staleness limit,
+    rangefinder takeover height 0.5 m ...), or ``None`` for the defaults; a filter reads the
+    fields it understands. ``predict(t_s)`` moves the state to ``t_s`` (vehicle clock, seconds);
+    ``update(measurement)`` fuses one :class:`vlcli.types.Measurement` and returns whether it was
+    accepted (``False``: refused by the gate, too old, or nothing usable in it).
     """
 
 

@@ -20,7 +20,8 @@ mav = mavlink()
 class FakeVehicle:
     """A bare pymavlink endpoint with a vehicle's heartbeat, recording what it is sent."""
 
-    def __init__(self, system=3):
+    def __init__(self, system=3, clock_offset_s=None):
+        self.clock_offset_s = clock_offset_s  # answers TIMESYNC with this boot clock if set
         self.conn = open_connection("tcpin:127.0.0.1:0", source_system=system, source_component=1)
         self.address = bound_address(self.conn)
         self.received = []
@@ -44,6 +45,10 @@ class FakeVehicle:
                 self.conn.select(0.02)
             elif msg.get_type() != "BAD_DATA":
                 self.received.append(msg)
+                if msg.get_type() == "TIMESYNC" and msg.tc1 == 0 and \
+                        self.clock_offset_s is not None:
+                    boot_ns = int((time.monotonic() + self.clock_offset_s) * 1e9)
+                    self.conn.mav.timesync_send(boot_ns, msg.ts1)
 
     def close(self):
         self.stop.set()
@@ -83,8 +88,10 @@ def test_companion_heartbeat_and_nothing_else_unless_asked(fake):
         assert (link.target_system, link.target_component) == (3, 1)  # not the ground station
         time.sleep(1.5)
         kinds = {m.get_type() for m in vehicle.received}
-        assert kinds == {"HEARTBEAT"}  # never a command of its own
-        hb = [m for m in vehicle.received if m.get_srcSystem() == 3][-1]
+        assert kinds == {"HEARTBEAT", "TIMESYNC"}  # never a command of its own
+        assert all(m.tc1 == 0 for m in vehicle.received if m.get_type() == "TIMESYNC")
+        hb = [m for m in vehicle.received if m.get_srcSystem() == 3 and
+              m.get_type() == "HEARTBEAT"][-1]
         assert hb.type == mav.MAV_TYPE_ONBOARD_CONTROLLER
         assert hb.autopilot == mav.MAV_AUTOPILOT_INVALID
         assert hb.get_srcComponent() == mav.MAV_COMP_ID_ONBOARD_COMPUTER
@@ -178,7 +185,7 @@ def test_takeoff_and_land_commands_carry_the_arducopter_fields(fake):
         link.land(wait_s=None)
         link.send_velocity_ned(1.0, 2.0, -0.5, yaw_rate_radps=0.1)
         time.sleep(0.3)
-    sent = [m for m in vehicle.received if m.get_type() != "HEARTBEAT"]
+    sent = [m for m in vehicle.received if m.get_type() not in ("HEARTBEAT", "TIMESYNC")]
     takeoff, land, velocity = sent
     assert takeoff.command == mav.MAV_CMD_NAV_TAKEOFF and takeoff.param7 == 7.5
     assert math.isnan(takeoff.param4)  # yaw: keep the current heading
@@ -186,3 +193,28 @@ def test_takeoff_and_land_commands_carry_the_arducopter_fields(fake):
     assert velocity.type_mask == 0b0000_0101_1100_0111  # velocity and yaw rate, no yaw
     assert (velocity.vx, velocity.vy, velocity.vz, velocity.yaw_rate) == pytest.approx(
         (1.0, 2.0, -0.5, 0.1))
+
+
+def test_vehicle_clock_from_timesync(fake):
+    offset_s = 12.25 - time.monotonic()  # the vehicle booted 12.25 s ago
+    vehicle = fake(clock_offset_s=offset_s)
+    with Link.open(vehicle.address, heartbeat_timeout_s=2, timesync_period_s=0.2) as link:
+        assert link.wait_for(lambda t: link.clock_fit() is not None, 2.0)
+        time.sleep(0.5)
+        fit = link.clock_fit()
+        assert fit.source == "timesync" and fit.samples >= 3 and fit.uncertainty_s < 0.02
+        now = time.monotonic()
+        assert link.vehicle_time_s(now) == pytest.approx(now + offset_s, abs=fit.uncertainty_s)
+        assert link.host_time_s(link.vehicle_time_s(now)) == pytest.approx(now, abs=1e-9)
+
+
+def test_vehicle_clock_against_vl_sim(sim):
+    server = sim(speedup=1.0)
+    with Link.open(server.endpoints[0].address, heartbeat_timeout_s=5) as link:
+        assert link.wait_for(lambda t: link.clock_fit() is not None, 3.0)
+        time.sleep(0.3)
+        # the simulator ticks at 100 Hz: its clock is good to a tick or so
+        for _ in range(3):
+            t_host, t_sim = time.monotonic(), server.t_s
+            assert link.vehicle_time_s(t_host) == pytest.approx(t_sim, abs=0.03)
+            time.sleep(0.1)

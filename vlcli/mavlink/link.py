@@ -4,7 +4,9 @@
 (MAV_TYPE_ONBOARD_CONTROLLER, component MAV_COMP_ID_ONBOARD_COMPUTER, the vehicle's system id
 once known), waits for the vehicle's heartbeat and starts a reader thread that keeps
 time-stamped telemetry (:mod:`vlcli.mavlink.telemetry`), command acks and subscriptions, so a
-slow frame in the pipeline never stalls telemetry.
+slow frame in the pipeline never stalls telemetry. A third thread sends TIMESYNC requests so
+that :meth:`Link.vehicle_time_s` maps this computer's ``time.monotonic()`` onto the vehicle's
+boot clock (:mod:`vlcli.mavlink.timesync`; SYSTEM_TIME when TIMESYNC goes unanswered).
 
 Safety: the link never commands the vehicle on its own. It only requests streams; arming,
 modes, takeoff and setpoints are methods that send when, and only when, they are called.
@@ -25,6 +27,7 @@ from vlcli.mavlink.connection import open_connection, parse_spec
 from vlcli.mavlink.dialect import mavlink
 from vlcli.mavlink.modes import mode_number
 from vlcli.mavlink.telemetry import Telemetry, TelemetryStore
+from vlcli.mavlink.timesync import ClockFit, ClockSync
 
 mav = mavlink()
 
@@ -39,6 +42,7 @@ DEFAULT_STREAMS_HZ = {
     "EXTENDED_SYS_STATE": 2.0,
     "SYS_STATUS": 1.0,
     "GLOBAL_POSITION_INT": 5.0,
+    "SYSTEM_TIME": 1.0,  # the clock's fallback when TIMESYNC goes unanswered
 }
 
 # Vehicle heartbeats come from these; ground stations, companions and gimbals do not count.
@@ -119,7 +123,8 @@ class Link:
     """A running link to one vehicle. Use :meth:`open`; always :meth:`close` (or ``with``)."""
 
     def __init__(self, conn, *, spec: str, baud: int = 115200, lost_after_s: float = 2.0,
-                 heartbeat_hz: float = 1.0, option: str = "--device"):
+                 heartbeat_hz: float = 1.0, option: str = "--device",
+                 timesync_period_s: float = 1.0):
         self.conn = conn
         self.spec = spec
         self.baud = baud
@@ -144,13 +149,17 @@ class Link:
         self._stop = threading.Event()
         self._threads: list[threading.Thread] = []
         self._confirmation = 0
+        self.timesync_period_s = timesync_period_s
+        self._clock = ClockSync()
+        self._clock_lock = threading.Lock()
 
     # --- opening and closing ---
 
     @classmethod
     def open(cls, spec: str, *, baud: int = 115200, heartbeat_timeout_s: float = 10.0,
              signing_key: str | bytes | None = None, lost_after_s: float = 2.0,
-             option: str = "--device", connect_timeout_s: float = 5.0) -> "Link":
+             option: str = "--device", connect_timeout_s: float = 5.0,
+             timesync_period_s: float = 1.0) -> "Link":
         """Open ``spec``, wait for the vehicle's heartbeat and start reading.
 
         ``signing_key`` is a key file path (see :mod:`vlcli.mavlink.signing`) or the 32-byte
@@ -162,13 +171,16 @@ class Link:
         conn = open_connection(spec, baud=baud, source_system=255,
                                source_component=MAV_COMP_ID_ONBOARD_COMPUTER, option=option,
                                connect_timeout_s=connect_timeout_s)
-        link = cls(conn, spec=spec, baud=baud, lost_after_s=lost_after_s, option=option)
+        link = cls(conn, spec=spec, baud=baud, lost_after_s=lost_after_s, option=option,
+                   timesync_period_s=timesync_period_s)
         try:
             if key is not None:
                 signing.setup_signing(conn, key)
             link._start_thread(link._heartbeat_loop, "vl-link-heartbeat")
             link.wait_heartbeat(heartbeat_timeout_s)
             link._start_thread(link._read_loop, "vl-link-reader")
+            if link.timesync_period_s > 0:
+                link._start_thread(link._timesync_loop, "vl-link-timesync")
         except BaseException:
             link.close()
             raise
@@ -260,6 +272,8 @@ class Link:
             return
         self.telemetry_store.update(msg, t_s)
         kind = msg.get_type()
+        if kind in ("TIMESYNC", "SYSTEM_TIME"):
+            self._on_clock(msg, t_s)
         item = Received(msg, t_s, self.telemetry_store.snapshot().vehicle_time_s)
         with self._cv:
             self._last_rx_t_s = t_s
@@ -319,6 +333,46 @@ class Link:
                 return False
             with self._cv:
                 self._cv.wait(min(remaining, 0.1))
+
+    # --- the vehicle's clock ---
+
+    def _on_clock(self, msg, t_s: float) -> None:
+        if msg.get_type() == "SYSTEM_TIME":
+            with self._clock_lock:
+                self._clock.on_system_time(msg.time_boot_ms, t_s)
+        elif msg.tc1 != 0:
+            with self._clock_lock:
+                self._clock.on_timesync(msg.tc1, msg.ts1, t_s)
+        else:  # the vehicle asks for our time (ArduPilot logs the round trip): answer
+            self.send(mav.MAVLink_timesync_message(time.monotonic_ns(), msg.ts1))
+
+    def _timesync_loop(self) -> None:
+        quick = 5  # a few requests at once for a good first estimate, then one per period
+        while not self._stop.is_set():
+            with self._clock_lock:
+                tc1, ts1 = self._clock.request(time.monotonic())
+            self.send(mav.MAVLink_timesync_message(tc1, ts1))
+            quick -= 1
+            self._stop.wait(0.05 if quick > 0 else self.timesync_period_s)
+
+    def clock_fit(self) -> ClockFit | None:
+        """The current host-to-vehicle clock estimate (its source, rate and uncertainty)."""
+        with self._clock_lock:
+            return self._clock.fit()
+
+    def vehicle_time_s(self, t_monotonic_s: float | None = None) -> float | None:
+        """The vehicle's boot clock (seconds) at host time ``t_monotonic_s`` (a
+        ``time.monotonic()`` reading, e.g. a camera frame's capture time; default now), or
+        ``None`` until the vehicle has answered a TIMESYNC or sent a SYSTEM_TIME."""
+        fit = self.clock_fit()
+        if fit is None:
+            return None
+        return fit.vehicle_s(time.monotonic() if t_monotonic_s is None else t_monotonic_s)
+
+    def host_time_s(self, vehicle_time_s: float) -> float | None:
+        """The inverse of :meth:`vehicle_time_s`: the ``time.monotonic()`` of a vehicle time."""
+        fit = self.clock_fit()
+        return None if fit is None else fit.host_s(vehicle_time_s)
 
     # --- sending ---
 

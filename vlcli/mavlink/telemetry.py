@@ -13,6 +13,10 @@ import threading
 from collections import deque
 from dataclasses import dataclass, replace
 
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from vlcli.geometry import matrix_from_rpy
 from vlcli.mavlink.modes import mode_name
 
 MAV_MODE_FLAG_SAFETY_ARMED = 128
@@ -29,6 +33,11 @@ class Attitude:
     rollspeed_radps: float = 0.0
     pitchspeed_radps: float = 0.0
     yawspeed_radps: float = 0.0
+
+    @property
+    def R_ned_body(self) -> np.ndarray:
+        """Body FRD axes in local NED (MAVLink's roll, pitch, yaw: Z-Y-X)."""
+        return matrix_from_rpy(self.roll_rad, self.pitch_rad, self.yaw_rad)
 
 
 @dataclass(frozen=True)
@@ -123,6 +132,7 @@ class TelemetryStore:
         self._now = Telemetry()
         self._history_s = history_s
         self._attitudes: deque[Attitude] = deque()
+        self._ranges: deque[Rangefinder] = deque()
         self.statustexts: deque[StatusText] = deque(maxlen=statustext_keep)
 
     def update(self, msg, t_s: float) -> None:
@@ -147,33 +157,52 @@ class TelemetryStore:
         with self._lock:
             return list(self.statustexts)
 
-    def attitude_at(self, t_s: float, *, vehicle_clock: bool = False) -> Attitude | None:
-        """The attitude at ``t_s`` (host clock, or the vehicle's), interpolated between the two
-        records around it; the nearest record outside the kept history."""
+    def attitude_at(self, t_s: float, *, vehicle_clock: bool = False,
+                    max_gap_s: float | None = None) -> Attitude | None:
+        """The attitude at ``t_s`` (host clock, or the vehicle's), slerped between the two
+        records around it (rates interpolated linearly); the nearest record outside the kept
+        history, or ``None`` when that is more than ``max_gap_s`` away (or there is none)."""
         with self._lock:
             history = list(self._attitudes)
-        if not history:
-            return None
-        key = (lambda a: a.time_boot_s) if vehicle_clock else (lambda a: a.t_s)
-        times = [key(a) if key(a) is not None else a.t_s for a in history]
-        i = bisect.bisect_left(times, t_s)
-        if i == 0:
-            return history[0]
-        if i >= len(history):
-            return history[-1]
-        a, b = history[i - 1], history[i]
-        span = times[i] - times[i - 1]
-        w = 0.0 if span <= 0 else (t_s - times[i - 1]) / span
+        found = _bracket(history, t_s, vehicle_clock, max_gap_s)
+        if found is None or found[1] is None:
+            return None if found is None else found[0]
+        a, b, w = found
         return _blend(a, b, w)
+
+    def rangefinder_at(self, t_s: float, *, vehicle_clock: bool = False,
+                       max_gap_s: float | None = None) -> Rangefinder | None:
+        """The downward range at ``t_s``, interpolated linearly between the two records around
+        it when both are in range (else the nearer one, which says it is out of range);
+        outside the kept history the nearest, or ``None`` beyond ``max_gap_s``."""
+        with self._lock:
+            history = list(self._ranges)
+        found = _bracket(history, t_s, vehicle_clock, max_gap_s)
+        if found is None or found[1] is None:
+            return None if found is None else found[0]
+        a, b, w = found
+        if not (a.in_range and b.in_range):
+            return a if w < 0.5 else b
+        lerp = (lambda x, y: x + w * (y - x))
+        boot = None if a.time_boot_s is None or b.time_boot_s is None else \
+            lerp(a.time_boot_s, b.time_boot_s)
+        return Rangefinder(lerp(a.t_s, b.t_s), boot, lerp(a.distance_m, b.distance_m),
+                           b.min_m, b.max_m, True)
+
+    def _keep(self, history: deque, record, t_s: float) -> None:
+        if history and record.time_boot_s is not None and history[-1].time_boot_s is not None \
+                and record.time_boot_s < history[-1].time_boot_s - 1.0:
+            history.clear()  # the vehicle rebooted: its old clock means nothing now
+        history.append(record)
+        while history and history[0].t_s < t_s - self._history_s:
+            history.popleft()
 
     # --- message handlers (called under the lock) ---
 
     def _attitude(self, now, msg, t_s, boot):
         att = Attitude(t_s, boot, msg.roll, msg.pitch, msg.yaw, msg.rollspeed, msg.pitchspeed,
                        msg.yawspeed)
-        self._attitudes.append(att)
-        while self._attitudes and self._attitudes[0].t_s < t_s - self._history_s:
-            self._attitudes.popleft()
+        self._keep(self._attitudes, att, t_s)
         return replace(now, attitude=att)
 
     def _local_position(self, now, msg, t_s, boot):
@@ -184,7 +213,9 @@ class TelemetryStore:
         if msg.orientation != 25:  # MAV_SENSOR_ROTATION_PITCH_270: facing down
             return now
         d, lo, hi = msg.current_distance / 100.0, msg.min_distance / 100.0, msg.max_distance / 100.0
-        return replace(now, rangefinder=Rangefinder(t_s, boot, d, lo, hi, lo <= d <= hi))
+        record = Rangefinder(t_s, boot, d, lo, hi, lo <= d <= hi)
+        self._keep(self._ranges, record, t_s)
+        return replace(now, rangefinder=record)
 
     def _heartbeat(self, now, msg, t_s, boot):
         hb = Heartbeat(t_s, msg.custom_mode, mode_name(msg.custom_mode),
@@ -211,17 +242,43 @@ _HANDLERS = {
 }
 
 
+def _bracket(history: list, t_s: float, vehicle_clock: bool, max_gap_s: float | None):
+    """(a, b, w) with ``t_s`` between records a and b at fraction w; (nearest, None, 0) outside
+    the history; ``None`` when empty or the nearest is more than ``max_gap_s`` away."""
+    if vehicle_clock:
+        history = [r for r in history if r.time_boot_s is not None]
+        times = [r.time_boot_s for r in history]
+    else:
+        times = [r.t_s for r in history]
+    if not history:
+        return None
+    i = bisect.bisect_left(times, t_s)
+    if i < len(history) and times[i] == t_s:
+        return history[i], None, 0.0
+    if i == 0 or i >= len(history):
+        j = 0 if i == 0 else len(history) - 1
+        if max_gap_s is not None and abs(times[j] - t_s) > max_gap_s:
+            return None
+        return history[j], None, 0.0
+    span = times[i] - times[i - 1]
+    if max_gap_s is not None and min(t_s - times[i - 1], times[i] - t_s) > max_gap_s:
+        return None
+    return history[i - 1], history[i], (0.0 if span <= 0 else (t_s - times[i - 1]) / span)
+
+
 def _blend(a: Attitude, b: Attitude, w: float) -> Attitude:
+    """Spherical interpolation of the attitude (the shortest turn from a to b, through any
+    wrap of yaw or roll), linear for the rates and times."""
     def lerp(x, y):
         return x + w * (y - x)
 
-    def lerp_angle(x, y):
-        return x + w * math.remainder(y - x, 2 * math.pi)
-
+    ra = Rotation.from_euler("ZYX", [a.yaw_rad, a.pitch_rad, a.roll_rad])
+    rb = Rotation.from_euler("ZYX", [b.yaw_rad, b.pitch_rad, b.roll_rad])
+    r = ra * Rotation.from_rotvec(w * (ra.inv() * rb).as_rotvec())
+    yaw, pitch, roll = r.as_euler("ZYX")
     boot = None if a.time_boot_s is None or b.time_boot_s is None else lerp(a.time_boot_s,
                                                                            b.time_boot_s)
-    return Attitude(lerp(a.t_s, b.t_s), boot, lerp_angle(a.roll_rad, b.roll_rad),
-                    lerp_angle(a.pitch_rad, b.pitch_rad), lerp_angle(a.yaw_rad, b.yaw_rad),
+    return Attitude(lerp(a.t_s, b.t_s), boot, float(roll), float(pitch), float(yaw),
                     lerp(a.rollspeed_radps, b.rollspeed_radps),
                     lerp(a.pitchspeed_radps, b.pitchspeed_radps),
                     lerp(a.yawspeed_radps, b.yawspeed_radps))

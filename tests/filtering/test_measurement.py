@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from vlcli.filtering.measurement import pad_fix, rangefinder_height_m
+from vlcli.filtering.measurement import measurement_at, pad_fix, rangefinder_height_m
 from vlcli.frames import CameraMount, PadPlacement, camera_pose_in_pad
 from vlcli.geometry import matrix_from_rpy
 from vlcli.types import Measurement, PoseEstimate
 
-from .conftest import MOUNT, noisy_pose
+from vlcli.filtering.synthetic import MOUNT, noisy_pose
 
 
 def exact(p_vehicle, R_ned_body, pad, mount=MOUNT, rangefinder_m=None):
@@ -75,3 +75,22 @@ def test_rangefinder_height_is_tilt_corrected():
         is None
     assert rangefinder_height_m(Measurement(0.0, None, R, np.eye(3), np.zeros(3), None)) is None
     assert rangefinder_height_m(Measurement(0.0, None, None, np.eye(3), np.zeros(3), 0.6)) is None
+
+
+def test_measurement_at_takes_the_telemetry_at_the_capture_time():
+    from vlcli.mavlink.dialect import mavlink
+    from vlcli.mavlink.telemetry import TelemetryStore
+
+    mav = mavlink()
+    store = TelemetryStore()
+    store.update(mav.MAVLink_attitude_message(1000, 0.0, 0.1, 1.0, 0, 0, 0), t_s=50.0)
+    store.update(mav.MAVLink_attitude_message(1020, 0.0, 0.2, 1.0, 0, 0, 0), t_s=50.02)
+    for t_ms, cm in ((1000, 100), (1050, 90)):
+        store.update(mav.MAVLink_distance_sensor_message(t_ms, 20, 700, cm, 1, 0, 25, 255, 0, 0,
+                                                         [0.0] * 4, 0), t_s=50.0)
+    m = measurement_at(store, 1.010, None, MOUNT)
+    assert m.R_ned_body == pytest.approx(matrix_from_rpy(0.0, 0.15, 1.0))
+    assert m.rangefinder_m == pytest.approx(0.98)
+    assert m.t_s == 1.010 and np.allclose(m.R_body_cam, MOUNT.R_body_cam)
+    late = measurement_at(store, 1.5, None, MOUNT)  # the telemetry stopped long before
+    assert late.R_ned_body is None and late.rangefinder_m is None

@@ -12,6 +12,7 @@ still fuses at its own capture time. A measurement older than the posterior is r
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 import numpy as np
 from filterpy.common import Q_continuous_white_noise
@@ -24,6 +25,12 @@ from vlcli.types import Measurement, TargetState
 
 UNKNOWN_VARIANCE = 1e6
 HEIGHT_ROW = np.array([[0.0, 0.0, 1.0, 0.0, 0.0, 0.0]])
+
+
+@lru_cache(maxsize=64)
+def gate_threshold(probability: float, dof: int) -> float:
+    """The chi-square quantile a squared Mahalanobis distance must not exceed."""
+    return float(chi2.ppf(probability, dof))
 
 
 def _wrap(a: float) -> float:
@@ -149,7 +156,7 @@ class KalmanTargetFilter:
         d2 = float(y @ np.linalg.solve(S, y))
         if channel == "vision":
             self.last_mahalanobis2 = d2
-        if d2 <= chi2.ppf(self.config.gate_probability, len(y)):
+        if d2 <= gate_threshold(self.config.gate_probability, len(y)):
             self._rejected_in_row[channel] = 0
             return True
         self._rejected_in_row[channel] += 1

@@ -71,3 +71,15 @@ def rangefinder_height_m(m: Measurement, max_tilt_rad: float = math.radians(45.0
     if cos_tilt < math.cos(max_tilt_rad):
         return None
     return float(m.rangefinder_m) * cos_tilt
+
+
+def measurement_at(telemetry, t_s: float, pose, mount, *, max_gap_s: float = 0.1) -> Measurement:
+    """The ``Measurement`` of a frame captured at ``t_s`` (vehicle clock): the attitude and the
+    rangefinder interpolated at that time from a :class:`vlcli.mavlink.telemetry.TelemetryStore`
+    (``None`` when no record lies within ``max_gap_s``, or the range is out of range), the
+    mount a :class:`vlcli.frames.CameraMount`."""
+    attitude = telemetry.attitude_at(t_s, vehicle_clock=True, max_gap_s=max_gap_s)
+    ranged = telemetry.rangefinder_at(t_s, vehicle_clock=True, max_gap_s=max_gap_s)
+    return Measurement(t_s, pose, None if attitude is None else attitude.R_ned_body,
+                       mount.R_body_cam, mount.t_body_cam_m,
+                       ranged.distance_m if ranged is not None and ranged.in_range else None)

@@ -5,7 +5,7 @@ in the same run.
     python bench/filters.py            # 40 flights of 150 frames at 30 Hz
     python bench/filters.py --quick
 
-Flights: vlcli/filtering/synthetic.py (pad relative motion from the filter's own model, white
+Flights: tests/support/filter_flights.py (pad relative motion from the filter's own model, white
 acceleration 1 (m/s^2)/sqrt(Hz), 5-8 m high at the start, vehicle rolling +-6 deg and pitching
 +-4 deg, pose noise 0.3 % of the range across and 1 % along the line of sight, attitude noise
 0.5 deg). Errors are taken after the first second (the filter's start-up).
@@ -21,6 +21,7 @@ import time
 import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "tests"))  # support: test-only helpers
 
 
 def run(name, flights, config):
@@ -47,7 +48,7 @@ def run(name, flights, config):
 
 def main() -> None:
     from vlcli.filtering import FilterConfig
-    from vlcli.filtering.synthetic import fly
+    from support.filter_flights import fly
 
     parser = argparse.ArgumentParser()
     parser.add_argument("--quick", action="store_true")

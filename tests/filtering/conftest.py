@@ -1,8 +1,8 @@
-"""Synthetic flights for the filter tests (vlcli/filtering/synthetic.py)."""
+"""Synthetic flights for the filter tests (tests/support/filter_flights.py)."""
 
 import pytest
 
-from vlcli.filtering.synthetic import MOUNT, Step, fly, noisy_pose  # noqa: F401
+from support.filter_flights import MOUNT, Step, fly, noisy_pose  # noqa: F401
 
 
 @pytest.fixture

@@ -12,7 +12,7 @@ from vlcli.frames import CameraMount, PadPlacement, camera_pose_in_pad
 from vlcli.geometry import matrix_from_rpy
 from vlcli.types import Measurement, PoseEstimate
 
-from vlcli.filtering.synthetic import MOUNT, noisy_pose
+from support.filter_flights import MOUNT, noisy_pose
 
 
 def exact(p_vehicle, R_ned_body, pad, mount=MOUNT, rangefinder_m=None):

@@ -9,12 +9,12 @@ import numpy as np
 from scipy.stats import chi2
 
 from vlcli import plugins
-from vlcli.camera_file import load_camera
+from vlcli.camera.file import load_camera
 from vlcli.filtering.kf import KalmanTargetFilter
 from vlcli.filtering.measurement import pad_fix
 from vlcli.frames import CameraMount, PadPlacement, camera_pose_in_pad
 from vlcli.geometry import matrix_from_rpy
-from vlcli.pads import resolve_pad
+from vlcli.pad.resolve import resolve_pad
 from vlcli.synth.render import project
 from vlcli.types import Detection, Measurement
 

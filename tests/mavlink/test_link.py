@@ -206,6 +206,14 @@ def test_vehicle_clock_from_timesync(fake):
         now = time.monotonic()
         assert link.vehicle_time_s(now) == pytest.approx(now + offset_s, abs=fit.uncertainty_s)
         assert link.host_time_s(link.vehicle_time_s(now)) == pytest.approx(now, abs=1e-9)
+        # the vehicle asks for our time (PX4 does): the answer is on the vehicle's clock, which
+        # is what our messages are stamped with, so the offset the vehicle learns is ~0
+        vehicle.conn.mav.timesync_send(0, 777)
+        time.sleep(0.3)
+    answers = [m for m in vehicle.received if m.get_type() == "TIMESYNC" and m.ts1 == 777]
+    assert len(answers) == 1
+    boot_s = time.monotonic() + offset_s
+    assert answers[0].tc1 * 1e-9 == pytest.approx(boot_s - 0.3, abs=0.1)
 
 
 def test_vehicle_clock_against_vl_sim(sim):

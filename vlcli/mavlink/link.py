@@ -8,7 +8,8 @@ slow frame in the pipeline never stalls telemetry. A third thread sends TIMESYNC
 that :meth:`Link.vehicle_time_s` maps this computer's ``time.monotonic()`` onto the vehicle's
 boot clock (:mod:`vlcli.mavlink.timesync`; SYSTEM_TIME when TIMESYNC goes unanswered).
 
-Safety: the link never commands the vehicle on its own. It only requests streams; arming,
+Safety: the link never commands the vehicle on its own. It only requests streams and the
+vehicle's time (TIMESYNC, which it also answers); arming,
 modes, takeoff and setpoints are methods that send when, and only when, they are called.
 """
 
@@ -343,8 +344,14 @@ class Link:
         elif msg.tc1 != 0:
             with self._clock_lock:
                 self._clock.on_timesync(msg.tc1, msg.ts1, t_s)
-        else:  # the vehicle asks for our time (ArduPilot logs the round trip): answer
-            self.send(mav.MAVLink_timesync_message(time.monotonic_ns(), msg.ts1))
+        else:
+            # The vehicle asks for our clock. Everything we stamp (LANDING_TARGET time_usec,
+            # setpoints' time_boot_ms) is on the vehicle's own clock, so that is the clock we
+            # answer with: PX4 adds the offset it learns to our stamps (Timesync::sync_stamp),
+            # and an answer in our monotonic time would shift them; ArduPilot only logs it.
+            vehicle_s = self.vehicle_time_s(t_s)
+            if vehicle_s is not None and vehicle_s > 0:
+                self.send(mav.MAVLink_timesync_message(int(vehicle_s * 1e9), msg.ts1))
 
     def _timesync_loop(self) -> None:
         quick = 5  # a few requests at once for a good first estimate, then one per period

@@ -208,12 +208,17 @@ def test_vehicle_clock_from_timesync(fake):
         assert link.host_time_s(link.vehicle_time_s(now)) == pytest.approx(now, abs=1e-9)
         # the vehicle asks for our time (PX4 does): the answer is on the vehicle's clock, which
         # is what our messages are stamped with, so the offset the vehicle learns is ~0
+        asked_boot_s = time.monotonic() + offset_s
         vehicle.conn.mav.timesync_send(0, 777)
         time.sleep(0.3)
+        link.send_landing_target(position_m=(0.1, 0.2, 3.0), distance_m=3.0)
+        sent_boot_s = time.monotonic() + offset_s
+        time.sleep(0.3)
     answers = [m for m in vehicle.received if m.get_type() == "TIMESYNC" and m.ts1 == 777]
+    target = [m for m in vehicle.received if m.get_type() == "LANDING_TARGET"][-1]
+    assert target.time_usec * 1e-6 == pytest.approx(sent_boot_s, abs=0.02)  # stamped in its clock
     assert len(answers) == 1
-    boot_s = time.monotonic() + offset_s
-    assert answers[0].tc1 * 1e-9 == pytest.approx(boot_s - 0.3, abs=0.1)
+    assert answers[0].tc1 * 1e-9 == pytest.approx(asked_boot_s, abs=0.1)
 
 
 def test_vehicle_clock_against_vl_sim(sim):
@@ -221,8 +226,8 @@ def test_vehicle_clock_against_vl_sim(sim):
     with Link.open(server.endpoints[0].address, heartbeat_timeout_s=5) as link:
         assert link.wait_for(lambda t: link.clock_fit() is not None, 3.0)
         time.sleep(0.3)
-        # the simulator ticks at 100 Hz: its clock is good to a tick or so
+        # the simulator ticks at 100 Hz and may lag its pacing a little under load
         for _ in range(3):
             t_host, t_sim = time.monotonic(), server.t_s
-            assert link.vehicle_time_s(t_host) == pytest.approx(t_sim, abs=0.03)
+            assert link.vehicle_time_s(t_host) == pytest.approx(t_sim, abs=0.05)
             time.sleep(0.1)

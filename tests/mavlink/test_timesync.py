@@ -52,25 +52,39 @@ def test_answers_to_requests_we_never_sent_are_ignored():
     assert sync.fit() is None
 
 
-def test_rate_is_fitted_once_the_window_is_long_enough():
+def test_a_simulator_speedup_is_fitted_from_the_first_samples():
     rng = np.random.default_rng(1)
     sync = ClockSync(rate_fit_min_span_s=20.0)
-    for i in range(12):  # 11 s: too short to fit a rate
-        exchange(sync, rng, 100.0 + i, rate=8.0, t0=100.0)
-    assert sync.fit().rate == 1.0
-    for i in range(12, 40):
-        exchange(sync, rng, 100.0 + i, rate=8.0, t0=100.0)
+    for i in range(5):  # the link's quick start: five requests 50 ms apart
+        exchange(sync, rng, 100.0 + 0.05 * i, rate=8.0, t0=100.0)
+    fit = sync.fit()
+    assert fit.rate == pytest.approx(8.0, rel=0.1)
+    for i in range(1, 40):
+        exchange(sync, rng, 100.2 + i, rate=8.0, t0=100.0)
     fit = sync.fit()
     assert fit.rate == pytest.approx(8.0, rel=1e-3)
     assert fit.vehicle_s(140.0) == pytest.approx(OFFSET_S + 100.0 + 8.0 * 40.0, abs=0.05)
 
 
-def test_drift_of_50_ppm_is_followed():
+def test_drift_of_50_ppm_is_followed_once_the_window_resolves_it():
     rng = np.random.default_rng(2)
-    sync = ClockSync()
-    for i in range(120):  # two minutes, one exchange a second
+    sync = ClockSync(rate_fit_min_span_s=20.0)
+    for i in range(10):
         exchange(sync, rng, float(i), rate=1.00005)
-    assert sync.fit().vehicle_s(120.0) == pytest.approx(OFFSET_S + 120.0 * 1.00005, abs=0.001)
+    assert sync.fit().rate == 1.0  # 10 s cannot tell 50 ppm from noise: not fitted
+    for i in range(10, 120):  # two minutes, one exchange a second
+        exchange(sync, rng, float(i), rate=1.00005)
+    fit = sync.fit()
+    assert fit.rate == pytest.approx(1.00005, abs=2e-5)
+    assert fit.vehicle_s(120.0) == pytest.approx(OFFSET_S + 120.0 * 1.00005, abs=0.001)
+
+
+def test_system_time_fallback_follows_a_speedup_too():
+    sync = ClockSync()
+    for i in range(6):
+        host = 10.0 + 0.5 * i
+        sync.on_system_time(int((OFFSET_S + 5.0 * host - 0.003) * 1000), host)
+    assert sync.fit().rate == pytest.approx(5.0, rel=0.01)
 
 
 def test_system_time_is_the_fallback_from_the_least_delayed_message():

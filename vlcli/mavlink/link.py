@@ -471,12 +471,12 @@ class Link:
                                  wait_s=wait_s, retries=retries)
 
     def _time_boot_ms(self) -> int:
-        """Now on the vehicle's clock: the TIMESYNC estimate, else the newest vehicle time seen
-        in any message (which lags by the link's delay)."""
-        t = self.vehicle_time_s()
-        if t is None:
-            t = self.telemetry().vehicle_time_s
-        return 0 if t is None or t < 0 else int(t * 1000) & 0xFFFFFFFF
+        """Now on the vehicle's clock: the TIMESYNC estimate, never behind the newest vehicle
+        time seen in any message (which lags by the link's delay, the fallback)."""
+        estimates = [t for t in (self.vehicle_time_s(), self.telemetry().vehicle_time_s)
+                     if t is not None]
+        t = max(estimates, default=0.0)
+        return 0 if t < 0 else int(t * 1000) & 0xFFFFFFFF
 
     def send_velocity_ned(self, vn_mps: float, ve_mps: float, vd_mps: float,
                           yaw_rate_radps: float | None = None, *,

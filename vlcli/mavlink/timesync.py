@@ -10,13 +10,15 @@ shortest round trips in a sliding window win.
 SYSTEM_TIME (``time_boot_ms``) is the fallback: stamped before it was sent, it bounds the
 offset from below (``time_boot - receive``), the tightest bound being the fastest message.
 
-The vehicle clock is taken to run at the host's rate until the window spans
-``rate_fit_min_span_s``; from then on the rate is fitted too (crystal drift, tens of ppm; or
-``vl sim --speedup``, which runs the vehicle clock faster), anchored at the best sample.
+The vehicle clock is taken to run at the host's rate unless the samples clearly say otherwise
+(``vl sim --speedup`` runs it faster: fitted from the first few samples) or the window spans
+``rate_fit_min_span_s`` (then crystal drift, tens of ppm, is fitted too); the line is anchored
+at the best sample.
 """
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from dataclasses import dataclass
 
@@ -117,9 +119,12 @@ class ClockSync:
         host = np.array([s.host_s for s in samples])
         vehicle = np.array([s.vehicle_s for s in samples])
         rate = 1.0
-        span = host[-1] - host[0]
-        if len(samples) >= 3 and span >= self.rate_fit_min_span_s:
-            rate = self._rate(samples, host, vehicle, lower_bound)
+        if len(samples) >= 3 and host[-1] > host[0]:
+            fitted, stderr = self._rate(samples, host, vehicle, lower_bound)
+            # a rate clearly off 1 (a simulator's speedup) at once; crystal drift (tens of
+            # ppm, below what a short window resolves) once the window is long enough
+            if abs(fitted - 1.0) > 5.0 * stderr or host[-1] - host[0] >= self.rate_fit_min_span_s:
+                rate = fitted
         offsets = vehicle - rate * host
         if lower_bound:
             best = int(np.argmax(offsets))  # the least delayed message
@@ -131,19 +136,29 @@ class ClockSync:
                         uncertainty, samples[best].source, len(samples))
 
     @staticmethod
-    def _rate(samples, host, vehicle, lower_bound: bool) -> float:
-        """TIMESYNC: least squares through the samples with near-shortest round trips.
-        SYSTEM_TIME: the slope between the least delayed message of each half of the window."""
+    def _rate(samples, host, vehicle, lower_bound: bool) -> tuple[float, float]:
+        """(rate, its standard error). TIMESYNC: least squares through the samples with
+        near-shortest round trips. SYSTEM_TIME: the slope between the least delayed message of
+        each half of the window."""
+        unc = np.array([s.uncertainty_s for s in samples])
         if not lower_bound:
-            unc = np.array([s.uncertainty_s for s in samples])
             good = unc <= unc.min() + max(unc.min(), 0.5e-3)
             if good.sum() >= 3 and np.ptp(host[good]) > 0:
-                return float(np.polyfit(host[good], vehicle[good], 1)[0])
+                h, v = host[good], vehicle[good]
+                dh = h - h.mean()
+                sxx = float(dh @ dh)
+                slope = float(dh @ (v - v.mean()) / sxx)
+                resid = v - v.mean() - slope * dh
+                sigma = max(math.sqrt(float(resid @ resid) / max(1, len(h) - 2)),
+                            float(unc[good].mean()), 1e-4)
+                return slope, sigma / math.sqrt(sxx)
         mid = 0.5 * (host[0] + host[-1])
         ends = []
         for part in (host < mid, host >= mid):
             idx = np.flatnonzero(part)
             ends.append(idx[np.argmax(vehicle[idx] - host[idx])])
         a, b = ends
-        return float((vehicle[b] - vehicle[a]) / (host[b] - host[a])) if host[b] > host[a] \
-            else 1.0
+        if host[b] <= host[a]:
+            return 1.0, math.inf
+        span = host[b] - host[a]
+        return float((vehicle[b] - vehicle[a]) / span), float(unc[a] + unc[b] + 2e-3) / span

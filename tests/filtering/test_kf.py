@@ -222,6 +222,11 @@ def test_pad_yaw_wraps_at_plus_minus_180_degrees(flight, pad_yaw_deg):
 def test_config_is_checked_and_taken_as_a_mapping():
     f = KalmanTargetFilter({"stale_limit_s": 0.3})
     assert f.config.stale_limit_s == 0.3
+    class LandSettings:  # some other configuration object: the fields it shares are taken
+        stale_limit_s = 0.7
+        speed_mps = 2.0
+
+    assert KalmanTargetFilter(LandSettings()).config == FilterConfig(stale_limit_s=0.7)
     with pytest.raises(InputError, match="gate_probability"):
         FilterConfig(gate_probability=1.0)
     with pytest.raises(InputError, match="unknown setting 'stale_s'"):

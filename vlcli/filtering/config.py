@@ -50,14 +50,17 @@ class FilterConfig:
                              field="filter.gate_probability")
 
 
-def filter_config(config: FilterConfig | Mapping[str, Any] | None = None) -> FilterConfig:
-    """A :class:`FilterConfig` from itself, ``None`` (the defaults) or a mapping of overrides
-    (e.g. from ``--set filter.accel_sigma_mps2=2``); unknown names are an ``InputError``."""
+def filter_config(config: FilterConfig | Mapping[str, Any] | Any = None) -> FilterConfig:
+    """A :class:`FilterConfig` from itself, ``None`` (the defaults), a mapping of overrides
+    (e.g. from ``--set filter.accel_sigma_mps2=2``; unknown names are an ``InputError``), or
+    any other object, whose attributes named like FilterConfig's fields are taken."""
     if config is None:
         return FilterConfig()
     if isinstance(config, FilterConfig):
         return config
     known = {f.name for f in dataclasses.fields(FilterConfig)}
+    if not isinstance(config, Mapping):
+        return FilterConfig(**{k: getattr(config, k) for k in known if hasattr(config, k)})
     unknown = sorted(set(config) - known)
     if unknown:
         raise InputError(f"unknown setting {unknown[0]!r} (known: {', '.join(sorted(known))})",

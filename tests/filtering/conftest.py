@@ -2,7 +2,7 @@
 
 import pytest
 
-from support.filter_flights import MOUNT, Step, fly, noisy_pose  # noqa: F401
+from support.filter_flights import fly
 
 
 @pytest.fixture

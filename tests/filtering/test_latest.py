@@ -2,7 +2,6 @@
 
 import math
 
-import numpy as np
 import pytest
 
 from vlcli.filtering.latest import LatestMeasurement

@@ -8,7 +8,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from vlcli.filtering.measurement import measurement_at, pad_fix, rangefinder_height_m
-from vlcli.frames import CameraMount, PadPlacement, camera_pose_in_pad
+from vlcli.frames import PadPlacement, camera_pose_in_pad
 from vlcli.geometry import matrix_from_rpy
 from vlcli.types import Measurement, PoseEstimate
 

@@ -8,7 +8,6 @@ and ``time_boot_s``, the vehicle's own clock from the message (``None`` if it ha
 from __future__ import annotations
 
 import bisect
-import math
 import threading
 from collections import deque
 from dataclasses import dataclass, replace

@@ -21,8 +21,8 @@ def test_every_package_directory_is_listed_in_pyproject():
 # stand beside them.
 TOP_LEVEL_MODULES = {"__init__", "__main__", "atomic", "cli", "errors", "frames", "geometry",
                      "hookspecs", "plugins", "types"}
-CAPABILITIES = {"calibration", "camera", "commands", "detection", "estimation", "land", "mavlink",
-                "pad", "pipeline", "sim", "synth"}
+CAPABILITIES = {"calibration", "camera", "commands", "detection", "estimation", "filtering", "land",
+                "mavlink", "pad", "pipeline", "sim", "synth"}
 
 
 def test_the_top_level_is_grouped_by_capability():

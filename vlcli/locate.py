@@ -183,6 +183,7 @@ class Locator:
     estimator_name: str | None = None  # default: joint with a camera, planar without
     camera_label: str | None = None  # how the user named the camera file, for messages
     registry: plugins.Registry | None = None
+    estimator_options: dict = field(default_factory=dict)  # keyword arguments to its factory
     _detector: object = field(init=False, repr=False)
     _estimator: object = field(init=False, repr=False)
     _wants_size: bool = field(init=False, repr=False)
@@ -195,7 +196,7 @@ class Locator:
         detector = registry.get("detectors", self.detector_name)
         estimator = registry.get("estimators", self.estimator_name)
         self._detector = detector.factory(self.pad, self.camera)
-        self._estimator = estimator.factory(self.pad, self.camera)
+        self._estimator = estimator.factory(self.pad, self.camera, **self.estimator_options)
         try:
             params = inspect.signature(self._estimator.estimate).parameters
         except (TypeError, ValueError):

@@ -81,6 +81,19 @@ def _check_general_position(pts: np.ndarray, what: str, names, source: str | Non
                          "with no 3 on one line", source=source)
 
 
+def _check_one_side_of_horizon(H_gi: np.ndarray, world: np.ndarray, names, source) -> None:
+    """Every reference must be in front of the camera: on one side of the fitted homography's
+    horizon (the sign of its third coordinate). References across it cannot all be seen on
+    one plane by one camera: a mistyped coordinate, or points of two images mixed."""
+    depth = np.column_stack([world, np.ones(len(world))]) @ H_gi[2]
+    behind = depth < 0 if np.sum(depth > 0) >= np.sum(depth < 0) else depth > 0
+    if np.any(behind):
+        listed = ", ".join(_label(names, k) for k in np.flatnonzero(behind))
+        raise InputError(f"references {listed} lie beyond the horizon of the homography the "
+                         "others fit: no one camera sees them all on one ground plane (a "
+                         "mistyped coordinate?)", source=source)
+
+
 def fit_ground_homography(world_xy_m, image_uv_px, *, names=None,
                           source: str | None = None) -> GroundFit:
     """The homography taking image pixels to ground metres, from >= 4 reference points.
@@ -100,6 +113,7 @@ def fit_ground_homography(world_xy_m, image_uv_px, *, names=None,
     H_gi = ground_to_image_homography(world, image)
     if not np.all(np.isfinite(H_gi)) or abs(np.linalg.det(H_gi)) < 1e-300:
         raise InputError("the reference points do not determine a homography", source=source)
+    _check_one_side_of_horizon(H_gi, world, names, source)
     H = np.linalg.inv(H_gi)
     H /= H[2, 2]
     reprojected = _apply(H_gi, world)
@@ -251,16 +265,13 @@ def cross_ratio_locate(line_a: ReferenceLine, line_b: ReferenceLine, uv_px) -> n
 
 def estimate_focal_px(H_ground_to_image: np.ndarray, principal_point_px) -> float:
     """The focal length (pixels) that makes the homography a rotation + translation, for square
-    pixels and a known principal point: the two constraints r1.r2 = 0 and |r1| = |r2| on
-    K^-1 H, solved together for 1/f^2 by least squares."""
-    cx, cy = principal_point_px
-    Hc = np.array([[1.0, 0.0, -cx], [0.0, 1.0, -cy], [0.0, 0.0, 1.0]]) @ H_ground_to_image
-    h1, h2 = Hc[:, 0] / np.linalg.norm(Hc), Hc[:, 1] / np.linalg.norm(Hc)
-    a = np.array([h1[0] * h2[0] + h1[1] * h2[1], h1[0] ** 2 + h1[1] ** 2 - h2[0] ** 2 - h2[1] ** 2])
-    b = np.array([h1[2] * h2[2], h1[2] ** 2 - h2[2] ** 2])
-    w = -(a @ b) / (a @ a)  # 1 / f^2
-    # Seen square-on the ground shows no perspective and the focal length is not observable.
-    if not np.isfinite(w) or w <= 0 or np.hypot(*b) < 1e-9 * np.hypot(*a):
+    pixels and a known principal point (:func:`vlcli.estimation.focal.inverse_focal_squared`).
+    Only a view with no perspective at all is refused here; how well the view determines it is
+    :func:`vlcli.estimation.focal.estimate_focal`'s to say."""
+    from vlcli.estimation.focal import inverse_focal_squared
+
+    w = inverse_focal_squared(H_ground_to_image, principal_point_px)
+    if not np.isfinite(w) or w <= 1e-18:
         raise VlError("cannot estimate the focal length from these references (the view shows "
                       "too little perspective); give a camera file")
     return float(1.0 / np.sqrt(w))
@@ -297,12 +308,14 @@ class CameraFromGround:
 
 
 def camera_from_homography(fit_or_H, camera: CameraModel | None = None,
-                           image_size_px: tuple[int, int] | None = None) -> CameraFromGround:
+                           image_size_px: tuple[int, int] | None = None,
+                           focal_px: float | None = None) -> CameraFromGround:
     """The camera's ground point and height from an image-to-ground homography.
 
     With ``camera`` its K is used: fit the homography to :func:`ideal_pixels` of the observed
-    points (distortion removed). Without, the focal length is estimated with the principal
-    point at the centre of ``image_size_px``.
+    points (distortion removed). Without, the principal point is the centre of
+    ``image_size_px`` and the focal length ``focal_px`` if given, else estimated from the
+    homography (ungated: see :mod:`vlcli.estimation.focal` for whether the view determines it).
     """
     H = fit_or_H.H if isinstance(fit_or_H, GroundFit) else np.asarray(fit_or_H, dtype=float)
     H_gi = np.linalg.inv(H)
@@ -312,12 +325,19 @@ def camera_from_homography(fit_or_H, camera: CameraModel | None = None,
         if image_size_px is None:
             raise InputError("without a camera file the image size is needed to estimate the "
                              "focal length (principal point at the image centre)")
-        width, height = image_size_px
-        cx, cy = (width - 1) / 2.0, (height - 1) / 2.0
-        f = estimate_focal_px(H_gi, (cx, cy))
-        K, estimated = np.array([[f, 0.0, cx], [0.0, f, cy], [0.0, 0.0, 1.0]]), True
+        cx, cy = image_centre_px(image_size_px)
+        estimated = focal_px is None
+        f = estimate_focal_px(H_gi, (cx, cy)) if estimated else float(focal_px)
+        K = np.array([[f, 0.0, cx], [0.0, f, cy], [0.0, 0.0, 1.0]])
     pose = pose_from_homography(H_gi, K)
     return CameraFromGround(pose, float(K[0, 0]), estimated, (float(K[0, 2]), float(K[1, 2])))
+
+
+def image_centre_px(image_size_px: tuple[int, int]) -> tuple[float, float]:
+    """The principal point the uncalibrated paths assume: the image centre (pixel centres at
+    whole numbers)."""
+    width, height = image_size_px
+    return (width - 1) / 2.0, (height - 1) / 2.0
 
 
 def ideal_pixels(camera: CameraModel, uv_px) -> np.ndarray:

@@ -87,13 +87,26 @@ def test_table_output(frames):
 
 def test_globs_and_the_uncalibrated_path(frames):
     result = runner().invoke(app, ["locate", str(frames / "*ar.png"), "--json"])
-    assert result.exit_code == 0, result.stderr
     assert "uncalibrated" in result.stderr
-    objs = _json_lines(result.stdout)
-    assert sorted(Path(o["image"]).name for o in objs) == ["far.png", "near.png"]
-    assert all(o["estimator"] == "planar" and o["calibrated"] is False and o["found"]
-               for o in objs)
-    assert all(any("uncalibrated" in n for n in o["notes"]) for o in objs)
+    objs = {Path(o["image"]).name: o for o in _json_lines(result.stdout)}
+    assert sorted(objs) == ["far.png", "near.png"]
+    assert all(o["estimator"] == "planar" and o["calibrated"] is False for o in objs.values())
+    near, far = objs["near.png"], objs["far.png"]
+    assert near["found"] and any("focal length estimated" in n for n in near["notes"])
+    # far.png (2.2 m, tilt 12 deg, seed 002's lens at 640x360) shows too little perspective
+    # for its focal length: refused with the reason, exit status 1
+    assert not far["found"] and "focal length is not observable" in far["reason"]
+    assert result.exit_code == 1
+    # with the focal length given both are located, near the truth
+    f = CAMERA.fx
+    result = runner().invoke(app, ["locate", str(frames / "*ar.png"), "--json", "--focal-px",
+                                   str(f)])
+    assert result.exit_code == 0, result.stderr
+    for o in _json_lines(result.stdout):
+        truth = POSES[Path(o["image"]).name].t_pad_cam_m
+        assert any(f"focal length given, f = {f:.1f} px" in n for n in o["notes"])
+        # seed 002's principal point is off the centre the uncalibrated path assumes
+        assert abs(o["position_m"][2] - truth[2]) < 0.05 * truth[2]
 
 
 def test_exit_1_lists_images_without_a_pad(frames):

@@ -11,7 +11,10 @@ import typer
 
 UNCALIBRATED = ("uncalibrated: no camera file, so the planar path: the focal length is estimated "
                 "from each image's pad homography (square pixels, principal point at the image "
-                "centre, lens distortion ignored)")
+                "centre, lens distortion ignored); refused where the view does not determine "
+                "it (looking almost straight down: give --focal-px, --fov-deg or --camera)")
+UNCALIBRATED_GIVEN = ("uncalibrated: no camera file, so the planar path with the focal length "
+                      "given (principal point at the image centre, lens distortion ignored)")
 
 
 def locate(
@@ -34,7 +37,20 @@ def locate(
         show_default=False)] = None,
     points: Annotated[Optional[Path], typer.Option(
         help="Seed 000's mode: a CSV x_m,y_m,u_px,v_px of ground references and (x_m, y_m "
-             "empty) image points to position on the ground.", show_default=False)] = None,
+             "empty) image points to position on the ground; also the camera's position. A "
+             "frame (or t_s) column: one position per frame.", show_default=False)] = None,
+    height_m: Annotated[Optional[float], typer.Option(
+        help="With --points: the camera's height above the references' plane, metres "
+             "(constant-altitude mode).", show_default=False)] = None,
+    focal_px: Annotated[Optional[float], typer.Option(
+        help="Without a camera file: the focal length, pixels (else estimated from the view, "
+             "refused where it is not observable).", show_default=False)] = None,
+    fov_deg: Annotated[Optional[float], typer.Option(
+        help="Without a camera file: the horizontal field of view, degrees (instead of "
+             "--focal-px).", show_default=False)] = None,
+    image_size_px: Annotated[Optional[str], typer.Option(
+        help="With --points and no camera file: the image size WIDTHxHEIGHT in pixels (the "
+             "principal point is taken at its centre).", show_default=False)] = None,
 ) -> None:
     """Locate the camera in the pad frame: position (m), roll/pitch/yaw (deg), the markers
     used. Exit status 0: every image located; 1: some had no pad; 2: bad input."""
@@ -43,17 +59,27 @@ def locate(
     if points is not None:
         if images:
             raise InputError("give either images or --points, not both")
-        _points(points, as_json)
+        _points(points, as_json, _camera_request(camera, height_m, focal_px, fov_deg,
+                                                 image_size_px))
         return
     if not images:
         raise InputError("no images given (vl locate IMAGE... or --points CSV)")
+    for name, value in (("--height-m", height_m), ("--image-size-px", image_size_px)):
+        if value is not None:
+            raise InputError(f"{name} is for --points; an image gives its own size",
+                             field=name) if name == "--image-size-px" else \
+                InputError(f"{name} is for --points (the camera's position from ground "
+                           "references)", field=name)
+    options = {k: v for k, v in (("focal_px", focal_px), ("fov_deg", fov_deg)) if v is not None}
     if annotate is not None and annotate.exists() and not annotate.is_dir():
         raise InputError("exists and is not a directory", source=str(annotate),
                          field="--annotate")
-    raise typer.Exit(_images(images, pad, camera, detector, estimator, as_json, annotate))
+    raise typer.Exit(_images(images, pad, camera, detector, estimator, as_json, annotate,
+                             options))
 
 
-def _images(images, pad_spec, camera_spec, detector, estimator, as_json, annotate_dir) -> int:
+def _images(images, pad_spec, camera_spec, detector, estimator, as_json, annotate_dir,
+            options=None) -> int:
     from vlcli.camera_file import load_camera
     from vlcli.cli import report_error
     from vlcli.locate import Locator, exit_status
@@ -61,9 +87,10 @@ def _images(images, pad_spec, camera_spec, detector, estimator, as_json, annotat
 
     pad = resolve_pad(pad_spec)
     camera = load_camera(camera_spec) if camera_spec is not None else None
-    locator = Locator(pad, camera, detector, estimator, camera_label=camera_spec)
+    locator = Locator(pad, camera, detector, estimator, camera_label=camera_spec,
+                      estimator_options=options or {})
     if camera is None:
-        typer.echo(UNCALIBRATED, err=True)
+        typer.echo(UNCALIBRATED if not options else UNCALIBRATED_GIVEN, err=True)
     results, taken = [], set()
     table = None if as_json else _Table(locator)
     for item, result in locator.run(images):
@@ -131,15 +158,57 @@ def _console():
     return console if console.is_terminal else Console(width=200)
 
 
-def _points(path: Path, as_json: bool) -> None:
+def _camera_request(camera_spec, height_m, focal_px, fov_deg, image_size_px):
+    """What --points is to find the camera with: the options, checked against each other."""
+    from vlcli.camera_file import load_camera
+    from vlcli.errors import InputError
+    from vlcli.estimation.focal import focal_from_fov_px
+    from vlcli.points_csv import CameraRequest
+
+    given = [n for n, v in (("--camera", camera_spec), ("--height-m", height_m),
+                            ("--focal-px", focal_px), ("--fov-deg", fov_deg)) if v is not None]
+    if len(given) > 1:
+        raise InputError(f"give one of --camera, --height-m, --focal-px, --fov-deg, not "
+                         f"{' and '.join(given)}")
+    size = None
+    if image_size_px is not None:
+        try:
+            w, h = (int(v) for v in image_size_px.lower().split("x"))
+            if w <= 0 or h <= 0:
+                raise ValueError
+        except ValueError:
+            raise InputError(f"{image_size_px!r} is not WIDTHxHEIGHT in pixels (e.g. 1280x720)",
+                             field="--image-size-px") from None
+        size = (w, h)
+    if focal_px is not None and not (math.isfinite(focal_px) and focal_px > 0):
+        raise InputError(f"the focal length must be positive, got {focal_px:g} px",
+                         field="--focal-px")
+    if fov_deg is not None:
+        if not 0 < fov_deg < 180:
+            raise InputError(f"the field of view must be between 0 and 180 deg, got {fov_deg:g}",
+                             field="--fov-deg")
+        if size is None:
+            raise InputError("--fov-deg needs the image width (--image-size-px WxH)",
+                             field="--fov-deg")
+        focal_px = focal_from_fov_px(fov_deg, size[0])
+    camera = load_camera(camera_spec) if camera_spec is not None else None
+    return CameraRequest(height_m, camera, focal_px, size)
+
+
+def _points(path: Path, as_json: bool, request) -> None:
     from vlcli.points_csv import locate_points, read_points
 
-    result = locate_points(read_points(path))
+    results = [locate_points(t, request) for t in read_points(path)]  # all checked first
     if as_json:
-        typer.echo(json.dumps(result.to_json()))
+        for result in results:
+            typer.echo(json.dumps(result.to_json()))
+        return
+    if len(results) > 1:
+        _track(results)
         return
     from rich.table import Table
 
+    (result,) = results
     console = _console()
     console.print("Homography, image pixels (u, v, 1) to ground metres (x, y, 1):")
     for row in result.H:
@@ -159,9 +228,37 @@ def _points(path: Path, as_json: bool) -> None:
         for name in ("name", "u px", "v px", "x m", "y m"):
             pts.add_column(name, justify="left" if name == "name" else "right")
         for n, p, xy in zip(t.query_names, t.query_uv_px, result.query_xy_m):
-            shown = [f"{v:.4f}" if math.isfinite(v) else "beyond the horizon" for v in xy]
-            pts.add_row(n, f"{p[0]:g}", f"{p[1]:g}", *shown)
+            pts.add_row(n, f"{p[0]:g}", f"{p[1]:g}", f"{xy[0]:.4f}", f"{xy[1]:.4f}")
         console.print(pts)
+    c = result.camera_position
+    if c is None:
+        typer.echo(result.camera_reason, err=True)
+        return
+    (x, y, h), (sx, sy, sh) = c.position_m, c.sigma_m
+    console.print(f"Camera ({c.method}): x {x:.4f} m, y {y:.4f} m, h {h:.4f} m; sigma "
+                  f"{sx:.4f}, {sy:.4f}, {sh:.4f} m" + (f"; {c.note}" if c.note else ""),
+                  markup=False)
+
+
+def _track(results) -> None:
+    """A sequence: one row per frame."""
+    from rich.table import Table
+
+    table = Table(title="Camera track", caption="ground projection x, y and height h in the "
+                  "references' frame")
+    for name in ("frame", "t s", "refs", "rms px", "x m", "y m", "h m", "sigma m", "method"):
+        table.add_column(name, justify="left" if name in ("frame", "method") else "right")
+    for r in results:
+        t, c = r.table, r.camera_position
+        head = [t.frame or "", "" if t.t_s is None else f"{t.t_s:g}", str(len(t.world_xy_m)),
+                f"{r.rms_px:.3f}"]
+        if c is None:
+            table.add_row(*head, "-", "-", "-", "-", "refused")
+            typer.echo(f"{t.label}: {r.camera_reason}", err=True)
+            continue
+        table.add_row(*head, *(f"{v:.4f}" for v in c.position_m),
+                      ", ".join(f"{v:.4f}" for v in c.sigma_m), c.method)
+    _console().print(table)
 
 
 def register(app: typer.Typer) -> None:

@@ -91,11 +91,11 @@ def test_globs_and_the_uncalibrated_path(frames):
     objs = {Path(o["image"]).name: o for o in _json_lines(result.stdout)}
     assert sorted(objs) == ["far.png", "near.png"]
     assert all(o["estimator"] == "planar" and o["calibrated"] is False for o in objs.values())
-    near, far = objs["near.png"], objs["far.png"]
-    assert near["found"] and any("focal length estimated" in n for n in near["notes"])
-    # far.png (2.2 m, tilt 12 deg, seed 002's lens at 640x360) shows too little perspective
-    # for its focal length: refused with the reason, exit status 1
-    assert not far["found"] and "focal length is not observable" in far["reason"]
+    # tilted 12-14 deg, the views show too little perspective for their focal length (given
+    # where the principal point may be): refused with the reason, exit status 1
+    for o in objs.values():
+        assert not o["found"] and "focal length is not observable" in o["reason"]
+        assert "--focal-px" in o["reason"]
     assert result.exit_code == 1
     # with the focal length given both are located, near the truth
     f = CAMERA.fx

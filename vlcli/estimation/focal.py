@@ -6,8 +6,9 @@ and both are proportional to the perspective in the view (the homography's third
 tilt's sine): a camera looking straight down satisfies them for *every* focal length, and
 near it ``w`` is a small number divided by another. So the focal length is accepted only when
 ``w`` stands well clear of its own noise: its standard deviation (the corner noise through the
-least-squares homography and these constraints, first order) must be at most
-``MAX_FOCAL_SIGMA`` of ``f``. Everything uncalibrated in vl (the ``planar`` estimator and
+least-squares homography and these constraints, first order, together with the uncertainty of
+the assumed principal point, ``PRINCIPAL_POINT_SIGMA`` of the image diagonal, to which ``f`` is
+most sensitive near straight down) must be at most ``MAX_FOCAL_SIGMA`` of ``f``. Everything uncalibrated in vl (the ``planar`` estimator and
 ``vl locate --points``' variable-altitude mode) takes its focal length from here.
 """
 
@@ -20,7 +21,10 @@ import numpy as np
 
 from vlcli.errors import VlError
 
-MAX_FOCAL_SIGMA = 0.05  # largest accepted standard deviation of f, relative to f
+MAX_FOCAL_SIGMA = 0.10  # largest accepted standard deviation of f, relative to f
+# How far a real lens's principal point lies from the image centre (1 sigma, per axis, of the
+# image diagonal): seed 002's is 30 and 37 px off at 1280x720, 2-2.5 %.
+PRINCIPAL_POINT_SIGMA = 0.02
 _STEP = 1e-7  # relative step on the homography's entries for central differences
 
 
@@ -94,11 +98,23 @@ class Focal:
                 f"little perspective, as when looking almost straight down; {remedy}")
 
 
-def estimate_focal(H_ground_to_image: np.ndarray, cov_h: np.ndarray, principal_point_px) -> Focal:
-    """The focal length (pixels) of ``H_ground_to_image`` and its relative standard deviation."""
+def principal_point_sigma_px(image_size_px) -> float:
+    return PRINCIPAL_POINT_SIGMA * math.hypot(*image_size_px)
+
+
+def estimate_focal(H_ground_to_image: np.ndarray, cov_h: np.ndarray, principal_point_px,
+                   principal_point_sigma_px: float = 0.0) -> Focal:
+    """The focal length (pixels) of ``H_ground_to_image`` and its relative standard deviation
+    from the homography's covariance and the principal point's (isotropic) uncertainty."""
     (w,), var = propagate(lambda H: inverse_focal_squared(H, principal_point_px),
                           H_ground_to_image, cov_h)
-    sigma_w = math.sqrt(max(float(var[0, 0]), 0.0))
+    cx, cy = principal_point_px
+    step = 1e-3
+    dw = [(inverse_focal_squared(H_ground_to_image, (cx + step * ex, cy + step * ey))
+           - inverse_focal_squared(H_ground_to_image, (cx - step * ex, cy - step * ey)))
+          / (2 * step) for ex, ey in ((1, 0), (0, 1))]
+    var_pp = principal_point_sigma_px**2 * (dw[0] ** 2 + dw[1] ** 2)
+    sigma_w = math.sqrt(max(float(var[0, 0]) + var_pp, 0.0))
     if not (math.isfinite(w) and w > 0 and math.isfinite(sigma_w)):
         return Focal(math.nan, math.inf, w, sigma_w)
     return Focal(1.0 / math.sqrt(w), sigma_w / (2.0 * w), w, sigma_w)

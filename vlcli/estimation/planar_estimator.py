@@ -21,7 +21,7 @@ import numpy as np
 from vlcli.camera import CameraModel
 from vlcli.errors import InputError
 from vlcli.estimation import noise
-from vlcli.estimation.focal import (estimate_focal, focal_from_fov_px, homography_covariance,
+from vlcli.estimation.focal import (principal_point_sigma_px, estimate_focal, focal_from_fov_px, homography_covariance,
                                     propagate, require_focal)
 from vlcli.estimation.jacobian import rotation_vector
 from vlcli.estimation.planar import (CameraFromGround, GroundFit, camera_from_homography,
@@ -114,7 +114,8 @@ class PlanarEstimator:
         given = None if self.camera is not None else self._given_focal_px(size)
         notes = []
         if self.camera is None and given is None:
-            focal = estimate_focal(fit.H_ground_to_image, cov_h, image_centre_px(size))
+            focal = estimate_focal(fit.H_ground_to_image, cov_h, image_centre_px(size),
+                                   principal_point_sigma_px(size))
             require_focal(focal, REMEDY)
         solution = PlanarSolution(camera_from_homography(fit, self.camera, size, given), fit,
                                   points, corners, fitted[2])

@@ -26,7 +26,7 @@ import numpy as np
 
 from vlcli.camera import CameraModel
 from vlcli.errors import InputError
-from vlcli.estimation.focal import (estimate_focal, homography_covariance, propagate,
+from vlcli.estimation.focal import (principal_point_sigma_px, estimate_focal, homography_covariance, propagate,
                                     require_focal)
 from vlcli.estimation.planar import (GroundFit, camera_from_homography, image_centre_px,
                                      pose_from_homography)
@@ -92,7 +92,8 @@ def variable_altitude(fit: GroundFit, world_xy_m, image_size_px,
     cov_h = homography_covariance(H_gi, world_xy_m, sigma)
     rel = None
     if focal_px is None:
-        focal = estimate_focal(H_gi, cov_h, image_centre_px(image_size_px))
+        focal = estimate_focal(H_gi, cov_h, image_centre_px(image_size_px),
+                               principal_point_sigma_px(image_size_px))
         require_focal(focal, VARIABLE_REMEDY)
         rel = focal.sigma_rel
     centre, cov = propagate(lambda H: _position(H, image_size_px, focal_px), H_gi, cov_h)
@@ -143,7 +144,7 @@ def constant_altitude(fit: GroundFit, world_xy_m, image_size_px, height_m: float
     pp = image_centre_px(image_size_px)
     sigma = reference_sigma_px(_rss(fit), 2 * len(world_xy_m) - 8)
     cov_h = homography_covariance(H_gi, world_xy_m, sigma)
-    focal = estimate_focal(H_gi, cov_h, pp)
+    focal = estimate_focal(H_gi, cov_h, pp, principal_point_sigma_px(image_size_px))
     near = focal.f_px if focal.observable else None
     f = _focal_for_height(H_gi, pp, height_m, near)
     if f is None:

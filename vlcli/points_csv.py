@@ -130,9 +130,9 @@ def read_points(path: str | Path) -> list[PointsTable]:
                          source=source)
     tables = []
     for (frame, t_s), f in frames.items():
-        table = PointsTable(source, tuple(f["ref_names"]),
-                            np.array(f["refs"], dtype=float).reshape(-1, 4)[:, :2],
-                            np.array(f["refs"], dtype=float).reshape(-1, 4)[:, 2:],
+        refs = np.array(f["refs"], dtype=float).reshape(-1, 4)
+        table = PointsTable(source, tuple(f["ref_names"]), np.ascontiguousarray(refs[:, :2]),
+                            np.ascontiguousarray(refs[:, 2:]),
                             tuple(f["query_names"]),
                             np.array(f["queries"], dtype=float).reshape(-1, 2), frame, t_s)
         if len(f["refs"]) < MIN_REFERENCES:

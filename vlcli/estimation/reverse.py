@@ -179,7 +179,7 @@ def calibrated(world_xy_m, image_uv_px, camera: CameraModel) -> CameraPosition:
     from vlcli.estimation.refine import ippe_candidates, refine_lm
 
     world = np.column_stack([world_xy_m, np.zeros(len(world_xy_m))])
-    image = np.asarray(image_uv_px, dtype=float)
+    image = np.ascontiguousarray(image_uv_px, dtype=float)
     refined = [refine_lm(camera, world, image, c) for c in ippe_candidates(camera, world, image)]
     best = min(refined, key=lambda c: c.rms_px)
     sigma = reference_sigma_px(len(image) * best.rms_px**2, 2 * len(image) - 6)

@@ -185,13 +185,14 @@ def _rms_mm(errors) -> float:
 def evaluate_uncalibrated(shots, images, pad, camera, detector) -> list[str]:
     """``planar`` without a camera file on a distortion-free lens: the focal length it
     estimates and the position error, beside ``planar`` with the camera file."""
+    from vlcli.estimation.focal import FocalUnobservable
     from vlcli.estimation.planar_estimator import PlanarEstimator
 
     blind = PlanarEstimator(pad, None, (camera.width_px, camera.height_px))
     known = PlanarEstimator(pad, camera)
     lines = []
     for h in sorted({s.height_m for s in shots}):
-        f_err, e_blind, e_known = [], [], []
+        f_err, e_blind, e_known, refused = [], [], [], 0
         for shot, image in zip(shots, images):
             if shot.height_m != h:
                 continue
@@ -200,10 +201,14 @@ def evaluate_uncalibrated(shots, images, pad, camera, detector) -> list[str]:
             solution = blind.solve(dets) if dets else None
             if solution is None:
                 continue
+            try:  # refused where the focal length is not observable (vlcli.estimation.focal)
+                e_blind.append(blind.estimate(dets).t_pad_cam_m - pose.t_pad_cam_m)
+            except FocalUnobservable:
+                refused += 1
+                continue
             f_err.append(100 * (solution.camera.focal_px / camera.fx - 1))
-            e_blind.append(blind.estimate(dets).t_pad_cam_m - pose.t_pad_cam_m)
             e_known.append(known.estimate(dets).t_pad_cam_m - pose.t_pad_cam_m)
-        lines.append(f"| {camera.name} | {h:g} | {len(f_err)} | "
+        lines.append(f"| {camera.name} | {h:g} | {len(f_err)} ({refused} refused) | "
                      f"{_fmt(math.sqrt(np.mean(np.square(f_err))), 2)} "
                      f"| {_fmt(_rms_mm(e_blind), 2)} | {_fmt(_rms_mm(e_known), 2)} |")
     return lines

@@ -9,7 +9,7 @@ import pytest
 from typer.testing import CliRunner
 
 from vlcli.camera import CameraModel
-from vlcli.camera_file import save_camera
+from vlcli.camera.file import save_camera
 from vlcli.cli import app
 from vlcli.geometry import look_down_pose
 from vlcli.synth.ground_points import ground_references

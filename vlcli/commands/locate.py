@@ -80,10 +80,10 @@ def locate(
 
 def _images(images, pad_spec, camera_spec, detector, estimator, as_json, annotate_dir,
             options=None) -> int:
-    from vlcli.camera_file import load_camera
+    from vlcli.camera.file import load_camera
     from vlcli.cli import report_error
-    from vlcli.locate import Locator, exit_status
-    from vlcli.pads import resolve_pad
+    from vlcli.pipeline.locate import Locator, exit_status
+    from vlcli.pad.resolve import resolve_pad
 
     pad = resolve_pad(pad_spec)
     camera = load_camera(camera_spec) if camera_spec is not None else None
@@ -102,7 +102,7 @@ def _images(images, pad_spec, camera_spec, detector, estimator, as_json, annotat
         else:
             table.add(result)
         if annotate_dir is not None and item.image is not None:
-            from vlcli.annotate import annotate, output_path, write_image
+            from vlcli.pipeline.annotate import annotate, output_path, write_image
 
             write_image(output_path(annotate_dir, result.image, taken),
                         annotate(item.image, result, pad, camera))
@@ -160,10 +160,10 @@ def _console():
 
 def _camera_request(camera_spec, height_m, focal_px, fov_deg, image_size_px):
     """What --points is to find the camera with: the options, checked against each other."""
-    from vlcli.camera_file import load_camera
+    from vlcli.camera.file import load_camera
     from vlcli.errors import InputError
     from vlcli.estimation.focal import focal_from_fov_px
-    from vlcli.points_csv import CameraRequest
+    from vlcli.pipeline.points_csv import CameraRequest
 
     given = [n for n, v in (("--camera", camera_spec), ("--height-m", height_m),
                             ("--focal-px", focal_px), ("--fov-deg", fov_deg)) if v is not None]
@@ -196,7 +196,7 @@ def _camera_request(camera_spec, height_m, focal_px, fov_deg, image_size_px):
 
 
 def _points(path: Path, as_json: bool, request) -> None:
-    from vlcli.points_csv import locate_points, read_points
+    from vlcli.pipeline.points_csv import locate_points, read_points
 
     results = [locate_points(t, request) for t in read_points(path)]  # all checked first
     if as_json:

@@ -23,28 +23,32 @@ def _pose(tilt_deg):
 
 
 @pytest.mark.parametrize("tilt_deg", TILTS_DEG)
-def test_estimated_focal_length_refused_or_right(pad, scenes, tilt_deg):
-    pose = _pose(tilt_deg)
-    dets = scenes.detect(pad, scenes.rendered(pad, PINHOLE, pose))
+@pytest.mark.parametrize("lens", ["pinhole", "seed-002"])
+def test_near_nadir_the_estimated_focal_length_is_refused(pad, camera, scenes, tilt_deg, lens):
+    """0-5 deg: with seed 002's lens the old path reported a 1.2 m camera at up to 3 m; with a
+    perfect pinhole at up to 28 m."""
+    lens = PINHOLE if lens == "pinhole" else camera
+    dets = scenes.detect(pad, scenes.rendered(pad, lens, _pose(tilt_deg)))
     assert len(dets) >= 5
     planar = scenes.estimator("planar", pad, None)
-    try:
-        est = planar.estimate(dets, image_size_px=PINHOLE.size)
-    except FocalUnobservable as exc:
-        assert "focal length is not observable" in str(exc)
-        assert "--focal-px" in str(exc) and "--camera" in str(exc)
-        return
-    # accepted: the focal length's own sigma is at most MAX_FOCAL_SIGMA, and the height is
-    # within three of them of the truth
+    with pytest.raises(FocalUnobservable) as err:
+        planar.estimate(dets, image_size_px=lens.size)
+    message = str(err.value)
+    assert "focal length is not observable" in message
+    assert "--focal-px" in message and "--camera" in message
+
+
+@pytest.mark.parametrize("tilt_deg", (30.0, 40.0))
+def test_oblique_views_are_accepted_and_right(pad, scenes, tilt_deg):
+    pose = look_down_pose(0.35, -0.6, 1.2, yaw_deg=25.0, tilt_x_deg=tilt_deg)
+    dets = scenes.detect(pad, scenes.rendered(pad, PINHOLE, pose))
+    est = scenes.estimator("planar", pad, None).estimate(dets, image_size_px=PINHOLE.size)
+    (note,) = est.notes
+    sigma_rel = float(note.split("+- ")[1].split(" %")[0]) / 100
+    assert sigma_rel <= MAX_FOCAL_SIGMA
     err = abs(est.t_pad_cam_m[2] - 1.2)
-    assert err < 3 * MAX_FOCAL_SIGMA * 1.2
+    assert err < 3 * sigma_rel * 1.2 and err < 0.03 * 1.2
     assert err < 3 * math.sqrt(est.covariance[2, 2])
-
-
-def test_straight_down_is_refused(pad, scenes):
-    dets = scenes.detect(pad, scenes.rendered(pad, PINHOLE, _pose(0.0)))
-    with pytest.raises(FocalUnobservable, match="not observable"):
-        scenes.estimator("planar", pad, None).estimate(dets, image_size_px=PINHOLE.size)
 
 
 @pytest.mark.parametrize("tilt_deg", TILTS_DEG)

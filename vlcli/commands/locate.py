@@ -71,6 +71,9 @@ def locate(
                 InputError(f"{name} is for --points (the camera's position from ground "
                            "references)", field=name)
     options = {k: v for k, v in (("focal_px", focal_px), ("fov_deg", fov_deg)) if v is not None}
+    if options and (camera is not None or estimator not in (None, "planar")):
+        raise InputError("--focal-px and --fov-deg are for the uncalibrated planar path (no "
+                         "--camera, --estimator planar)")
     if annotate is not None and annotate.exists() and not annotate.is_dir():
         raise InputError("exists and is not a directory", source=str(annotate),
                          field="--annotate")

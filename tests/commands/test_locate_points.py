@@ -137,3 +137,15 @@ def test_a_contradicting_height_names_the_frame(tmp_path):
     assert result.exit_code == 2
     (line,) = result.stderr.strip().splitlines()
     assert "frame 0" in line and "contradicts the references" in line
+
+
+@pytest.mark.parametrize("args, message", [
+    (["photo.png", "--camera", "seed-002", "--focal-px", "900"], "uncalibrated planar path"),
+    (["photo.png", "--estimator", "joint", "--fov-deg", "60"], "uncalibrated planar path"),
+    (["photo.png", "--height-m", "1.5"], "--height-m is for --points"),
+])
+def test_image_options_that_do_not_fit(args, message):
+    result = runner().invoke(app, ["locate", *args])
+    assert result.exit_code == 2
+    (line,) = result.stderr.strip().splitlines()
+    assert line.startswith("error: ") and message in line

@@ -8,8 +8,9 @@ near it ``w`` is a small number divided by another. So the focal length is accep
 ``w`` stands well clear of its own noise: its standard deviation (the corner noise through the
 least-squares homography and these constraints, first order, together with the uncertainty of
 the assumed principal point, ``PRINCIPAL_POINT_SIGMA`` of the image diagonal, to which ``f`` is
-most sensitive near straight down) must be at most ``MAX_FOCAL_SIGMA`` of ``f``. Everything uncalibrated in vl (the ``planar`` estimator and
-``vl locate --points``' variable-altitude mode) takes its focal length from here.
+most sensitive near straight down) must be at most ``MAX_FOCAL_SIGMA`` of ``f``. Everything
+uncalibrated in vl (the ``planar`` estimator and ``vl locate --points``' variable-altitude
+mode) takes its focal length from here.
 """
 
 from __future__ import annotations
@@ -57,7 +58,8 @@ def inverse_focal_squared(H_ground_to_image: np.ndarray, principal_point_px) -> 
         return float(-(a @ b) / (a @ a))
 
 
-def propagate(fn, H_ground_to_image: np.ndarray, cov_h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def propagate(fn, H_ground_to_image: np.ndarray,
+              cov_h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``fn(H)`` (a vector) and its first-order covariance under ``cov_h`` (central differences
     on the eight free entries of ``H``)."""
     H = H_ground_to_image / H_ground_to_image[2, 2]

@@ -21,8 +21,8 @@ import numpy as np
 from vlcli.camera import CameraModel
 from vlcli.errors import InputError
 from vlcli.estimation import noise
-from vlcli.estimation.focal import (principal_point_sigma_px, estimate_focal, focal_from_fov_px, homography_covariance,
-                                    propagate, require_focal)
+from vlcli.estimation.focal import (estimate_focal, focal_from_fov_px, homography_covariance,
+                                    principal_point_sigma_px, propagate, require_focal)
 from vlcli.estimation.jacobian import rotation_vector
 from vlcli.estimation.planar import (CameraFromGround, GroundFit, camera_from_homography,
                                      fit_ground_homography, ideal_pixels, image_centre_px)

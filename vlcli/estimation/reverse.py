@@ -26,8 +26,8 @@ import numpy as np
 
 from vlcli.camera import CameraModel
 from vlcli.errors import InputError
-from vlcli.estimation.focal import (principal_point_sigma_px, estimate_focal, homography_covariance, propagate,
-                                    require_focal)
+from vlcli.estimation.focal import (estimate_focal, homography_covariance,
+                                    principal_point_sigma_px, propagate, require_focal)
 from vlcli.estimation.planar import (GroundFit, camera_from_homography, image_centre_px,
                                      pose_from_homography)
 

@@ -215,7 +215,8 @@ class PointsResult:
                 {"name": n, "x_m": float(w[0]), "y_m": float(w[1]), "u_px": float(p[0]),
                  "v_px": float(p[1]), "residual_px": round(float(np.hypot(*rp)), 6),
                  "residual_m": round(float(np.hypot(*rm)), 6),
-                 "residual_uv_px": np.round(rp, 6).tolist(), "residual_xy_m": np.round(rm, 6).tolist()}
+                 "residual_uv_px": np.round(rp, 6).tolist(),
+                 "residual_xy_m": np.round(rm, 6).tolist()}
                 for n, w, p, rp, rm in zip(t.reference_names, t.world_xy_m, t.image_uv_px,
                                            self.residuals_px, self.residuals_m)],
             "points": [

@@ -29,3 +29,30 @@ def test_python_dash_m_runs_the_cli_without_loading_opencv():
     assert out.returncode == 0, out.stderr
     assert "plugins" in out.stdout
     assert "HEAVY []" in out.stdout
+
+
+import pytest
+
+
+@pytest.mark.parametrize("args, line", [
+    (["calibrate", "x.png", "-o", "c.yaml", "--model", "bad"],
+     "error: --model: 'bad' is not one of 'pinhole', 'rational', 'fisheye' "
+     "(see vl calibrate --help)"),
+    (["calibrate", "x.png", "-o", "c.yaml", "--video-step", "0"],
+     "error: --video-step: must be greater than or equal to 1 (see vl calibrate --help)"),
+    (["calibrate", "check"], "error: missing CAMERA (see vl calibrate check --help)"),
+    (["locate", "--bogus"], "error: no such option: --bogus (see vl locate --help)"),
+    (["sim", "--speedup", "fast"], "error: --speedup: must be a valid number"),
+    (["fly-to-the-moon"], "error: no such command 'fly-to-the-moon' (see vl --help)"),
+])
+def test_typers_own_usage_errors_are_one_error_line_exit_2(args, line):
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(line), result.stderr
+    assert result.stdout == ""
+
+
+def test_no_arguments_still_shows_the_help():
+    result = CliRunner().invoke(app, [])
+    assert "Usage" in result.output and "error:" not in result.output

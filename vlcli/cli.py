@@ -10,6 +10,7 @@ import warnings
 
 import typer
 from typer.core import TyperGroup
+from typer.exceptions import TyperException
 
 from vlcli import __version__, plugins
 from vlcli.errors import VlError
@@ -19,8 +20,36 @@ def report_error(message: str) -> None:
     typer.echo(f"error: {message}", err=True)
 
 
+def usage_error_line(exc: TyperException) -> str:
+    """Typer's (click's) own usage error as one line: what is wrong, where to read more."""
+    message = getattr(exc, "message", None) or str(exc)
+    message = " ".join(message.replace("Value error, ", "").split()).rstrip(".")
+    message = message.replace("Input should be", "must be")
+    message = message[:1].lower() + message[1:]
+    hint = getattr(exc, "param_hint", None)
+    param = getattr(exc, "param", None)
+    if hint is None and param is not None:
+        hint = param.get_error_hint()
+    if isinstance(hint, (list, tuple)):
+        hint = " / ".join(hint)
+    if hint:
+        hint = hint.replace("'", "")
+        missing = type(exc).__name__ == "MissingParameter"
+        message = f"missing {hint}" if missing else f"{hint}: {message}"
+    ctx = getattr(exc, "ctx", None)
+    command = ctx.command_path if ctx is not None else "vl"
+    return f"{message} (see {command} --help)"
+
+
 class VlGroup(TyperGroup):
-    """Runs a command; a :class:`VlError` becomes one ``error:`` line and its exit status."""
+    """Runs a command; a :class:`VlError` or a usage error (a bad option value, a missing
+    argument, an unknown option) becomes one ``error:`` line and its exit status."""
+
+    def make_context(self, info_name, args, parent=None, **extra):
+        try:
+            return super().make_context(info_name, args, parent=parent, **extra)
+        except TyperException as exc:
+            _usage_exit(exc)
 
     def invoke(self, ctx: typer.Context):
         plugins.reset()  # a fresh plugin manager per run
@@ -32,6 +61,15 @@ class VlGroup(TyperGroup):
             except VlError as exc:
                 report_error(str(exc))
                 ctx.exit(exc.exit_code)
+            except TyperException as exc:
+                _usage_exit(exc)
+
+
+def _usage_exit(exc: TyperException):
+    if type(exc).__name__ == "NoArgsIsHelpError" or not hasattr(exc, "format_message"):
+        raise exc
+    report_error(usage_error_line(exc))
+    raise typer.Exit(2)
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:

@@ -31,7 +31,12 @@ def one_error_line(result, starts):
     (["--mavlink", "tcpin:127.0.0.1"], "--mavlink: 'tcpin:127.0.0.1': expected tcpin:HOST:PORT"),
     (["--mavlink", "/dev/ttyVL_NONE"], "--mavlink /dev/ttyVL_NONE: no such device"),
     (["--speedup", "-2"], "--speedup: -2.0 is not in (0, 1000]"),
-    (["--wind-mps", "40"], "wind.speed_mps: 40.0 is out of range [0, 25]"),
+    (["--wind-mps", "40"], "--wind-mps: 40 is out of range [0, 25]"),
+    # in the unit the user typed, not the scenario's
+    (["--packet-loss-percent", "150"], "--packet-loss-percent: 150 is out of range [0, 100]"),
+    (["--latency-ms", "-5"], "--latency-ms: -5 is out of range [0, 10000]"),
+    (["--duration-s", "-1"], "--duration-s: -1 must be greater than 0"),
+    (["--duration-s", "0"], "--duration-s: 0 must be greater than 0"),
     (["--set", "camera.fps=30"], "camera.fps: unknown field (known: model, width_px"),
     (["--set", "oops"], "--set: 'oops': expected SECTION.FIELD=VALUE"),
     (["--mode-change-to", "FLIP"], "faults.mode_change_to: 'FLIP' is not one of"),

@@ -76,21 +76,26 @@ def sim(
     """Fly a simulated quadrotor that speaks MAVLink like ArduPilot Copter (GUIDED = 4,
     LAND = 9, arming, takeoff, precision landing on LANDING_TARGET). Connect MAVProxy, a
     ground station or `vl land`; stop with Ctrl-C. Its camera is the `sim` camera source."""
+    from vlcli.errors import InputError
     from vlcli.mavlink.signing import load_key
     from vlcli.sim.scenario import load_scenario, parse_set_option
     from vlcli.sim.server import serve
 
-    flags = {
-        "seed": seed, "pad.name": pad, "pad.north_m": pad_north_m, "pad.east_m": pad_east_m,
-        "pad.yaw_deg": pad_yaw_deg, "start.north_m": start_north_m,
-        "start.east_m": start_east_m, "start.yaw_deg": start_yaw_deg,
-        "wind.speed_mps": wind_mps, "wind.from_deg": wind_from_deg, "wind.gust_mps": gust_mps,
-        "faults.latency_s": None if latency_ms is None else latency_ms / 1000.0,
-        "faults.packet_loss": None if packet_loss_percent is None else packet_loss_percent / 100,
-        "faults.dropout_at_s": dropout_at_s, "faults.dropout_s": dropout_s,
-        "faults.garbage_hz": garbage_hz, "faults.mode_change_at_s": mode_change_at_s,
-        "faults.mode_change_to": mode_change_to,
-    }
+    given = {"--pad-north-m": pad_north_m, "--pad-east-m": pad_east_m,
+             "--pad-yaw-deg": pad_yaw_deg, "--start-north-m": start_north_m,
+             "--start-east-m": start_east_m, "--start-yaw-deg": start_yaw_deg,
+             "--wind-mps": wind_mps, "--wind-from-deg": wind_from_deg, "--gust-mps": gust_mps,
+             "--latency-ms": latency_ms, "--packet-loss-percent": packet_loss_percent,
+             "--dropout-at-s": dropout_at_s, "--dropout-s": dropout_s,
+             "--garbage-hz": garbage_hz, "--mode-change-at-s": mode_change_at_s}
+    flags = {"seed": seed, "pad.name": pad, "faults.mode_change_to": mode_change_to}
+    for option, value in given.items():
+        if value is not None:
+            key, to_field = SCENARIO_OPTIONS[option]
+            check_option(option, value, key, to_field)
+            flags[key] = value * to_field
+    if duration_s is not None and not duration_s > 0:
+        raise InputError(f"{duration_s:g} must be greater than 0", field="--duration-s")
     overrides = dict(parse_set_option(text) for text in set_ or [])
     overrides.update({k: v for k, v in flags.items() if v is not None})
     world = load_scenario(scenario, overrides)
@@ -114,6 +119,40 @@ def sim(
         typer.echo(json.dumps(summary, indent=2))
         return
     _print_summary(summary)
+
+
+# Each option's scenario field, and the factor from the option's unit to the field's.
+SCENARIO_OPTIONS = {
+    "--pad-north-m": ("pad.north_m", 1.0), "--pad-east-m": ("pad.east_m", 1.0),
+    "--pad-yaw-deg": ("pad.yaw_deg", 1.0), "--start-north-m": ("start.north_m", 1.0),
+    "--start-east-m": ("start.east_m", 1.0), "--start-yaw-deg": ("start.yaw_deg", 1.0),
+    "--wind-mps": ("wind.speed_mps", 1.0), "--wind-from-deg": ("wind.from_deg", 1.0),
+    "--gust-mps": ("wind.gust_mps", 1.0), "--latency-ms": ("faults.latency_s", 1e-3),
+    "--packet-loss-percent": ("faults.packet_loss", 1e-2),
+    "--dropout-at-s": ("faults.dropout_at_s", 1.0), "--dropout-s": ("faults.dropout_s", 1.0),
+    "--garbage-hz": ("faults.garbage_hz", 1.0),
+    "--mode-change-at-s": ("faults.mode_change_at_s", 1.0),
+}
+
+
+def check_option(option: str, value: float, key: str, to_field: float) -> None:
+    """Refuse ``value`` outside its scenario field's range, in the unit the option takes."""
+    import dataclasses
+
+    from vlcli.errors import InputError
+    from vlcli.sim.scenario import Scenario
+
+    cls, lo, hi = Scenario, None, None
+    for part in key.split("."):
+        spec = {f.name: f for f in dataclasses.fields(cls)}[part]
+        lo, hi = spec.metadata.get("range", (None, None))
+        cls = spec.default_factory if spec.default_factory is not dataclasses.MISSING else None
+    if not math.isfinite(value):
+        raise InputError(f"{value!r} is not a finite number", field=option)
+    low = None if lo is None else lo / to_field
+    high = None if hi is None else hi / to_field
+    if (low is not None and value < low) or (high is not None and value > high):
+        raise InputError(f"{value:g} is out of range [{low:g}, {high:g}]", field=option)
 
 
 def _print_summary(s: dict) -> None:

@@ -17,7 +17,8 @@ from vlcli.geometry import (
     look_down_pose,
     rot_z,
 )
-from vlcli.locate import Item, Located, Locator, exit_status, expand
+from vlcli.inputs import Item
+from vlcli.locate import Located, Locator, exit_status
 from vlcli.pads import resolve_pad
 from vlcli.synth.render import render
 from vlcli.synth.target import PlanarTarget
@@ -70,49 +71,6 @@ def test_pitch_turns_the_view_toward_the_image_top():
     assert optical_axis[1] > 0  # looks ahead of the camera, toward pad +y (the image top)
     R = R_pad_cam_from_rpy_deg(10, 0, 0)
     assert (R @ np.array([1.0, 0.0, 0.0]))[2] < 0  # the image's right side goes down
-
-
-# --- inputs ----------------------------------------------------------------------------------
-
-
-def test_expand_files_globs_and_problems(tmp_path):
-    import cv2
-
-    for name in ("b.png", "a.png"):
-        cv2.imwrite(str(tmp_path / name), np.full((20, 30), 128, np.uint8))
-    (tmp_path / "corrupt.png").write_bytes(b"\x89PNG\r\n\x1a\n not really")
-    (tmp_path / "empty.jpg").write_bytes(b"")
-    (tmp_path / "sub").mkdir()
-    items = list(expand([str(tmp_path / "*.png"), str(tmp_path / "missing.png"),
-                         str(tmp_path / "nothing*.tif"), str(tmp_path / "sub"),
-                         str(tmp_path / "empty.jpg")]))
-    names = [i.name.replace(str(tmp_path) + "/", "") for i in items]
-    assert names == ["a.png", "b.png", "corrupt.png", "missing.png", "nothing*.tif", "sub",
-                     "empty.jpg"]
-    assert [i.image.shape for i in items[:2]] == [(20, 30, 3), (20, 30, 3)]
-    errors = [i.error for i in items[2:]]
-    assert "cannot read as an image" in errors[0] and errors[1] == "no such file"
-    assert "no files match" in errors[2] and "is a directory" in errors[3]
-    assert "cannot read as an image" in errors[4]
-    assert all(i.error is None for i in items[:2])
-
-
-def test_expand_video_gives_every_frame(tmp_path):
-    import cv2
-
-    path = tmp_path / "clip.mkv"
-    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"FFV1"), 10, (32, 24))
-    assert writer.isOpened()
-    for level in (0, 100, 200):
-        writer.write(np.full((24, 32, 3), level, np.uint8))
-    writer.release()
-    items = list(expand([str(path)]))
-    assert [i.name for i in items] == [f"{path}#0", f"{path}#1", f"{path}#2"]
-    assert [int(i.image.mean()) for i in items] == [0, 100, 200]
-    assert [i.t_s for i in items] == pytest.approx([0.0, 0.1, 0.2], abs=1e-6)
-    (tmp_path / "bad.mp4").write_bytes(b"nope")
-    (bad,) = expand([str(tmp_path / "bad.mp4")])
-    assert bad.image is None and "video" in bad.error
 
 
 # --- the pipeline ----------------------------------------------------------------------------

@@ -1,20 +1,17 @@
 """``vl locate``'s core: where the camera was, in the pad frame, for each image of a list.
 
-Inputs are image files, globs and video files (every frame). Each item is read, checked (an
-unreadable image, a size that does not match the camera file) and run through one detector and
-one estimator built once. A bad item gives a :class:`Located` carrying its error; the other
-items still run. No typer or rich here: the command formats what this returns.
+Inputs (image files, folders, globs, video files: every frame) come from the one input
+expander, :mod:`vlcli.inputs`. Each item is checked (an unreadable image, a size that does not
+match the camera file) and run through one detector and one estimator built once. A bad item
+gives a :class:`Located` carrying its error; the other items still run. No typer or rich here: the command formats what this returns.
 """
 
 from __future__ import annotations
 
-import glob
 import inspect
 import math
-import os
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
@@ -22,25 +19,12 @@ from vlcli import plugins
 from vlcli.camera import CameraModel
 from vlcli.errors import VlError
 from vlcli.geometry import camera_rpy_deg
+from vlcli.inputs import Item, read_all
 from vlcli.pad import Pad
 from vlcli.types import Detection, PoseEstimate
 
-VIDEO_SUFFIXES = {".mp4", ".avi", ".mov", ".mkv", ".webm", ".m4v", ".mpg", ".mpeg", ".wmv",
-                  ".flv", ".mjpeg", ".mjpg", ".ts"}
-_GLOB_CHARS = set("*?[")
-
 CALIBRATED_ESTIMATOR = "joint"
 UNCALIBRATED_ESTIMATOR = "planar"
-
-
-@dataclass(frozen=True)
-class Item:
-    """One image to locate: a file or one frame of a video."""
-
-    name: str  # the path as given, or "video.mp4#frame" for a frame
-    image: np.ndarray | None = None  # BGR uint8
-    error: str | None = None  # why it could not be read
-    t_s: float | None = None  # the frame's time in its video, seconds
 
 
 @dataclass(frozen=True)
@@ -104,70 +88,6 @@ def _float(x) -> float | None:
 
 def _floats(values) -> list | None:
     return None if values is None else [_float(v) for v in values]
-
-
-# --- Inputs ----------------------------------------------------------------------------------
-
-
-def expand(specs: Iterable[str]) -> Iterator[Item]:
-    """Every image named by ``specs`` (files, globs, videos), read, in order."""
-    for spec in specs:
-        path = Path(spec)
-        if not path.exists() and _GLOB_CHARS & set(spec):
-            matches = sorted(glob.glob(spec, recursive=True))
-            files = [m for m in matches if os.path.isfile(m)]
-            if not files:
-                yield Item(spec, error="no files match this pattern")
-            for match in files:
-                yield from _read(Path(match), match)
-        else:
-            yield from _read(path, spec)
-
-
-def _read(path: Path, name: str) -> Iterator[Item]:
-    import cv2
-
-    if not path.exists():
-        yield Item(name, error="no such file")
-        return
-    if path.is_dir():
-        yield Item(name, error="is a directory (give its images, e.g. DIR/*.png)")
-        return
-    if path.suffix.lower() in VIDEO_SUFFIXES:
-        yield from _read_video(path, name)
-        return
-    try:
-        data = np.fromfile(path, dtype=np.uint8)
-    except OSError as exc:
-        yield Item(name, error=f"cannot read: {exc.strerror or exc}")
-        return
-    image = cv2.imdecode(data, cv2.IMREAD_COLOR) if data.size else None
-    if image is None:
-        yield Item(name, error="cannot read as an image (corrupt, empty or not an image file)")
-        return
-    yield Item(name, image)
-
-
-def _read_video(path: Path, name: str) -> Iterator[Item]:
-    import cv2
-
-    capture = cv2.VideoCapture(str(path))
-    try:
-        if not capture.isOpened():
-            yield Item(name, error="cannot open as a video (corrupt or unsupported format)")
-            return
-        index = 0
-        while True:
-            ok, frame = capture.read()
-            if not ok:
-                break
-            t_s = capture.get(cv2.CAP_PROP_POS_MSEC) / 1000.0
-            yield Item(f"{name}#{index}", frame, t_s=t_s)
-            index += 1
-        if index == 0:
-            yield Item(name, error="no frames could be read from this video")
-    finally:
-        capture.release()
 
 
 # --- The pipeline ----------------------------------------------------------------------------
@@ -237,7 +157,7 @@ class Locator:
         return Located(found=True, pose=pose, detections=detections, **base)
 
     def run(self, specs: Iterable[str]) -> Iterator[tuple[Item, Located]]:
-        for item in expand(specs):
+        for item in read_all(specs):
             yield item, self.locate(item)
 
 

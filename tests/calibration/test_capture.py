@@ -13,6 +13,7 @@ from vlcli.calibration.capture import (
 from vlcli.calibration.synthetic import ViewSpec, board_pose, render_view, scenario
 from vlcli.calibration.views import BoardView
 from vlcli.errors import InputError
+from vlcli.types import Frame
 from vlcli.synth.render import project
 from vlcli.synth.target import board_points_to_target
 
@@ -69,15 +70,19 @@ def test_losing_the_board_restarts_the_stillness_count():
 
 
 class FakeCamera:
-    """Frames as cv2.VideoCapture.read gives them, then the end of the stream."""
+    """A camera source: Frames, then the end of the stream."""
 
     def __init__(self, frames):
         self.frames = list(frames)
 
     def read(self):
-        if not self.frames:
-            return False, None
-        return True, self.frames.pop(0)
+        return self.frames.pop(0) if self.frames else None
+
+    def __iter__(self):
+        index = 0
+        while (image := self.read()) is not None:
+            yield Frame(image, 0.1 * index, index)
+            index += 1
 
 
 def test_live_capture_keeps_each_still_place_once_and_stops_when_it_has_enough():
@@ -96,8 +101,9 @@ def test_live_capture_keeps_each_still_place_once_and_stops_when_it_has_enough()
 
 
 def test_a_camera_that_cannot_be_opened_is_a_clear_error(tmp_path):
-    with pytest.raises(InputError, match="cannot open camera"):
-        open_live(str(tmp_path / "no-such-stream.mp4"))
+    missing = tmp_path / "no-such-stream.mp4"
+    with pytest.raises(InputError, match=f"--live {missing}: no such file"):
+        open_live(str(missing))
 
 
 def test_ctrl_c_ends_live_capture_with_the_views_kept_so_far():
@@ -108,6 +114,7 @@ def test_ctrl_c_ends_live_capture_with_the_views_kept_so_far():
             if not self.frames:
                 raise KeyboardInterrupt
             return super().read()
+
 
     kept = live_frames(Interrupted([still] * 4), views_wanted=5, board=SC.board)
     assert [source for source, _, _ in kept] == ["live#2"]

@@ -159,13 +159,13 @@ def test_bad_input_is_one_error_line_exit_2_and_nothing_written(case, images, tm
         "mixed sizes": ([*views[:5], _blank(tmp_path / "small.png", (640, 360)), *BOARD_ARGS],
                         "small.png: the image is 640x360"),
         "unreadable": ([*views[:5], tmp_path / "notes.png", *BOARD_ARGS],
-                       "notes.png: not an image"),
+                       "notes.png: cannot read as an image"),
         "wrong squares": ([*views[:5], "--squares", "5x7", "--square-size", "30mm",
                            "--marker-size", "22mm"], "check --squares"),
         "missing file": ([tmp_path / "gone.png", *BOARD_ARGS], "gone.png: no such file"),
         "no output": ([*views[:5], *BOARD_ARGS, "-o", None], "-o: missing"),
         "no squares": ([*views[:5], "--square-size", "30mm"], "--squares"),
-        "bad camera": (["--live", tmp_path / "nothing.mp4", *BOARD_ARGS], "cannot open camera"),
+        "bad camera": (["--live", tmp_path / "nothing.mp4", *BOARD_ARGS], "--live "),
     }[case]
     (tmp_path / "notes.png").write_text("not a picture")
     if args[-2:] == ["-o", None]:

@@ -18,7 +18,6 @@ import numpy as np
 from vlcli.board import Board
 from vlcli.calibration.views import MIN_CORNERS, BoardView, detect_view
 from vlcli.detection.aruco import to_gray
-from vlcli.errors import InputError
 
 
 def outline_px(view: BoardView, board: Board) -> np.ndarray | None:
@@ -84,15 +83,11 @@ class AutoCapture:
 
 
 def open_live(spec: str):
-    """A ``cv2.VideoCapture`` for a camera index (``0``) or a URL / device path."""
-    import cv2
+    """The camera source for ``--live SPEC`` (any form ``--source`` takes: an OpenCV index, a
+    device path, a URL, a video file, ...), opened through the camera-source plugins."""
+    from vlcli.camera_sources import open_source
 
-    source: int | str = int(spec) if spec.strip().isdigit() else spec
-    capture = cv2.VideoCapture(source)
-    if not capture.isOpened():
-        raise InputError(f"cannot open camera {spec!r} (an OpenCV camera index or a URL)",
-                         field="--live")
-    return capture
+    return open_source(spec, option="--live")
 
 
 def has_display() -> bool:
@@ -106,38 +101,38 @@ def has_display() -> bool:
     return True
 
 
-def live_frames(capture, *, views_wanted: int, board: Board, max_seconds: float | None = None,
+def live_frames(source, *, views_wanted: int, board: Board, max_seconds: float | None = None,
                 on_keep: Callable[[int, str], None] | None = None, display: bool = False
                 ) -> list[tuple[str, np.ndarray, BoardView]]:
-    """Views kept from a live camera, automatically (still, new place) and, with a display,
-    on a key press (space keeps the frame, q or Esc stops). Stops at ``views_wanted``, after
+    """Views kept from a live camera source (an iterable of :class:`vlcli.types.Frame`),
+    automatically (still, new place) and, with a display, on a key press (space keeps the
+    frame, q or Esc stops). Stops at ``views_wanted``, after
     ``max_seconds``, at the end of the stream or on Ctrl-C, with the views kept so far."""
     import cv2
 
     kept: list[tuple[str, np.ndarray, BoardView]] = []
     auto: AutoCapture | None = None
     start = time.monotonic()
-    index = 0
+    frames = iter(source)
     try:
         while len(kept) < views_wanted:
             if max_seconds is not None and time.monotonic() - start > max_seconds:
                 break
-            ok, frame = capture.read()
-            if not ok:
+            frame = next(frames, None)
+            if frame is None:
                 break
-            gray = to_gray(frame)
-            source = f"live#{index}"
-            index += 1
-            view = detect_view(gray, board, source)
+            gray = to_gray(frame.image)
+            name = f"live#{frame.index}"
+            view = detect_view(gray, board, name)
             auto = auto or AutoCapture(board, view.image_size)
             keep = auto.offer(view)
             key = _preview(gray, view, len(kept), views_wanted) if display else 0xFF
             if key == ord(" ") and not keep:
                 keep = auto.force(view)
             if keep:
-                kept.append((source, gray, view))
+                kept.append((name, gray, view))
                 if on_keep:
-                    on_keep(len(kept), source)
+                    on_keep(len(kept), name)
             if key in (ord("q"), 27):
                 break
     except KeyboardInterrupt:

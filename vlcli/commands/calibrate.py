@@ -226,18 +226,18 @@ def _live(spec: str, board, views: int, seconds: float | None):
     from vlcli.calibration import run as core
     from vlcli.calibration.capture import has_display, live_frames, open_live
 
-    capture = open_live(spec)
+    source = open_live(spec)
     display = has_display()
     if not display:
         typer.echo("no display: views are kept automatically when the board is still and "
                    "somewhere new (Ctrl-C to stop early)", err=True)
     try:
-        kept = live_frames(capture, views_wanted=views, board=board, max_seconds=seconds,
+        kept = live_frames(source, views_wanted=views, board=board, max_seconds=seconds,
                            display=display,
                            on_keep=lambda n, source: typer.echo(f"kept view {n}/{views}",
                                                                 err=True))
     finally:
-        capture.release()
+        source.close()
     return core.detected_from_live(kept)
 
 

@@ -178,3 +178,28 @@ def test_bad_input_is_one_error_line_exit_2_and_nothing_written(case, images, tm
     assert "Traceback" not in result.output
     assert out.read_text() == "the old calibration\n"
     assert not (tmp_path / "report").exists()
+
+
+def test_piped_output_names_every_view_whole_for_paths_of_any_length(images, tmp_path,
+                                                                     monkeypatch):
+    import shutil
+
+    deep = tmp_path.joinpath(*[f"session-{i}-of-a-long-calibration-day" for i in range(5)])
+    deep.mkdir(parents=True)
+    views = []
+    for i, src in enumerate(sorted(images.glob("*.png"))[:12]):
+        name = deep / (f"[left]view{i:02d}.png" if i == 3 else f"camera-a-view-{i:02d}.png")
+        shutil.copy(src, name)
+        views.append(name)
+    result = vl("calibrate", *views, *BOARD_ARGS, "-o", tmp_path / "c.yaml", "--keep-outliers")
+    assert result.exit_code == 0, result.output
+    lines = result.stdout.splitlines()
+    for view in views:
+        assert sum(str(view) in line for line in lines) == 1, (view, result.stdout)
+    assert "…" not in result.stdout
+    monkeypatch.chdir(tmp_path)
+    result = vl("calibrate", *views, *BOARD_ARGS, "-o", tmp_path / "c.yaml", "--keep-outliers")
+    shown = [line.split()[1] for line in result.stdout.splitlines() if "view" in line
+             and "used" in line]
+    assert shown == [str(v.relative_to(tmp_path)) for v in views]
+    assert "wrote c.yaml (ROS camera_info YAML)" in result.stdout

@@ -253,3 +253,27 @@ def test_video_frames_located_and_annotated(frames, tmp_path):
     assert objs[2]["position_m"] == pytest.approx(list(POSES["far.png"].t_pad_cam_m), abs=0.01)
     assert sorted(p.name for p in out.iterdir()) == [f"flight_{i:06d}.png" for i in range(3)]
     assert f"{video}#1" in result.stderr
+
+
+def test_file_names_print_as_text_whole_and_relative(frames, tmp_path, monkeypatch):
+    import shutil
+
+    odd = tmp_path / "shots[" / "b]"  # together: shots[/b]/..., rich's closing tag
+    odd.mkdir(parents=True)
+    long_dir = tmp_path.joinpath(*["a-rather-long-folder-name"] * 6)
+    long_dir.mkdir(parents=True)
+    names = [odd / "[left]near.png", long_dir / "far-view-number-one.png"]
+    shutil.copy(frames / "near.png", names[0])
+    shutil.copy(frames / "far.png", names[1])
+    result = runner().invoke(app, ["locate", *map(str, names),
+                                   "--camera", str(frames / "camera.yaml")])
+    assert result.exit_code == 0, result.output
+    assert "Traceback" not in result.output
+    for name in names:  # whole, on one line: a pipe is never cut to 80 columns
+        assert any(str(name) in line for line in result.stdout.splitlines()), result.stdout
+    monkeypatch.chdir(tmp_path)
+    result = runner().invoke(app, ["locate", *map(str, names),
+                                   "--camera", str(frames / "camera.yaml")])
+    rows = [line.split()[0] for line in result.stdout.splitlines() if ".png" in line]
+    assert rows == ["shots[/b]/[left]near.png",
+                    str(names[1].relative_to(tmp_path))], result.stdout

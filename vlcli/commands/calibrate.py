@@ -178,39 +178,38 @@ def check(
             "unusable": [{"source": r.source, "reason": r.reason} for r in result.unusable]},
             indent=2))
         return
-    from rich.console import Console
-    from rich.table import Table
+    from vlcli.commands.console import display_name, name_column, print_table, say, table
 
-    console = Console()
-    table = Table(title=f"{camera} on {len(detected.views)} new images")
-    for column in ("view", "corners", "error px"):
-        table.add_column(column, justify="right" if column != "view" else "left")
+    t = table(f"{display_name(camera)} on {len(detected.views)} new images")
+    name_column(t, "view")
+    for column in ("corners", "error px"):
+        t.add_column(column, justify="right")
     for v in result.views:
-        table.add_row(v.source, str(v.corners), f"{v.rms_px:.3f}")
+        t.add_row(display_name(v.source), str(v.corners), f"{v.rms_px:.3f}")
     for r in result.unusable:
-        table.add_row(r.source, "-", r.reason)
-    console.print(table)
+        t.add_row(display_name(r.source), "-", r.reason)
+    print_table(t)
     recorded = (f" (calibrated at {result.recorded_rms_px:.3f} px)"
                 if result.recorded_rms_px is not None else "")
-    console.print(f"RMS reprojection error {result.rms_px:.3f} px on {len(result.views)} "
-                  f"views{recorded}: {result.verdict}")
+    say(f"RMS reprojection error {result.rms_px:.3f} px on {len(result.views)} "
+        f"views{recorded}: {result.verdict}")
     for line in result.advice:
-        console.print(f"  - {line}")
+        say(f"  - {line}")
 
 
 def _read(inputs: list[str], board, video_step: int):
-    from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
 
     from vlcli.calibration import run as core
     from vlcli.calibration.inputs import Frames, expand
+    from vlcli.commands.console import console
 
     frames = Frames(expand(inputs), video_step)
     total = frames.estimated_count()
-    console = Console(stderr=True)
+    err = console(stderr=True)
     progress = Progress(TextColumn("reading"), BarColumn(), MofNCompleteColumn(),
-                        TextColumn("{task.description}"), console=console, transient=True,
-                        disable=not console.is_terminal)
+                        TextColumn("{task.description}", markup=False), console=err,
+                        transient=True, disable=not err.is_terminal)
 
     def tracked():
         with progress:
@@ -260,26 +259,27 @@ def _outcome_json(outcome, output: Path, written: list[Path]) -> dict:
 
 
 def _print_outcome(outcome, output: Path, fmt: str, written: list[Path]) -> None:
-    from rich.console import Console
-    from rich.table import Table
+    from vlcli.commands.console import display_name, name_column, print_table, say, styled, table
 
-    console = Console()
     cam, cal, q = outcome.camera, outcome.calibration, outcome.quality
-    table = Table(title=f"views of the {outcome.board.describe()}")
-    for column in ("view", "corners", "error px", "status"):
-        table.add_column(column, justify="right" if column in ("corners", "error px") else "left")
+    views = table(f"views of the {outcome.board.describe()}")
+    name_column(views, "view")
+    for column in ("corners", "error px"):
+        views.add_column(column, justify="right")
+    views.add_column("status")
     for v, e in zip(cal.views, cal.solution.per_view_rms_px):
-        table.add_row(v.source, str(v.count), f"{e:.3f}", "used")
+        views.add_row(display_name(v.source), str(v.count), f"{e:.3f}", "used")
     counts = {v.source: str(v.count) for v in outcome.detected.views}
     for r in cal.rejected:
-        table.add_row(r.source, counts.get(r.source, ""), f"{r.rms_px:.3f}",
-                      f"[red]rejected[/red]: {r.reason}")
+        views.add_row(display_name(r.source), counts.get(r.source, ""), f"{r.rms_px:.3f}",
+                      styled(("rejected", "red"), f": {r.reason}"))
     for r in outcome.unusable:
-        table.add_row(r.source, counts.get(r.source, ""), "", f"unusable: {r.reason}")
-    console.print(table)
+        views.add_row(display_name(r.source), counts.get(r.source, ""), "",
+                      f"unusable: {r.reason}")
+    print_table(views)
 
     std = cal.solution.std
-    params = Table(title=f"{outcome.model} camera, {cam.width_px}x{cam.height_px}")
+    params = table(f"{outcome.model} camera, {cam.width_px}x{cam.height_px}")
     params.add_column("parameter")
     params.add_column("value", justify="right")
     params.add_column("± std", justify="right")
@@ -288,15 +288,16 @@ def _print_outcome(outcome, output: Path, fmt: str, written: list[Path]) -> None
     names = [n for n in std if n not in ("fx", "fy", "cx", "cy")]
     for name, value in zip(names, cam.distortion):
         params.add_row(name, f"{value:.6f}", f"{std[name]:.6f}")
-    console.print(params)
-    console.print(f"RMS reprojection error {cal.solution.rms_px:.3f} px over {len(cal.views)} "
-                  f"views ({len(cal.rejected)} rejected, {len(outcome.unusable)} unusable)")
-    console.print(f"verdict: [bold]{q.verdict}[/bold]")
+    print_table(params)
+    say(f"RMS reprojection error {cal.solution.rms_px:.3f} px over {len(cal.views)} "
+        f"views ({len(cal.rejected)} rejected, {len(outcome.unusable)} unusable)")
+    say("verdict: ", (q.verdict, "bold"))
     for line in q.advice:
-        console.print(f"  - {line}")
-    console.print(f"wrote {output} ({'ROS camera_info' if fmt == 'ros' else 'OpenCV'} YAML)")
+        say(f"  - {line}")
+    say(f"wrote {display_name(output)} "
+        f"({'ROS camera_info' if fmt == 'ros' else 'OpenCV'} YAML)")
     for path in written:
-        console.print(f"wrote {path}")
+        say(f"wrote {display_name(path)}")
 
 
 def register(app: typer.Typer) -> None:

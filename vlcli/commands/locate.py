@@ -56,6 +56,7 @@ def locate(
 def _images(images, pad_spec, camera_spec, detector, estimator, as_json, annotate_dir) -> int:
     from vlcli.camera_file import load_camera
     from vlcli.cli import report_error
+    from vlcli.commands.console import display_name
     from vlcli.locate import Locator, exit_status
     from vlcli.pads import resolve_pad
 
@@ -69,7 +70,7 @@ def _images(images, pad_spec, camera_spec, detector, estimator, as_json, annotat
     for item, result in locator.run(images):
         results.append(result)
         if result.error is not None:
-            report_error(f"{result.image}: {result.error}")
+            report_error(f"{display_name(result.image)}: {result.error}")
         if as_json:
             typer.echo(json.dumps(result.to_json()))
         else:
@@ -81,7 +82,7 @@ def _images(images, pad_spec, camera_spec, detector, estimator, as_json, annotat
                         annotate(item.image, result, pad, camera))
     if table is not None:
         table.show()
-    missing = [r.image + (f" ({r.reason})" if r.detections else "")
+    missing = [display_name(r.image) + (f" ({r.reason})" if r.detections else "")
                for r in results if r.error is None and not r.found]
     if missing:
         typer.echo(f"no pad found in {len(missing)} of {len(results)} image(s): "
@@ -94,14 +95,15 @@ class _Table:
 
     def __init__(self, locator) -> None:
         from rich import box
-        from rich.table import Table
+
+        from vlcli.commands.console import name_column, table
 
         title = f"vl locate: pad {locator.pad.name}, detector {locator.detector_name}, " \
                 f"estimator {locator.estimator_name}"
-        self.table = Table(title=title + ("" if locator.calibrated else " (uncalibrated)"),
+        self.table = table(title + ("" if locator.calibrated else " (uncalibrated)"),
                            caption="camera position in the pad frame; angles: docs/frames.md",
                            box=box.SIMPLE_HEAD)
-        self.table.add_column("image", overflow="fold")
+        name_column(self.table, "image")
         for name in ("x m", "y m", "z m", "roll deg", "pitch deg", "yaw deg"):
             self.table.add_column(name, justify="right")
         self.table.add_column("markers", overflow="fold")
@@ -109,26 +111,23 @@ class _Table:
         self.table.add_column("estimator")
 
     def add(self, r) -> None:
+        from vlcli.commands.console import display_name
+
+        image = display_name(r.image)
         if r.pose is None:  # the reason is on stderr
             why = "error" if r.error else "no pad" if not r.detections else "no pose"
-            self.table.add_row(r.image, "-", "-", "-", "-", "-", "-", why, "-", r.estimator)
+            self.table.add_row(image, "-", "-", "-", "-", "-", "-", why, "-", r.estimator)
             return
         x, y, z = r.position_m
         roll, pitch, yaw = r.rpy_deg
-        self.table.add_row(r.image, f"{x:.3f}", f"{y:.3f}", f"{z:.3f}", f"{roll:.1f}",
+        self.table.add_row(image, f"{x:.3f}", f"{y:.3f}", f"{z:.3f}", f"{roll:.1f}",
                            f"{pitch:.1f}", f"{yaw:.1f}", ",".join(map(str, r.pose.marker_ids)),
                            f"{r.pose.reprojection_px:.2f}", r.pose.estimator)
 
     def show(self) -> None:
-        _console().print(self.table)
+        from vlcli.commands.console import print_table
 
-
-def _console():
-    """Rich's console; written to a file or pipe it is wide, so that no number is cut short."""
-    from rich.console import Console
-
-    console = Console()
-    return console if console.is_terminal else Console(width=200)
+        print_table(self.table)
 
 
 def _points(path: Path, as_json: bool) -> None:
@@ -138,14 +137,13 @@ def _points(path: Path, as_json: bool) -> None:
     if as_json:
         typer.echo(json.dumps(result.to_json()))
         return
-    from rich.table import Table
+    from vlcli.commands.console import print_table, say, table
 
-    console = _console()
-    console.print("Homography, image pixels (u, v, 1) to ground metres (x, y, 1):")
+    say("Homography, image pixels (u, v, 1) to ground metres (x, y, 1):")
     for row in result.H:
-        console.print("  " + "  ".join(f"{v: .6e}" for v in row))
-    console.print(f"RMS reprojection error of the references: {result.rms_px:.3f} px")
-    refs = Table(title="References")
+        say("  " + "  ".join(f"{v: .6e}" for v in row))
+    say(f"RMS reprojection error of the references: {result.rms_px:.3f} px")
+    refs = table("References")
     for name in ("name", "x m", "y m", "u px", "v px", "residual px", "residual m"):
         refs.add_column(name, justify="left" if name == "name" else "right")
     t = result.table
@@ -153,15 +151,15 @@ def _points(path: Path, as_json: bool) -> None:
                                result.residuals_px, result.residuals_m):
         refs.add_row(n, f"{w[0]:g}", f"{w[1]:g}", f"{p[0]:g}", f"{p[1]:g}",
                      f"{(rp @ rp) ** 0.5:.3f}", f"{(rm @ rm) ** 0.5:.4f}")
-    console.print(refs)
+    print_table(refs)
     if len(t.query_uv_px):
-        pts = Table(title="Points on the ground")
+        pts = table("Points on the ground")
         for name in ("name", "u px", "v px", "x m", "y m"):
             pts.add_column(name, justify="left" if name == "name" else "right")
         for n, p, xy in zip(t.query_names, t.query_uv_px, result.query_xy_m):
             shown = [f"{v:.4f}" if math.isfinite(v) else "beyond the horizon" for v in xy]
             pts.add_row(n, f"{p[0]:g}", f"{p[1]:g}", *shown)
-        console.print(pts)
+        print_table(pts)
 
 
 def register(app: typer.Typer) -> None:

@@ -86,10 +86,11 @@ class _ProgressBar:
         if self.progress is None:
             if not self.enabled or total * width < LARGE_RASTER_PX:
                 return
-            from rich.console import Console
             from rich.progress import Progress
 
-            self.progress = Progress(console=Console(stderr=True), transient=True)
+            from vlcli.commands.console import console
+
+            self.progress = Progress(console=console(stderr=True), transient=True)
             self.progress.start()
             self.task = self.progress.add_task("PNG", total=total)
         self.progress.update(self.task, completed=done)

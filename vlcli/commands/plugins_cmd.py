@@ -21,15 +21,14 @@ def plugins(
     if as_json:
         typer.echo(json.dumps({"registered": rows, "failed": failed}, indent=2))
         return
-    from rich.console import Console
-    from rich.table import Table
+    from vlcli.commands.console import print_table, table
 
-    table = Table(title="vl plugins")
+    shown = table("vl plugins")
     for column in ("name", "kind", "plugin", "package", "version"):
-        table.add_column(column)
+        shown.add_column(column)
     for row in rows:
-        table.add_row(*(row[c] for c in ("name", "kind", "plugin", "package", "version")))
-    Console().print(table)
+        shown.add_row(*(row[c] for c in ("name", "kind", "plugin", "package", "version")))
+    print_table(shown)
 
 
 def register(app: typer.Typer) -> None:

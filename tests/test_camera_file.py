@@ -124,3 +124,56 @@ def test_written_file_gets_the_usual_permissions(tmp_path):
     finally:
         os.umask(umask)
     assert (tmp_path / "cam.yaml").stat().st_mode & 0o777 == 0o644
+
+
+def write_opencv_sample(path):
+    """A camera file as OpenCV's samples carry it: camera_matrix and distortion only."""
+    import cv2
+
+    fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_WRITE)
+    fs.write("camera_matrix", np.array([[657.47, 0, 319.5], [0, 657.47, 239.5], [0, 0, 1]]))
+    fs.write("distortion_coefficients", np.array([[-0.418, 0.507, 0, 0, -0.578]]))
+    fs.release()
+    return path
+
+
+def test_a_camera_file_without_an_image_size_is_accepted(tmp_path):
+    from vlcli.camera import with_image_size
+
+    cam = load_camera(write_opencv_sample(tmp_path / "sample.yml"))
+    assert not cam.size_known and cam.size is None
+    assert (cam.fx, cam.cx, cam.cy) == (657.47, 319.5, 239.5)
+    sized, note = with_image_size(cam, (640, 480), "first.png", "sample.yml")
+    assert sized.size == (640, 480) and sized.fx == cam.fx
+    assert note == ("the camera file sample.yml gives no image size: taking 640x480 px from "
+                    "first.png")
+    assert with_image_size(sized, (1, 1), "x") == (sized, None)
+    with pytest.raises(InputError, match="gives no image size, so it cannot be scaled"):
+        cam.scaled(320, 240)
+
+
+def test_a_ros_file_without_a_size_and_one_with_half_a_size(tmp_path):
+    path = tmp_path / "ros.yaml"
+    path.write_text("camera_matrix: [500, 0, 320, 0, 500, 240, 0, 0, 1]\n")
+    assert load_camera(path).size is None
+    path.write_text("image_width: 640\ncamera_matrix: [500, 0, 320, 0, 500, 240, 0, 0, 1]\n")
+    with pytest.raises(InputError, match="image_height: missing \\(give both image_width and"):
+        load_camera(path)
+
+
+def test_a_folder_or_a_file_that_is_no_camera_file_is_one_clean_line(tmp_path):
+    import cv2
+
+    folder = tmp_path / "camera.yaml"
+    folder.mkdir()
+    picture = tmp_path / "photo.png"
+    cv2.imwrite(str(picture), np.zeros((8, 8), np.uint8))
+    broken = tmp_path / "broken.xml"
+    broken.write_text('<?xml version="1.0"?><opencv_storage><camera_matrix>oops')
+    for path, message in ((folder, "is a folder, not a camera file"),
+                          (picture, "not a camera file (binary content)"),
+                          (broken, "not a readable OpenCV FileStorage file")):
+        with pytest.raises(InputError) as info:
+            load_camera(path)
+        text = str(info.value)
+        assert text.startswith(f"{path}: {message}") and "\n" not in text, text

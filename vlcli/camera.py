@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -17,10 +18,13 @@ ROS_MODELS = {"plumb_bob": PINHOLE, "rational_polynomial": PINHOLE, "equidistant
 @dataclass(frozen=True)
 class CameraModel:
     """A calibrated camera. Distortion coefficients follow OpenCV: (k1, k2, p1, p2[, k3[, ...]])
-    for pinhole, (k1, k2, k3, k4) for fisheye."""
+    for pinhole, (k1, k2, k3, k4) for fisheye.
 
-    width_px: int
-    height_px: int
+    ``width_px`` and ``height_px`` are None for a camera file that gives no image size
+    (OpenCV's sample files); :func:`with_image_size` takes it from the first image."""
+
+    width_px: int | None
+    height_px: int | None
     fx: float
     fy: float
     cx: float
@@ -42,8 +46,17 @@ class CameraModel:
         return d
 
     @property
-    def size(self) -> tuple[int, int]:
-        return self.width_px, self.height_px
+    def size(self) -> tuple[int, int] | None:
+        return (self.width_px, self.height_px) if self.size_known else None
+
+    @property
+    def size_known(self) -> bool:
+        return self.width_px is not None and self.height_px is not None
+
+    def with_size(self, width_px: int, height_px: int) -> "CameraModel":
+        """The same camera, its image size now known (intrinsics unchanged)."""
+        return dataclasses.replace(self, width_px=int(width_px), height_px=int(height_px),
+                                   metadata=dict(self.metadata))
 
     @property
     def ros_distortion_model(self) -> str:
@@ -79,7 +92,25 @@ class CameraModel:
 
     def scaled(self, width_px: int, height_px: int) -> "CameraModel":
         """The same lens at another resolution (same field of view)."""
+        if not self.size_known:
+            from vlcli.errors import InputError
+
+            raise InputError("the camera file gives no image size, so it cannot be scaled to "
+                             f"{width_px}x{height_px}: give image_width and image_height",
+                             source=self.name)
         sx, sy = width_px / self.width_px, height_px / self.height_px
         return CameraModel(width_px, height_px, self.fx * sx, self.fy * sy,
                            (self.cx + 0.5) * sx - 0.5, (self.cy + 0.5) * sy - 0.5,
                            self.distortion, self.model, self.name, dict(self.metadata))
+
+
+def with_image_size(camera: CameraModel, size_px: tuple[int, int], where: str,
+                    label: str | None = None) -> tuple[CameraModel, str | None]:
+    """``camera`` with an image size: its own, or, when its file gives none, ``size_px`` (the
+    size of the first image or frame, named by ``where``) and a note saying so."""
+    if camera.size_known:
+        return camera, None
+    w, h = int(size_px[0]), int(size_px[1])
+    note = (f"the camera file {label or camera.name} gives no image size: taking {w}x{h} px "
+            f"from {where}")
+    return camera.with_size(w, h), note

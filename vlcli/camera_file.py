@@ -32,10 +32,20 @@ def load_camera(spec: str | Path) -> CameraModel:
     if not path.exists():
         raise InputError(f"no such file, and not a camera preset (presets: {', '.join(presets())})",
                          source=str(spec))
+    if path.is_dir():
+        raise InputError("is a folder, not a camera file", source=str(path))
     try:
-        text = path.read_text(encoding="utf-8", errors="replace")
+        data = path.read_bytes()
     except OSError as exc:
-        raise InputError(f"cannot read: {exc}", source=str(path)) from None
+        raise InputError(f"cannot read: {(exc.strerror or str(exc)).lower()}",
+                         source=str(path)) from None
+    try:
+        if b"\0" in data:
+            raise UnicodeDecodeError("utf-8", data, 0, 1, "NUL byte")
+        text = data.decode("utf-8")
+    except UnicodeDecodeError:
+        raise InputError("not a camera file (binary content): give a ROS camera_info YAML or "
+                         "an OpenCV YAML/XML file", source=str(path)) from None
     if text.lstrip().startswith("%YAML") or path.suffix.lower() == ".xml" or "opencv-matrix" in text:
         return _load_opencv(path)
     return _load_ros(path, text)
@@ -61,18 +71,28 @@ def _matrix(data: dict, key: str, source: str, shape: tuple[int, ...] | None = N
     return arr
 
 
-def _size(data: dict, key: str, source: str) -> int:
+def _size(data: dict, key: str, source: str) -> int | None:
+    """The image width or height, or None when the file does not give it."""
     value = data.get(key)
+    if value is None:
+        return None
     if isinstance(value, bool) or not isinstance(value, (int, float)) or value <= 0 \
             or int(value) != value:
-        raise InputError(f"{value!r} is not a positive whole number of pixels" if key in data
-                         else "missing", source=source, field=key)
+        raise InputError(f"{value!r} is not a positive whole number of pixels", source=source,
+                         field=key)
     return int(value)
 
 
 def _build(data: dict, source: str, model: str, K: np.ndarray, dist: np.ndarray,
            name: str) -> CameraModel:
+    # OpenCV's own sample camera files give no image size: it is taken from the first image
+    # or frame later (vlcli.camera.with_image_size).
     width, height = _size(data, "image_width", source), _size(data, "image_height", source)
+    if (width is None) != (height is None):
+        given, missing = ("image_width", "image_height") if height is None \
+            else ("image_height", "image_width")
+        raise InputError(f"missing (give both {given} and {missing}, or neither)",
+                         source=source, field=missing)
     fx, fy, cx, cy = K[0, 0], K[1, 1], K[0, 2], K[1, 2]
     if fx <= 0 or fy <= 0:
         raise InputError(f"focal lengths must be positive, got fx={fx:g}, fy={fy:g}",
@@ -97,7 +117,8 @@ def _load_ros(path: Path, text: str) -> CameraModel:
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}: " if mark else ""
-        raise InputError(f"invalid YAML: {where}{getattr(exc, 'problem', exc)}", source=source) from None
+        problem = " ".join(str(getattr(exc, "problem", None) or exc).split())
+        raise InputError(f"invalid YAML: {where}{problem}", source=source) from None
     if not isinstance(data, dict):
         raise InputError("a camera file must be a YAML mapping", source=source)
     distortion_model = str(data.get("distortion_model", "plumb_bob"))
@@ -117,8 +138,11 @@ def _load_opencv(path: Path) -> CameraModel:
     source = str(path)
     try:
         fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ)
-    except cv2.error as exc:
-        raise InputError(f"not a readable OpenCV FileStorage file ({exc.err})", source=source) from None
+    except (cv2.error, SystemError) as exc:  # a parse error may surface as SystemError
+        cause = exc if isinstance(exc, cv2.error) else (exc.__cause__ or exc.__context__ or exc)
+        reason = " ".join(str(getattr(cause, "err", None) or cause).split())
+        raise InputError(f"not a readable OpenCV FileStorage file ({reason})",
+                         source=source) from None
     try:
         if not fs.isOpened():
             raise InputError("not a readable OpenCV FileStorage file", source=source)
@@ -151,6 +175,7 @@ def _load_opencv(path: Path) -> CameraModel:
 
 
 def camera_to_ros_dict(camera: CameraModel) -> dict:
+    _require_size(camera)
     K = camera.K
     P = np.hstack([K, np.zeros((3, 1))])
     dist = list(camera.distortion) or [0.0] * (4 if camera.model == FISHEYE else 5)
@@ -172,6 +197,7 @@ def camera_to_ros_dict(camera: CameraModel) -> dict:
 def save_camera(camera: CameraModel, path: str | Path, fmt: str = "ros") -> None:
     """Write ``camera`` as ROS camera_info YAML (``fmt="ros"``) or OpenCV YAML (``"opencv"``)."""
     path = Path(path)
+    _require_size(camera)
     if fmt == "ros":
         import yaml
 
@@ -198,6 +224,12 @@ def save_camera(camera: CameraModel, path: str | Path, fmt: str = "ros") -> None
         atomic_write(path, write)
     else:
         raise InputError(f"unknown camera file format {fmt!r} (ros or opencv)")
+
+
+def _require_size(camera: CameraModel) -> None:
+    if not camera.size_known:
+        raise InputError("the camera has no image size to write: give image_width and "
+                         "image_height", source=camera.name)
 
 
 def fov_deg(camera: CameraModel) -> tuple[float, float]:

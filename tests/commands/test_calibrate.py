@@ -103,6 +103,21 @@ def test_check_reads_the_board_from_the_camera_file(images, tmp_path):
     assert table.exit_code == 0 and "RMS reprojection error" in table.stdout
 
 
+def test_check_with_a_camera_file_that_gives_no_image_size(images, tmp_path):
+    import cv2
+
+    sample = tmp_path / "sample.yml"  # as OpenCV's samples write one: no image size
+    fs = cv2.FileStorage(str(sample), cv2.FILE_STORAGE_WRITE)
+    fs.write("camera_matrix", SC.camera.K)
+    fs.write("distortion_coefficients", SC.camera.D.reshape(1, -1))
+    fs.release()
+    result = vl("calibrate", "check", sample, images / "view0*.png", *BOARD_ARGS, "--json")
+    assert result.exit_code == 0, result.output
+    assert (f"the camera file {sample} gives no image size: taking 800x450 px from "
+            f"{images / 'view00.png'}") in result.stderr
+    assert json.loads(result.stdout)["rms_px"] < 0.2
+
+
 def test_check_of_a_preset_needs_the_board_and_the_right_image_size(images):
     result = vl("calibrate", "check", "seed-002", images)
     assert result.exit_code == 2 and "does not say which board" in result.stderr

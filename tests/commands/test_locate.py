@@ -277,3 +277,24 @@ def test_file_names_print_as_text_whole_and_relative(frames, tmp_path, monkeypat
     rows = [line.split()[0] for line in result.stdout.splitlines() if ".png" in line]
     assert rows == ["shots[/b]/[left]near.png",
                     str(names[1].relative_to(tmp_path))], result.stdout
+
+
+def test_a_camera_file_without_a_size_takes_the_first_images(frames, tmp_path):
+    import cv2
+
+    fs = cv2.FileStorage(str(tmp_path / "sample.yml"), cv2.FILE_STORAGE_WRITE)
+    fs.write("camera_matrix", CAMERA.K)
+    fs.write("distortion_coefficients", CAMERA.D.reshape(1, -1))
+    fs.release()
+    args = ["locate", "--camera", str(tmp_path / "sample.yml"), "--json"]
+    result = runner().invoke(app, [*args, str(frames / "corrupt.png"), str(frames / "near.png"),
+                                   str(frames / "big.png")])
+    assert result.exit_code == 2, result.output
+    assert (f"the camera file {tmp_path / 'sample.yml'} gives no image size: taking 640x360 px "
+            f"from {frames / 'near.png'}") in result.stderr
+    lines = _json_lines(result.stdout)
+    assert [r["found"] for r in lines] == [False, True, False]
+    assert lines[1]["position_m"] == pytest.approx([0.1, -0.05, 1.2], abs=0.02)
+    assert "image is 1280x720 px but the camera file" in lines[2]["error"]
+    only_bad = runner().invoke(app, [*args, str(frames / "corrupt.png")])
+    assert only_bad.exit_code == 2 and "gives no image size" not in only_bad.stderr

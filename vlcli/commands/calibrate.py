@@ -168,6 +168,13 @@ def check(
     the_board = core.check_board(cam, camera, board, squares, square_size, marker_size,
                                  dictionary)
     detected = _read(inputs, the_board, video_step)
+    if not cam.size_known and detected.image_size is not None:
+        from vlcli.camera import with_image_size
+        from vlcli.commands.console import display_name
+
+        cam, note = with_image_size(cam, detected.image_size,
+                                    display_name(detected.views[0].source), display_name(camera))
+        typer.echo(note, err=True)
     result = core.check_detected(cam, detected, the_board, camera)
     if as_json:
         typer.echo(json.dumps({

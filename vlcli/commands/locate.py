@@ -57,17 +57,22 @@ def _images(images, pad_spec, camera_spec, detector, estimator, as_json, annotat
     from vlcli.camera_file import load_camera
     from vlcli.cli import report_error
     from vlcli.commands.console import display_name
+    from vlcli.inputs import read_all
     from vlcli.locate import Locator, exit_status
     from vlcli.pads import resolve_pad
 
     pad = resolve_pad(pad_spec)
     camera = load_camera(camera_spec) if camera_spec is not None else None
+    items = read_all(images)
+    if camera is not None and not camera.size_known:
+        items, camera = _size_from_first_image(items, camera, camera_spec)
     locator = Locator(pad, camera, detector, estimator, camera_label=camera_spec)
     if camera is None:
         typer.echo(UNCALIBRATED, err=True)
     results, taken = [], set()
     table = None if as_json else _Table(locator)
-    for item, result in locator.run(images):
+    for item in items:
+        result = locator.locate(item)
         results.append(result)
         if result.error is not None:
             report_error(f"{display_name(result.image)}: {result.error}")
@@ -88,6 +93,25 @@ def _images(images, pad_spec, camera_spec, detector, estimator, as_json, annotat
         typer.echo(f"no pad found in {len(missing)} of {len(results)} image(s): "
                    + ", ".join(missing), err=True)
     return exit_status(results)
+
+
+def _size_from_first_image(items, camera, camera_spec):
+    """A camera file without an image size takes the first readable image's, and says so."""
+    import itertools
+
+    from vlcli.camera import with_image_size
+    from vlcli.commands.console import display_name
+
+    held = []
+    for item in items:
+        held.append(item)
+        if item.image is not None:
+            h, w = item.image.shape[:2]
+            camera, note = with_image_size(camera, (w, h), display_name(item.name),
+                                           display_name(camera_spec))
+            typer.echo(note, err=True)
+            break
+    return itertools.chain(held, items), camera
 
 
 class _Table:

@@ -49,7 +49,7 @@ class Board:
         text = (f"{self.kind} {self.squares_x}x{self.squares_y} squares ({cx}x{cy} inner corners), "
                 f"{self.square_m * 1000:g} mm squares")
         if self.kind == CHARUCO:
-            text += f", {self.marker_m * 1000:g} mm markers, {self.dictionary.removeprefix('DICT_')}"
+            text += f", {self.marker_m * 1000:g} mm markers, {dictionaries.label(self.dictionary)}"
         return text
 
     def corners_board_m(self) -> np.ndarray:
@@ -151,12 +151,12 @@ def make_board(kind: str, squares: str, square_size: str, marker_size: str | Non
                             lambda field, msg: InputError(msg, field=field))
 
 
-def _checked_charuco(sx, sy, square_mm, marker_mm, dictionary, error) -> Board:
+def _checked_charuco(sx, sy, square_mm, marker_mm, dictionary, error, base_dir=None) -> Board:
     if marker_mm >= square_mm:
         raise error("--marker-size", f"the marker ({marker_mm:g} mm) must be smaller than the "
                                      f"square ({square_mm:g} mm)")
     try:
-        name = dictionaries.canonical_name(dictionary)
+        name = dictionaries.canonical_name(dictionary, base_dir)
     except InputError as exc:
         raise error("--dict", str(exc)) from None
     cells = dictionaries.bits_per_side(name) + 2
@@ -218,7 +218,8 @@ def board_from_dict(data: Any, source: str | None = None) -> Board:
         return InputError(message, source=source, field=names.get(field, field))
 
     return _checked_charuco(squares[0], squares[1], float(size), float(marker),
-                            data.get("dictionary", "6x6_250"), error)
+                            data.get("dictionary", "6x6_250"), error,
+                            Path(source).parent if source else None)
 
 
 def load_board_file(path: str | Path) -> Board:

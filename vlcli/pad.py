@@ -140,7 +140,7 @@ class Pad:
         """One line a person can check a print against."""
         if self.markers:
             parts = ", ".join(f"#{m.id} {m.size_m * 1000:g}" for m in self.markers)
-            dicts = "/".join(d.removeprefix("DICT_") for d in self.dictionaries)
+            dicts = "/".join(dictionaries.label(d) for d in self.dictionaries)
             return f"{self.name}: {dicts}, markers (id edge mm): {parts}"
         sizes = "; ".join(
             " ".join(f"{s * 1000:g}" for s in p.sizes_m) for p in self.nested_squares

@@ -89,20 +89,22 @@ class _Checker:
         return value
 
 
-def _dictionary(check: _Checker, value: Any, field: str) -> str | None:
+def _dictionary(check: _Checker, value: Any, field: str, base_dir: Path | None) -> str | None:
+    """An OpenCV dictionary name, or a dictionary file relative to the pad file."""
     try:
-        return dictionaries.canonical_name(value)
+        return dictionaries.canonical_name(value, base_dir)
     except InputError as exc:
         check.fail(field, str(exc))
         return None
 
 
-def _read_marker(check: _Checker, raw: Any, field: str, default_dict: str | None) -> Marker | None:
+def _read_marker(check: _Checker, raw: Any, field: str, default_dict: str | None,
+                 base_dir: Path | None = None) -> Marker | None:
     if not isinstance(raw, dict):
         check.fail(field, f"must be a mapping, got {raw!r}")
         return None
     check.keys(raw, _MARKER_KEYS, field)
-    dictionary = (_dictionary(check, raw["dictionary"], f"{field}.dictionary")
+    dictionary = (_dictionary(check, raw["dictionary"], f"{field}.dictionary", base_dir)
                   if "dictionary" in raw else default_dict)
     if dictionary is None and "dictionary" not in raw:
         check.fail(f"{field}.dictionary", "missing (and no pad-wide dictionary is set)")
@@ -111,7 +113,9 @@ def _read_marker(check: _Checker, raw: Any, field: str, default_dict: str | None
         check.fail(f"{field}.id", f"{marker_id!r} is not a whole number" if "id" in raw else "missing")
         marker_id = None
     elif dictionary is not None and not 0 <= marker_id < dictionaries.size(dictionary):
-        check.fail(f"{field}.id", f"{marker_id} is outside {dictionary} "
+        shown = dictionary if dictionary in dictionaries.DICTIONARIES \
+            else dictionaries.label(dictionary)
+        check.fail(f"{field}.id", f"{marker_id} is outside {shown} "
                                   f"(ids 0-{dictionaries.size(dictionary) - 1})")
         marker_id = None
     size = check.number(raw, "size_mm", field, positive=True)
@@ -347,11 +351,12 @@ def pad_from_dict(data: Any, source: str | None = None) -> Pad:
     if not isinstance(name, str) or not name:
         check.fail("name", f"{name!r} must be a non-empty string")
         name = "pad"
-    default_dict = (_dictionary(check, data["dictionary"], "dictionary")
+    base_dir = Path(source).parent if source else None
+    default_dict = (_dictionary(check, data["dictionary"], "dictionary", base_dir)
                     if "dictionary" in data else None)
     markers = []
     for i, raw in enumerate(check.items(data, "markers")):
-        m = _read_marker(check, raw, f"markers[{i}]", default_dict)
+        m = _read_marker(check, raw, f"markers[{i}]", default_dict, base_dir)
         if m is not None:
             markers.append((f"markers[{i}]", m))
     rings = []

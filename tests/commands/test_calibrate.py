@@ -218,3 +218,23 @@ def test_piped_output_names_every_view_whole_for_paths_of_any_length(images, tmp
              and "used" in line]
     assert shown == [str(v.relative_to(tmp_path)) for v in views]
     assert "wrote c.yaml (ROS camera_info YAML)" in result.stdout
+
+
+def test_calibrate_with_a_dictionary_file(tmp_path, monkeypatch):
+    import cv2
+
+    from tests.test_dictionaries import write_dictionary
+    from vlcli.board import make_board
+
+    write_dictionary(tmp_path / "ours.yml", markers=17, bits=5, seed=11)
+    monkeypatch.chdir(tmp_path)
+    board = make_board("charuco", "7x5", "30mm", "22mm", "ours.yml")
+    for i, (image, _) in enumerate(render_set(board, SC.camera, SC.specs[:8])):
+        cv2.imwrite(str(tmp_path / f"v{i}.png"), image)
+    result = vl("calibrate", *sorted(tmp_path.glob("v*.png")), *BOARD_ARGS,
+                "--dict", "ours.yml", "-o", "c.yaml", "--json")
+    assert result.exit_code == 0, result.output
+    assert json.loads(result.stdout)["rms_px"] < 0.2
+    assert load_camera(tmp_path / "c.yaml").metadata["board_dictionary"] == str(tmp_path / "ours.yml")
+    wrong = vl("calibrate", *sorted(tmp_path.glob("v*.png")), *BOARD_ARGS, "-o", "d.yaml")
+    assert wrong.exit_code == 2  # the default 6x6_250 finds none of these markers

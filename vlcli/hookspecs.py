@@ -59,8 +59,12 @@ def register_filters(register: Register) -> None:
 def register_camera_sources(register: Register) -> None:
     """Register camera sources (device, file, simulator).
 
-    ``factory(spec, camera)`` returns an iterable of ``Frame`` objects with a ``close()`` method;
-    ``spec`` is the string the user gave, e.g. ``0`` or ``video.mp4``.
+    ``factory(spec, camera, **options)`` returns an iterable of ``Frame`` objects with a
+    ``close()`` method (see :class:`vlcli.camera_sources.CameraSource`); ``spec`` is the part of
+    the user's ``--source`` string the resolver (:func:`vlcli.camera_sources.resolve`) hands to
+    this source, e.g. ``0`` or ``video.mp4``; ``camera`` a ``CameraModel`` or None. Live
+    sources stamp ``t_capture_s`` with ``time.monotonic()``; recordings with their own times.
+    A source that cannot be opened raises :class:`vlcli.errors.InputError`.
     """
 
 

@@ -73,7 +73,7 @@ JsonOpt = Annotated[bool, typer.Option("--json", help="One JSON document for scr
 
 def calibrate(
     inputs: Annotated[Optional[list[str]], typer.Argument(
-        metavar="INPUT...", help="Images, globs ('frames/*.jpg'), folders or video files.",
+        metavar="INPUT...", help="Images, folders, globs ('frames/*.jpg') or video files.",
         show_default=False)] = None,
     output: Annotated[Optional[Path], typer.Option(
         "-o", "--output", help="The camera file to write.", show_default=False)] = None,
@@ -91,7 +91,8 @@ def calibrate(
         "--report", help="Folder for coverage.png, undistorted.png and view_errors.png.",
         show_default=False)] = None,
     live: Annotated[Optional[str], typer.Option(
-        "--live", help="Capture from a camera: an OpenCV index (0) or a URL. Views are kept "
+        "--live", help="Capture from a camera source: an OpenCV index (0), /dev/video0, a URL, "
+                       "a video file, a GStreamer pipeline or picamera2. Views are kept "
                        "automatically when the board is still and somewhere new (works "
                        "headless); with a display, space keeps a view and q stops.",
         rich_help_panel="Live capture", show_default=False)] = None,

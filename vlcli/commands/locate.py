@@ -16,7 +16,8 @@ UNCALIBRATED = ("uncalibrated: no camera file, so the planar path: the focal len
 
 def locate(
     images: Annotated[Optional[list[str]], typer.Argument(
-        metavar="IMAGE", help="Image files, globs (quote them: 'frames/*.png') or video files (every frame).",
+        metavar="IMAGE", help="Image files, folders, globs (quote them: 'frames/*.png') or "
+                              "video files (every frame).",
         show_default=False)] = None,
     pad: Annotated[str, typer.Option(
         help="A built-in pad name (see `vl plugins`) or a pad YAML file.")] = "aruco-8",

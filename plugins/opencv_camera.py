@@ -16,7 +16,7 @@ import time
 from collections.abc import Iterator
 from pathlib import Path
 
-from vlcli.camera_sources import CameraSource
+from vlcli.camera.sources import CameraSource
 from vlcli.errors import InputError
 from vlcli.hookspecs import hookimpl
 from vlcli.types import Frame

@@ -11,7 +11,7 @@ from __future__ import annotations
 import time
 from collections.abc import Iterator
 
-from vlcli.camera_sources import CameraSource
+from vlcli.camera.sources import CameraSource
 from vlcli.errors import InputError
 from vlcli.hookspecs import hookimpl
 from vlcli.types import Frame

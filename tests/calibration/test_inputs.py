@@ -85,7 +85,7 @@ def test_a_video_that_cannot_be_opened_is_named(tmp_path):
 
 
 def test_a_ts_video_and_a_bracketed_name_are_calibration_inputs(tmp_path):
-    from tests.test_inputs import write_video
+    from tests.support.media import write_video
 
     literal = write_png(tmp_path / "view[1].png")
     clip = write_video(tmp_path / "clip.ts", [0, 60, 120], fourcc="MPG2")

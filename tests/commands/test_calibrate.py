@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from vlcli.board import dump_board
-from vlcli.calibration.synthetic import render_set, scenario
-from vlcli.camera_file import load_camera
+from vlcli.pad.board import dump_board
+from support.calibration_views import render_set, scenario
+from vlcli.camera.file import load_camera
 from vlcli.cli import app
 
 SC = scenario("charuco-seed002")
@@ -223,8 +223,8 @@ def test_piped_output_names_every_view_whole_for_paths_of_any_length(images, tmp
 def test_calibrate_with_a_dictionary_file(tmp_path, monkeypatch):
     import cv2
 
-    from tests.test_dictionaries import write_dictionary
-    from vlcli.board import make_board
+    from tests.support.media import write_dictionary
+    from vlcli.pad.board import make_board
 
     write_dictionary(tmp_path / "ours.yml", markers=17, bits=5, seed=11)
     monkeypatch.chdir(tmp_path)

@@ -6,7 +6,7 @@ import types
 import numpy as np
 import pytest
 
-from vlcli.camera_sources import open_source
+from vlcli.camera.sources import open_source
 from vlcli.errors import InputError
 
 
@@ -89,7 +89,7 @@ class FakePicamera2:
 def test_picamera2_frames_at_the_camera_models_size_with_monotonic_times(monkeypatch):
     import time
 
-    from vlcli.camera_file import load_camera
+    from vlcli.camera.file import load_camera
 
     monkeypatch.setitem(sys.modules, "picamera2", types.SimpleNamespace(Picamera2=FakePicamera2))
     camera = load_camera("seed-002").scaled(320, 180)

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from vlcli.board import Board
+from vlcli.pad.board import Board
 from vlcli.calibration.views import MIN_CORNERS, BoardView, detect_view
 from vlcli.detection.aruco import to_gray
 
@@ -85,7 +85,7 @@ class AutoCapture:
 def open_live(spec: str):
     """The camera source for ``--live SPEC`` (any form ``--source`` takes: an OpenCV index, a
     device path, a URL, a video file, ...), opened through the camera-source plugins."""
-    from vlcli.camera_sources import open_source
+    from vlcli.camera.sources import open_source
 
     return open_source(spec, option="--live")
 

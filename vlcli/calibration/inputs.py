@@ -1,4 +1,4 @@
-"""What ``vl calibrate`` reads, through the one input expander (:mod:`vlcli.inputs`).
+"""What ``vl calibrate`` reads, through the one input expander, :mod:`vlcli.pipeline.inputs`.
 
 Calibrate's rule for a bad input: refuse the run (nothing is written), naming the input; every
 input that names no file is reported at once, before anything is read.
@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vlcli import inputs
+from vlcli.pipeline import inputs
 from vlcli.errors import InputError, InputErrors
 
 

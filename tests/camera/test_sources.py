@@ -3,14 +3,14 @@
 import pytest
 
 from vlcli import plugins
-from vlcli.camera_sources import CameraSource, open_source, resolve
+from vlcli.camera.sources import CameraSource, open_source, resolve
 from vlcli.errors import InputError
 from vlcli.types import Frame
 
 
 @pytest.fixture
 def clip(tmp_path):
-    from tests.test_inputs import write_video
+    from tests.support.media import write_video
 
     return write_video(tmp_path / "flight.avi", [0, 80, 160, 240], fps=25)
 
@@ -91,7 +91,7 @@ def test_the_video_inputs_of_locate_are_read_through_the_registered_source(tmp_p
                                                                            monkeypatch):
     import numpy as np
 
-    from vlcli.inputs import read_all
+    from vlcli.pipeline.inputs import read_all
 
     class Recorded(CameraSource):
         live = False

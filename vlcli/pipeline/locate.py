@@ -1,8 +1,8 @@
 """``vl locate``'s core: where the camera was, in the pad frame, for each image of a list.
 
 Inputs (image files, folders, globs, video files: every frame) come from the one input
-expander, :mod:`vlcli.inputs`. Each item is checked (an unreadable image, a size that does not
-match the camera file) and run through one detector and one estimator built once. A bad item
+expander, :mod:`vlcli.pipeline.inputs`. Each item is checked (an unreadable image, a size that
+does not match the camera file) and run through one detector and one estimator built once. A bad item
 gives a :class:`Located` carrying its error; the other items still run. No typer or rich here: the command formats what this returns.
 """
 
@@ -19,7 +19,7 @@ from vlcli import plugins
 from vlcli.camera import CameraModel
 from vlcli.errors import VlError
 from vlcli.geometry import camera_rpy_deg
-from vlcli.inputs import Item, read_all
+from vlcli.pipeline.inputs import Item, read_all
 from vlcli.pad import Pad
 from vlcli.types import Detection, PoseEstimate
 

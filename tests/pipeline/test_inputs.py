@@ -3,24 +3,14 @@
 import numpy as np
 import pytest
 
-from vlcli.inputs import NOT_AN_IMAGE, expand, read, read_all
+from tests.support.media import write_video
+from vlcli.pipeline.inputs import NOT_AN_IMAGE, expand, read, read_all
 
 
 def write_png(path, value=128, size=(30, 20)):
     import cv2
 
     assert cv2.imwrite(str(path), np.full((size[1], size[0]), value, np.uint8))
-    return path
-
-
-def write_video(path, levels, fps=10, size=(32, 24), fourcc="MJPG"):
-    import cv2
-
-    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*fourcc), fps, size)
-    assert writer.isOpened()
-    for level in levels:
-        writer.write(np.full((size[1], size[0], 3), level, np.uint8))
-    writer.release()
     return path
 
 

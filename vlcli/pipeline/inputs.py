@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from vlcli.camera_sources import VIDEO_SUFFIXES
+from vlcli.camera.sources import VIDEO_SUFFIXES
 from vlcli.errors import InputError
 
 IMAGE_SUFFIXES = frozenset({".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp", ".pgm",
@@ -130,7 +130,7 @@ def read_image(path: Path, *, grey: bool = False) -> tuple[np.ndarray | None, st
 
 
 def _video(entry: Input, step: int, grey: bool) -> Iterator[Item]:
-    from vlcli.camera_sources import open_source
+    from vlcli.camera.sources import open_source
 
     try:
         source = open_source(str(entry.path), source="video", option="")
@@ -161,7 +161,7 @@ def _reason(message: str, spec: str) -> str:
 
 def video_frame_count(path: Path) -> int | None:
     """How many frames the video file holds, when it says (for progress bars)."""
-    from vlcli.camera_sources import open_source
+    from vlcli.camera.sources import open_source
 
     try:
         source = open_source(str(path), source="video", option="")

@@ -4,19 +4,9 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from vlcli import dictionaries
+from tests.support.media import write_dictionary
 from vlcli.errors import InputError
-
-
-def write_dictionary(path, markers=12, bits=5, seed=3, name=None):
-    """A dictionary file as OpenCV writes it (Dictionary.writeDictionary)."""
-    import cv2
-
-    d = cv2.aruco.extendDictionary(markers, bits, randomSeed=seed)
-    fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_WRITE)
-    d.writeDictionary(fs, name) if name else d.writeDictionary(fs)
-    fs.release()
-    return d
+from vlcli.pad import dictionaries
 
 
 def test_opencvs_dictionary_file_reads_to_the_same_dictionary(tmp_path):
@@ -66,10 +56,10 @@ def test_a_missing_dictionary_file_says_where_it_looked(tmp_path):
 
 
 def test_a_pad_with_a_dictionary_file_beside_it_is_located(tmp_path, monkeypatch):
-    from vlcli.camera_file import load_camera, save_camera
+    from vlcli.camera.file import load_camera, save_camera
     from vlcli.cli import app
     from vlcli.geometry import look_down_pose
-    from vlcli.pad_file import load_pad_file
+    from vlcli.pad.file import load_pad_file
     from vlcli.synth.render import render
     from vlcli.synth.target import PlanarTarget
 
@@ -101,7 +91,7 @@ def test_a_pad_with_a_dictionary_file_beside_it_is_located(tmp_path, monkeypatch
 
 
 def test_a_pad_file_names_a_bad_dictionary_file_and_an_id_outside_it(tmp_path):
-    from vlcli.pad_file import load_pad_file
+    from vlcli.pad.file import load_pad_file
 
     write_dictionary(tmp_path / "small.yml", markers=4, bits=4)
     (tmp_path / "pad.yaml").write_text(
@@ -115,7 +105,7 @@ def test_a_pad_file_names_a_bad_dictionary_file_and_an_id_outside_it(tmp_path):
 
 
 def test_a_charuco_board_from_a_dictionary_file(tmp_path, monkeypatch):
-    from vlcli.board import load_board_file, make_board
+    from vlcli.pad.board import load_board_file, make_board
 
     write_dictionary(tmp_path / "board.yml", markers=20, bits=5)
     monkeypatch.chdir(tmp_path)

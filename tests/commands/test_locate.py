@@ -298,3 +298,12 @@ def test_a_camera_file_without_a_size_takes_the_first_images(frames, tmp_path):
     assert "image is 1280x720 px but the camera file" in lines[2]["error"]
     only_bad = runner().invoke(app, [*args, str(frames / "corrupt.png")])
     assert only_bad.exit_code == 2 and "gives no image size" not in only_bad.stderr
+
+
+def test_a_folder_is_its_images_as_calibrate_takes_it(frames):
+    result = runner().invoke(app, ["locate", str(frames), "--camera",
+                                   str(frames / "camera.yaml"), "--json"])
+    names = [r["image"] for r in _json_lines(result.stdout)]
+    assert names == [str(frames / n) for n in ("big.png", "blank.png", "corrupt.png",
+                                               "far.png", "near.png")]
+    assert result.exit_code == 2  # corrupt.png and big.png are bad input

@@ -60,15 +60,18 @@ def make_pad(
     lay = made.layout
     pages = (f"{lay.pages} pages: the assembly page, then the sheets row by row"
              if lay.tiled else "1 page")
-    typer.echo(f"wrote {made.pdf_path}: {made.artwork.title} on {lay.describe()}; {pages}")
+    from vlcli.commands.console import display_name as shown
+
+    typer.echo(f"wrote {shown(made.pdf_path)}: {made.artwork.title} on {lay.describe()}; {pages}")
     use = "vl calibrate --board" if made.board is not None else "vl locate / vl land --pad"
     if made.yaml_written:
-        typer.echo(f"wrote {made.yaml_path}: exactly what was printed, for {use} {made.yaml_path}")
+        typer.echo(f"wrote {shown(made.yaml_path)}: exactly what was printed, for {use} "
+                   f"{shown(made.yaml_path)}")
     else:
-        typer.echo(f"kept {made.yaml_path}: the pad file printed, unchanged")
+        typer.echo(f"kept {shown(made.yaml_path)}: the pad file printed, unchanged")
     if made.png_path is not None:
         w, h = made.png_size_px
-        typer.echo(f"wrote {made.png_path}: {w} x {h} px at {made.dpi} dpi")
+        typer.echo(f"wrote {shown(made.png_path)}: {w} x {h} px at {made.dpi} dpi")
     typer.echo(made.artwork.info_line)
     typer.echo("Print at 100 % (actual size, not 'fit to page') and measure the 100 mm scale bar.")
 

@@ -238,3 +238,16 @@ def test_calibrate_with_a_dictionary_file(tmp_path, monkeypatch):
     assert load_camera(tmp_path / "c.yaml").metadata["board_dictionary"] == str(tmp_path / "ours.yml")
     wrong = vl("calibrate", *sorted(tmp_path.glob("v*.png")), *BOARD_ARGS, "-o", "d.yaml")
     assert wrong.exit_code == 2  # the default 6x6_250 finds none of these markers
+
+
+def test_opencvs_own_sample_camera_file_checks_its_own_photos(realdata, tmp_path):
+    folder = realdata / "opencv_charuco_calib"
+    text = (folder / "tutorial_camera_charuco.yml").read_text()
+    sample = tmp_path / "tutorial_camera_charuco.yml"  # as older samples carry it: no size
+    sample.write_text("".join(line for line in text.splitlines(keepends=True)
+                              if not line.startswith(("image_width", "image_height"))))
+    result = vl("calibrate", "check", sample, folder, "--squares", "5x7", "--square-size", "40mm",
+                "--marker-size", "20mm", "--json")
+    assert result.exit_code == 0, result.output
+    assert "gives no image size: taking 640x480 px from" in result.stderr
+    assert json.loads(result.stdout)["rms_px"] < 0.25

@@ -66,10 +66,11 @@ def canonical_name(name: str, base_dir: str | Path | None = None) -> str:
 
 def is_file_name(text: str, base_dir: str | Path | None = None) -> bool:
     """Does ``text`` name a dictionary file rather than one of OpenCV's dictionaries?"""
-    if text.upper().startswith("DICT_") and text.upper() in DICTIONARIES:
-        return False
     if text.lower().endswith(FILE_SUFFIXES) or "/" in text or os.sep in text:
         return True
+    key = text.upper().replace("-", "_")
+    if (key if key.startswith("DICT_") else "DICT_" + key) in DICTIONARIES:
+        return False  # OpenCV's names win over a stray file of that name
     return _resolve(text, base_dir).is_file()
 
 

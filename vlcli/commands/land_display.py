@@ -122,7 +122,11 @@ class LandDisplay:
 
     def __init__(self, console: Console | None = None, *, live: bool | None = None,
                  refresh_per_second: float = 4.0, recorder=None):
-        self.console = console if console is not None else Console()
+        if console is None:
+            from vlcli.commands.console import console as text_console
+
+            console = text_console()  # the one console helper: names print as text
+        self.console = console
         self.is_live = self.console.is_terminal if live is None else live
         self.refresh_per_second = refresh_per_second
         self.recorder = recorder

@@ -56,3 +56,10 @@ def test_typers_own_usage_errors_are_one_error_line_exit_2(args, line):
 def test_no_arguments_still_shows_the_help():
     result = CliRunner().invoke(app, [])
     assert "Usage" in result.output and "error:" not in result.output
+
+
+def test_an_option_without_its_value_points_to_the_commands_help():
+    result = CliRunner().invoke(app, ["locate", "photo.png", "--pad"])
+    assert result.exit_code == 2
+    assert result.stderr.strip() == ("error: option '--pad' requires an argument "
+                                     "(see vl locate --help)")

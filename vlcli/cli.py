@@ -20,7 +20,7 @@ def report_error(message: str) -> None:
     typer.echo(f"error: {message}", err=True)
 
 
-def usage_error_line(exc: TyperException) -> str:
+def usage_error_line(exc: TyperException, command: str = "vl") -> str:
     """Typer's (click's) own usage error as one line: what is wrong, where to read more."""
     message = getattr(exc, "message", None) or str(exc)
     message = " ".join(message.replace("Value error, ", "").split()).rstrip(".")
@@ -37,7 +37,7 @@ def usage_error_line(exc: TyperException) -> str:
         missing = type(exc).__name__ == "MissingParameter"
         message = f"missing {hint}" if missing else f"{hint}: {message}"
     ctx = getattr(exc, "ctx", None)
-    command = ctx.command_path if ctx is not None else "vl"
+    command = ctx.command_path if ctx is not None else command
     return f"{message} (see {command} --help)"
 
 
@@ -62,13 +62,14 @@ class VlGroup(TyperGroup):
                 report_error(str(exc))
                 ctx.exit(exc.exit_code)
             except TyperException as exc:
-                _usage_exit(exc)
+                sub = ctx.invoked_subcommand
+                _usage_exit(exc, f"{ctx.command_path} {sub}" if sub else ctx.command_path)
 
 
-def _usage_exit(exc: TyperException):
+def _usage_exit(exc: TyperException, command: str = "vl"):
     if type(exc).__name__ == "NoArgsIsHelpError" or not hasattr(exc, "format_message"):
         raise exc
-    report_error(usage_error_line(exc))
+    report_error(usage_error_line(exc, command))
     raise typer.Exit(2)
 
 

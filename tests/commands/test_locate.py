@@ -266,3 +266,57 @@ def test_video_frames_located_and_annotated(frames, tmp_path):
     assert objs[2]["position_m"] == pytest.approx(list(POSES["far.png"].t_pad_cam_m), abs=0.01)
     assert sorted(p.name for p in out.iterdir()) == [f"flight_{i:06d}.png" for i in range(3)]
     assert f"{video}#1" in result.stderr
+
+
+def test_file_names_print_as_text_whole_and_relative(frames, tmp_path, monkeypatch):
+    import shutil
+
+    odd = tmp_path / "shots[" / "b]"  # together: shots[/b]/..., rich's closing tag
+    odd.mkdir(parents=True)
+    long_dir = tmp_path.joinpath(*["a-rather-long-folder-name"] * 6)
+    long_dir.mkdir(parents=True)
+    names = [odd / "[left]near.png", long_dir / "far-view-number-one.png"]
+    shutil.copy(frames / "near.png", names[0])
+    shutil.copy(frames / "far.png", names[1])
+    result = runner().invoke(app, ["locate", *map(str, names),
+                                   "--camera", str(frames / "camera.yaml")])
+    assert result.exit_code == 0, result.output
+    assert "Traceback" not in result.output
+    for name in names:  # whole, on one line: a pipe is never cut to 80 columns
+        assert any(str(name) in line for line in result.stdout.splitlines()), result.stdout
+    monkeypatch.chdir(tmp_path)
+    result = runner().invoke(app, ["locate", *map(str, names),
+                                   "--camera", str(frames / "camera.yaml")])
+    rows = [line.split()[0] for line in result.stdout.splitlines() if ".png" in line]
+    assert rows == ["shots[/b]/[left]near.png",
+                    str(names[1].relative_to(tmp_path))], result.stdout
+
+
+def test_a_camera_file_without_a_size_takes_the_first_images(frames, tmp_path):
+    import cv2
+
+    fs = cv2.FileStorage(str(tmp_path / "sample.yml"), cv2.FILE_STORAGE_WRITE)
+    fs.write("camera_matrix", CAMERA.K)
+    fs.write("distortion_coefficients", CAMERA.D.reshape(1, -1))
+    fs.release()
+    args = ["locate", "--camera", str(tmp_path / "sample.yml"), "--json"]
+    result = runner().invoke(app, [*args, str(frames / "corrupt.png"), str(frames / "near.png"),
+                                   str(frames / "big.png")])
+    assert result.exit_code == 2, result.output
+    assert (f"the camera file {tmp_path / 'sample.yml'} gives no image size: taking 640x360 px "
+            f"from {frames / 'near.png'}") in result.stderr
+    lines = _json_lines(result.stdout)
+    assert [r["found"] for r in lines] == [False, True, False]
+    assert lines[1]["position_m"] == pytest.approx([0.1, -0.05, 1.2], abs=0.02)
+    assert "image is 1280x720 px but the camera file" in lines[2]["error"]
+    only_bad = runner().invoke(app, [*args, str(frames / "corrupt.png")])
+    assert only_bad.exit_code == 2 and "gives no image size" not in only_bad.stderr
+
+
+def test_a_folder_is_its_images_as_calibrate_takes_it(frames):
+    result = runner().invoke(app, ["locate", str(frames), "--camera",
+                                   str(frames / "camera.yaml"), "--json"])
+    names = [r["image"] for r in _json_lines(result.stdout)]
+    assert names == [str(frames / n) for n in ("big.png", "blank.png", "corrupt.png",
+                                               "far.png", "near.png")]
+    assert result.exit_code == 2  # corrupt.png and big.png are bad input

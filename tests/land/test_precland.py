@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 from vlcli.errors import InputError
-from vlcli.land.pipeline import R_ned_body_of
 from vlcli.land.precland import PrecLandController, check_params, lag_advice
 from vlcli.mavlink.telemetry import Attitude, Telemetry
 from vlcli.types import TargetState
@@ -53,7 +52,7 @@ def test_landing_target_is_the_body_frd_vector_and_angles_give_ardupilots_line_o
     ctl = PrecLandController({"lock_fixes": 2})
     cmd = ctl.step(_state(p_ned, 1.0), tel)
     assert cmd.kind == "landing_target" and not ctl.locked()
-    np.testing.assert_allclose(R_ned_body_of(att) @ cmd.position_body_frd_m, p_ned, atol=1e-12)
+    np.testing.assert_allclose(att.R_ned_body @ cmd.position_body_frd_m, p_ned, atol=1e-12)
     assert cmd.distance_m == pytest.approx(np.linalg.norm(p_ned))
     # AC_PrecLand_MAVLink: the angle form's line of sight is (-tan(angle_y), tan(angle_x), 1)
     los = np.array([-math.tan(cmd.angle_y_rad), math.tan(cmd.angle_x_rad), 1.0])

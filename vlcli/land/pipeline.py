@@ -17,7 +17,6 @@ from vlcli.camera import CameraModel
 from vlcli.errors import InputError, VlError
 from vlcli.estimation.attitude import Attitude
 from vlcli.frames import CameraMount
-from vlcli.geometry import rot_x, rot_y, rot_z
 from vlcli.pad import Pad
 from vlcli.types import Detection, Frame, Measurement, PoseEstimate, TargetState
 
@@ -59,11 +58,10 @@ class Pipeline:
                 found[hook] = registry.get(hook, name)
             except InputError as exc:
                 raise InputError(str(exc), field=flag) from None
-        config = {"mount": mount, "camera": camera, **(filter_config or {})}
         return cls(pad, camera, mount,
                    detector=found["detectors"].factory(pad, camera),
                    estimator=found["estimators"].factory(pad, camera),
-                   filter=found["filters"].factory(config),
+                   filter=found["filters"].factory(filter_config),
                    names={"detector": detector, "estimator": estimator, "filter": filter})
 
     def check_frame_size(self, frame: Frame, source: str) -> None:
@@ -86,7 +84,7 @@ class Pipeline:
         """One frame; ``attitude`` (a :class:`vlcli.mavlink.telemetry.Attitude`) and
         ``rangefinder_m`` at its capture time, ``None`` when unknown."""
         start = time.perf_counter()
-        R_ned_body = None if attitude is None else R_ned_body_of(attitude)
+        R_ned_body = None if attitude is None else attitude.R_ned_body
         detections = tuple(self.detector.detect(frame.image))
         pose, reason = None, ""
         if detections:
@@ -112,7 +110,3 @@ class Pipeline:
         self.filter.predict(t_s)
         return self.filter.state
 
-
-def R_ned_body_of(attitude) -> np.ndarray:
-    """Body-to-NED rotation of an ATTITUDE record (ZYX Euler angles, as MAVLink)."""
-    return rot_z(attitude.yaw_rad) @ rot_y(attitude.pitch_rad) @ rot_x(attitude.roll_rad)

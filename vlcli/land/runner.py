@@ -115,6 +115,9 @@ class Runner:
             return 0.0
         if self.clock.lockstep:
             return self.clock.now_s()
+        fitted = self.link.vehicle_time_s()
+        if fitted is not None:
+            return fitted
         return tel.vehicle_time_s + max(0.0, time.monotonic() - (tel.last_message_t_s or 0))
 
     # --- preflight ---
@@ -259,10 +262,10 @@ class Runner:
         self._last_frame_clock_s = self.clock.now_s()
         self.sinks.frame(frame)
         store = self.link.telemetry_store
-        att = store.attitude_at(frame.t_capture_s, vehicle_clock=True)
+        att = store.attitude_at(frame.t_capture_s, vehicle_clock=True, max_gap_s=0.1)
+        ranged = store.rangefinder_at(frame.t_capture_s, vehicle_clock=True, max_gap_s=0.1)
+        rng = ranged.distance_m if ranged is not None and ranged.in_range else None
         tel = self.link.telemetry()
-        rng = tel.rangefinder.distance_m if tel.rangefinder and tel.rangefinder.in_range \
-            else None
         res = self.pipeline.process(frame, att, rng)
         self.result.compute_s.append(res.compute_s)
         self.clock.charge(self.opt.pipeline_charge_s)

@@ -1,5 +1,6 @@
-"""Built-in plugin: the landing controller ``precland`` (ArduPilot lands on vl's LANDING_TARGET;
-docs/land.md). ``factory(config)`` returns an object with ``step(state, telemetry) -> Command``.
+"""Built-in plugin: the landing controllers ``precland`` (the autopilot lands on vl's
+LANDING_TARGET) and ``servo`` (vl flies the landing with velocity setpoints); docs/land.md.
+``factory(config)`` returns an object with ``step(state, telemetry) -> Command``.
 """
 
 from __future__ import annotations
@@ -13,6 +14,13 @@ def make_precland(config=None):
     return PrecLandController(config)
 
 
+def make_servo(config=None):
+    from vlcli.land.servo import ServoController
+
+    return ServoController(config)
+
+
 @hookimpl
 def register_controllers(register):
     register("precland", make_precland)
+    register("servo", make_servo)

@@ -64,6 +64,8 @@ class Action:
 @dataclass
 class Machine:
     engage: str = "land"  # "land": vl switches to LAND once locked; "auto": the pilot does
+    landing_mode: int = LAND  # the mode vl lands in: LAND (precland), GUIDED (servo)
+    motors_cut: bool = False  # the servo's cut was sent (a forced disarm)
     limits: Limits = field(default_factory=Limits)
     state: str = SEARCH
     retries: int = 0
@@ -84,6 +86,12 @@ class Machine:
     @property
     def in_control(self) -> bool:
         return self.state not in TERMINAL
+
+    @property
+    def flies_velocity(self) -> bool:
+        """vl's velocity setpoints are what the vehicle flies now (servo)."""
+        return self.state in (APPROACH, DESCEND, FINAL) and \
+            self._expected_mode == self.landing_mode != LAND
 
     @property
     def sends_targets(self) -> bool:
@@ -151,6 +159,9 @@ class Machine:
         # The ground.
         if self.state != LANDED and self._was_airborne and o.on_ground:
             events += self._go(o.t_s, LANDED, "touchdown: the autopilot reports landed")
+            if self.landing_mode != LAND and o.armed and not self.motors_cut:
+                # vl's own landing ends in LAND, which disarms on the ground by itself
+                actions.append(self._command_mode(o.t_s, LAND))
         if self.state == LANDED:
             if not o.armed:
                 events += self._go(o.t_s, DISARMED, "disarmed after landing")
@@ -171,8 +182,9 @@ class Machine:
         if self.state == SEARCH:
             if o.locked and fix_ok:
                 if self.engage == "land":
-                    actions.append(self._command_mode(o.t_s, LAND))
-                    events += self._go(o.t_s, APPROACH, "target locked: LAND")
+                    actions.append(self._command_mode(o.t_s, self.landing_mode))
+                    events += self._go(o.t_s, APPROACH,
+                                       f"target locked: {mode_name(self.landing_mode)}")
                 elif landing:
                     events += self._go(o.t_s, APPROACH, "target locked and the pilot chose LAND")
             elif o.t_s - self._entered_s > L.search_timeout_s:
@@ -182,8 +194,9 @@ class Machine:
         if self.state == HOLD:
             if o.locked and fix_ok and problem is None and \
                     o.t_s - self._entered_s >= L.min_hold_s:
-                actions.append(self._command_mode(o.t_s, LAND))
-                events += self._go(o.t_s, APPROACH, f"target re-acquired: LAND (retry "
+                actions.append(self._command_mode(o.t_s, self.landing_mode))
+                events += self._go(o.t_s, APPROACH, f"target re-acquired: "
+                                   f"{mode_name(self.landing_mode)} (retry "
                                    f"{self.retries} of {L.max_retries})")
             elif o.t_s - self._entered_s > L.hold_timeout_s:
                 events += self._give_up(o, f"target not re-acquired within "
@@ -206,9 +219,13 @@ class Machine:
                                f"climb {climb:.1f} m and hold, retry {self.retries} of "
                                f"{L.max_retries}", kind="abort")
             return events, actions
-        if problem is not None and low and self.state != FINAL:
+        if problem is not None and low and (self.state != FINAL or (
+                self.landing_mode != LAND and self._expected_mode != LAND)):
+            if self.landing_mode != LAND:
+                actions.append(self._command_mode(o.t_s, LAND))
             events += self._go(o.t_s, FINAL, f"{problem} below {L.final_height_m:g} m: the "
-                               "autopilot lands straight down")
+                               "autopilot lands straight down" + (
+                                   " (LAND)" if self.landing_mode != LAND else ""))
             return events, actions
         if self.state == APPROACH and fix_ok and o.horizontal_error_m < L.over_target_m:
             events += self._go(o.t_s, DESCEND, f"over the pad ({o.horizontal_error_m:.2f} m)")

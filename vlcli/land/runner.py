@@ -85,7 +85,11 @@ class Runner:
         self.opt = options
         self.device = device
         self.source = source
-        self.machine = sm.Machine(engage=options.engage, limits=options.limits)
+        self.by_velocity = getattr(controller, "wants", "landing_target") == "velocity"
+        self.machine = sm.Machine(engage=options.engage, limits=options.limits,
+                                  landing_mode=GUIDED if self.by_velocity else sm.LAND)
+        self._velocity_sent_s = -math.inf
+        self._cut_sent_s = -math.inf
         self.result = RunResult(state="connect", landed=False)
         self._last_frame_clock_s: float | None = None
         self._last_fix_vehicle_s: float | None = None
@@ -128,7 +132,7 @@ class Runner:
         self._emit(Event(self._vehicle_now(), "state", f"connected to system "
                          f"{link.target_system} on {self.device or link.spec}", state="connect"))
         link.request_streams(STREAMS_HZ)
-        if self.opt.check_params:
+        if self.opt.check_params and not self.by_velocity:
             params = read_params(link, self.clock, PARAMS)
             report = check_params(params, self.device)
             self.result.lag_s = report.lag_s
@@ -288,7 +292,30 @@ class Runner:
                 frame=mav.MAV_FRAME_BODY_FRD, time_usec=int(frame.t_capture_s * 1e6))
             self.result.targets_sent += 1
             self.result.latency_s.append(self._vehicle_now() - frame.t_capture_s)
+        elif command.kind == "velocity" and self.machine.flies_velocity:
+            self._send_velocity(command)
+            self.result.latency_s.append(self._vehicle_now() - frame.t_capture_s)
+        elif command.kind == "disarm" and self.machine.flies_velocity:
+            self._cut(command)
         self._state = res.state
+
+    def _send_velocity(self, command) -> None:
+        v = command.velocity_ned_mps
+        self.link.send_velocity_ned(float(v[0]), float(v[1]), float(v[2]),
+                                    command.yaw_rate_radps)
+        self.result.targets_sent += 1
+        self._velocity_sent_s = self.clock.now_s()
+
+    def _cut(self, command) -> None:
+        """Seed 002's motor cut: a forced disarm, only on the controller's word."""
+        now = self.clock.now_s()
+        if now - self._cut_sent_s < 0.5:
+            return
+        if self._cut_sent_s == -math.inf:
+            self._event("info", f"{command.reason}: motors off (forced disarm)")
+        self._cut_sent_s = now
+        self.machine.motors_cut = True
+        self.link.disarm(force=True, wait_s=None)
 
     def _rc_sticks(self):
         got = self.link.last("RC_CHANNELS")
@@ -366,6 +393,11 @@ class Runner:
             elif now - sent > 1.0:
                 self.link.set_mode(mode, wait_s=None)
                 self._mode_sent = (mode, now)
+        if self.machine.flies_velocity and now - self._velocity_sent_s >= 0.5:
+            # no frame for half a second: hold and climb, never less than 2 Hz (servo)
+            height = None if tel.local_position is None else -tel.local_position.z_m
+            self._send_velocity(self.controller.lost_command(self._vehicle_now(), height,
+                                                             "no frame: hold and climb"))
         if self._hold_target is not None and self.machine.state == sm.HOLD and \
                 self._mode() == GUIDED and now - self._hold_sent_s >= 1.0:
             self.link.send_position_ned(*self._hold_target)
@@ -391,8 +423,10 @@ class Runner:
         r = self.result
         r.landed = self.machine.state in (sm.LANDED, sm.DISARMED)
         if r.latency_s:
-            advice = lag_advice(statistics.median(r.latency_s), r.lag_s)
-            self._event("info", f"latency capture to LANDING_TARGET: median "
+            advice = None if self.by_velocity else lag_advice(statistics.median(r.latency_s),
+                                                              r.lag_s)
+            sent = "velocity setpoint" if self.by_velocity else "LANDING_TARGET"
+            self._event("info", f"latency capture to {sent}: median "
                         f"{r.latency_ms_median:.0f} ms; pipeline {r.compute_ms_median:.1f} ms "
                         "a frame" + (f"; {advice}" if advice else ""),
                         latency_ms_median=round(r.latency_ms_median, 2),

@@ -43,7 +43,8 @@ def controller_from(strategy: str, registry=None, config: dict | None = None):
 def land_sim(scenario: Scenario, sinks, *, speedup: float = math.inf, start_height_m: float = 5.0,
              options: LandOptions | None = None, camera_faults: CameraFaults = CameraFaults(),
              detector: str = "aruco", estimator: str = "joint", filter: str = "none",
-             strategy: str = "precland", camera=None, truth_fed: bool = False) -> dict:
+             strategy: str = "precland", camera=None, truth_fed: bool = False,
+             controller_config: dict | None = None) -> dict:
     """Fly one landing; returns the summary (``event: summary``) with the simulator's truth.
     ``truth_fed``: LANDING_TARGET from the simulator's true pose instead of the camera pipeline
     (the benchmark's baseline)."""
@@ -69,7 +70,10 @@ def land_sim(scenario: Scenario, sinks, *, speedup: float = math.inf, start_heig
             from vlcli.land.truth import TruthPipeline
 
             pipeline = TruthPipeline(pipeline, cam.view.placement)
-        controller = controller_from(strategy)
+        config = dict(controller_config or {})
+        if strategy == "servo":
+            config.setdefault("gear_height_m", scenario.vehicle.gear_height_m)
+        controller = controller_from(strategy, config=config)
         runner = Runner(link, source, pipeline, controller, clock, sinks, options,
                         device="vl sim (built in)", source="sim")
         result = runner.run()

@@ -1,0 +1,188 @@
+"""Controller ``servo``: vl flies the landing itself with GUIDED velocity setpoints
+(SET_POSITION_TARGET_LOCAL_NED, velocity only) from the filter's target state.
+
+Two laws (``law``): ``p``, seed 001's proportional visual servo (v = k e on every axis, the
+descent proportional to the height), and ``pid``, seed 002's cascade (an outer PI position loop
+giving the velocity wanted, an inner PI velocity loop on top of it; both integrators clamped and
+frozen while the output saturates). Common to both: yaw turns to the pad's orientation, the
+descent runs only while the pad is inside a cone narrowing with height (slower near the ground),
+a lost target gives a hold and a slow climb, and seed 002's cut: the motors are cut (a forced
+disarm) when the height is under ``cut_height_m`` and the horizontal error under
+``cut_radius_m``, and only then.
+
+Signs: ``state.position_ned_m`` is the pad minus the vehicle, so the vehicle flies along it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from vlcli.errors import InputError
+from vlcli.types import Command, TargetState
+
+LAWS = ("p", "pid")
+
+
+@dataclass(frozen=True)
+class ServoConfig:
+    law: str = "pid"
+    # seed 001: v = kp * e
+    kp: float = 0.8  # 1/s, horizontal
+    kp_z: float = 0.4  # 1/s, descent per metre of height
+    # seed 002: outer position PI, inner velocity PI
+    kp_pos: float = 0.9  # 1/s
+    ki_pos: float = 0.15  # 1/s^2
+    kp_vel: float = 0.3  # velocity-error feedback on top of the wanted velocity
+    ki_vel: float = 0.2  # 1/s
+    i_limit_mps: float = 0.5  # anti-windup: each integrator's contribution at most this
+    max_speed_mps: float = 1.5  # horizontal
+    # the descent
+    max_descent_mps: float = 0.8
+    min_descent_mps: float = 0.15  # the slowest descent (near the ground)
+    cone_radius_m: float = 0.06  # horizontal error allowed for descent at the pad ...
+    cone_slope: float = 0.2  # ... widening by this many metres per metre of height
+    climb_mps: float = 0.3  # target lost: hold horizontally and climb this fast
+    max_height_m: float = 10.0  # never climbs above this when lost
+    # yaw to the pad's orientation (the image top, the nose, toward the pad's top edge)
+    k_yaw: float = 1.0  # 1/s
+    max_yaw_rate_dps: float = 45.0
+    # seed 002's motor cut, on the height of the feet: the estimate's height (the vehicle's
+    # centre) less gear_height_m, the centre's height when standing on the pad
+    gear_height_m: float = 0.1
+    cut_height_m: float = 0.08
+    cut_radius_m: float = 0.1
+    lock_fixes: int = 3
+    max_stale_s: float = 0.5  # older states count as lost
+
+
+def servo_config(options: dict | None) -> ServoConfig:
+    """A ServoConfig from ``{name: value}`` (text or numbers); one InputError naming the bad
+    one."""
+    names = {f.name: f for f in fields(ServoConfig)}
+    values = {}
+    for key, raw in (options or {}).items():
+        if key not in names:
+            raise InputError(f"unknown servo option {key!r} (known: {', '.join(names)})",
+                             field="--servo")
+        if key == "law":
+            if str(raw) not in LAWS:
+                raise InputError(f"law={raw!r} is not one of {', '.join(LAWS)}",
+                                 field="--servo")
+            values[key] = str(raw)
+            continue
+        try:
+            value = int(raw) if key == "lock_fixes" else float(raw)
+        except (TypeError, ValueError):
+            raise InputError(f"{key}={raw!r} is not a number", field="--servo") from None
+        if not math.isfinite(value) or value < 0:
+            raise InputError(f"{key}={raw!r} must be a finite number >= 0", field="--servo")
+        values[key] = value
+    config = ServoConfig(**values)
+    if config.max_descent_mps < config.min_descent_mps:
+        raise InputError(f"max_descent_mps={config.max_descent_mps:g} is below "
+                         f"min_descent_mps={config.min_descent_mps:g}", field="--servo")
+    return config
+
+
+def wrap_pi(a: float) -> float:
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+class ServoController:
+    """``step(state, telemetry) -> Command`` ("velocity", or "disarm" for the cut)."""
+
+    wants = "velocity"  # the runner flies it in GUIDED (PX4: OFFBOARD)
+
+    def __init__(self, config: dict | ServoConfig | None = None):
+        self.config = config if isinstance(config, ServoConfig) else servo_config(config)
+        self._fixes = 0
+        self._last_fix_t_s: float | None = None
+        self._last_t_s: float | None = None
+        self._i_pos = np.zeros(2)
+        self._i_vel = np.zeros(2)
+
+    def locked(self) -> bool:
+        return self._fixes >= self.config.lock_fixes
+
+    def reset(self) -> None:
+        self._i_pos[:] = 0.0
+        self._i_vel[:] = 0.0
+        self._last_t_s = None
+
+    def lost_command(self, t_s: float, height_m: float | None, reason: str) -> Command:
+        """Hold horizontally, climb slowly (not above ``max_height_m``)."""
+        c = self.config
+        climb = c.climb_mps if height_m is None or height_m < c.max_height_m else 0.0
+        self.reset()
+        return Command("velocity", t_s, velocity_ned_mps=np.array([0.0, 0.0, -climb]),
+                       yaw_rate_radps=0.0, reason=reason)
+
+    def step(self, state: TargetState, telemetry) -> Command:
+        c = self.config
+        fresh = state.valid and state.stale_s <= c.max_stale_s
+        if not fresh:
+            self._fixes = 0
+            return self.lost_command(state.t_s, None, "target lost: hold and climb")
+        if state.stale_s == 0.0 and state.t_s != self._last_fix_t_s:
+            self._fixes += 1
+            self._last_fix_t_s = state.t_s
+        p = np.asarray(state.position_ned_m, dtype=float)
+        height = float(p[2]) - c.gear_height_m
+        error = float(math.hypot(p[0], p[1]))
+        if height < c.cut_height_m and error < c.cut_radius_m:
+            return Command("disarm", state.t_s, reason=f"motor cut: height {height:.3f} m, "
+                           f"{error:.3f} m from the centre")
+        dt = 0.0 if self._last_t_s is None else min(0.5, max(0.0, state.t_s - self._last_t_s))
+        self._last_t_s = state.t_s
+        if c.law == "p":
+            v_xy = c.kp * p[:2]
+        else:
+            v_xy = self._cascade(p[:2], -np.asarray(state.velocity_ned_mps[:2], dtype=float),
+                                 dt)
+        speed = float(np.hypot(*v_xy))
+        if speed > c.max_speed_mps:
+            v_xy = v_xy * (c.max_speed_mps / speed)
+        v_down = self._descent(height, error)
+        return Command("velocity", state.t_s,
+                       velocity_ned_mps=np.array([v_xy[0], v_xy[1], v_down]),
+                       yaw_rate_radps=self._yaw_rate(state, telemetry))
+
+    def _cascade(self, e_m: np.ndarray, v_vehicle_mps: np.ndarray, dt: float) -> np.ndarray:
+        c = self.config
+        lim = c.i_limit_mps
+        v_want = c.kp_pos * e_m + self._i_pos
+        saturated = float(np.hypot(*v_want)) >= c.max_speed_mps
+        if not saturated:  # anti-windup: integrate only while the output is not saturated
+            self._i_pos = np.clip(self._i_pos + c.ki_pos * e_m * dt, -lim, lim)
+        v_want = c.kp_pos * e_m + self._i_pos
+        e_v = v_want - v_vehicle_mps
+        out = v_want + c.kp_vel * e_v + self._i_vel
+        if float(np.hypot(*out)) < c.max_speed_mps:
+            self._i_vel = np.clip(self._i_vel + c.ki_vel * e_v * dt, -lim, lim)
+        return v_want + c.kp_vel * e_v + self._i_vel
+
+    def allowed_radius_m(self, height_m: float) -> float:
+        c = self.config
+        return c.cone_radius_m + c.cone_slope * max(0.0, height_m)
+
+    def _descent(self, height_m: float, error_m: float) -> float:
+        """Down speed: proportional to the height (slower near the ground), only inside the
+        cone, fading toward its edge."""
+        c = self.config
+        radius = self.allowed_radius_m(height_m)
+        if error_m >= radius:
+            return 0.0
+        speed = min(c.max_descent_mps, max(c.min_descent_mps, c.kp_z * height_m))
+        return speed * min(1.0, 2.0 * (1.0 - error_m / radius))
+
+    def _yaw_rate(self, state: TargetState, telemetry) -> float:
+        c = self.config
+        attitude = getattr(telemetry, "attitude", None)
+        if state.yaw_pad_rad is None or attitude is None:
+            return 0.0
+        error = wrap_pi(state.yaw_pad_rad - attitude.yaw_rad)
+        limit = math.radians(c.max_yaw_rate_dps)
+        return float(min(limit, max(-limit, c.k_yaw * error)))

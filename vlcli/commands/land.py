@@ -37,7 +37,15 @@ def land(
     detector: Annotated[str, typer.Option(help="Detector plugin.")] = "aruco",
     estimator: Annotated[str, typer.Option(help="Estimator plugin.")] = "joint",
     filter_: Annotated[str, typer.Option("--filter", help="Filter plugin.")] = "none",
-    strategy: Annotated[str, typer.Option(help="Controller plugin.")] = "precland",
+    strategy: Annotated[str, typer.Option(
+        help="Controller plugin: precland (the autopilot lands on vl's LANDING_TARGET) or "
+        "servo (vl flies the landing with velocity setpoints in GUIDED).")] = "precland",
+    law: Annotated[Optional[str], typer.Option(
+        help="--strategy servo: p (seed 001's proportional servo) or pid (seed 002's "
+        "cascade, the default).", **OPT)] = None,
+    servo: Annotated[Optional[list[str]], typer.Option(
+        "--servo", help="--strategy servo: a gain, limit or option, NAME=VALUE (docs/land.md), "
+        "e.g. kp_pos=0.9, max_descent_mps=0.8, gear_height_m=0.12.", **OPT)] = None,
     engage: Annotated[str, typer.Option(
         help="land: vl switches to LAND once the target is locked; auto: vl never changes "
         "mode, the pilot (or a mission) lands.")] = "land",
@@ -104,6 +112,9 @@ def land(
                          field="--device")
     if takeoff is not None and not arm:
         raise InputError("--takeoff flies only with --arm as well", field="--takeoff")
+    from vlcli.land.strategy import controller_config
+
+    config = controller_config(strategy, engage=engage, law=law, servo=servo)
     sinks = Sinks(JsonLinesSink() if as_json else TextSink())
     flags = {"seed": seed, "pad.name": pad, "pad.north_m": pad_north_m,
              "pad.east_m": pad_east_m, "pad.yaw_deg": pad_yaw_deg,
@@ -131,7 +142,8 @@ def land(
             summary = land_sim(world, sinks, speedup=_speedup(speedup),
                                start_height_m=start_height_m, options=opts,
                                camera_faults=faults, detector=detector, estimator=estimator,
-                               filter=filter_, strategy=strategy, camera=cam_model)
+                               filter=filter_, strategy=strategy, camera=cam_model,
+                               controller_config=config)
         else:
             from vlcli.frames import CameraMount
             from vlcli.land.device_run import land_device
@@ -142,7 +154,8 @@ def land(
                                   signing_key=None if signing_key is None else str(signing_key),
                                   scenario=world, detector=detector, estimator=estimator,
                                   filter=filter_, strategy=strategy,
-                                  heartbeat_timeout_s=heartbeat_timeout_s)
+                                  heartbeat_timeout_s=heartbeat_timeout_s,
+                                  controller_config=config)
             sinks.event(_summary_event(summary))
     finally:
         sinks.close()

@@ -30,6 +30,7 @@ class FaultyCamera:
         self.error = None
         self.ended = False
         self._lost_from_s: float | None = None
+        self._been_above = False  # the fault is for the way down, not the take-off
 
     def poll(self, timeout_s: float = 0.0):
         frame = self.camera.poll(timeout_s)
@@ -40,7 +41,10 @@ class FaultyCamera:
             return None
         if not math.isnan(f.target_lost_at_m) and self._lost_from_s is None:
             height = -float(frame.truth["p_ned_m"][2]) if "p_ned_m" in frame.truth else math.inf
-            if 0.2 < height <= f.target_lost_at_m or (f.target_lost_at_m < 0.5 and
+            self._been_above = self._been_above or height > f.target_lost_at_m + 0.5
+            if not self._been_above:
+                pass
+            elif 0.2 < height <= f.target_lost_at_m or (f.target_lost_at_m < 0.5 and
                                                       height <= f.target_lost_at_m):
                 self._lost_from_s = t
         if self._lost_from_s is not None and t < self._lost_from_s + f.target_lost_s:

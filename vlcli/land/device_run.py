@@ -35,8 +35,9 @@ def open_source(spec: str, camera, *, link, scenario=None, registry=None):
 def land_device(device: str, source: str, *, pad, camera, mount: CameraMount, sinks,
                 options: LandOptions, baud: int = 115200, signing_key=None, scenario=None,
                 detector: str = "aruco", estimator: str = "joint", filter: str = "none",
-                strategy: str = "precland", heartbeat_timeout_s: float = 10.0) -> dict:
-    controller = controller_from(strategy)
+                strategy: str = "precland", heartbeat_timeout_s: float = 10.0,
+                controller_config: dict | None = None) -> dict:
+    controller = controller_from(strategy, config=controller_config)
     link = Link.open(device, baud=baud, signing_key=signing_key,
                      heartbeat_timeout_s=heartbeat_timeout_s)
     cam = None

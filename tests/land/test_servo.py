@@ -1,0 +1,123 @@
+"""Controller ``servo``: the two laws, the descent cone, the yaw, the motor cut, the options."""
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from vlcli.errors import InputError
+from vlcli.land.servo import ServoConfig, ServoController, servo_config
+from vlcli.land.strategy import controller_config
+from vlcli.types import TargetState
+
+
+def _state(north, east, height, t=1.0, *, v=(0.0, 0.0, 0.0), yaw_pad=None, stale=0.0,
+           valid=True):
+    return TargetState(t, np.array([north, east, height]), np.array(v), np.eye(6) * 1e-4,
+                       yaw_pad, stale, valid)
+
+
+TEL = SimpleNamespace(attitude=SimpleNamespace(yaw_rad=0.3))
+
+
+def test_p_law_is_seed_001s_v_equals_k_e():
+    c = ServoController({"law": "p", "kp": 0.5, "kp_z": 0.4, "gear_height_m": 0.0})
+    cmd = c.step(_state(0.4, -0.2, 3.0), TEL)
+    assert cmd.kind == "velocity"
+    np.testing.assert_allclose(cmd.velocity_ned_mps[:2], [0.2, -0.1])  # toward the pad
+    # 0.447 m off at 3 m is inside the cone (0.06 + 0.2 * 3 = 0.66 m) but past its middle
+    radius = 0.06 + 0.2 * 3.0
+    expected = min(0.8, 0.4 * 3.0) * min(1.0, 2 * (1 - math.hypot(0.4, 0.2) / radius))
+    assert cmd.velocity_ned_mps[2] == pytest.approx(expected)
+
+
+def test_no_descent_outside_the_cone_and_the_cone_narrows_with_height():
+    c = ServoController({"law": "p", "gear_height_m": 0.0})
+    assert c.step(_state(0.5, 0.0, 1.0), TEL).velocity_ned_mps[2] == 0.0  # 0.26 m allowed
+    assert c.step(_state(0.5, 0.0, 4.0), TEL).velocity_ned_mps[2] > 0.0  # 0.86 m allowed
+    assert c.allowed_radius_m(0.0) < c.allowed_radius_m(1.0) < c.allowed_radius_m(5.0)
+
+
+def test_descent_is_slower_near_the_ground():
+    c = ServoController({"law": "p", "gear_height_m": 0.0})
+    speeds = [c.step(_state(0.0, 0.0, h), TEL).velocity_ned_mps[2] for h in (4.0, 1.0, 0.3)]
+    assert speeds[0] > speeds[1] > speeds[2] >= ServoConfig().min_descent_mps
+
+
+def test_pid_integrators_remove_a_steady_offset_and_are_clamped():
+    c = ServoController({"law": "pid", "ki_pos": 0.5, "i_limit_mps": 0.2})
+    first = c.step(_state(0.3, 0.0, 3.0, t=0.0), TEL).velocity_ned_mps[0]
+    for k in range(1, 200):  # a steady 0.3 m offset the vehicle never closes (a wind)
+        last = c.step(_state(0.3, 0.0, 3.0, t=k * 0.1), TEL).velocity_ned_mps[0]
+    assert last > first
+    np.testing.assert_allclose(c._i_pos, [0.2, 0.0])  # clamped at i_limit_mps
+
+
+def test_pid_anti_windup_freezes_the_integrator_while_saturated():
+    c = ServoController({"law": "pid", "max_speed_mps": 0.5})
+    for k in range(100):  # 5 m off: the output saturates at once
+        cmd = c.step(_state(5.0, 0.0, 3.0, t=k * 0.1), TEL)
+    assert np.hypot(*cmd.velocity_ned_mps[:2]) == pytest.approx(0.5)
+    np.testing.assert_allclose(c._i_pos, [0.0, 0.0])
+
+
+def test_yaw_turns_to_the_pads_orientation_within_the_rate_limit():
+    c = ServoController({"k_yaw": 1.0, "max_yaw_rate_dps": 45})
+    assert c.step(_state(0, 0, 2, yaw_pad=0.5), TEL).yaw_rate_radps == pytest.approx(0.2)
+    assert c.step(_state(0, 0, 2, yaw_pad=-2.5), TEL).yaw_rate_radps == \
+        pytest.approx(-math.radians(45))
+    # the short way round through +-180 degrees
+    tel = SimpleNamespace(attitude=SimpleNamespace(yaw_rad=3.0))
+    assert c.step(_state(0, 0, 2, yaw_pad=-3.0), tel).yaw_rate_radps == \
+        pytest.approx(2 * math.pi - 6.0)
+    assert c.step(_state(0, 0, 2, yaw_pad=None), TEL).yaw_rate_radps == 0.0
+
+
+def test_motor_cut_under_8_cm_within_10_cm_and_only_then():
+    c = ServoController({"gear_height_m": 0.1})
+    assert c.step(_state(0.05, 0.05, 0.17), TEL).kind == "disarm"  # feet 7 cm up, 7 cm off
+    assert c.step(_state(0.09, 0.05, 0.17), TEL).kind == "velocity"  # 10.3 cm off
+    assert c.step(_state(0.0, 0.0, 0.19), TEL).kind == "velocity"  # feet 9 cm up
+
+
+def test_lost_or_stale_target_holds_and_climbs():
+    c = ServoController()
+    for state in (_state(0.2, 0.1, 3.0, valid=False), _state(0.2, 0.1, 3.0, stale=0.8)):
+        cmd = c.step(state, TEL)
+        assert cmd.kind == "velocity"
+        np.testing.assert_allclose(cmd.velocity_ned_mps, [0.0, 0.0, -0.3])
+    assert not c.locked()
+    top = c.lost_command(0.0, 10.5, "lost")
+    np.testing.assert_allclose(top.velocity_ned_mps, [0.0, 0.0, 0.0])  # not above 10 m
+
+
+def test_lock_needs_consecutive_fresh_fixes():
+    c = ServoController({"lock_fixes": 3})
+    for k in range(3):
+        assert not c.locked()
+        c.step(_state(0.2, 0.1, 3.0, t=k * 0.1), TEL)
+    assert c.locked()
+
+
+@pytest.mark.parametrize("options, field, words", [
+    ({"nonsense": "1"}, "--servo", "unknown servo option 'nonsense'"),
+    ({"kp": "fast"}, "--servo", "kp='fast' is not a number"),
+    ({"kp": "-1"}, "--servo", ">= 0"),
+    ({"law": "lqr"}, "--servo", "law='lqr'"),
+    ({"min_descent_mps": "1.0", "max_descent_mps": "0.5"}, "--servo", "below"),
+])
+def test_bad_servo_options_are_refused_naming_them(options, field, words):
+    with pytest.raises(InputError) as err:
+        servo_config(options)
+    assert err.value.field == field and words in str(err.value)
+
+
+def test_strategy_options_checked_against_the_strategy():
+    assert controller_config("servo", law="p", servo=["kp=0.6"]) == {"kp": "0.6", "law": "p"}
+    with pytest.raises(InputError, match="only with --strategy servo"):
+        controller_config("precland", law="p")
+    with pytest.raises(InputError, match="--engage land"):
+        controller_config("servo", engage="auto")
+    with pytest.raises(InputError, match="NAME=VALUE"):
+        controller_config("servo", servo=["kp"])

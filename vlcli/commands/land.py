@@ -49,6 +49,13 @@ def land(
     engage: Annotated[str, typer.Option(
         help="land: vl switches to LAND once the target is locked; auto: vl never changes "
         "mode, the pilot (or a mission) lands.")] = "land",
+    vision_position: Annotated[bool, typer.Option(
+        "--vision-position", help="Stream the vehicle's position from the pad "
+        "(VISION_POSITION_ESTIMATE) at the camera rate, for an autopilot without GPS "
+        "(docs/land.md: EK3_SRC1_POSXY=6, VISO_TYPE=1; PX4 EKF2_EV_CTRL).")] = False,
+    hold_s: Annotated[float, typer.Option(
+        help="Hold where the vehicle is this long before landing, s (with --vision-position: "
+        "on vl's position over the pad).")] = 0.0,
     arm: Annotated[bool, typer.Option("--arm", help="Arm in GUIDED and take off (with "
                                       "--takeoff); never without it.")] = False,
     takeoff: Annotated[Optional[float], typer.Option(help="Take-off height, m (with --arm).",
@@ -131,7 +138,10 @@ def land(
     overrides.update({k: v for k, v in flags.items() if v is not None})
     world = load_scenario(scenario, overrides)
     cam_model = _camera(camera)
-    opts = LandOptions(engage=engage, arm=arm, takeoff_m=takeoff)
+    if not (0 <= hold_s <= 3600):
+        raise InputError(f"{hold_s:g} is not in 0..3600 s", field="--hold-s")
+    opts = LandOptions(engage=engage, arm=arm, takeoff_m=takeoff,
+                       vision_position=vision_position, hold_s=hold_s)
     try:
         if sim:
             from vlcli.land.sim_run import land_sim

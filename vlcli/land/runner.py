@@ -28,7 +28,7 @@ from vlcli.mavlink.modes import GUIDED, mode_name
 
 mav = mavlink()
 
-EKF_POS_HORIZ_ABS = 16  # EKF_STATUS_REPORT flag: an absolute horizontal position
+EKF_POS_HORIZ_REL, EKF_POS_HORIZ_ABS = 8, 16  # EKF_STATUS_REPORT flags: a horizontal position
 STREAMS_HZ = {"ATTITUDE": 50.0, "LOCAL_POSITION_NED": 20.0, "DISTANCE_SENSOR": 20.0,
               "EXTENDED_SYS_STATE": 5.0, "SYS_STATUS": 1.0, "GLOBAL_POSITION_INT": 5.0,
               "EKF_STATUS_REPORT": 2.0, "RC_CHANNELS": 5.0}
@@ -48,6 +48,11 @@ class LandOptions:
     max_duration_s: float = 600.0
     status_hz: float = 5.0
     check_params: bool = True
+    vision_position: bool = False  # stream the vehicle's pose from the pad (no GPS)
+    # after vl's control ends (the pilot took over), the vision position keeps streaming while
+    # the vehicle is armed, at most this long: it is the autopilot's only position
+    stream_after_release_s: float = math.inf
+    hold_s: float = 0.0  # hold over the pad this long before vl lands
 
 
 @dataclass
@@ -102,6 +107,8 @@ class Runner:
         self._last_status_s = -math.inf
         self._last_event = None
         self._first_frame = None
+        self._started = False  # commands go out only once vl is in control
+        self.vision_sent = 0
 
     # --- reporting ---
 
@@ -146,12 +153,20 @@ class Runner:
                              f"{why}", field=f"--source {self.source}")
         self.pipeline.check_frame_size(self._first_frame, self.source)
         self._event("info", "camera ok: {}x{} px".format(*self._first_frame.image.shape[1::-1]))
+        if self.opt.vision_position:
+            self._event("info", "streaming the vehicle's position from the pad "
+                        "(VISION_POSITION_ESTIMATE) at the camera rate")
         if not self._ekf_ok():
-            self._event("info", "waiting for the EKF's absolute position")
-            if not wait_until(self.clock, self._ekf_ok, self.opt.ekf_timeout_s):
-                raise VlError(f"the autopilot's EKF reported no absolute position within "
-                              f"{self.opt.ekf_timeout_s:g} s (GPS fix? EKF origin set?); "
-                              "LAND needs one")
+            self._event("info", "waiting for the EKF's position" + (
+                " (from vl's vision position)" if self.opt.vision_position else
+                " (absolute)"))
+            if not wait_until(self.clock, lambda: self._pump() or self._ekf_ok(),
+                              self.opt.ekf_timeout_s):
+                raise VlError(f"the autopilot's EKF reported no position within "
+                              f"{self.opt.ekf_timeout_s:g} s " + (
+                                  "(does the camera see the pad? EK3_SRC1_POSXY=6, VISO_TYPE=1 "
+                                  "/ EKF2_EV_CTRL; docs/land.md)" if self.opt.vision_position
+                                  else "(GPS fix? EKF origin set?)") + "; landing needs one")
 
     def _try_first_frame(self) -> bool:
         frame = self.camera.poll()
@@ -162,7 +177,19 @@ class Runner:
 
     def _ekf_ok(self) -> bool:
         got = self.link.last("EKF_STATUS_REPORT")
-        return got is not None and bool(got.msg.flags & EKF_POS_HORIZ_ABS)
+        # from vision alone the EKF knows where it is relative to the pad, not on the globe
+        need = EKF_POS_HORIZ_ABS | (EKF_POS_HORIZ_REL if self.opt.vision_position else 0)
+        return got is not None and bool(got.msg.flags & need)
+
+    def _pump(self) -> bool:
+        """While waiting (preflight, take-off, hand-over, the hold): with --vision-position,
+        frames keep flowing so the autopilot keeps its position. Returns False (a predicate
+        helper)."""
+        if self.opt.vision_position:
+            frame = self.camera.poll() if self.clock.lockstep else self.camera.poll(0.0)
+            if frame is not None:
+                self._handle_frame(frame)
+        return False
 
     # --- hand-over ---
 
@@ -178,6 +205,7 @@ class Runner:
         home_d = tel().local_position.z_m if tel().local_position else 0.0
 
         def up() -> bool:
+            self._pump()
             self._guard_pilot(GUIDED)
             lp = tel().local_position
             return lp is not None and home_d - lp.z_m >= alt - 0.3
@@ -214,12 +242,31 @@ class Runner:
                         "" if self.opt.engage == "land" else " (switch to LAND to land)"))
 
         def airborne() -> bool:
+            self._pump()
             tel = self.link.telemetry()
             return tel.armed and tel.landed_state in ("IN_AIR",)
 
         timeout = self.opt.handover_timeout_s or 1e9
         if not wait_until(self.clock, airborne, timeout, poll_s=0.05):
             raise VlError("the vehicle never became airborne: nothing to land")
+
+    def hold_over_pad(self) -> None:
+        """Hold where the autopilot is for ``hold_s`` before landing (the GPS-denied case:
+        it holds on vl's vision position). The pilot's mode change or sticks end it."""
+        hold = self._mode()
+        self._event("info", f"holding over the pad for {self.opt.hold_s:g} s",
+                    phase="hold_start")
+
+        def pilot() -> bool:
+            self._pump()
+            rc = self._rc_sticks()
+            if self._mode() != hold or (rc is not None and self._rc_baseline is not None and any(
+                    abs(a - b) > RC_OVERRIDE_US for a, b in zip(rc, self._rc_baseline))):
+                raise VlError("the pilot took over during the hold: vl stops")
+            return False
+
+        wait_until(self.clock, pilot, self.opt.hold_s)
+        self._event("info", "hold done: landing", phase="hold_end")
 
     # --- the loop ---
 
@@ -231,7 +278,10 @@ class Runner:
             else:
                 self.wait_for_pilot()
             self._rc_baseline = self._rc_sticks()
+            if self.opt.hold_s > 0:
+                self.hold_over_pad()
             self._last_heard_s = self.clock.now_s()
+            self._started = True
             for e in self.machine.start(self._vehicle_now(), self._mode(),
                                         f"vl in control in {mode_name(self._mode() or 0)}: "
                                         "searching for the pad"):
@@ -239,6 +289,8 @@ class Runner:
             if self._first_frame is not None:
                 self._handle_frame(self._first_frame)
             self._loop()
+            if self.opt.vision_position:
+                self._stream_after_release()
         finally:
             self.result.state = self.machine.state
             self.result.end_t_s = self._vehicle_now()
@@ -261,6 +313,15 @@ class Runner:
                 self._handle_frame(frame)
             self._observe()
 
+    def _stream_after_release(self) -> None:
+        tel = self.link.telemetry
+        if not tel().armed or self.opt.stream_after_release_s <= 0:
+            return
+        self._event("info", "vl's control has ended; the vision position keeps streaming "
+                    "while the vehicle is armed (the autopilot's only position)")
+        wait_until(self.clock, lambda: self._pump() or not tel().armed,
+                   self.opt.stream_after_release_s)
+
     def _handle_frame(self, frame) -> None:
         self.result.frames += 1
         self._last_frame_clock_s = self.clock.now_s()
@@ -282,8 +343,16 @@ class Runner:
         if frame.truth:
             self.sinks.record("truth", frame.t_capture_s, frame.truth)
         self.sinks.record("filter", frame.t_capture_s, res.state)
+        if self.opt.vision_position:
+            self._send_vision(res, att)
+        self._state = res.state
+        if not self._started:
+            return
         command = self.controller.step(res.state, replace(tel, attitude=att))
         self.sinks.record("commands", frame.t_capture_s, command)
+        self._send(command, frame)
+
+    def _send(self, command, frame) -> None:
         if command.kind == "landing_target" and self.machine.sends_targets:
             self.link.send_landing_target(
                 angle_x_rad=command.angle_x_rad, angle_y_rad=command.angle_y_rad,
@@ -297,7 +366,23 @@ class Runner:
             self.result.latency_s.append(self._vehicle_now() - frame.t_capture_s)
         elif command.kind == "disarm" and self.machine.flies_velocity:
             self._cut(command)
-        self._state = res.state
+
+    def _send_vision(self, res, att) -> None:
+        """VISION_POSITION_ESTIMATE: the vehicle from the pad centre in north-east-down axes,
+        only for a frame whose fix the filter accepted (a lost pad sends nothing: no stale
+        positions). Attitude from the autopilot's own at capture; covariance from the filter."""
+        state = res.state
+        if not (res.accepted and state.valid and state.stale_s == 0.0) or att is None:
+            return
+        p = -np.asarray(state.position_ned_m, dtype=float)
+        P = np.asarray(state.covariance, dtype=float)
+        cov = [0.0] * 21  # upper triangle of x, y, z, roll, pitch, yaw
+        cov[0], cov[1], cov[6] = P[0, 0], P[0, 1], P[1, 1]
+        cov[11], cov[15], cov[18], cov[20] = P[2, 2], 1e-4, 1e-4, 1e-3
+        self.link.send_vision_position_estimate(
+            int(res.t_capture_s * 1e6), float(p[0]), float(p[1]), float(p[2]),
+            att.roll_rad, att.pitch_rad, att.yaw_rad, covariance=[float(c) for c in cov])
+        self.vision_sent += 1
 
     def _send_velocity(self, command) -> None:
         v = command.velocity_ned_mps

@@ -49,7 +49,8 @@ def land_sim(scenario: Scenario, sinks, *, speedup: float = math.inf, start_heig
     ``truth_fed``: LANDING_TARGET from the simulator's true pose instead of the camera pipeline
     (the benchmark's baseline)."""
     options = options or LandOptions()
-    options = replace(options, arm=True, takeoff_m=start_height_m)
+    options = replace(options, arm=True, takeoff_m=start_height_m,
+                      stream_after_release_s=min(options.stream_after_release_s, 2.0))
     lockstep = Lockstep()
     server = SimServer(scenario, ["tcpin:127.0.0.1:0"], speedup=speedup, lockstep=lockstep)
     link = None
@@ -106,6 +107,7 @@ def land_sim(scenario: Scenario, sinks, *, speedup: float = math.inf, start_heig
         else round(result.compute_ms_median, 2),
         "state": result.state, "fixes": result.fixes, "targets_sent": result.targets_sent,
         "landing_targets_received": truth["landing_targets"],
+        "vision_sent": runner.vision_sent, "vision_received": truth["vision_estimates"],
         "seed": scenario.seed, "mode": truth["mode"], "sim_events": truth["events"],
     }
     sinks.event(Event(result.end_t_s, "summary", "landed" if summary["landed"] else "not landed",

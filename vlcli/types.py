@@ -32,6 +32,10 @@ class Detection:
     size_m: float  # edge length of the marker or outer square
     kind: str = "aruco"  # "aruco" | "squares"
     dictionary: str | None = None
+    # False: the points are paired only up to the pattern's quarter turns about its centre, so
+    # the yaw they give may be off by 90, 180 or 270 deg (nested squares whose orientation cue is
+    # out of view or absent); the pattern's centre and the tilt are right whichever turn it is.
+    yaw_resolved: bool = True
 
 
 @dataclass(frozen=True)

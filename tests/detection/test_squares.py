@@ -7,16 +7,19 @@ little room); 0.6 and 1.0 px are allowed.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 from vlcli.detection.squares import SquaresPadDetector
 from vlcli.errors import InputError
-from vlcli.geometry import look_down_pose
+from vlcli.geometry import look_down_pose, rot_z
 from vlcli.pads import resolve_pad
 
 INNER_TOL_PX = 0.6
 OUTER_TOL_PX = 1.0
+TILT_TOL_DEG = 5.0  # measured up to 4.0 deg from 5 m (a 58 px pattern), 3.3 deg below 1 m
 
 
 @pytest.fixture(scope="module")
@@ -55,7 +58,6 @@ def test_outer_square_out_of_view(synth, pad):
 def test_hidden_cue_leaves_yaw_unresolved(synth, pad):
     """Without its orientation cue the pattern repeats every quarter turn: a pad that has a cue
     gives no detection; a pad without one is read with the yaw nearest zero (docs/locate.md)."""
-    import dataclasses
 
     uncued = dataclasses.replace(pad, nested_squares=(
         dataclasses.replace(pad.nested_squares[0], cue=None),))
@@ -76,11 +78,78 @@ def test_unrelated_squares_are_not_a_pattern(pad):
     image = np.full((360, 640), 230, np.uint8)
     cv2.rectangle(image, (40, 40), (200, 200), 0, -1)  # 160 px black square ...
     cv2.rectangle(image, (80, 80), (160, 160), 255, -1)  # ... 80 px white: a 2x ratio, but
-    cv2.rectangle(image, (300, 60), (460, 220), 0, -1)  # no third level shares the centre
+    cv2.circle(image, (120, 120), 12, 0, -1)  # not the innermost pair, nor a square inside it
+    cv2.rectangle(image, (300, 60), (460, 220), 0, -1)
     cv2.rectangle(image, (355, 115), (405, 165), 255, -1)  # 3.2x ratio: not the pattern's 2x
     cv2.rectangle(image, (500, 250), (560, 310), 0, -1)
     cv2.rectangle(image, (530, 280), (550, 300), 255, -1)  # 2x ratio, off centre
     assert SquaresPadDetector(pad).detect(image) == []
+
+
+def test_innermost_pair_alone_is_the_pattern(pad):
+    """Two squares, black and white at half its edge, with nothing inside: the innermost pair
+    close up, whose quarter turn nothing shows."""
+    import cv2
+
+    image = np.full((360, 640), 230, np.uint8)
+    cv2.rectangle(image, (200, 100), (360, 260), 0, -1)
+    cv2.rectangle(image, (240, 140), (320, 220), 255, -1)
+    (d,) = SquaresPadDetector(pad).detect(image)
+    assert d.size_m == pytest.approx(0.04) and not d.yaw_resolved
+    np.testing.assert_allclose(d.points_pad_m[4:, :2], 0.5 * d.points_pad_m[:4, :2])
+
+
+def _quarter_turn(d, cam, pose, synth):
+    """The quarter turn about the pattern's centre (here the pad's origin) that pairs the
+    detection's points with the truth, and the corner errors then."""
+    errors = [synth.corner_errors_px(dataclasses.replace(
+        d, points_pad_m=d.points_pad_m @ rot_z(k * np.pi / 2).T), cam, pose) for k in range(4)]
+    k = int(np.argmin([e.max() for e in errors]))
+    return k, errors[k]
+
+
+def test_descent_finds_the_pattern_in_every_frame(synth, pad):
+    """From 5 m down to 0.1 m (the outer squares leaving the frame one by one, the innermost
+    pair alone at the end): every frame found, every point paired with its own square's corner,
+    and the pose from those points where the truth has it. Close up, where the cue is out of
+    view, the points are paired up to a quarter turn about the pattern's centre (and say so);
+    the pad's centre in the camera frame and the camera's tilt are exact either way."""
+    import cv2
+
+    cam = synth.camera()
+    rng = np.random.default_rng(8)
+    sizes_seen, unresolved = set(), 0
+    for height_m in np.geomspace(5.0, 0.1, 40):
+        yaw_deg, bearing = rng.uniform(0, 360), rng.uniform(0, 2 * np.pi)
+        tilt_x, tilt_y = rng.uniform(-3, 3, 2)
+        drift_m = 0.02 * height_m
+        pose = look_down_pose(drift_m * np.cos(bearing), drift_m * np.sin(bearing), height_m,
+                              yaw_deg, tilt_x, tilt_y)
+        image = synth.frame(pad, cam, pose, noise=3.0, seed=int(height_m * 1000))
+        found = SquaresPadDetector(pad, cam).detect(image)
+        assert len(found) == 1, f"nothing found at {height_m:.3f} m"
+        (d,) = found
+        turn, errors = _quarter_turn(d, cam, pose, synth)
+        assert errors.max() < OUTER_TOL_PX, height_m
+        if d.yaw_resolved:
+            assert turn == 0, height_m
+        unresolved += not d.yaw_resolved
+        sizes_seen.add(round(d.size_m, 3))
+        ok, rvec, tvec = cv2.solvePnP(d.points_pad_m, d.corners_px, cam.K, cam.D,
+                                      flags=cv2.SOLVEPNP_IPPE)
+        R_cam_pad = cv2.Rodrigues(rvec)[0]
+        pad_centre_cam = pose.pad_to_cam(np.zeros((1, 3)))[0]
+        assert ok and np.linalg.norm(tvec.ravel() - pad_centre_cam) < 0.006 * height_m, height_m
+        # the tilt (one pattern near nadir fixes it to a few degrees), and the turn about the
+        # optical axis to the quarter turn the points were paired with
+        normal_error = np.arccos(np.clip(R_cam_pad[:, 2] @ pose.R_pad_cam[2], -1, 1))
+        assert np.degrees(normal_error) < TILT_TOL_DEG, height_m
+        x_seen = R_cam_pad @ rot_z(-turn * np.pi / 2)[:, 0]
+        x_true = pose.R_pad_cam.T[:, 0]
+        turn_error = np.angle(complex(*x_seen[:2]) / complex(*x_true[:2]))
+        assert abs(np.degrees(turn_error)) < 1.0, height_m
+    assert sizes_seen == {0.64, 0.32, 0.16, 0.08, 0.04}  # every pair of levels took its turn
+    assert 0 < unresolved < 40
 
 
 def test_blank_image_gives_nothing(pad):

@@ -1,6 +1,7 @@
 """Seed 001's nested-squares pattern: Otsu threshold, contours, polygon approximation, convex
 quadrilaterals clustered by centre; the cluster holding most of a pattern's squares (checked by
-their area ratios and colours) is the pattern, and its orientation cue fixes the yaw.
+their area ratios and colours, any two or more of them) is the pattern, and its orientation cue
+fixes the yaw when it is in view (docs/locate.md).
 
 A quadrilateral's centre is where its diagonals cross: the image of a square's centre under
 any perspective, so the squares of one pattern share it exactly, however the camera is tilted.
@@ -21,7 +22,11 @@ from vlcli.pad import NestedSquares, Pad
 from vlcli.types import Detection
 
 _MIN_AREA_PX = 30.0  # smaller quadrilaterals are noise
-_MIN_LEVELS = 3  # nested squares of the right ratios and colours that make a pattern
+_MIN_LEVELS = 2  # nested squares of the right ratios and colours that make a pattern
+# A square inside the innermost one found, of this edge or more, would have been found too; from
+# _JUDGED_EDGE_PX its colour shows in the band inside it.
+_SEEN_EDGE_PX = 12.0
+_JUDGED_EDGE_PX = 8.0
 _APPROX_RATE = 0.04  # approxPolyDP tolerance, a fraction of the contour's perimeter
 _SIZE_TOLERANCE = math.log(1.25)  # a square's edge may differ this much from the expected
 _CENTRE_TOLERANCE = 0.06  # of the smaller square's edge, plus _CENTRE_TOLERANCE_PX
@@ -32,6 +37,7 @@ _MIN_REACH_PX = 1.5  # the edge search's reach, at least (at most edges.MAX_REAC
 _BORDER_PX = 2  # a quadrilateral this near the image's edge is cut off by it
 
 _UNIT_SQUARE = np.array([[-0.5, 0.5], [0.5, 0.5], [0.5, -0.5], [-0.5, -0.5]])  # TL TR BR BL
+_MID_SIDES = np.array([[0.0, 0.5], [0.5, 0.0], [0.0, -0.5], [-0.5, 0.0]])
 
 
 @dataclass(frozen=True)
@@ -75,21 +81,33 @@ class SquaresPadDetector:
 
         gray = to_gray(image)
         _, dark = cv2.threshold(gray, 0, 255, cv2.THRESH_BINARY_INV | cv2.THRESH_OTSU)
-        quads = _quadrilaterals(dark)
-        clusters = _clusters(quads)
+        clusters = _clusters(_quadrilaterals(dark))
         out = []
         for pattern in self._patterns:
-            best = None
-            for cluster in clusters:
-                levels = _match_levels(cluster, pattern.squares)
-                if len(levels) >= _MIN_LEVELS and (best is None or len(levels) > len(best)):
-                    best = levels
-            if best is None:
-                continue
-            detection = _orient(gray, dark, best, pattern)
+            detection = _find(gray, dark, clusters, pattern)
             if detection is not None:
                 out.append(detection)
         return out
+
+
+def _find(gray: np.ndarray, dark: np.ndarray, clusters: list[list[_Quad]],
+          pattern: _Pattern) -> Detection | None:
+    """The pattern from the cluster that shows most of its squares, each square paired with
+    its level; None when no cluster is read one way only."""
+    best: tuple[int, Detection] | None = None
+    for cluster in clusters:
+        readings = [levels for levels in _level_readings(cluster, pattern.squares)
+                    if len(levels) >= _MIN_LEVELS and _consistent(dark, levels, pattern)]
+        if not readings:
+            continue
+        n = max(len(levels) for levels in readings)
+        found = [d for d in (_orient(gray, dark, levels, pattern)
+                             for levels in readings if len(levels) == n) if d is not None]
+        if len(found) > 1:  # squares that could be several levels: the cue must tell
+            found = [d for d in found if d.yaw_resolved]
+        if len(found) == 1 and (best is None or n > best[0]):
+            best = (n, found[0])
+    return None if best is None else best[1]
 
 
 def _pattern(index: int, squares: NestedSquares, pad: Pad) -> _Pattern:
@@ -167,27 +185,83 @@ def _clusters(quads: list[_Quad]) -> list[list[_Quad]]:
     return clusters
 
 
-def _match_levels(cluster: list[_Quad], squares: NestedSquares) -> dict[int, _Quad]:
-    """The pattern level (0 = outermost) of each square in ``cluster`` it can explain: the
-    scale that explains most squares by edge ratio and colour (others, e.g. the sheet's own
-    outline, are left out)."""
+def _level_readings(cluster: list[_Quad], squares: NestedSquares) -> list[dict[int, _Quad]]:
+    """The ways to read the squares of ``cluster`` as levels of the pattern (0 = outermost),
+    by edge ratio and colour, most squares explained first (others, e.g. the sheet's own
+    outline, are left out). The pattern halves its edge at every level, so a run of squares
+    fits several levels two apart: :func:`_consistent` tells them apart."""
     sizes = np.asarray(squares.sizes_m)
     edges = np.array([q.edge_px for q in cluster])
-    best: dict[int, _Quad] = {}
+    readings: dict[tuple, dict[int, _Quad]] = {}
     for ref in cluster:
         for top in range(len(sizes)):
             if ref.dark != (top % 2 == 0):
                 continue
             error = np.abs(np.log(edges[:, None] / (ref.edge_px / sizes[top]) / sizes[None, :]))
             levels: dict[int, _Quad] = {}
-            for quad, row in zip(cluster, error):
+            for i, row in enumerate(error):
                 level = int(np.argmin(row))
                 if row[level] < _SIZE_TOLERANCE and level not in levels \
-                        and quad.dark == (level % 2 == 0):
-                    levels[level] = quad
-            if len(levels) > len(best):
-                best = levels
-    return best
+                        and cluster[i].dark == (level % 2 == 0):
+                    levels[level] = cluster[i]
+            key = tuple(sorted((level, id(q)) for level, q in levels.items()))
+            readings.setdefault(key, levels)
+    return sorted(readings.values(), key=len, reverse=True)
+
+
+def _consistent(dark: np.ndarray, levels: dict[int, _Quad], pattern: _Pattern) -> bool:
+    """Whether the image around the squares agrees with reading them as ``levels``: inside the
+    innermost, the next level when it is large enough to be seen (or none, for the pattern's
+    innermost square); around the outermost, no larger level that would be whole in view yet
+    was not found."""
+    import cv2
+
+    sizes = pattern.squares.sizes_m
+    inner = max(levels)
+    q = levels[inner]
+    h, w = dark.shape
+    if inner + 1 < len(sizes):
+        next_edge_px = q.edge_px * sizes[inner + 1] / sizes[inner]
+        if next_edge_px >= _SEEN_EDGE_PX:
+            return False  # it would have been found
+        if next_edge_px >= _JUDGED_EDGE_PX:  # its colour shows inside it, around the next
+            ring = (sizes[inner + 1] + sizes[inner + 2]) / 2 if inner + 2 < len(sizes) else 0
+            H = _homography(q, sizes[inner])
+            probe = cv2.perspectiveTransform((_MID_SIDES * ring)[None].astype(np.float32), H)[0]
+            seen = [bool(dark[int(round(v)), int(round(u))]) for u, v in probe
+                    if 0 <= u <= w - 1 and 0 <= v <= h - 1]
+            if 2 * sum(d == q.dark for d in seen) > len(seen):
+                return False
+    elif _dark_at(dark, q.centre_px) != q.dark:
+        return False  # the innermost square holds nothing
+    top = min(levels)
+    if top > 0:  # halfway out to the square around it, on each side: that square's colour
+        outer = levels[top]
+        H = _homography(outer, sizes[top])
+        band = cv2.perspectiveTransform((_MID_SIDES * (sizes[top] + sizes[top - 1]) / 2)[None]
+                                        .astype(np.float32), H)[0]
+        seen = [_dark_at(dark, p) for p in band
+                if 1 <= p[0] <= w - 2 and 1 <= p[1] <= h - 2]
+        if seen and 2 * sum(d == outer.dark for d in seen) >= len(seen):
+            return False
+    return True
+
+
+def _homography(quad: _Quad, size_m: float) -> np.ndarray:
+    """From a square of ``size_m`` about the pattern's centre to ``quad`` (in some quarter
+    turn: what it is used for does not depend on which)."""
+    import cv2
+
+    return cv2.getPerspectiveTransform((_UNIT_SQUARE * size_m).astype(np.float32),
+                                       quad.corners_px.astype(np.float32))
+
+
+def _dark_at(dark: np.ndarray, centre_px: np.ndarray) -> bool:
+    """The colour of the 3x3 pixels around ``centre_px`` (majority)."""
+    h, w = dark.shape
+    u = int(np.clip(round(float(centre_px[0])), 1, w - 2))
+    v = int(np.clip(round(float(centre_px[1])), 1, h - 2))
+    return int(np.count_nonzero(dark[v - 1:v + 2, u - 1:u + 2])) >= 5
 
 
 def _orient(gray: np.ndarray, dark: np.ndarray, levels: dict[int, _Quad],
@@ -202,15 +276,26 @@ def _orient(gray: np.ndarray, dark: np.ndarray, levels: dict[int, _Quad],
     homographies = [cv2.getPerspectiveTransform(local_outer,
                                                 np.roll(outer, -r, axis=0).astype(np.float32))
                     for r in range(4)]
+    yaw_resolved = True
     if pattern.cue_local is not None:
         readings = [_reads_cue(dark, H, pattern) for H in homographies]
-        if readings.count(True) != 1:
-            return None  # the cue is unreadable: yaw would be ambiguous by 90 degrees
-        rotation = readings.index(True)
-    else:  # no cue: the quarter turn that puts the pattern's top-left corner top left
+        if readings.count(True) > 1:
+            return None  # the cue seen in two places: not this pattern
+        # The cue is where it reads, else in the one place out of view; with several places
+        # out of view the quarter turn is unknown (close up, only inner squares in view).
+        turns = [readings.index(True)] if True in readings else \
+            [r for r, seen in enumerate(readings) if seen is None]
+        if not turns:
+            return None  # in view everywhere and nowhere seen: hidden, or not this pattern
+        yaw_resolved = len(turns) == 1
+    else:
+        turns, yaw_resolved = [0, 1, 2, 3], False
+    if len(turns) == 1:
+        rotation = turns[0]
+    else:  # the quarter turn that puts the pattern's top-left corner nearest the image's
         offsets = outer - levels[top].centre_px
-        rotation = int(np.argmax(offsets @ np.array([-1.0, -1.0])
-                                 / np.linalg.norm(offsets, axis=1)))
+        lean = offsets @ np.array([-1.0, -1.0]) / np.linalg.norm(offsets, axis=1)
+        rotation = max(turns, key=lambda r: lean[r])
     H = homographies[rotation]
     order = sorted(levels)
     quads, pad_points = [], []
@@ -229,11 +314,12 @@ def _orient(gray: np.ndarray, dark: np.ndarray, levels: dict[int, _Quad],
                            reach)
     return Detection(marker_id=pattern.index, corners_px=refined.reshape(-1, 2),
                      points_pad_m=np.vstack(pad_points), size_m=float(sizes[top]),
-                     kind="squares", dictionary=None)
+                     kind="squares", dictionary=None, yaw_resolved=yaw_resolved)
 
 
-def _reads_cue(dark: np.ndarray, H: np.ndarray, pattern: _Pattern) -> bool:
-    """Whether the cue's colour is where this corner pairing puts the cue (5 points, majority)."""
+def _reads_cue(dark: np.ndarray, H: np.ndarray, pattern: _Pattern) -> bool | None:
+    """Whether the cue's colour is where this corner pairing puts the cue (5 points, majority);
+    None when too little of that place is in view to tell."""
     import cv2
 
     half = pattern.squares.cue.size_m / 4
@@ -244,7 +330,7 @@ def _reads_cue(dark: np.ndarray, H: np.ndarray, pattern: _Pattern) -> bool:
     uv = np.round(px).astype(int)
     inside = (uv[:, 0] >= 0) & (uv[:, 0] < w) & (uv[:, 1] >= 0) & (uv[:, 1] < h)
     if inside.sum() < 3:
-        return False
+        return None
     white = dark[uv[inside, 1], uv[inside, 0]] == 0
     votes = int(white.sum()) if pattern.cue_white else int((~white).sum())
     return votes * 2 > int(inside.sum())

@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from vlcli import dictionaries
+from vlcli.camera import FISHEYE, CameraModel
 from vlcli.detection.aruco import (
     ArucoPadDetector,
     default_parameters,
@@ -129,6 +130,37 @@ def test_marker_filling_its_sheet_is_found(synth):
         synth.frame(pad, cam, pose, mode="fast"))}
     assert set(found) == {5, 21}
     assert synth.corner_errors_px(found[5], cam, pose).max() < CLEAN_TOL_PX
+
+
+WIDE_LENSES = {  # the synthetic camera's strong barrel and fisheye lenses (tests/synth), at 640x480
+    "strong": CameraModel(240, 180, 200.0, 200.0, 121.3, 88.2, (-0.35, 0.12, 0.001, -0.001, 0.0),
+                          name="strong").scaled(640, 480),
+    "fisheye": CameraModel(240, 180, 130.0, 130.0, 120.4, 89.6, (0.05, -0.01, 0.002, -0.001),
+                           FISHEYE, name="fisheye").scaled(640, 480),
+}
+
+
+@pytest.mark.parametrize("lens", WIDE_LENSES)
+def test_corners_under_strong_distortion(synth, lens):
+    """Edges are fitted where they are straight, on undistorted points: a 200 mm marker seen
+    40-160 px wide anywhere in a wide lens's image has its corners within 0.35 px of the
+    truth (measured 0.13 px), where lines fitted in distorted pixels put them up to ~1.6 px off
+    (and the camera model is what makes the difference)."""
+    pad = resolve_pad("aruco-single")
+    cam = WIDE_LENSES[lens]
+    worst, worst_without = 0.0, 0.0
+    for height_m in (0.6, 0.9, 1.3):
+        for reach in (0.0, 0.25, 0.45, 0.65):
+            pose = look_down_pose(reach * height_m, 0.6 * reach * height_m, height_m, 25, 0, 0)
+            if not synth.whole_in_view(pad.markers[0], cam, pose):
+                continue
+            image = synth.frame(pad, cam, pose)
+            (d,) = ArucoPadDetector(pad, cam).detect(image)
+            worst = max(worst, synth.corner_errors_px(d, cam, pose).max())
+            (plain,) = ArucoPadDetector(pad).detect(image)
+            worst_without = max(worst_without, synth.corner_errors_px(plain, cam, pose).max())
+    assert worst < CLEAN_TOL_PX
+    assert worst_without > 2 * CLEAN_TOL_PX  # the lens does bend these edges that much
 
 
 def test_only_pad_ids_are_accepted(synth):

@@ -83,6 +83,7 @@ class ArucoPadDetector:
             raise InputError(f"pad {pad.name!r} has no ArUco/AprilTag markers for the aruco "
                              "detector (try --detector squares)")
         self.pad = pad
+        self.camera = camera  # its lens is taken out of the corner refinement's edge fits
         self.params = params or default_parameters()
         self.refine = refine
         self._dictionaries = pad.dictionaries
@@ -116,7 +117,7 @@ class ArucoPadDetector:
             cells = [self._entries[k].marker.cells for k in keys] \
                 + [self._candidate_cells] * len(candidates)
             quads = refine_quads(gray, quads, np.ones(len(quads), dtype=bool),
-                                 _REACH_CELLS * edge_px(quads) / np.array(cells))
+                                 _REACH_CELLS * edge_px(quads) / np.array(cells), self.camera)
         found = dict(zip(keys, quads[:len(keys)]))
         if len(candidates):
             for name, reader in self._readers.items():
@@ -207,7 +208,8 @@ class ArucoPadDetector:
                 corners = c.reshape(1, 4, 2).astype(np.float64) + np.array([x0, y0], dtype=float)
                 if self.refine:
                     corners = refine_quads(gray, corners, np.ones(1, dtype=bool),
-                                           _REACH_CELLS * edge_px(corners) / outer.cells)
+                                           _REACH_CELLS * edge_px(corners) / outer.cells,
+                                           self.camera)
                 return corners[0]
         return None
 

@@ -5,6 +5,11 @@ Each edge point is the centroid of the grey-level gradient across the edge, coun
 step of the quadrilateral's own dark-to-light kind: neighbouring edges that step the other way
 (a marker's inner cells, a pattern's next square, the sheet's edge) do not pull it. The work is
 a few array operations for all quadrilaterals of a frame together.
+
+With a camera model, the edge points are undistorted first and each edge fitted with a straight
+line there, where a straight edge on the pad is straight; the corners are distorted back to
+pixels. Without one, long edges are fitted with a curve in pixels (lens distortion bends them),
+shorter ones with a line, which leaves a wide lens's bend in the corners (~1 px).
 """
 
 from __future__ import annotations
@@ -23,12 +28,15 @@ CURVED_EDGE_PX = 120.0  # edges this long are fitted with a curve: lens distorti
 
 
 def refine_quads(gray: np.ndarray, corners_px: np.ndarray, dark_inside: np.ndarray,
-                 reach_px: np.ndarray) -> np.ndarray:
-    """Refined corners (M, 4, 2) of quadrilaterals (M, 4, 2), clockwise on screen.
+                 reach_px: np.ndarray, camera=None) -> np.ndarray:
+    """Refined corners (M, 4, 2) of quadrilaterals (M, 4, 2), clockwise on screen, in the
+    image's (distorted) pixels.
 
     ``dark_inside`` (M,) says which side is dark; ``reach_px`` (M,) how far from each edge the
-    image belongs to that edge alone (clipped to 1..MAX_REACH_PX). A quadrilateral whose edges
-    cannot all be measured keeps its corners.
+    image belongs to that edge alone (clipped to 1..MAX_REACH_PX); ``camera`` (a
+    :class:`vlcli.camera.CameraModel`, optional) the lens, whose distortion is then taken out
+    before the edges are fitted. A quadrilateral whose edges cannot all be measured keeps its
+    corners.
     """
     quads = np.asarray(corners_px, dtype=np.float64).reshape(-1, 4, 2)
     m = len(quads)
@@ -51,6 +59,13 @@ def refine_quads(gray: np.ndarray, corners_px: np.ndarray, dark_inside: np.ndarr
     total = weight.sum(axis=2)  # (M, 4P)
     ok = (total > _MIN_STEP).reshape(m, 4, -1)
     shift = ((weight @ _MIDS32) / np.maximum(total, 1e-6)).reshape(m, 4, -1)
+    if camera is not None and any(camera.distortion):
+        points = base + shift[..., None] * normal[:, :, None, :]
+        out = _undistorted_corners(camera, points, ok)
+        s0 = ok.sum(axis=2)
+        good = (s0 >= _MIN_POINTS).all(axis=1) & np.isfinite(out).all(axis=(1, 2)) \
+            & (np.abs(out - quads).max(axis=(1, 2)) <= reach[:, 0] + 1.5)
+        return np.where(good[:, None, None], out, quads)
     # Each edge as shift = alpha + beta t (+ gamma t^2 on long edges, which lens distortion
     # bends) across its initial line, t running 0..1 from its first corner to the next.
     w = ok.astype(np.float64)
@@ -75,6 +90,34 @@ def refine_quads(gray: np.ndarray, corners_px: np.ndarray, dark_inside: np.ndarr
     good = (s0 >= _MIN_POINTS).all(axis=1) & np.isfinite(out).all(axis=(1, 2)) \
         & (np.abs(out - quads).max(axis=(1, 2)) <= reach[:, 0] + 1.5)
     return np.where(good[:, None, None], out, quads)
+
+
+def _undistorted_corners(camera, points_px: np.ndarray, ok: np.ndarray) -> np.ndarray:
+    """Corners (M, 4, 2) in pixels where straight lines through the undistorted edge points
+    (M, 4, P, 2) meet; ``ok`` (M, 4, P) the points measured. Each line is the weighted total
+    least-squares fit: through the points' centroid along their principal direction."""
+    m = len(points_px)
+    xy = np.full(points_px.shape, np.nan)
+    xy[ok] = camera.undistort_points(points_px[ok]) * camera.fx  # ~pixel units
+    w = ok.astype(np.float64)
+    n = np.maximum(w.sum(axis=2), 1.0)
+    centre = np.nansum(xy * w[..., None], axis=2) / n[..., None]  # (M, 4, 2)
+    d = np.where(ok[..., None], xy - centre[:, :, None, :], 0.0)
+    sxx, syy = (d[..., 0] ** 2).sum(axis=2), (d[..., 1] ** 2).sum(axis=2)
+    sxy = (d[..., 0] * d[..., 1]).sum(axis=2)
+    angle = 0.5 * np.arctan2(2 * sxy, sxx - syy)
+    direction = np.stack([np.cos(angle), np.sin(angle)], axis=-1)  # (M, 4, 2)
+    # corner i: where edge i-1 meets edge i
+    p0, d0 = centre[:, _PREV], direction[:, _PREV]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        u = _cross(centre - p0, direction) / _cross(d0, direction)
+        corner = (p0 + u[..., None] * d0).reshape(-1, 2) / camera.fx
+    finite = np.isfinite(corner).all(axis=1)
+    out = np.full((m * 4, 2), np.nan)
+    if finite.any():
+        out[finite] = camera.project(np.column_stack([corner[finite],
+                                                      np.ones(int(finite.sum()))]))
+    return out.reshape(m, 4, 2)
 
 
 def _quadratic(w: np.ndarray, ws: np.ndarray):

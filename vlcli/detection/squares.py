@@ -74,6 +74,7 @@ class SquaresPadDetector:
             raise InputError(f"pad {pad.name!r} has no nested-squares pattern for the squares "
                              "detector (try --detector aruco)")
         self.pad = pad
+        self.camera = camera  # its lens is taken out of the corner refinement's edge fits
         self._patterns = [_pattern(i, p, pad) for i, p in enumerate(pad.nested_squares)]
 
     def detect(self, image: np.ndarray) -> list[Detection]:
@@ -84,14 +85,14 @@ class SquaresPadDetector:
         clusters = _clusters(_quadrilaterals(dark))
         out = []
         for pattern in self._patterns:
-            detection = _find(gray, dark, clusters, pattern)
+            detection = _find(gray, dark, clusters, pattern, self.camera)
             if detection is not None:
                 out.append(detection)
         return out
 
 
 def _find(gray: np.ndarray, dark: np.ndarray, clusters: list[list[_Quad]],
-          pattern: _Pattern) -> Detection | None:
+          pattern: _Pattern, camera=None) -> Detection | None:
     """The pattern from the cluster that shows most of its squares, each square paired with
     its level; None when no cluster is read one way only."""
     best: tuple[int, Detection] | None = None
@@ -101,7 +102,7 @@ def _find(gray: np.ndarray, dark: np.ndarray, clusters: list[list[_Quad]],
         if not readings:
             continue
         n = max(len(levels) for levels in readings)
-        found = [d for d in (_orient(gray, dark, levels, pattern)
+        found = [d for d in (_orient(gray, dark, levels, pattern, camera)
                              for levels in readings if len(levels) == n) if d is not None]
         if len(found) > 1:  # squares that could be several levels: the cue must tell
             found = [d for d in found if d.yaw_resolved]
@@ -265,7 +266,7 @@ def _dark_at(dark: np.ndarray, centre_px: np.ndarray) -> bool:
 
 
 def _orient(gray: np.ndarray, dark: np.ndarray, levels: dict[int, _Quad],
-            pattern: _Pattern) -> Detection | None:
+            pattern: _Pattern, camera=None) -> Detection | None:
     """Pair every corner with its pad point, the rotation chosen by the cue."""
     import cv2
 
@@ -311,7 +312,7 @@ def _orient(gray: np.ndarray, dark: np.ndarray, levels: dict[int, _Quad],
     reach = np.clip([pattern.window_share[k] * levels[k].edge_px for k in order],
                     _MIN_REACH_PX, MAX_REACH_PX)
     refined = refine_quads(gray, np.array(quads), np.array([levels[k].dark for k in order]),
-                           reach)
+                           reach, camera)
     return Detection(marker_id=pattern.index, corners_px=refined.reshape(-1, 2),
                      points_pad_m=np.vstack(pad_points), size_m=float(sizes[top]),
                      kind="squares", dictionary=None, yaw_resolved=yaw_resolved)

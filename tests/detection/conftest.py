@@ -23,10 +23,13 @@ def camera(width_px: int = 640, height_px: int = 360):
 
 def frame(pad, cam, pose: CameraPose, *, noise: float = 0.0, blur_px: float = 0.0, seed: int = 0,
           mode: str = "exact") -> np.ndarray:
-    """An 8-bit render of ``pad``, optionally blurred (Gaussian sigma px) and noised."""
+    """An 8-bit render of ``pad``, optionally blurred (Gaussian sigma px) and noised.
+    ``mode="area"``: area-sampled, as a sensor integrates (4x4 samples a pixel, averaged)."""
     import cv2
 
-    image = render(PlanarTarget.from_pad(pad), cam, pose, oversample=3, mode=mode)
+    k = 4 if mode == "area" else 3
+    image = render(PlanarTarget.from_pad(pad), cam, pose, oversample=k,
+                   mode="fast" if mode == "area" else mode)
     if blur_px > 0:
         image = cv2.GaussianBlur(image, (0, 0), blur_px)
     if noise > 0:

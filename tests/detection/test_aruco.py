@@ -163,6 +163,44 @@ def test_corners_under_strong_distortion(synth, lens):
     assert worst_without > 2 * CLEAN_TOL_PX  # the lens does bend these edges that much
 
 
+# Nesting levels of aruco-nested (host, nested) and the heights where the nested marker
+# decodes while the host can be whole in view (seed 002's camera, 1280x720).
+HAND_OVER_M = {(5, 21): (2.6, 13.0), (21, 55): (0.6, 3.2), (55, 164): (0.15, 0.8)}
+
+
+@pytest.mark.parametrize("mode, levels", [("area", lv) for lv in HAND_OVER_M]
+                         + [("exact", (5, 21))], ids=lambda v: v if isinstance(v, str)
+                         else f"{v[0]}-{v[1]}")
+def test_host_found_across_each_hand_over(synth, levels, mode):
+    """Whenever the nested marker is found and its host is whole in view, the host is found
+    too, at every height of each level's hand-over, with area-sampled renders (as a sensor
+    integrates) as well as the tests' usual 3x3 ones. Before the second pass dropped OpenCV's
+    distance-to-border check on its crops, 1 m marker 5 was missed in 2-3 of these 28 views
+    (4.9-8.8 m)."""
+    import math
+
+    pad = resolve_pad("aruco-nested")
+    cam = synth.camera(1280, 720)
+    detector = ArucoPadDetector(pad, cam)
+    host, nested = levels
+    lo, hi = HAND_OVER_M[levels]
+    rng = np.random.default_rng(host)
+    checked = 0
+    for _ in range(40):
+        height_m = math.exp(rng.uniform(math.log(lo), math.log(hi)))
+        pose = look_down_pose(rng.uniform(-0.3, 0.3) * height_m, rng.uniform(-0.2, 0.2) * height_m,
+                              height_m, rng.uniform(0, 360), *rng.uniform(-14, 14, 2))
+        if not synth.whole_in_view(pad.marker(host), cam, pose):
+            continue
+        found = {d.marker_id: d for d in detector.detect(
+            synth.frame(pad, cam, pose, noise=3.0, seed=checked, mode=mode))}
+        if nested in found:
+            checked += 1
+            assert host in found, f"host {host} missed at {height_m:.2f} m"
+            assert synth.corner_errors_px(found[host], cam, pose).max() < NOISY_TOL_PX
+    assert checked >= 20
+
+
 def test_only_pad_ids_are_accepted(synth):
     """A marker printed beside the pad but not on it is ignored (also by the small-marker
     reader, even though it looks just like the pad's own markers)."""

@@ -50,6 +50,23 @@ def default_parameters():
     return params
 
 
+def _crop_parameters(params):
+    """``params`` for the second pass's crops: their edges are not the image's (whether the
+    outer marker is clear of the image's edge is checked on its prediction), so a marker
+    near a crop's edge is not refused for it."""
+    import cv2
+
+    crop = cv2.aruco.DetectorParameters()
+    for name in dir(params):
+        if not name.startswith("_") and not callable(getattr(params, name)):
+            try:
+                setattr(crop, name, getattr(params, name))
+            except (AttributeError, TypeError):
+                pass
+    crop.minDistanceToBorder = 0
+    return crop
+
+
 def to_gray(image: np.ndarray) -> np.ndarray:
     """A grey uint8 view of a grey, BGR or BGRA image."""
     import cv2
@@ -104,7 +121,7 @@ class ArucoPadDetector:
             self._entries[(m.dictionary, m.id)] = _Entry(m, points, outer)
             if outer is not None and m.dictionary not in self._nested_detectors:
                 self._nested_detectors[m.dictionary] = cv2.aruco.ArucoDetector(
-                    dictionaries.get(m.dictionary), self.params)
+                    dictionaries.get(m.dictionary), _crop_parameters(self.params))
 
     def detect(self, image: np.ndarray) -> list[Detection]:
         gray = to_gray(image)

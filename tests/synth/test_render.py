@@ -181,3 +181,21 @@ def test_camera_looking_away_sees_only_background(cameras):
 def test_unknown_mode_is_refused(cameras):
     with pytest.raises(ValueError, match="mode"):
         render(TARGETS["aruco-8"](), cameras["pinhole"], look_down_pose(), mode="quick")
+
+
+@pytest.mark.parametrize("camera_name", ["pinhole", "strong"])
+def test_area_sampling_is_the_render_at_4x_averaged_down(camera_name, cameras):
+    """Area sampling as a sensor integrates (issue 8: 4x4 supersampling, then cv2.INTER_AREA)
+    is ``oversample=4``: the same image as a point-sampled render at 4 times the resolution
+    averaged down, but where one of the 16 samples lies within ~1e-3 px of an edge."""
+    import cv2
+
+    camera, target = cameras[camera_name], TARGETS["aruco-8"]()
+    pose = pose_for("close", target)
+    fine_camera = camera.scaled(4 * camera.width_px, 4 * camera.height_px)
+    fine = render(target, fine_camera, pose, oversample=1, mode="exact")
+    expected = cv2.resize(fine, camera.size, interpolation=cv2.INTER_AREA)
+    for mode in ("fast", "exact"):
+        diff = np.abs(render(target, camera, pose, oversample=4, mode=mode) - expected)
+        assert (diff > 0.01).mean() < 0.002, mode
+        assert diff.max() <= 2 * 255 / 16 + 0.01, mode

@@ -201,6 +201,21 @@ def test_host_found_across_each_hand_over(synth, levels, mode):
     assert checked >= 20
 
 
+@pytest.mark.parametrize("height_m", [9.0, 12.0])
+def test_host_found_from_9_and_12_m(synth, height_m):
+    """Straight down over aruco-nested, area-sampled, at every yaw: the 1 m marker with its
+    241.7 mm nested one (18-25 px); before, at 9 m and yaw 40 deg, only the nested one."""
+    pad = resolve_pad("aruco-nested")
+    cam = synth.camera(1280, 720)
+    detector = ArucoPadDetector(pad, cam)
+    for yaw_deg in range(0, 90, 10):
+        pose = look_down_pose(0.0, 0.0, height_m, yaw_deg, 0, 0)
+        found = {d.marker_id: d for d in detector.detect(synth.frame(pad, cam, pose,
+                                                                     mode="area"))}
+        assert set(found) == {5, 21}, yaw_deg
+        assert synth.corner_errors_px(found[5], cam, pose).max() < CLEAN_TOL_PX
+
+
 def test_only_pad_ids_are_accepted(synth):
     """A marker printed beside the pad but not on it is ignored (also by the small-marker
     reader, even though it looks just like the pad's own markers)."""

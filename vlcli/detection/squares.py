@@ -23,10 +23,22 @@ from vlcli.types import Detection
 
 _MIN_AREA_PX = 30.0  # smaller quadrilaterals are noise
 _MIN_LEVELS = 2  # nested squares of the right ratios and colours that make a pattern
-# A square inside the innermost one found, of this edge or more, would have been found too; from
-# _JUDGED_EDGE_PX its colour shows in the band inside it.
-_SEEN_EDGE_PX = 12.0
-_JUDGED_EDGE_PX = 8.0
+# A square of _SEEN_EDGE_PX or more is found as a quadrilateral (if blur shrinks it out of its
+# level's size, still as one); from _RESOLVED_EDGE_PX it shows in the thresholded image at least
+# as an outline inside the square around it (smaller than both of the next two: specks) ...
+_SEEN_EDGE_PX = 20.0
+_SHRUNK = 0.5  # blur may shrink a small square's outline this much (measured ~0.7)
+_RESOLVED_EDGE_PX = 5.0
+_MIN_INNER_AREA_PX = 4.0
+_MIN_INNER_SHARE = 0.02
+# ... or it shows as a shade at the centre: this share of the contrast with the band around
+_MIN_CENTRE_CONTRAST = 0.25
+_g = np.linspace(-0.12, 0.12, 3)
+_CONTRAST_PROBES = np.vstack([  # in edges of the square: its centre, its own band, the next out
+    np.array(np.meshgrid(_g, _g)).reshape(2, -1).T,
+    0.375 * np.array([[1, 0], [0, 1], [-1, 0], [0, -1], [1, 1], [1, -1], [-1, 1], [-1, -1]]),
+    0.65 * np.array([[1, 0], [0, 1], [-1, 0], [0, -1]])]).astype(np.float32)
+del _g
 _APPROX_RATE = 0.04  # approxPolyDP tolerance, a fraction of the contour's perimeter
 _SIZE_TOLERANCE = math.log(1.25)  # a square's edge may differ this much from the expected
 _CENTRE_TOLERANCE = 0.06  # of the smaller square's edge, plus _CENTRE_TOLERANCE_PX
@@ -46,6 +58,7 @@ class _Quad:
     area_px: float
     centre_px: np.ndarray
     dark: bool  # the outline of a black square (else of a white one)
+    inner_area_px: float = 0.0  # the largest outline inside it (0: it holds nothing)
 
     @property
     def edge_px(self) -> float:
@@ -98,7 +111,7 @@ def _find(gray: np.ndarray, dark: np.ndarray, clusters: list[list[_Quad]],
     best: tuple[int, Detection] | None = None
     for cluster in clusters:
         readings = [levels for levels in _level_readings(cluster, pattern.squares)
-                    if len(levels) >= _MIN_LEVELS and _consistent(dark, levels, pattern)]
+                    if len(levels) >= _MIN_LEVELS and _consistent(gray, dark, cluster, levels, pattern)]
         if not readings:
             continue
         n = max(len(levels) for levels in readings)
@@ -163,7 +176,12 @@ def _quadrilaterals(dark: np.ndarray) -> list[_Quad]:
         depth, p = 0, parents[i]
         while p >= 0:
             depth, p = depth + 1, parents[p]
-        quads.append(_Quad(corners, area2 / 2, diagonal_crossing(corners), depth % 2 == 0))
+        inner, child = 0.0, hierarchy[0][i][2]
+        while child >= 0:
+            inner = max(inner, cv2.contourArea(contours[child]))
+            child = hierarchy[0][child][0]
+        quads.append(_Quad(corners, area2 / 2, diagonal_crossing(corners), depth % 2 == 0,
+                           inner))
     return quads
 
 
@@ -193,59 +211,81 @@ def _level_readings(cluster: list[_Quad], squares: NestedSquares) -> list[dict[i
     fits several levels two apart: :func:`_consistent` tells them apart."""
     sizes = np.asarray(squares.sizes_m)
     edges = np.array([q.edge_px for q in cluster])
-    readings: dict[tuple, dict[int, _Quad]] = {}
+    # per reading of the largest square found (which quad, which level): the one explaining
+    # most squares, then with the smallest size error
+    readings: dict[tuple, tuple[int, float, dict[int, _Quad]]] = {}
     for ref in cluster:
         for top in range(len(sizes)):
             if ref.dark != (top % 2 == 0):
                 continue
             error = np.abs(np.log(edges[:, None] / (ref.edge_px / sizes[top]) / sizes[None, :]))
             levels: dict[int, _Quad] = {}
+            total = 0.0
             for i, row in enumerate(error):
                 level = int(np.argmin(row))
                 if row[level] < _SIZE_TOLERANCE and level not in levels \
                         and cluster[i].dark == (level % 2 == 0):
                     levels[level] = cluster[i]
-            key = tuple(sorted((level, id(q)) for level, q in levels.items()))
-            readings.setdefault(key, levels)
-    return sorted(readings.values(), key=len, reverse=True)
+                    total += row[level]
+            if not levels:
+                continue
+            key = (id(levels[min(levels)]), min(levels))
+            if key not in readings or (-len(levels), total) < readings[key][:2]:
+                readings[key] = (-len(levels), total, levels)
+    return [levels for _, _, levels in sorted(readings.values(), key=lambda r: r[:2])]
 
 
-def _consistent(dark: np.ndarray, levels: dict[int, _Quad], pattern: _Pattern) -> bool:
+def _consistent(gray: np.ndarray, dark: np.ndarray, cluster: list[_Quad],
+                levels: dict[int, _Quad], pattern: _Pattern) -> bool:
     """Whether the image around the squares agrees with reading them as ``levels``: inside the
-    innermost, the next level when it is large enough to be seen (or none, for the pattern's
-    innermost square); around the outermost, no larger level that would be whole in view yet
-    was not found."""
+    innermost, the next level when it is large enough to show (nothing inside the pattern's
+    innermost square); around the outermost, the colour of the square around it."""
     import cv2
 
     sizes = pattern.squares.sizes_m
     inner = max(levels)
     q = levels[inner]
-    h, w = dark.shape
-    if inner + 1 < len(sizes):
+    outline_inside = q.inner_area_px >= max(_MIN_INNER_AREA_PX, _MIN_INNER_SHARE * q.area_px)
+    if inner + 1 == len(sizes):
+        if outline_inside:
+            return False  # the pattern's innermost square holds nothing
+    else:  # the next square shows inside it, as a square when large, else at least a shade
         next_edge_px = q.edge_px * sizes[inner + 1] / sizes[inner]
         if next_edge_px >= _SEEN_EDGE_PX:
-            return False  # it would have been found
-        if next_edge_px >= _JUDGED_EDGE_PX:  # its colour shows inside it, around the next
-            ring = (sizes[inner + 1] + sizes[inner + 2]) / 2 if inner + 2 < len(sizes) else 0
-            H = _homography(q, sizes[inner])
-            probe = cv2.perspectiveTransform((_MID_SIDES * ring)[None].astype(np.float32), H)[0]
-            seen = [bool(dark[int(round(v)), int(round(u))]) for u, v in probe
-                    if 0 <= u <= w - 1 and 0 <= v <= h - 1]
-            if 2 * sum(d == q.dark for d in seen) > len(seen):
+            if not any(c.dark != q.dark and _SHRUNK < c.edge_px / next_edge_px < 1.0
+                       for c in cluster):
                 return False
-    elif _dark_at(dark, q.centre_px) != q.dark:
-        return False  # the innermost square holds nothing
+        elif next_edge_px >= _RESOLVED_EDGE_PX and not outline_inside \
+                and _centre_contrast(gray, q) < _MIN_CENTRE_CONTRAST:
+            return False
     top = min(levels)
     if top > 0:  # halfway out to the square around it, on each side: that square's colour
         outer = levels[top]
         H = _homography(outer, sizes[top])
         band = cv2.perspectiveTransform((_MID_SIDES * (sizes[top] + sizes[top - 1]) / 2)[None]
                                         .astype(np.float32), H)[0]
+        h, w = dark.shape
         seen = [_dark_at(dark, p) for p in band
                 if 1 <= p[0] <= w - 2 and 1 <= p[1] <= h - 2]
         if seen and 2 * sum(d == outer.dark for d in seen) >= len(seen):
             return False
     return True
+
+
+def _centre_contrast(gray: np.ndarray, quad: _Quad) -> float:
+    """How far the grey level at the centre of ``quad`` (where a next level would be) departs
+    from its own, as a share of the contrast with the band around it (blur may leave a small
+    square only a shade, with no outline of its own)."""
+    import cv2
+
+    points = cv2.perspectiveTransform(_CONTRAST_PROBES[None], _homography(quad, 1.0))[0]
+    h, w = gray.shape
+    uv = np.rint(points).astype(int)
+    uv[:, 0] = np.clip(uv[:, 0], 0, w - 1)
+    uv[:, 1] = np.clip(uv[:, 1], 0, h - 1)
+    g = gray[uv[:, 1], uv[:, 0]].astype(np.float64)
+    centre, own, around = g[:9].mean(), g[9:17].mean(), g[17:].mean()
+    return abs(centre - own) / max(abs(around - own), 1.0)
 
 
 def _homography(quad: _Quad, size_m: float) -> np.ndarray:

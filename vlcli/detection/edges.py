@@ -97,14 +97,14 @@ def _undistorted_corners(camera, points_px: np.ndarray, ok: np.ndarray) -> np.nd
     (M, 4, P, 2) meet; ``ok`` (M, 4, P) the points measured. Each line is the weighted total
     least-squares fit: through the points' centroid along their principal direction."""
     m = len(points_px)
-    xy = np.full(points_px.shape, np.nan)
-    xy[ok] = camera.undistort_points(points_px[ok]) * camera.fx  # ~pixel units
+    xy = (camera.undistort_points(points_px.reshape(-1, 2)) * camera.fx).reshape(points_px.shape)
     w = ok.astype(np.float64)
-    n = np.maximum(w.sum(axis=2), 1.0)
-    centre = np.nansum(xy * w[..., None], axis=2) / n[..., None]  # (M, 4, 2)
-    d = np.where(ok[..., None], xy - centre[:, :, None, :], 0.0)
-    sxx, syy = (d[..., 0] ** 2).sum(axis=2), (d[..., 1] ** 2).sum(axis=2)
-    sxy = (d[..., 0] * d[..., 1]).sum(axis=2)
+    n = np.maximum(w.sum(axis=2), 1.0)[..., None]
+    centre = np.einsum("mep,mepk->mek", w, xy) / n  # (M, 4, 2), ~pixel units
+    d = (xy - centre[:, :, None, :]) * w[..., None]
+    sxx = np.einsum("mep,mep->me", d[..., 0], d[..., 0])
+    syy = np.einsum("mep,mep->me", d[..., 1], d[..., 1])
+    sxy = np.einsum("mep,mep->me", d[..., 0], d[..., 1])
     angle = 0.5 * np.arctan2(2 * sxy, sxx - syy)
     direction = np.stack([np.cos(angle), np.sin(angle)], axis=-1)  # (M, 4, 2)
     # corner i: where edge i-1 meets edge i
@@ -113,6 +113,8 @@ def _undistorted_corners(camera, points_px: np.ndarray, ok: np.ndarray) -> np.nd
         u = _cross(centre - p0, direction) / _cross(d0, direction)
         corner = (p0 + u[..., None] * d0).reshape(-1, 2) / camera.fx
     finite = np.isfinite(corner).all(axis=1)
+    if finite.all():
+        return camera.project(np.column_stack([corner, np.ones(len(corner))])).reshape(m, 4, 2)
     out = np.full((m * 4, 2), np.nan)
     if finite.any():
         out[finite] = camera.project(np.column_stack([corner[finite],

@@ -57,8 +57,8 @@ def _in_view(pad, camera, pose, border_px=3.0):
 def _frame(seed: int):
     import cv2
 
-    from vlcli.camera_file import load_camera
-    from vlcli.pads import resolve_pad
+    from vlcli.camera.file import load_camera
+    from vlcli.pad.resolve import resolve_pad
     from vlcli.synth.render import render
     from vlcli.synth.target import PlanarTarget
 
@@ -78,7 +78,7 @@ def _opencv_alone(pad):
     """OpenCV's detector with its defaults and its own subpixel refinement, pad ids only."""
     import cv2
 
-    from vlcli import dictionaries
+    from vlcli.pad import dictionaries
     from vlcli.types import Detection
 
     params = cv2.aruco.DetectorParameters()
@@ -127,7 +127,7 @@ def evaluate(detector, frames, pad, camera):
 def timing(frames, pad, camera, vl, vl_no_lens):
     import cv2
 
-    from vlcli import dictionaries
+    from vlcli.pad import dictionaries
     from vlcli.detection.aruco import default_parameters
 
     cv2.setNumThreads(1)
@@ -157,9 +157,9 @@ def _squares_frame(seed: int):
     drifting in toward the centre, tilt up to 3 deg, any yaw."""
     import cv2
 
-    from vlcli.camera_file import load_camera
+    from vlcli.camera.file import load_camera
     from vlcli.geometry import look_down_pose
-    from vlcli.pads import resolve_pad
+    from vlcli.pad.resolve import resolve_pad
     from vlcli.synth.render import render
     from vlcli.synth.target import PlanarTarget
 
@@ -178,10 +178,10 @@ def _squares_frame(seed: int):
 def squares_descent(pool, n: int, seed: int) -> None:
     """The squares detector over a descent: frames found, by height, and corner errors (up to
     the quarter turn when the cue is out of view)."""
-    from vlcli.camera_file import load_camera
+    from vlcli.camera.file import load_camera
     from vlcli.detection.squares import SquaresPadDetector
     from vlcli.geometry import rot_z
-    from vlcli.pads import resolve_pad
+    from vlcli.pad.resolve import resolve_pad
     from vlcli.synth.render import project
 
     pad, camera = resolve_pad("nested-squares"), load_camera("seed-002")
@@ -217,9 +217,9 @@ def _nested_frame(args):
     """An area-sampled frame (4x4 samples a pixel) of aruco-nested in one level's hand-over."""
     import cv2
 
-    from vlcli.camera_file import load_camera
+    from vlcli.camera.file import load_camera
     from vlcli.geometry import look_down_pose
-    from vlcli.pads import resolve_pad
+    from vlcli.pad.resolve import resolve_pad
     from vlcli.synth.render import render
     from vlcli.synth.target import PlanarTarget
 
@@ -239,9 +239,9 @@ def _nested_frame(args):
 def nested_hand_over(pool, n: int, seed: int) -> None:
     """aruco-nested: in frames where the nested marker is found and its host whole in view, how
     often the host is found too."""
-    from vlcli.camera_file import load_camera
+    from vlcli.camera.file import load_camera
     from vlcli.detection.aruco import ArucoPadDetector
-    from vlcli.pads import resolve_pad
+    from vlcli.pad.resolve import resolve_pad
 
     pad, camera = resolve_pad("aruco-nested"), load_camera("seed-002")
     jobs = [(levels, seed * 9_000_011 + 1000 * k + i) for k, levels in enumerate(HAND_OVER_M)
@@ -281,9 +281,9 @@ def main(argv=None) -> int:
 
     import multiprocessing
 
-    from vlcli.camera_file import load_camera
+    from vlcli.camera.file import load_camera
     from vlcli.detection.aruco import ArucoPadDetector
-    from vlcli.pads import resolve_pad
+    from vlcli.pad.resolve import resolve_pad
 
     pad, camera = resolve_pad("aruco-8"), load_camera("seed-002")
     seeds = [args.seed * 1_000_003 + i for i in range(n)]

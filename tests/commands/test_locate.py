@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from vlcli.camera_file import load_camera, save_camera
+from vlcli.camera.file import load_camera, save_camera
 from vlcli.cli import app
 from vlcli.geometry import look_down_pose
-from vlcli.pads import resolve_pad
+from vlcli.pad.resolve import resolve_pad
 from vlcli.synth.render import render
 from vlcli.synth.target import PlanarTarget
 
@@ -87,13 +87,26 @@ def test_table_output(frames):
 
 def test_globs_and_the_uncalibrated_path(frames):
     result = runner().invoke(app, ["locate", str(frames / "*ar.png"), "--json"])
-    assert result.exit_code == 0, result.stderr
     assert "uncalibrated" in result.stderr
-    objs = _json_lines(result.stdout)
-    assert sorted(Path(o["image"]).name for o in objs) == ["far.png", "near.png"]
-    assert all(o["estimator"] == "planar" and o["calibrated"] is False and o["found"]
-               for o in objs)
-    assert all(any("uncalibrated" in n for n in o["notes"]) for o in objs)
+    objs = {Path(o["image"]).name: o for o in _json_lines(result.stdout)}
+    assert sorted(objs) == ["far.png", "near.png"]
+    assert all(o["estimator"] == "planar" and o["calibrated"] is False for o in objs.values())
+    # tilted 12-14 deg, the views show too little perspective for their focal length (given
+    # where the principal point may be): refused with the reason, exit status 1
+    for o in objs.values():
+        assert not o["found"] and "focal length is not observable" in o["reason"]
+        assert "--focal-px" in o["reason"]
+    assert result.exit_code == 1
+    # with the focal length given both are located, near the truth
+    f = CAMERA.fx
+    result = runner().invoke(app, ["locate", str(frames / "*ar.png"), "--json", "--focal-px",
+                                   str(f)])
+    assert result.exit_code == 0, result.stderr
+    for o in _json_lines(result.stdout):
+        truth = POSES[Path(o["image"]).name].t_pad_cam_m
+        assert any(f"focal length given, f = {f:.1f} px" in n for n in o["notes"])
+        # seed 002's principal point is off the centre the uncalibrated path assumes
+        assert abs(o["position_m"][2] - truth[2]) < 0.05 * truth[2]
 
 
 def test_exit_1_lists_images_without_a_pad(frames):

@@ -111,7 +111,8 @@ def _find(gray: np.ndarray, dark: np.ndarray, clusters: list[list[_Quad]],
     best: tuple[int, Detection] | None = None
     for cluster in clusters:
         readings = [levels for levels in _level_readings(cluster, pattern.squares)
-                    if len(levels) >= _MIN_LEVELS and _consistent(gray, dark, cluster, levels, pattern)]
+                    if len(levels) >= _MIN_LEVELS
+                    and _consistent(gray, dark, cluster, levels, pattern)]
         if not readings:
             continue
         n = max(len(levels) for levels in readings)

@@ -19,7 +19,8 @@ UNCALIBRATED_GIVEN = ("uncalibrated: no camera file, so the planar path with the
 
 def locate(
     images: Annotated[Optional[list[str]], typer.Argument(
-        metavar="IMAGE", help="Image files, globs (quote them: 'frames/*.png') or video files (every frame).",
+        metavar="IMAGE", help="Image files, folders, globs (quote them: 'frames/*.png') or "
+                              "video files (every frame).",
         show_default=False)] = None,
     pad: Annotated[str, typer.Option(
         help="A built-in pad name (see `vl plugins`) or a pad YAML file.")] = "aruco-8",
@@ -85,21 +86,27 @@ def _images(images, pad_spec, camera_spec, detector, estimator, as_json, annotat
             options=None) -> int:
     from vlcli.camera.file import load_camera
     from vlcli.cli import report_error
-    from vlcli.pipeline.locate import Locator, exit_status
+    from vlcli.commands.console import display_name
+    from vlcli.pipeline.inputs import read_all
     from vlcli.pad.resolve import resolve_pad
+    from vlcli.pipeline.locate import Locator, exit_status
 
     pad = resolve_pad(pad_spec)
     camera = load_camera(camera_spec) if camera_spec is not None else None
+    items = read_all(images)
+    if camera is not None and not camera.size_known:
+        items, camera = _size_from_first_image(items, camera, camera_spec)
     locator = Locator(pad, camera, detector, estimator, camera_label=camera_spec,
                       estimator_options=options or {})
     if camera is None:
         typer.echo(UNCALIBRATED if not options else UNCALIBRATED_GIVEN, err=True)
     results, taken = [], set()
     table = None if as_json else _Table(locator)
-    for item, result in locator.run(images):
+    for item in items:
+        result = locator.locate(item)
         results.append(result)
         if result.error is not None:
-            report_error(f"{result.image}: {result.error}")
+            report_error(f"{display_name(result.image)}: {result.error}")
         if as_json:
             typer.echo(json.dumps(result.to_json()))
         else:
@@ -111,7 +118,7 @@ def _images(images, pad_spec, camera_spec, detector, estimator, as_json, annotat
                         annotate(item.image, result, pad, camera))
     if table is not None:
         table.show()
-    missing = [r.image + (f" ({r.reason})" if r.detections else "")
+    missing = [display_name(r.image) + (f" ({r.reason})" if r.detections else "")
                for r in results if r.error is None and not r.found]
     if missing:
         typer.echo(f"no pad found in {len(missing)} of {len(results)} image(s): "
@@ -119,19 +126,39 @@ def _images(images, pad_spec, camera_spec, detector, estimator, as_json, annotat
     return exit_status(results)
 
 
+def _size_from_first_image(items, camera, camera_spec):
+    """A camera file without an image size takes the first readable image's, and says so."""
+    import itertools
+
+    from vlcli.camera import with_image_size
+    from vlcli.commands.console import display_name
+
+    held = []
+    for item in items:
+        held.append(item)
+        if item.image is not None:
+            h, w = item.image.shape[:2]
+            camera, note = with_image_size(camera, (w, h), display_name(item.name),
+                                           display_name(camera_spec))
+            typer.echo(note, err=True)
+            break
+    return itertools.chain(held, items), camera
+
+
 class _Table:
     """The rich table, one row per image."""
 
     def __init__(self, locator) -> None:
         from rich import box
-        from rich.table import Table
+
+        from vlcli.commands.console import name_column, table
 
         title = f"vl locate: pad {locator.pad.name}, detector {locator.detector_name}, " \
                 f"estimator {locator.estimator_name}"
-        self.table = Table(title=title + ("" if locator.calibrated else " (uncalibrated)"),
+        self.table = table(title + ("" if locator.calibrated else " (uncalibrated)"),
                            caption="camera position in the pad frame; angles: docs/frames.md",
                            box=box.SIMPLE_HEAD)
-        self.table.add_column("image", overflow="fold")
+        name_column(self.table, "image")
         for name in ("x m", "y m", "z m", "roll deg", "pitch deg", "yaw deg"):
             self.table.add_column(name, justify="right")
         self.table.add_column("markers", overflow="fold")
@@ -139,26 +166,23 @@ class _Table:
         self.table.add_column("estimator")
 
     def add(self, r) -> None:
+        from vlcli.commands.console import display_name
+
+        image = display_name(r.image)
         if r.pose is None:  # the reason is on stderr
             why = "error" if r.error else "no pad" if not r.detections else "no pose"
-            self.table.add_row(r.image, "-", "-", "-", "-", "-", "-", why, "-", r.estimator)
+            self.table.add_row(image, "-", "-", "-", "-", "-", "-", why, "-", r.estimator)
             return
         x, y, z = r.position_m
         roll, pitch, yaw = r.rpy_deg
-        self.table.add_row(r.image, f"{x:.3f}", f"{y:.3f}", f"{z:.3f}", f"{roll:.1f}",
+        self.table.add_row(image, f"{x:.3f}", f"{y:.3f}", f"{z:.3f}", f"{roll:.1f}",
                            f"{pitch:.1f}", f"{yaw:.1f}", ",".join(map(str, r.pose.marker_ids)),
                            f"{r.pose.reprojection_px:.2f}", r.pose.estimator)
 
     def show(self) -> None:
-        _console().print(self.table)
+        from vlcli.commands.console import print_table
 
-
-def _console():
-    """Rich's console; written to a file or pipe it is wide, so that no number is cut short."""
-    from rich.console import Console
-
-    console = Console()
-    return console if console.is_terminal else Console(width=200)
+        print_table(self.table)
 
 
 def _camera_request(camera_spec, height_m, focal_px, fov_deg, image_size_px):
@@ -209,15 +233,14 @@ def _points(path: Path, as_json: bool, request) -> None:
     if len(results) > 1:
         _track(results)
         return
-    from rich.table import Table
+    from vlcli.commands.console import print_table, say, table
 
     (result,) = results
-    console = _console()
-    console.print("Homography, image pixels (u, v, 1) to ground metres (x, y, 1):")
+    say("Homography, image pixels (u, v, 1) to ground metres (x, y, 1):")
     for row in result.H:
-        console.print("  " + "  ".join(f"{v: .6e}" for v in row))
-    console.print(f"RMS reprojection error of the references: {result.rms_px:.3f} px")
-    refs = Table(title="References")
+        say("  " + "  ".join(f"{v: .6e}" for v in row))
+    say(f"RMS reprojection error of the references: {result.rms_px:.3f} px")
+    refs = table("References")
     for name in ("name", "x m", "y m", "u px", "v px", "residual px", "residual m"):
         refs.add_column(name, justify="left" if name == "name" else "right")
     t = result.table
@@ -225,43 +248,43 @@ def _points(path: Path, as_json: bool, request) -> None:
                                result.residuals_px, result.residuals_m):
         refs.add_row(n, f"{w[0]:g}", f"{w[1]:g}", f"{p[0]:g}", f"{p[1]:g}",
                      f"{(rp @ rp) ** 0.5:.3f}", f"{(rm @ rm) ** 0.5:.4f}")
-    console.print(refs)
+    print_table(refs)
     if len(t.query_uv_px):
-        pts = Table(title="Points on the ground")
+        pts = table("Points on the ground")
         for name in ("name", "u px", "v px", "x m", "y m"):
             pts.add_column(name, justify="left" if name == "name" else "right")
         for n, p, xy in zip(t.query_names, t.query_uv_px, result.query_xy_m):
-            pts.add_row(n, f"{p[0]:g}", f"{p[1]:g}", f"{xy[0]:.4f}", f"{xy[1]:.4f}")
-        console.print(pts)
+            shown = [f"{v:.4f}" if math.isfinite(v) else "beyond the horizon" for v in xy]
+            pts.add_row(n, f"{p[0]:g}", f"{p[1]:g}", *shown)
+        print_table(pts)
     c = result.camera_position
     if c is None:
-        typer.echo(result.camera_reason, err=True)
+        say(result.camera_reason, stderr=True)
         return
     (x, y, h), (sx, sy, sh) = c.position_m, c.sigma_m
-    console.print(f"Camera ({c.method}): x {x:.4f} m, y {y:.4f} m, h {h:.4f} m; sigma "
-                  f"{sx:.4f}, {sy:.4f}, {sh:.4f} m" + (f"; {c.note}" if c.note else ""),
-                  markup=False)
+    say(f"Camera ({c.method}): x {x:.4f} m, y {y:.4f} m, h {h:.4f} m; sigma "
+        f"{sx:.4f}, {sy:.4f}, {sh:.4f} m" + (f"; {c.note}" if c.note else ""))
 
 
 def _track(results) -> None:
     """A sequence: one row per frame."""
-    from rich.table import Table
+    from vlcli.commands.console import print_table, say, table
 
-    table = Table(title="Camera track", caption="ground projection x, y and height h in the "
+    track = table("Camera track", caption="ground projection x, y and height h in the "
                   "references' frame")
     for name in ("frame", "t s", "refs", "rms px", "x m", "y m", "h m", "sigma m", "method"):
-        table.add_column(name, justify="left" if name in ("frame", "method") else "right")
+        track.add_column(name, justify="left" if name in ("frame", "method") else "right")
     for r in results:
         t, c = r.table, r.camera_position
         head = [t.frame or "", "" if t.t_s is None else f"{t.t_s:g}", str(len(t.world_xy_m)),
                 f"{r.rms_px:.3f}"]
         if c is None:
-            table.add_row(*head, "-", "-", "-", "-", "refused")
-            typer.echo(f"{t.label}: {r.camera_reason}", err=True)
+            track.add_row(*head, "-", "-", "-", "-", "refused")
+            say(f"{t.label}: {r.camera_reason}", stderr=True)
             continue
-        table.add_row(*head, *(f"{v:.4f}" for v in c.position_m),
+        track.add_row(*head, *(f"{v:.4f}" for v in c.position_m),
                       ", ".join(f"{v:.4f}" for v in c.sigma_m), c.method)
-    _console().print(table)
+    print_table(track)
 
 
 def register(app: typer.Typer) -> None:

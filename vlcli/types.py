@@ -26,10 +26,11 @@ class Detection:
 
     marker_id: int  # ArUco id; for a nested-squares pattern, its index on the pad
     # (N, 2) distorted pixel coordinates; the first four are the outer square's corners in
-    # OpenCV's order (a marker has just those; nested squares add their inner squares' corners)
+    # OpenCV's order (a marker has just those; nested squares add their inner squares' corners,
+    # the outer square being the largest one found: the pattern's own may be out of view)
     corners_px: np.ndarray
     points_pad_m: np.ndarray  # (N, 3) the same points in the pad frame
-    size_m: float  # edge length of the marker or outer square
+    size_m: float  # edge length of the marker or outer square (found)
     kind: str = "aruco"  # "aruco" | "squares"
     dictionary: str | None = None
     # False: the points are paired only up to the pattern's quarter turns about its centre, so

@@ -21,8 +21,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from vlcli.geometry import rot_z
+from vlcli.sim.poscontrol import G_MPS2, PosControl, PscParams
 
-G_MPS2 = 9.80665
 E3 = np.array([0.0, 0.0, 1.0])
 
 
@@ -33,34 +33,31 @@ class Airframe:
     mass_kg: float = 1.6
     inertia_kgm2: tuple[float, float, float] = (0.0123, 0.0123, 0.0224)
     thrust_to_weight: float = 2.2
-    drag_kgps: float = 0.35  # linear drag on the air-relative velocity, N per m/s
+    # Quadratic drag on the air-relative velocity, as ArduPilot SITL's multicopter frame:
+    # F = -k |v| v, k such that holding station in 5 m/s of wind leans 12 degrees (the lean
+    # ArduCopter SITL shows in SIM_WIND_SPD 5).
+    drag_kg_per_m: float = 1.6 * G_MPS2 * math.tan(math.radians(12.0)) / 25.0
     motor_tau_s: float = 0.04  # thrust lag
     max_torque_nm: tuple[float, float, float] = (1.5, 1.5, 0.3)
 
+    @property
+    def max_thrust_n(self) -> float:
+        return self.thrust_to_weight * self.mass_kg * G_MPS2
 
-@dataclass(frozen=True)
-class Limits:
-    """ArduPilot-like defaults (WPNAV_SPEED, PILOT_SPEED_UP/DN, ANGLE_MAX)."""
-
-    max_speed_xy_mps: float = 5.0
-    max_climb_mps: float = 2.5
-    max_descent_mps: float = 1.5
-    max_tilt_deg: float = 30.0
-    max_accel_xy_mps2: float = 4.0
-    max_yaw_rate_dps: float = 90.0
-    position_accel_mps2: float = 2.5  # the position loop's square-root controller
+    @property
+    def hover_throttle(self) -> float:
+        """MOT_THST_HOVER: thrust is linear in throttle here."""
+        return 1.0 / self.thrust_to_weight
 
 
 @dataclass(frozen=True)
 class Gains:
-    position: float = 1.0  # 1/s
-    velocity_xy: float = 2.0
-    velocity_xy_i: float = 0.8
-    velocity_z: float = 4.0
-    velocity_z_i: float = 2.0
-    attitude: float = 8.0  # 1/s
+    """The attitude and rate loops (AC_AttitudeControl stands in as a geometric controller)."""
+
+    attitude: float = 12.0  # 1/s
     yaw: float = 2.5
-    rate: float = 25.0  # 1/s
+    rate: float = 40.0  # 1/s
+    max_yaw_rate_dps: float = 90.0
 
 
 @dataclass
@@ -81,16 +78,22 @@ class State:
     def height_m(self) -> float:
         return -float(self.p_ned_m[2])
 
+    @property
+    def tilt_rad(self) -> float:
+        return math.acos(min(1.0, max(-1.0, float(self.R_ned_body[2, 2]))))
+
 
 @dataclass(frozen=True)
 class Setpoint:
-    """What the autopilot's inner loops track. ``kind``:
+    """What a flight mode asks of the position controller (:mod:`vlcli.sim.poscontrol`).
+    ``kind``:
 
-    - ``"idle"``: motors stopped (disarmed);
-    - ``"position"``: ``position_ned_m`` (+ ``velocity_ned_mps`` feed-forward); a NaN down
-      component flies ``velocity_ned_mps[2]`` instead (LAND);
-    - ``"velocity"``: ``velocity_ned_mps``; a NaN down component holds ``position_ned_m[2]``;
-    - ``"attitude"``: level, hover throttle (STABILIZE with centred sticks).
+    - ``"idle"``: no thrust (disarmed, or armed at ground idle);
+    - ``"throttle"``: level, ``throttle`` (0-1) straight to the motors (the takeoff ramp);
+    - ``"attitude"``: level, hover throttle (STABILIZE with centred sticks);
+    - ``"position"``: fly the shaped path to ``position_ned_m``; a NaN down component climbs
+      at ``-velocity_ned_mps[2]`` instead (LAND's ``land_at_climb_rate``);
+    - ``"velocity"``: ``velocity_ned_mps``; a NaN down component holds ``position_ned_m[2]``.
     Yaw: ``yaw_rad`` held, or ``yaw_rate_radps`` if given.
     """
 
@@ -99,7 +102,8 @@ class Setpoint:
     velocity_ned_mps: tuple[float, float, float] = (0.0, 0.0, 0.0)
     yaw_rad: float = 0.0
     yaw_rate_radps: float | None = None
-    max_descent_mps: float | None = None  # LAND's own descent limit
+    ignore_descent_limit: bool = False  # LAND near the ground: keep lowering the target
+    throttle: float = 0.0
 
 
 def hat(w: np.ndarray) -> np.ndarray:
@@ -126,105 +130,105 @@ def exp_so3(w: np.ndarray) -> np.ndarray:
         + ((1 - math.cos(theta)) / theta ** 2) * (K @ K)
 
 
-def sqrt_controller(error: np.ndarray, p: float, accel: float) -> np.ndarray:
-    """ArduPilot's square-root controller, per axis: linear (gain ``p``) near the target,
-    ``sqrt(2 a d)`` far from it, so the vehicle brakes at ``accel`` instead of creeping in."""
-    linear = accel / (p * p)
-
-    def one(e: float) -> float:
-        if abs(e) <= linear:
-            return p * e
-        return math.copysign(math.sqrt(2 * accel * (abs(e) - linear / 2)), e)
-
-    return np.array([one(float(e)) for e in error])
-
-
-def _limit_norm(v: np.ndarray, limit: float) -> np.ndarray:
-    n = math.hypot(v[0], v[1])
-    if n > limit > 0:
-        v = v.copy()
-        v[:2] *= limit / n
-    return v
+def lean_accel_ned(R_ned_body: np.ndarray) -> np.ndarray:
+    """The horizontal acceleration the present lean gives at hover thrust
+    (``lean_angles_to_accel_xy``)."""
+    b3 = R_ned_body[:, 2]
+    return np.array([-G_MPS2 * b3[0] / b3[2], -G_MPS2 * b3[1] / b3[2], 0.0]) \
+        if b3[2] > 0.1 else np.zeros(3)
 
 
 class InnerLoops:
-    """Position/velocity -> acceleration -> attitude -> rate -> torque, with integrators."""
+    """ArduCopter's position controller (:class:`vlcli.sim.poscontrol.PosControl`) on the
+    navigation estimate, then the attitude and rate loops on the attitude, giving thrust and
+    torque. Thrust is throttle x maximum thrust, boosted by 1 / cos(tilt) as
+    ``get_throttle_boosted``."""
 
-    def __init__(self, airframe: Airframe, limits: Limits = Limits(), gains: Gains = Gains()):
+    def __init__(self, airframe: Airframe, psc: PscParams = PscParams(), gains: Gains = Gains()):
         self.airframe = airframe
-        self.limits = limits
         self.gains = gains
+        self.psc = PosControl(psc, airframe.hover_throttle)
         self.J = np.diag(airframe.inertia_kgm2)
-        self.i_vel = np.zeros(3)
+        self.throttle = 0.0  # before the boost, as the land detector reads it
+        self._was = "idle"
+        self._R_des_last: np.ndarray | None = None
+
+    @property
+    def params(self) -> PscParams:
+        return self.psc.p
 
     def reset(self) -> None:
-        self.i_vel[:] = 0.0
+        self.psc.active_xy = self.psc.active_z = False
 
-    def velocity_target(self, s: State, sp: Setpoint) -> np.ndarray:
-        lim, g = self.limits, self.gains
-        if sp.kind == "position":
-            v = sqrt_controller(np.asarray(sp.position_ned_m) - s.p_ned_m, g.position,
-                                lim.position_accel_mps2)
-            v = v + np.asarray(sp.velocity_ned_mps)
-            if math.isnan(v[2]):  # horizontal position, vertical velocity (LAND)
-                v[2] = sp.velocity_ned_mps[2]
-        else:
-            v = np.array(sp.velocity_ned_mps, dtype=float)
-            if math.isnan(v[2]):
-                v[2] = g.position * (sp.position_ned_m[2] - s.p_ned_m[2])
-        v = _limit_norm(v, lim.max_speed_xy_mps)
-        descent = lim.max_descent_mps if sp.max_descent_mps is None else sp.max_descent_mps
-        v[2] = min(max(v[2], -lim.max_climb_mps), descent)
-        return v
-
-    def control(self, s: State, sp: Setpoint, dt: float) -> tuple[float, np.ndarray]:
-        """(thrust N, torque N m) for the setpoint."""
-        af, lim, g = self.airframe, self.limits, self.gains
-        m = af.mass_kg
-        max_thrust = af.thrust_to_weight * m * G_MPS2
+    def control(self, s: State, sp: Setpoint, dt: float, nav: State | None = None
+                ) -> tuple[float, np.ndarray]:
+        """(thrust N, torque N m) for the setpoint; ``nav`` is the navigation estimate the
+        position controller flies on (default: the true state)."""
+        af, pc = self.airframe, self.psc
+        nav = s if nav is None else nav
         if sp.kind == "idle":
             self.reset()
+            self.throttle = 0.0
+            self._was = "idle"
             return 0.0, np.zeros(3)
-        if sp.kind == "attitude":
-            a_des = np.zeros(3)
-            f_dir = E3 * G_MPS2
+        if sp.kind in ("attitude", "throttle"):
+            self.reset()
+            a_xy = np.zeros(2)
+            self.throttle = af.hover_throttle if sp.kind == "attitude" else sp.throttle
+            pc.throttle_lower = self.throttle <= 0.0
         else:
-            v_des = self.velocity_target(s, sp)
-            err = v_des - s.v_ned_mps
-            self.i_vel += err * dt
-            if s.on_ground:  # no horizontal wind-up while sitting on the ground
-                self.i_vel[:2] = 0.0
-            ki = np.array([g.velocity_xy_i, g.velocity_xy_i, g.velocity_z_i])
-            self.i_vel = np.clip(self.i_vel, -4.0 / ki, 4.0 / ki)
-            kp = np.array([g.velocity_xy, g.velocity_xy, g.velocity_z])
-            a_des = kp * err + ki * self.i_vel
-            a_des[2] = min(max(a_des[2], -(af.thrust_to_weight - 1) * G_MPS2), 0.8 * G_MPS2)
-            # tilt = atan(|a_xy| / (g - a_z)) stays within ANGLE_MAX
-            a_max = min(lim.max_accel_xy_mps2,
-                        (G_MPS2 - a_des[2]) * math.tan(math.radians(lim.max_tilt_deg)))
-            if math.hypot(a_des[0], a_des[1]) > a_max:
-                self.i_vel[:2] -= err[:2] * dt  # anti-windup: no integrating while saturated
-                a_des = _limit_norm(a_des, a_max)
-            # eq. 20 solved for the thrust: (f/m) b3 = g n3 - a (drag is left to the I term)
-            f_dir = G_MPS2 * E3 - a_des
+            if not pc.active_xy:
+                pc.init_xy(nav.p_ned_m, nav.v_ned_mps, nav.accel_ned_mps2,
+                           lean_accel_ned(s.R_ned_body))
+            if not pc.active_z:
+                pc.init_z(nav.p_ned_m, nav.v_ned_mps, nav.accel_ned_mps2, self.throttle)
+            pos, vel = sp.position_ned_m, sp.velocity_ned_mps
+            if sp.kind == "position":
+                pc.input_pos_xy(pos, dt, vel[:2])
+                if math.isnan(pos[2]):
+                    pc.input_vel_z(-vel[2], dt, sp.ignore_descent_limit)
+                else:
+                    pc.input_pos_z(-pos[2], dt)
+            else:
+                pc.input_vel_xy(vel, dt)
+                if math.isnan(vel[2]):
+                    pc.input_pos_z(-pos[2], dt)
+                else:
+                    pc.input_vel_z(-vel[2], dt, sp.ignore_descent_limit)
+            a_xy = pc.update_xy(nav.p_ned_m, nav.v_ned_mps, dt)
+            self.throttle = pc.update_z(nav.p_ned_m, nav.v_ned_mps, -float(nav.accel_ned_mps2[2]),
+                                        dt)
+        self._was = sp.kind
+        f_dir = np.array([-a_xy[0], -a_xy[1], G_MPS2])
         b3 = f_dir / norm(f_dir)
         yaw = s.yaw_rad if sp.yaw_rate_radps is not None else sp.yaw_rad
         R_des = _attitude_from_b3_yaw(b3, yaw)
-        thrust = m * float(f_dir @ (s.R_ned_body @ E3))
-        thrust = min(max(thrust, 0.0), max_thrust)
-        # attitude error (geometric, in body axes) -> rate -> torque
+        cos_tilt = float(s.R_ned_body[2, 2])
+        boost = min(1.0, max(0.0, 10 * cos_tilt)) / min(1.0, max(0.5, cos_tilt))
+        thrust = min(1.0, self.throttle * boost) * af.max_thrust_n
+        return thrust, self._torque(s, R_des, sp.yaw_rate_radps, dt)
+
+    def _torque(self, s: State, R_des: np.ndarray, yaw_rate: float | None,
+                dt: float) -> np.ndarray:
+        """The attitude error (geometric, body axes) -> rate, plus the target's own rate as
+        feed-forward (ATC_RATE_FF_ENAB) -> torque."""
+        g = self.gains
         E = R_des.T @ s.R_ned_body
         e_R = 0.5 * np.array([E[2, 1] - E[1, 2], E[0, 2] - E[2, 0], E[1, 0] - E[0, 1]])
-        k_att = np.array([g.attitude, g.attitude, g.yaw])
-        w_des = -k_att * e_R
-        if sp.yaw_rate_radps is not None:
-            w_des[2] = sp.yaw_rate_radps
-        max_rate = math.radians(lim.max_yaw_rate_dps)
+        w_des = -np.array([g.attitude, g.attitude, g.yaw]) * e_R
+        if self._R_des_last is not None and dt > 0:
+            D = self._R_des_last.T @ R_des
+            w_ff = 0.5 * np.array([D[2, 1] - D[1, 2], D[0, 2] - D[2, 0], D[1, 0] - D[0, 1]]) / dt
+            w_des[:2] += w_ff[:2]
+        self._R_des_last = R_des
+        if yaw_rate is not None:
+            w_des[2] = yaw_rate
+        max_rate = math.radians(g.max_yaw_rate_dps)
         w_des[2] = min(max(w_des[2], -max_rate), max_rate)
         w = s.omega_body_radps
         tau = self.J @ (g.rate * (w_des - w)) + cross(w, self.J @ w)
-        tau = np.clip(tau, -np.asarray(af.max_torque_nm), np.asarray(af.max_torque_nm))
-        return thrust, tau
+        return np.clip(tau, -np.asarray(self.airframe.max_torque_nm),
+                       np.asarray(self.airframe.max_torque_nm))
 
 
 def _attitude_from_b3_yaw(b3: np.ndarray, yaw: float) -> np.ndarray:
@@ -236,24 +240,58 @@ def _attitude_from_b3_yaw(b3: np.ndarray, yaw: float) -> np.ndarray:
     return np.array([b1, b2, b3]).T
 
 
+TURBULENCE_HZ = 400.0  # SITL updates its wind once per physics frame, at Copter's loop rate
+
+
 class Wind:
-    """Steady wind plus gusts: a first-order Gauss-Markov process per axis (seeded)."""
+    """Steady wind plus ArduPilot SITL's turbulence (``Aircraft::update_wind``, SIM_WIND_TURB):
+    a horizontal speed and a vertical speed, each an IIR-filtered normal process
+    (coefficient 0.98 per 400 Hz frame, standard deviation ``gust_mps``), the horizontal one
+    pointed in a fresh random direction every frame. Seeded; no turbulence on the ground."""
+
+    IIR = 0.98
 
     def __init__(self, speed_mps: float = 0.0, from_deg: float = 0.0, gust_mps: float = 0.0,
-                 gust_tau_s: float = 2.0, rng: np.random.Generator | None = None):
+                 rng: np.random.Generator | None = None):
         toward = math.radians(from_deg) + math.pi
         self.mean_ned_mps = np.array([speed_mps * math.cos(toward),
                                       speed_mps * math.sin(toward), 0.0])
-        self.gust_sigma = np.array([gust_mps, gust_mps, 0.3 * gust_mps])
-        self.gust_tau_s = gust_tau_s
+        self.gust_mps = gust_mps
         self.rng = rng if rng is not None else np.random.default_rng(0)
         self.gust_ned_mps = np.zeros(3)
+        self._h = 0.0
+        self._v = 0.0
+        self._frames = 0.0
+        self._block_at, self._block_az, self._block_n = 0, np.zeros(0), np.zeros((0, 2))
 
-    def step(self, dt: float) -> np.ndarray:
-        if self.gust_sigma.any():
-            a = math.exp(-dt / self.gust_tau_s)
-            self.gust_ned_mps = a * self.gust_ned_mps + math.sqrt(1 - a * a) * self.gust_sigma \
-                * self.rng.standard_normal(3)
+    def _draws(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """The next ``n`` frames' normal pairs and azimuths, drawn in blocks (speed)."""
+        if self._block_at + n > len(self._block_az):
+            self._block_n = self.rng.standard_normal((4096, 2))
+            self._block_az = self.rng.random(4096) * 2 * math.pi
+            self._block_at = 0
+        i = self._block_at
+        self._block_at += n
+        return self._block_n[i:i + n], self._block_az[i:i + n]
+
+    def step(self, dt: float, on_ground: bool = False) -> np.ndarray:
+        if self.gust_mps > 0 and not on_ground:
+            self._frames += dt * TURBULENCE_HZ
+            n = int(self._frames)
+            self._frames -= n
+            if n:
+                a, turb = self.IIR, self.gust_mps * 10.0  # SITL's scaling for iir 0.98
+                normals, azimuth = self._draws(n)
+                gn = ge = gd = 0.0
+                for (h_draw, v_draw), az in zip(normals.tolist(), azimuth.tolist()):
+                    self._h = self._h * a + turb * h_draw * (1 - a)
+                    self._v = self._v * a + turb * v_draw * (1 - a)
+                    gn += self._h * math.cos(az)
+                    ge += self._h * math.sin(az)
+                    gd -= self._v
+                self.gust_ned_mps = np.array([gn / n, ge / n, gd / n])  # the frames' mean
+        elif on_ground:
+            self.gust_ned_mps = np.zeros(3)
         return self.mean_ned_mps + self.gust_ned_mps
 
 
@@ -273,7 +311,8 @@ class RigidBody:
         af, s = self.airframe, self.state
         s.thrust_n += (thrust_cmd_n - s.thrust_n) * min(1.0, dt / af.motor_tau_s)
         b3 = s.R_ned_body @ E3
-        drag = -af.drag_kgps * (s.v_ned_mps - wind_ned_mps)
+        v_air = s.v_ned_mps - wind_ned_mps
+        drag = -af.drag_kg_per_m * norm(v_air) * v_air
         a = G_MPS2 * E3 - (s.thrust_n / af.mass_kg) * b3 + drag / af.mass_kg
         w = s.omega_body_radps
         w_dot = self.J_inv @ (torque_nm - cross(w, self.J @ w))

@@ -6,7 +6,7 @@ value out of range is refused with one line naming the file, the field and the v
     seed: 7
     start: {north_m: 0, east_m: 0, yaw_deg: 0}           # on the ground
     pad: {name: aruco-8, north_m: 3, east_m: -2, yaw_deg: 30}
-    wind: {speed_mps: 3, from_deg: 270, gust_mps: 1, gust_tau_s: 2}
+    wind: {speed_mps: 3, from_deg: 270, gust_mps: 1}
     camera: {model: seed-002, width_px: 640, height_px: 360, rate_hz: 15, latency_s: 0.05}
     faults: {latency_s: 0.1, packet_loss: 0.05, dropout_at_s: 20, dropout_s: 3,
              garbage_hz: 2, mode_change_at_s: 30, mode_change_to: LOITER}
@@ -48,8 +48,7 @@ class PadSection:
 class WindSection:
     speed_mps: float = _f(0.0, 0, 25)
     from_deg: float = _f(0.0, -360, 360, doc="where the wind blows from, compass degrees")
-    gust_mps: float = _f(0.0, 0, 15, doc="gust standard deviation")
-    gust_tau_s: float = _f(2.0, 0.1, 60)
+    gust_mps: float = _f(0.0, 0, 15, doc="turbulence, as ArduPilot SITL's SIM_WIND_TURB")
 
 
 @dataclass(frozen=True)
@@ -58,13 +57,20 @@ class VehicleSection:
     gear_height_m: float = _f(0.1, 0.0, 1.0, doc="centre of mass above the ground when landed")
     ekf_ready_s: float = _f(3.0, 0, 120, doc="arming refused until the EKF has a position")
     land_speed_mps: float = _f(0.5, 0.1, 5, doc="LAND_SPEED")
-    land_speed_high_mps: float = _f(1.5, 0.1, 5, doc="LAND_SPEED_HIGH above land_alt_low_m")
+    land_speed_high_mps: float = _f(0.0, 0, 5, doc="LAND_SPEED_HIGH above land_alt_low_m "
+                                    "(0: WPNAV_SPEED_DN, 1.5 m/s)")
     land_alt_low_m: float = _f(10.0, 0, 100)
     rtl_alt_m: float = _f(15.0, 1, 300)
     disarm_delay_s: float = _f(10.0, 0, 127, doc="DISARM_DELAY, 0 to never auto-disarm")
     plnd_enabled: bool = _f(True)
     plnd_lag_s: float = _f(0.02, 0, 0.25)
     plnd_xy_dist_max_m: float = _f(2.5, 0, 10)
+    plnd_est_type: int = _f(1, 0, 1, doc="PLND_EST_TYPE: 0 raw sensor, 1 Kalman filter")
+    plnd_strict: int = _f(1, 0, 2, doc="PLND_STRICT: 0 land vertically, 1 retry, 2 hover")
+    plnd_ret_max: int = _f(4, 0, 10, doc="PLND_RET_MAX")
+    plnd_timeout_s: float = _f(4.0, 0, 20, doc="PLND_TIMEOUT")
+    plnd_alt_min_m: float = _f(0.75, 0, 5, doc="PLND_ALT_MIN (needs a rangefinder)")
+    plnd_alt_max_m: float = _f(8.0, 0, 50, doc="PLND_ALT_MAX (needs a rangefinder)")
 
 
 @dataclass(frozen=True)
@@ -77,7 +83,7 @@ class NoiseSection:
 
 @dataclass(frozen=True)
 class RangefinderSection:
-    enabled: bool = _f(True)
+    enabled: bool = _f(False, doc="a downward rangefinder (ArduPilot SITL has none)")
     min_m: float = _f(0.05, 0, 10, doc="the ultrasonic sensor's minimum range")
     max_m: float = _f(4.0, 0.1, 50)
     noise_m: float = _f(0.01, 0, 1)
@@ -116,6 +122,12 @@ class FaultsSection:
 
 
 @dataclass(frozen=True)
+class TelemetrySection:
+    default_streams: bool = _f(False, doc="stream telemetry unasked, at vl sim's old default "
+                               "rates (ArduPilot sends only HEARTBEAT until asked)")
+
+
+@dataclass(frozen=True)
 class OriginSection:
     lat_deg: float = _f(-35.363261, -89, 89)
     lon_deg: float = _f(149.165230, -180, 180)
@@ -133,6 +145,7 @@ class Scenario:
     rangefinder: RangefinderSection = field(default_factory=RangefinderSection)
     camera: CameraSection = field(default_factory=CameraSection)
     faults: FaultsSection = field(default_factory=FaultsSection)
+    telemetry: TelemetrySection = field(default_factory=TelemetrySection)
     origin: OriginSection = field(default_factory=OriginSection)
 
 

@@ -18,10 +18,16 @@ from vlcli.sim.scenario import Scenario
 from vlcli.sim.vehicle import Vehicle
 
 ARDUPILOT_VERSION = (4, 5, 0)
+# SYS_STATUS as GCS_MAVLINK::update_sensor_status_flags fills it for SITL Copter.
 _SENSORS = (mav.MAV_SYS_STATUS_SENSOR_3D_GYRO | mav.MAV_SYS_STATUS_SENSOR_3D_ACCEL
             | mav.MAV_SYS_STATUS_SENSOR_3D_MAG | mav.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
-            | mav.MAV_SYS_STATUS_SENSOR_GPS | mav.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
-            | mav.MAV_SYS_STATUS_SENSOR_LASER_POSITION | mav.MAV_SYS_STATUS_AHRS)
+            | mav.MAV_SYS_STATUS_SENSOR_GPS | mav.MAV_SYS_STATUS_SENSOR_RC_RECEIVER
+            | mav.MAV_SYS_STATUS_AHRS | mav.MAV_SYS_STATUS_SENSOR_BATTERY
+            | mav.MAV_SYS_STATUS_LOGGING | mav.MAV_SYS_STATUS_PREARM_CHECK)
+_CONTROL = (mav.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL
+            | mav.MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION
+            | mav.MAV_SYS_STATUS_SENSOR_YAW_POSITION | mav.MAV_SYS_STATUS_SENSOR_Z_ALTITUDE_CONTROL
+            | mav.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL)
 _EKF_ATTITUDE_ONLY = mav.EKF_ATTITUDE | mav.EKF_VELOCITY_VERT | mav.EKF_POS_VERT_ABS
 _EKF_ALL = (_EKF_ATTITUDE_ONLY | mav.EKF_VELOCITY_HORIZ | mav.EKF_POS_HORIZ_REL
             | mav.EKF_POS_HORIZ_ABS | mav.EKF_PRED_POS_HORIZ_REL | mav.EKF_PRED_POS_HORIZ_ABS)
@@ -56,9 +62,23 @@ class Sensors:
                                              base, v.mode, status, 3)
 
     def sys_status(self):
-        health = _SENSORS if self.v.ekf_ready else _SENSORS & ~mav.MAV_SYS_STATUS_SENSOR_GPS
-        return mav.MAVLink_sys_status_message(_SENSORS, _SENSORS, health, 150, 12400,
-                                              1500 if self.v.armed else 100, 90, 0, 0, 0, 0, 0, 0)
+        v = self.v
+        present = _SENSORS | _CONTROL | mav.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
+        enabled = _SENSORS | _CONTROL
+        if v.armed:
+            enabled |= mav.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
+        # the geofence's health bit is set while it is not breached, present or not (FENCE_ENABLE 0)
+        health = present | mav.MAV_SYS_STATUS_GEOFENCE
+        if not v.ekf_ready:
+            health &= ~(mav.MAV_SYS_STATUS_SENSOR_GPS | mav.MAV_SYS_STATUS_AHRS)
+        if v.prearm_failure() is not None:
+            health &= ~mav.MAV_SYS_STATUS_PREARM_CHECK
+        if self.sc.rangefinder.enabled:
+            bit = mav.MAV_SYS_STATUS_SENSOR_LASER_POSITION
+            present, enabled = present | bit, enabled | bit
+            health |= bit
+        return mav.MAVLink_sys_status_message(present, enabled, health, 150, 12400,
+                                              1500 if v.armed else 100, 90, 0, 0, 0, 0, 0, 0)
 
     def attitude(self):
         s = self.v.state
@@ -69,17 +89,16 @@ class Sensors:
                                             math.remainder(yaw, 2 * math.pi), *w)
 
     def local_position_ned(self):
+        """The EKF's estimate (:mod:`vlcli.sim.ekf`), as the autopilot reports it."""
         if not self.v.ekf_ready:
             return None
-        s = self.v.state
-        p = s.p_ned_m + self._noise(self.sc.noise.position_m)
-        vel = s.v_ned_mps + self._noise(self.sc.noise.velocity_mps)
-        return mav.MAVLink_local_position_ned_message(self.time_boot_ms, *p, *vel)
+        s = self.v.nav
+        return mav.MAVLink_local_position_ned_message(self.time_boot_ms, *s.p_ned_m, *s.v_ned_mps)
 
     def global_position_int(self):
         if not self.v.ekf_ready:
             return None
-        s = self.v.state
+        s = self.v.nav
         lat, lon, alt = ned_to_global(self.origin, s.p_ned_m)
         rel = self.v.home_ned_m[2] - s.p_ned_m[2]
         hdg = int(round(math.degrees(s.yaw_rad) % 360 * 100)) % 36000
@@ -99,6 +118,11 @@ class Sensors:
             return None
         d = self._rangefinder_raw()
         return d if d is not None and rf.min_m <= d <= rf.max_m else None
+
+    def rangefinder_height_m(self) -> float | None:
+        """What Copter's rangefinder_state holds: the reading tilt-corrected into a height."""
+        d = self.rangefinder_m()
+        return None if d is None else d * float(self.v.state.R_ned_body[2, 2])
 
     def _rangefinder_raw(self) -> float | None:
         s = self.v.state

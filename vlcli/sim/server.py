@@ -23,15 +23,22 @@ from vlcli.mavlink import signing
 from vlcli.mavlink.connection import bound_address, open_connection
 from vlcli.mavlink.modes import LAND, RTL, mode_name, mode_number
 from vlcli.sim.dynamics import Airframe, Wind
+from vlcli.sim.ekf import NavEstimate
 from vlcli.sim.faults import LinkFaults
+from vlcli.sim.precland import PrecLandParams
 from vlcli.sim.scenario import Scenario
-from vlcli.sim.sensors import STREAMABLE, Sensors
+from vlcli.sim.sensors import ARDUPILOT_VERSION, STREAMABLE, Sensors
 from vlcli.sim.vehicle import ARM_FORCE_MAGIC, Params, Vehicle
 
 SYSTEM_ID, COMPONENT_ID = 1, mav.MAV_COMP_ID_AUTOPILOT1
 PHYSICS_HZ = 200
 TICK_STEPS = 2  # physics steps per link tick (100 Hz)
 
+# What a client gets unasked: ArduPilot sends HEARTBEAT (and STATUSTEXTs) on every link, the
+# rest only once asked (SRn_* are 0 on SITL's TCP ports).
+ALWAYS_HZ = {"HEARTBEAT": 1.0}
+# The rates `telemetry.default_streams` starts with (vl sim's defaults before issue 9); also
+# what SET_MESSAGE_INTERVAL with interval 0 restores.
 DEFAULT_RATES_HZ = {
     "HEARTBEAT": 1.0, "SYS_STATUS": 1.0, "EXTENDED_SYS_STATE": 1.0, "EKF_STATUS_REPORT": 1.0,
     "ATTITUDE": 10.0, "LOCAL_POSITION_NED": 10.0, "GLOBAL_POSITION_INT": 5.0,
@@ -51,15 +58,39 @@ MAX_RATE_HZ = PHYSICS_HZ / TICK_STEPS
 
 
 def ardupilot_params(scenario: Scenario) -> dict[str, float]:
-    """A few parameters for ground stations that fetch them (read-only in effect), in
-    ArduPilot's units, with the scenario's values."""
-    v = scenario.vehicle
-    return {"PLND_ENABLED": float(v.plnd_enabled), "PLND_TYPE": 1.0, "PLND_EST_TYPE": 0.0,
-            "LAND_SPEED": v.land_speed_mps * 100, "LAND_SPEED_HIGH": v.land_speed_high_mps * 100,
-            "LAND_ALT_LOW": v.land_alt_low_m * 100, "RTL_ALT": v.rtl_alt_m * 100,
-            "DISARM_DELAY": v.disarm_delay_s,
-            "RNGFND1_TYPE": 10.0 if scenario.rangefinder.enabled else 0.0,
-            "RNGFND1_ORIENT": 25.0, "SYSID_THISMAV": float(SYSTEM_ID), "FRAME_CLASS": 1.0}
+    """The parameters a ground station reads, in ArduPilot's units, with the scenario's
+    values (read-only: PARAM_SET is answered with the unchanged value)."""
+    v, rf = scenario.vehicle, scenario.rangefinder
+    p = Params()
+    psc = p.psc
+    return {
+        "SYSID_THISMAV": float(SYSTEM_ID), "SYSID_MYGCS": 255.0, "FRAME_CLASS": 1.0,
+        "FRAME_TYPE": 1.0, "ARMING_CHECK": 1.0, "FENCE_ENABLE": 0.0, "BATT_MONITOR": 4.0,
+        "ANGLE_MAX": psc.angle_max_deg * 100, "DISARM_DELAY": v.disarm_delay_s,
+        "LAND_SPEED": v.land_speed_mps * 100, "LAND_SPEED_HIGH": v.land_speed_high_mps * 100,
+        "LAND_ALT_LOW": v.land_alt_low_m * 100, "RTL_ALT": v.rtl_alt_m * 100,
+        "WPNAV_SPEED": psc.speed_xy_mps * 100, "WPNAV_ACCEL": psc.accel_xy_mps2 * 100,
+        "WPNAV_SPEED_UP": psc.speed_up_mps * 100, "WPNAV_SPEED_DN": psc.speed_down_mps * 100,
+        "WPNAV_ACCEL_Z": psc.accel_z_mps2 * 100, "PSC_JERK_XY": psc.jerk_xy_mps3,
+        "PSC_JERK_Z": psc.jerk_z_mps3, "PSC_POSXY_P": psc.pos_xy_p, "PSC_VELXY_P": psc.vel_xy_p,
+        "PSC_VELXY_I": psc.vel_xy_i, "PSC_VELXY_D": psc.vel_xy_d, "PSC_POSZ_P": psc.pos_z_p,
+        "PSC_VELZ_P": psc.vel_z_p, "PSC_ACCZ_P": psc.accel_z_p, "PSC_ACCZ_I": psc.accel_z_i,
+        "MOT_SPOOL_TIME": p.spool_time_s, "TKOFF_SLEW_TIME": p.takeoff_slew_s,
+        "PLND_ENABLED": float(v.plnd_enabled), "PLND_TYPE": 1.0,
+        "PLND_EST_TYPE": float(v.plnd_est_type), "PLND_LAG": v.plnd_lag_s,
+        "PLND_XY_DIST_MAX": v.plnd_xy_dist_max_m, "PLND_STRICT": float(v.plnd_strict),
+        "PLND_RET_MAX": float(v.plnd_ret_max), "PLND_TIMEOUT": v.plnd_timeout_s,
+        "PLND_ALT_MIN": v.plnd_alt_min_m, "PLND_ALT_MAX": v.plnd_alt_max_m,
+        "PLND_ORIENT": 25.0,
+        "RNGFND1_TYPE": 10.0 if rf.enabled else 0.0, "RNGFND1_ORIENT": 25.0,
+        "RNGFND1_MIN_CM": rf.min_m * 100, "RNGFND1_MAX_CM": rf.max_m * 100,
+        "SIM_WIND_SPD": scenario.wind.speed_mps, "SIM_WIND_DIR": scenario.wind.from_deg,
+        "SIM_WIND_TURB": scenario.wind.gust_mps,
+    }
+
+
+BOOT_TEXTS = (f"ArduCopter V{'.'.join(map(str, ARDUPILOT_VERSION))} (vl sim)",
+              "Frame: QUAD/X")
 
 
 @dataclass
@@ -67,13 +98,14 @@ class Endpoint:
     spec: str
     conn: object
     faults: LinkFaults
-    rates_hz: dict[str, float] = field(default_factory=lambda: dict(DEFAULT_RATES_HZ))
+    rates_hz: dict[str, float] = field(default_factory=lambda: dict(ALWAYS_HZ))
     next_due_s: dict[str, float] = field(default_factory=dict)
     received: int = 0
     received_types: Counter = field(default_factory=Counter)  # what clients sent, by type
     bad_data: int = 0
     errors: int = 0
     sent: int = 0
+    greeted: bool = False  # the boot STATUSTEXTs went to its first client
 
     @property
     def address(self) -> str | None:
@@ -83,13 +115,18 @@ class Endpoint:
 
 def build_vehicle(scenario: Scenario, rng: np.random.Generator) -> Vehicle:
     v, w, st = scenario.vehicle, scenario.wind, scenario.start
+    plnd = PrecLandParams(enabled=v.plnd_enabled, est_type=v.plnd_est_type, lag_s=v.plnd_lag_s,
+                          xy_dist_max_m=v.plnd_xy_dist_max_m, strict=v.plnd_strict,
+                          retry_max=v.plnd_ret_max, timeout_s=v.plnd_timeout_s,
+                          alt_min_m=v.plnd_alt_min_m, alt_max_m=v.plnd_alt_max_m)
     params = Params(ekf_ready_s=v.ekf_ready_s, land_speed_mps=v.land_speed_mps,
                     land_speed_high_mps=v.land_speed_high_mps, land_alt_low_m=v.land_alt_low_m,
-                    rtl_alt_m=v.rtl_alt_m, disarm_delay_s=v.disarm_delay_s,
-                    plnd_enabled=v.plnd_enabled, plnd_lag_s=v.plnd_lag_s,
-                    plnd_xy_dist_max_m=v.plnd_xy_dist_max_m)
-    wind = Wind(w.speed_mps, w.from_deg, w.gust_mps, w.gust_tau_s, rng=rng)
-    return Vehicle(params=params, airframe=Airframe(mass_kg=v.mass_kg), wind=wind,
+                    rtl_alt_m=v.rtl_alt_m, disarm_delay_s=v.disarm_delay_s, plnd=plnd)
+    wind_rng, nav_rng = rng.spawn(2)
+    wind = Wind(w.speed_mps, w.from_deg, w.gust_mps, rng=wind_rng)
+    nav = NavEstimate(scenario.noise.position_m, scenario.noise.velocity_mps, rng=nav_rng)
+    airframe = Airframe(mass_kg=v.mass_kg)
+    return Vehicle(params=params, airframe=airframe, wind=wind, nav=nav,
                    start_ned_m=(st.north_m, st.east_m, 0.0),
                    start_yaw_rad=math.radians(st.yaw_deg), dt_s=1.0 / PHYSICS_HZ)
 
@@ -119,8 +156,11 @@ class SimServer:
                                        source_component=COMPONENT_ID, option=option)
                 if signing_key is not None:
                     signing.setup_signing(conn, signing_key)
-                self.endpoints.append(Endpoint(spec, conn, LinkFaults(
-                    scenario.faults, np.random.default_rng(seed))))
+                ep = Endpoint(spec, conn, LinkFaults(scenario.faults,
+                                                     np.random.default_rng(seed)))
+                if scenario.telemetry.default_streams:
+                    ep.rates_hz.update(DEFAULT_RATES_HZ)
+                self.endpoints.append(ep)
         except BaseException:
             self.close()
             raise
@@ -177,6 +217,7 @@ class SimServer:
             self._read(ep)
         self._pilot_fault()
         for _ in range(TICK_STEPS):
+            v.rangefinder_m = self.sensors.rangefinder_height_m()
             v.step()
         self._send_statustexts()
         for ep in self.endpoints:
@@ -206,6 +247,11 @@ class SimServer:
                 continue
             ep.received += 1
             ep.received_types[msg.get_type()] += 1
+            if not ep.greeted:  # as SITL's boot messages reach the client that woke it
+                ep.greeted = True
+                for text in BOOT_TEXTS:
+                    self._send(ep, mav.MAVLink_statustext_message(
+                        mav.MAV_SEVERITY_INFO, text.encode()[:50], 0, 0))
             ep.faults.receive(msg, self.t_s)
         for msg in ep.faults.due_in(self.t_s):
             try:
@@ -248,8 +294,7 @@ class SimServer:
                               (msg.vx, msg.vy, msg.vz), msg.yaw, msg.yaw_rate)
         elif kind == "LANDING_TARGET":
             v.landing_target(msg.frame, bool(msg.position_valid), msg.x, msg.y, msg.z,
-                             msg.angle_x, msg.angle_y, msg.distance,
-                             self.sensors.rangefinder_m())
+                             msg.angle_x, msg.angle_y, msg.distance)
         elif kind == "VISION_POSITION_ESTIMATE":
             v.vision_position()
         elif kind == "REQUEST_DATA_STREAM":
@@ -271,6 +316,8 @@ class SimServer:
             self._send(ep, mav.MAVLink_mission_count_message(msg.get_srcSystem(),
                                                              msg.get_srcComponent(), 0,
                                                              msg.mission_type))
+        elif kind == "FILE_TRANSFER_PROTOCOL":
+            self._send(ep, ftp_nak(msg))
         elif kind == "TIMESYNC" and msg.tc1 == 0:
             self._send(ep, mav.MAVLink_timesync_message(int(self.t_s * 1e9), msg.ts1))
 
@@ -394,8 +441,8 @@ class SimServer:
             "distance_from_pad_m": round(float(np.hypot(*off)), 4),
             "touchdowns": [{"position_ned_m": [round(float(x), 4) for x in t["p_ned_m"]],
                             "speed_mps": round(t["speed_mps"], 3)} for t in v.body.touchdowns],
-            "landing_targets": v.precland.measurements,
-            "landing_targets_rejected": v.precland.rejected,
+            "landing_targets": v.landing_targets,
+            "landing_targets_rejected": v.landing_targets_rejected,
             "vision_estimates": v.vision_estimates,
             "events": [{"t_s": round(t, 3), "event": e} for t, e in v.events],
             "endpoints": [{"spec": ep.spec, "received": ep.received, "bad_data": ep.bad_data,
@@ -405,6 +452,25 @@ class SimServer:
                           for ep in self.endpoints],
             "behind_s": round(self.behind_s, 3),
         }
+
+
+FTP_NAK, FTP_ERR_FAIL = 129, 1  # MAVLink FTP: kRspNak, kErrFail
+
+
+def ftp_nak(msg):
+    """Every MAVLink FTP request is refused at once (no files here), so a ground station's
+    parameter download over FTP falls back to PARAM_REQUEST_LIST without a time-out."""
+    payload = bytes(msg.payload)
+    seq = int.from_bytes(payload[0:2], "little")
+    reply = bytearray(251)
+    reply[0:2] = ((seq + 1) % 65536).to_bytes(2, "little")
+    reply[2] = payload[2]  # session
+    reply[3] = FTP_NAK
+    reply[4] = 1  # size of the data: the error code
+    reply[5] = payload[3]  # the request's opcode
+    reply[12] = FTP_ERR_FAIL
+    return mav.MAVLink_file_transfer_protocol_message(0, msg.get_srcSystem(),
+                                                      msg.get_srcComponent(), list(reply))
 
 
 def serve(scenario: Scenario, endpoints: list[str], *, speedup: float = 1.0,

@@ -17,9 +17,11 @@ import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from vlcli.geometry import rot_z
-from vlcli.mavlink.modes import GUIDED, LAND, LOITER, RTL, STABILIZE, mode_name
-from vlcli.sim.dynamics import (Airframe, InnerLoops, Limits, RigidBody, Setpoint, State, Wind,
-                                norm)
+from vlcli.mavlink.modes import COPTER_MODES, GUIDED, LAND, LOITER, RTL, STABILIZE, mode_name
+from vlcli.sim.dynamics import Airframe, InnerLoops, RigidBody, Setpoint, State, Wind, norm
+from vlcli.sim.ekf import NavEstimate
+from vlcli.sim.poscontrol import PscParams, sqrt_controller
+from vlcli.sim.precland import PrecLand, PrecLandParams, PrecLandStateMachine
 
 SIMULATED_MODES = (STABILIZE, GUIDED, LOITER, RTL, LAND)
 NEEDS_POSITION = (GUIDED, LOITER, RTL)
@@ -39,30 +41,18 @@ class Params:
 
     ekf_ready_s: float = 3.0  # the EKF reports a position this long after boot
     land_speed_mps: float = 0.5  # LAND_SPEED
-    land_speed_high_mps: float = 1.5  # LAND_SPEED_HIGH, above LAND_ALT_LOW
+    land_speed_high_mps: float = 0.0  # LAND_SPEED_HIGH above LAND_ALT_LOW (0: WPNAV_SPEED_DN)
     land_alt_low_m: float = 10.0  # LAND_ALT_LOW
     rtl_alt_m: float = 15.0  # RTL_ALT
     disarm_delay_s: float = 10.0  # DISARM_DELAY: armed on the ground this long -> disarm
     guided_timeout_s: float = 3.0  # GUIDED velocity target dropped after this without a new one
     land_detect_s: float = 1.0  # LAND_DETECTOR_TRIGGER_SEC
-    plnd_enabled: bool = True  # PLND_ENABLED (PLND_TYPE 1: MAVLink)
-    plnd_lag_s: float = 0.02  # PLND_LAG
-    plnd_timeout_s: float = 2.0  # target lost after this without a LANDING_TARGET
-    plnd_xy_dist_max_m: float = 2.5  # PLND_XY_DIST_MAX: no descent while farther (0: always)
-
-
-@dataclass
-class PrecLand:
-    """The precision-landing target as the vehicle estimates it (PLND_EST_TYPE 0, raw)."""
-
-    target_ned_m: np.ndarray | None = None
-    last_update_s: float = -math.inf
-    measurements: int = 0
-    rejected: int = 0
-    wrong_frame_said: bool = False
-
-    def acquired(self, t_s: float, timeout_s: float) -> bool:
-        return self.target_ned_m is not None and t_s - self.last_update_s <= timeout_s
+    land_detect_maybe_s: float = 0.2  # LAND_DETECTOR_MAYBE_TRIGGER_SEC
+    land_detect_accel_max_mps2: float = 1.0  # LAND_DETECTOR_ACCEL_MAX (1 Hz filtered)
+    spool_time_s: float = 0.5  # MOT_SPOOL_TIME (MOT_SPOOL_TIM_DN 0: the same)
+    takeoff_slew_s: float = 2.0  # TKOFF_SLEW_TIME: the takeoff throttle ramp, 0 to 1
+    plnd: PrecLandParams = PrecLandParams()
+    psc: PscParams = PscParams()
 
 
 @dataclass
@@ -77,7 +67,7 @@ class Guided:
 
 class Vehicle:
     def __init__(self, *, params: Params = Params(), airframe: Airframe = Airframe(),
-                 limits: Limits = Limits(), wind: Wind | None = None,
+                 wind: Wind | None = None, nav: NavEstimate | None = None,
                  start_ned_m=(0.0, 0.0, 0.0), start_yaw_rad: float = 0.0,
                  dt_s: float = 1 / 200):
         self.params = params
@@ -87,27 +77,40 @@ class Vehicle:
         state.p_ned_m[2] = 0.0  # starts on the ground
         state.R_ned_body = rot_z(start_yaw_rad)
         self.body = RigidBody(airframe, state)
-        self.loops = InnerLoops(airframe, limits)
+        self.loops = InnerLoops(airframe, params.psc)
         self.wind = wind if wind is not None else Wind()
+        self.nav_estimate = nav if nav is not None else NavEstimate()
+        self.nav = self.nav_estimate.update(state, 0.0)
         self.wind_ned_mps = np.zeros(3)
         self.t_s = 0.0
         self.steps = 0
         self.mode = STABILIZE
         self.armed = False
         self.land_complete = True
+        self.land_complete_maybe = True
+        self.spool = "shut_down"  # AP_Motors SpoolState
+        self._spool_s = 0.0
         self.home_ned_m = state.p_ned_m.copy()
         self.guided = Guided()
         self.hold_ned_m = state.p_ned_m.copy()  # LOITER / LAND horizontal target
         self.hold_yaw_rad = start_yaw_rad
         self.rtl_stage = "climb"
         self.rtl_down_m = -params.rtl_alt_m
-        self.precland = PrecLand()
+        self.precland = PrecLand(params.plnd, self.say, 1.0 / dt_s)
+        self.precland_sm = PrecLandStateMachine(self.precland)
+        self.landing_targets = 0
+        self.landing_targets_rejected = 0
+        self._wrong_frame_said = False
+        self.rangefinder_m = None  # tilt-corrected height from the rangefinder, set by the server
         self.statustexts: deque[tuple[int, str]] = deque(maxlen=50)
         self.events: list[tuple[float, str]] = []
         self.vision_estimates = 0
-        self._landed_for_s = 0.0
+        self._land_count_s = 0.0
+        self._accel_filt = np.zeros(3)
         self._disarm_timer_s = 0.0
-        self._history: deque[tuple[float, np.ndarray, np.ndarray]] = deque()
+        self._takeoff_throttle = 0.0
+        self._prearm_said_s = 0.0
+        self._last_v = state.v_ned_mps.copy()
         self._setpoint = Setpoint()
 
     # --- what the autopilot reports ---
@@ -122,23 +125,35 @@ class Vehicle:
 
     @property
     def landed_state(self) -> int:
+        """EXTENDED_SYS_STATE as GCS_MAVLINK_Copter::landed_state says it."""
         if self.land_complete:
             return ON_GROUND
-        if self.mode == GUIDED and self.guided.kind == "takeoff":
-            return TAKEOFF
         if self.mode == LAND or (self.mode == RTL and self.rtl_stage == "land"):
             return LANDING
+        if self.mode == GUIDED and self.guided.kind == "takeoff":
+            return TAKEOFF
         return IN_AIR
 
-    def say(self, text: str, severity: int = mav.MAV_SEVERITY_INFO) -> None:
+    def say(self, text: str, severity: int = mav.MAV_SEVERITY_INFO, event: str | None = None
+            ) -> None:
         self.statustexts.append((severity, text))
-        self.events.append((self.t_s, text))
+        self.events.append((self.t_s, event or text))
+
+    def prearm_failure(self) -> str | None:
+        """The first failing pre-arm check, in ArduPilot's words (without the prefix)."""
+        if not self.ekf_ready:
+            return "Need Position Estimate"
+        return None
 
     # --- commands (return a MAV_RESULT, as the COMMAND_ACK says) ---
 
     def set_mode(self, mode: int, reason: str = "GCS") -> int:
         if mode not in SIMULATED_MODES:
-            self.say(f"vl sim: mode {mode_name(mode)} is not simulated", mav.MAV_SEVERITY_WARNING)
+            if mode not in COPTER_MODES:  # Copter::set_mode -> notify_no_such_mode
+                self.say(f"No such mode {mode}", mav.MAV_SEVERITY_WARNING)
+            else:
+                self.say(f"vl sim: mode {mode_name(mode)} is not simulated",
+                         mav.MAV_SEVERITY_WARNING)
             return mav.MAV_RESULT_FAILED
         # ArduPilot allows any mode while disarmed and leaves it to the arming checks.
         if self.armed and mode in NEEDS_POSITION and not self.ekf_ready:
@@ -151,28 +166,33 @@ class Vehicle:
         return mav.MAV_RESULT_ACCEPTED
 
     def _enter(self, mode: int) -> None:
-        s = self.state
+        s = self.nav
         self.mode = mode
         self.hold_ned_m = s.p_ned_m.copy()
-        self.hold_yaw_rad = s.yaw_rad
-        self.guided = Guided(position_ned_m=s.p_ned_m.copy(), yaw_rad=s.yaw_rad,
+        self.hold_yaw_rad = self.state.yaw_rad
+        self.guided = Guided(position_ned_m=s.p_ned_m.copy(), yaw_rad=self.state.yaw_rad,
                              last_command_s=self.t_s)
         self.rtl_stage = "climb"
         self.rtl_down_m = min(float(s.p_ned_m[2]),
                               float(self.home_ned_m[2] - self.params.rtl_alt_m))
+        self.precland_sm.init()  # a new mode, a new count of retries
 
     def arm(self, force: bool = False) -> int:
         if self.armed:
             return mav.MAV_RESULT_ACCEPTED
         if not force:
-            if not self.ekf_ready:
-                self.say("PreArm: Need Position Estimate", mav.MAV_SEVERITY_CRITICAL)
+            failure = self.prearm_failure()
+            if failure is not None:  # AP_Arming::check_failed while arming: "Arm: ..."
+                self.say(f"Arm: {failure}", mav.MAV_SEVERITY_CRITICAL)
                 return mav.MAV_RESULT_FAILED
             if self.mode in NOT_ARMABLE:
-                self.say("Arm: Mode not armable", mav.MAV_SEVERITY_CRITICAL)
+                self.say(f"Arm: {mode_name(self.mode)} mode not armable",
+                         mav.MAV_SEVERITY_CRITICAL)
                 return mav.MAV_RESULT_FAILED
         self.armed = True
-        self.home_ned_m = self.state.p_ned_m.copy()  # ArduPilot sets home on arming
+        self.spool = "ground_idle"
+        self.home_ned_m = self.nav.p_ned_m.copy()  # ArduPilot sets home on arming
+        self.home_ned_m[2] = self.state.p_ned_m[2]
         self._disarm_timer_s = 0.0
         self._enter(self.mode)
         self.say("Arming motors")
@@ -185,18 +205,19 @@ class Vehicle:
             self.say("Disarm: vehicle in the air (force to cut motors)", mav.MAV_SEVERITY_WARNING)
             return mav.MAV_RESULT_FAILED
         self.armed = False
-        self.say("Disarming motors" + (f" ({why})" if why else ""))
+        self.spool = "shut_down"
+        self.say("Disarming motors", event="Disarming motors" + (f" ({why})" if why else ""))
         return mav.MAV_RESULT_ACCEPTED
 
     def takeoff(self, altitude_m: float) -> int:
         if self.mode != GUIDED or not self.armed or not self.land_complete \
                 or not (altitude_m > 0):
             return mav.MAV_RESULT_FAILED
-        s = self.state
+        s = self.nav
         self.guided = Guided("takeoff", np.array([s.p_ned_m[0], s.p_ned_m[1],
                                                    self.home_ned_m[2] - altitude_m]),
-                             yaw_rad=s.yaw_rad, last_command_s=self.t_s)
-        self.land_complete = False
+                             yaw_rad=self.state.yaw_rad, last_command_s=self.t_s)
+        self._takeoff_throttle = 0.0
         self.events.append((self.t_s, f"takeoff to {altitude_m:g} m"))
         return mav.MAV_RESULT_ACCEPTED
 
@@ -212,66 +233,51 @@ class Vehicle:
         use_vel = not type_mask & _IGNORE_VEL
         if not use_pos and not use_vel:
             return False
-        s = self.state
+        s = self.nav
         p, v = np.array(position, dtype=float), np.array(velocity, dtype=float)
         if frame in (mav.MAV_FRAME_BODY_NED, mav.MAV_FRAME_BODY_OFFSET_NED):
-            Rz = rot_z(s.yaw_rad)
+            Rz = rot_z(self.state.yaw_rad)
             p, v = Rz @ p, Rz @ v
         if frame in (mav.MAV_FRAME_LOCAL_OFFSET_NED, mav.MAV_FRAME_BODY_OFFSET_NED):
             p = p + s.p_ned_m
         if self.land_complete and not (use_pos and p[2] < s.p_ned_m[2] - 0.1) and not (
                 use_vel and v[2] < -0.05):
             return False  # on the ground only a climb takes off
+        if self.land_complete and self.guided.kind != "takeoff":
+            self._takeoff_throttle = 0.0
         g = Guided("position" if use_pos else "velocity", p if use_pos else s.p_ned_m.copy(),
                    v if use_vel else np.zeros(3), last_command_s=self.t_s)
-        g.yaw_rad = yaw if not type_mask & _IGNORE_YAW else s.yaw_rad
+        g.yaw_rad = yaw if not type_mask & _IGNORE_YAW else self.state.yaw_rad
         g.yaw_rate_radps = yaw_rate if (type_mask & _IGNORE_YAW and
                                         not type_mask & _IGNORE_YAW_RATE) else None
         self.guided = g
-        self.land_complete = False
         return True
 
     def landing_target(self, frame: int, position_valid: bool, x: float, y: float, z: float,
-                       angle_x: float, angle_y: float, distance: float,
-                       rangefinder_m: float | None) -> bool:
+                       angle_x: float, angle_y: float, distance: float) -> bool:
         """LANDING_TARGET as ArduPilot's AC_PrecLand_MAVLink reads it (DESIGN.md)."""
-        pl = self.precland
-        if not self.params.plnd_enabled:
+        if not self.params.plnd.enabled:
             return False
         if frame not in (mav.MAV_FRAME_BODY_FRD, mav.MAV_FRAME_LOCAL_FRD):
-            if not pl.wrong_frame_said:
-                pl.wrong_frame_said = True
+            if not self._wrong_frame_said:
+                self._wrong_frame_said = True
                 self.say("Plnd: Frame not supported")
-            pl.rejected += 1
+            self.landing_targets_rejected += 1
             return False
         if position_valid:
             if not distance > 0:
-                pl.rejected += 1
+                self.landing_targets_rejected += 1
                 return False
             los = np.array([x, y, z]) / distance
         else:
             los = np.array([-math.tan(angle_y), math.tan(angle_x), 1.0])
             los /= norm(los)
-        p_then, R_body_then = self._state_at(self.t_s - self.params.plnd_lag_s)
-        R_then = R_body_then
-        if frame == mav.MAV_FRAME_LOCAL_FRD:  # heading-aligned, level
-            R_then = rot_z(math.atan2(R_then[1, 0], R_then[0, 0]))
-        los_ned = R_then @ los
-        if los_ned[2] <= 0:
-            pl.rejected += 1
-            return False
-        if distance > 0:
-            dist = distance
-        else:
-            # the rangefinder reads along body z: tilt-corrected into a height, as Copter does
-            height = rangefinder_m * R_body_then[2, 2] if rangefinder_m is not None \
-                else self.home_ned_m[2] - p_then[2]
-            dist = max(height, 0.0) / los_ned[2]
-        target = p_then + los_ned * dist
-        target[2] = self.home_ned_m[2]
-        pl.target_ned_m = target
-        pl.last_update_s = self.t_s
-        pl.measurements += 1
+            distance = max(float(distance), 0.0)
+        if frame == mav.MAV_FRAME_LOCAL_FRD:  # heading-aligned and level: into body axes
+            R = self.state.R_ned_body
+            los = R.T @ rot_z(self.state.yaw_rad) @ los
+        self.landing_targets += 1
+        self.precland.handle_los(los, distance)
         return True
 
     def vision_position(self) -> None:
@@ -281,58 +287,110 @@ class Vehicle:
 
     def step(self) -> None:
         dt = self.dt_s
+        self._spool_logic(dt)
         sp = self._mode_setpoint() if self.armed else Setpoint()
         self._setpoint = sp
-        thrust, torque = self.loops.control(self.state, sp, dt)
-        self.wind_ned_mps = self.wind.step(dt)
+        thrust, torque = self.loops.control(self.state, sp, dt, self.nav)
+        if self.spool != "unlimited":  # the motors' throttle ceiling while they spool
+            thrust = min(thrust, self._spool_fraction() * self.body.airframe.max_thrust_n)
+        self.wind_ned_mps = self.wind.step(dt, self.state.on_ground)
         self.body.step(dt, thrust, torque, self.wind_ned_mps)
         self.steps += 1
         self.t_s = self.steps * dt
-        self._remember()
-        self._land_detector(dt)
-
-    def _remember(self) -> None:
         s = self.state
-        self._history.append((self.t_s, s.p_ned_m.copy(), s.R_ned_body.copy()))
-        while self._history and self._history[0][0] < self.t_s - 1.0:
-            self._history.popleft()
+        self.nav = self.nav_estimate.update(s, dt)
+        dv = s.v_ned_mps - self._last_v
+        self._last_v = s.v_ned_mps.copy()
+        self.precland.update(self.t_s, s.R_ned_body, self.nav.v_ned_mps, dv, dt, self.nav.p_ned_m,
+                             norm(s.omega_body_radps), self.rangefinder_m)
+        self._land_detector(dt)
+        self._prearm_report()
 
-    def _state_at(self, t_s: float) -> tuple[np.ndarray, np.ndarray]:
-        for t, p, R in reversed(self._history):
-            if t <= t_s:
-                return p, R
-        return self.state.p_ned_m.copy(), self.state.R_ned_body.copy()
+    PREARM_DISPLAY_PERIOD_S = 30.0  # AP_Arming: failing pre-arm checks are reported this often
+
+    def _prearm_report(self) -> None:
+        if self.armed or self.t_s - self._prearm_said_s < self.PREARM_DISPLAY_PERIOD_S:
+            return
+        self._prearm_said_s = self.t_s
+        failure = self.prearm_failure()
+        if failure is not None:
+            self.say(f"PreArm: {failure}", mav.MAV_SEVERITY_CRITICAL)
+
+    def _spool_fraction(self) -> float:
+        return min(1.0, self._spool_s / self.params.spool_time_s) \
+            if self.params.spool_time_s > 0 else 1.0
+
+    def _spool_logic(self, dt: float) -> None:
+        """AP_MotorsMulticopter::output_logic, reduced to the time each change takes."""
+        if not self.armed:
+            self.spool, self._spool_s = "shut_down", 0.0
+            return
+        want_up = not (self.land_complete and not self._wants_takeoff())
+        if want_up:
+            if self.spool in ("ground_idle", "spooling_down", "spooling_up"):
+                self.spool = "spooling_up"
+                self._spool_s += dt
+                if self._spool_s >= self.params.spool_time_s:
+                    self.spool, self._spool_s = "unlimited", self.params.spool_time_s
+        elif self.spool in ("unlimited", "spooling_up", "spooling_down"):
+            self.spool = "spooling_down"
+            self._spool_s -= dt
+            if self._spool_s <= 0:
+                self.spool, self._spool_s = "ground_idle", 0.0
+
+    def _wants_takeoff(self) -> bool:
+        return self.mode == GUIDED and self.guided.kind != "hold" and (
+            self.guided.kind == "takeoff" or self.guided.position_ned_m[2] <
+            self.state.p_ned_m[2] - 0.1 or self.guided.velocity_ned_mps[2] < -0.05)
 
     def _land_detector(self, dt: float) -> None:
-        s, sp = self.state, self._setpoint
+        """Copter::update_land_detector, then the disarms: LAND's once the motors are at
+        ground idle, DISARM_DELAY's otherwise (Copter::auto_disarm_check)."""
+        p, s = self.params, self.state
+        a = s.accel_ned_mps2  # the 1 Hz filtered acceleration, gravity removed
+        self._accel_filt += (a - self._accel_filt) * (dt / (dt + 1 / (2 * math.pi)))
         if not self.armed:
-            self.land_complete = self.land_complete or s.on_ground
+            self.land_complete = self.land_complete_maybe = True
+            self._land_count_s = 0.0
             return
-        if not s.on_ground:
-            if s.height_m > 0.05:
+        throttle = self.loops.throttle
+        if self.land_complete:
+            if throttle > self.body.airframe.hover_throttle / 2 and \
+                    self._setpoint.kind != "idle":  # get_non_takeoff_throttle
                 self.land_complete = False
-            self._landed_for_s = 0.0
-        elif not self.land_complete:
-            descending = sp.kind == "idle" or (sp.kind in ("position", "velocity") and (
-                self.loops.velocity_target(s, sp)[2] > 0.0)) or sp.kind == "attitude"
-            self._landed_for_s = self._landed_for_s + dt if descending else 0.0
-            if self._landed_for_s >= self.params.land_detect_s:
-                self.land_complete = True
-                self.events.append((self.t_s, "landed"))
-        if self.land_complete and self.armed:
-            if self.mode == LAND or (self.mode == RTL and self.rtl_stage == "land"):
+                self.events.append((self.t_s, "took off"))
+        else:
+            at_lower_limit = self.loops.psc.throttle_lower or self._setpoint.kind == "idle"
+            stationary = norm(self._accel_filt) <= p.land_detect_accel_max_mps2
+            slow = abs(self.nav.v_ned_mps[2]) < 1.0
+            rf = self.rangefinder_m is None or self.rangefinder_m < 2.0
+            if at_lower_limit and stationary and slow and rf:
+                self._land_count_s += dt
+                if self._land_count_s >= p.land_detect_s:
+                    self.land_complete = True
+                    self._land_count_s = 0.0
+                    self.events.append((self.t_s, "landed"))
+            else:
+                self._land_count_s = 0.0
+        self.land_complete_maybe = self.land_complete or self._land_count_s >= \
+            p.land_detect_maybe_s
+        landing = self.mode == LAND or (self.mode == RTL and self.rtl_stage == "land")
+        if self.land_complete and landing:
+            if self.spool == "ground_idle":
                 self.disarm(why="landed")
-                return
-            if self.params.disarm_delay_s > 0:
-                self._disarm_timer_s += dt
-                if self._disarm_timer_s >= self.params.disarm_delay_s:
-                    self.disarm(why="auto-disarm")
+            return
+        if self.land_complete and self.spool == "ground_idle" and p.disarm_delay_s > 0:
+            self._disarm_timer_s += dt
+            if self._disarm_timer_s >= p.disarm_delay_s:
+                self.disarm(why="auto-disarm")
         else:
             self._disarm_timer_s = 0.0
 
+    # --- the flight modes ---
+
     def _mode_setpoint(self) -> Setpoint:
-        if self.land_complete and not (self.mode == GUIDED and self.guided.kind != "hold"):
-            return Setpoint()  # armed on the ground: props at spin-arm, no lift
+        if self.land_complete and not self._wants_takeoff():
+            return Setpoint()  # make_safe_ground_handling: ground idle, no lift
         if self.mode == STABILIZE:
             return Setpoint("attitude", yaw_rad=self.hold_yaw_rad)
         if self.mode == LOITER:
@@ -343,16 +401,35 @@ class Vehicle:
             return self._rtl_setpoint()
         return self._land_setpoint()
 
+    def _takeoff_ramp(self) -> Setpoint | None:
+        """Mode::auto_takeoff_run while still landed: the throttle ramps over TKOFF_SLEW_TIME
+        until 90 %, half the vertical acceleration limit, or a climb is seen."""
+        if not self.land_complete:
+            return None
+        p = self.params
+        if self.spool == "unlimited" or self.spool == "spooling_up":
+            self._takeoff_throttle = min(1.0, self._takeoff_throttle + self.dt_s / p.takeoff_slew_s)
+        climb = -self.nav.v_ned_mps[2]
+        if self._takeoff_throttle >= 0.9 or -self.state.accel_ned_mps2[2] >= \
+                0.5 * p.psc.accel_z_mps2 or climb >= min(max(p.psc.speed_up_mps, 0.1), 0.5):
+            self.land_complete = False
+            self.loops.throttle = self._takeoff_throttle
+            self.events.append((self.t_s, "took off"))
+            return None
+        return Setpoint("throttle", throttle=self._takeoff_throttle, yaw_rad=self.guided.yaw_rad)
+
     def _guided_setpoint(self) -> Setpoint:
-        g, s = self.guided, self.state
+        g, s = self.guided, self.nav
+        ramp = self._takeoff_ramp()
+        if ramp is not None:
+            return ramp
         if g.kind == "takeoff":
             if s.p_ned_m[2] <= g.position_ned_m[2] + 0.1:
                 g.kind = "position"
-            return Setpoint("position", tuple(g.position_ned_m), yaw_rad=g.yaw_rad,
-                            velocity_ned_mps=(0.0, 0.0, 0.0))
+            return Setpoint("position", tuple(g.position_ned_m), yaw_rad=g.yaw_rad)
         if g.kind == "velocity":
             if self.t_s - g.last_command_s > self.params.guided_timeout_s:
-                self.guided = g = Guided("position", s.p_ned_m.copy(), yaw_rad=s.yaw_rad,
+                self.guided = g = Guided("position", s.p_ned_m.copy(), yaw_rad=self.state.yaw_rad,
                                          last_command_s=self.t_s)  # stop and hold
             else:
                 return Setpoint("velocity", tuple(s.p_ned_m), tuple(g.velocity_ned_mps),
@@ -362,21 +439,61 @@ class Vehicle:
         return Setpoint("position", tuple(g.position_ned_m), tuple(g.velocity_ned_mps),
                         yaw_rad=g.yaw_rad, yaw_rate_radps=g.yaw_rate_radps)
 
+    def _alt_above_ground_m(self) -> float:
+        """Mode::get_alt_above_ground_cm: the rangefinder, else the height above home."""
+        if self.rangefinder_m is not None:
+            return self.rangefinder_m
+        return float(self.home_ned_m[2] - self.nav.p_ned_m[2])
+
     def _land_setpoint(self) -> Setpoint:
-        p, s = self.params, self.state
-        height = self.home_ned_m[2] - s.p_ned_m[2]
-        descent = p.land_speed_high_mps if height > p.land_alt_low_m else p.land_speed_mps
-        xy = self.hold_ned_m[:2]
-        if self.precland.acquired(self.t_s, p.plnd_timeout_s):
-            xy = self.precland.target_ned_m[:2]
-            off = math.hypot(*(xy - s.p_ned_m[:2]))
-            if p.plnd_xy_dist_max_m > 0 and off > p.plnd_xy_dist_max_m:
-                descent = 0.0  # pause the descent until over the target
-        return Setpoint("position", (xy[0], xy[1], math.nan), (0.0, 0.0, descent),
-                        yaw_rad=self.hold_yaw_rad, max_descent_mps=descent)
+        """ModeLand::gps_run -> Mode::land_run_normal_or_precland -> precland_run."""
+        if not self.params.plnd.enabled:
+            return self._land_horiz_and_vert(False)
+        status, retry_pos = self.precland_sm.update(self.t_s, self.nav.p_ned_m)
+        if status == "retry":  # Mode::precland_retry_position
+            return Setpoint("position", tuple(retry_pos), yaw_rad=self.hold_yaw_rad)
+        if status == "failsafe":
+            hold = self.precland_sm.failsafe_action(self.t_s) == "hold"
+            return self._land_horiz_and_vert(hold)
+        return self._land_horiz_and_vert(False)
+
+    def _land_horiz_and_vert(self, pause: bool) -> Setpoint:
+        """Mode::land_run_horizontal_control and Mode::land_run_vertical_control."""
+        target = self.precland.target_position_ne(self.t_s, self.nav.p_ned_m)
+        climb, ignore_limit = self._land_climb_rate(pause, target)
+        if target is not None:  # prec_land_active: fly the shaped path onto the target
+            return Setpoint("position", (target[0], target[1], math.nan), (0.0, 0.0, -climb),
+                            yaw_rad=self.hold_yaw_rad, ignore_descent_limit=ignore_limit)
+        return Setpoint("velocity", tuple(self.nav.p_ned_m), (0.0, 0.0, -climb),
+                        yaw_rad=self.hold_yaw_rad, ignore_descent_limit=ignore_limit)
+
+    def _land_climb_rate(self, pause: bool, target) -> tuple[float, bool]:
+        """Mode::land_run_vertical_control: (climb rate m/s, ignore_descent_limit)."""
+        if pause:
+            return 0.0, False
+        p, psc = self.params, self.params.psc
+        alt = self._alt_above_ground_m()
+        alt_low = max(p.land_alt_low_m, 1.0)
+        ignore_limit = alt_low > alt or self.land_complete_maybe
+        fastest = -p.land_speed_high_mps if p.land_speed_high_mps > 0 else -psc.speed_down_mps
+        fastest = min(fastest, -abs(p.land_speed_mps))  # don't speed up for landing
+        climb = sqrt_controller(alt_low - alt, psc.pos_z_p, psc.accel_z_mps2, self.dt_s)
+        climb = min(max(climb, fastest), -abs(p.land_speed_mps))
+        if target is not None:  # doing_precision_landing
+            error = math.hypot(*(target - self.nav.p_ned_m[:2]))
+            meas_down = float(self.precland.meas_rel_ned_m[2])
+            xy_max = p.plnd.xy_dist_max_m
+            if xy_max > 0 and error > xy_max:
+                climb = 0.0  # too far from the target: do not descend
+            elif 0.35 < meas_down < 2.0:  # close to the ground: slow down onto the target
+                acceptable, min_descent = 0.15, 0.10
+                max_descent = abs(p.land_speed_mps) / 2
+                slowdown = max(0.0, error * (max_descent / acceptable))
+                climb = min(-min_descent, -max_descent + slowdown)
+        return climb, ignore_limit
 
     def _rtl_setpoint(self) -> Setpoint:
-        s, home = self.state, self.home_ned_m
+        s, home = self.nav, self.home_ned_m
         if self.rtl_stage == "climb":
             if s.p_ned_m[2] <= self.rtl_down_m + 0.2:
                 self.rtl_stage = "return"
@@ -387,6 +504,7 @@ class Vehicle:
                     norm(s.v_ned_mps) < 0.3:
                 self.rtl_stage = "land"
                 self.hold_ned_m = home.copy()
+                self.precland_sm.init()
             return Setpoint("position", (home[0], home[1], self.rtl_down_m),
                             yaw_rad=self.hold_yaw_rad)
         return self._land_setpoint()

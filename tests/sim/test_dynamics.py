@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from vlcli.geometry import matrix_from_rpy
-from vlcli.sim.dynamics import (G_MPS2, Airframe, InnerLoops, RigidBody, Setpoint, State, Wind,
-                                sqrt_controller)
+from vlcli.sim.dynamics import G_MPS2, Airframe, InnerLoops, RigidBody, Setpoint, State, Wind
+from vlcli.sim.poscontrol import PscParams
 
 DT = 1 / 200
 
@@ -48,7 +48,7 @@ def test_rotation_follows_eq_21_euler_equations():
 
 
 def test_free_fall_from_two_metres_touches_down_as_physics_says():
-    body = airborne(down_m=-2.0, airframe=Airframe(drag_kgps=0.0))
+    body = airborne(down_m=-2.0, airframe=Airframe(drag_kg_per_m=0.0))
     t = 0.0
     while not body.state.on_ground:
         body.step(DT, 0.0, np.zeros(3), np.zeros(3))
@@ -78,40 +78,46 @@ def test_hover_holds_position_with_the_weight_as_thrust():
     assert s.yaw_rad == pytest.approx(0.5, abs=0.01)
 
 
-def test_position_hold_leans_into_a_steady_wind():
+def test_position_hold_leans_into_a_steady_wind_as_sitl_does():
+    """Quadratic drag: 5 m/s of wind takes a 12 degree lean to hold station (ArduCopter SITL's
+    figure); the velocity integrator, not a drag model in the controller, holds the point."""
     body, loops = airborne(down_m=-5.0, thrust_n=15.0), InnerLoops(Airframe())
-    wind = Wind(speed_mps=6.0, from_deg=270.0)  # from the west: blows east
+    wind = Wind(speed_mps=5.0, from_deg=270.0)  # from the west: blows east
     fly(body, loops, Setpoint("position", (0.0, 0.0, -5.0)), 20.0, wind)
     s = body.state
-    assert np.hypot(*s.p_ned_m[:2]) < 0.05
+    assert np.hypot(*s.p_ned_m[:2]) < 0.02
+    assert math.degrees(s.tilt_rad) == pytest.approx(12.0, abs=0.3)
     b3 = s.R_ned_body @ np.array([0.0, 0.0, 1.0])
-    drag = Airframe().drag_kgps * 6.0
-    assert b3[1] * s.thrust_n == pytest.approx(drag, rel=0.05)  # tilt balances the drag
+    drag = Airframe().drag_kg_per_m * 5.0 ** 2
+    assert b3[1] * s.thrust_n == pytest.approx(drag, rel=0.03)  # tilt balances the drag
 
 
-def test_level_attitude_drifts_with_the_wind_and_gusts_are_seeded():
+def test_level_attitude_drifts_with_the_wind_and_turbulence_is_sitls():
     body, loops = airborne(down_m=-5.0, thrust_n=15.7), InnerLoops(Airframe())
     fly(body, loops, Setpoint("attitude"), 8.0, Wind(4.0, 270.0))
     assert body.state.v_ned_mps[1] > 2.0  # carried east
-    gusts = [Wind(0, 0, 2.0, rng=np.random.default_rng(s)) for s in (1, 1, 2)]
-    series = [np.array([w.step(DT) for _ in range(2000)]) for w in gusts]
+    winds = [Wind(0, 0, 2.0, rng=np.random.default_rng(s)) for s in (1, 1, 2)]
+    series, speeds = [], []
+    for w in winds:
+        steps = []
+        for _ in range(20000):
+            steps.append(w.step(DT))
+            speeds.append(w._h)
+        series.append(np.array(steps))
     assert np.array_equal(series[0], series[1]) and not np.array_equal(series[0], series[2])
-    assert series[0][:, 0].std() == pytest.approx(2.0, rel=0.5)
+    # SIM_WIND_TURB 2: the IIR-filtered speed has a standard deviation of about 2 m/s ...
+    assert np.std(speeds) == pytest.approx(2.0, rel=0.15)
+    # ... in a fresh direction each 400 Hz frame, so the horizontal gust averages out
+    assert np.abs(series[0][:, :2].mean(axis=0)).max() < 0.05
+    assert not Wind(0, 0, 2.0).step(DT, on_ground=True).any()
 
 
 def test_velocity_target_is_tracked_within_the_limits():
     body, loops = airborne(down_m=-10.0, thrust_n=15.7), InnerLoops(Airframe())
     fly(body, loops, Setpoint("velocity", (0, 0, -10.0), (3.0, -2.0, 0.5)), 10.0)
     assert body.state.v_ned_mps == pytest.approx([3.0, -2.0, 0.5], abs=0.05)
-    fly(body, loops, Setpoint("velocity", (0, 0, -10.0), (20.0, 0.0, -9.0)), 6.0)
-    v = body.state.v_ned_mps
-    assert v[0] == pytest.approx(loops.limits.max_speed_xy_mps, abs=0.1)
-    assert v[2] == pytest.approx(-loops.limits.max_climb_mps, abs=0.1)
-    tilt = math.degrees(math.acos(body.state.R_ned_body[2, 2]))
-    assert tilt <= loops.limits.max_tilt_deg + 1.0
-
-
-def test_sqrt_controller_is_linear_near_and_square_root_far():
-    out = sqrt_controller(np.array([0.5, -1.0, 10.0]), 1.0, 2.5)
-    assert out[:2] == pytest.approx([0.5, -1.0])
-    assert out[2] == pytest.approx(math.sqrt(2 * 2.5 * (10.0 - 1.25)))
+    fly(body, loops, Setpoint("velocity", (0, 0, -10.0), (0.0, 0.0, -9.0)), 6.0)
+    assert body.state.v_ned_mps[2] == pytest.approx(-PscParams().speed_up_mps, abs=0.1)
+    fly(body, loops, Setpoint("velocity", (0, 0, -10.0), (30.0, 0.0, 0.0)), 8.0)
+    tilt = math.degrees(body.state.tilt_rad)
+    assert tilt <= PscParams().angle_max_deg + 1.0  # ANGLE_MAX holds against the drag

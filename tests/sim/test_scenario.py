@@ -29,7 +29,7 @@ def test_file_then_flags(tmp_path):
 
 @pytest.mark.parametrize("text, message", [
     ("wind: {sped_mps: 3}", "windy.yaml: wind.sped_mps: unknown field (known: speed_mps, from_deg,"
-                            " gust_mps, gust_tau_s)"),
+                            " gust_mps)"),
     ("wind: {speed_mps: 90}", "windy.yaml: wind.speed_mps: 90 is out of range [0, 25]"),
     ("seed: 1.5", "windy.yaml: seed: 1.5 is not a whole number"),
     ("camera: {rate_hz: fast}", "windy.yaml: camera.rate_hz: 'fast' is not a number"),

@@ -8,13 +8,15 @@ from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from vlcli.geometry import matrix_from_rpy
 from vlcli.frames import Origin, global_to_ned
+from vlcli.sim.ekf import NavEstimate
 from vlcli.sim.scenario import load_scenario
 from vlcli.sim.sensors import Sensors
-from vlcli.sim.vehicle import Vehicle
+from vlcli.sim.vehicle import Params, Vehicle
 
 
 def sensors(**overrides):
-    v = Vehicle()
+    sc = load_scenario(overrides=overrides)
+    v = Vehicle(params=Params(ekf_ready_s=sc.vehicle.ekf_ready_s))
     return v, Sensors(v, load_scenario(overrides=overrides), np.random.default_rng(0))
 
 
@@ -25,7 +27,7 @@ def place(v, down_m, R=np.eye(3)):
 
 
 def test_rangefinder_reads_along_the_body_axis_within_its_range():
-    v, s = sensors(**{"rangefinder.noise_m": 0.0})
+    v, s = sensors(**{"rangefinder.enabled": True, "rangefinder.noise_m": 0.0})
     place(v, -2.9)
     msg = s.distance_sensor()
     assert (msg.current_distance, msg.min_distance, msg.max_distance) == (300, 5, 400)
@@ -44,7 +46,8 @@ def test_rangefinder_reads_along_the_body_axis_within_its_range():
 
 
 def test_rangefinder_updates_at_its_own_rate():
-    v, s = sensors(**{"rangefinder.rate_hz": 10.0, "rangefinder.noise_m": 0.0})
+    v, s = sensors(**{"rangefinder.enabled": True, "rangefinder.rate_hz": 10.0,
+                      "rangefinder.noise_m": 0.0})
     readings = []
     for i in range(20):  # asked at 100 Hz while climbing 1 cm per 10 ms
         v.t_s = i * 0.01
@@ -53,14 +56,41 @@ def test_rangefinder_updates_at_its_own_rate():
     assert readings == [110] * 10 + [120] * 10
 
 
+def test_no_rangefinder_unless_the_scenario_adds_one():
+    v, s = sensors()  # ArduPilot SITL's copter has none (RNGFND1_TYPE 0)
+    place(v, -2.0)
+    assert s.distance_sensor() is None and s.rangefinder_m() is None
+    assert not s.sys_status().onboard_control_sensors_present & \
+        mav.MAV_SYS_STATUS_SENSOR_LASER_POSITION
+
+
 def test_noise_is_what_the_scenario_says():
-    v, s = sensors(**{"noise.attitude_deg": 0.5, "noise.position_m": 0.1})
+    v, s = sensors(**{"noise.attitude_deg": 0.5})
     v.t_s = 10.0  # the EKF has a position
     place(v, -5.0)
     rolls = [s.attitude().roll for _ in range(2000)]
-    xs = [s.local_position_ned().x for _ in range(2000)]
     assert math.degrees(np.std(rolls)) == pytest.approx(0.5, rel=0.1)
-    assert np.mean(xs) == pytest.approx(1.0, abs=0.01) and np.std(xs) == pytest.approx(0.1, rel=0.1)
+    # LOCAL_POSITION_NED is the EKF's estimate: the truth with a wandering error
+    nav = NavEstimate(0.1, 0.02, np.random.default_rng(3))
+    errors = np.array([nav.update(v.state, 0.005).p_ned_m - v.state.p_ned_m
+                       for _ in range(100000)])
+    assert np.std(errors[:, 0]) == pytest.approx(0.1, rel=0.3)
+    assert np.abs(np.diff(errors[:, 0])).max() < 0.02  # it wanders, it does not jump
+
+
+def test_sys_status_says_what_ardupilot_says_so_mavproxy_sees_no_fence_breach():
+    v, s = sensors(**{"vehicle.ekf_ready_s": 2.0})
+    msg = s.sys_status()
+    fence, prearm = mav.MAV_SYS_STATUS_GEOFENCE, mav.MAV_SYS_STATUS_PREARM_CHECK
+    assert msg.onboard_control_sensors_health & fence  # healthy: no breach
+    assert not msg.onboard_control_sensors_present & fence  # FENCE_ENABLE 0
+    assert not msg.onboard_control_sensors_health & prearm  # no position yet
+    v.t_s = 3.0
+    msg = s.sys_status()
+    assert msg.onboard_control_sensors_health & prearm
+    for bit in (mav.MAV_SYS_STATUS_SENSOR_RC_RECEIVER, mav.MAV_SYS_STATUS_SENSOR_BATTERY,
+                mav.MAV_SYS_STATUS_SENSOR_GPS, mav.MAV_SYS_STATUS_AHRS):
+        assert msg.onboard_control_sensors_present & msg.onboard_control_sensors_health & bit
 
 
 def test_sim_state_is_the_truth():

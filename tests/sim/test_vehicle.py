@@ -7,6 +7,7 @@ import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from vlcli.sim.dynamics import Wind
+from vlcli.sim.precland import PrecLandParams
 from vlcli.sim.vehicle import (GUIDED, LAND, LOITER, ON_GROUND, RTL, STABILIZE, TAKEOFF,
                                Params, Vehicle)
 
@@ -35,7 +36,8 @@ def airborne(height_m=5.0, **kwargs):
 def test_arming_waits_for_the_ekf_position_and_says_why():
     v = Vehicle(params=Params(ekf_ready_s=2.0))
     assert v.arm() == FAILED and not v.armed
-    assert list(v.statustexts) == [(mav.MAV_SEVERITY_CRITICAL, "PreArm: Need Position Estimate")]
+    # a refused arm command says "Arm: ...", as AP_Arming::check_failed does while arming
+    assert list(v.statustexts) == [(mav.MAV_SEVERITY_CRITICAL, "Arm: Need Position Estimate")]
     run(v, 2.0)
     assert v.ekf_ready and v.arm() == ACCEPTED and v.armed
 
@@ -60,8 +62,13 @@ def test_takeoff_needs_guided_armed_and_on_the_ground():
     v.arm()
     assert v.takeoff(5) == FAILED  # STABILIZE
     v.set_mode(GUIDED)
-    assert v.takeoff(5) == ACCEPTED and v.landed_state == TAKEOFF
-    run(v, 8.0)
+    assert v.takeoff(5) == ACCEPTED
+    heights, states = [], []
+    run(v, 8.0, lambda veh: (heights.append(veh.state.height_m),
+                             states.append(veh.landed_state)))
+    spool = int(v.params.spool_time_s / v.dt_s)
+    assert max(heights[:spool]) == 0.0  # MOT_SPOOL_TIME first, then the TKOFF_SLEW ramp
+    assert states[0] == ON_GROUND and TAKEOFF in states
     assert v.state.height_m == pytest.approx(5.0, abs=0.05)
     assert v.landed_state == mav.MAV_LANDED_STATE_IN_AIR
     assert v.takeoff(8) == FAILED  # already flying
@@ -111,9 +118,10 @@ def test_land_touches_down_and_disarms_itself_and_the_motors_stop():
     assert v.set_mode(LAND) == ACCEPTED
     run(v, 3.0)
     assert -v.state.v_ned_mps[2] == pytest.approx(-v.params.land_speed_mps, abs=0.05)
-    run(v, 5.0)
+    run(v, 7.0)
     assert not v.armed and v.land_complete and v.landed_state == ON_GROUND
-    assert "Disarming motors (landed)" in [t for _, t in v.statustexts]
+    assert "Disarming motors" in [t for _, t in v.statustexts]
+    assert "Disarming motors (landed)" in [e for _, e in v.events]
     run(v, 0.5)
     assert v.state.thrust_n < 0.01
     assert v.body.touchdowns[0]["speed_mps"] == pytest.approx(v.params.land_speed_mps, abs=0.1)
@@ -126,7 +134,7 @@ def test_armed_on_the_ground_disarms_after_disarm_delay():
     run(v, 1.9)
     assert v.armed
     run(v, 0.2)
-    assert not v.armed and "Disarming motors (auto-disarm)" in [t for _, t in v.statustexts]
+    assert not v.armed and "Disarming motors (auto-disarm)" in [e for _, e in v.events]
 
 
 def test_rtl_climbs_flies_home_and_lands():
@@ -152,12 +160,12 @@ def perfect_camera(target_ned, frame=mav.MAV_FRAME_BODY_FRD, form="position"):
             R = s.R_ned_body
         rel = R.T @ rel_ned
         if form == "position":
-            v.landing_target(frame, True, *rel, 0, 0, float(np.linalg.norm(rel)), None)
-        else:
+            v.landing_target(frame, True, *rel, 0, 0, float(np.linalg.norm(rel)))
+        else:  # angles, the distance from a rangefinder (tilt-corrected, as Copter's)
             angle_x = math.atan2(rel[1], rel[2])
             angle_y = math.atan2(-rel[0], rel[2])
-            rf = (0.1 - s.p_ned_m[2]) / s.R_ned_body[2, 2]
-            v.landing_target(frame, False, 0, 0, 0, angle_x, angle_y, 0.0, rf)
+            v.rangefinder_m = 0.1 - s.p_ned_m[2]
+            v.landing_target(frame, False, 0, 0, 0, angle_x, angle_y, 0.0)
     return send
 
 
@@ -168,10 +176,10 @@ def test_precision_landing_lands_on_the_target(frame, form):
     v = airborne(4.0, wind=Wind(3.0, 200.0))
     target = (1.5, -1.0, 0.1)
     v.set_mode(LAND)
-    run(v, 15.0, perfect_camera(target, frame, form))
+    run(v, 20.0, perfect_camera(target, frame, form))
     assert not v.armed
     assert np.hypot(*(v.body.touchdowns[0]["p_ned_m"][:2] - target[:2])) < 0.1
-    assert v.precland.measurements > 1000 and v.precland.rejected == 0
+    assert v.landing_targets > 1000 and v.landing_targets_rejected == 0
 
 
 def test_landing_target_in_an_unsupported_frame_is_ignored_and_said_once():
@@ -180,13 +188,13 @@ def test_landing_target_in_an_unsupported_frame_is_ignored_and_said_once():
     run(v, 10.0, perfect_camera((2.0, 0, 0.1), mav.MAV_FRAME_LOCAL_NED))
     assert not v.armed and np.hypot(*v.body.touchdowns[0]["p_ned_m"][:2]) < 0.05  # straight down
     assert [t for _, t in v.statustexts].count("Plnd: Frame not supported") == 1
-    assert v.precland.measurements == 0
-    no_distance = (mav.MAV_FRAME_BODY_FRD, True, 1, 0, 3, 0, 0, 0.0, None)
+    assert v.landing_targets == 0
+    no_distance = (mav.MAV_FRAME_BODY_FRD, True, 1, 0, 3, 0, 0, 0.0)
     assert not v.landing_target(*no_distance)
 
 
 def test_descent_pauses_while_the_target_is_farther_than_plnd_xy_dist_max():
-    v = airborne(5.0)
+    v = airborne(5.0, params={"plnd": PrecLandParams(est_type=0)})
     v.set_mode(LAND)
     heights = []
 

@@ -152,6 +152,9 @@ class InnerLoops:
         self.throttle = 0.0  # before the boost, as the land detector reads it
         self._was = "idle"
         self._R_des_last: np.ndarray | None = None
+        self._skip = 0
+
+    POSITION_EVERY = 2  # physics steps per position-controller update (100 Hz; ArduPilot: 400)
 
     @property
     def params(self) -> PscParams:
@@ -159,6 +162,7 @@ class InnerLoops:
 
     def reset(self) -> None:
         self.psc.active_xy = self.psc.active_z = False
+        self._skip = 0
 
     def control(self, s: State, sp: Setpoint, dt: float, nav: State | None = None
                 ) -> tuple[float, np.ndarray]:
@@ -176,7 +180,12 @@ class InnerLoops:
             a_xy = np.zeros(2)
             self.throttle = af.hover_throttle if sp.kind == "attitude" else sp.throttle
             pc.throttle_lower = self.throttle <= 0.0
+        elif self._skip > 0 and pc.active_xy and pc.active_z:
+            self._skip -= 1  # the position controller runs at its own, lower rate
+            a_xy = pc.accel_target
         else:
+            self._skip = self.POSITION_EVERY - 1
+            dt = dt * self.POSITION_EVERY
             if not pc.active_xy:
                 pc.init_xy(nav.p_ned_m, nav.v_ned_mps, nav.accel_ned_mps2,
                            lean_accel_ned(s.R_ned_body))
@@ -198,6 +207,7 @@ class InnerLoops:
             a_xy = pc.update_xy(nav.p_ned_m, nav.v_ned_mps, dt)
             self.throttle = pc.update_z(nav.p_ned_m, nav.v_ned_mps, -float(nav.accel_ned_mps2[2]),
                                         dt)
+            dt = dt / self.POSITION_EVERY
         self._was = sp.kind
         f_dir = np.array([-a_xy[0], -a_xy[1], G_MPS2])
         b3 = f_dir / norm(f_dir)
@@ -227,8 +237,8 @@ class InnerLoops:
         w_des[2] = min(max(w_des[2], -max_rate), max_rate)
         w = s.omega_body_radps
         tau = self.J @ (g.rate * (w_des - w)) + cross(w, self.J @ w)
-        return np.clip(tau, -np.asarray(self.airframe.max_torque_nm),
-                       np.asarray(self.airframe.max_torque_nm))
+        lim = self.airframe.max_torque_nm
+        return np.array([min(max(float(t), -m), m) for t, m in zip(tau, lim)])
 
 
 def _attitude_from_b3_yaw(b3: np.ndarray, yaw: float) -> np.ndarray:

@@ -280,7 +280,7 @@ class PosControl:
     def input_vel_xy(self, vel_ned, dt: float) -> None:
         self._advance_xy(dt)
         self.accel_desired = shape_vel_accel_xy(
-            np.asarray(vel_ned[:2], dtype=float), np.zeros(2), self.vel_desired,
+            _limit_length(np.asarray(vel_ned[:2], dtype=float), self.p.speed_xy_mps), np.zeros(2), self.vel_desired,
             self.accel_desired, self.p.accel_xy_mps2, self.p.jerk_xy_mps3, dt)
 
     def _advance_z(self, dt: float, ignore_descent_limit: bool) -> None:
@@ -307,6 +307,7 @@ class PosControl:
         """``input_vel_accel_z`` (``land_at_climb_rate_cm``, GUIDED velocity)."""
         self._advance_z(dt, ignore_descent_limit)
         lo, hi = self._accel_z_limits()
+        climb_mps = min(max(climb_mps, -self.p.speed_down_mps), self.p.speed_up_mps)
         self.accel_desired_u = shape_vel_accel(climb_mps, 0.0, self.vel_desired_u,
                                                self.accel_desired_u, lo, hi,
                                                self.p.jerk_z_mps3, dt)

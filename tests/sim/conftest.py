@@ -38,6 +38,12 @@ class Gcs:
         self.m.mav.heartbeat_send(mav.MAV_TYPE_GCS, mav.MAV_AUTOPILOT_INVALID, 0, 0, 0)
         assert self.m.wait_heartbeat(timeout=timeout_s) is not None, f"no heartbeat on {address}"
 
+    def request_all(self, rate_hz=10):
+        """What MAVProxy asks on connecting: every REQUEST_DATA_STREAM group at one rate
+        (vl sim, like ArduPilot, sends only HEARTBEAT and STATUSTEXT until asked)."""
+        self.m.mav.request_data_stream_send(self.m.target_system, self.m.target_component,
+                                            mav.MAV_DATA_STREAM_ALL, rate_hz, 1)
+
     def wait(self, kind, cond=lambda m: True, timeout_s=10.0):
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:

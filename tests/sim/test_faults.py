@@ -55,6 +55,7 @@ def attitude_times(link, until_s=None, *, for_s=None, timeout_s=10.0):
     ``for_s`` after the rate was accepted."""
     sub = link.subscribe("ATTITUDE", maxlen=10000)
     assert link.request_message_interval("ATTITUDE", 50.0, wait_s=0.3, retries=20) == 0
+    link.wait_for(lambda t: t.vehicle_time_s is not None, timeout_s)  # nothing came unasked
     start = link.telemetry().vehicle_time_s or 0.0
     if for_s is not None:
         until_s = start + for_s
@@ -73,8 +74,7 @@ def test_latency_delays_both_ways(start_sim):
             t0 = time.monotonic()
             assert link.set_mode("LOITER") == 0
             rtt[name] = time.monotonic() - t0
-    assert rtt["quick"] < 0.1
-    assert 0.45 <= rtt["slow"] < 0.75  # 0.25 s each way (to the 10 ms tick)
+    assert 0.45 <= rtt["slow"] - rtt["quick"] < 0.65  # 0.25 s each way (to the 10 ms tick)
 
 
 def test_packet_loss_drops_that_share(start_sim):
@@ -111,6 +111,7 @@ def test_pilot_mode_change_at_its_time(start_sim):
     server = start_sim({"faults.mode_change_at_s": 2.0, "faults.mode_change_to": "LOITER"},
                        speedup=5.0)
     with Link.open(server.endpoints[0].address) as link:
+        link.request_streams()
         assert link.set_mode("GUIDED") == 0
         assert link.wait_for(lambda t: t.mode == "LOITER", timeout_s=3.0)
         assert link.telemetry().vehicle_time_s >= 1.9

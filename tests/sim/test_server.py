@@ -30,6 +30,7 @@ def arm_when_ready(g, timeout_s=10.0):
 def fly_takeoff_velocity_land(g, velocity_s):
     """GUIDED, arm, take off to 5 m, fly north at 1 m/s, LAND; what was seen on the way."""
     seen = {}
+    g.request_all()
     g.m.mav.set_mode_send(g.m.target_system, mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, GUIDED)
     ack = g.wait("COMMAND_ACK", lambda a: a.command == mav.MAVLINK_MSG_ID_SET_MODE)
     assert ack is not None and ack.result == mav.MAV_RESULT_ACCEPTED
@@ -64,7 +65,7 @@ def fly_takeoff_velocity_land(g, velocity_s):
 
 def check_flight(seen, server):
     assert 4.7 < seen["relative_alt_m"] < 5.3
-    assert seen["north_after_m"] - seen["north_before_m"] > 1.5  # flew north
+    assert seen["north_after_m"] - seen["north_before_m"] > 1.2  # flew north (jerk-limited)
     assert seen["vn_mps"] == pytest.approx(1.0, abs=0.2)
     assert seen["landed_state"] == mav.MAV_LANDED_STATE_ON_GROUND
     assert abs(seen["final"].z) < 0.15
@@ -98,10 +99,13 @@ def test_flight_with_speedup(start_sim, gcs):
 def test_arming_refused_until_the_ekf_has_a_position(start_sim, gcs):
     server = start_sim({"vehicle.ekf_ready_s": 3.0}, speedup=2.0)
     g = gcs(server.endpoints[0].address)
+    g.request_all()
     g.m.mav.command_long_send(1, 1, mav.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 0, 0, 0, 0, 0, 0)
-    first, then = (g.wait(["STATUSTEXT", "COMMAND_ACK"], timeout_s=2) for _ in range(2))
+    first, then = (g.wait(["STATUSTEXT", "COMMAND_ACK"], lambda m: not (
+        m.get_type() == "STATUSTEXT" and m.text.startswith(("ArduCopter", "Frame"))),
+        timeout_s=2) for _ in range(2))
     assert first.get_type() == "STATUSTEXT"  # the reason, then the refusal, as ArduPilot
-    assert first.text == "PreArm: Need Position Estimate"
+    assert first.text == "Arm: Need Position Estimate"  # "PreArm:" is the periodic report
     assert first.severity == mav.MAV_SEVERITY_CRITICAL
     assert then.get_type() == "COMMAND_ACK" and then.result == mav.MAV_RESULT_FAILED
     ekf = g.wait("EKF_STATUS_REPORT")
@@ -119,12 +123,15 @@ def test_precision_landing_on_landing_target(start_sim, gcs):
     server = start_sim({"pad.north_m": pad_ne[0], "pad.east_m": pad_ne[1],
                         "vehicle.land_speed_mps": 1.0}, speedup=10.0)
     g = gcs(server.endpoints[0].address)
+    g.request_all()
     g.command(mav.MAV_CMD_DO_SET_MODE, mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, GUIDED)
     assert arm_when_ready(g)
     assert g.command(mav.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 5.0) == mav.MAV_RESULT_ACCEPTED
     assert g.wait("LOCAL_POSITION_NED", lambda m: m.z < -4.8, timeout_s=30) is not None
     assert g.command(mav.MAV_CMD_SET_MESSAGE_INTERVAL, mav.MAVLINK_MSG_ID_SIM_STATE, 1e6 / 20) \
         == mav.MAV_RESULT_ACCEPTED
+    assert g.command(mav.MAV_CMD_REQUEST_MESSAGE, mav.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN) == \
+        mav.MAV_RESULT_ACCEPTED
     origin = g.wait("GPS_GLOBAL_ORIGIN", timeout_s=10)
     o = Origin(origin.latitude * 1e-7, origin.longitude * 1e-7, origin.altitude * 1e-3)
     assert g.command(mav.MAV_CMD_NAV_LAND) == mav.MAV_RESULT_ACCEPTED
@@ -145,7 +152,7 @@ def test_precision_landing_on_landing_target(start_sim, gcs):
     assert not v.armed, "did not land"
     [touchdown] = v.body.touchdowns
     assert np.hypot(*(touchdown["p_ned_m"][:2] - pad_ne)) < 0.15
-    assert v.precland.measurements > 20
+    assert v.landing_targets > 20
 
 
 def _R_from_q(w, x, y, z):
@@ -179,12 +186,16 @@ def test_streams_follow_set_message_interval_and_request_data_stream(start_sim, 
 def test_copter_answers_other_commands_as_a_copter_would(start_sim, gcs):
     server = start_sim(speedup=5.0)
     g = gcs(server.endpoints[0].address)
+    g.request_all()
     FAILED = mav.MAV_RESULT_FAILED
     assert g.command(mav.MAV_CMD_DO_SET_MODE, 1, 2) == FAILED  # ALT_HOLD: not simulated
+    assert g.command(mav.MAV_CMD_DO_SET_MODE, 1, 8) == FAILED  # Copter has no mode 8
+    assert g.m.messages["STATUSTEXT"].text == "No such mode 8"  # sent just before the ack
     assert g.command(mav.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 5) == FAILED  # disarmed
     assert g.command(mav.MAV_CMD_DO_SET_MODE, 1, LAND) == mav.MAV_RESULT_ACCEPTED
     g.wait("EKF_STATUS_REPORT", lambda m: m.flags & mav.EKF_POS_HORIZ_ABS)
     assert g.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1) == mav.MAV_RESULT_FAILED  # not armable
+    assert g.m.messages["STATUSTEXT"].text == "Arm: LAND mode not armable"
     assert g.command(mav.MAV_CMD_NAV_VTOL_TAKEOFF) == mav.MAV_RESULT_UNSUPPORTED  # a plane's
     assert g.command(mav.MAV_CMD_REQUEST_MESSAGE, mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION) == \
         mav.MAV_RESULT_ACCEPTED
@@ -198,9 +209,43 @@ def test_copter_answers_other_commands_as_a_copter_would(start_sim, gcs):
     g.m.mav.set_position_target_local_ned_send(0, 7, 1, 1, 0b110111000111, 0, 0, 0, 3, 0, 0,
                                                0, 0, 0, 0, 0)
     g.m.mav.param_request_list_send(1, 1)
-    params = [g.wait("PARAM_VALUE", timeout_s=2) for _ in range(3)]
-    assert all(p is not None for p in params)
+    params = {}
+    while (p := g.wait("PARAM_VALUE", timeout_s=2)) is not None and len(params) < p.param_count:
+        params[p.param_id] = p.param_value
+    assert params["ARMING_CHECK"] == 1 and params["PLND_EST_TYPE"] == 1  # SITL's defaults
+    assert params["RNGFND1_TYPE"] == 0 and params["LAND_SPEED"] == 50
     assert server.vehicle.guided.kind == "hold"
+    # MAVLink FTP (MAVProxy's parameter download): refused at once, so it falls back
+    request = bytearray(251)
+    request[0:2], request[3] = (7).to_bytes(2, "little"), 4  # seq 7, OpenFileRO
+    g.m.mav.file_transfer_protocol_send(0, 1, 1, list(request))
+    nak = g.wait("FILE_TRANSFER_PROTOCOL", timeout_s=2)
+    assert nak is not None and nak.payload[3] == 129 and nak.payload[5] == 4  # NAK of the open
+    assert int.from_bytes(bytes(nak.payload[0:2]), "little") == 8
+
+
+def test_nothing_but_heartbeat_and_statustext_until_a_client_asks(start_sim, gcs):
+    """As ArduPilot SITL: a client that requests nothing gets nothing else."""
+    server = start_sim(speedup=5.0)
+    g = gcs(server.endpoints[0].address)
+    seen = set()
+    deadline = time.monotonic() + 1.0
+    while time.monotonic() < deadline:
+        msg = g.m.recv_match(blocking=True, timeout=0.1)
+        if msg is not None:
+            seen.add(msg.get_type())
+    assert seen <= {"HEARTBEAT", "STATUSTEXT"} and "HEARTBEAT" in seen
+    assert server.t_s > 2.0  # with the EKF ready, still nothing
+    g.m.mav.request_data_stream_send(1, 1, mav.MAV_DATA_STREAM_POSITION, 5, 1)
+    assert g.wait("LOCAL_POSITION_NED", timeout_s=2) is not None
+    assert g.wait("ATTITUDE", timeout_s=0.5) is None  # only what was asked for
+
+
+def test_a_scenario_option_keeps_the_old_default_streams(start_sim, gcs):
+    server = start_sim({"telemetry.default_streams": True}, speedup=5.0)
+    g = gcs(server.endpoints[0].address)
+    for kind in ("ATTITUDE", "LOCAL_POSITION_NED", "SYS_STATUS", "EXTENDED_SYS_STATE"):
+        assert g.wait(kind, timeout_s=2) is not None, kind
 
 
 def test_garbage_sent_to_the_sim_never_stops_it(start_sim, gcs):

@@ -17,13 +17,16 @@ import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from vlcli.geometry import rot_z
-from vlcli.mavlink.modes import COPTER_MODES, GUIDED, LAND, LOITER, RTL, STABILIZE, mode_name
+from vlcli.mavlink.modes import GUIDED, LAND, LOITER, RTL, STABILIZE, mode_name
 from vlcli.sim.dynamics import Airframe, InnerLoops, RigidBody, Setpoint, State, Wind, norm
 from vlcli.sim.ekf import NavEstimate
 from vlcli.sim.poscontrol import PscParams, sqrt_controller
 from vlcli.sim.precland import PrecLand, PrecLandParams, PrecLandStateMachine
 
 SIMULATED_MODES = (STABILIZE, GUIDED, LOITER, RTL, LAND)
+# ArduCopter 4.x's Mode::Number (8, POSITION, and 10, OF_LOITER, are long gone)
+ARDUCOPTER_MODES = (0, 1, 2, 3, 4, 5, 6, 7, 9, 11, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
+                    24, 25, 26, 27, 28)
 NEEDS_POSITION = (GUIDED, LOITER, RTL)
 NOT_ARMABLE = (RTL, LAND)
 ARM_FORCE_MAGIC = 21196
@@ -149,7 +152,7 @@ class Vehicle:
 
     def set_mode(self, mode: int, reason: str = "GCS") -> int:
         if mode not in SIMULATED_MODES:
-            if mode not in COPTER_MODES:  # Copter::set_mode -> notify_no_such_mode
+            if mode not in ARDUCOPTER_MODES:  # Copter::set_mode -> notify_no_such_mode
                 self.say(f"No such mode {mode}", mav.MAV_SEVERITY_WARNING)
             else:
                 self.say(f"vl sim: mode {mode_name(mode)} is not simulated",

@@ -90,6 +90,9 @@ def test_subprocess_flown_by_a_sitl_script(tmp_path):
 
         master = mavutil.mavlink_connection(address)
         assert master.wait_heartbeat(timeout=10) is not None
+        # as with SITL, telemetry only once asked for (MAVProxy asks on connecting)
+        master.mav.request_data_stream_send(master.target_system, master.target_component,
+                                            mavutil.mavlink.MAV_DATA_STREAM_ALL, 10, 1)
         master.set_mode_apm("GUIDED")
 
         def heartbeat():

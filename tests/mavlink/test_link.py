@@ -123,12 +123,12 @@ def test_link_loss_is_detected(sim):
 
 def test_flying_through_the_link_api(sim):
     server = sim({"pad.north_m": -1.0, "pad.east_m": 2.0, "vehicle.land_speed_mps": 1.0,
-                  "vehicle.ekf_ready_s": 3.0},
+                  "vehicle.ekf_ready_s": 3.0, "rangefinder.enabled": True},
                  speedup=10.0)
     with Link.open(server.endpoints[0].address) as link:
         link.request_streams()
         assert link.arm() == mav.MAV_RESULT_FAILED  # EKF not ready yet
-        assert "PreArm: Need Position Estimate" in [s.text for s in
+        assert "Arm: Need Position Estimate" in [s.text for s in
                                                    link.telemetry_store.status_texts()]
         assert link.set_mode("GUIDED") == mav.MAV_RESULT_ACCEPTED
         assert link.wait_for(lambda t: t.local_position is not None, 5)

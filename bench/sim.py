@@ -4,9 +4,11 @@ camera's frame time, each against a baseline measured in the same run.
     python bench/sim.py [--seconds 60]
 
 Rows:
-- physics: the vehicle alone (Vehicle.step at 200 Hz, hovering in gusty wind): the baseline;
-- server: the whole tick (default streams plus SIM_STATE and ATTITUDE at 50 Hz, written to a
-  loopback TCP client that only drains its socket), unpaced;
+- physics: the vehicle alone (Vehicle.step at 200 Hz: rigid body, ArduCopter's position
+  controller at 100 Hz, precision-landing estimator, hovering in 4 m/s wind with SITL's
+  turbulence): the baseline;
+- server: the whole tick (the `--default-streams` set plus SIM_STATE and ATTITUDE at 50 Hz,
+  written to a loopback TCP client that only drains its socket), unpaced;
 - server + link: the same with vl's own Link reading it in the same process (as `vl land
   --sim` runs), sending precision-landing targets at 25 Hz;
 - camera: one sim-camera frame (aruco-8 at 1.5 m) without effects, with vlcli.synth's
@@ -43,7 +45,7 @@ def server_alone(seconds: float) -> float:
     import threading
 
     from vlcli.sim.scenario import load_scenario
-    from vlcli.sim.server import SimServer
+    from vlcli.sim.server import DEFAULT_RATES_HZ, SimServer
 
     sc = load_scenario(overrides={"vehicle.ekf_ready_s": 0, "wind.speed_mps": 4,
                                   "wind.gust_mps": 1})
@@ -60,6 +62,7 @@ def server_alone(seconds: float) -> float:
                 except OSError:
                     return
         threading.Thread(target=drain, daemon=True).start()
+        ep.rates_hz.update(DEFAULT_RATES_HZ)
         ep.rates_hz.update({"ATTITUDE": 50.0, "SIM_STATE": 50.0, "LOCAL_POSITION_NED": 20.0,
                             "DISTANCE_SENSOR": 20.0})
         srv.vehicle.set_mode(4)

@@ -55,7 +55,7 @@ def test_print_the_table(calm, windy):
         ("time after LAND to come within 0.2 m of the target",
          f"{calm.within_20cm_s:.1f} s", "3.0 s"),
         ("horizontal motion starts after LAND", f"{calm.motion_starts_s:.1f} s", "1.5 s"),
-        ("max tilt in the 1.5 m approach, calm", f"{calm.approach_tilt_deg:.0f} deg", "12 deg"),
+        ("max tilt in the 1.5 m approach, calm", f"{calm.approach_tilt_deg:.1f} deg", "12 deg"),
         ("hover lean in 5 m/s wind", f"{np.mean([f.hover_lean_deg for f in windy]):.0f} deg",
          "12 deg"),
         ("takeoff to 95 % of 8 m", f"{calm.takeoff_95_s:.1f} s", "7.9 s"),

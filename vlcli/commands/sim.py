@@ -67,6 +67,10 @@ def sim(
         show_default=False)] = None,
     mode_change_to: Annotated[Optional[str], typer.Option(
         help="...to this mode (default LOITER).", show_default=False)] = None,
+    default_streams: Annotated[bool, typer.Option(
+        "--default-streams", help="Stream telemetry without being asked (vl sim's old "
+        "defaults). Like ArduPilot SITL, vl sim otherwise sends only HEARTBEAT and STATUSTEXT "
+        "until a client asks (REQUEST_DATA_STREAM, SET_MESSAGE_INTERVAL).")] = False,
     set_: Annotated[Optional[list[str]], typer.Option(
         "--set", help="Any scenario field, SECTION.FIELD=VALUE (e.g. camera.rate_hz=30); "
         "repeatable.", show_default=False)] = None,
@@ -93,6 +97,8 @@ def sim(
     }
     overrides = dict(parse_set_option(text) for text in set_ or [])
     overrides.update({k: v for k, v in flags.items() if v is not None})
+    if default_streams:
+        overrides["telemetry.default_streams"] = True
     world = load_scenario(scenario, overrides)
     key = load_key(signing_key) if signing_key is not None else None
     endpoints = mavlink or [DEFAULT_ENDPOINT]

@@ -223,13 +223,12 @@ class PosControl:
         self.throttle_upper = False
         self.active_xy = False
         self.active_z = False
+        self._horizontal_error = 0.0
 
     @property
     def horizontal_error_m(self) -> float:
         """``get_horizontal_error``: how far the vehicle is from the shaped target."""
         return self._horizontal_error
-
-    _horizontal_error = 0.0
 
     # --- initialisation (init_xy_controller, init_z_controller) ---
 
@@ -279,9 +278,10 @@ class PosControl:
 
     def input_vel_xy(self, vel_ned, dt: float) -> None:
         self._advance_xy(dt)
-        self.accel_desired = shape_vel_accel_xy(
-            _limit_length(np.asarray(vel_ned[:2], dtype=float), self.p.speed_xy_mps), np.zeros(2), self.vel_desired,
-            self.accel_desired, self.p.accel_xy_mps2, self.p.jerk_xy_mps3, dt)
+        vel = _limit_length(np.asarray(vel_ned[:2], dtype=float), self.p.speed_xy_mps)
+        self.accel_desired = shape_vel_accel_xy(vel, np.zeros(2), self.vel_desired,
+                                                self.accel_desired, self.p.accel_xy_mps2,
+                                                self.p.jerk_xy_mps3, dt)
 
     def _advance_z(self, dt: float, ignore_descent_limit: bool) -> None:
         delta = self.vel_desired_u * dt + self.accel_desired_u * 0.5 * dt * dt
@@ -303,7 +303,8 @@ class PosControl:
             a *= 2.0 * self.vel_desired_u / self.p.speed_up_mps
         return -min(max(a, 0.0), 7.5), a
 
-    def input_vel_z(self, climb_mps: float, dt: float, ignore_descent_limit: bool = False) -> None:
+    def input_vel_z(self, climb_mps: float, dt: float,
+                    ignore_descent_limit: bool = False) -> None:
         """``input_vel_accel_z`` (``land_at_climb_rate_cm``, GUIDED velocity)."""
         self._advance_z(dt, ignore_descent_limit)
         lo, hi = self._accel_z_limits()

@@ -48,10 +48,16 @@ def register_estimators(register: Register) -> None:
 
 @hookspec
 def register_filters(register: Register) -> None:
-    """Register state filters (vision + attitude + rangefinder fusion).
+    """Register state filters (vision + attitude + rangefinder fusion), docs/filters.md.
 
     ``factory(config)`` returns an object with ``predict(t_s)`` and ``update(measurement)`` and a
-    ``state`` property giving the current ``TargetState``.
+    ``state`` property giving the current ``TargetState``. ``config`` is a
+    :class:`vlcli.filtering.FilterConfig` (a small frozen dataclass whose defaults suit a
+    landing: process noise, attitude error, outlier gate probability, staleness limit,
+    rangefinder takeover height 0.5 m ...), or ``None`` for the defaults; a filter reads the
+    fields it understands. ``predict(t_s)`` moves the state to ``t_s`` (vehicle clock, seconds);
+    ``update(measurement)`` fuses one :class:`vlcli.types.Measurement` and returns whether it was
+    accepted (``False``: refused by the gate, too old, or nothing usable in it).
     """
 
 
@@ -59,8 +65,12 @@ def register_filters(register: Register) -> None:
 def register_camera_sources(register: Register) -> None:
     """Register camera sources (device, file, simulator).
 
-    ``factory(spec, camera)`` returns an iterable of ``Frame`` objects with a ``close()`` method;
-    ``spec`` is the string the user gave, e.g. ``0`` or ``video.mp4``.
+    ``factory(spec, camera, **options)`` returns an iterable of ``Frame`` objects with a
+    ``close()`` method (see :class:`vlcli.camera.sources.CameraSource`); ``spec`` is the part of
+    the user's ``--source`` string the resolver (:func:`vlcli.camera.sources.resolve`) hands to
+    this source, e.g. ``0`` or ``video.mp4``; ``camera`` a ``CameraModel`` or None. Live
+    sources stamp ``t_capture_s`` with ``time.monotonic()``; recordings with their own times.
+    A source that cannot be opened raises :class:`vlcli.errors.InputError`.
     """
 
 

@@ -103,6 +103,21 @@ def test_check_reads_the_board_from_the_camera_file(images, tmp_path):
     assert table.exit_code == 0 and "RMS reprojection error" in table.stdout
 
 
+def test_check_with_a_camera_file_that_gives_no_image_size(images, tmp_path):
+    import cv2
+
+    sample = tmp_path / "sample.yml"  # as OpenCV's samples write one: no image size
+    fs = cv2.FileStorage(str(sample), cv2.FILE_STORAGE_WRITE)
+    fs.write("camera_matrix", SC.camera.K)
+    fs.write("distortion_coefficients", SC.camera.D.reshape(1, -1))
+    fs.release()
+    result = vl("calibrate", "check", sample, images / "view0*.png", *BOARD_ARGS, "--json")
+    assert result.exit_code == 0, result.output
+    assert (f"the camera file {sample} gives no image size: taking 800x450 px from "
+            f"{images / 'view00.png'}") in result.stderr
+    assert json.loads(result.stdout)["rms_px"] < 0.2
+
+
 def test_check_of_a_preset_needs_the_board_and_the_right_image_size(images):
     result = vl("calibrate", "check", "seed-002", images)
     assert result.exit_code == 2 and "does not say which board" in result.stderr
@@ -159,13 +174,13 @@ def test_bad_input_is_one_error_line_exit_2_and_nothing_written(case, images, tm
         "mixed sizes": ([*views[:5], _blank(tmp_path / "small.png", (640, 360)), *BOARD_ARGS],
                         "small.png: the image is 640x360"),
         "unreadable": ([*views[:5], tmp_path / "notes.png", *BOARD_ARGS],
-                       "notes.png: not an image"),
+                       "notes.png: cannot read as an image"),
         "wrong squares": ([*views[:5], "--squares", "5x7", "--square-size", "30mm",
                            "--marker-size", "22mm"], "check --squares"),
         "missing file": ([tmp_path / "gone.png", *BOARD_ARGS], "gone.png: no such file"),
         "no output": ([*views[:5], *BOARD_ARGS, "-o", None], "-o: missing"),
         "no squares": ([*views[:5], "--square-size", "30mm"], "--squares"),
-        "bad camera": (["--live", tmp_path / "nothing.mp4", *BOARD_ARGS], "cannot open camera"),
+        "bad camera": (["--live", tmp_path / "nothing.mp4", *BOARD_ARGS], "--live "),
     }[case]
     (tmp_path / "notes.png").write_text("not a picture")
     if args[-2:] == ["-o", None]:
@@ -178,3 +193,61 @@ def test_bad_input_is_one_error_line_exit_2_and_nothing_written(case, images, tm
     assert "Traceback" not in result.output
     assert out.read_text() == "the old calibration\n"
     assert not (tmp_path / "report").exists()
+
+
+def test_piped_output_names_every_view_whole_for_paths_of_any_length(images, tmp_path,
+                                                                     monkeypatch):
+    import shutil
+
+    deep = tmp_path.joinpath(*[f"session-{i}-of-a-long-calibration-day" for i in range(5)])
+    deep.mkdir(parents=True)
+    views = []
+    for i, src in enumerate(sorted(images.glob("*.png"))[:12]):
+        name = deep / (f"[left]view{i:02d}.png" if i == 3 else f"camera-a-view-{i:02d}.png")
+        shutil.copy(src, name)
+        views.append(name)
+    result = vl("calibrate", *views, *BOARD_ARGS, "-o", tmp_path / "c.yaml", "--keep-outliers")
+    assert result.exit_code == 0, result.output
+    lines = result.stdout.splitlines()
+    for view in views:
+        assert sum(str(view) in line for line in lines) == 1, (view, result.stdout)
+    assert "…" not in result.stdout
+    monkeypatch.chdir(tmp_path)
+    result = vl("calibrate", *views, *BOARD_ARGS, "-o", tmp_path / "c.yaml", "--keep-outliers")
+    shown = [line.split()[1] for line in result.stdout.splitlines() if "view" in line
+             and "used" in line]
+    assert shown == [str(v.relative_to(tmp_path)) for v in views]
+    assert "wrote c.yaml (ROS camera_info YAML)" in result.stdout
+
+
+def test_calibrate_with_a_dictionary_file(tmp_path, monkeypatch):
+    import cv2
+
+    from tests.support.media import write_dictionary
+    from vlcli.pad.board import make_board
+
+    write_dictionary(tmp_path / "ours.yml", markers=17, bits=5, seed=11)
+    monkeypatch.chdir(tmp_path)
+    board = make_board("charuco", "7x5", "30mm", "22mm", "ours.yml")
+    for i, (image, _) in enumerate(render_set(board, SC.camera, SC.specs[:8])):
+        cv2.imwrite(str(tmp_path / f"v{i}.png"), image)
+    result = vl("calibrate", *sorted(tmp_path.glob("v*.png")), *BOARD_ARGS,
+                "--dict", "ours.yml", "-o", "c.yaml", "--json")
+    assert result.exit_code == 0, result.output
+    assert json.loads(result.stdout)["rms_px"] < 0.2
+    assert load_camera(tmp_path / "c.yaml").metadata["board_dictionary"] == str(tmp_path / "ours.yml")
+    wrong = vl("calibrate", *sorted(tmp_path.glob("v*.png")), *BOARD_ARGS, "-o", "d.yaml")
+    assert wrong.exit_code == 2  # the default 6x6_250 finds none of these markers
+
+
+def test_opencvs_own_sample_camera_file_checks_its_own_photos(realdata, tmp_path):
+    folder = realdata / "opencv_charuco_calib"
+    text = (folder / "tutorial_camera_charuco.yml").read_text()
+    sample = tmp_path / "tutorial_camera_charuco.yml"  # as older samples carry it: no size
+    sample.write_text("".join(line for line in text.splitlines(keepends=True)
+                              if not line.startswith(("image_width", "image_height"))))
+    result = vl("calibrate", "check", sample, folder, "--squares", "5x7", "--square-size", "40mm",
+                "--marker-size", "20mm", "--json")
+    assert result.exit_code == 0, result.output
+    assert "gives no image size: taking 640x480 px from" in result.stderr
+    assert json.loads(result.stdout)["rms_px"] < 0.25

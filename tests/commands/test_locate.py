@@ -87,13 +87,26 @@ def test_table_output(frames):
 
 def test_globs_and_the_uncalibrated_path(frames):
     result = runner().invoke(app, ["locate", str(frames / "*ar.png"), "--json"])
-    assert result.exit_code == 0, result.stderr
     assert "uncalibrated" in result.stderr
-    objs = _json_lines(result.stdout)
-    assert sorted(Path(o["image"]).name for o in objs) == ["far.png", "near.png"]
-    assert all(o["estimator"] == "planar" and o["calibrated"] is False and o["found"]
-               for o in objs)
-    assert all(any("uncalibrated" in n for n in o["notes"]) for o in objs)
+    objs = {Path(o["image"]).name: o for o in _json_lines(result.stdout)}
+    assert sorted(objs) == ["far.png", "near.png"]
+    assert all(o["estimator"] == "planar" and o["calibrated"] is False for o in objs.values())
+    # tilted 12-14 deg, the views show too little perspective for their focal length (given
+    # where the principal point may be): refused with the reason, exit status 1
+    for o in objs.values():
+        assert not o["found"] and "focal length is not observable" in o["reason"]
+        assert "--focal-px" in o["reason"]
+    assert result.exit_code == 1
+    # with the focal length given both are located, near the truth
+    f = CAMERA.fx
+    result = runner().invoke(app, ["locate", str(frames / "*ar.png"), "--json", "--focal-px",
+                                   str(f)])
+    assert result.exit_code == 0, result.stderr
+    for o in _json_lines(result.stdout):
+        truth = POSES[Path(o["image"]).name].t_pad_cam_m
+        assert any(f"focal length given, f = {f:.1f} px" in n for n in o["notes"])
+        # seed 002's principal point is off the centre the uncalibrated path assumes
+        assert abs(o["position_m"][2] - truth[2]) < 0.05 * truth[2]
 
 
 def test_exit_1_lists_images_without_a_pad(frames):
@@ -253,3 +266,57 @@ def test_video_frames_located_and_annotated(frames, tmp_path):
     assert objs[2]["position_m"] == pytest.approx(list(POSES["far.png"].t_pad_cam_m), abs=0.01)
     assert sorted(p.name for p in out.iterdir()) == [f"flight_{i:06d}.png" for i in range(3)]
     assert f"{video}#1" in result.stderr
+
+
+def test_file_names_print_as_text_whole_and_relative(frames, tmp_path, monkeypatch):
+    import shutil
+
+    odd = tmp_path / "shots[" / "b]"  # together: shots[/b]/..., rich's closing tag
+    odd.mkdir(parents=True)
+    long_dir = tmp_path.joinpath(*["a-rather-long-folder-name"] * 6)
+    long_dir.mkdir(parents=True)
+    names = [odd / "[left]near.png", long_dir / "far-view-number-one.png"]
+    shutil.copy(frames / "near.png", names[0])
+    shutil.copy(frames / "far.png", names[1])
+    result = runner().invoke(app, ["locate", *map(str, names),
+                                   "--camera", str(frames / "camera.yaml")])
+    assert result.exit_code == 0, result.output
+    assert "Traceback" not in result.output
+    for name in names:  # whole, on one line: a pipe is never cut to 80 columns
+        assert any(str(name) in line for line in result.stdout.splitlines()), result.stdout
+    monkeypatch.chdir(tmp_path)
+    result = runner().invoke(app, ["locate", *map(str, names),
+                                   "--camera", str(frames / "camera.yaml")])
+    rows = [line.split()[0] for line in result.stdout.splitlines() if ".png" in line]
+    assert rows == ["shots[/b]/[left]near.png",
+                    str(names[1].relative_to(tmp_path))], result.stdout
+
+
+def test_a_camera_file_without_a_size_takes_the_first_images(frames, tmp_path):
+    import cv2
+
+    fs = cv2.FileStorage(str(tmp_path / "sample.yml"), cv2.FILE_STORAGE_WRITE)
+    fs.write("camera_matrix", CAMERA.K)
+    fs.write("distortion_coefficients", CAMERA.D.reshape(1, -1))
+    fs.release()
+    args = ["locate", "--camera", str(tmp_path / "sample.yml"), "--json"]
+    result = runner().invoke(app, [*args, str(frames / "corrupt.png"), str(frames / "near.png"),
+                                   str(frames / "big.png")])
+    assert result.exit_code == 2, result.output
+    assert (f"the camera file {tmp_path / 'sample.yml'} gives no image size: taking 640x360 px "
+            f"from {frames / 'near.png'}") in result.stderr
+    lines = _json_lines(result.stdout)
+    assert [r["found"] for r in lines] == [False, True, False]
+    assert lines[1]["position_m"] == pytest.approx([0.1, -0.05, 1.2], abs=0.02)
+    assert "image is 1280x720 px but the camera file" in lines[2]["error"]
+    only_bad = runner().invoke(app, [*args, str(frames / "corrupt.png")])
+    assert only_bad.exit_code == 2 and "gives no image size" not in only_bad.stderr
+
+
+def test_a_folder_is_its_images_as_calibrate_takes_it(frames):
+    result = runner().invoke(app, ["locate", str(frames), "--camera",
+                                   str(frames / "camera.yaml"), "--json"])
+    names = [r["image"] for r in _json_lines(result.stdout)]
+    assert names == [str(frames / n) for n in ("big.png", "blank.png", "corrupt.png",
+                                               "far.png", "near.png")]
+    assert result.exit_code == 2  # corrupt.png and big.png are bad input

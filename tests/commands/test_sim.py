@@ -144,3 +144,21 @@ def test_subprocess_flown_by_a_sitl_script(tmp_path):
     [touchdown] = summary["touchdowns"]
     assert touchdown["speed_mps"] < 0.7 and touchdown["position_ned_m"][0] > 2.0
     assert "Traceback" not in log.read_text()
+
+
+def test_default_streams_flag_keeps_the_old_unasked_telemetry(monkeypatch):
+    """`--default-streams` is the scenario's telemetry.default_streams; without it, nothing."""
+    import vlcli.sim.server as server
+
+    seen = []
+
+    def fake_serve(scenario, endpoints, **kwargs):
+        seen.append(scenario.telemetry.default_streams)
+        return {
+            "t_s": 0.0, "mode": "STABILIZE", "armed": False, "landed": True,
+            "position_ned_m": [0.0, 0.0, 0.0], "distance_from_pad_m": 0.0, "touchdowns": [],
+            "behind_s": 0.0}
+    monkeypatch.setattr(server, "serve", fake_serve)
+    assert run("--duration-s", "1").exit_code == 0
+    assert run("--duration-s", "1", "--default-streams").exit_code == 0
+    assert seen == [False, True]

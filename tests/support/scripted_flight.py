@@ -27,6 +27,7 @@ TICK_S = TICK_STEPS / PHYSICS_HZ
 GUIDED, LAND = 4, 9
 HOLD_OFFSET_M = 1.5
 TAKEOFF_M = 8.0
+HOLD_S = 8.0
 
 
 @dataclass
@@ -142,7 +143,7 @@ def fly(seed: int = 1, wind_mps: float = 0.0, gust_mps: float = 0.0, *,
         hold = (pad[0] + HOLD_OFFSET_M, pad[1], -TAKEOFF_M)
         c.m.mav.set_position_target_local_ned_send(0, 1, 1, mav.MAV_FRAME_LOCAL_NED,
                                                    0b110111111000, *hold, 0, 0, 0, 0, 0, 0, 0, 0)
-        c.pump(int(5.0 / TICK_S))
+        c.pump(int(HOLD_S / TICK_S))  # settled there
         sent = [len(c.truth)]
 
         def stream_landing_target():

@@ -1,7 +1,8 @@
 """The navigation estimate ArduPilot's EKF would give: the true state with a slowly wandering
-position error and a small velocity error (first-order Gauss-Markov, seeded). The position
-controller flies on it and LOCAL_POSITION_NED reports it, as on the real autopilot; the
-attitude is taken as exact."""
+position error and a small velocity error (first-order Gauss-Markov, seeded; the velocity
+error smoothed once more, as an IMU-integrated velocity has no steps). The position controller
+flies on it and LOCAL_POSITION_NED reports it, as on the real autopilot; the attitude is taken
+as exact."""
 
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ from vlcli.sim.dynamics import State
 class NavEstimate:
     POSITION_TAU_S = 10.0
     VELOCITY_TAU_S = 0.5
+    VELOCITY_SMOOTH_S = 0.2
 
     def __init__(self, position_sigma_m: float = 0.0, velocity_sigma_mps: float = 0.0,
                  rng: np.random.Generator | None = None):
@@ -22,6 +24,7 @@ class NavEstimate:
         self.rng = rng if rng is not None else np.random.default_rng(0)
         self.e_p = np.zeros(3)
         self.e_v = np.zeros(3)
+        self._e_v_raw = np.zeros(3)
         self.state = State()
         self._block, self._at = np.zeros((0, 3)), 0
 
@@ -37,7 +40,8 @@ class NavEstimate:
 
     def update(self, truth: State, dt: float) -> State:
         self.e_p = self._walk(self.e_p, self.sigma[0], self.POSITION_TAU_S, dt)
-        self.e_v = self._walk(self.e_v, self.sigma[1], self.VELOCITY_TAU_S, dt)
+        self._e_v_raw = self._walk(self._e_v_raw, self.sigma[1], self.VELOCITY_TAU_S, dt)
+        self.e_v = self.e_v + (self._e_v_raw - self.e_v) * (dt / (dt + self.VELOCITY_SMOOTH_S))
         s = self.state
         s.p_ned_m = truth.p_ned_m + self.e_p
         s.v_ned_mps = truth.v_ned_mps + self.e_v

@@ -42,7 +42,20 @@ def register_estimators(register: Register) -> None:
     """Register pose estimators.
 
     ``factory(pad, camera)`` returns an object with
-    ``estimate(detections, attitude=None) -> PoseEstimate | None``.
+    ``estimate(detections, attitude=None, image_size_px=None) -> PoseEstimate | None``,
+    always called with these keywords:
+
+    - ``detections``: a list of :class:`vlcli.types.Detection` (possibly a subset of what the
+      detector found: the validity gate may have dropped markers that disagree);
+    - ``attitude``: ``None`` or a :class:`vlcli.estimation.attitude.Attitude` (the autopilot's
+      roll and pitch, the camera mount);
+    - ``image_size_px``: ``(width, height)`` of the image, always given by vl's pipeline
+      (an estimator without a camera file may need it; others ignore it).
+
+    It returns ``None`` when these markers give no pose, and may raise
+    :class:`vlcli.errors.VlError` saying why (an ``InputError`` stops the run). vl never calls
+    it alone: :class:`vlcli.estimation.gate.PoseGate` wraps it and refuses poses the markers
+    do not agree with.
     """
 
 

@@ -9,7 +9,6 @@ items still run. No typer or rich here: the command formats what this returns.
 from __future__ import annotations
 
 import glob
-import inspect
 import math
 import os
 from collections.abc import Iterable, Iterator
@@ -21,6 +20,7 @@ import numpy as np
 from vlcli import plugins
 from vlcli.camera import CameraModel
 from vlcli.errors import VlError
+from vlcli.estimation.gate import PoseGate
 from vlcli.geometry import camera_rpy_deg
 from vlcli.pad import Pad
 from vlcli.types import Detection, PoseEstimate
@@ -51,6 +51,7 @@ class Located:
     found: bool
     pose: PoseEstimate | None = None
     detections: tuple[Detection, ...] = ()
+    rejected_ids: tuple[int, ...] = ()  # detected markers the validity gate dropped
     error: str | None = None  # an input problem with this item (exit status 2)
     reason: str | None = None  # why a readable image gave no position
     size_px: tuple[int, int] | None = None  # width, height
@@ -76,6 +77,7 @@ class Located:
             "position_m": _floats(self.position_m),
             "rpy_deg": _floats(self.rpy_deg),
             "marker_ids": list(pose.marker_ids) if pose is not None else [],
+            "rejected_ids": [int(i) for i in self.rejected_ids],
             "reprojection_px": _float(pose.reprojection_px) if pose is not None else None,
             "estimator": self.estimator,
             "detector": self.detector,
@@ -184,8 +186,7 @@ class Locator:
     camera_label: str | None = None  # how the user named the camera file, for messages
     registry: plugins.Registry | None = None
     _detector: object = field(init=False, repr=False)
-    _estimator: object = field(init=False, repr=False)
-    _wants_size: bool = field(init=False, repr=False)
+    _gate: PoseGate = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         registry = self.registry or plugins.registry()
@@ -193,15 +194,8 @@ class Locator:
             self.estimator_name = CALIBRATED_ESTIMATOR if self.camera is not None \
                 else UNCALIBRATED_ESTIMATOR
         detector = registry.get("detectors", self.detector_name)
-        estimator = registry.get("estimators", self.estimator_name)
         self._detector = detector.factory(self.pad, self.camera)
-        self._estimator = estimator.factory(self.pad, self.camera)
-        try:
-            params = inspect.signature(self._estimator.estimate).parameters
-        except (TypeError, ValueError):
-            params = {}
-        # Without a camera file the planar estimator needs each image's size.
-        self._wants_size = "image_size_px" in params
+        self._gate = PoseGate.from_registry(self.estimator_name, self.pad, self.camera, registry)
 
     @property
     def calibrated(self) -> bool:
@@ -223,18 +217,11 @@ class Locator:
         if not detections:
             return Located(found=False, reason="no pad marker found", **base)
         try:
-            if self._wants_size:
-                pose = self._estimator.estimate(list(detections), image_size_px=(w, h))
-            else:
-                pose = self._estimator.estimate(list(detections))
+            result = self._gate.estimate(detections, image_size_px=(w, h))
         except VlError as exc:
             return Located(found=False, detections=detections, reason=str(exc), **base)
-        if pose is None:
-            return Located(found=False, detections=detections,
-                           reason=f"the {self.estimator_name} estimator found no pose from "
-                                  f"markers {', '.join(str(d.marker_id) for d in detections)}",
-                           **base)
-        return Located(found=True, pose=pose, detections=detections, **base)
+        return Located(found=result.found, pose=result.pose, detections=detections,
+                       rejected_ids=result.rejected_ids, reason=result.reason, **base)
 
     def run(self, specs: Iterable[str]) -> Iterator[tuple[Item, Located]]:
         for item in expand(specs):

@@ -74,7 +74,8 @@ class AreaEstimator:
     def __init__(self, pad: Pad, camera: CameraModel | None) -> None:
         self.pad, self.camera = pad, require_camera(self.name, camera)
 
-    def estimate(self, detections: list[Detection], attitude=None) -> PoseEstimate | None:
+    def estimate(self, detections: list[Detection], attitude=None,
+                 image_size_px=None) -> PoseEstimate | None:
         # The first four points of a detection are its outer square's corners (vlcli.types).
         squares = [d for d in detections if len(np.asarray(d.corners_px).reshape(-1, 2)) >= 4]
         if not squares:

@@ -51,7 +51,8 @@ class IppeEstimator:
     def __init__(self, pad: Pad, camera: CameraModel | None) -> None:
         self.pad, self.camera = pad, require_camera(self.name, camera)
 
-    def estimate(self, detections: list[Detection], attitude=None) -> PoseEstimate | None:
+    def estimate(self, detections: list[Detection], attitude=None,
+                 image_size_px=None) -> PoseEstimate | None:
         fits = marker_fits(self.camera, detections, as_attitude(attitude))
         if not fits:
             return None

@@ -16,7 +16,8 @@ class JointEstimator:
     def __init__(self, pad: Pad, camera: CameraModel | None) -> None:
         self.pad, self.camera = pad, require_camera(self.name, camera)
 
-    def estimate(self, detections: list[Detection], attitude=None) -> PoseEstimate | None:
+    def estimate(self, detections: list[Detection], attitude=None,
+                 image_size_px=None) -> PoseEstimate | None:
         if not detections:
             return None
         result = fit.solve(self.camera, detections, as_attitude(attitude))

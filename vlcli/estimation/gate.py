@@ -1,0 +1,368 @@
+"""The validity gate: a pose that every marker it rests on agrees with, or no pose at all.
+
+Any estimator runs behind it (:class:`PoseGate`); ``vl locate``, ``vl land`` and ``vl replay``
+call the gate, never an estimator alone. Per frame:
+
+1. **Fast path.** When the estimator used every detected marker and its pose explains every
+   corner within the corner noise (the chi-square test of step 4), it is taken as it is.
+2. **Each marker votes.** Each marker's own hypothesis: with a camera file its pose (both
+   branches of the planar ambiguity when its corners fit both), without one its homography.
+   Marker ``j`` agrees with a hypothesis when its corners lie where the hypothesis puts them
+   within what the corner noise allows, the hypothesis's own uncertainty included:
+   ``r' S^-1 r <= chi2_{2n}(1 - ALPHA)`` with ``S = J C J' + sigma_j^2 I``.
+3. The largest agreeing set is fitted together (least squares over its corners) and every
+   marker is checked again against that fit, until the set no longer changes. The others are
+   rejected and named.
+4. **The test.** The set's fit must leave residuals the corner noise explains, ``sum |r|^2 /
+   sigma^2 <= chi2_{2N-k}(1 - ALPHA)`` (``k`` = 6 pose or 8 homography parameters), and the
+   camera must be in front of the pad: every point of the set in front of the lens, the
+   camera above the pad (positive height).
+5. The estimator runs on the set; its pose must put the camera above the pad too.
+
+No consistent set (no two markers agree, two disjoint sets as large as each other, the test
+failed): no pose, and a reason naming the markers and the error.
+
+``sigma`` is the detector's corner noise (:func:`vlcli.estimation.noise.prior_sigma_px`, from
+the marker's size in the image) combined with the camera model's own error: :data:`MODEL_PX`
+with a camera file (a calibration leaves some tenths of a pixel: 0.25-0.6 px per axis on
+OpenCV's own ChArUco photos), :data:`UNCALIBRATED_MODEL_FRACTION` of the image diagonal
+without (that path ignores lens distortion).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from vlcli.camera import CameraModel
+from vlcli.errors import InputError, VlError
+from vlcli.estimation import fit, noise
+from vlcli.estimation.attitude import as_attitude
+from vlcli.estimation.jacobian import pixel_jacobian
+from vlcli.estimation.planar import ground_to_image_homography, homography_jacobian
+from vlcli.types import Detection, PoseEstimate
+
+ALPHA = 1e-6  # how often a test may refuse a good frame under the noise model
+MODEL_PX = 0.3  # a calibrated camera model's own error, px per axis
+UNCALIBRATED_MODEL_FRACTION = 0.005  # of the image diagonal: lens distortion left in
+
+
+@dataclass(frozen=True)
+class GateResult:
+    """What the gate decided for one frame."""
+
+    pose: PoseEstimate | None  # None: refused (see ``reason``)
+    used_ids: tuple[int, ...]  # the markers the pose rests on
+    rejected_ids: tuple[int, ...]  # detected markers that disagreed, dropped
+    reason: str | None = None  # why no pose, naming the markers and the error
+
+    @property
+    def found(self) -> bool:
+        return self.pose is not None
+
+
+@functools.lru_cache(maxsize=512)
+def chi2_limit(dof: int, alpha: float = ALPHA) -> float:
+    """The chi-square value exceeded with probability ``alpha`` at ``dof`` degrees of freedom."""
+    from scipy.stats import chi2
+
+    return float(chi2.isf(alpha, dof))
+
+
+@dataclass(frozen=True)
+class _Hypothesis:
+    params: object  # a CameraPose, or a (3, 3) ground-to-image homography
+    cov: np.ndarray  # (k, k)
+
+
+@dataclass(frozen=True)
+class _Vote:
+    members: tuple[int, ...]  # indices into the detections
+    stats: tuple[float, ...]  # r' S^-1 r of every detection
+    hypothesis: _Hypothesis
+
+
+def _ids(dets, members) -> str:
+    ids = [str(dets[i].marker_id) for i in members]
+    return ids[0] if len(ids) == 1 else ", ".join(ids[:-1]) + " and " + ids[-1]
+
+
+class _PoseModel:
+    """Hypotheses are camera poses (a camera file is known)."""
+
+    k = 6
+
+    def __init__(self, camera: CameraModel) -> None:
+        self.camera = camera
+
+    def hypotheses(self, det: Detection, sigma: float, attitude) -> list[_Hypothesis]:
+        f = fit.solve(self.camera, [det], attitude)
+        if f is None:
+            return []
+        out = []
+        for cand in (f.choice.best, f.choice.other):
+            if cand is None or cand.J is None:
+                continue
+            info = cand.J.T @ cand.J / sigma**2
+            out.append(_Hypothesis(cand.pose, np.linalg.pinv(info)))
+        return out
+
+    def predict(self, params, det: Detection):
+        points = np.asarray(det.points_pad_m, dtype=float)
+        in_front = bool(np.all(params.pad_to_cam(points)[:, 2] > 0))
+        px, J = pixel_jacobian(self.camera, params, points)
+        return px, J, in_front
+
+    def fit(self, dets: list[Detection], sigmas: list[float], attitude) -> list[_Hypothesis]:
+        f = fit.solve(self.camera, dets, attitude)
+        if f is None:
+            return []
+        w = np.repeat([1.0 / s**2 for s in sigmas], [2 * len(d.points_pad_m) for d in dets])
+        out = []
+        branches = (f.choice.best,) if f.choice.resolved_by != "unresolved" \
+            else (f.choice.best, f.choice.other)
+        for cand in branches:
+            if cand is None or cand.J is None:
+                continue
+            out.append(_Hypothesis(cand.pose, np.linalg.pinv((cand.J * w[:, None]).T @ cand.J)))
+        return out
+
+    @staticmethod
+    def above(params) -> bool:
+        return float(params.t_pad_cam_m[2]) > 0
+
+
+class _HomographyModel:
+    """Hypotheses are pad-to-image homographies (no camera file: the focal length is unknown)."""
+
+    k = 8
+
+    def hypotheses(self, det: Detection, sigma: float, attitude) -> list[_Hypothesis]:
+        return self.fit([det], [sigma], attitude)
+
+    def predict(self, params, det: Detection):
+        world = np.asarray(det.points_pad_m, dtype=float)[:, :2]
+        h = params.ravel()
+        w = h[6] * world[:, 0] + h[7] * world[:, 1] + 1.0
+        px, J = homography_jacobian(params, world)
+        return px, J, bool(np.all(w > 0))
+
+    def fit(self, dets: list[Detection], sigmas: list[float], attitude) -> list[_Hypothesis]:
+        world = np.concatenate([np.asarray(d.points_pad_m, dtype=float)[:, :2] for d in dets])
+        image = np.concatenate([np.asarray(d.corners_px, dtype=float).reshape(-1, 2)
+                                for d in dets])
+        try:
+            H = ground_to_image_homography(world, image)
+        except (np.linalg.LinAlgError, ValueError):
+            return []
+        if not np.all(np.isfinite(H)):
+            return []
+        H = H / H[2, 2]
+        _, J = homography_jacobian(H, world)
+        w = np.repeat([1.0 / s**2 for s in sigmas], [2 * len(d.points_pad_m) for d in dets])
+        return [_Hypothesis(H, np.linalg.pinv((J * w[:, None]).T @ J))]
+
+    @staticmethod
+    def above(params) -> bool:
+        return True  # the estimator's pose is checked
+
+
+class PoseGate:
+    """A registered estimator behind the validity gate: ``PoseGate(estimator, camera)``, then
+    ``gate.estimate(detections, attitude=None, image_size_px=None) -> GateResult`` per frame.
+
+    ``estimator`` is any object with the estimator contract (vlcli/hookspecs.py,
+    ``register_estimators``); ``camera`` the same :class:`CameraModel` (or ``None``) it was
+    built with."""
+
+    def __init__(self, estimator, camera: CameraModel | None, name: str | None = None) -> None:
+        self.estimator, self.camera = estimator, camera
+        self.name = name or getattr(estimator, "name", type(estimator).__name__)
+        self._model = _PoseModel(camera) if camera is not None else _HomographyModel()
+
+    @classmethod
+    def from_registry(cls, estimator_name: str, pad, camera: CameraModel | None,
+                      registry=None) -> PoseGate:
+        """The registered estimator ``estimator_name`` for this pad and camera, gated."""
+        from vlcli import plugins
+
+        registry = registry or plugins.registry()
+        factory = registry.get("estimators", estimator_name).factory
+        return cls(factory(pad, camera), camera, estimator_name)
+
+    # --- per frame ---------------------------------------------------------------------------
+
+    def estimate(self, detections, attitude=None, image_size_px=None) -> GateResult:
+        """The estimator's pose from the markers that agree with one another, or a refusal.
+        ``image_size_px`` (width, height) is needed without a camera file."""
+        dets = list(detections)
+        self._last_error = None
+        if not dets:
+            return GateResult(None, (), (), "no pad marker found")
+        attitude = as_attitude(attitude)
+        sigmas = self._sigmas(dets, image_size_px)
+        first = self._run(dets, attitude, image_size_px)
+        if first is not None and self._passes_as_is(first, dets, sigmas):
+            return GateResult(first, tuple(first.marker_ids), ())
+        members, why = self._consistent_set(dets, sigmas, attitude)
+        if members is None:
+            return GateResult(None, (), tuple(d.marker_id for d in dets), why)
+        used = [dets[i] for i in members]
+        rejected = [i for i in range(len(dets)) if i not in members]
+        pose = first if not rejected else self._run(used, attitude, image_size_px)
+        rejected_ids = tuple(dets[i].marker_id for i in rejected)
+        if pose is None:
+            return GateResult(None, (), rejected_ids, self._last_error or
+                              f"the {self.name} estimator found no pose from markers "
+                              f"{_ids(dets, members)}")
+        if not float(pose.t_pad_cam_m[2]) > 0:
+            return GateResult(None, (), tuple(d.marker_id for d in dets),
+                              f"the {self.name} estimator put the camera below the pad "
+                              f"(height {pose.t_pad_cam_m[2]:.3f} m) from markers "
+                              f"{_ids(dets, members)}")
+        if rejected:
+            pose = _with_notes(pose, self._rejection_notes(dets, sigmas, members, attitude))
+        return GateResult(pose, tuple(pose.marker_ids), rejected_ids)
+
+    # --- pieces -------------------------------------------------------------------------------
+
+    def _run(self, dets, attitude, image_size_px) -> PoseEstimate | None:
+        """The estimator's pose; an estimator that cannot work with these markers (e.g. too
+        little perspective for the uncalibrated focal length) gives none. Input errors (no
+        image size without a camera file) still stop the run."""
+        try:
+            return self.estimator.estimate(dets, attitude=attitude, image_size_px=image_size_px)
+        except InputError:
+            raise
+        except VlError as exc:
+            self._last_error = str(exc)
+            return None
+
+    def _sigmas(self, dets, image_size_px) -> list[float]:
+        if self.camera is not None:
+            floor = MODEL_PX
+        elif image_size_px is not None:
+            floor = UNCALIBRATED_MODEL_FRACTION * math.hypot(*image_size_px)
+        else:
+            floor = MODEL_PX
+        return [math.hypot(noise.prior_sigma_px(noise.side_px(
+            np.asarray(d.corners_px, dtype=float).reshape(-1, 2)[:4])), floor) for d in dets]
+
+    def _chi2(self, params, dets, sigmas) -> tuple[float, bool]:
+        """sum |r|^2 / sigma^2 over ``dets`` at ``params``, and whether all are in front."""
+        total, front = 0.0, True
+        for d, s in zip(dets, sigmas):
+            px, _, ok = self._model.predict(params, d)
+            r = np.asarray(d.corners_px, dtype=float).reshape(-1, 2) - px
+            total += float(np.vdot(r, r)) / s**2
+            front &= ok
+        return total, front
+
+    def _passes(self, params, dets, sigmas) -> bool:
+        dof = 2 * sum(len(d.points_pad_m) for d in dets) - self._model.k
+        total, front = self._chi2(params, dets, sigmas)
+        return front and self._model.above(params) and (dof <= 0 or total <= chi2_limit(dof))
+
+    def _passes_as_is(self, pose: PoseEstimate, dets, sigmas) -> bool:
+        """The estimator used every marker and its pose explains them all."""
+        if self.camera is None or len(pose.marker_ids) != len(dets) \
+                or sorted(pose.marker_ids) != sorted(d.marker_id for d in dets):
+            return False
+        from vlcli.geometry import CameraPose
+
+        return self._passes(CameraPose(pose.R_pad_cam, pose.t_pad_cam_m), dets, sigmas)
+
+    def _vote(self, hyp: _Hypothesis, dets, sigmas) -> _Vote:
+        members, stats = [], []
+        for j, (d, s) in enumerate(zip(dets, sigmas)):
+            px, J, front = self._model.predict(hyp.params, d)
+            r = (np.asarray(d.corners_px, dtype=float).reshape(-1, 2) - px).ravel()
+            S = J @ hyp.cov @ J.T + s**2 * np.eye(len(r))
+            try:
+                m = float(r @ np.linalg.solve(S, r))
+            except np.linalg.LinAlgError:
+                m = math.inf
+            stats.append(m if front else math.inf)
+            if front and m <= chi2_limit(len(r)):
+                members.append(j)
+        return _Vote(tuple(members), tuple(stats), hyp)
+
+    def _consistent_set(self, dets, sigmas, attitude):
+        """The indices of the largest set of markers that agree, or (None, reason)."""
+        votes = []
+        for i, (d, s) in enumerate(zip(dets, sigmas)):
+            for hyp in self._model.hypotheses(d, s, attitude):
+                votes.append(self._vote(hyp, dets, sigmas))
+        votes = [v for v in votes if v.members]
+        if not votes:
+            return None, self._refusal(dets, sigmas, attitude, "no marker gives a pose")
+        best = max(votes, key=lambda v: (len(v.members), -sum(v.stats[i] for i in v.members)))
+        members = best.members
+        hyps = [best.hypothesis]
+        for _ in range(4):  # refit the set, check every marker against the fit again
+            hyps = self._model.fit([dets[i] for i in members],
+                                   [sigmas[i] for i in members], attitude)
+            if not hyps:
+                break
+            again = max((self._vote(h, dets, sigmas) for h in hyps),
+                        key=lambda v: (len(v.members), -sum(v.stats[i] for i in v.members)))
+            if again.members == members or not again.members:
+                break
+            members = again.members
+        else:
+            hyps = self._model.fit([dets[i] for i in members], [sigmas[i] for i in members],
+                                   attitude)
+        if len(members) < 2 and len(dets) > 1:
+            return None, self._refusal(dets, sigmas, attitude, "no two of them agree on a pose")
+        rivals = [v for v in votes if len(v.members) == len(members)
+                  and not set(v.members) & set(members)]
+        if rivals:
+            return None, (f"markers {_ids(dets, members)} and markers "
+                          f"{_ids(dets, rivals[0].members)} give two different poses")
+        fitted = [dets[i] for i in members]
+        if not hyps or not any(self._passes(h.params, fitted, [sigmas[i] for i in members])
+                               for h in hyps):
+            return None, self._refusal(dets, sigmas, attitude, "they do not fit one pose",
+                                       members)
+        return members, None
+
+    def _refusal(self, dets, sigmas, attitude, what: str, members=None) -> str:
+        members = tuple(range(len(dets))) if members is None else members
+        subset = [dets[i] for i in members]
+        allowed = math.sqrt(np.mean([sigmas[i] ** 2 for i in members]))
+        text = f"no consistent pose: markers {_ids(dets, members)}: {what}"
+        hyps = self._model.fit(subset, [sigmas[i] for i in members], attitude) \
+            if sum(len(d.points_pad_m) for d in subset) >= 4 else []
+        if hyps:
+            total, _ = self._chi2(hyps[0].params, subset, [1.0] * len(subset))
+            n = sum(len(d.points_pad_m) for d in subset)
+            text += (f" (fitted together they leave {math.sqrt(total / n):.3g} px RMS; the "
+                     f"corner noise allows about {allowed:.2g} px)")
+        return text
+
+    def _rejection_notes(self, dets, sigmas, members, attitude) -> tuple[str, ...]:
+        hyps = self._model.fit([dets[i] for i in members], [sigmas[i] for i in members],
+                               attitude)
+        notes = []
+        for j, d in enumerate(dets):
+            if j in members:
+                continue
+            text = f"marker {d.marker_id} rejected: it disagrees with markers {_ids(dets, members)}"
+            if hyps:
+                px, _, front = self._model.predict(hyps[0].params, d)
+                r = np.asarray(d.corners_px, dtype=float).reshape(-1, 2) - px
+                rms = math.sqrt(float(np.vdot(r, r)) / len(r))
+                text += (f" (its corners lie {rms:.3g} px RMS from where they put them; the "
+                         f"corner noise allows about {sigmas[j]:.2g} px)" if front else
+                         " (they put it behind the camera)")
+            notes.append(text)
+        return tuple(notes)
+
+
+def _with_notes(pose: PoseEstimate, notes: tuple[str, ...]) -> PoseEstimate:
+    from dataclasses import replace
+
+    return replace(pose, notes=tuple(pose.notes) + tuple(notes))

@@ -123,4 +123,18 @@ def solve(camera: CameraModel, detections: list[Detection], attitude: Attitude |
     choice = ambiguity.resolve(candidates, len(points), pooled, references, rot_sigma)
     if choice.best is not best:
         cov, sigma, rms = _evaluate(choice.best, corners, counts, sides)
+    if choice.resolved_by == "unresolved":
+        cov = cov + _spread(choice.best.pose, choice.other.pose)
     return Fit(choice.best.pose, cov, rms, sigma, sides, choice, len(points))
+
+
+def _spread(kept: CameraPose, other: CameraPose) -> np.ndarray:
+    """``d d'`` for ``d`` the other branch's offset from the kept one (position, then rotation
+    vector: the covariance's parametrisation). Added to the kept pose's covariance when the
+    ambiguity is unresolved, so that the other pose lies within one standard deviation: the
+    reported uncertainty covers both solutions, not only the one kept."""
+    from vlcli.estimation.jacobian import rotation_vector
+
+    d = np.concatenate([other.t_pad_cam_m - kept.t_pad_cam_m,
+                        rotation_vector(other.R_pad_cam @ kept.R_pad_cam.T)])
+    return np.outer(d, d)

@@ -47,7 +47,7 @@ from vlcli.types import Detection, PoseEstimate
 
 ALPHA = 1e-6  # how often a test may refuse a good frame under the noise model
 MODEL_PX = 0.3  # a calibrated camera model's own error, px per axis
-UNCALIBRATED_MODEL_FRACTION = 0.005  # of the image diagonal: lens distortion left in
+UNCALIBRATED_MODEL_FRACTION = 0.001  # of the image diagonal: lens distortion left in
 
 
 @dataclass(frozen=True)
@@ -121,14 +121,35 @@ class _PoseModel:
         if f is None:
             return []
         w = np.repeat([1.0 / s**2 for s in sigmas], [2 * len(d.points_pad_m) for d in dets])
-        out = []
+        points = np.concatenate([np.asarray(d.points_pad_m, dtype=float) for d in dets])
+        corners = np.concatenate([np.asarray(d.corners_px, dtype=float).reshape(-1, 2)
+                                  for d in dets])
         branches = (f.choice.best,) if f.choice.resolved_by != "unresolved" \
             else (f.choice.best, f.choice.other)
-        for cand in branches:
-            if cand is None or cand.J is None:
-                continue
-            out.append(_Hypothesis(cand.pose, np.linalg.pinv((cand.J * w[:, None]).T @ cand.J)))
-        return out
+        return [self._weighted(c.pose, points, corners, w) for c in branches if c is not None]
+
+    def _weighted(self, pose, points, corners, w, steps: int = 5) -> _Hypothesis:
+        """Gauss-Newton from ``pose`` on the corner-noise-weighted reprojection error: the
+        chi-square test needs the weighted minimum (the estimators' own fits weigh every
+        corner alike, which a small, noisy marker can pull)."""
+        import cv2
+
+        from vlcli.geometry import CameraPose
+
+        for _ in range(steps):
+            px, J = pixel_jacobian(self.camera, pose, points)
+            r = (corners - px).ravel()
+            info = (J * w[:, None]).T @ J
+            try:
+                step = np.linalg.solve(info, (J * w[:, None]).T @ r)
+            except np.linalg.LinAlgError:
+                break
+            R = cv2.Rodrigues(step[3:].reshape(3, 1))[0] @ pose.R_pad_cam
+            pose = CameraPose(R, pose.t_pad_cam_m + step[:3])
+            if np.abs(step).max() < 1e-10:
+                break
+        _, J = pixel_jacobian(self.camera, pose, points)
+        return _Hypothesis(pose, np.linalg.pinv((J * w[:, None]).T @ J))
 
     @staticmethod
     def above(params) -> bool:

@@ -1,0 +1,221 @@
+"""The validity gate (issue 8 item 1): markers that disagree are rejected and named, a frame
+with no consistent set is refused, and good frames pass, with every estimator."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from vlcli.board import CHARUCO, Board
+from vlcli.estimation import noise
+from vlcli.estimation.attitude import attitude_of
+from vlcli.estimation.gate import PoseGate, chi2_limit
+from vlcli.geometry import look_down_pose
+from vlcli.synth.render import project
+from vlcli.synth.target import PlanarTarget
+from vlcli.types import Detection
+
+POSE = look_down_pose(0.05, -0.1, 1.5, yaw_deg=25.0, tilt_x_deg=8.0, tilt_y_deg=-5.0)
+
+
+def _noisy(dets, seed=0, scale=1.0, min_side_px=0.0):
+    """The detections with corner noise drawn as the noise model's prior says (seeded), those
+    at least ``min_side_px`` across."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for d in dets:
+        if noise.side_px(d.corners_px) < min_side_px:
+            continue
+        sigma = scale * noise.prior_sigma_px(noise.side_px(d.corners_px))
+        out.append(Detection(d.marker_id, d.corners_px + rng.normal(0, sigma, d.corners_px.shape),
+                             d.points_pad_m, d.size_m, d.kind, d.dictionary))
+    return out
+
+
+def _seen_as(pad, camera, pose, printed_markers) -> list[Detection]:
+    """What a detector reports for ``printed_markers`` (where they are really printed) read
+    as ``pad``'s markers of the same ids: the print's corners, the pad file's points."""
+    out = []
+    for m in printed_markers:
+        px = project(m.corners_pad_m(), camera, pose)
+        if px.min() < 0 or px[:, 0].max() > camera.width_px - 1 \
+                or px[:, 1].max() > camera.height_px - 1:
+            continue
+        on_file = pad.marker(m.id)
+        out.append(Detection(m.id, px, on_file.corners_pad_m(), on_file.size_m, "aruco",
+                             on_file.dictionary))
+    return out
+
+
+def _gate(scenes, pad, camera, name="joint"):
+    return PoseGate(scenes.estimator(name, pad, camera), camera, name)
+
+
+def test_a_charuco_board_with_the_pads_ids_is_refused(pad, camera, scenes):
+    """A ChArUco board (DICT_6X6_250, ids 0-16) carries aruco-8's ids 1-7: same ids, another
+    layout. Today: found, 25+ px reprojection error."""
+    board = Board(CHARUCO, 5, 7, 0.04, 0.02, "DICT_6X6_250")
+    printed = [m for m in PlanarTarget.from_board(board).markers if pad.marker(m.id)]
+    pose = look_down_pose(0.0, 0.0, 0.45, yaw_deg=10.0, tilt_x_deg=15.0)
+    dets = _noisy(_seen_as(pad, camera, pose, printed))
+    assert sorted(d.marker_id for d in dets) == [1, 2, 3, 4, 6, 7]
+    result = _gate(scenes, pad, camera).estimate(dets)
+    assert not result.found and result.pose is None
+    assert sorted(result.rejected_ids) == [1, 2, 3, 4, 6, 7]
+    assert result.reason.startswith("no consistent pose: markers ")
+    assert all(str(i) in result.reason for i in (1, 2, 3, 4, 6, 7))
+    assert "px RMS" in result.reason  # the error, against what the noise allows
+
+
+@pytest.mark.parametrize("name", ["joint", "lmve", "ippe", "area"])
+def test_a_marker_printed_at_the_wrong_size_is_rejected_and_named(pad, camera, scenes, name):
+    """Marker 2 printed 90 mm instead of 110 mm: dropped, named, and the pose from the others
+    is the true one."""
+    printed = [m if m.id != 2 else type(m)(m.id, 0.09, m.center_m, m.dictionary)
+               for m in pad.markers]
+    dets = _noisy(_seen_as(pad, camera, POSE, printed), seed=1)
+    assert 2 in [d.marker_id for d in dets]
+    attitude = attitude_of(POSE.R_pad_cam)  # area needs it when tilted
+    result = _gate(scenes, pad, camera, name).estimate(dets, attitude=attitude)
+    assert result.found and result.rejected_ids == (2,)
+    assert 2 not in result.used_ids and 2 not in result.pose.marker_ids
+    assert any(n.startswith("marker 2 rejected: it disagrees with markers") for n in
+               result.pose.notes)
+    tolerance = 0.005 if name == "joint" else 0.05  # lmve, ippe, area: less accurate
+    np.testing.assert_allclose(result.pose.t_pad_cam_m, POSE.t_pad_cam_m, atol=tolerance)
+
+
+def test_a_pad_file_that_does_not_match_the_print(pad, camera, scenes):
+    """The print has the outer markers on a 500 mm circle, the file says 380 mm: the outer
+    markers disagree with the centre pair (and with one another) and are rejected; the pose
+    from the centre pair is the true one."""
+    printed = [type(m)(m.id, m.size_m, tuple(np.asarray(m.center_m) * 500 / 380), m.dictionary,
+                       nested_in=m.nested_in) for m in pad.markers]
+    pose = look_down_pose(0.0, 0.05, 1.6, yaw_deg=-40.0, tilt_x_deg=5.0)
+    dets = _noisy(_seen_as(pad, camera, pose, printed), seed=2)
+    assert len(dets) >= 6
+    result = _gate(scenes, pad, camera).estimate(dets)
+    outer = sorted(d.marker_id for d in dets if d.marker_id not in (164, 246))
+    if result.found:
+        assert sorted(result.used_ids) == [164, 246]
+        assert sorted(result.rejected_ids) == outer
+        e = result.pose.t_pad_cam_m - pose.t_pad_cam_m  # within its sigma (two concentric markers)
+        assert e @ np.linalg.solve(result.pose.covariance[:3, :3], e) < chi2_limit(3, 1e-3)
+    else:
+        assert sorted(result.rejected_ids) == sorted(d.marker_id for d in dets)
+
+
+def test_the_same_id_twice_in_view(pad, camera, scenes):
+    """A second print of marker 3 beside the pad: both detections carry id 3; the one that
+    disagrees with the pad is dropped and named, the pose is the true one."""
+    m3 = pad.marker(3)
+    stray = type(m3)(3, m3.size_m, (-0.62, -0.4), m3.dictionary)
+    dets = _noisy(_seen_as(pad, camera, POSE, [*pad.markers, stray]), seed=3)
+    assert [d.marker_id for d in dets].count(3) == 2
+    result = _gate(scenes, pad, camera).estimate(dets)
+    assert result.found and result.rejected_ids == (3,)
+    assert result.used_ids.count(3) == 1 and len(result.used_ids) == len(dets) - 1
+    np.testing.assert_allclose(result.pose.t_pad_cam_m, POSE.t_pad_cam_m, atol=0.003)
+
+
+def test_two_markers_that_disagree_are_refused(pad, camera, scenes):
+    printed = [m if m.id != 2 else type(m)(m.id, 0.06, m.center_m, m.dictionary)
+               for m in pad.markers if m.id in (1, 2)]
+    dets = _noisy(_seen_as(pad, camera, POSE, printed), seed=4)
+    result = _gate(scenes, pad, camera).estimate(dets)
+    assert not result.found
+    assert "markers 1 and 2: no two of them agree on a pose" in result.reason
+
+
+def test_a_pose_below_the_pad_is_refused(pad, camera, scenes):
+    """Corners as a camera under the pad would see them (the print mirrored): the camera is
+    not in front of the pad."""
+    below = look_down_pose(0.0, 0.0, 1.2, yaw_deg=15.0)
+    mirror = np.diag([1.0, 1.0, -1.0])
+    under = type(below)(mirror @ below.R_pad_cam @ np.diag([-1.0, 1.0, 1.0]),
+                        mirror @ below.t_pad_cam_m)
+    dets = []
+    for m in pad.markers:
+        px = project(m.corners_pad_m(), camera, under)
+        dets.append(Detection(m.id, px, m.corners_pad_m(), m.size_m))
+    result = _gate(scenes, pad, camera).estimate(dets)
+    assert not result.found
+
+
+def test_uncalibrated_planar_is_gated_too(pad, scenes):
+    """No camera file: the markers vote with their homographies (marker 2 printed 90 mm
+    instead of 110 mm)."""
+    from vlcli.camera import CameraModel
+
+    ideal = CameraModel(1280, 720, 900.0, 900.0, 639.5, 359.5)
+    pose = look_down_pose(0.0, -0.5, 1.3, yaw_deg=20.0, tilt_x_deg=30.0)
+    printed = [m if m.id != 2 else type(m)(m.id, 0.09, m.center_m, m.dictionary)
+               for m in pad.markers]
+    dets = _noisy(_seen_as(pad, ideal, pose, printed), seed=5)
+    gate = PoseGate(scenes.estimator("planar", pad, None), None, "planar")
+    result = gate.estimate(dets, image_size_px=(1280, 720))
+    assert result.found and result.rejected_ids == (2,)
+    np.testing.assert_allclose(result.pose.t_pad_cam_m, pose.t_pad_cam_m, atol=0.03)
+    good = gate.estimate(_noisy(_seen_as(pad, ideal, pose, pad.markers), seed=5),
+                         image_size_px=(1280, 720))
+    assert good.found and good.rejected_ids == ()
+
+
+def _bench_pose(rng, pad, height_m, tilt_max_deg):
+    """bench/locate.py's pose: any yaw, tilt up to the maximum in any direction, the optical
+    axis aimed near a random marker."""
+    yaw = rng.uniform(0.0, 360.0)
+    tilt = tilt_max_deg * math.sqrt(rng.uniform())
+    marker = pad.markers[rng.integers(len(pad.markers))]
+    r, a = 0.25 * height_m * math.sqrt(rng.uniform()), rng.uniform(0, 2 * math.pi)
+    aim = np.asarray(marker.center_m) + r * np.array([math.cos(a), math.sin(a)])
+    direction = rng.uniform(0, 2 * math.pi)
+    pose = look_down_pose(0.0, 0.0, height_m, yaw, tilt * math.cos(direction),
+                          tilt * math.sin(direction))
+    axis = pose.R_pad_cam[:, 2]
+    hit = pose.t_pad_cam_m[:2] - pose.t_pad_cam_m[2] / axis[2] * axis[:2]
+    return type(pose)(pose.R_pad_cam, pose.t_pad_cam_m + np.append(aim - hit, 0.0))
+
+
+@pytest.mark.parametrize("height_m", [0.3, 0.5, 1.0, 2.0, 3.0, 5.0, 8.0])
+def test_good_poses_pass_at_every_height_and_tilt_of_the_bench(pad, camera, scenes, height_m):
+    """The bench's grid (tilt up to 25 deg), the markers the detector can find (12 px and up),
+    corner noise as the noise model says: nothing refused, nothing rejected."""
+    rng = np.random.default_rng(int(height_m * 10))
+    gate = _gate(scenes, pad, camera)
+    seen = 0
+    for k in range(40):
+        pose = _bench_pose(rng, pad, height_m, 25.0)
+        dets = _noisy(scenes.projected(pad, camera, pose), seed=k, min_side_px=12.0)
+        if not dets:
+            continue
+        seen += 1
+        result = gate.estimate(dets)
+        assert result.found, (k, result.reason)
+        assert result.rejected_ids == (), (k, result.pose.notes)
+    assert seen >= 30
+
+
+@pytest.mark.parametrize("height_m, tilt_deg", [(0.5, 20.0), (2.0, 0.0), (2.0, 25.0),
+                                                (5.0, 20.0), (8.0, 20.0)])
+def test_good_rendered_frames_pass(pad, camera, scenes, height_m, tilt_deg):
+    """Rendered as the bench renders them (blur 1 px, noise sigma 3), found by the aruco
+    detector: nothing refused, nothing rejected."""
+    rng = np.random.default_rng(int(height_m * 100 + tilt_deg))
+    gate = _gate(scenes, pad, camera)
+    for k in range(3):
+        pose = _bench_pose(rng, pad, height_m, tilt_deg)
+        dets = scenes.detect(pad, scenes.rendered(pad, camera, pose, seed=k))
+        if not dets:
+            continue
+        result = gate.estimate(dets)
+        assert result.found and result.rejected_ids == (), (k, result.reason)
+
+
+def test_chi2_limit():
+    from scipy.stats import chi2
+
+    assert chi2_limit(8) == pytest.approx(chi2.ppf(1 - 1e-6, 8))
+    assert chi2_limit(2, 0.05) == pytest.approx(-2 * math.log(0.05))

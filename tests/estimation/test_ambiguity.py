@@ -74,3 +74,38 @@ def test_a_large_oblique_marker_is_decided_by_its_own_corners(pad, camera, scene
     assert result.choice.resolved_by in ("reprojection", "unique")
     assert result.choice.note("marker 1") is None
     assert _angle_deg(result.pose.R_pad_cam, pose.R_pad_cam) < 0.5
+
+
+def test_an_unresolved_ambiguity_is_covered_by_the_covariance(camera, scenes):
+    """aruco-nested's 241.7 mm marker alone (its host not found) from 9 and 12 m, corner noise
+    as the noise model says: the two poses fit alike and the one kept is often the wrong one,
+    metres off. The reported covariance must cover both: the position error's normalised
+    square follows chi-square(3) or better (before: a median of ~25, errors 5 sigma off)."""
+    from scipy.stats import chi2
+
+    from vlcli.estimation import noise
+    from vlcli.pads import resolve_pad
+    from vlcli.types import Detection
+
+    pad = resolve_pad("aruco-nested")
+    rng = np.random.default_rng(11)
+    scores, far = [], 0
+    for k in range(120):
+        h = (9.0, 12.0)[k % 2]
+        pose = look_down_pose(rng.uniform(-0.5, 0.5), rng.uniform(-0.5, 0.5), h,
+                              rng.uniform(0, 360), rng.uniform(-10, 10), rng.uniform(-10, 10))
+        (d,) = scenes.projected(pad, camera, pose, ids={21})
+        sigma = noise.prior_sigma_px(noise.side_px(d.corners_px))
+        noisy = Detection(d.marker_id, d.corners_px + rng.normal(0, sigma, (4, 2)),
+                          d.points_pad_m, d.size_m)
+        result = fit.solve(camera, [noisy])
+        if result.choice.resolved_by != "unresolved":
+            continue
+        e = result.pose.t_pad_cam_m - pose.t_pad_cam_m
+        far += np.linalg.norm(e) > 1.0
+        scores.append(float(e @ np.linalg.solve(result.covariance[:3, :3], e)))
+        other = result.choice.other.pose.t_pad_cam_m - result.pose.t_pad_cam_m
+        assert other @ np.linalg.solve(result.covariance[:3, :3], other) <= 1.0 + 1e-6
+    assert len(scores) >= 80 and far >= 10  # the case the issue reports: metres off
+    assert np.median(scores) <= chi2.ppf(0.5, 3)
+    assert np.quantile(scores, 0.95) <= chi2.ppf(0.99, 3)

@@ -84,7 +84,7 @@ def test_an_unresolved_ambiguity_is_covered_by_the_covariance(camera, scenes):
     from scipy.stats import chi2
 
     from vlcli.estimation import noise
-    from vlcli.pads import resolve_pad
+    from vlcli.pad.resolve import resolve_pad
     from vlcli.types import Detection
 
     pad = resolve_pad("aruco-nested")

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from vlcli.board import CHARUCO, Board
+from vlcli.pad.board import CHARUCO, Board
 from vlcli.estimation import noise
 from vlcli.estimation.attitude import attitude_of
 from vlcli.estimation.gate import PoseGate, chi2_limit

@@ -212,3 +212,93 @@ def test_annotated_file_names():
     names = ["clip.mp4#3", "shot#1.png", "a/x.png", "b/x.png", "v#2.mkv#12"]
     assert [output_path(Path("out"), n, taken).name for n in names] == \
         ["clip_000003.png", "shot#1.png", "x.png", "x-2.png", "v#2_000012.png"]
+
+
+# --- the validity gate: a pose is either consistent or refused (issue 8 item 1) ----------------
+
+
+def _shot(target, pose, camera=CAMERA, noise=2.0, seed=0) -> np.ndarray:
+    image = render(target, camera, pose, oversample=3)
+    image = image + np.random.default_rng(seed).normal(0, noise, image.shape)
+    return np.clip(np.round(image), 0, 255).astype(np.uint8)
+
+
+def _moved(pad, **changes_by_id):
+    """``pad`` with some markers changed: ``_moved(pad, m2=dict(size_m=0.08))``."""
+    import dataclasses
+
+    markers = tuple(dataclasses.replace(m, **changes_by_id.get(f"m{m.id}", {}))
+                    for m in pad.markers)
+    return dataclasses.replace(pad, markers=markers)
+
+
+def test_a_charuco_board_is_not_the_pad(aruco8):
+    """A ChArUco calibration board (DICT_6X6_250, ids 0-16) seen with --pad aruco-8: ids 1-7
+    match, the layout does not. Before: found, ~70 px reprojection error."""
+    from vlcli.pad.board import CHARUCO, Board
+
+    board = PlanarTarget.from_board(Board(CHARUCO, 5, 7, 0.04, 0.02, "DICT_6X6_250"))
+    pose = look_down_pose(0.0, 0.0, 0.45, yaw_deg=10.0, tilt_x_deg=12.0)
+    r = Locator(aruco8, CAMERA).locate(Item("board.png", _shot(board, pose)))
+    ids = sorted(d.marker_id for d in r.detections)
+    assert len(ids) >= 3 and set(ids) <= {1, 2, 3, 4, 6, 7}
+    assert not r.found and r.pose is None and r.error is None
+    assert r.reason.startswith("no consistent pose: markers ")
+    assert all(str(i) in r.reason for i in ids) and "px RMS" in r.reason
+    assert sorted(r.rejected_ids) == ids
+    assert exit_status([r]) == 1
+    obj = r.to_json()
+    assert obj["found"] is False and sorted(obj["rejected_ids"]) == ids
+
+
+def test_a_marker_printed_at_the_wrong_size(aruco8):
+    """Marker 2 printed 80 mm instead of 110 mm: rejected and named, the pose from the rest."""
+    printed = _moved(aruco8, m2=dict(size_m=0.08))
+    pose = look_down_pose(0.1, 0.0, 1.2, yaw_deg=20.0, tilt_x_deg=6.0)
+    r = Locator(aruco8, CAMERA).locate(Item("f.png", _shot(PlanarTarget.from_pad(printed),
+                                                            pose)))
+    assert 2 in [d.marker_id for d in r.detections]
+    assert r.found
+    np.testing.assert_allclose(r.position_m, pose.t_pad_cam_m, atol=0.005)
+    assert r.rejected_ids == (2,) and 2 not in r.pose.marker_ids
+    assert any(n.startswith("marker 2 rejected") for n in r.pose.notes)
+    assert r.to_json()["rejected_ids"] == [2]
+
+
+def test_a_pad_file_that_does_not_match_the_print(aruco8):
+    """The file has the outer markers turned 60 deg about the centre from where they are
+    printed: they disagree with the centre pair and with one another."""
+    turned = {}
+    for m in aruco8.markers:
+        if m.nested_in is None and m.id != 246:
+            c, s = math.cos(math.radians(60)), math.sin(math.radians(60))
+            x, y = m.center_m
+            turned[f"m{m.id}"] = dict(center_m=(c * x - s * y, s * x + c * y))
+    pad_file = _moved(aruco8, **turned)
+    pose = look_down_pose(0.0, 0.0, 1.4, yaw_deg=-30.0, tilt_x_deg=5.0)
+    r = Locator(pad_file, CAMERA).locate(Item("f.png", _shot(PlanarTarget.from_pad(aruco8),
+                                                              pose)))
+    outer = sorted(d.marker_id for d in r.detections if d.marker_id not in (164, 246))
+    assert len(outer) >= 4
+    if r.found:
+        assert sorted(r.pose.marker_ids) == [164, 246] and sorted(r.rejected_ids) == outer
+        e = r.position_m - pose.t_pad_cam_m
+        assert e @ np.linalg.solve(r.pose.covariance[:3, :3], e) < 16.3  # chi2(3), p 0.001
+    else:
+        assert set(outer) <= set(r.rejected_ids) and "no consistent pose" in r.reason
+
+
+def test_the_same_id_twice_in_view(aruco8):
+    """A second, larger print of marker 3 beside the pad: the detector reports one marker 3
+    (the larger); it disagrees with the pad and is rejected, the pose is the true one."""
+    import dataclasses
+
+    stray = dataclasses.replace(aruco8.marker(3), size_m=0.15, center_m=(-0.5, -0.5))
+    printed = dataclasses.replace(aruco8, markers=(*aruco8.markers, stray),
+                                  bounds_m=(-0.8, -0.8, 0.8, 0.8))
+    pose = look_down_pose(-0.1, -0.1, 1.5, yaw_deg=0.0, tilt_x_deg=4.0)
+    r = Locator(aruco8, CAMERA).locate(Item("f.png", _shot(PlanarTarget.from_pad(printed),
+                                                            pose)))
+    assert r.found
+    np.testing.assert_allclose(r.position_m, pose.t_pad_cam_m, atol=0.005)
+    assert r.rejected_ids == (3,) and 3 not in r.pose.marker_ids

@@ -253,3 +253,52 @@ def test_video_frames_located_and_annotated(frames, tmp_path):
     assert objs[2]["position_m"] == pytest.approx(list(POSES["far.png"].t_pad_cam_m), abs=0.01)
     assert sorted(p.name for p in out.iterdir()) == [f"flight_{i:06d}.png" for i in range(3)]
     assert f"{video}#1" in result.stderr
+
+
+@pytest.fixture(scope="module")
+def inconsistent(tmp_path_factory) -> Path:
+    """A ChArUco board (aruco-8's ids 1-7, another layout) and aruco-8 with marker 2 printed
+    80 mm instead of 110 mm, and a camera file."""
+    import dataclasses
+
+    import cv2
+
+    from vlcli.pad.board import CHARUCO, Board
+
+    d = tmp_path_factory.mktemp("inconsistent")
+    pad = resolve_pad("aruco-8")
+    wrong = dataclasses.replace(pad, markers=tuple(
+        dataclasses.replace(m, size_m=0.08) if m.id == 2 else m for m in pad.markers))
+    scenes = {"board.png": (PlanarTarget.from_board(Board(CHARUCO, 5, 7, 0.04, 0.02)),
+                            look_down_pose(0.0, 0.0, 0.45, 10, 12, 0)),
+              "wrong-size.png": (PlanarTarget.from_pad(wrong), POSES["near.png"])}
+    for name, (target, pose) in scenes.items():
+        image = render(target, CAMERA, pose, oversample=3)
+        noisy = image + np.random.default_rng(5).normal(0, 2.0, image.shape)
+        cv2.imwrite(str(d / name), np.clip(np.round(noisy), 0, 255).astype(np.uint8))
+    save_camera(CAMERA, d / "camera.yaml")
+    return d
+
+
+def test_inconsistent_markers_are_refused_or_rejected(inconsistent):
+    d = inconsistent
+    args = ["locate", str(d / "board.png"), str(d / "wrong-size.png"), "--camera",
+            str(d / "camera.yaml")]
+    result = runner().invoke(app, [*args, "--json"])
+    assert result.exit_code == 1  # the board has no consistent pose
+    board, wrong = _json_lines(result.stdout)
+    assert board["found"] is False and board["position_m"] is None
+    assert board["reason"].startswith("no consistent pose: markers ")
+    assert sorted(board["rejected_ids"]) == sorted(x["id"] for x in board["detections"])
+    assert wrong["found"] is True and wrong["rejected_ids"] == [2]
+    assert 2 not in wrong["marker_ids"]
+    assert any(n.startswith("marker 2 rejected: it disagrees with markers") for n in wrong["notes"])
+    assert wrong["position_m"] == pytest.approx(list(POSES["near.png"].t_pad_cam_m), abs=0.005)
+
+    table = runner().invoke(app, args)
+    assert table.exit_code == 1
+    assert "rejected" in table.stdout  # the column
+    row = next(line for line in table.stdout.splitlines() if "wrong-size.png" in line)
+    assert " 2 " in row.split("wrong-size.png")[1]
+    assert "wrong-size.png: marker 2 rejected: it disagrees with markers" in table.stderr
+    assert "board.png (no consistent pose: markers" in table.stderr

@@ -70,6 +70,9 @@ def _images(images, pad_spec, camera_spec, detector, estimator, as_json, annotat
         results.append(result)
         if result.error is not None:
             report_error(f"{result.image}: {result.error}")
+        for note in result.pose.notes if result.pose is not None and result.rejected_ids else ():
+            if " rejected: " in note:  # the validity gate dropped markers: say which and why
+                typer.echo(f"{result.image}: {note}", err=True)
         if as_json:
             typer.echo(json.dumps(result.to_json()))
         else:
@@ -105,18 +108,21 @@ class _Table:
         for name in ("x m", "y m", "z m", "roll deg", "pitch deg", "yaw deg"):
             self.table.add_column(name, justify="right")
         self.table.add_column("markers", overflow="fold")
+        self.table.add_column("rejected", overflow="fold")
         self.table.add_column("reproj px", justify="right")
         self.table.add_column("estimator")
 
     def add(self, r) -> None:
         if r.pose is None:  # the reason is on stderr
             why = "error" if r.error else "no pad" if not r.detections else "no pose"
-            self.table.add_row(r.image, "-", "-", "-", "-", "-", "-", why, "-", r.estimator)
+            self.table.add_row(r.image, "-", "-", "-", "-", "-", "-", why,
+                               ",".join(map(str, r.rejected_ids)) or "-", "-", r.estimator)
             return
         x, y, z = r.position_m
         roll, pitch, yaw = r.rpy_deg
         self.table.add_row(r.image, f"{x:.3f}", f"{y:.3f}", f"{z:.3f}", f"{roll:.1f}",
                            f"{pitch:.1f}", f"{yaw:.1f}", ",".join(map(str, r.pose.marker_ids)),
+                           ",".join(map(str, r.rejected_ids)) or "-",
                            f"{r.pose.reprojection_px:.2f}", r.pose.estimator)
 
     def show(self) -> None:

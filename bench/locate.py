@@ -161,6 +161,8 @@ class Record:
     errors_m: dict = field(default_factory=dict)  # estimator -> position error vector
     nees: dict = field(default_factory=dict)  # estimator -> err^T C^-1 err / 3
     notes: dict = field(default_factory=dict)
+    refused: dict = field(default_factory=dict)  # estimator -> the gate's reason
+    rejected: dict = field(default_factory=dict)  # estimator -> marker ids the gate dropped
 
 
 def make_detector(pad, camera):
@@ -171,10 +173,12 @@ def make_detector(pad, camera):
 
 
 def make_estimators(pad, camera):
+    """Each registered estimator behind the validity gate, as the pipeline runs it."""
     from vlcli import plugins
+    from vlcli.estimation.gate import PoseGate
 
     registry = plugins.registry()
-    return {name: registry.get("estimators", name).factory(pad, camera)
+    return {name: PoseGate.from_registry(name, pad, camera, registry)
             for name in ESTIMATORS if name in registry.names("estimators")}
 
 
@@ -234,9 +238,16 @@ def evaluate(shots, images, pad, camera, detector, estimators) -> list[Record]:
         att = Attitude(true_att.roll_rad + math.radians(rng.normal(0, ATTITUDE_SIGMA_DEG)),
                        true_att.pitch_rad + math.radians(rng.normal(0, ATTITUDE_SIGMA_DEG)),
                        sigma_rad=math.radians(ATTITUDE_SIGMA_DEG))
-        for name, estimator in estimators.items():
-            est = estimator.estimate(detections, attitude=att) if detections else None
+        size = (camera.width_px, camera.height_px)
+        for name, gate in estimators.items():
+            if not detections:
+                continue
+            result = gate.estimate(detections, attitude=att, image_size_px=size)
+            if result.rejected_ids:
+                rec.rejected[name] = result.rejected_ids
+            est = result.pose
             if est is None:
+                rec.refused[name] = result.reason
                 continue
             err = est.t_pad_cam_m - pose.t_pad_cam_m
             rec.errors_m[name] = err
@@ -275,6 +286,12 @@ def detection_rate(records) -> tuple[int, int]:
     return sum(r.detected for r in seen), len(seen)
 
 
+def located_rate(records, name="joint") -> tuple[int, int]:
+    """Frames with a whole marker in view where the gated estimator gave a pose."""
+    seen = [r for r in records if r.in_view]
+    return sum(name in r.errors_m for r in seen), len(seen)
+
+
 def _fmt(x, digits=1):
     return "-" if x is None or not np.isfinite(x) else f"{x:.{digits}f}"
 
@@ -282,7 +299,8 @@ def _fmt(x, digits=1):
 def report_heights(records, estimators) -> list[str]:
     lines = []
     names = [n for n in ESTIMATORS if n in estimators]
-    head = ["height m", "frames", "in view", "detected %", "corner sigma px", "CRB mm",
+    head = ["height m", "frames", "in view", "detected %", "located %", "corner sigma px",
+            "CRB mm",
             *[f"{n} mm" for n in names], "joint/CRB", "joint NEES"]
     lines.append("| " + " | ".join(head) + " |")
     lines.append("|" + "---|" * len(head))
@@ -293,8 +311,9 @@ def report_heights(records, estimators) -> list[str]:
         bound = crb_mm(rs, sigma)
         joint, _ = rmse_mm(rs, "joint")
         nees = [r.nees["joint"] for r in rs if "joint" in r.nees]
+        located, _ = located_rate(rs)
         row = [f"{h:g}", str(len(rs)), str(seen), _fmt(100 * det / seen if seen else None),
-               _fmt(sigma, 3), _fmt(bound, 2), *[_fmt(rmse_mm(rs, n)[0], 2) for n in names],
+               _fmt(100 * located / seen if seen else None), _fmt(sigma, 3), _fmt(bound, 2), *[_fmt(rmse_mm(rs, n)[0], 2) for n in names],
                _fmt(joint / bound if bound else None, 2), _fmt(np.mean(nees) if nees else None, 2)]
         lines.append("| " + " | ".join(row) + " |")
     return lines
@@ -358,14 +377,16 @@ def time_pipeline(images, pad, camera, detector, joint, repeats: int) -> dict:
     params = getattr(detector, "params", None)
     bare_same = cv2.aruco.ArucoDetector(dictionary, params) if params is not None else None
 
+    size = (camera.width_px, camera.height_px)
+
     def pipeline(image):
-        joint.estimate(detector.detect(image))
+        joint.estimate(detector.detect(image), image_size_px=size)
 
     def estimate_only(dets):
-        joint.estimate(dets)
+        joint.estimate(dets, image_size_px=size)
 
     runs = {"bare (OpenCV defaults)": lambda im: bare_default.detectMarkers(im),
-            "pipeline (detect + joint)": pipeline}
+            "pipeline (detect + gated joint)": pipeline}
     if bare_same is not None:
         runs["bare (vl's detector parameters)"] = lambda im: bare_same.detectMarkers(im)
     totals = {k: 0.0 for k in runs}
@@ -387,7 +408,7 @@ def time_pipeline(images, pad, camera, detector, joint, repeats: int) -> dict:
         est_total += best_est
     n = len(images)
     out = {k: v / n for k, v in totals.items()}
-    out["joint estimate alone"] = est_total / n
+    out["gated joint estimate alone"] = est_total / n
     return out
 
 
@@ -474,6 +495,19 @@ def main(argv=None) -> int:
     det, seen = detection_rate(target)
     print(f"\ndetection rate 0.3-8 m (whole marker in view): {det}/{seen} = "
           f"{100 * det / max(seen, 1):.2f} % (target >= 99.5 %)")
+    located, seen = located_rate(target)
+    print(f"located rate 0.3-8 m (the validity gate passed joint's pose): {located}/{seen} = "
+          f"{100 * located / max(seen, 1):.2f} %")
+    everything = [r for g in by_group.values() for r in g]
+    for name in estimators:
+        refused = [r for r in everything if name in r.refused]
+        rejected = [r for r in everything if name in r.rejected]
+        print(f"validity gate, {name}: {len(refused)} of {len(everything)} frames refused, "
+              f"{len(rejected)} with markers rejected"
+              + "".join(f"\n  refused: {r.shot.group} {r.shot.height_m:g} m seed {r.shot.seed}: "
+                        f"{r.refused[name]}" for r in refused[:5])
+              + "".join(f"\n  rejected {r.rejected[name]}: {r.shot.group} {r.shot.height_m:g} m "
+                        f"seed {r.shot.seed}" for r in rejected[:5]))
     ratios = []
     for h in TARGET_HEIGHTS_M:
         rs = [r for r in by_group["height"] if r.shot.height_m == h]
@@ -524,11 +558,11 @@ def main(argv=None) -> int:
         for k, v in times.items():
             print(f"| {k} | {1000 * v:.2f} | {v / base:.3f} |")
         print(f"\npipeline / OpenCV's bare detectMarkers: "
-              f"{times['pipeline (detect + joint)'] / base:.3f} (target <= 1.15)")
+              f"{times['pipeline (detect + gated joint)'] / base:.3f} (target <= 1.15)")
         same = times.get("bare (vl's detector parameters)")
         if same:
             print(f"pipeline / detectMarkers run with vl's detector parameters (the part of the "
-                  f"detector inside OpenCV): {times['pipeline (detect + joint)'] / same:.3f}")
+                  f"detector inside OpenCV): {times['pipeline (detect + gated joint)'] / same:.3f}")
     return 0
 
 

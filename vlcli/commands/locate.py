@@ -114,7 +114,8 @@ class _Table:
 
     def add(self, r) -> None:
         if r.pose is None:  # the reason is on stderr
-            why = "error" if r.error else "no pad" if not r.detections else "no pose"
+            why = "error" if r.error else "no pad" if not r.detections \
+                else "refused" if r.rejected_ids else "no pose"
             self.table.add_row(r.image, "-", "-", "-", "-", "-", "-", why,
                                ",".join(map(str, r.rejected_ids)) or "-", "-", r.estimator)
             return

@@ -43,6 +43,7 @@ from vlcli.estimation import fit, noise
 from vlcli.estimation.attitude import as_attitude
 from vlcli.estimation.jacobian import pixel_jacobian
 from vlcli.estimation.planar import ground_to_image_homography, homography_jacobian
+from vlcli.estimation.refine import stack
 from vlcli.types import Detection, PoseEstimate
 
 ALPHA = 1e-6  # how often a test may refuse a good frame under the noise model
@@ -270,7 +271,7 @@ class PoseGate:
         else:
             floor = MODEL_PX
         return [math.hypot(noise.prior_sigma_px(noise.side_px(
-            np.asarray(d.corners_px, dtype=float).reshape(-1, 2)[:4])), floor) for d in dets]
+            np.asarray(d.corners_px).reshape(-1, 2)[:4])), floor) for d in dets]
 
     def _chi2(self, params, dets, sigmas) -> tuple[float, bool]:
         """sum |r|^2 / sigma^2 over ``dets`` at ``params``, and whether all are in front."""
@@ -288,13 +289,25 @@ class PoseGate:
         return front and self._model.above(params) and (dof <= 0 or total <= chi2_limit(dof))
 
     def _passes_as_is(self, pose: PoseEstimate, dets, sigmas) -> bool:
-        """The estimator used every marker and its pose explains them all."""
+        """The estimator used every marker and its pose explains them all. This runs on every
+        good frame: one projection of all corners, the sums in plain Python."""
         if self.camera is None or len(pose.marker_ids) != len(dets) \
                 or sorted(pose.marker_ids) != sorted(d.marker_id for d in dets):
             return False
-        from vlcli.geometry import CameraPose
-
-        return self._passes(CameraPose(pose.R_pad_cam, pose.t_pad_cam_m), dets, sigmas)
+        if not float(pose.t_pad_cam_m[2]) > 0:
+            return False
+        points, corners = stack(dets)
+        cam_pts = (points - pose.t_pad_cam_m) @ pose.R_pad_cam
+        if cam_pts[:, 2].min() <= 0:
+            return False
+        d = self.camera.project(cam_pts) - corners
+        sq = np.einsum("ij,ij->i", d, d).tolist()
+        total, i = 0.0, 0
+        for det, s in zip(dets, sigmas):
+            n = len(det.points_pad_m)
+            total += sum(sq[i:i + n]) / (s * s)
+            i += n
+        return total <= chi2_limit(2 * len(sq) - self._model.k)
 
     def _vote(self, hyp: _Hypothesis, dets, sigmas) -> _Vote:
         members, stats = [], []

@@ -302,3 +302,30 @@ def test_the_same_id_twice_in_view(aruco8):
     assert r.found
     np.testing.assert_allclose(r.position_m, pose.t_pad_cam_m, atol=0.005)
     assert r.rejected_ids == (3,) and 3 not in r.pose.marker_ids
+
+
+def test_real_charuco_photos_refused_as_aruco8_located_as_their_board(realdata):
+    """OpenCV's four real ChArUco photos (5x7 squares, 20 mm markers, DICT_6X6_250) with their
+    published calibration: as aruco-8 (ids 1-7 match, nothing else) every one is refused
+    (before: found, ~70 px reprojection error); with a pad made of the board's own markers every
+    one is located from all 17 markers, none rejected (the gate passes real corner noise)."""
+    import dataclasses
+
+    import cv2
+
+    from vlcli.pad.board import CHARUCO, Board
+
+    folder = realdata / "opencv_charuco_calib"
+    camera = load_camera(str(folder / "tutorial_camera_charuco.yml"))
+    target = PlanarTarget.from_board(Board(CHARUCO, 5, 7, 0.04, 0.02, "DICT_6X6_250"))
+    board_pad = dataclasses.replace(resolve_pad("aruco-8"), name="charuco", markers=target.markers,
+                                    bounds_m=target.bounds_m)
+    as_aruco8 = Locator(resolve_pad("aruco-8"), camera)
+    as_board = Locator(board_pad, camera)
+    for path in sorted(folder.glob("img_*.jpg")):
+        item = Item(path.name, cv2.imread(str(path)))
+        wrong = as_aruco8.locate(item)
+        assert not wrong.found and "no consistent pose" in wrong.reason, path.name
+        right = as_board.locate(item)
+        assert right.found and right.rejected_ids == () and len(right.pose.marker_ids) == 17
+        assert right.position_m[2] > 0.2

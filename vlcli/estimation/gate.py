@@ -111,10 +111,10 @@ class _PoseModel:
             out.append(_Hypothesis(cand.pose, np.linalg.pinv(info)))
         return out
 
-    def predict(self, params, det: Detection):
-        points = np.asarray(det.points_pad_m, dtype=float)
-        in_front = bool(np.all(params.pad_to_cam(points)[:, 2] > 0))
-        px, J = pixel_jacobian(self.camera, params, points)
+    def predict(self, params, points_pad: np.ndarray):
+        """Pixels (N, 2) of pad points, their Jacobian (2N, k) and which are in front (N,)."""
+        in_front = params.pad_to_cam(points_pad)[:, 2] > 0
+        px, J = pixel_jacobian(self.camera, params, points_pad)
         return px, J, in_front
 
     def fit(self, dets: list[Detection], sigmas: list[float], attitude) -> list[_Hypothesis]:
@@ -165,12 +165,12 @@ class _HomographyModel:
     def hypotheses(self, det: Detection, sigma: float, attitude) -> list[_Hypothesis]:
         return self.fit([det], [sigma], attitude)
 
-    def predict(self, params, det: Detection):
-        world = np.asarray(det.points_pad_m, dtype=float)[:, :2]
+    def predict(self, params, points_pad: np.ndarray):
+        world = points_pad[:, :2]
         h = params.ravel()
         w = h[6] * world[:, 0] + h[7] * world[:, 1] + 1.0
         px, J = homography_jacobian(params, world)
-        return px, J, bool(np.all(w > 0))
+        return px, J, w > 0
 
     def fit(self, dets: list[Detection], sigmas: list[float], attitude) -> list[_Hypothesis]:
         world = np.concatenate([np.asarray(d.points_pad_m, dtype=float)[:, :2] for d in dets])
@@ -273,12 +273,23 @@ class PoseGate:
         return [math.hypot(noise.prior_sigma_px(noise.side_px(
             np.asarray(d.corners_px).reshape(-1, 2)[:4])), floor) for d in dets]
 
+    def _residuals(self, params, dets):
+        """Per detection: corner offsets (n, 2) from the prediction, its Jacobian (2n, k),
+        all in front; one projection for all of them."""
+        points, corners = stack(dets)
+        px, J, front = self._model.predict(params, points)
+        r = corners - px
+        out, i = [], 0
+        for d in dets:
+            n = len(d.points_pad_m)
+            out.append((r[i:i + n], J[2 * i:2 * (i + n)], bool(front[i:i + n].all())))
+            i += n
+        return out
+
     def _chi2(self, params, dets, sigmas) -> tuple[float, bool]:
         """sum |r|^2 / sigma^2 over ``dets`` at ``params``, and whether all are in front."""
         total, front = 0.0, True
-        for d, s in zip(dets, sigmas):
-            px, _, ok = self._model.predict(params, d)
-            r = np.asarray(d.corners_px, dtype=float).reshape(-1, 2) - px
+        for (r, _, ok), s in zip(self._residuals(params, dets), sigmas):
             total += float(np.vdot(r, r)) / s**2
             front &= ok
         return total, front
@@ -311,9 +322,8 @@ class PoseGate:
 
     def _vote(self, hyp: _Hypothesis, dets, sigmas) -> _Vote:
         members, stats = [], []
-        for j, (d, s) in enumerate(zip(dets, sigmas)):
-            px, J, front = self._model.predict(hyp.params, d)
-            r = (np.asarray(d.corners_px, dtype=float).reshape(-1, 2) - px).ravel()
+        for j, ((r, J, front), s) in enumerate(zip(self._residuals(hyp.params, dets), sigmas)):
+            r = r.ravel()
             S = J @ hyp.cov @ J.T + s**2 * np.eye(len(r))
             try:
                 m = float(r @ np.linalg.solve(S, r))
@@ -386,8 +396,7 @@ class PoseGate:
                 continue
             text = f"marker {d.marker_id} rejected: it disagrees with markers {_ids(dets, members)}"
             if hyps:
-                px, _, front = self._model.predict(hyps[0].params, d)
-                r = np.asarray(d.corners_px, dtype=float).reshape(-1, 2) - px
+                ((r, _, front),) = self._residuals(hyps[0].params, [d])
                 rms = math.sqrt(float(np.vdot(r, r)) / len(r))
                 text += (f" (its corners lie {rms:.3g} px RMS from where they put them; the "
                          f"corner noise allows about {sigmas[j]:.2g} px)" if front else

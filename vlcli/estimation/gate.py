@@ -4,7 +4,9 @@ Any estimator runs behind it (:class:`PoseGate`); ``vl locate``, ``vl land`` and
 call the gate, never an estimator alone. Per frame:
 
 1. **Fast path.** When the estimator used every detected marker and its pose explains every
-   corner within the corner noise (the chi-square test of step 4), it is taken as it is.
+   corner within the corner noise (the chi-square test of step 4), it is taken as it is; when
+   the least-squares fit of all markers passes that test, they all agree and the estimator's
+   pose (which may rest on some of them only) is taken if it is above the pad.
 2. **Each marker votes.** Each marker's own hypothesis: with a camera file its pose (both
    branches of the planar ambiguity when its corners fit both), without one its homography.
    Marker ``j`` agrees with a hypothesis when its corners lie where the hypothesis puts them
@@ -229,7 +231,11 @@ class PoseGate:
         first = self._run(dets, attitude, image_size_px)
         if first is not None and self._passes_as_is(first, dets, sigmas):
             return GateResult(first, tuple(first.marker_ids), ())
-        members, why = self._consistent_set(dets, sigmas, attitude)
+        if len(dets) > 1 and any(self._passes(h.params, dets, sigmas)
+                                 for h in self._model.fit(dets, sigmas, attitude)):
+            members, why = tuple(range(len(dets))), None  # all agree: no vote needed
+        else:
+            members, why = self._consistent_set(dets, sigmas, attitude)
         if members is None:
             return GateResult(None, (), tuple(d.marker_id for d in dets), why)
         used = [dets[i] for i in members]

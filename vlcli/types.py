@@ -45,6 +45,9 @@ class PoseEstimate:
     reprojection_px: float  # RMS over the points used
     estimator: str
     notes: tuple[str, ...] = ()
+    # (N, 2) where the pose projects the points minus where they were detected, over the
+    # detections used, in order; optional (the validity gate projects them itself without)
+    residuals_px: np.ndarray | None = field(default=None, compare=False)
 
 
 @dataclass(frozen=True)

@@ -219,3 +219,17 @@ def test_chi2_limit():
 
     assert chi2_limit(8) == pytest.approx(chi2.ppf(1 - 1e-6, 8))
     assert chi2_limit(2, 0.05) == pytest.approx(-2 * math.log(0.05))
+
+
+def test_joint_hands_the_gate_its_residuals(pad, camera, scenes):
+    """The fast path reads joint's residuals instead of projecting again: they must be exactly
+    where its pose projects the corners, minus the detected corners."""
+    from vlcli.estimation.refine import stack
+
+    dets = _noisy(scenes.projected(pad, camera, POSE), seed=7)
+    est = scenes.estimator("joint", pad, camera).estimate(dets)
+    points, corners = stack(dets)
+    projected = camera.project((points - est.t_pad_cam_m) @ est.R_pad_cam)
+    np.testing.assert_allclose(est.residuals_px, projected - corners, atol=1e-6)
+    assert math.sqrt(np.mean(np.sum(est.residuals_px**2, axis=1))) == \
+        pytest.approx(est.reprojection_px, rel=1e-6)

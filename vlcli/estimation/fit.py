@@ -30,6 +30,7 @@ class Fit:
     side_px: list[float]  # size of each marker in the image
     choice: ambiguity.Choice
     n_points: int
+    residuals_px: np.ndarray | None = None  # (N, 2) projected minus detected, at ``pose``
 
     @property
     def position_variance_m2(self) -> float:
@@ -125,7 +126,8 @@ def solve(camera: CameraModel, detections: list[Detection], attitude: Attitude |
         cov, sigma, rms = _evaluate(choice.best, corners, counts, sides)
     if choice.resolved_by == "unresolved":
         cov = cov + _spread(choice.best.pose, choice.other.pose)
-    return Fit(choice.best.pose, cov, rms, sigma, sides, choice, len(points))
+    return Fit(choice.best.pose, cov, rms, sigma, sides, choice, len(points),
+               None if choice.best.projected_px is None else choice.best.projected_px - corners)
 
 
 def _spread(kept: CameraPose, other: CameraPose) -> np.ndarray:

@@ -313,12 +313,15 @@ class PoseGate:
             return False
         if not float(pose.t_pad_cam_m[2]) > 0:
             return False
-        points, corners = stack(dets)
-        cam_pts = (points - pose.t_pad_cam_m) @ pose.R_pad_cam
-        if cam_pts[:, 2].min() <= 0:
+        points = np.concatenate([d.points_pad_m for d in dets])
+        depth = (points - pose.t_pad_cam_m) @ pose.R_pad_cam[:, 2]
+        if depth.min() <= 0:
             return False
-        d = self.camera.project(cam_pts) - corners
-        sq = np.einsum("ij,ij->i", d, d).tolist()
+        res = pose.residuals_px
+        if res is None or len(res) != len(points):  # the estimator did not say: project
+            corners = np.concatenate([det.corners_px for det in dets]).reshape(-1, 2)
+            res = self.camera.project((points - pose.t_pad_cam_m) @ pose.R_pad_cam) - corners
+        sq = np.einsum("ij,ij->i", res, res).tolist()
         total, i = 0.0, 0
         for det, s in zip(dets, sigmas):
             n = len(det.points_pad_m)

@@ -26,4 +26,5 @@ class JointEstimator:
         ids = tuple(d.marker_id for d in detections)
         note = result.choice.note("markers " + ", ".join(map(str, ids)))
         return PoseEstimate(result.pose.R_pad_cam, result.pose.t_pad_cam_m, result.covariance,
-                            ids, result.rms_px, self.name, (note,) if note else ())
+                            ids, result.rms_px, self.name, (note,) if note else (),
+                            result.residuals_px)

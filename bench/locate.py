@@ -385,8 +385,14 @@ def time_pipeline(images, pad, camera, detector, joint, repeats: int) -> dict:
     def estimate_only(dets):
         joint.estimate(dets, image_size_px=size)
 
+    ungated = getattr(joint, "estimator", joint)  # the estimator the gate wraps
+
+    def without_gate(image):
+        ungated.estimate(detector.detect(image), image_size_px=size)
+
     runs = {"bare (OpenCV defaults)": lambda im: bare_default.detectMarkers(im),
-            "pipeline (detect + gated joint)": pipeline}
+            "pipeline (detect + gated joint)": pipeline,
+            "detect + joint without the gate": without_gate}
     if bare_same is not None:
         runs["bare (vl's detector parameters)"] = lambda im: bare_same.detectMarkers(im)
     totals = {k: 0.0 for k in runs}
@@ -559,6 +565,8 @@ def main(argv=None) -> int:
             print(f"| {k} | {1000 * v:.2f} | {v / base:.3f} |")
         print(f"\npipeline / OpenCV's bare detectMarkers: "
               f"{times['pipeline (detect + gated joint)'] / base:.3f} (target <= 1.15)")
+        print(f"the validity gate's cost: pipeline / the same without the gate: "
+              f"{times['pipeline (detect + gated joint)'] / times['detect + joint without the gate']:.3f}")
         same = times.get("bare (vl's detector parameters)")
         if same:
             print(f"pipeline / detectMarkers run with vl's detector parameters (the part of the "

@@ -313,7 +313,8 @@ def report_heights(records, estimators) -> list[str]:
         nees = [r.nees["joint"] for r in rs if "joint" in r.nees]
         located, _ = located_rate(rs)
         row = [f"{h:g}", str(len(rs)), str(seen), _fmt(100 * det / seen if seen else None),
-               _fmt(100 * located / seen if seen else None), _fmt(sigma, 3), _fmt(bound, 2), *[_fmt(rmse_mm(rs, n)[0], 2) for n in names],
+               _fmt(100 * located / seen if seen else None), _fmt(sigma, 3), _fmt(bound, 2),
+               *[_fmt(rmse_mm(rs, n)[0], 2) for n in names],
                _fmt(joint / bound if bound else None, 2), _fmt(np.mean(nees) if nees else None, 2)]
         lines.append("| " + " | ".join(row) + " |")
     return lines
@@ -565,8 +566,10 @@ def main(argv=None) -> int:
             print(f"| {k} | {1000 * v:.2f} | {v / base:.3f} |")
         print(f"\npipeline / OpenCV's bare detectMarkers: "
               f"{times['pipeline (detect + gated joint)'] / base:.3f} (target <= 1.15)")
+        gated, ungated = (times["pipeline (detect + gated joint)"],
+                          times["detect + joint without the gate"])
         print(f"the validity gate's cost: pipeline / the same without the gate: "
-              f"{times['pipeline (detect + gated joint)'] / times['detect + joint without the gate']:.3f}")
+              f"{gated / ungated:.3f}")
         same = times.get("bare (vl's detector parameters)")
         if same:
             print(f"pipeline / detectMarkers run with vl's detector parameters (the part of the "

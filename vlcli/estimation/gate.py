@@ -209,13 +209,14 @@ class PoseGate:
 
     @classmethod
     def from_registry(cls, estimator_name: str, pad, camera: CameraModel | None,
-                      registry=None) -> PoseGate:
-        """The registered estimator ``estimator_name`` for this pad and camera, gated."""
+                      registry=None, **options) -> PoseGate:
+        """The registered estimator ``estimator_name`` for this pad and camera, gated;
+        ``options`` go to its factory (e.g. ``planar``'s ``focal_px``)."""
         from vlcli import plugins
 
         registry = registry or plugins.registry()
         factory = registry.get("estimators", estimator_name).factory
-        return cls(factory(pad, camera), camera, estimator_name)
+        return cls(factory(pad, camera, **options), camera, estimator_name)
 
     # --- per frame ---------------------------------------------------------------------------
 

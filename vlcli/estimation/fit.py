@@ -30,6 +30,7 @@ class Fit:
     side_px: list[float]  # size of each marker in the image
     choice: ambiguity.Choice
     n_points: int
+    residuals_px: np.ndarray | None = None  # (N, 2) projected minus detected, at ``pose``
 
     @property
     def position_variance_m2(self) -> float:
@@ -123,4 +124,19 @@ def solve(camera: CameraModel, detections: list[Detection], attitude: Attitude |
     choice = ambiguity.resolve(candidates, len(points), pooled, references, rot_sigma)
     if choice.best is not best:
         cov, sigma, rms = _evaluate(choice.best, corners, counts, sides)
-    return Fit(choice.best.pose, cov, rms, sigma, sides, choice, len(points))
+    if choice.resolved_by == "unresolved":
+        cov = cov + _spread(choice.best.pose, choice.other.pose)
+    return Fit(choice.best.pose, cov, rms, sigma, sides, choice, len(points),
+               None if choice.best.projected_px is None else choice.best.projected_px - corners)
+
+
+def _spread(kept: CameraPose, other: CameraPose) -> np.ndarray:
+    """``d d'`` for ``d`` the other branch's offset from the kept one (position, then rotation
+    vector: the covariance's parametrisation). Added to the kept pose's covariance when the
+    ambiguity is unresolved, so that the other pose lies within one standard deviation: the
+    reported uncertainty covers both solutions, not only the one kept."""
+    from vlcli.estimation.jacobian import rotation_vector
+
+    d = np.concatenate([other.t_pad_cam_m - kept.t_pad_cam_m,
+                        rotation_vector(other.R_pad_cam @ kept.R_pad_cam.T)])
+    return np.outer(d, d)

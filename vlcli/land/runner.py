@@ -31,7 +31,7 @@ mav = mavlink()
 EKF_POS_HORIZ_REL, EKF_POS_HORIZ_ABS = 8, 16  # EKF_STATUS_REPORT flags: a horizontal position
 STREAMS_HZ = {"ATTITUDE": 50.0, "LOCAL_POSITION_NED": 20.0, "DISTANCE_SENSOR": 20.0,
               "EXTENDED_SYS_STATE": 5.0, "SYS_STATUS": 1.0, "GLOBAL_POSITION_INT": 5.0,
-              "EKF_STATUS_REPORT": 2.0, "RC_CHANNELS": 5.0}
+              "EKF_STATUS_REPORT": 2.0, "RC_CHANNELS": 5.0, "GPS_GLOBAL_ORIGIN": 0.2}
 RC_OVERRIDE_US = 100  # a stick this far from where it was at hand-over is the pilot flying
 
 

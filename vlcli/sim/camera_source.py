@@ -120,9 +120,10 @@ class SimCamera:
         self._pending: TruePose | None = None  # poll(): captured, not yet delivered
         self._origin_asked_s: float | None = None
         self._sub = link.subscribe("SIM_STATE", maxlen=500)
-        # SIM_STATE has no time field: ATTITUDE at the same rate dates each one.
-        link.request_message_interval("SIM_STATE", TRUTH_RATE_HZ)
+        # SIM_STATE has no time field: ATTITUDE at the same rate, asked for first so that it
+        # goes out just before each SIM_STATE, dates each one.
         link.request_message_interval("ATTITUDE", TRUTH_RATE_HZ)
+        link.request_message_interval("SIM_STATE", TRUTH_RATE_HZ)
 
     def __iter__(self):
         return self

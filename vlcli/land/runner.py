@@ -108,6 +108,7 @@ class Runner:
         self._last_event = None
         self._first_frame = None
         self._started = False  # commands go out only once vl is in control
+        self._pad_local_m = None  # where the pad was last seen, local frame (servo's holds)
         self.vision_sent = 0
 
     # --- reporting ---
@@ -337,6 +338,10 @@ class Runner:
         if res.accepted:
             self.result.fixes += 1
             self._last_fix_vehicle_s = frame.t_capture_s
+            lp = tel.local_position
+            if lp is not None and res.state.valid:
+                p = res.state.position_ned_m
+                self._pad_local_m = (lp.x_m + float(p[0]), lp.y_m + float(p[1]))
         self.sinks.record("detections", frame.t_capture_s, list(res.detections))
         if res.pose is not None:
             self.sinks.record("estimates", frame.t_capture_s, res.pose)
@@ -465,6 +470,10 @@ class Runner:
             lp = tel.local_position
             if lp is not None:
                 self._hold_target = (lp.x_m, lp.y_m, lp.z_m - action.climb_m)
+                if self.by_velocity and self._pad_local_m is not None and action.climb_m > 0:
+                    # vl flew itself off the pad (a link loss flies the last setpoint for
+                    # 3 s): the hold goes back over where the pad was last seen
+                    self._hold_target = (*self._pad_local_m, lp.z_m - action.climb_m)
                 self._hold_sent_s = -math.inf
 
     def _keep_up(self, tel, now: float) -> None:

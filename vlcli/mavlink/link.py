@@ -26,7 +26,7 @@ from vlcli.errors import InputError
 from vlcli.mavlink import signing
 from vlcli.mavlink.connection import open_connection, parse_spec
 from vlcli.mavlink.dialect import mavlink
-from vlcli.mavlink.modes import mode_number
+from vlcli.mavlink.modes import set_mode_params
 from vlcli.mavlink.telemetry import Telemetry, TelemetryStore
 from vlcli.mavlink.timesync import ClockFit, ClockSync
 
@@ -449,10 +449,18 @@ class Link:
 
     # Commands: each sends exactly when called, never on the link's own initiative.
 
+    @property
+    def autopilot(self) -> int | None:
+        """The vehicle heartbeat's MAV_AUTOPILOT (3 ArduPilot, 12 PX4), ``None`` before one."""
+        hb = self.telemetry().heartbeat
+        return hb.autopilot if hb is not None else None
+
     def set_mode(self, mode: str | int, *, wait_s: float | None = 3.0, retries: int = 0):
-        return self.command_long(mav.MAV_CMD_DO_SET_MODE,
-                                 mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mode_number(mode),
-                                 wait_s=wait_s, retries=retries)
+        """DO_SET_MODE in the vehicle's encoding: a Copter mode number for ArduPilot, main
+        and sub mode for PX4 (``AUTO.PRECLAND`` -> 1, 4, 9), by name or custom_mode."""
+        params = set_mode_params(mode, self.autopilot)
+        return self.command_long(mav.MAV_CMD_DO_SET_MODE, *params, wait_s=wait_s,
+                                 retries=retries)
 
     def arm(self, *, force: bool = False, wait_s: float | None = 3.0, retries: int = 0):
         return self.command_long(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1,

@@ -217,7 +217,7 @@ class TelemetryStore:
         return replace(now, rangefinder=record)
 
     def _heartbeat(self, now, msg, t_s, boot):
-        hb = Heartbeat(t_s, msg.custom_mode, mode_name(msg.custom_mode),
+        hb = Heartbeat(t_s, msg.custom_mode, mode_name(msg.custom_mode, msg.autopilot),
                        bool(msg.base_mode & MAV_MODE_FLAG_SAFETY_ARMED), msg.system_status,
                        msg.type, msg.autopilot)
         return replace(now, heartbeat=hb)

@@ -67,6 +67,12 @@ def sim(
         show_default=False)] = None,
     mode_change_to: Annotated[Optional[str], typer.Option(
         help="...to this mode (default LOITER).", show_default=False)] = None,
+    autopilot: Annotated[Optional[str], typer.Option(
+        help="The autopilot to speak as: ardupilot (default) or px4 (its heartbeat, modes, "
+        "parameters, streams and precision landing).", show_default=False)] = None,
+    no_gps: Annotated[bool, typer.Option(
+        "--no-gps", help="No GPS: the EKF's position only from VISION_POSITION_ESTIMATE / "
+        "ODOMETRY; position modes and arming in them are refused without it.")] = False,
     default_streams: Annotated[bool, typer.Option(
         "--default-streams", help="Stream telemetry without being asked (vl sim's old "
         "defaults). Like ArduPilot SITL, vl sim otherwise sends only HEARTBEAT and STATUSTEXT "
@@ -78,8 +84,9 @@ def sim(
         "--json", help="Print the final summary as JSON.")] = False,
 ) -> None:
     """Fly a simulated quadrotor that speaks MAVLink like ArduPilot Copter (GUIDED = 4,
-    LAND = 9, arming, takeoff, precision landing on LANDING_TARGET). Connect MAVProxy, a
-    ground station or `vl land`; stop with Ctrl-C. Its camera is the `sim` camera source."""
+    LAND = 9, arming, takeoff, precision landing on LANDING_TARGET), or like PX4 with
+    --autopilot px4 (AUTO.PRECLAND, OFFBOARD). Connect MAVProxy, a ground station or
+    `vl land`; stop with Ctrl-C. Its camera is the `sim` camera source."""
     from vlcli.errors import InputError
     from vlcli.mavlink.signing import load_key
     from vlcli.sim.scenario import load_scenario, parse_set_option
@@ -104,6 +111,12 @@ def sim(
     overrides.update({k: v for k, v in flags.items() if v is not None})
     if default_streams:
         overrides["telemetry.default_streams"] = True
+    if autopilot is not None:
+        if autopilot.strip().lower() not in ("ardupilot", "px4"):
+            raise InputError(f"{autopilot!r} is not ardupilot or px4", field="--autopilot")
+        overrides["vehicle.autopilot"] = autopilot.strip().lower()
+    if no_gps:
+        overrides["vehicle.gps"] = False
     world = load_scenario(scenario, overrides)
     key = load_key(signing_key) if signing_key is not None else None
     endpoints = mavlink or [DEFAULT_ENDPOINT]
@@ -115,7 +128,9 @@ def sim(
             where = f" (clients: {ep.address})" if ep.address else ""
             typer.echo(f"vl sim: serving MAVLink on {ep.spec}{where}", err=True)
         pace = "" if speedup == 1 else f" at {speedup:g}x real time"
-        typer.echo(f"vl sim: simulated Copter, pad {world.pad.name} at "
+        who = "PX4" if world.vehicle.autopilot == "px4" else "ArduPilot"
+        gps = "" if world.vehicle.gps else ", no GPS (vision position only)"
+        typer.echo(f"vl sim: simulated {who} Copter{gps}, pad {world.pad.name} at "
                    f"N {world.pad.north_m:g} m E {world.pad.east_m:g} m{pace}; Ctrl-C to stop",
                    err=True)
 

@@ -53,9 +53,13 @@ class WindSection:
 
 @dataclass(frozen=True)
 class VehicleSection:
+    autopilot: str = _f("ardupilot", doc="the flavour of MAVLink spoken: ardupilot or px4")
+    gps: bool = _f(True, doc="false: no GPS, the EKF's position only from vision messages")
     mass_kg: float = _f(1.6, 0.2, 30)
     gear_height_m: float = _f(0.1, 0.0, 1.0, doc="centre of mass above the ground when landed")
-    ekf_ready_s: float = _f(3.0, 0, 120, doc="arming refused until the EKF has a position")
+    ekf_ready_s: float = _f(math.nan, 0, 120, optional=True,
+                            doc="arming refused this long after boot (default: ArduPilot 3 s, "
+                            "PX4 35 s, its estimator settling)")
     land_speed_mps: float = _f(0.5, 0.1, 5, doc="LAND_SPEED")
     land_speed_high_mps: float = _f(0.0, 0, 5, doc="LAND_SPEED_HIGH above land_alt_low_m "
                                     "(0: WPNAV_SPEED_DN, 1.5 m/s)")
@@ -118,13 +122,26 @@ class FaultsSection:
     dropout_s: float = _f(0.0, 0, 1e6)
     garbage_hz: float = _f(0.0, 0, 1000, doc="bursts of random bytes sent per second")
     mode_change_at_s: float = _f(math.nan, 0, 1e6, optional=True, doc="pilot flips the mode switch")
-    mode_change_to: str = _f("LOITER", doc="STABILIZE, GUIDED, LOITER, RTL or LAND")
+    mode_change_to: str = _f("LOITER", doc="STABILIZE, GUIDED, LOITER, RTL or LAND (PX4: "
+                             "POSCTL, AUTO.LOITER, AUTO.LAND, ...)")
 
 
 @dataclass(frozen=True)
 class TelemetrySection:
     default_streams: bool = _f(False, doc="stream telemetry unasked, at vl sim's old default "
                                "rates (ArduPilot sends only HEARTBEAT until asked)")
+
+
+@dataclass(frozen=True)
+class VisionSection:
+    sigma_m: float = _f(math.nan, 0.001, 10, optional=True,
+                        doc="noise the EKF assumes for a vision fix without covariance "
+                        "(default VISO_POS_M_NSE 0.2 / EKF2_EVP_NOISE 0.1)")
+    delay_s: float = _f(math.nan, 0, 0.5, optional=True,
+                        doc="subtracted from a fix's timestamp (VISO_DELAY_MS 10 ms / "
+                        "EKF2_EV_DELAY 0)")
+    timeout_s: float = _f(5.0, 0.1, 60, doc="without GPS: no position this long after the "
+                          "last vision fix")
 
 
 @dataclass(frozen=True)
@@ -146,6 +163,7 @@ class Scenario:
     camera: CameraSection = field(default_factory=CameraSection)
     faults: FaultsSection = field(default_factory=FaultsSection)
     telemetry: TelemetrySection = field(default_factory=TelemetrySection)
+    vision: VisionSection = field(default_factory=VisionSection)
     origin: OriginSection = field(default_factory=OriginSection)
 
 
@@ -238,12 +256,23 @@ def _cross_checks(s: Scenario) -> list[str]:
     from vlcli.sim.vehicle import SIMULATED_MODES
 
     problems = []
+    if s.vehicle.autopilot not in ("ardupilot", "px4"):
+        return [f"vehicle.autopilot: {s.vehicle.autopilot!r} is not ardupilot or px4"]
+    if s.vehicle.autopilot == "px4":
+        from vlcli.mavlink.modes import PX4
+        from vlcli.sim.px4 import SIMULATED_PX4_MODES
+
+        known, autopilot = SIMULATED_PX4_MODES, PX4
+        names = "POSCTL, AUTO.LOITER, AUTO.LAND, AUTO.PRECLAND, AUTO.RTL, STABILIZED, MANUAL"
+    else:
+        known, autopilot = SIMULATED_MODES, 3
+        names = "STABILIZE, GUIDED, LOITER, RTL, LAND"
     try:
-        if mode_number(s.faults.mode_change_to) not in SIMULATED_MODES:
+        if mode_number(s.faults.mode_change_to, autopilot=autopilot) not in known:
             raise InputError("")
     except InputError:
         problems.append(f"faults.mode_change_to: {s.faults.mode_change_to!r} is not one of "
-                        "STABILIZE, GUIDED, LOITER, RTL, LAND")
+                        f"{names}")
     if s.rangefinder.min_m >= s.rangefinder.max_m:
         problems.append(f"rangefinder.min_m: {s.rangefinder.min_m:g} is not below max_m "
                         f"({s.rangefinder.max_m:g})")

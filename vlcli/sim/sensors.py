@@ -34,7 +34,11 @@ _EKF_ALL = (_EKF_ATTITUDE_ONLY | mav.EKF_VELOCITY_HORIZ | mav.EKF_POS_HORIZ_REL
 
 
 class Sensors:
-    def __init__(self, vehicle: Vehicle, scenario: Scenario, rng: np.random.Generator):
+    def __init__(self, vehicle: Vehicle, scenario: Scenario, rng: np.random.Generator,
+                 flavour=None):
+        from vlcli.sim.flavour import flavour_for
+
+        self.flavour = flavour if flavour is not None else flavour_for(scenario)
         self.v = vehicle
         self.sc = scenario
         self.rng = rng
@@ -57,9 +61,8 @@ class Sensors:
         if v.armed:
             base |= mav.MAV_MODE_FLAG_SAFETY_ARMED
         status = mav.MAV_STATE_ACTIVE if v.armed else mav.MAV_STATE_STANDBY
-        return mav.MAVLink_heartbeat_message(mav.MAV_TYPE_QUADROTOR,
-                                             mav.MAV_AUTOPILOT_ARDUPILOTMEGA,
-                                             base, v.mode, status, 3)
+        return mav.MAVLink_heartbeat_message(mav.MAV_TYPE_QUADROTOR, self.flavour.autopilot,
+                                             base, v.custom_mode, status, 3)
 
     def sys_status(self):
         v = self.v
@@ -69,7 +72,7 @@ class Sensors:
             enabled |= mav.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
         # the geofence's health bit is set while it is not breached, present or not (FENCE_ENABLE 0)
         health = present | mav.MAV_SYS_STATUS_GEOFENCE
-        if not v.ekf_ready:
+        if not v.position_ok:
             health &= ~(mav.MAV_SYS_STATUS_SENSOR_GPS | mav.MAV_SYS_STATUS_AHRS)
         if v.prearm_failure() is not None:
             health &= ~mav.MAV_SYS_STATUS_PREARM_CHECK
@@ -90,13 +93,13 @@ class Sensors:
 
     def local_position_ned(self):
         """The EKF's estimate (:mod:`vlcli.sim.ekf`), as the autopilot reports it."""
-        if not self.v.ekf_ready:
+        if not self.v.position_ok:
             return None
         s = self.v.nav
         return mav.MAVLink_local_position_ned_message(self.time_boot_ms, *s.p_ned_m, *s.v_ned_mps)
 
     def global_position_int(self):
-        if not self.v.ekf_ready:
+        if not self.v.position_ok:
             return None
         s = self.v.nav
         lat, lon, alt = ned_to_global(self.origin, s.p_ned_m)
@@ -106,6 +109,20 @@ class Sensors:
         return mav.MAVLink_global_position_int_message(self.time_boot_ms, lat, lon,
                                                        int(round(alt * 1000)),
                                                        int(round(rel * 1000)), vn, ve, vd, hdg)
+
+    def odometry(self):
+        """The EKF's estimate as PX4 streams it: local NED pose, body-frame velocity."""
+        if not self.v.position_ok:
+            return None
+        s = self.v.nav
+        v_body = s.R_ned_body.T @ s.v_ned_mps
+        var = self.v.nav_estimate.var_m2 if not self.v.nav_estimate.gps else np.full(3, 0.01)
+        pose_cov = [math.nan] * 21
+        pose_cov[0], pose_cov[6], pose_cov[11] = (float(x) for x in var)
+        return mav.MAVLink_odometry_message(
+            int(self.v.t_s * 1e6), mav.MAV_FRAME_LOCAL_NED, mav.MAV_FRAME_BODY_FRD, *s.p_ned_m,
+            list(quaternion_from_R(s.R_ned_body)), *v_body, *s.omega_body_radps, pose_cov,
+            [math.nan] * 21, self.v.nav_estimate.resets & 0xFF, mav.MAV_ESTIMATOR_TYPE_NAIVE, 100)
 
     def extended_sys_state(self):
         return mav.MAVLink_extended_sys_state_message(mav.MAV_VTOL_STATE_UNDEFINED,
@@ -151,15 +168,15 @@ class Sensors:
             mav.MAV_SENSOR_ROTATION_PITCH_270, 255, 0, 0, [0.0] * 4, 0)
 
     def ekf_status_report(self):
-        flags = _EKF_ALL if self.v.ekf_ready else _EKF_ATTITUDE_ONLY
-        var = 0.05 if self.v.ekf_ready else 1.0
+        flags = _EKF_ALL if self.v.position_ok else _EKF_ATTITUDE_ONLY
+        var = 0.05 if self.v.position_ok else 1.0
         return mav.MAVLink_ekf_status_report_message(flags, var, var, var, 0.05, 0.0, 0.0)
 
     def _home_global(self):
         return ned_to_global(self.origin, self.v.home_ned_m)
 
     def home_position(self):
-        if not self.v.ekf_ready:
+        if not self.v.position_ok:
             return None
         lat, lon, alt = self._home_global()
         x, y, z = self.v.home_ned_m
@@ -168,7 +185,7 @@ class Sensors:
                                                  int(self.v.t_s * 1e6))
 
     def gps_global_origin(self):
-        if not self.v.ekf_ready:
+        if not self.v.position_ok:
             return None
         o = self.origin
         return mav.MAVLink_gps_global_origin_message(int(round(o.lat_deg * 1e7)),
@@ -201,11 +218,11 @@ class Sensors:
         return mav.MAVLink_system_time_message(int(time.time() * 1e6), self.time_boot_ms)
 
     def autopilot_version(self):
-        major, minor, patch = ARDUPILOT_VERSION
+        major, minor, patch = self.flavour.version
         caps = (mav.MAV_PROTOCOL_CAPABILITY_MAVLINK2 | mav.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
                 | mav.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
                 | mav.MAV_PROTOCOL_CAPABILITY_SET_ATTITUDE_TARGET
-                | mav.MAV_PROTOCOL_CAPABILITY_MISSION_INT)
+                | mav.MAV_PROTOCOL_CAPABILITY_MISSION_INT | self.flavour.capabilities)
         official = 255  # FIRMWARE_VERSION_TYPE_OFFICIAL
         version = (major << 24) | (minor << 16) | (patch << 8) | official
         return mav.MAVLink_autopilot_version_message(caps, version, 0, 0, 0, [0] * 8, [0] * 8,
@@ -220,6 +237,7 @@ STREAMABLE = {
     "LOCAL_POSITION_NED": Sensors.local_position_ned,
     "GLOBAL_POSITION_INT": Sensors.global_position_int,
     "EXTENDED_SYS_STATE": Sensors.extended_sys_state,
+    "ODOMETRY": Sensors.odometry,
     "DISTANCE_SENSOR": Sensors.distance_sensor,
     "EKF_STATUS_REPORT": Sensors.ekf_status_report,
     "HOME_POSITION": Sensors.home_position,

@@ -11,6 +11,7 @@ everywhere. ``udpin:`` answers every peer that has sent to it, so a ground stati
 from __future__ import annotations
 
 import math
+import struct
 import threading
 import time
 from collections import Counter
@@ -21,13 +22,14 @@ from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from vlcli.mavlink import signing
 from vlcli.mavlink.connection import bound_address, open_connection
-from vlcli.mavlink.modes import LAND, RTL, mode_name, mode_number
+from vlcli.mavlink.modes import LAND, PX4_RTL, RTL
+from vlcli.sim import flavour as flavour_mod
 from vlcli.sim.dynamics import Airframe, Wind
 from vlcli.sim.ekf import NavEstimate
 from vlcli.sim.faults import LinkFaults
 from vlcli.sim.precland import PrecLandParams
 from vlcli.sim.scenario import Scenario
-from vlcli.sim.sensors import ARDUPILOT_VERSION, STREAMABLE, Sensors
+from vlcli.sim.sensors import STREAMABLE, Sensors
 from vlcli.sim.vehicle import ARM_FORCE_MAGIC, Params, Vehicle
 
 SYSTEM_ID, COMPONENT_ID = 1, mav.MAV_COMP_ID_AUTOPILOT1
@@ -35,8 +37,8 @@ PHYSICS_HZ = 200
 TICK_STEPS = 2  # physics steps per link tick (100 Hz)
 
 # What a client gets unasked: ArduPilot sends HEARTBEAT (and STATUSTEXTs) on every link, the
-# rest only once asked (SRn_* are 0 on SITL's TCP ports).
-ALWAYS_HZ = {"HEARTBEAT": 1.0}
+# rest only once asked (SRn_* are 0 on SITL's TCP ports); PX4 streams more (flavour.PX4).
+ALWAYS_HZ = flavour_mod.ARDUPILOT.unasked_hz
 # The rates `telemetry.default_streams` starts with (vl sim's defaults before issue 9); also
 # what SET_MESSAGE_INTERVAL with interval 0 restores.
 DEFAULT_RATES_HZ = {
@@ -58,39 +60,7 @@ MAX_RATE_HZ = PHYSICS_HZ / TICK_STEPS
 
 
 def ardupilot_params(scenario: Scenario) -> dict[str, float]:
-    """The parameters a ground station reads, in ArduPilot's units, with the scenario's
-    values (read-only: PARAM_SET is answered with the unchanged value)."""
-    v, rf = scenario.vehicle, scenario.rangefinder
-    p = Params()
-    psc = p.psc
-    return {
-        "SYSID_THISMAV": float(SYSTEM_ID), "SYSID_MYGCS": 255.0, "FRAME_CLASS": 1.0,
-        "FRAME_TYPE": 1.0, "ARMING_CHECK": 1.0, "FENCE_ENABLE": 0.0, "BATT_MONITOR": 4.0,
-        "ANGLE_MAX": psc.angle_max_deg * 100, "DISARM_DELAY": v.disarm_delay_s,
-        "LAND_SPEED": v.land_speed_mps * 100, "LAND_SPEED_HIGH": v.land_speed_high_mps * 100,
-        "LAND_ALT_LOW": v.land_alt_low_m * 100, "RTL_ALT": v.rtl_alt_m * 100,
-        "WPNAV_SPEED": psc.speed_xy_mps * 100, "WPNAV_ACCEL": psc.accel_xy_mps2 * 100,
-        "WPNAV_SPEED_UP": psc.speed_up_mps * 100, "WPNAV_SPEED_DN": psc.speed_down_mps * 100,
-        "WPNAV_ACCEL_Z": psc.accel_z_mps2 * 100, "PSC_JERK_XY": psc.jerk_xy_mps3,
-        "PSC_JERK_Z": psc.jerk_z_mps3, "PSC_POSXY_P": psc.pos_xy_p, "PSC_VELXY_P": psc.vel_xy_p,
-        "PSC_VELXY_I": psc.vel_xy_i, "PSC_VELXY_D": psc.vel_xy_d, "PSC_POSZ_P": psc.pos_z_p,
-        "PSC_VELZ_P": psc.vel_z_p, "PSC_ACCZ_P": psc.accel_z_p, "PSC_ACCZ_I": psc.accel_z_i,
-        "MOT_SPOOL_TIME": p.spool_time_s, "TKOFF_SLEW_TIME": p.takeoff_slew_s,
-        "PLND_ENABLED": float(v.plnd_enabled), "PLND_TYPE": 1.0,
-        "PLND_EST_TYPE": float(v.plnd_est_type), "PLND_LAG": v.plnd_lag_s,
-        "PLND_XY_DIST_MAX": v.plnd_xy_dist_max_m, "PLND_STRICT": float(v.plnd_strict),
-        "PLND_RET_MAX": float(v.plnd_ret_max), "PLND_TIMEOUT": v.plnd_timeout_s,
-        "PLND_ALT_MIN": v.plnd_alt_min_m, "PLND_ALT_MAX": v.plnd_alt_max_m,
-        "PLND_ORIENT": 25.0,
-        "RNGFND1_TYPE": 10.0 if rf.enabled else 0.0, "RNGFND1_ORIENT": 25.0,
-        "RNGFND1_MIN_CM": rf.min_m * 100, "RNGFND1_MAX_CM": rf.max_m * 100,
-        "SIM_WIND_SPD": scenario.wind.speed_mps, "SIM_WIND_DIR": scenario.wind.from_deg,
-        "SIM_WIND_TURB": scenario.wind.gust_mps,
-    }
-
-
-BOOT_TEXTS = (f"ArduCopter V{'.'.join(map(str, ARDUPILOT_VERSION))} (vl sim)",
-              "Frame: QUAD/X")
+    return flavour_mod.ardupilot_params(scenario)
 
 
 @dataclass
@@ -98,7 +68,7 @@ class Endpoint:
     spec: str
     conn: object
     faults: LinkFaults
-    rates_hz: dict[str, float] = field(default_factory=lambda: dict(ALWAYS_HZ))
+    rates_hz: dict[str, float] = field(default_factory=dict)
     next_due_s: dict[str, float] = field(default_factory=dict)
     received: int = 0
     received_types: Counter = field(default_factory=Counter)  # what clients sent, by type
@@ -114,21 +84,37 @@ class Endpoint:
 
 
 def build_vehicle(scenario: Scenario, rng: np.random.Generator) -> Vehicle:
+    """The scenario's vehicle, of its flavour's class (ArduPilot's :class:`Vehicle` or
+    :class:`vlcli.sim.px4.Px4Vehicle`)."""
     v, w, st = scenario.vehicle, scenario.wind, scenario.start
+    flavour = flavour_mod.flavour_for(scenario)
+    ready_s = flavour_mod.ekf_ready_s(scenario)
     plnd = PrecLandParams(enabled=v.plnd_enabled, est_type=v.plnd_est_type, lag_s=v.plnd_lag_s,
                           xy_dist_max_m=v.plnd_xy_dist_max_m, strict=v.plnd_strict,
                           retry_max=v.plnd_ret_max, timeout_s=v.plnd_timeout_s,
                           alt_min_m=v.plnd_alt_min_m, alt_max_m=v.plnd_alt_max_m)
-    params = Params(ekf_ready_s=v.ekf_ready_s, land_speed_mps=v.land_speed_mps,
+    params = Params(ekf_ready_s=ready_s, land_speed_mps=v.land_speed_mps,
+                    # PX4 has a position long before its estimator lets it arm
+                    position_ready_s=min(3.0, ready_s) if flavour.is_px4 else None,
+                    vision_delay_s=flavour_mod.vision_delay_s(scenario),
                     land_speed_high_mps=v.land_speed_high_mps, land_alt_low_m=v.land_alt_low_m,
                     rtl_alt_m=v.rtl_alt_m, disarm_delay_s=v.disarm_delay_s, plnd=plnd)
     wind_rng, nav_rng = rng.spawn(2)
     wind = Wind(w.speed_mps, w.from_deg, w.gust_mps, rng=wind_rng)
-    nav = NavEstimate(scenario.noise.position_m, scenario.noise.velocity_mps, rng=nav_rng)
+    nav = NavEstimate(scenario.noise.position_m, scenario.noise.velocity_mps, rng=nav_rng,
+                      gps=v.gps, vision_timeout_s=scenario.vision.timeout_s,
+                      vision_default_sigma_m=flavour_mod.vision_sigma_m(scenario))
     airframe = Airframe(mass_kg=v.mass_kg)
-    return Vehicle(params=params, airframe=airframe, wind=wind, nav=nav,
-                   start_ned_m=(st.north_m, st.east_m, 0.0),
-                   start_yaw_rad=math.radians(st.yaw_deg), dt_s=1.0 / PHYSICS_HZ)
+    kwargs = dict(params=params, airframe=airframe, wind=wind, nav=nav,
+                  start_ned_m=(st.north_m, st.east_m, 0.0),
+                  start_yaw_rad=math.radians(st.yaw_deg), dt_s=1.0 / PHYSICS_HZ)
+    if flavour.is_px4:
+        from vlcli.sim.px4 import Px4Vehicle
+
+        vehicle = Px4Vehicle(**kwargs)
+        vehicle.origin_alt_m = scenario.origin.alt_m
+        return vehicle
+    return Vehicle(**kwargs)
 
 
 class SimServer:
@@ -140,11 +126,13 @@ class SimServer:
         if not endpoints:
             raise ValueError("at least one endpoint")
         self.scenario = scenario
+        self.flavour = flavour_mod.flavour_for(scenario)
         self.speedup = float(speedup)
         seeds = np.random.SeedSequence(scenario.seed).spawn(2 + len(endpoints))
         self.vehicle = build_vehicle(scenario, np.random.default_rng(seeds[0]))
-        self.sensors = Sensors(self.vehicle, scenario, np.random.default_rng(seeds[1]))
-        self.params = ardupilot_params(scenario)
+        self.sensors = Sensors(self.vehicle, scenario, np.random.default_rng(seeds[1]),
+                               self.flavour)
+        self.params = self.flavour.params(scenario)
         self.endpoints: list[Endpoint] = []
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
@@ -157,7 +145,8 @@ class SimServer:
                 if signing_key is not None:
                     signing.setup_signing(conn, signing_key)
                 ep = Endpoint(spec, conn, LinkFaults(scenario.faults,
-                                                     np.random.default_rng(seed)))
+                                                     np.random.default_rng(seed)),
+                              rates_hz=dict(self.flavour.unasked_hz))
                 if scenario.telemetry.default_streams:
                     ep.rates_hz.update(DEFAULT_RATES_HZ)
                 self.endpoints.append(ep)
@@ -229,7 +218,7 @@ class SimServer:
         if not self._mode_change_done and not math.isnan(f.mode_change_at_s) and \
                 self.t_s >= f.mode_change_at_s:
             self._mode_change_done = True
-            self.vehicle.set_mode(mode_number(f.mode_change_to), reason="pilot")
+            self.vehicle.set_mode(self.flavour.mode_number(f.mode_change_to), reason="pilot")
 
     # --- receiving ---
 
@@ -249,7 +238,7 @@ class SimServer:
             ep.received_types[msg.get_type()] += 1
             if not ep.greeted:  # as SITL's boot messages reach the client that woke it
                 ep.greeted = True
-                for text in BOOT_TEXTS:
+                for text in self.flavour.boot_texts:
                     self._send(ep, mav.MAVLink_statustext_message(
                         mav.MAV_SEVERITY_INFO, text.encode()[:50], 0, 0))
             ep.faults.receive(msg, self.t_s)
@@ -294,9 +283,16 @@ class SimServer:
                               (msg.vx, msg.vy, msg.vz), msg.yaw, msg.yaw_rate)
         elif kind == "LANDING_TARGET":
             v.landing_target(msg.frame, bool(msg.position_valid), msg.x, msg.y, msg.z,
-                             msg.angle_x, msg.angle_y, msg.distance)
+                             msg.angle_x, msg.angle_y, msg.distance, time_usec=msg.time_usec)
         elif kind == "VISION_POSITION_ESTIMATE":
-            v.vision_position()
+            cov = list(msg.covariance)
+            v.vision_position(msg.usec, (msg.x, msg.y, msg.z), (cov[0], cov[6], cov[11]))
+        elif kind == "ODOMETRY":
+            # the pose in a local frame (taken as NED-aligned: docs/sim.md)
+            if msg.frame_id in (mav.MAV_FRAME_LOCAL_NED, mav.MAV_FRAME_LOCAL_FRD):
+                cov = list(msg.pose_covariance)
+                v.vision_position(msg.time_usec, (msg.x, msg.y, msg.z),
+                                  (cov[0], cov[6], cov[11]))
         elif kind == "REQUEST_DATA_STREAM":
             self._request_data_stream(ep, msg.req_stream_id, msg.req_message_rate,
                                       msg.start_stop)
@@ -322,8 +318,11 @@ class SimServer:
             self._send(ep, mav.MAVLink_timesync_message(int(self.t_s * 1e9), msg.ts1))
 
     def _param_value(self, name: str):
-        return mav.MAVLink_param_value_message(name.encode(), self.params[name],
-                                               mav.MAV_PARAM_TYPE_REAL32, len(self.params),
+        value, kind = float(self.params[name]), mav.MAV_PARAM_TYPE_REAL32
+        if name in self.flavour.int_params:  # PX4: integers bytewise in the float field
+            value = struct.unpack("<f", struct.pack("<i", int(value)))[0]
+            kind = mav.MAV_PARAM_TYPE_INT32
+        return mav.MAVLink_param_value_message(name.encode(), value, kind, len(self.params),
                                                list(self.params).index(name))
 
     def _command(self, ep: Endpoint, command: int, p: list[float], replies: list) -> int:
@@ -332,15 +331,14 @@ class SimServer:
             force = int(round(p[1])) == ARM_FORCE_MAGIC
             return v.arm(force) if p[0] >= 0.5 else v.disarm(force)
         if command == mav.MAV_CMD_DO_SET_MODE:
-            if not int(p[0]) & mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
-                return mav.MAV_RESULT_FAILED
-            return v.set_mode(int(p[1]))
+            custom = self.flavour.do_set_mode(p[0], p[1], p[2])
+            return mav.MAV_RESULT_FAILED if custom is None else v.set_mode(custom)
         if command == mav.MAV_CMD_NAV_TAKEOFF:
             return v.takeoff(p[6])
         if command == mav.MAV_CMD_NAV_LAND:
-            return v.set_mode(LAND)
+            return v.command_land(p[1]) if self.flavour.is_px4 else v.set_mode(LAND)
         if command == mav.MAV_CMD_NAV_RETURN_TO_LAUNCH:
-            return v.set_mode(RTL)
+            return v.set_mode(PX4_RTL if self.flavour.is_px4 else RTL)
         if command == mav.MAV_CMD_SET_MESSAGE_INTERVAL:
             name = MSG_NAMES.get(int(p[0]))
             if name is None:
@@ -434,7 +432,8 @@ class SimServer:
         off = s.p_ned_m[:2] - np.array([pad.north_m, pad.east_m])
         return {
             "t_s": round(v.t_s, 3),
-            "mode": mode_name(v.mode),
+            "autopilot": self.flavour.name,
+            "mode": self.flavour.mode_name(v.custom_mode),
             "armed": v.armed,
             "landed": v.land_complete,
             "position_ned_m": [round(float(x), 4) for x in s.p_ned_m],
@@ -444,6 +443,7 @@ class SimServer:
             "landing_targets": v.landing_targets,
             "landing_targets_rejected": v.landing_targets_rejected,
             "vision_estimates": v.vision_estimates,
+            "vision_fused": v.nav_estimate.vision_fixes,
             "events": [{"t_s": round(t, 3), "event": e} for t, e in v.events],
             "endpoints": [{"spec": ep.spec, "received": ep.received, "bad_data": ep.bad_data,
                            "sent": ep.sent, "dropped_out": ep.faults.dropped_out,

@@ -30,6 +30,7 @@ ARDUCOPTER_MODES = (0, 1, 2, 3, 4, 5, 6, 7, 9, 11, 13, 14, 15, 16, 17, 18, 19, 2
 NEEDS_POSITION = (GUIDED, LOITER, RTL)
 NOT_ARMABLE = (RTL, LAND)
 ARM_FORCE_MAGIC = 21196
+HISTORY_PLAUSIBLE_S = 1.0  # a message timestamp older than this is taken as its arrival
 
 # LANDED_STATE values of EXTENDED_SYS_STATE
 ON_GROUND, IN_AIR, TAKEOFF, LANDING = (mav.MAV_LANDED_STATE_ON_GROUND, mav.MAV_LANDED_STATE_IN_AIR,
@@ -42,7 +43,8 @@ _IGNORE_POS, _IGNORE_VEL, _IGNORE_YAW, _IGNORE_YAW_RATE = 0b111, 0b111 << 3, 1 <
 class Params:
     """ArduPilot's behaviour, by its parameter names where it has one."""
 
-    ekf_ready_s: float = 3.0  # the EKF reports a position this long after boot
+    ekf_ready_s: float = 3.0  # arming is refused until this long after boot
+    position_ready_s: float | None = None  # the EKF has a position from then (None: ekf_ready_s)
     land_speed_mps: float = 0.5  # LAND_SPEED
     land_speed_high_mps: float = 0.0  # LAND_SPEED_HIGH above LAND_ALT_LOW (0: WPNAV_SPEED_DN)
     land_alt_low_m: float = 10.0  # LAND_ALT_LOW
@@ -54,6 +56,7 @@ class Params:
     land_detect_accel_max_mps2: float = 1.0  # LAND_DETECTOR_ACCEL_MAX (1 Hz filtered)
     spool_time_s: float = 0.5  # MOT_SPOOL_TIME (MOT_SPOOL_TIM_DN 0: the same)
     takeoff_slew_s: float = 2.0  # TKOFF_SLEW_TIME: the takeoff throttle ramp, 0 to 1
+    vision_delay_s: float = 0.01  # VISO_DELAY_MS: subtracted from a vision fix's timestamp
     plnd: PrecLandParams = PrecLandParams()
     psc: PscParams = PscParams()
 
@@ -124,14 +127,30 @@ class Vehicle:
 
     @property
     def ekf_ready(self) -> bool:
+        """Past the boot-time settling that refuses arming."""
         return self.t_s >= self.params.ekf_ready_s
+
+    @property
+    def position_ok(self) -> bool:
+        """The EKF has a position (settled, and from GPS or fresh vision fixes)."""
+        p = self.params
+        ready_s = p.ekf_ready_s if p.position_ready_s is None else p.position_ready_s
+        return self.t_s >= ready_s and self.nav_estimate.has_position()
+
+    @property
+    def custom_mode(self) -> int:
+        """HEARTBEAT.custom_mode: ArduPilot's mode number is the mode itself."""
+        return self.mode
+
+    def is_landing(self) -> bool:
+        return self.mode == LAND or (self.mode == RTL and self.rtl_stage == "land")
 
     @property
     def landed_state(self) -> int:
         """EXTENDED_SYS_STATE as GCS_MAVLINK_Copter::landed_state says it."""
         if self.land_complete:
             return ON_GROUND
-        if self.mode == LAND or (self.mode == RTL and self.rtl_stage == "land"):
+        if self.is_landing():
             return LANDING
         if self.mode == GUIDED and self.guided.kind == "takeoff":
             return TAKEOFF
@@ -144,7 +163,7 @@ class Vehicle:
 
     def prearm_failure(self) -> str | None:
         """The first failing pre-arm check, in ArduPilot's words (without the prefix)."""
-        if not self.ekf_ready:
+        if not self.ekf_ready or (self.mode in NEEDS_POSITION and not self.position_ok):
             return "Need Position Estimate"
         return None
 
@@ -159,7 +178,7 @@ class Vehicle:
                          mav.MAV_SEVERITY_WARNING)
             return mav.MAV_RESULT_FAILED
         # ArduPilot allows any mode while disarmed and leaves it to the arming checks.
-        if self.armed and mode in NEEDS_POSITION and not self.ekf_ready:
+        if self.armed and mode in NEEDS_POSITION and not self.position_ok:
             self.say(f"Mode change to {mode_name(mode)} failed: requires position",
                      mav.MAV_SEVERITY_WARNING)
             return mav.MAV_RESULT_FAILED
@@ -195,7 +214,8 @@ class Vehicle:
         self.armed = True
         self.spool = "ground_idle"
         self.home_ned_m = self.nav.p_ned_m.copy()  # ArduPilot sets home on arming
-        self.home_ned_m[2] = self.state.p_ned_m[2]
+        if self.nav_estimate.gps:
+            self.home_ned_m[2] = self.state.p_ned_m[2]
         self._disarm_timer_s = 0.0
         self._enter(self.mode)
         self.say("Arming motors")
@@ -209,8 +229,11 @@ class Vehicle:
             return mav.MAV_RESULT_FAILED
         self.armed = False
         self.spool = "shut_down"
-        self.say("Disarming motors", event="Disarming motors" + (f" ({why})" if why else ""))
+        self._say_disarmed(why)
         return mav.MAV_RESULT_ACCEPTED
+
+    def _say_disarmed(self, why: str) -> None:
+        self.say("Disarming motors", event="Disarming motors" + (f" ({why})" if why else ""))
 
     def takeoff(self, altitude_m: float) -> int:
         if self.mode != GUIDED or not self.armed or not self.land_complete \
@@ -257,7 +280,8 @@ class Vehicle:
         return True
 
     def landing_target(self, frame: int, position_valid: bool, x: float, y: float, z: float,
-                       angle_x: float, angle_y: float, distance: float) -> bool:
+                       angle_x: float, angle_y: float, distance: float,
+                       time_usec: int = 0) -> bool:
         """LANDING_TARGET as ArduPilot's AC_PrecLand_MAVLink reads it (DESIGN.md)."""
         if not self.params.plnd.enabled:
             return False
@@ -283,8 +307,20 @@ class Vehicle:
         self.precland.handle_los(los, distance)
         return True
 
-    def vision_position(self) -> None:
+    def stamp_s(self, time_usec: int, default_delay_s: float = 0.0) -> float:
+        """When a message's measurement was taken, on this clock: its timestamp if that is a
+        plausible time since boot (a companion on the vehicle's clock, as `vl land` stamps),
+        else its arrival; less the autopilot's own delay parameter."""
+        t = time_usec * 1e-6
+        if not (self.t_s - HISTORY_PLAUSIBLE_S <= t <= self.t_s + 0.05) or time_usec <= 0:
+            t = self.t_s
+        return min(t, self.t_s) - default_delay_s
+
+    def vision_position(self, time_usec: int, position_m, variance_m2=None) -> bool:
+        """VISION_POSITION_ESTIMATE / ODOMETRY: fused when there is no GPS (:mod:`ekf`)."""
         self.vision_estimates += 1
+        t = self.stamp_s(time_usec, self.params.vision_delay_s)
+        return self.nav_estimate.fuse_vision(t, position_m, variance_m2)
 
     # --- time ---
 
@@ -361,7 +397,7 @@ class Vehicle:
             if throttle > self.body.airframe.hover_throttle / 2 and \
                     self._setpoint.kind != "idle":  # get_non_takeoff_throttle
                 self.land_complete = False
-                self.events.append((self.t_s, "took off"))
+                self._on_took_off()
         else:
             at_lower_limit = self.loops.psc.throttle_lower or self._setpoint.kind == "idle"
             stationary = norm(self._accel_filt) <= p.land_detect_accel_max_mps2
@@ -372,15 +408,13 @@ class Vehicle:
                 if self._land_count_s >= p.land_detect_s:
                     self.land_complete = True
                     self._land_count_s = 0.0
-                    self.events.append((self.t_s, "landed"))
+                    self._on_landed()
             else:
                 self._land_count_s = 0.0
         self.land_complete_maybe = self.land_complete or self._land_count_s >= \
             p.land_detect_maybe_s
-        landing = self.mode == LAND or (self.mode == RTL and self.rtl_stage == "land")
-        if self.land_complete and landing:
-            if self.spool == "ground_idle":
-                self.disarm(why="landed")
+        if self.land_complete and self.is_landing():
+            self._landed_disarm(dt)
             return
         if self.land_complete and self.spool == "ground_idle" and p.disarm_delay_s > 0:
             self._disarm_timer_s += dt
@@ -388,6 +422,17 @@ class Vehicle:
                 self.disarm(why="auto-disarm")
         else:
             self._disarm_timer_s = 0.0
+
+    def _on_took_off(self) -> None:
+        self.events.append((self.t_s, "took off"))
+
+    def _on_landed(self) -> None:
+        self.events.append((self.t_s, "landed"))
+
+    def _landed_disarm(self, dt: float) -> None:
+        """LAND's disarm: once the motors are at ground idle."""
+        if self.spool == "ground_idle":
+            self.disarm(why="landed")
 
     # --- the flight modes ---
 
@@ -417,7 +462,7 @@ class Vehicle:
                 0.5 * p.psc.accel_z_mps2 or climb >= min(max(p.psc.speed_up_mps, 0.1), 0.5):
             self.land_complete = False
             self.loops.throttle = self._takeoff_throttle
-            self.events.append((self.t_s, "took off"))
+            self._on_took_off()
             return None
         return Setpoint("throttle", throttle=self._takeoff_throttle, yaw_rad=self.guided.yaw_rad)
 

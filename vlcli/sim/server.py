@@ -392,9 +392,13 @@ class SimServer:
     def _send_statustexts(self) -> None:
         while self.vehicle.statustexts:
             severity, text = self.vehicle.statustexts.popleft()
-            msg = mav.MAVLink_statustext_message(severity, text.encode()[:50], 0, 0)
-            for ep in self.endpoints:
-                self._send(ep, msg)
+            for msg in statustext_chunks(severity, text, self._next_text_id()):
+                for ep in self.endpoints:
+                    self._send(ep, msg)
+
+    def _next_text_id(self) -> int:
+        self._text_id = getattr(self, "_text_id", 0) % 65535 + 1
+        return self._text_id
 
     def _stream(self, ep: Endpoint) -> None:
         t = self.t_s
@@ -452,6 +456,16 @@ class SimServer:
                           for ep in self.endpoints],
             "behind_s": round(self.behind_s, 3),
         }
+
+
+def statustext_chunks(severity: int, text: str, text_id: int) -> list:
+    """STATUSTEXT as MAVLink 2 sends a long text: 50-byte chunks sharing a nonzero ``id``,
+    numbered by ``chunk_seq`` (a short text goes whole, id 0)."""
+    data = text.encode()
+    if len(data) <= 50:
+        return [mav.MAVLink_statustext_message(severity, data, 0, 0)]
+    return [mav.MAVLink_statustext_message(severity, data[i:i + 50], text_id, n)
+            for n, i in enumerate(range(0, len(data), 50))]
 
 
 FTP_NAK, FTP_ERR_FAIL = 129, 1  # MAVLink FTP: kRspNak, kErrFail

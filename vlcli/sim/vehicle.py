@@ -269,7 +269,7 @@ class Vehicle:
         if self.land_complete and not (use_pos and p[2] < s.p_ned_m[2] - 0.1) and not (
                 use_vel and v[2] < -0.05):
             return False  # on the ground only a climb takes off
-        if self.land_complete and self.guided.kind != "takeoff":
+        if self.land_complete and not self._wants_takeoff():  # a stream keeps its ramp
             self._takeoff_throttle = 0.0
         g = Guided("position" if use_pos else "velocity", p if use_pos else s.p_ned_m.copy(),
                    v if use_vel else np.zeros(3), last_command_s=self.t_s)

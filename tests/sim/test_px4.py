@@ -1,0 +1,183 @@
+"""`vl sim --autopilot px4`: PX4's heartbeat, modes, parameters, streams, arming, OFFBOARD and
+LANDING_TARGET handling, and AUTO.PRECLAND's phases, flown faster than real time."""
+
+import math
+import struct
+
+import numpy as np
+import pytest
+from pymavlink.dialects.v20 import ardupilotmega as mav
+
+from support.sim_client import Driver, horizontal_m
+from vlcli.mavlink.modes import PX4_LOITER, PX4_OFFBOARD, PX4_PRECLAND
+
+PX4 = {"vehicle.autopilot": "px4", "vehicle.ekf_ready_s": 1.0}
+REJECTED = mav.MAV_RESULT_TEMPORARILY_REJECTED
+
+
+@pytest.fixture
+def drive():
+    made = []
+
+    def start(overrides=None):
+        d = Driver({**PX4, **(overrides or {})})
+        made.append(d)
+        return d
+    yield start
+    for d in made:
+        d.close()
+
+
+def test_heartbeat_and_parameters_are_px4s(drive):
+    d = drive()
+    d.pump(1.0)
+    assert d.heartbeat.autopilot == mav.MAV_AUTOPILOT_PX4 and d.heartbeat.custom_mode == 0x10000
+    got = {}
+    for name in ("PLD_HACC_RAD", "PLD_BTOUT", "PLD_SRCH_ALT", "PLD_MAX_SRCH", "MPC_LAND_SPEED",
+                 "EKF2_EV_CTRL"):
+        d.m.mav.param_request_read_send(1, 1, name.encode(), -1)
+        d.pump(0.1)
+        msg = d.last["PARAM_VALUE"]
+        assert msg.param_id == name
+        got[name] = msg.param_value if msg.param_type == mav.MAV_PARAM_TYPE_REAL32 else \
+            struct.unpack("<i", struct.pack("<f", msg.param_value))[0]  # PX4: ints bytewise
+    assert got == {"PLD_HACC_RAD": pytest.approx(0.2), "PLD_BTOUT": 5.0, "PLD_SRCH_ALT": 10.0,
+                   "PLD_MAX_SRCH": 3, "MPC_LAND_SPEED": pytest.approx(0.7), "EKF2_EV_CTRL": 0}
+    # DO_SET_MODE(1, main, sub) and the heartbeat's main << 16 | sub << 24
+    assert d.set_mode(4, 3) == 0
+    d.pump(1.1)
+    assert d.heartbeat.custom_mode == PX4_LOITER == 0x03040000
+
+
+def test_streams_before_any_request(drive):
+    d = drive()
+    d.pump(4.0)
+    for kind in ("LOCAL_POSITION_NED", "ODOMETRY", "EXTENDED_SYS_STATE", "HOME_POSITION"):
+        assert d.counts.get(kind, 0) > 0, kind
+    assert "ATTITUDE" not in d.counts
+    assert d.counts["LOCAL_POSITION_NED"] == pytest.approx(30 * 3.0, abs=3)  # from 1 s, 30 Hz
+
+
+def test_arming_refused_while_the_estimator_settles(drive):
+    d = drive({"vehicle.ekf_ready_s": None})  # PX4's default: about 35 s
+    d.pump(5.0)
+    assert d.arm() == REJECTED
+    assert "Arming denied: Resolve system health failures first" in d.texts
+    d.pump(31.0)
+    assert d.arm() == mav.MAV_RESULT_ACCEPTED and "Armed by external command" in d.texts
+
+
+def test_offboard_needs_the_setpoint_stream_first_and_leaves_when_it_stops(drive):
+    d = drive()
+    d.pump(3.5)
+    assert d.set_mode(6) == REJECTED
+    assert "Switching to Offboard is currently not available" in d.texts
+    here = d.vehicle.nav.p_ned_m
+
+    def setpoint():
+        d.m.mav.set_position_target_local_ned_send(0, 1, 1, mav.MAV_FRAME_LOCAL_NED,
+                                                   0b110111111000, here[0], here[1], -3.0,
+                                                   0, 0, 0, 0, 0, 0, 0, 0)
+    d.pump(1.0, each=d.every(0.1, setpoint))
+    assert d.set_mode(6) == mav.MAV_RESULT_ACCEPTED
+    assert d.arm() == mav.MAV_RESULT_ACCEPTED
+    d.pump(8.0, each=d.every(0.1, setpoint))
+    assert d.vehicle.custom_mode == PX4_OFFBOARD
+    assert d.true_ned_m()[2] == pytest.approx(-3.0, abs=0.3)  # flew the setpoint
+    d.pump(2.0)  # the stream stops: COM_OF_LOSS_T 1 s, then Hold
+    assert d.vehicle.custom_mode == PX4_LOITER
+    assert "Failsafe activated: offboard signal lost" in d.texts
+
+
+def test_landing_target_only_in_local_ned_with_a_position(drive):
+    d = drive()
+    d.pump(3.5)
+    d.m.mav.landing_target_send(0, 0, mav.MAV_FRAME_BODY_FRD, 0, 0, 5.0, 0, 0, 0.1, 0.2, 5.0,
+                                [1, 0, 0, 0], 2, 1)
+    d.pump(0.1)
+    assert "landing target: coordinate frame 12 unsupported" in d.texts
+    assert d.vehicle.landing_targets == 0 and d.vehicle.landing_targets_rejected == 1
+    d.send_target_local_ned((1.0, 2.0, 0.1))
+    d.pump(0.1)
+    assert d.vehicle.landing_targets == 1
+    assert list(d.vehicle.precland_px4.target.ned_m) == pytest.approx([1.0, 2.0, 0.1])
+    # position_valid 0: an IR-LOCK report, which needs the distance sensor (none here)
+    d.m.mav.landing_target_send(0, 0, mav.MAV_FRAME_BODY_FRD, 0.1, 0.0, 0, 0, 0, 0, 0, 0,
+                                [1, 0, 0, 0], 2, 0)
+    d.pump(0.1)
+    assert d.vehicle.landing_targets == 1 and d.vehicle.landing_targets_rejected == 2
+
+
+def take_off(d, height_m):
+    d.pump(3.5)
+    home_amsl = d.server.scenario.origin.alt_m
+    assert d.command(mav.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, 0, 0, home_amsl + height_m) == 0
+    assert d.arm() == 0
+    assert d.pump(30.0, until=lambda: d.vehicle.custom_mode == PX4_LOITER)
+    d.pump(3.0)
+    assert -d.true_ned_m()[2] == pytest.approx(height_m, abs=0.3)
+
+
+def test_precland_approaches_then_descends_and_a_short_loss_goes_unnoticed(drive):
+    d = drive({"start.north_m": -3.0})
+    take_off(d, 6.0)
+    pad = d.pad_ned_m()
+    track = []
+    sending = {"on": True}
+
+    def stream():
+        if sending["on"]:
+            d.send_target_local_ned(pad)  # GPS: the local frame is the world's
+    each = d.every(1 / 30, stream)
+
+    def record():
+        each()
+        track.append((d.t_s, d.true_ned_m(), d.vehicle.precland_px4.state))
+    d.pump(0.5, each=record)
+    assert d.set_mode(4, 9) == 0 and d.vehicle.custom_mode == PX4_PRECLAND
+    t0 = d.t_s
+    assert d.pump(20.0, each=record, until=lambda: track[-1][1][2] > -4.5)
+    # flew to the target at its height first, then descended
+    t = np.array([r[0] for r in track])
+    p = np.array([r[1] for r in track])
+    near = np.flatnonzero((np.abs(p[:, 0] - pad[0]) < 0.2) & (np.abs(p[:, 1] - pad[1]) < 0.2)
+                          & (t > t0))
+    descending = np.flatnonzero((p[:, 2] > -6.0 + 0.15) & (t > t0))
+    assert near.size and descending.size
+    assert t[descending[0]] - t[near[0]] >= 2.0  # within PLD_HACC_RAD for 2 s first
+    assert np.all(np.abs(p[(t > t0) & (t < t[near[0]]), 2] + 6.0) < 0.3)  # at its height
+    # a 3 s gap (< PLD_BTOUT): not noticed, it keeps descending on the last position
+    sending["on"] = False
+    z_before = d.true_ned_m()[2]
+    d.pump(3.0, each=record)
+    assert d.true_ned_m()[2] > z_before + 1.0
+    assert not any("Lost landing target" in text for text in d.texts)
+    sending["on"] = True
+    assert d.pump(30.0, each=record, until=lambda: not d.vehicle.armed)
+    [touchdown] = d.vehicle.body.touchdowns
+    assert horizontal_m(touchdown["p_ned_m"], pad) < 0.1
+    texts = d.texts
+    assert texts.index("Landing detected") < texts.index("Disarmed by landing")
+
+
+def test_precland_long_loss_searches_then_lands_plainly(drive):
+    d = drive({"start.north_m": -3.0})
+    take_off(d, 6.0)
+    pad = d.pad_ned_m()
+    sending = {"on": True}
+    each = d.every(1 / 30, lambda: sending["on"] and d.send_target_local_ned(pad))
+    assert d.set_mode(4, 9) == 0
+    assert d.pump(20.0, each=each, until=lambda: d.true_ned_m()[2] > -4.0)
+    sending["on"] = False  # lost for good (> PLD_BTOUT)
+    heights = []
+    assert d.pump(60.0, each=lambda: heights.append(-d.true_ned_m()[2]),
+                  until=lambda: not d.vehicle.armed)
+    texts = d.texts
+    lost = texts.index("Lost landing target while landing (descending).")
+    assert lost < texts.index("Climbing to search altitude.") < texts.index("Search timed out")
+    assert texts.index("Search timed out") < texts.index("Falling back to normal land.") < \
+        texts.index("Disarmed by landing")
+    assert max(heights) == pytest.approx(10.0, abs=0.5)  # PLD_SRCH_ALT
+    states = [s for _, s in d.vehicle.precland_px4.history]
+    assert states[-5:] == ["horizontal approach", "descend above target", "start", "search",
+                           "fallback"]

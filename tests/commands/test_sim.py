@@ -36,6 +36,9 @@ def one_error_line(result, starts):
     (["--packet-loss-percent", "150"], "--packet-loss-percent: 150 is out of range [0, 100]"),
     (["--latency-ms", "-5"], "--latency-ms: -5 is out of range [0, 10000]"),
     (["--duration-s", "-1"], "--duration-s: -1 must be greater than 0"),
+    (["--autopilot", "inav"], "--autopilot: 'inav' is not ardupilot or px4"),
+    (["--autopilot", "px4", "--mode-change-to", "GUIDED"],
+     "faults.mode_change_to: 'GUIDED' is not one of POSCTL"),
     (["--duration-s", "0"], "--duration-s: 0 must be greater than 0"),
     (["--set", "camera.fps=30"], "camera.fps: unknown field (known: model, width_px"),
     (["--set", "oops"], "--set: 'oops': expected SECTION.FIELD=VALUE"),
@@ -73,6 +76,15 @@ def test_duration_and_json_summary():
     assert summary["distance_from_pad_m"] == 5.0
     assert re.search(r"vl sim: serving MAVLink on tcpin:127.0.0.1:0 \(clients: tcp:127.0.0.1:\d+\)",
                      result.stderr)
+
+
+def test_px4_flavour_without_gps_from_the_command_line():
+    result = run("--mavlink", "tcpin:127.0.0.1:0", "--duration-s", "1", "--speedup", "50",
+                 "--json", "--autopilot", "px4", "--no-gps")
+    assert result.exit_code == 0, result.output
+    summary = json.loads(result.stdout)
+    assert summary["autopilot"] == "px4" and summary["mode"] == "MANUAL"
+    assert "simulated PX4 Copter, no GPS (vision position only)" in result.stderr
 
 
 def test_subprocess_flown_by_a_sitl_script(tmp_path):

@@ -79,3 +79,28 @@ def test_the_estimate_drifts_and_expires_without_vision(drive):
     assert d.vehicle.position_ok  # dead reckoning for a while...
     d.pump(1.5)
     assert not d.vehicle.position_ok  # ...then no position (vision.timeout_s 5 s)
+
+
+def test_px4_offboard_hold_over_the_pad_and_land_on_vision_alone(drive):
+    d = drive({"vehicle.autopilot": "px4", "start.east_m": 1.0, "wind.speed_mps": 3.0})
+    vision = d.every(1 / 30, d.send_vision_from_truth)
+
+    def companion():
+        vision()
+        if round(d.t_s * 100) % 10 == 0:  # OFFBOARD setpoints at 10 Hz, in the pad's frame
+            d.m.mav.set_position_target_local_ned_send(
+                0, 1, 1, mav.MAV_FRAME_LOCAL_NED, 0b110111111000, 0.0, 0.0, -4.0,
+                0, 0, 0, 0, 0, 0, 0, 0)
+    d.pump(4.0, each=companion)
+    assert d.set_mode(6) == 0 and d.arm() == 0  # OFFBOARD, the stream already running
+    d.pump(15.0, each=companion)
+    pad = d.pad_ned_m()
+    errors = []
+    d.pump(5.0, each=lambda: (companion(), errors.append(horizontal_m(d.true_ned_m(), pad))))
+    assert max(errors) < 0.15
+    assert -d.true_ned_m()[2] == pytest.approx(4.0 - pad[2], abs=0.1)  # 4 m over the pad
+    assert d.set_mode(4, 6) == 0  # AUTO.LAND
+    assert d.pump(40.0, each=vision, until=lambda: not d.vehicle.armed)
+    [touchdown] = d.vehicle.body.touchdowns
+    assert horizontal_m(touchdown["p_ned_m"], pad) < 0.1
+    assert "Disarmed by landing" in d.texts

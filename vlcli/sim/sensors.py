@@ -58,6 +58,8 @@ class Sensors:
         base = mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | mav.MAV_MODE_FLAG_STABILIZE_ENABLED
         if v.mode == GUIDED:
             base |= mav.MAV_MODE_FLAG_GUIDED_ENABLED
+        if self.flavour.is_px4 and (v.custom_mode >> 16) & 0xFF == 4:  # PX4's AUTO modes
+            base |= mav.MAV_MODE_FLAG_AUTO_ENABLED | mav.MAV_MODE_FLAG_GUIDED_ENABLED
         if v.armed:
             base |= mav.MAV_MODE_FLAG_SAFETY_ARMED
         status = mav.MAV_STATE_ACTIVE if v.armed else mav.MAV_STATE_STANDBY
@@ -185,7 +187,9 @@ class Sensors:
                                                  int(self.v.t_s * 1e6))
 
     def gps_global_origin(self):
-        if not self.v.position_ok:
+        # the scenario's origin, which SIM_STATE's lat/lon are relative to: sent without GPS
+        # too, so that a client can place the truth (the sim camera does)
+        if not self.v.estimator_started:
             return None
         o = self.origin
         return mav.MAVLink_gps_global_origin_message(int(round(o.lat_deg * 1e7)),

@@ -131,11 +131,15 @@ class Vehicle:
         return self.t_s >= self.params.ekf_ready_s
 
     @property
-    def position_ok(self) -> bool:
-        """The EKF has a position (settled, and from GPS or fresh vision fixes)."""
+    def estimator_started(self) -> bool:
+        """Past the EKF's start-up (its origin known), whether or not it has a position."""
         p = self.params
-        ready_s = p.ekf_ready_s if p.position_ready_s is None else p.position_ready_s
-        return self.t_s >= ready_s and self.nav_estimate.has_position()
+        return self.t_s >= (p.ekf_ready_s if p.position_ready_s is None else p.position_ready_s)
+
+    @property
+    def position_ok(self) -> bool:
+        """The EKF has a position (started, and from GPS or fresh vision fixes)."""
+        return self.estimator_started and self.nav_estimate.has_position()
 
     @property
     def custom_mode(self) -> int:

@@ -49,6 +49,12 @@ def land(
     engage: Annotated[str, typer.Option(
         help="land: vl switches to LAND once the target is locked; auto: vl never changes "
         "mode, the pilot (or a mission) lands.")] = "land",
+    autopilot: Annotated[str, typer.Option(
+        help="auto (from the heartbeat), ardupilot or px4; with --sim the simulator's "
+        "flavour (auto: ardupilot).")] = "auto",
+    no_gps: Annotated[bool, typer.Option(
+        "--no-gps", help="--sim: the simulated vehicle has no GPS; its EKF takes its position "
+        "only from vision messages (with --vision-position).")] = False,
     vision_position: Annotated[bool, typer.Option(
         "--vision-position", help="Stream the vehicle's position from the pad "
         "(VISION_POSITION_ESTIMATE) at the camera rate, for an autopilot without GPS "
@@ -134,6 +140,15 @@ def land(
              "faults.dropout_at_s": dropout_at_s, "faults.dropout_s": dropout_s,
              "faults.garbage_hz": garbage_hz, "faults.mode_change_at_s": mode_change_at_s,
              "faults.mode_change_to": mode_change_to}
+    if autopilot not in ("auto", "ardupilot", "px4"):
+        raise InputError(f"{autopilot!r} is not auto, ardupilot or px4", field="--autopilot")
+    if no_gps and not sim:
+        raise InputError("--no-gps is the simulator's (a real vehicle's GPS is its "
+                         "parameters' business)", field="--no-gps")
+    if sim and autopilot != "auto":
+        flags["vehicle.autopilot"] = autopilot
+    if no_gps:
+        flags["vehicle.gps"] = False
     overrides = dict(parse_set_option(text) for text in set_ or [])
     overrides.update({k: v for k, v in flags.items() if v is not None})
     world = load_scenario(scenario, overrides)
@@ -141,7 +156,7 @@ def land(
     if not (0 <= hold_s <= 3600):
         raise InputError(f"{hold_s:g} is not in 0..3600 s", field="--hold-s")
     opts = LandOptions(engage=engage, arm=arm, takeoff_m=takeoff,
-                       vision_position=vision_position, hold_s=hold_s)
+                       vision_position=vision_position, hold_s=hold_s, autopilot=autopilot)
     try:
         if sim:
             from vlcli.land.sim_run import land_sim

@@ -65,6 +65,12 @@ class Action:
 class Machine:
     engage: str = "land"  # "land": vl switches to LAND once locked; "auto": the pilot does
     landing_mode: int = LAND  # the mode vl lands in: LAND (precland), GUIDED (servo)
+    velocity: bool = False  # vl flies the landing itself (servo) in landing_mode
+    hold_mode: int = GUIDED  # a hold after a loss (vlcli.land.autopilot)
+    land_mode: int = LAND  # the autopilot's plain landing
+    giveup_mode: int = GUIDED  # where vl leaves the vehicle holding when it gives up
+    autopilot: int = 3  # for the mode names (MAV_AUTOPILOT_*)
+    hold_climbs: bool = True  # the hold is flown on vl's position target (PX4's Hold: not)
     motors_cut: bool = False  # the servo's cut was sent (a forced disarm)
     limits: Limits = field(default_factory=Limits)
     state: str = SEARCH
@@ -87,11 +93,19 @@ class Machine:
     def in_control(self) -> bool:
         return self.state not in TERMINAL
 
+    def _name(self, mode: int) -> str:
+        return mode_name(mode, self.autopilot)
+
+    @property
+    def _autoland_modes(self) -> tuple[int, ...]:
+        """Modes in which the autopilot lands by itself."""
+        return (self.land_mode,) + (() if self.velocity else (self.landing_mode,))
+
     @property
     def flies_velocity(self) -> bool:
         """vl's velocity setpoints are what the vehicle flies now (servo)."""
         return self.state in (APPROACH, DESCEND, FINAL) and \
-            self._expected_mode == self.landing_mode != LAND
+            self.velocity and self._expected_mode == self.landing_mode
 
     @property
     def sends_targets(self) -> bool:
@@ -122,7 +136,7 @@ class Machine:
         if self.state == LINK_LOST:
             if o.link_age_s < L.link_lost_s:
                 back = self._before_link_loss or SEARCH
-                if o.mode in LANDING_MODES and self._expected_mode != o.mode and \
+                if o.mode in self._autoland_modes and self._expected_mode != o.mode and \
                         back not in (SEARCH,):
                     # the autopilot kept landing while vl could not reach it: go along with it
                     self._expected_mode = o.mode
@@ -130,7 +144,7 @@ class Machine:
                     actions.append(Action("resync"))
                 self._regained_s = o.t_s
                 events += self._go(o.t_s, back, "link regained: vl resumes in "
-                                   f"{mode_name(o.mode) if o.mode is not None else '?'}")
+                                   f"{self._name(o.mode) if o.mode is not None else '?'}")
             else:
                 return events, actions
         elif o.link_age_s >= L.link_lost_s:
@@ -151,7 +165,7 @@ class Machine:
                 if self.state in (LANDED,) or not o.armed:
                     pass  # the autopilot leaves LAND itself once disarmed
                 else:
-                    events += self._go(o.t_s, RELEASED, f"mode changed to {mode_name(o.mode)} "
+                    events += self._go(o.t_s, RELEASED, f"mode changed to {self._name(o.mode)} "
                                        "(not by vl): vl's control ends; nothing more is sent",
                                        kind="abort")
                     return events, actions
@@ -159,15 +173,15 @@ class Machine:
         # The ground.
         if self.state != LANDED and self._was_airborne and o.on_ground:
             events += self._go(o.t_s, LANDED, "touchdown: the autopilot reports landed")
-            if self.landing_mode != LAND and o.armed and not self.motors_cut:
+            if self.velocity and o.armed and not self.motors_cut:
                 # vl's own landing ends in LAND, which disarms on the ground by itself
-                actions.append(self._command_mode(o.t_s, LAND))
+                actions.append(self._command_mode(o.t_s, self.land_mode))
         if self.state == LANDED:
             if not o.armed:
                 events += self._go(o.t_s, DISARMED, "disarmed after landing")
             return events, actions
 
-        landing = o.mode in LANDING_MODES
+        landing = o.mode in self._autoland_modes
         fix_ok = o.horizontal_error_m is not None and o.target_age_s < L.target_lost_s
         problem = None
         if o.link_age_s >= 0.5 * L.camera_stall_s:
@@ -184,7 +198,7 @@ class Machine:
                 if self.engage == "land":
                     actions.append(self._command_mode(o.t_s, self.landing_mode))
                     events += self._go(o.t_s, APPROACH,
-                                       f"target locked: {mode_name(self.landing_mode)}")
+                                       f"target locked: {self._name(self.landing_mode)}")
                 elif landing:
                     events += self._go(o.t_s, APPROACH, "target locked and the pilot chose LAND")
             elif o.t_s - self._entered_s > L.search_timeout_s:
@@ -196,7 +210,7 @@ class Machine:
                     o.t_s - self._entered_s >= L.min_hold_s:
                 actions.append(self._command_mode(o.t_s, self.landing_mode))
                 events += self._go(o.t_s, APPROACH, f"target re-acquired: "
-                                   f"{mode_name(self.landing_mode)} (retry "
+                                   f"{self._name(self.landing_mode)} (retry "
                                    f"{self.retries} of {L.max_retries})")
             elif o.t_s - self._entered_s > L.hold_timeout_s:
                 events += self._give_up(o, f"target not re-acquired within "
@@ -212,20 +226,21 @@ class Machine:
                 events += self._give_up(o, f"{problem} after {self.retries} retries", actions)
                 return events, actions
             self.retries += 1
-            climb = max(0.0, min(L.climb_m, L.max_hold_height_m - (o.height_m or 0.0)))
-            actions.append(self._command_mode(o.t_s, GUIDED))
+            climb = max(0.0, min(L.climb_m, L.max_hold_height_m - (o.height_m or 0.0))) \
+                if self.hold_climbs else 0.0
+            actions.append(self._command_mode(o.t_s, self.hold_mode))
             actions.append(Action("hold", climb_m=climb))
             events += self._go(o.t_s, HOLD, f"{problem} at {o.height_m or float('nan'):.1f} m: "
                                f"climb {climb:.1f} m and hold, retry {self.retries} of "
                                f"{L.max_retries}", kind="abort")
             return events, actions
         if problem is not None and low and (self.state != FINAL or (
-                self.landing_mode != LAND and self._expected_mode != LAND)):
-            if self.landing_mode != LAND:
-                actions.append(self._command_mode(o.t_s, LAND))
+                self.velocity and self._expected_mode != self.land_mode)):
+            if self.velocity:
+                actions.append(self._command_mode(o.t_s, self.land_mode))
             events += self._go(o.t_s, FINAL, f"{problem} below {L.final_height_m:g} m: the "
                                "autopilot lands straight down" + (
-                                   " (LAND)" if self.landing_mode != LAND else ""))
+                                   " (LAND)" if self.velocity else ""))
             return events, actions
         if self.state == APPROACH and fix_ok and o.horizontal_error_m < L.over_target_m:
             events += self._go(o.t_s, DESCEND, f"over the pad ({o.horizontal_error_m:.2f} m)")
@@ -246,8 +261,8 @@ class Machine:
     def _give_up(self, o: Observation, why: str, actions: list[Action]) -> list[Event]:
         if self.engage != "land":
             return self._go(o.t_s, RELEASED, f"{why}: vl stops; the pilot flies", kind="abort")
-        if o.mode != GUIDED:
-            actions.append(self._command_mode(o.t_s, GUIDED))
+        if o.mode != self.giveup_mode:
+            actions.append(self._command_mode(o.t_s, self.giveup_mode))
         actions.append(Action("hold", climb_m=0.0))
-        return self._go(o.t_s, RELEASED, f"{why}: holding position in GUIDED; the pilot takes "
-                        "over", kind="abort")
+        return self._go(o.t_s, RELEASED, f"{why}: holding position in "
+                        f"{self._name(self.giveup_mode)}; the pilot takes over", kind="abort")

@@ -18,13 +18,14 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from vlcli.errors import InputError, VlError
+from vlcli.land import autopilot as ap
 from vlcli.land import machine as sm
 from vlcli.land.clock import wait_until
 from vlcli.land.events import Event, Status
 from vlcli.land.params import read_params
 from vlcli.land.precland import PARAMS, check_params, lag_advice
 from vlcli.mavlink.dialect import mavlink
-from vlcli.mavlink.modes import GUIDED, mode_name
+from vlcli.mavlink.modes import GUIDED, PX4, PX4_LOITER, PX4_OFFBOARD, PX4_TAKEOFF
 
 mav = mavlink()
 
@@ -53,6 +54,7 @@ class LandOptions:
     # the vehicle is armed, at most this long: it is the autopilot's only position
     stream_after_release_s: float = math.inf
     hold_s: float = 0.0  # hold over the pad this long before vl lands
+    autopilot: str = "auto"  # auto (from the heartbeat) | ardupilot | px4
 
 
 @dataclass
@@ -91,8 +93,8 @@ class Runner:
         self.device = device
         self.source = source
         self.by_velocity = getattr(controller, "wants", "landing_target") == "velocity"
-        self.machine = sm.Machine(engage=options.engage, limits=options.limits,
-                                  landing_mode=GUIDED if self.by_velocity else sm.LAND)
+        self.flavour = ap.flavour(3, self.by_velocity)
+        self.machine = self._machine()
         self._velocity_sent_s = -math.inf
         self._cut_sent_s = -math.inf
         self.result = RunResult(state="connect", landed=False)
@@ -110,6 +112,14 @@ class Runner:
         self._started = False  # commands go out only once vl is in control
         self._pad_local_m = None  # where the pad was last seen, local frame (servo's holds)
         self.vision_sent = 0
+
+    def _machine(self) -> sm.Machine:
+        f = self.flavour
+        return sm.Machine(engage=self.opt.engage, limits=self.opt.limits,
+                          landing_mode=f.landing_mode, velocity=self.by_velocity,
+                          hold_mode=f.hold_mode, land_mode=f.land_mode,
+                          giveup_mode=PX4_LOITER if f.is_px4 else GUIDED,
+                          autopilot=f.autopilot, hold_climbs=f.hold_takes_setpoints)
 
     # --- reporting ---
 
@@ -139,13 +149,14 @@ class Runner:
         self.result.start_t_s = self._vehicle_now()
         self._emit(Event(self._vehicle_now(), "state", f"connected to system "
                          f"{link.target_system} on {self.device or link.spec}", state="connect"))
+        autopilot = ap.resolve(self.opt.autopilot, link.autopilot, self.device)
+        self.flavour = ap.flavour(autopilot, self.by_velocity)
+        self.machine = self._machine()
+        self._event("info", f"autopilot: {self.flavour.name}; landing in "
+                    f"{self.flavour.mode_name(self.flavour.landing_mode)}")
         link.request_streams(STREAMS_HZ)
-        if self.opt.check_params and not self.by_velocity:
-            params = read_params(link, self.clock, PARAMS)
-            report = check_params(params, self.device)
-            self.result.lag_s = report.lag_s
-            for note in report.notes:
-                self._event("info", note)
+        if self.opt.check_params:
+            self._check_params(autopilot)
         got = wait_until(self.clock, self._try_first_frame, self.opt.camera_timeout_s)
         if not got:
             err = getattr(self.camera, "error", None)
@@ -169,6 +180,25 @@ class Runner:
                                   "/ EKF2_EV_CTRL; docs/land.md)" if self.opt.vision_position
                                   else "(GPS fix? EKF origin set?)") + "; landing needs one")
 
+    def _check_params(self, autopilot: int) -> None:
+        names = ap.param_names(autopilot, self.by_velocity, self.opt.vision_position)
+        if autopilot != PX4 and not self.by_velocity:
+            names = PARAMS + names
+        if not names:
+            return
+        params = read_params(self.link, self.clock, names)
+        notes = []
+        if autopilot == PX4 and not self.by_velocity:
+            notes += ap.check_px4_precland(params, self.device)
+        elif not self.by_velocity:
+            report = check_params(params, self.device)
+            self.result.lag_s = report.lag_s
+            notes += report.notes
+        if self.opt.vision_position:
+            ap.check_vision(autopilot, params, self.device)
+        for note in notes:
+            self._event("info", note)
+
     def _try_first_frame(self) -> bool:
         frame = self.camera.poll()
         if frame is not None:
@@ -177,6 +207,11 @@ class Runner:
         return frame is not None
 
     def _ekf_ok(self) -> bool:
+        if self.flavour.is_px4:  # PX4 sends no EKF_STATUS_REPORT; LOCAL_POSITION_NED stops
+            lp = self.link.telemetry().local_position  # without a position
+            now = self.link.telemetry().vehicle_time_s
+            return lp is not None and lp.time_boot_s is not None and now is not None and \
+                now - lp.time_boot_s < 1.0
         got = self.link.last("EKF_STATUS_REPORT")
         # from vision alone the EKF knows where it is relative to the pad, not on the globe
         need = EKF_POS_HORIZ_ABS | (EKF_POS_HORIZ_REL if self.opt.vision_position else 0)
@@ -197,27 +232,44 @@ class Runner:
     def takeoff(self) -> None:
         link, tel = self.link, self.link.telemetry
         alt = float(self.opt.takeoff_m)
-        self._event("info", f"arming in GUIDED and taking off to {alt:g} m (asked to)")
-        self._set_mode_blocking(GUIDED)
-        link.arm(wait_s=None)
-        if not wait_until(self.clock, lambda: tel().armed, 5.0):
+        px4 = self.flavour.is_px4
+        self._event("info", f"arming in {'AUTO.LOITER' if px4 else 'GUIDED'} and taking off to "
+                    f"{alt:g} m (asked to)")
+        self._set_mode_blocking(PX4_LOITER if px4 else GUIDED)
+        arm_s = 60.0 if px4 else 5.0  # PX4 refuses to arm while its estimator settles
+        sent = [-math.inf]
+
+        def armed() -> bool:
+            self._pump()
+            if not tel().armed and self.clock.now_s() - sent[0] >= 2.0:
+                link.arm(wait_s=None)
+                sent[0] = self.clock.now_s()
+            return tel().armed
+
+        if not wait_until(self.clock, armed, arm_s):
             raise VlError("the autopilot refused to arm" + self._last_statustext())
-        link.takeoff(alt, wait_s=None)
         home_d = tel().local_position.z_m if tel().local_position else 0.0
+        if px4:  # PX4's NAV_TAKEOFF takes an AMSL altitude and switches to AUTO.TAKEOFF
+            home = link.last("HOME_POSITION")
+            home_amsl = home.msg.altitude / 1000.0 if home is not None else 0.0
+            link.takeoff(home_amsl + alt, wait_s=None)
+        else:
+            link.takeoff(alt, wait_s=None)
+        allowed = (PX4_TAKEOFF, PX4_LOITER) if px4 else (GUIDED,)
 
         def up() -> bool:
             self._pump()
-            self._guard_pilot(GUIDED)
+            self._guard_pilot(allowed)
             lp = tel().local_position
             return lp is not None and home_d - lp.z_m >= alt - 0.3
 
         if not wait_until(self.clock, up, 30.0 + alt):
             raise VlError(f"the vehicle did not reach {alt:g} m" + self._last_statustext())
 
-    def _guard_pilot(self, expected: int) -> None:
+    def _guard_pilot(self, allowed: tuple[int, ...]) -> None:
         mode = self.link.telemetry().mode
         hb = self.link.telemetry().heartbeat
-        if hb is not None and hb.custom_mode != expected:
+        if hb is not None and hb.custom_mode not in allowed:
             raise VlError(f"mode changed to {mode} during takeoff (not by vl): vl stops")
 
     def _set_mode_blocking(self, mode: int) -> None:
@@ -226,7 +278,7 @@ class Runner:
         if not ok:
             self.link.set_mode(mode, wait_s=None)
             if not wait_until(self.clock, lambda: self._mode() == mode, 3.0):
-                raise VlError(f"the autopilot did not enter {mode_name(mode)}"
+                raise VlError(f"the autopilot did not enter {self.flavour.mode_name(mode)}"
                               + self._last_statustext())
 
     def _mode(self) -> int | None:
@@ -284,8 +336,9 @@ class Runner:
             self._last_heard_s = self.clock.now_s()
             self._started = True
             for e in self.machine.start(self._vehicle_now(), self._mode(),
-                                        f"vl in control in {mode_name(self._mode() or 0)}: "
-                                        "searching for the pad"):
+                                        "vl in control in "
+                                        f"{self.flavour.mode_name(self._mode())}: searching "
+                                        "for the pad"):
                 self._emit(e)
             if self._first_frame is not None:
                 self._handle_frame(self._first_frame)
@@ -358,7 +411,16 @@ class Runner:
         self._send(command, frame)
 
     def _send(self, command, frame) -> None:
-        if command.kind == "landing_target" and self.machine.sends_targets:
+        if command.kind == "landing_target" and self.machine.sends_targets and \
+                self.flavour.is_px4:
+            target = self._target_local_ned(command, frame.t_capture_s)
+            if target is not None:
+                self.link.send_landing_target(
+                    distance_m=command.distance_m, position_m=target,
+                    frame=mav.MAV_FRAME_LOCAL_NED, time_usec=int(frame.t_capture_s * 1e6))
+                self.result.targets_sent += 1
+                self.result.latency_s.append(self._vehicle_now() - frame.t_capture_s)
+        elif command.kind == "landing_target" and self.machine.sends_targets:
             self.link.send_landing_target(
                 angle_x_rad=command.angle_x_rad, angle_y_rad=command.angle_y_rad,
                 distance_m=command.distance_m,
@@ -371,6 +433,18 @@ class Runner:
             self.result.latency_s.append(self._vehicle_now() - frame.t_capture_s)
         elif command.kind == "disarm" and self.machine.flies_velocity:
             self._cut(command)
+
+    def _target_local_ned(self, command, t_capture_s: float):
+        """PX4: the pad's absolute position in the local frame, from the vehicle's local
+        position carried back to the capture time."""
+        lp = self.link.telemetry().local_position
+        state = getattr(self, "_state", None)
+        if lp is None or state is None or lp.time_boot_s is None:
+            return None
+        dt = lp.time_boot_s - t_capture_s
+        p = state.position_ned_m
+        return (lp.x_m - lp.vx_mps * dt + float(p[0]), lp.y_m - lp.vy_mps * dt + float(p[1]),
+                lp.z_m - lp.vz_mps * dt + float(p[2]))
 
     def _send_vision(self, res, att) -> None:
         """VISION_POSITION_ESTIMATE: the vehicle from the pad centre in north-east-down axes,
@@ -459,6 +533,12 @@ class Runner:
             self._status(tel, state if fresh else None, vnow)
 
     def _apply(self, action: sm.Action, tel) -> None:
+        if action.kind == "set_mode" and action.mode == PX4_OFFBOARD and self.flavour.is_px4:
+            lp = tel.local_position  # the stream must run before the switch: one more now
+            if self.machine.state == sm.HOLD and lp is not None:
+                self.link.send_position_ned(lp.x_m, lp.y_m, lp.z_m)
+            else:
+                self.link.send_velocity_ned(0.0, 0.0, 0.0, 0.0)
         if action.kind == "set_mode":
             self.link.set_mode(action.mode, wait_s=None)
             self._mode_sent = (action.mode, self.clock.now_s())
@@ -492,8 +572,15 @@ class Runner:
             height = None if tel.local_position is None else -tel.local_position.z_m
             self._send_velocity(self.controller.lost_command(self._vehicle_now(), height,
                                                              "no frame: hold and climb"))
+        if self.flavour.is_px4 and self.by_velocity and self.machine.state == sm.SEARCH and \
+                now - self._velocity_sent_s >= 0.25:
+            # PX4 enters OFFBOARD only with a setpoint stream already running: hover setpoints
+            # from the start (ignored in any other mode)
+            self.link.send_velocity_ned(0.0, 0.0, 0.0, 0.0)
+            self._velocity_sent_s = now
         if self._hold_target is not None and self.machine.state == sm.HOLD and \
-                self._mode() == GUIDED and now - self._hold_sent_s >= 1.0:
+                self.flavour.hold_takes_setpoints and \
+                self._mode() in (self.flavour.hold_mode, None) and now - self._hold_sent_s >= 0.3:
             self.link.send_position_ned(*self._hold_target)
             self._hold_sent_s = now
 

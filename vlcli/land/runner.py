@@ -261,7 +261,8 @@ class Runner:
             self._pump()
             self._guard_pilot(allowed)
             lp = tel().local_position
-            return lp is not None and home_d - lp.z_m >= alt - 0.3
+            done = lp is not None and home_d - lp.z_m >= alt - 0.3
+            return done and (not px4 or self._mode() == PX4_LOITER)  # PX4: takeoff complete
 
         if not wait_until(self.clock, up, 30.0 + alt):
             raise VlError(f"the vehicle did not reach {alt:g} m" + self._last_statustext())

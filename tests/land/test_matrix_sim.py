@@ -39,3 +39,45 @@ def test_each_strategy_autopilot_and_gps_lands_on_the_pad(fly, strategy, autopil
         assert mode in ("AUTO.PRECLAND", "OFFBOARD", "AUTO.LAND"), mode
     else:
         assert mode in ("LAND", "GUIDED"), mode
+
+
+def test_pad_lost_without_gps_stops_the_vision_stream_and_the_machine_holds(fly):
+    from vlcli.land.camera_faults import CameraFaults
+
+    world = {"seed": 4, "vehicle.gps": False, "camera.oversample": 1}
+    summary, sink = fly(world, strategy="servo", start_height_m=3.0,
+                        options=LandOptions(vision_position=True, hold_s=1.0),
+                        camera_faults=CameraFaults(target_lost_at_m=2.5, target_lost_s=3.0))
+    holds = [e for e in sink.events if e.state == "hold"]
+    assert holds and "target lost" in holds[0].reason
+    # a position only for a frame whose fix the filter accepted: none while the pad was hidden
+    # (a fix with no attitude record at its capture time is not sent either)
+    assert summary["fixes"] - 2 <= summary["vision_sent"] <= summary["fixes"]
+    assert summary["vision_received"] == summary["vision_sent"]
+    assert summary["frames"] - summary["fixes"] >= 3.0 * 15 * 0.8
+    assert summary["landed"] and summary["touchdown_error_m"] < 0.1
+
+
+def test_cli_flies_the_gps_denied_case_and_refuses_vision_without_the_parameters():
+    import json
+
+    from typer.testing import CliRunner
+
+    from vlcli.cli import app
+
+    base = ["land", "--sim", "--json", "--start-height-m", "2", "--set",
+            "camera.width_px=640", "--set", "camera.height_px=360", "--set",
+            "camera.oversample=1"]
+    result = CliRunner().invoke(app, [*base, "--no-gps", "--vision-position", "--hold-s", "2",
+                                      "--strategy", "servo"])
+    assert result.exit_code == 0, result.output
+    summary = json.loads(result.stdout.splitlines()[-1])
+    assert summary["landed"] and summary["touchdown_error_m"] < 0.1
+    assert summary["vision_received"] > 20
+    # GPS on: the simulated ArduPilot's EKF does not take vision (VISO_TYPE=0)
+    result = CliRunner().invoke(app, [*base, "--vision-position"])
+    assert result.exit_code == 2, result.output
+    assert "VISO_TYPE=0" in result.output and "EK3_SRC1_POSXY=3" in result.output
+    assert "Traceback" not in result.output
+    result = CliRunner().invoke(app, ["land", "--sim", "--autopilot", "betaflight"])
+    assert result.exit_code == 2 and "error: --autopilot:" in result.output

@@ -1,10 +1,16 @@
-"""Landing accuracy and pipeline speed: N seeded trials flown twice on the same seed.
+"""Landing accuracy and pipeline speed: N seeded trials, each flown with the truth-fed baseline
+and through the camera pipeline, for each strategy (precland, servo) on each autopilot flavour
+(ardupilot, px4); then the GPS-denied case.
 
 Each trial starts 3-8 m high, up to 2 m off the pad, in wind up to 5 m/s with gusts (seeded).
-It is flown once with LANDING_TARGET from the simulator's truth (the best the autopilot can do
-with a perfect sensor: the baseline) and once through the camera pipeline (seed 002's camera,
-1280x720). Prints both touchdown error distributions, their ratio, and the pipeline's median
-time per frame and rate. Run: ``python bench/land.py --trials 20``.
+The baseline takes the target from the simulator's truth instead of the camera (the best the
+strategy can do with a perfect sensor); the camera run uses seed 002's camera at 1280x720.
+Printed per strategy and flavour: both touchdown error distributions, the share within 10 cm
+and the ratio of the means. GPS-denied (``--vision-position``, ``vehicle.gps: false``): the
+vehicle takes off from the pad, holds 60 s in 5 m/s wind on vl's vision position (the RMS of
+its true horizontal distance from the pad centre), then lands. PX4's estimator settle time is
+cut to 5 s (``vehicle.ekf_ready_s``) to keep the run short; nothing else changes.
+Run: ``python bench/land.py --trials 10``.
 """
 
 from __future__ import annotations
@@ -17,15 +23,20 @@ import time
 import numpy as np
 
 from vlcli.land.events import Sinks
+from vlcli.land.runner import LandOptions
 from vlcli.land.sim_run import land_sim
 from vlcli.sim.scenario import load_scenario
+
+STRATEGIES = ("precland", "servo")
+FLAVOURS = ("ardupilot", "px4")
 
 
 def trial(seed: int) -> tuple[dict, float]:
     rng = np.random.default_rng([seed, 2026])
     r, a = 2.0 * math.sqrt(rng.random()), rng.uniform(0, 2 * math.pi)
     overrides = {"seed": seed, "pad.north_m": r * math.cos(a), "pad.east_m": r * math.sin(a),
-                 "wind.speed_mps": float(rng.uniform(0, 5)), "wind.from_deg": float(rng.uniform(0, 360)),
+                 "wind.speed_mps": float(rng.uniform(0, 5)),
+                 "wind.from_deg": float(rng.uniform(0, 360)),
                  "wind.gust_mps": float(rng.uniform(0, 1.5))}
     return overrides, float(rng.uniform(3, 8))
 
@@ -36,41 +47,111 @@ def stats(errors: list[float]) -> str:
             f"max {e.max():.1f}")
 
 
+class HoldTruth:
+    """Keeps the truth's horizontal distance from the pad between the hold's two events."""
+
+    def __init__(self):
+        self.holding = False
+        self.distances_m: list[float] = []
+
+    def event(self, event):
+        phase = (event.data or {}).get("phase")
+        if phase == "hold_start":
+            self.holding = True
+        elif phase == "hold_end":
+            self.holding = False
+
+    def record(self, stream, t_s, item):
+        if stream == "truth" and self.holding and "pad_ned_m" in item:
+            p, pad = np.asarray(item["p_ned_m"]), np.asarray(item["pad_ned_m"])
+            self.distances_m.append(float(np.hypot(*(p[:2] - pad[:2]))))
+
+    def status(self, status):
+        pass
+
+    def frame(self, frame):
+        pass
+
+    def close(self):
+        pass
+
+
+def gps_denied(args) -> None:
+    print(f"\nGPS off, --vision-position: take off from the pad, hold {args.hold_s:g} s in "
+          f"{args.hold_wind_mps:g} m/s wind (gusts 1 m/s), land")
+    for strategy in STRATEGIES:
+        for flavour in FLAVOURS:
+            for seed in range(args.first_seed, args.first_seed + args.hold_trials):
+                world = {"seed": seed, "vehicle.gps": False, "vehicle.autopilot": flavour,
+                         "vehicle.ekf_ready_s": 5.0, "wind.speed_mps": args.hold_wind_mps,
+                         "wind.from_deg": float(37 * seed % 360), "wind.gust_mps": 1.0}
+                sink = HoldTruth()
+                s = land_sim(load_scenario(None, world), Sinks(sink), start_height_m=3.0,
+                             strategy=strategy,
+                             options=LandOptions(vision_position=True, hold_s=args.hold_s))
+                d = np.array(sink.distances_m)
+                rms = float(np.sqrt(np.mean(d ** 2))) if d.size else math.nan
+                err = s["touchdown_error_m"]
+                print(f"  {strategy:8s} {flavour:9s} seed {seed}: hold RMS {rms * 100:.1f} cm "
+                      f"(max {d.max() * 100 if d.size else math.nan:.1f}, {d.size} frames), "
+                      f"landed {s['landed']}, touchdown "
+                      f"{'-' if err is None else f'{err * 100:.1f} cm'}", flush=True)
+
+
 def main() -> None:
     import cv2
 
     cv2.setNumThreads(1)  # the pipeline's figures are for one core
     ap = argparse.ArgumentParser()
-    ap.add_argument("--trials", type=int, default=20)
+    ap.add_argument("--trials", type=int, default=10)
     ap.add_argument("--first-seed", type=int, default=100)
+    ap.add_argument("--strategies", default=",".join(STRATEGIES))
+    ap.add_argument("--flavours", default=",".join(FLAVOURS))
+    ap.add_argument("--hold-s", type=float, default=60.0)
+    ap.add_argument("--hold-wind-mps", type=float, default=5.0)
+    ap.add_argument("--hold-trials", type=int, default=1)
+    ap.add_argument("--skip-trials", action="store_true")
     args = ap.parse_args()
-    truth_err, vl_err, compute_ms, landed = [], [], [], [0, 0]
     wall = time.perf_counter()
-    for seed in range(args.first_seed, args.first_seed + args.trials):
-        overrides, height = trial(seed)
-        row = []
-        for k, truth_fed in enumerate((True, False)):
-            s = land_sim(load_scenario(None, overrides), Sinks(), start_height_m=height,
-                         truth_fed=truth_fed)
-            err = s["touchdown_error_m"] if s["touchdown_error_m"] is not None else math.inf
-            (truth_err if truth_fed else vl_err).append(err)
-            landed[k] += bool(s["landed"])
-            if not truth_fed and s["pipeline_ms_median"] is not None:
-                compute_ms.append(s["pipeline_ms_median"])
-            row.append(f"{err * 100:6.1f} cm")
-        print(f"seed {seed}: start {height:.1f} m, pad {math.hypot(overrides['pad.north_m'], overrides['pad.east_m']):.2f} m off, "
-              f"wind {overrides['wind.speed_mps']:.1f} m/s: truth-fed {row[0]}, vl {row[1]}",
-              flush=True)
-    n = args.trials
-    within = sum(e <= 0.10 for e in vl_err)
-    print(f"\n{n} trials ({time.perf_counter() - wall:.0f} s)")
-    print(f"truth-fed: landed {landed[0]}/{n}; {stats(truth_err)}")
-    print(f"vl camera: landed {landed[1]}/{n}; {stats(vl_err)}; within 10 cm {within}/{n} "
-          f"({100 * within / n:.0f} %)")
-    print(f"ratio of means vl / truth-fed: {np.mean(vl_err) / max(1e-9, np.mean(truth_err)):.2f}")
-    med = statistics.median(compute_ms)
-    print(f"pipeline at 1280x720 (detect + estimate + filter, one thread): median {med:.1f} ms "
-          f"a frame, {1000 / med:.0f} Hz")
+    compute_ms: list[float] = []
+    if not args.skip_trials:
+        for strategy in args.strategies.split(","):
+            for flavour in args.flavours.split(","):
+                truth_err, vl_err, landed = [], [], [0, 0]
+                for seed in range(args.first_seed, args.first_seed + args.trials):
+                    overrides, height = trial(seed)
+                    overrides["vehicle.autopilot"] = flavour
+                    overrides["vehicle.ekf_ready_s"] = 5.0
+                    row = []
+                    for k, truth_fed in enumerate((True, False)):
+                        s = land_sim(load_scenario(None, overrides), Sinks(),
+                                     start_height_m=height, truth_fed=truth_fed,
+                                     strategy=strategy)
+                        err = s["touchdown_error_m"] if s["touchdown_error_m"] is not None \
+                            else math.inf
+                        (truth_err if truth_fed else vl_err).append(err)
+                        landed[k] += bool(s["landed"])
+                        if not truth_fed and s["pipeline_ms_median"] is not None:
+                            compute_ms.append(s["pipeline_ms_median"])
+                        row.append(f"{err * 100:6.1f} cm")
+                    print(f"{strategy} {flavour} seed {seed}: start {height:.1f} m, pad "
+                          f"{math.hypot(overrides['pad.north_m'], overrides['pad.east_m']):.2f} "
+                          f"m off, wind {overrides['wind.speed_mps']:.1f} m/s: truth-fed "
+                          f"{row[0]}, vl {row[1]}", flush=True)
+                n = args.trials
+                within = sum(e <= 0.10 for e in vl_err)
+                print(f"\n== {strategy} on {flavour}: {n} trials")
+                print(f"truth-fed: landed {landed[0]}/{n}; {stats(truth_err)}")
+                print(f"vl camera: landed {landed[1]}/{n}; {stats(vl_err)}; within 10 cm "
+                      f"{within}/{n} ({100 * within / n:.0f} %)")
+                print(f"ratio of means vl / truth-fed: "
+                      f"{np.mean(vl_err) / max(1e-9, np.mean(truth_err)):.2f}\n", flush=True)
+        med = statistics.median(compute_ms)
+        print(f"pipeline at 1280x720 (detect + estimate + filter, one thread): median "
+              f"{med:.1f} ms a frame, {1000 / med:.0f} Hz")
+    if args.hold_trials > 0:
+        gps_denied(args)
+    print(f"\n({time.perf_counter() - wall:.0f} s)")
 
 
 if __name__ == "__main__":

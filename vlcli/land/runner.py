@@ -305,21 +305,49 @@ class Runner:
             raise VlError("the vehicle never became airborne: nothing to land")
 
     def hold_over_pad(self) -> None:
-        """Hold where the autopilot is for ``hold_s`` before landing (the GPS-denied case:
-        it holds on vl's vision position). The pilot's mode change or sticks end it."""
-        hold = self._mode()
-        self._event("info", f"holding over the pad for {self.opt.hold_s:g} s",
-                    phase="hold_start")
+        """Hold over the pad for ``hold_s`` before landing: a position target over where the
+        pad was last seen, at the current height, re-sent at 5 Hz (ArduPilot GUIDED, PX4
+        OFFBOARD entered with the stream already running). Without GPS the autopilot flies it
+        on vl's vision position. The pilot's mode change or sticks end it."""
+        start_mode = self._mode()
+        hold = PX4_OFFBOARD if self.flavour.is_px4 else GUIDED
+        lp = self.link.telemetry().local_position
+        down_m = lp.z_m if lp is not None else 0.0
+        self._event("info", f"flying over the pad to hold there {self.opt.hold_s:g} s in "
+                    f"{self.flavour.mode_name(hold)}")
+        sent = [-math.inf]
+        t0 = self.clock.now_s()
 
         def pilot() -> bool:
             self._pump()
+            now = self.clock.now_s()
+            if now - sent[0] >= 0.2:
+                here = self.link.telemetry().local_position
+                xy = self._pad_local_m or ((here.x_m, here.y_m) if here else (0.0, 0.0))
+                self.link.send_position_ned(xy[0], xy[1], down_m)
+                sent[0] = now
+                if self._mode() != hold and now - t0 >= 0.5 and \
+                        (self._mode_sent is None or now - self._mode_sent[1] > 1.0):
+                    self.link.set_mode(hold, wait_s=None)
+                    self._mode_sent = (hold, now)
             rc = self._rc_sticks()
-            if self._mode() != hold or (rc is not None and self._rc_baseline is not None and any(
-                    abs(a - b) > RC_OVERRIDE_US for a, b in zip(rc, self._rc_baseline))):
+            if self._mode() not in (start_mode, hold) or (
+                    rc is not None and self._rc_baseline is not None and any(
+                        abs(a - b) > RC_OVERRIDE_US for a, b in zip(rc, self._rc_baseline))):
                 raise VlError("the pilot took over during the hold: vl stops")
             return False
 
+        def over_pad() -> bool:
+            pilot()
+            state = getattr(self, "_state", None)
+            return state is not None and state.valid and state.stale_s < 0.2 and \
+                state.horizontal_error_m < 0.1
+
+        wait_until(self.clock, over_pad, 30.0)  # the take-off may have drifted in the wind
+        self._event("info", f"holding over the pad for {self.opt.hold_s:g} s",
+                    phase="hold_start")
         wait_until(self.clock, pilot, self.opt.hold_s)
+        self._mode_sent = None
         self._event("info", "hold done: landing", phase="hold_end")
 
     # --- the loop ---

@@ -11,9 +11,10 @@ OFFSET_WINDY = {"seed": 5, "pad.north_m": 1.2, "pad.east_m": -0.8, "wind.speed_m
                 "wind.gust_mps": 1.0}
 
 
-def test_vl_land_sim_json_lands_within_5_cm_from_5_m_in_calm_air():
+def test_vl_land_sim_json_lands_within_5_cm_from_5_m_in_calm_air(tmp_path):
     result = CliRunner().invoke(app, ["land", "--sim", "--json", "--start-height-m", "5",
-                                      "--pad-north-m", "0.6", "--pad-east-m", "-0.4"])
+                                      "--pad-north-m", "0.6", "--pad-east-m", "-0.4",
+                                      "--log-dir", str(tmp_path / "run")])
     assert result.exit_code == 0, result.output
     lines = [json.loads(line) for line in result.stdout.splitlines()]
     summary = lines[-1]
@@ -25,6 +26,7 @@ def test_vl_land_sim_json_lands_within_5_cm_from_5_m_in_calm_air():
     assert states[-5:] == ["search", "approach", "descend", "final", "landed"][-5:] or \
         states[-1] == "disarmed"
     assert "disarmed" in states and "final" in states
+    assert (tmp_path / "run" / "events.jsonl").stat().st_size > 0
 
 
 def test_same_seed_lands_in_the_same_place_whatever_the_speed(fly):

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 from typing import Annotated, Optional
@@ -47,6 +48,9 @@ def land(
                                                      **OPT)] = None,
     as_json: Annotated[bool, typer.Option("--json", help="One JSON object per event on "
                                           "stdout; with --sim the last is the summary.")] = False,
+    log_dir: Annotated[Optional[Path], typer.Option(
+        help="Record the run here (default runs/<UTC time>/): frames, telemetry, estimates, "
+        "commands, events (docs/logs.md).", **OPT)] = None,
     pad_north_m: Annotated[Optional[float], typer.Option(
         help="Where the pad lies in the local frame (sim camera, or --sim), m.", **OPT)] = None,
     pad_east_m: Annotated[Optional[float], typer.Option(**OPT)] = None,
@@ -93,7 +97,9 @@ def land(
     from vlcli.land.camera_faults import CameraFaults
     from vlcli.land.events import Sinks
     from vlcli.land.runner import LandOptions
-    from vlcli.land.stdout_sinks import JsonLinesSink, TextSink
+    from vlcli.commands.land_display import output_sink
+    from vlcli.land.recorder import Recorder, default_log_dir
+    from vlcli.pad.resolve import resolve_pad
     from vlcli.sim.scenario import load_scenario, parse_set_option
 
     if engage not in ("land", "auto"):
@@ -104,7 +110,6 @@ def land(
                          field="--device")
     if takeoff is not None and not arm:
         raise InputError("--takeoff flies only with --arm as well", field="--takeoff")
-    sinks = Sinks(JsonLinesSink() if as_json else TextSink())
     flags = {"seed": seed, "pad.name": pad, "pad.north_m": pad_north_m,
              "pad.east_m": pad_east_m, "pad.yaw_deg": pad_yaw_deg,
              "start.north_m": start_north_m, "start.east_m": start_east_m,
@@ -120,6 +125,15 @@ def land(
     overrides.update({k: v for k, v in flags.items() if v is not None})
     world = load_scenario(scenario, overrides)
     cam_model = _camera(camera)
+    the_pad = resolve_pad(world.pad.name if sim else pad)
+    recorder = Recorder(log_dir if log_dir is not None else default_log_dir(), sim=sim,
+                        pad=the_pad, camera=cam_model, config={
+                            "sim": sim, "device": device, "source": "sim" if sim else source,
+                            "camera": camera, "pad": pad, "mount": mount, "detector": detector,
+                            "estimator": estimator, "filter": filter_, "strategy": strategy,
+                            "engage": engage, "arm": arm, "takeoff_m": takeoff,
+                            "scenario": dataclasses.asdict(world) if sim else None})
+    sinks = Sinks(output_sink(as_json, recorder=recorder), recorder)
     opts = LandOptions(engage=engage, arm=arm, takeoff_m=takeoff)
     try:
         if sim:
@@ -133,11 +147,9 @@ def land(
                                camera_faults=faults, detector=detector, estimator=estimator,
                                filter=filter_, strategy=strategy, camera=cam_model)
         else:
-            from vlcli.frames import CameraMount
             from vlcli.land.device_run import land_device
-            from vlcli.pad.resolve import resolve_pad
 
-            summary = land_device(device, source, pad=resolve_pad(pad), camera=cam_model,
+            summary = land_device(device, source, pad=the_pad, camera=cam_model,
                                   mount=_mount(mount), sinks=sinks, options=opts, baud=baud,
                                   signing_key=None if signing_key is None else str(signing_key),
                                   scenario=world, detector=detector, estimator=estimator,

@@ -16,7 +16,8 @@ class JointEstimator:
     def __init__(self, pad: Pad, camera: CameraModel | None) -> None:
         self.pad, self.camera = pad, require_camera(self.name, camera)
 
-    def estimate(self, detections: list[Detection], attitude=None) -> PoseEstimate | None:
+    def estimate(self, detections: list[Detection], attitude=None,
+                 image_size_px=None) -> PoseEstimate | None:
         if not detections:
             return None
         result = fit.solve(self.camera, detections, as_attitude(attitude))
@@ -25,4 +26,5 @@ class JointEstimator:
         ids = tuple(d.marker_id for d in detections)
         note = result.choice.note("markers " + ", ".join(map(str, ids)))
         return PoseEstimate(result.pose.R_pad_cam, result.pose.t_pad_cam_m, result.covariance,
-                            ids, result.rms_px, self.name, (note,) if note else ())
+                            ids, result.rms_px, self.name, (note,) if note else (),
+                            result.residuals_px)

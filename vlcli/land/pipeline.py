@@ -16,6 +16,7 @@ from vlcli import plugins
 from vlcli.camera import CameraModel
 from vlcli.errors import InputError, VlError
 from vlcli.estimation.attitude import Attitude
+from vlcli.estimation.gate import PoseGate
 from vlcli.frames import CameraMount
 from vlcli.pad import Pad
 from vlcli.types import Detection, Frame, Measurement, PoseEstimate, TargetState
@@ -60,7 +61,8 @@ class Pipeline:
                 raise InputError(str(exc), field=flag) from None
         return cls(pad, camera, mount,
                    detector=found["detectors"].factory(pad, camera),
-                   estimator=found["estimators"].factory(pad, camera),
+                   estimator=PoseGate(found["estimators"].factory(pad, camera), camera,
+                                      estimator),
                    filter=found["filters"].factory(filter_config),
                    names={"detector": detector, "estimator": estimator, "filter": filter})
 
@@ -71,13 +73,15 @@ class Pipeline:
                              f"{self.camera.name} is for {self.camera.width_px}x"
                              f"{self.camera.height_px} px", field=f"--source {source}")
 
-    def estimate(self, detections: list[Detection], attitude=None) -> PoseEstimate | None:
-        """The camera's pose from the detections: the one place an estimator is called (the
-        pose-validity gate wraps the estimator here)."""
+    def estimate(self, detections: list[Detection], attitude=None) -> tuple[PoseEstimate | None,
+                                                                           str]:
+        """The camera's pose from the detections, through the validity gate (land never flies
+        on a pose it refuses), and the gate's reason when there is none."""
         try:
-            return self.estimator.estimate(detections, attitude)
-        except VlError:
-            return None
+            result = self.estimator.estimate(detections, attitude)
+        except VlError as exc:
+            return None, str(exc)
+        return result.pose, result.reason or ""
 
     def process(self, frame: Frame, attitude=None,
                 rangefinder_m: float | None = None) -> FrameResult:
@@ -90,9 +94,10 @@ class Pipeline:
         if detections:
             prior = None if attitude is None else Attitude(attitude.roll_rad, attitude.pitch_rad,
                                                            self.mount.R_body_cam)
-            pose = self.estimate(list(detections), prior)
+            pose, why = self.estimate(list(detections), prior)
             if pose is None:
-                reason = "no pose from markers " + ", ".join(str(d.marker_id) for d in detections)
+                reason = why or "no pose from markers " + ", ".join(
+                    str(d.marker_id) for d in detections)
         else:
             reason = "no pad marker in view"
         self.filter.predict(frame.t_capture_s)

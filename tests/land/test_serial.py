@@ -64,7 +64,7 @@ def test_land_over_a_serial_device():
     assert truth["landed"] and truth["touchdowns"]
     assert truth["landing_targets"] > 5  # wall clock: a loaded machine drops frames
     n, e, _ = truth["touchdowns"][0]["position_ned_m"]
-    assert ((n - 0.5) ** 2 + e ** 2) ** 0.5 < 0.15
+    assert ((n - 0.5) ** 2 + e ** 2) ** 0.5 < 0.3  # on the pad; accuracy is the lockstep tests
 
 
 def test_without_arm_vl_waits_for_the_pilot_and_never_arms():

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from vlcli import plugins
 from vlcli.errors import InputError
 from vlcli.frames import CameraMount
 from vlcli.land.clock import WallClock
@@ -13,23 +12,14 @@ from vlcli.land.sources import host_to_vehicle_clock, polling
 from vlcli.mavlink.link import Link
 
 
-def open_source(spec: str, camera, *, link, scenario=None, registry=None):
-    """A camera source for ``--source SPEC`` through the camera-source plugins: ``sim`` renders
-    from the vehicle's SIM_STATE over ``link`` (ArduPilot SITL, vl sim)."""
-    registry = registry or plugins.registry()
-    names = registry.names("camera_sources")
+def open_source(spec: str, camera, *, link, scenario=None):
+    """The camera source for ``--source SPEC`` (vlcli.camera.sources); ``sim`` renders from the
+    vehicle's SIM_STATE over ``link`` (ArduPilot SITL, vl sim) with the scenario's placement."""
+    from vlcli.camera.sources import open_source as open_camera
+
     if spec == "sim":
-        return registry.get("camera_sources", "sim").factory("sim", camera, link=link,
-                                                             scenario=scenario)
-    resolve = getattr(registry.get("camera_sources", names[0]).factory, "resolve", None) \
-        if names else None
-    for name in names:
-        if spec == name or spec.startswith(name + ":"):
-            return registry.get("camera_sources", name).factory(spec, camera)
-    if resolve is not None:
-        return resolve(spec, camera)
-    raise InputError(f"no camera source plugin opens {spec!r} (installed: "
-                     f"{', '.join(names) or 'none'})", field="--source")
+        return open_camera("sim", camera, link=link, scenario=scenario)
+    return open_camera(spec, camera)
 
 
 def land_device(device: str, source: str, *, pad, camera, mount: CameraMount, sinks,

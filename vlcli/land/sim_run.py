@@ -89,8 +89,8 @@ def land_sim(scenario: Scenario, sinks, *, speedup: float = math.inf, start_heig
     pad = np.array([scenario.pad.north_m, scenario.pad.east_m])
     touchdowns = truth["touchdowns"]
     error = None
-    if touchdowns:
-        error = float(np.hypot(*(np.array(touchdowns[0]["position_ned_m"][:2]) - pad)))
+    if touchdowns:  # the last contact: a gust during take-off may have touched down first
+        error = float(np.hypot(*(np.array(touchdowns[-1]["position_ned_m"][:2]) - pad)))
     summary = {
         "event": "summary", "landed": bool(result.landed and truth["landed"]),
         "touchdown_error_m": None if error is None else round(error, 4),

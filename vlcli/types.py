@@ -53,6 +53,9 @@ class PoseEstimate:
     # (N, 2) where the pose projects the points minus where they were detected, over the
     # detections used, in order; optional (the validity gate projects them itself without)
     residuals_px: np.ndarray | None = field(default=None, compare=False)
+    # False when the pad's turn about the optical axis is known only up to a quarter turn (a
+    # nested-squares pattern whose turn cue is out of view): position and tilt still hold
+    yaw_resolved: bool = True
 
 
 @dataclass(frozen=True)

@@ -233,3 +233,18 @@ def test_joint_hands_the_gate_its_residuals(pad, camera, scenes):
     np.testing.assert_allclose(est.residuals_px, projected - corners, atol=1e-6)
     assert math.sqrt(np.mean(np.sum(est.residuals_px**2, axis=1))) == \
         pytest.approx(est.reprojection_px, rel=1e-6)
+
+
+def test_a_quarter_turn_the_detector_could_not_resolve_reaches_the_pose(pad, camera, scenes):
+    """A nested-squares pattern close up: the detector says the yaw is known only up to a
+    quarter turn; the pose must say so too (land's filter then keeps its heading)."""
+    from dataclasses import replace
+
+    dets = _noisy(_seen_as(pad, camera, POSE, pad.markers))
+    resolved = _gate(scenes, pad, camera).estimate(dets)
+    assert resolved.found and resolved.pose.yaw_resolved
+    dets[0] = replace(dets[0], yaw_resolved=False)
+    result = _gate(scenes, pad, camera).estimate(dets)
+    assert result.found and not result.pose.yaw_resolved
+    assert any("quarter turn" in n for n in result.pose.notes)
+    np.testing.assert_allclose(result.pose.t_pad_cam_m, resolved.pose.t_pad_cam_m)

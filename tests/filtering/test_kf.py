@@ -231,3 +231,30 @@ def test_config_is_checked_and_taken_as_a_mapping():
         FilterConfig(gate_probability=1.0)
     with pytest.raises(InputError, match="unknown setting 'stale_s'"):
         KalmanTargetFilter({"stale_s": 1.0})
+
+
+def test_an_unresolved_quarter_turn_leaves_the_heading_alone(flight):
+    """Poses turned by 90 degrees about the pad's centre and flagged yaw_resolved=False (the
+    squares detector close up) keep their position but must not move the pad's heading."""
+    from dataclasses import replace
+
+    from vlcli.geometry import rot_z
+
+    steps = flight(seed=3, n=60, pad=PadPlacement(0.0, 0.0, 0.0, 30.0))
+    f, plain = KalmanTargetFilter(), KalmanTargetFilter()
+    turn = rot_z(math.pi / 2)
+    for i, step in enumerate(steps):
+        m = step.measurement
+        plain.update(m)
+        if i >= 20:
+            p = m.pose
+            T = np.kron(np.eye(2), turn)  # position and rotation vector turn alike
+            m = replace(m, pose=replace(p, R_pad_cam=turn @ p.R_pad_cam,
+                                        t_pad_cam_m=turn @ p.t_pad_cam_m,
+                                        covariance=T @ p.covariance @ T.T, yaw_resolved=False))
+            assert math.isinf(pad_fix(m).yaw_variance)
+        assert f.update(m)
+        err = math.remainder(f.state.yaw_pad_rad - math.radians(30.0), 2 * math.pi)
+        assert abs(err) < math.radians(3.0)
+        # the pad's centre relative to the vehicle does not depend on the turn
+        np.testing.assert_allclose(f.state.position_ned_m, plain.state.position_ned_m, atol=1e-9)

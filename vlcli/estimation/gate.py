@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -231,7 +231,7 @@ class PoseGate:
         sigmas = self._sigmas(dets, image_size_px)
         first = self._run(dets, attitude, image_size_px)
         if first is not None and self._passes_as_is(first, dets, sigmas):
-            return GateResult(first, tuple(first.marker_ids), ())
+            return GateResult(_yaw_checked(first, dets), tuple(first.marker_ids), ())
         if len(dets) > 1 and any(self._passes(h.params, dets, sigmas)
                                  for h in self._model.fit(dets, sigmas, attitude)):
             members, why = tuple(range(len(dets))), None  # all agree: no vote needed
@@ -254,7 +254,7 @@ class PoseGate:
                               f"{_ids(dets, members)}")
         if rejected:
             pose = _with_notes(pose, self._rejection_notes(dets, sigmas, members, attitude))
-        return GateResult(pose, tuple(pose.marker_ids), rejected_ids)
+        return GateResult(_yaw_checked(pose, used), tuple(pose.marker_ids), rejected_ids)
 
     # --- pieces -------------------------------------------------------------------------------
 
@@ -415,7 +415,17 @@ class PoseGate:
         return tuple(notes)
 
 
+YAW_UNRESOLVED = ("the pad's yaw is known only up to a quarter turn: the squares that show it "
+                  "are out of view")
+
+
+def _yaw_checked(pose: PoseEstimate, used) -> PoseEstimate:
+    """Carry a detector's unresolved quarter turn into the pose."""
+    if all(getattr(d, "yaw_resolved", True) for d in used):
+        return pose
+    return replace(_with_notes(pose, (YAW_UNRESOLVED,)), yaw_resolved=False)
+
+
 def _with_notes(pose: PoseEstimate, notes: tuple[str, ...]) -> PoseEstimate:
-    from dataclasses import replace
 
     return replace(pose, notes=tuple(pose.notes) + tuple(notes))

@@ -147,7 +147,9 @@ class KalmanTargetFilter:
         self._kf.x = x.reshape(6, 1)
         self._kf.P = P
         self._t_post = t_s
-        self._yaw, self._yaw_var = _wrap(fix.yaw_pad_rad), fix.yaw_variance
+        self._yaw, self._yaw_var = None, 0.0
+        if math.isfinite(fix.yaw_variance):
+            self._yaw, self._yaw_var = _wrap(fix.yaw_pad_rad), fix.yaw_variance
         self._rejected_in_row = {"vision": 0, "rangefinder": 0, "yaw": 0}
 
     # --- updates ---
@@ -195,6 +197,11 @@ class KalmanTargetFilter:
         return True
 
     def _yaw_update(self, fix) -> None:
+        if not math.isfinite(fix.yaw_variance):
+            return
+        if self._yaw is None:
+            self._yaw, self._yaw_var = _wrap(fix.yaw_pad_rad), fix.yaw_variance
+            return
         innovation = _wrap(fix.yaw_pad_rad - self._yaw)
         S = self._yaw_var + fix.yaw_variance
         if S <= 0:

@@ -58,6 +58,8 @@ def pad_fix(m: Measurement, attitude_sigma_rad: float = 0.0) -> PadFix | None:
     # R_ned_pad <- exp(-[R_ned_pad dtheta]x) R_ned_pad: a turn about down changes the heading
     g = -R_ned_pad[2, :]
     yaw_var = float(g @ np.asarray(m.pose.covariance, dtype=float)[3:, 3:] @ g)
+    if not m.pose.yaw_resolved:
+        yaw_var = math.inf  # a quarter-turn ambiguity: the heading says nothing
     return PadFix(position, 0.5 * (cov + cov.T), yaw, yaw_var)
 
 

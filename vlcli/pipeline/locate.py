@@ -73,6 +73,7 @@ class Located:
                             "corners_px": np.round(np.asarray(d.corners_px), 3).tolist()}
                            for d in self.detections],
             "notes": list(pose.notes) if pose is not None else [],
+            "yaw_resolved": pose.yaw_resolved if pose is not None else None,
         }
         if self.t_s is not None:
             out["t_s"] = round(self.t_s, 6)

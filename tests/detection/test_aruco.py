@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from vlcli.camera import FISHEYE, CameraModel
 from vlcli.pad import dictionaries
 from vlcli.detection.aruco import (
     ArucoPadDetector,
@@ -129,6 +130,90 @@ def test_marker_filling_its_sheet_is_found(synth):
         synth.frame(pad, cam, pose, mode="fast"))}
     assert set(found) == {5, 21}
     assert synth.corner_errors_px(found[5], cam, pose).max() < CLEAN_TOL_PX
+
+
+WIDE_LENSES = {  # the synthetic camera's strong barrel and fisheye lenses (tests/synth), at 640x480
+    "strong": CameraModel(240, 180, 200.0, 200.0, 121.3, 88.2, (-0.35, 0.12, 0.001, -0.001, 0.0),
+                          name="strong").scaled(640, 480),
+    "fisheye": CameraModel(240, 180, 130.0, 130.0, 120.4, 89.6, (0.05, -0.01, 0.002, -0.001),
+                           FISHEYE, name="fisheye").scaled(640, 480),
+}
+
+
+@pytest.mark.parametrize("lens", WIDE_LENSES)
+def test_corners_under_strong_distortion(synth, lens):
+    """Edges are fitted where they are straight, on undistorted points: a 200 mm marker seen
+    40-160 px wide anywhere in a wide lens's image has its corners within 0.35 px of the
+    truth (measured 0.13 px), where lines fitted in distorted pixels put them up to ~1.6 px off
+    (and the camera model is what makes the difference)."""
+    pad = resolve_pad("aruco-single")
+    cam = WIDE_LENSES[lens]
+    worst, worst_without = 0.0, 0.0
+    for height_m in (0.6, 0.9, 1.3):
+        for reach in (0.0, 0.25, 0.45, 0.65):
+            pose = look_down_pose(reach * height_m, 0.6 * reach * height_m, height_m, 25, 0, 0)
+            if not synth.whole_in_view(pad.markers[0], cam, pose):
+                continue
+            image = synth.frame(pad, cam, pose)
+            (d,) = ArucoPadDetector(pad, cam).detect(image)
+            worst = max(worst, synth.corner_errors_px(d, cam, pose).max())
+            (plain,) = ArucoPadDetector(pad).detect(image)
+            worst_without = max(worst_without, synth.corner_errors_px(plain, cam, pose).max())
+    assert worst < CLEAN_TOL_PX
+    assert worst_without > 2 * CLEAN_TOL_PX  # the lens does bend these edges that much
+
+
+# Nesting levels of aruco-nested (host, nested) and the heights where the nested marker
+# decodes while the host can be whole in view (seed 002's camera, 1280x720).
+HAND_OVER_M = {(5, 21): (2.6, 13.0), (21, 55): (0.6, 3.2), (55, 164): (0.15, 0.8)}
+
+
+@pytest.mark.parametrize("mode, levels", [("area", lv) for lv in HAND_OVER_M]
+                         + [("exact", (5, 21))], ids=lambda v: v if isinstance(v, str)
+                         else f"{v[0]}-{v[1]}")
+def test_host_found_across_each_hand_over(synth, levels, mode):
+    """Whenever the nested marker is found and its host is whole in view, the host is found
+    too, at every height of each level's hand-over, with area-sampled renders (as a sensor
+    integrates) as well as the tests' usual 3x3 ones. Before the second pass dropped OpenCV's
+    distance-to-border check on its crops, 1 m marker 5 was missed in 2-3 of these 28 views
+    (4.9-8.8 m)."""
+    import math
+
+    pad = resolve_pad("aruco-nested")
+    cam = synth.camera(1280, 720)
+    detector = ArucoPadDetector(pad, cam)
+    host, nested = levels
+    lo, hi = HAND_OVER_M[levels]
+    rng = np.random.default_rng(host)
+    checked = 0
+    for _ in range(40):
+        height_m = math.exp(rng.uniform(math.log(lo), math.log(hi)))
+        pose = look_down_pose(rng.uniform(-0.3, 0.3) * height_m, rng.uniform(-0.2, 0.2) * height_m,
+                              height_m, rng.uniform(0, 360), *rng.uniform(-14, 14, 2))
+        if not synth.whole_in_view(pad.marker(host), cam, pose):
+            continue
+        found = {d.marker_id: d for d in detector.detect(
+            synth.frame(pad, cam, pose, noise=3.0, seed=checked, mode=mode))}
+        if nested in found:
+            checked += 1
+            assert host in found, f"host {host} missed at {height_m:.2f} m"
+            assert synth.corner_errors_px(found[host], cam, pose).max() < NOISY_TOL_PX
+    assert checked >= 20
+
+
+@pytest.mark.parametrize("height_m", [9.0, 12.0])
+def test_host_found_from_9_and_12_m(synth, height_m):
+    """Straight down over aruco-nested, area-sampled, at every yaw: the 1 m marker with its
+    241.7 mm nested one (18-25 px); before, at 9 m and yaw 40 deg, only the nested one."""
+    pad = resolve_pad("aruco-nested")
+    cam = synth.camera(1280, 720)
+    detector = ArucoPadDetector(pad, cam)
+    for yaw_deg in range(0, 90, 10):
+        pose = look_down_pose(0.0, 0.0, height_m, yaw_deg, 0, 0)
+        found = {d.marker_id: d for d in detector.detect(synth.frame(pad, cam, pose,
+                                                                     mode="area"))}
+        assert set(found) == {5, 21}, yaw_deg
+        assert synth.corner_errors_px(found[5], cam, pose).max() < CLEAN_TOL_PX
 
 
 def test_only_pad_ids_are_accepted(synth):

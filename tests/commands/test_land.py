@@ -2,9 +2,16 @@
 
 import socket
 
+import pytest
+
 from typer.testing import CliRunner
 
 from vlcli.cli import app
+
+
+@pytest.fixture(autouse=True)
+def _logs_in_tmp(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # the default log directory runs/<UTC time>/ goes there
 
 
 def _run(*args):

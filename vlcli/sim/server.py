@@ -143,7 +143,7 @@ class SimServer:
         self.behind_s = 0.0  # how far the wall clock got ahead of the paced simulation
         # With a lockstep, the first endpoint's client decides how far time may run.
         self.lockstep = lockstep
-        self._greeted = False
+        self._lockstep_greeted = False
         try:
             for spec, seed in zip(endpoints, seeds[2:]):
                 conn = open_connection(spec, source_system=SYSTEM_ID,
@@ -223,9 +223,9 @@ class SimServer:
                 return
             for e in self.endpoints:
                 self._read(e)
-            if not self._greeted and ep.received:
+            if not self._lockstep_greeted and ep.received:
                 # a paused vehicle still greets its client, so that it can connect at all
-                self._greeted = True
+                self._lockstep_greeted = True
                 m = ep.conn.mav
                 buf = bytes(STREAMABLE["HEARTBEAT"](self.sensors).pack(m))
                 m.seq = (m.seq + 1) % 256
@@ -233,7 +233,7 @@ class SimServer:
                 ep.bytes_written += len(buf)
             self._send_statustexts()
             for e in self.endpoints:
-                self._flush(e)
+                self._flush(e, garbage=False)  # garbage comes with ticks, not with pauses
             ls.pause(self.t_s, ep.bytes_written, 0.0005)
 
     def tick(self) -> None:
@@ -455,9 +455,10 @@ class SimServer:
             if msg is not None:
                 self._send(ep, msg)
 
-    def _flush(self, ep: Endpoint) -> None:
+    def _flush(self, ep: Endpoint, garbage: bool = True) -> None:
         t = self.t_s
-        for buf in ep.faults.garbage(t, TICK_STEPS / PHYSICS_HZ) + ep.faults.due_out(t):
+        noise = ep.faults.garbage(t, TICK_STEPS / PHYSICS_HZ) if garbage else []
+        for buf in noise + ep.faults.due_out(t):
             try:
                 ep.conn.write(buf)
                 ep.sent += 1

@@ -92,6 +92,13 @@ def test_lost_or_stale_target_holds_and_climbs():
     np.testing.assert_allclose(top.velocity_ned_mps, [0.0, 0.0, 0.0])  # not above 10 m
 
 
+def test_lost_below_the_final_height_keeps_going_straight_down_slowly():
+    c = ServoController({"gear_height_m": 0.0})
+    c.step(_state(0.02, 0.01, 0.6), TEL)
+    cmd = c.step(_state(0.02, 0.01, 0.6, stale=0.8), TEL)
+    np.testing.assert_allclose(cmd.velocity_ned_mps, [0.0, 0.0, ServoConfig().min_descent_mps])
+
+
 def test_lock_needs_consecutive_fresh_fixes():
     c = ServoController({"lock_fixes": 3})
     for k in range(3):

@@ -44,7 +44,8 @@ class ServoConfig:
     min_descent_mps: float = 0.15  # the slowest descent (near the ground)
     cone_radius_m: float = 0.06  # horizontal error allowed for descent at the pad ...
     cone_slope: float = 0.2  # ... widening by this many metres per metre of height
-    climb_mps: float = 0.3  # target lost: hold horizontally and climb this fast
+    climb_mps: float = 0.3  # target lost: hold horizontally and climb this fast ...
+    final_height_m: float = 1.0  # ... but below this keep going straight down, slowly
     max_height_m: float = 10.0  # never climbs above this when lost
     # yaw to the pad's orientation (the image top, the nose, toward the pad's top edge)
     k_yaw: float = 1.0  # 1/s
@@ -103,6 +104,7 @@ class ServoController:
         self._last_t_s: float | None = None
         self._i_pos = np.zeros(2)
         self._i_vel = np.zeros(2)
+        self._last_height_m: float | None = None
 
     def locked(self) -> bool:
         return self._fixes >= self.config.lock_fixes
@@ -113,10 +115,16 @@ class ServoController:
         self._last_t_s = None
 
     def lost_command(self, t_s: float, height_m: float | None, reason: str) -> Command:
-        """Hold horizontally, climb slowly (not above ``max_height_m``)."""
+        """Hold horizontally and climb slowly (not above ``max_height_m``); last seen below
+        ``final_height_m``: straight down at the slowest descent, as an autopilot's LAND."""
         c = self.config
-        climb = c.climb_mps if height_m is None or height_m < c.max_height_m else 0.0
+        last = self._last_height_m
         self.reset()
+        if last is not None and last < c.final_height_m:
+            return Command("velocity", t_s, velocity_ned_mps=np.array(
+                [0.0, 0.0, c.min_descent_mps]), yaw_rate_radps=0.0,
+                reason=reason.replace("hold and climb", "straight down"))
+        climb = c.climb_mps if height_m is None or height_m < c.max_height_m else 0.0
         return Command("velocity", t_s, velocity_ned_mps=np.array([0.0, 0.0, -climb]),
                        yaw_rate_radps=0.0, reason=reason)
 
@@ -131,6 +139,7 @@ class ServoController:
             self._last_fix_t_s = state.t_s
         p = np.asarray(state.position_ned_m, dtype=float)
         height = float(p[2]) - c.gear_height_m
+        self._last_height_m = height
         error = float(math.hypot(p[0], p[1]))
         if height < c.cut_height_m and error < c.cut_radius_m:
             return Command("disarm", state.t_s, reason=f"motor cut: height {height:.3f} m, "

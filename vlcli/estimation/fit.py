@@ -7,7 +7,7 @@ the Jacobian at the solution.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -123,11 +123,15 @@ def solve(camera: CameraModel, detections: list[Detection], attitude: Attitude |
     rot_sigma = math.sqrt(max(float(np.trace(cov[3:, 3:])) / 3.0, 0.0))
     choice = ambiguity.resolve(candidates, len(points), pooled, references, rot_sigma)
     if choice.best is not best:
+        if choice.best.projected_px is None:  # a branch left unrefined as hopeless, then chosen
+            choice = replace(choice, best=refine_lm(camera, points, corners, choice.best))
+        if not np.all(np.isfinite(choice.best.projected_px)):
+            return None
         cov, sigma, rms = _evaluate(choice.best, corners, counts, sides)
     if choice.resolved_by == "unresolved":
         cov = cov + _spread(choice.best.pose, choice.other.pose)
     return Fit(choice.best.pose, cov, rms, sigma, sides, choice, len(points),
-               None if choice.best.projected_px is None else choice.best.projected_px - corners)
+               choice.best.projected_px - corners)
 
 
 def _spread(kept: CameraPose, other: CameraPose) -> np.ndarray:

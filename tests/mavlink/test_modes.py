@@ -51,3 +51,4 @@ def test_telemetry_names_the_mode_by_the_heartbeats_autopilot():
     store.update(mav.MAVLink_heartbeat_message(2, mav.MAV_AUTOPILOT_ARDUPILOTMEGA, 1, 9, 3, 3),
                  t_s=2.0)
     assert store.snapshot().mode == "LAND" and not store.snapshot().armed
+

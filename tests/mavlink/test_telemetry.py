@@ -119,3 +119,14 @@ def test_history_is_bounded():
     for i in range(100):
         store.update(attitude(i * 100, i * 0.01, 0.0), t_s=i * 0.1)
     assert store.attitude_at(0.0).t_s == pytest.approx(8.9)  # older ones are gone
+
+
+def test_a_chunked_statustext_is_one_text():
+    store = TelemetryStore()
+    store.update(mav.MAVLink_statustext_message(
+        2, b"Arming denied: Resolve system health failures firs", 15, 0), t_s=1.0)
+    assert store.status_texts() == []
+    store.update(mav.MAVLink_statustext_message(2, b"t", 15, 1), t_s=1.1)
+    store.update(mav.MAVLink_statustext_message(6, b"Landing detected", 0, 0), t_s=1.2)
+    assert [t.text for t in store.status_texts()] == [
+        "Arming denied: Resolve system health failures first", "Landing detected"]

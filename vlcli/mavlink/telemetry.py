@@ -227,7 +227,17 @@ class TelemetryStore:
 
     def _statustext(self, now, msg, t_s, boot):
         text = msg.text if isinstance(msg.text, str) else bytes(msg.text).decode("utf-8", "replace")
-        self.statustexts.append(StatusText(t_s, msg.severity, text.rstrip("\x00")))
+        text = text.rstrip("\x00")
+        text_id = getattr(msg, "id", 0) or 0
+        if text_id:  # MAVLink 2: a long text in 50-byte chunks sharing an id (PX4, ArduPilot)
+            part = getattr(self, "_text_part", None)
+            if part is None or part[0] != text_id or msg.chunk_seq == 0:
+                part = (text_id, "")
+            self._text_part = (text_id, part[1] + text)
+            if len(text) == 50:  # more to come
+                return now
+            text, self._text_part = self._text_part[1], None
+        self.statustexts.append(StatusText(t_s, msg.severity, text))
         return now
 
 

@@ -346,8 +346,9 @@ class SimServer:
             interval_us = p[1]
             if interval_us < 0:
                 rate = 0.0
-            elif interval_us == 0:
-                rate = DEFAULT_RATES_HZ.get(name, 0.0)
+            elif interval_us == 0:  # the default: what the flavour streams unasked, if it does
+                rate = self.flavour.unasked_hz.get(name, 0.0) if self.flavour.is_px4 else \
+                    DEFAULT_RATES_HZ.get(name, 0.0)
             else:
                 rate = min(MAX_RATE_HZ, 1e6 / interval_us)
             self._set_rate(ep, name, rate)

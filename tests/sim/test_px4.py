@@ -181,3 +181,18 @@ def test_precland_long_loss_searches_then_lands_plainly(drive):
     states = [s for _, s in d.vehicle.precland_px4.history]
     assert states[-5:] == ["horizontal approach", "descend above target", "start", "search",
                            "fallback"]
+
+
+def test_an_irlock_report_is_scaled_by_the_distance_sensor():
+    from vlcli.sim.px4 import Px4Vehicle
+    from vlcli.sim.vehicle import Params
+
+    v = Px4Vehicle(params=Params(ekf_ready_s=0.0))
+    v.state.p_ned_m = np.array([1.0, 2.0, -4.0])
+    v.nav = v.nav_estimate.update(v.state, 0.0)
+    v.rangefinder_m = 4.0  # level: 4 m to the ground
+    # image right (angle_x) is body right, image down (angle_y) is body back: heading north
+    assert v.landing_target(mav.MAV_FRAME_BODY_FRD, False, 0, 0, 0, 0.1, -0.05, 0)
+    assert list(v.precland_px4.target.ned_m) == pytest.approx([1.0 + 0.2, 2.0 + 0.4, 0.0])
+    v.rangefinder_m = None  # no distance sensor: no estimate
+    assert not v.landing_target(mav.MAV_FRAME_BODY_FRD, False, 0, 0, 0, 0.1, -0.05, 0)

@@ -104,3 +104,15 @@ def test_px4_offboard_hold_over_the_pad_and_land_on_vision_alone(drive):
     [touchdown] = d.vehicle.body.touchdowns
     assert horizontal_m(touchdown["p_ned_m"], pad) < 0.1
     assert "Disarmed by landing" in d.texts
+
+
+def test_sys_status_has_no_gps_but_a_vision_position(drive):
+    d = drive({})
+    d.pump(1.5)
+    msg = d.server.sensors.sys_status()
+    gps, vision = mav.MAV_SYS_STATUS_SENSOR_GPS, mav.MAV_SYS_STATUS_SENSOR_VISION_POSITION
+    assert not msg.onboard_control_sensors_present & gps
+    assert msg.onboard_control_sensors_present & vision
+    assert not msg.onboard_control_sensors_health & vision  # no fixes yet
+    d.pump(0.5, each=d.every(1 / 30, d.send_vision_from_truth))
+    assert d.server.sensors.sys_status().onboard_control_sensors_health & vision

@@ -78,6 +78,14 @@ class Sensors:
             health &= ~(mav.MAV_SYS_STATUS_SENSOR_GPS | mav.MAV_SYS_STATUS_AHRS)
         if v.prearm_failure() is not None:
             health &= ~mav.MAV_SYS_STATUS_PREARM_CHECK
+        if not self.sc.vehicle.gps:  # no GPS at all; the vision position instead
+            present &= ~mav.MAV_SYS_STATUS_SENSOR_GPS
+            enabled &= ~mav.MAV_SYS_STATUS_SENSOR_GPS
+            health &= ~mav.MAV_SYS_STATUS_SENSOR_GPS
+            bit = mav.MAV_SYS_STATUS_SENSOR_VISION_POSITION
+            present, enabled = present | bit, enabled | bit
+            if v.position_ok:
+                health |= bit
         if self.sc.rangefinder.enabled:
             bit = mav.MAV_SYS_STATUS_SENSOR_LASER_POSITION
             present, enabled = present | bit, enabled | bit

@@ -68,7 +68,8 @@ def trial(autopilot: str, gps: bool, seed: int, seconds: float, wind: float, gus
                                       errors.append(horizontal_m(d.true_ned_m(), pad))))
         assert d.set_mode(4, 6) == 0 if autopilot == "px4" else d.set_mode(9) == 0
         d.pump(60.0, each=companion, until=lambda: not d.vehicle.armed)
-        touchdown = horizontal_m(d.vehicle.body.touchdowns[0]["p_ned_m"], pad)
+        # the landing (turbulence can hop the vehicle on the ground before takeoff)
+        touchdown = horizontal_m(d.vehicle.body.touchdowns[-1]["p_ned_m"], pad)
         e = np.array(errors)
         return float(np.sqrt(np.mean(e * e))), float(e.max()), touchdown
     finally:

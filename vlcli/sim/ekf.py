@@ -72,12 +72,13 @@ class NavEstimate:
 
     def update(self, truth: State, dt: float) -> State:
         self.t_s += dt
+        if self.gps:  # (draws in this order: a seed flies as it did before --no-gps existed)
+            self.e_p = self._walk(self.e_p, self.sigma[0], self.POSITION_TAU_S, dt)
         self._e_v_raw = self._walk(self._e_v_raw, self.sigma[1], self.VELOCITY_TAU_S, dt)
         self.e_v = self.e_v + (self._e_v_raw - self.e_v) * (dt / (dt + self.VELOCITY_SMOOTH_S))
         s = self.state
         s.v_ned_mps = truth.v_ned_mps + self.e_v
         if self.gps:
-            self.e_p = self._walk(self.e_p, self.sigma[0], self.POSITION_TAU_S, dt)
             s.p_ned_m = truth.p_ned_m + self.e_p
         else:
             self.p_est = self.p_est + s.v_ned_mps * dt

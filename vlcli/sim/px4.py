@@ -74,11 +74,13 @@ def gradual(x: float, x_lo: float, x_hi: float, y_lo: float, y_hi: float) -> flo
 
 
 class Px4Vehicle(Vehicle):
+    origin_alt_m = 0.0  # the local origin's AMSL altitude (the server sets the scenario's)
+
     def __init__(self, *, px4: Px4Params = Px4Params(), **kwargs):
         super().__init__(**kwargs)
         self.px4 = px4
         self._custom_mode = m.mode_number("MANUAL", autopilot=m.PX4)
-        self.precland_px4 = Px4PrecLand(px4, self._log)
+        self.precland_px4 = Px4PrecLand(px4, self.say)
         self.offboard_last_s = -math.inf
         self._offboard_setpoint: tuple | None = None
         self._takeoff_alt_m: float | None = None
@@ -89,9 +91,6 @@ class Px4Vehicle(Vehicle):
     @property
     def custom_mode(self) -> int:
         return self._custom_mode
-
-    def _log(self, text: str, severity: int) -> None:
-        self.say(text, severity)
 
     def is_landing(self) -> bool:
         return self.mode in (AUTO_LAND, AUTO_PRECLAND) or super().is_landing()
@@ -190,8 +189,6 @@ class Px4Vehicle(Vehicle):
         if self._custom_mode is None:
             self._custom_mode = before
         return result
-
-    origin_alt_m = 0.0  # the local origin's AMSL altitude (the server sets the scenario's)
 
     def command_land(self, precision_mode: float = 0.0) -> int:
         """MAV_CMD_NAV_LAND: AUTO.LAND, or AUTO.PRECLAND with param2 (precision land) 2."""

@@ -17,7 +17,6 @@ from vlcli.frames import Origin, ned_to_global, quaternion_from_R
 from vlcli.sim.scenario import Scenario
 from vlcli.sim.vehicle import Vehicle
 
-ARDUPILOT_VERSION = (4, 5, 0)
 # SYS_STATUS as GCS_MAVLINK::update_sensor_status_flags fills it for SITL Copter.
 _SENSORS = (mav.MAV_SYS_STATUS_SENSOR_3D_GYRO | mav.MAV_SYS_STATUS_SENSOR_3D_ACCEL
             | mav.MAV_SYS_STATUS_SENSOR_3D_MAG | mav.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE

@@ -17,7 +17,6 @@ from vlcli.frames import Origin, ned_to_global, quaternion_from_R
 from vlcli.sim.scenario import Scenario
 from vlcli.sim.vehicle import Vehicle
 
-ARDUPILOT_VERSION = (4, 5, 0)
 # SYS_STATUS as GCS_MAVLINK::update_sensor_status_flags fills it for SITL Copter.
 _SENSORS = (mav.MAV_SYS_STATUS_SENSOR_3D_GYRO | mav.MAV_SYS_STATUS_SENSOR_3D_ACCEL
             | mav.MAV_SYS_STATUS_SENSOR_3D_MAG | mav.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
@@ -78,6 +77,14 @@ class Sensors:
             health &= ~(mav.MAV_SYS_STATUS_SENSOR_GPS | mav.MAV_SYS_STATUS_AHRS)
         if v.prearm_failure() is not None:
             health &= ~mav.MAV_SYS_STATUS_PREARM_CHECK
+        if not self.sc.vehicle.gps:  # no GPS at all; the vision position instead
+            present &= ~mav.MAV_SYS_STATUS_SENSOR_GPS
+            enabled &= ~mav.MAV_SYS_STATUS_SENSOR_GPS
+            health &= ~mav.MAV_SYS_STATUS_SENSOR_GPS
+            bit = mav.MAV_SYS_STATUS_SENSOR_VISION_POSITION
+            present, enabled = present | bit, enabled | bit
+            if v.position_ok:
+                health |= bit
         if self.sc.rangefinder.enabled:
             bit = mav.MAV_SYS_STATUS_SENSOR_LASER_POSITION
             present, enabled = present | bit, enabled | bit

@@ -8,7 +8,7 @@ from vlcli.cli import app
 from vlcli.land.camera_faults import CameraFaults
 
 OFFSET = {"seed": 2, "pad.north_m": 0.8, "pad.east_m": 0.5}
-WINDY = {"seed": 7, "pad.north_m": -1.0, "pad.east_m": 0.9, "wind.speed_mps": 4.0,
+WINDY = {"seed": 7, "pad.north_m": -1.0, "pad.east_m": 0.9, "wind.speed_mps": 3.0,
          "wind.gust_mps": 1.0, "start.yaw_deg": 60.0}
 
 

@@ -58,14 +58,15 @@ def test_pad_lost_without_gps_stops_the_vision_stream_and_the_machine_holds(fly)
     assert summary["landed"] and summary["touchdown_error_m"] < 0.1
 
 
-def test_cli_flies_the_gps_denied_case_and_refuses_vision_without_the_parameters():
+def test_cli_flies_the_gps_denied_case_and_refuses_vision_without_the_parameters(tmp_path):
     import json
 
     from typer.testing import CliRunner
 
     from vlcli.cli import app
 
-    base = ["land", "--sim", "--json", "--start-height-m", "2", "--set",
+    base = ["land", "--sim", "--json", "--log-dir", str(tmp_path / "run"),
+            "--start-height-m", "2", "--set",
             "camera.width_px=640", "--set", "camera.height_px=360", "--set",
             "camera.oversample=1"]
     result = CliRunner().invoke(app, [*base, "--no-gps", "--vision-position", "--hold-s", "2",
@@ -75,6 +76,7 @@ def test_cli_flies_the_gps_denied_case_and_refuses_vision_without_the_parameters
     assert summary["landed"] and summary["touchdown_error_m"] < 0.1
     assert summary["vision_received"] > 20
     # GPS on: the simulated ArduPilot's EKF does not take vision (VISO_TYPE=0)
+    base[4] = str(tmp_path / "run2")
     result = CliRunner().invoke(app, [*base, "--vision-position"])
     assert result.exit_code == 2, result.output
     assert "VISO_TYPE=0" in result.output and "EK3_SRC1_POSXY=3" in result.output

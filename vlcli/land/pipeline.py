@@ -34,6 +34,18 @@ class FrameResult:
     reason: str = ""  # why there is no pose, if there is none
 
 
+@dataclass(frozen=True)
+class Measured:
+    """A frame's detections and pose, before the filter (:meth:`Pipeline.measure`)."""
+
+    frame_index: int
+    t_capture_s: float
+    detections: tuple[Detection, ...]
+    pose: PoseEstimate | None
+    reason: str
+    compute_s: float
+
+
 class Pipeline:
     def __init__(self, pad: Pad, camera: CameraModel, mount: CameraMount, *, detector,
                  estimator, filter, names: dict[str, str] | None = None):
@@ -59,11 +71,10 @@ class Pipeline:
                 found[hook] = registry.get(hook, name)
             except InputError as exc:
                 raise InputError(str(exc), field=flag) from None
-        config = {"mount": mount, "camera": camera, **(filter_config or {})}
         return cls(pad, camera, mount,
                    detector=found["detectors"].factory(pad, camera),
                    estimator=found["estimators"].factory(pad, camera),
-                   filter=found["filters"].factory(config),
+                   filter=found["filters"].factory(filter_config),
                    names={"detector": detector, "estimator": estimator, "filter": filter})
 
     def check_frame_size(self, frame: Frame, source: str) -> None:
@@ -81,13 +92,13 @@ class Pipeline:
         except VlError:
             return None
 
-    def process(self, frame: Frame, attitude=None,
-                rangefinder_m: float | None = None) -> FrameResult:
-        """One frame; ``attitude`` (a :class:`vlcli.mavlink.telemetry.Attitude`) and
-        ``rangefinder_m`` at its capture time, ``None`` when unknown."""
+    def measure(self, frame: Frame, attitude=None,
+                detections: tuple[Detection, ...] | None = None) -> Measured:
+        """Detection and estimation: per frame and independent of every other frame (replay
+        runs this part in parallel). ``detections`` already found skip the detector."""
         start = time.perf_counter()
-        R_ned_body = None if attitude is None else R_ned_body_of(attitude)
-        detections = tuple(self.detector.detect(frame.image))
+        if detections is None:
+            detections = tuple(self.detector.detect(frame.image))
         pose, reason = None, ""
         if detections:
             prior = None if attitude is None else Attitude(attitude.roll_rad, attitude.pitch_rad,
@@ -97,16 +108,32 @@ class Pipeline:
                 reason = "no pose from markers " + ", ".join(str(d.marker_id) for d in detections)
         else:
             reason = "no pad marker in view"
-        self.filter.predict(frame.t_capture_s)
+        return Measured(frame.index, frame.t_capture_s, tuple(detections), pose, reason,
+                        time.perf_counter() - start)
+
+    def fuse(self, measured: Measured, attitude=None,
+             rangefinder_m: float | None = None) -> FrameResult:
+        """The filter's part: sequential, frames in capture order."""
+        start = time.perf_counter()
+        R_ned_body = None if attitude is None else R_ned_body_of(attitude)
+        t_s, pose, reason = measured.t_capture_s, measured.pose, measured.reason
+        self.filter.predict(t_s)
         accepted = False
         if pose is not None:
             accepted = bool(self.filter.update(Measurement(
-                frame.t_capture_s, pose, R_ned_body, self.mount.R_body_cam,
-                self.mount.t_body_cam_m, rangefinder_m)))
+                t_s, pose, R_ned_body, self.mount.R_body_cam, self.mount.t_body_cam_m,
+                rangefinder_m)))
             if not accepted:
                 reason = "the filter refused the pose"
-        return FrameResult(frame.index, frame.t_capture_s, detections, pose, accepted,
-                           self.filter.state, time.perf_counter() - start, reason)
+        return FrameResult(measured.frame_index, t_s, measured.detections, pose, accepted,
+                           self.filter.state, measured.compute_s + time.perf_counter() - start,
+                           reason)
+
+    def process(self, frame: Frame, attitude=None,
+                rangefinder_m: float | None = None) -> FrameResult:
+        """One frame; ``attitude`` (a :class:`vlcli.mavlink.telemetry.Attitude`) and
+        ``rangefinder_m`` at its capture time, ``None`` when unknown."""
+        return self.fuse(self.measure(frame, attitude), attitude, rangefinder_m)
 
     def predict(self, t_s: float) -> TargetState:
         self.filter.predict(t_s)

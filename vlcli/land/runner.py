@@ -264,6 +264,9 @@ class Runner:
         rng = tel.rangefinder.distance_m if tel.rangefinder and tel.rangefinder.in_range \
             else None
         res = self.pipeline.process(frame, att, rng)
+        # what the pipeline was given, so that a replay gets the same numbers (docs/logs.md)
+        self.sinks.record("inputs", frame.t_capture_s,
+                          {"frame": frame.index, "attitude": att, "rangefinder_m": rng})
         self.result.compute_s.append(res.compute_s)
         self.clock.charge(self.opt.pipeline_charge_s)
         if res.accepted:

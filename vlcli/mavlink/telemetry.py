@@ -188,6 +188,12 @@ class TelemetryStore:
         return Rangefinder(lerp(a.t_s, b.t_s), boot, lerp(a.distance_m, b.distance_m),
                            b.min_m, b.max_m, True)
 
+    def add(self, record: Attitude | Rangefinder) -> None:
+        """Keeps a record read back from a log (a replay's telemetry: vlcli.replay)."""
+        with self._lock:
+            history = self._attitudes if isinstance(record, Attitude) else self._ranges
+            self._keep(history, record, record.t_s)
+
     def _keep(self, history: deque, record, t_s: float) -> None:
         if history and record.time_boot_s is not None and history[-1].time_boot_s is not None \
                 and record.time_boot_s < history[-1].time_boot_s - 1.0:

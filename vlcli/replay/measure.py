@@ -1,0 +1,162 @@
+"""Detection and estimation over many frames, in parallel: the per-frame part of
+:class:`vlcli.land.pipeline.Pipeline` (:meth:`~vlcli.land.pipeline.Pipeline.measure`), one
+pipeline object per plugin combination in each worker process. Frames that share a detector
+are detected once. Images are read in the workers (a video in contiguous chunks), so only
+file names and results cross between processes."""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, replace
+
+from vlcli.land.pipeline import Measured, Pipeline
+from vlcli.replay.recording import FrameRef
+from vlcli.types import Frame
+
+CHUNK_FRAMES = 24
+
+
+@dataclass(frozen=True)
+class Spec:
+    """One pipeline to replay: its label and its plugins."""
+
+    label: str
+    detector: str
+    estimator: str
+    filter: str
+
+
+@dataclass(frozen=True)
+class Job:
+    ref: FrameRef
+    attitude: object = None  # the estimator's prior
+    detections: tuple | None = None  # per spec, from an earlier pass
+
+
+def default_jobs() -> int:
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def chunks(jobs: list[Job], size: int = CHUNK_FRAMES) -> list[list[Job]]:
+    """Consecutive runs of frames (a video is read forward within one)."""
+    return [jobs[i:i + size] for i in range(0, len(jobs), size)]
+
+
+class Measurer:
+    """``measure(chunks, done)`` -> one list of :class:`Measured` per spec, frames in order.
+    ``jobs`` > 1 runs that many worker processes."""
+
+    def __init__(self, pad, camera, mount, specs: list[Spec], jobs: int = 1):
+        self.args = (pad, camera, mount, specs)
+        self.specs = specs
+        self.jobs = max(1, int(jobs))
+        self._pool = None
+        if self.jobs > 1:
+            methods = multiprocessing.get_all_start_methods()
+            ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+            self._pool = ProcessPoolExecutor(self.jobs, mp_context=ctx, initializer=_init,
+                                             initargs=self.args)
+            for f in [self._pool.submit(_ping) for _ in range(self.jobs)]:
+                f.result()  # workers up before any progress is shown
+        else:
+            _init(*self.args)
+
+    def measure(self, parts: list[list[Job]], done=None) -> list[list[Measured | None]]:
+        out: list[list[Measured | None]] = [[] for _ in self.specs]
+        results = (self._pool.map(_measure_chunk, parts) if self._pool is not None
+                   else map(_measure_chunk, parts))
+        for part, got in zip(parts, results):
+            for per_spec in got:
+                for i, m in enumerate(per_spec):
+                    out[i].append(m)
+            if done is not None:
+                done(len(part))
+        return out
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+_WORKER: dict = {}
+
+
+def _ping() -> bool:
+    return True
+
+
+def _init(pad, camera, mount, specs) -> None:
+    import cv2
+
+    if multiprocessing.parent_process() is not None:
+        cv2.setNumThreads(1)  # the processes are the parallelism
+    _WORKER["pipelines"] = [Pipeline.from_plugins(pad, camera, mount, detector=s.detector,
+                                                  estimator=s.estimator, filter="none")
+                            for s in specs]
+    _WORKER["detectors"] = [s.detector for s in specs]
+
+
+def _measure_chunk(part: list[Job]) -> list[list[Measured | None]]:
+    """Per job, per spec: the Measured, or None when the image could not be read."""
+    pipelines, detectors = _WORKER["pipelines"], _WORKER["detectors"]
+    out = []
+    for job, image in zip(part, read_images([j.ref for j in part])):
+        if image is None:
+            out.append([None] * len(pipelines))
+            continue
+        frame = Frame(image, job.ref.t_s, job.ref.index)
+        found: dict[str, tuple] = {}
+        row = []
+        for i, (p, det) in enumerate(zip(pipelines, detectors)):
+            given = job.detections[i] if job.detections is not None else found.get(det)
+            m = p.measure(frame, job.attitude, detections=given)
+            if det not in found:
+                found[det] = m.detections
+            row.append(m)
+        out.append(row)
+    return out
+
+
+def read_images(refs: list[FrameRef]):
+    """The image of each ref (None when unreadable); a video is opened once per call and read
+    forward from the first frame asked for."""
+    import cv2
+
+    capture, position = None, -1
+    try:
+        for ref in refs:
+            if ref.path is not None:
+                yield cv2.imread(str(ref.path), cv2.IMREAD_UNCHANGED)
+                continue
+            if capture is None:
+                capture = cv2.VideoCapture(str(ref.video))
+                if ref.video_frame:
+                    capture.set(cv2.CAP_PROP_POS_FRAMES, ref.video_frame)
+                position = ref.video_frame
+            image = None
+            while position <= ref.video_frame:
+                ok, image = capture.read()
+                position += 1
+                if not ok:
+                    image = None
+                    break
+            yield image
+    finally:
+        if capture is not None:
+            capture.release()
+
+
+def with_times(jobs: list[Job], offset_s: float) -> list[Job]:
+    return [replace(j, ref=replace(j.ref, t_s=j.ref.t_s + offset_s)) for j in jobs]

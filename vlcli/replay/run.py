@@ -1,0 +1,142 @@
+"""One replay: a :class:`Recording` through one or more pipelines.
+
+Detection and estimation run in parallel over frames (:mod:`.measure`); each pipeline's
+filter then takes the frames in capture order through
+:meth:`vlcli.land.pipeline.Pipeline.fuse`, exactly as ``vl land`` runs them
+(``Pipeline.process`` is ``fuse(measure(...))``). A video with a telemetry log and no
+``offset_s`` takes one extra pass: poses without the attitude prior, the clock offset from
+them (:mod:`.align`), then the estimates again with the prior (detections reused)."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from vlcli.errors import InputError
+from vlcli.land.pipeline import FrameResult, Pipeline
+from vlcli.replay.align import Alignment, align
+from vlcli.replay.measure import Job, Measurer, Spec, chunks
+from vlcli.replay.recording import FrameRef, Inputs, Recording
+
+MAX_GAP_S = 0.1  # telemetry further than this from a frame is not its attitude
+
+
+@dataclass
+class PipelineRun:
+    spec: Spec
+    refs: list[FrameRef] = field(default_factory=list)
+    inputs: list[Inputs] = field(default_factory=list)
+    results: list[FrameResult] = field(default_factory=list)
+
+
+@dataclass
+class Replay:
+    recording: Recording
+    runs: list[PipelineRun]
+    offset_s: float = 0.0
+    alignment: Alignment | None = None
+    wall_s: float = 0.0
+    measure_s: float = 0.0
+    frames_unread: int = 0
+
+
+def replay(rec: Recording, specs: list[Spec], *, jobs: int = 1, offset_s: float | None = None,
+           telemetry_info: dict | None = None, progress=None) -> Replay:
+    """``progress(done, total)`` after each chunk of frames."""
+    start = time.perf_counter()
+    refs = list(rec.frames)
+    auto = rec.kind != "log" and rec.telemetry is not None and offset_s is None
+    total = len(refs) * (2 if auto else 1)
+    done = [0]
+
+    def step(n: int) -> None:
+        done[0] += n
+        if progress is not None:
+            progress(done[0], total)
+
+    out = Replay(rec, [PipelineRun(s) for s in specs])
+    with Measurer(rec.pad, rec.camera, rec.mount, specs, jobs) as measurer:
+        if progress is not None:
+            progress(0, total)
+        given = None
+        if auto:
+            first = measurer.measure(chunks([Job(r) for r in refs]), step)
+            out.alignment = _align(refs, first[0], rec, telemetry_info or {})
+            offset_s = out.alignment.offset_s if out.alignment is not None else 0.0
+            given = [tuple(m.detections if m is not None else () for m in per)
+                     for per in zip(*first)]
+        out.offset_s = float(offset_s or 0.0)
+        if rec.kind != "log" and out.offset_s:
+            refs = [FrameRef(r.index, r.t_s + out.offset_s, r.path, r.video, r.video_frame,
+                             r.truth) for r in refs]
+        inputs = [_inputs(rec, r) for r in refs]
+        _overlap_note(rec, refs, inputs, telemetry_info)
+        jobs_ = [Job(r, i.attitude, None if given is None else given[k])
+                 for k, (r, i) in enumerate(zip(refs, inputs))]
+        t0 = time.perf_counter()
+        measured = measurer.measure(chunks(jobs_), step)
+        out.measure_s = time.perf_counter() - t0
+    unread = set()
+    for spec, run, per in zip(specs, out.runs, measured):
+        pipeline = Pipeline.from_plugins(rec.pad, rec.camera, rec.mount, detector=spec.detector,
+                                         estimator=spec.estimator, filter=spec.filter)
+        for ref, inp, m in zip(refs, inputs, per):
+            if m is None:
+                unread.add(ref.index)
+                continue
+            run.refs.append(ref)
+            run.inputs.append(inp)
+            run.results.append(pipeline.fuse(m, inp.attitude, inp.rangefinder_m))
+    out.frames_unread = len(unread)
+    if unread:
+        rec.skipped.append(f"{len(unread)} frames could not be read (e.g. frame "
+                           f"{min(unread)}): skipped")
+    if not out.runs or not out.runs[0].results:
+        raise InputError("not one frame could be read", source=rec.name)
+    out.wall_s = time.perf_counter() - start
+    return out
+
+
+def _inputs(rec: Recording, ref: FrameRef) -> Inputs:
+    if rec.inputs:
+        return rec.inputs.get(ref.index, Inputs())
+    if rec.telemetry is None:
+        return Inputs()
+    att = rec.telemetry.attitude_at(ref.t_s, vehicle_clock=True, max_gap_s=MAX_GAP_S)
+    rng = rec.telemetry.rangefinder_at(ref.t_s, vehicle_clock=True, max_gap_s=MAX_GAP_S)
+    return Inputs(att, rng.distance_m if rng is not None and rng.in_range else None)
+
+
+def _align(refs, measured, rec: Recording, info: dict) -> Alignment | None:
+    pairs = [(r.t_s, m.pose) for r, m in zip(refs, measured) if m is not None and m.pose]
+    atts = info.get("attitudes") or []
+    found = None
+    if pairs and atts:
+        found = align(np.array([t for t, _ in pairs]), [p for _, p in pairs], rec.mount,
+                      np.array([a.time_boot_s for a in atts]),
+                      np.array([[a.roll_rad, a.pitch_rad, a.yaw_rad] for a in atts]))
+    if found is None:
+        rec.skipped.append("the clock offset could not be found from the motion (too few "
+                           "frames with a pose inside the telemetry's span): offset 0 s "
+                           "assumed; give --offset-s")
+    else:
+        rec.used.append(found.how)
+    return found
+
+
+def _overlap_note(rec: Recording, refs, inputs, info: dict | None) -> None:
+    if rec.kind == "log" or rec.telemetry is None:
+        return
+    without = sum(1 for i in inputs if i.attitude is None)
+    if not without:
+        rec.used.append(f"attitude for every frame from the telemetry log")
+        return
+    span = ""
+    if info and "start_s" in info:
+        span = (f"the telemetry covers {info['start_s']:.2f}-{info['end_s']:.2f} s, the "
+                f"frames {refs[0].t_s:.2f}-{refs[-1].t_s:.2f} s (vehicle clock); ")
+    rec.skipped.append(f"{span}{without} of {len(inputs)} frames have no attitude within "
+                       f"{MAX_GAP_S:g} s: replayed without it (the filter refuses their "
+                       "poses)")

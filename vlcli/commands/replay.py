@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import html
 import json
 from pathlib import Path
 from typing import Annotated, Optional
@@ -99,28 +100,25 @@ class _Progress:
 
 
 def _print(summary: dict, summary_only: bool) -> None:
-    from rich.table import Table
-
-    from vlcli.commands.console import console
+    from vlcli.commands.console import name_column, print_table, say, table
     from vlcli.replay.report import COLUMNS, summary_rows
 
-    con = console()
     if not summary_only:
         for line in summary["used"]:
-            con.print(f"used: {line}")
+            say(f"used: {line}")
         for line in summary["skipped"]:
-            con.print(f"skipped: {line}")
-    table = Table(title=f"{summary['frames']} frames, {summary['duration_s']} s, replayed in "
-                  f"{summary['wall_s']} s ({summary['realtime_factor']}x real time); "
-                  f"in-flight latency median {summary['latency_ms_median']} ms")
-    table.add_column("pipeline")
+            say(f"skipped: {line}")
+    t = table(f"{summary['frames']} frames, {summary['duration_s']} s, replayed in "
+              f"{summary['wall_s']} s ({summary['realtime_factor']}x real time); in-flight "
+              f"latency median {summary['latency_ms_median']} ms")
+    name_column(t, "pipeline")
     for _, name in COLUMNS:
-        table.add_column(name, justify="right")
+        t.add_column(name, justify="right")
     for label, cells in summary_rows(summary):
-        table.add_row(label, *[c.replace("&amp;", "&") for c in cells])
-    con.print(table)
+        t.add_row(label, *[html.unescape(c) for c in cells])
+    print_table(t)
     if not summary_only and summary.get("outputs"):
-        con.print("wrote: " + ", ".join(sorted(summary["outputs"])))
+        say("wrote: " + ", ".join(sorted(summary["outputs"])))
 
 
 def register(app: typer.Typer) -> None:

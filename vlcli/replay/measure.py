@@ -57,8 +57,13 @@ class Measurer:
         self.jobs = max(1, int(jobs))
         self._pool = None
         if self.jobs > 1:
+            # not fork: a process that has run OpenCV's or the link's threads may hold their
+            # locks at the fork, and the child would wait on them for ever
             methods = multiprocessing.get_all_start_methods()
-            ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+            ctx = multiprocessing.get_context("forkserver" if "forkserver" in methods
+                                              else "spawn")
+            if "forkserver" in methods:
+                ctx.set_forkserver_preload(["vlcli.replay.measure", "cv2", "numpy"])
             self._pool = ProcessPoolExecutor(self.jobs, mp_context=ctx, initializer=_init,
                                              initargs=self.args)
             for f in [self._pool.submit(_ping) for _ in range(self.jobs)]:

@@ -19,7 +19,7 @@ from vlcli.synth.capture import SyntheticCamera
 from vlcli.synth.effects import Effects
 
 FPS = 15.0
-SECONDS = 6.0
+SECONDS = 4.0
 OFFSET_S = 12.34  # vehicle clock minus video clock
 HEIGHT_M = 2.0
 
@@ -98,7 +98,7 @@ def test_a_wrong_offset_is_visible_and_a_tlog_outside_the_video_is_reported(medi
     rows = frames_with_attitude_consistent(tmp_path / "wrong" / "aruco_joint_none.csv")
     north = np.array([float(r["north_m"]) for r in rows if r["valid"] == "True"])
     assert np.abs(north - (-0.1)).max() > 0.05  # attitude at the wrong time: the pad swings
-    outside = replay(media, "--offset-s", 1000)
+    outside = replay(media, "--offset-s", 1000, "--jobs", 1)
     assert outside["frames"] == int(SECONDS * FPS)
     assert any("no attitude" in line and "telemetry covers" in line
                for line in outside["skipped"])

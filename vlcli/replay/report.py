@@ -1,5 +1,6 @@
-"""``report.html``: one self-contained page (plots as data URIs, no external file or script)
-with the summary table, the plots, what was used and skipped, and the events."""
+"""``report.html``: one self-contained page (plots as data URIs, no external file; one line
+of inline script marks each plot with its decoded size) with the summary table, the plots,
+what was used and skipped, and the events."""
 
 from __future__ import annotations
 
@@ -62,6 +63,8 @@ def write_report(path: Path, summary: dict, plots: list[tuple[str, Path]]) -> No
         parts.append(f"<tr><td>{ev['t_s']:.2f}</td><td>{e(ev['kind'])}</td>"
                      f"<td>{e(ev['state'] or '')}</td><td style='text-align:left'>"
                      f"{e(ev['reason'])}</td></tr>")
-    parts.append("</table></body></html>\n")
+    parts.append("</table><script>for(const i of document.images){const m=()=>i.dataset."
+                 "decoded=i.naturalWidth+'x'+i.naturalHeight;i.complete?m():i.onload=m}"
+                 "</script></body></html>\n")
     text = "".join(parts)
     atomic_write(path, lambda p: p.write_text(text, encoding="utf-8"))

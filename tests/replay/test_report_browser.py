@@ -1,0 +1,49 @@
+"""report.html in a real headless browser (Debian's chromium): the plots decode and the
+summary table renders."""
+
+import re
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from vlcli.cli import app
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="chromium is not installed "
+                                "(.ci/run installs it: apt-get install chromium)")
+
+
+def chromium(*args, cwd):
+    return subprocess.run([CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu",
+                           "--disable-dev-shm-usage", "--virtual-time-budget=5000", *args],
+                          capture_output=True, text=True, timeout=120, cwd=cwd)
+
+
+def test_report_renders_its_plots_and_table(flight_log, tmp_path):
+    out = tmp_path / "out"
+    result = CliRunner().invoke(app, ["replay", str(flight_log), "--compare", "joint,ippe",
+                                      "--out", str(out), "--summary"])
+    assert result.exit_code == 0, result.output
+    report = out / "report.html"
+    dom = chromium("--dump-dom", report.as_uri(), cwd=tmp_path).stdout
+    decoded = re.findall(r'data-decoded="(\d+)x(\d+)"', dom)
+    assert len(decoded) == 3  # trajectory, error against height, latency
+    assert all(int(w) > 300 and int(h) > 200 for w, h in decoded)
+    table = dom[dom.index('id="summary"'):]
+    table = table[:table.index("</table>")]
+    rows = re.findall(r"<tr>(.*?)</tr>", table, re.S)
+    assert len(rows) == 3 and "joint" in rows[1] and "ippe" in rows[2]
+    cells = re.findall(r"<td>(.*?)</td>", rows[1])
+    assert cells[0].isdigit() and int(cells[0]) > 50  # frames
+    shot = tmp_path / "shot.png"
+    chromium("--screenshot=" + str(shot), "--window-size=1200,2400", report.as_uri(),
+             cwd=tmp_path)
+    import cv2
+
+    image = cv2.imread(str(shot))
+    assert image is not None and image.shape[:2] == (2400, 1200)
+    # plots are drawn: many distinct colours, far from a blank page
+    assert len(np.unique(image.reshape(-1, 3), axis=0)) > 200

@@ -26,12 +26,17 @@ class Detection:
 
     marker_id: int  # ArUco id; for a nested-squares pattern, its index on the pad
     # (N, 2) distorted pixel coordinates; the first four are the outer square's corners in
-    # OpenCV's order (a marker has just those; nested squares add their inner squares' corners)
+    # OpenCV's order (a marker has just those; nested squares add their inner squares' corners,
+    # the outer square being the largest one found: the pattern's own may be out of view)
     corners_px: np.ndarray
     points_pad_m: np.ndarray  # (N, 3) the same points in the pad frame
-    size_m: float  # edge length of the marker or outer square
+    size_m: float  # edge length of the marker or outer square (found)
     kind: str = "aruco"  # "aruco" | "squares"
     dictionary: str | None = None
+    # False: the points are paired only up to the pattern's quarter turns about its centre, so
+    # the yaw they give may be off by 90, 180 or 270 deg (nested squares whose orientation cue is
+    # out of view or absent); the pattern's centre and the tilt are right whichever turn it is.
+    yaw_resolved: bool = True
 
 
 @dataclass(frozen=True)
@@ -45,6 +50,12 @@ class PoseEstimate:
     reprojection_px: float  # RMS over the points used
     estimator: str
     notes: tuple[str, ...] = ()
+    # (N, 2) where the pose projects the points minus where they were detected, over the
+    # detections used, in order; optional (the validity gate projects them itself without)
+    residuals_px: np.ndarray | None = field(default=None, compare=False)
+    # False when the pad's turn about the optical axis is known only up to a quarter turn (a
+    # nested-squares pattern whose turn cue is out of view): position and tilt still hold
+    yaw_resolved: bool = True
 
 
 @dataclass(frozen=True)

@@ -50,6 +50,23 @@ def default_parameters():
     return params
 
 
+def _crop_parameters(params):
+    """``params`` for the second pass's crops: their edges are not the image's (whether the
+    outer marker is clear of the image's edge is checked on its prediction), so a marker
+    near a crop's edge is not refused for it."""
+    import cv2
+
+    crop = cv2.aruco.DetectorParameters()
+    for name in dir(params):
+        if not name.startswith("_") and not callable(getattr(params, name)):
+            try:
+                setattr(crop, name, getattr(params, name))
+            except (AttributeError, TypeError):
+                pass
+    crop.minDistanceToBorder = 0
+    return crop
+
+
 def to_gray(image: np.ndarray) -> np.ndarray:
     """A grey uint8 view of a grey, BGR or BGRA image."""
     import cv2
@@ -83,6 +100,7 @@ class ArucoPadDetector:
             raise InputError(f"pad {pad.name!r} has no ArUco/AprilTag markers for the aruco "
                              "detector (try --detector squares)")
         self.pad = pad
+        self.camera = camera  # its lens is taken out of the corner refinement's edge fits
         self.params = params or default_parameters()
         self.refine = refine
         self._dictionaries = pad.dictionaries
@@ -103,7 +121,7 @@ class ArucoPadDetector:
             self._entries[(m.dictionary, m.id)] = _Entry(m, points, outer)
             if outer is not None and m.dictionary not in self._nested_detectors:
                 self._nested_detectors[m.dictionary] = cv2.aruco.ArucoDetector(
-                    dictionaries.get(m.dictionary), self.params)
+                    dictionaries.get(m.dictionary), _crop_parameters(self.params))
 
     def detect(self, image: np.ndarray) -> list[Detection]:
         gray = to_gray(image)
@@ -116,7 +134,7 @@ class ArucoPadDetector:
             cells = [self._entries[k].marker.cells for k in keys] \
                 + [self._candidate_cells] * len(candidates)
             quads = refine_quads(gray, quads, np.ones(len(quads), dtype=bool),
-                                 _REACH_CELLS * edge_px(quads) / np.array(cells))
+                                 _REACH_CELLS * edge_px(quads) / np.array(cells), self.camera)
         found = dict(zip(keys, quads[:len(keys)]))
         if len(candidates):
             for name, reader in self._readers.items():
@@ -207,7 +225,8 @@ class ArucoPadDetector:
                 corners = c.reshape(1, 4, 2).astype(np.float64) + np.array([x0, y0], dtype=float)
                 if self.refine:
                     corners = refine_quads(gray, corners, np.ones(1, dtype=bool),
-                                           _REACH_CELLS * edge_px(corners) / outer.cells)
+                                           _REACH_CELLS * edge_px(corners) / outer.cells,
+                                           self.camera)
                 return corners[0]
         return None
 

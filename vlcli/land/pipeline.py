@@ -16,8 +16,8 @@ from vlcli import plugins
 from vlcli.camera import CameraModel
 from vlcli.errors import InputError, VlError
 from vlcli.estimation.attitude import Attitude
+from vlcli.estimation.gate import PoseGate
 from vlcli.frames import CameraMount
-from vlcli.geometry import rot_x, rot_y, rot_z
 from vlcli.pad import Pad
 from vlcli.types import Detection, Frame, Measurement, PoseEstimate, TargetState
 
@@ -73,7 +73,8 @@ class Pipeline:
                 raise InputError(str(exc), field=flag) from None
         return cls(pad, camera, mount,
                    detector=found["detectors"].factory(pad, camera),
-                   estimator=found["estimators"].factory(pad, camera),
+                   estimator=PoseGate(found["estimators"].factory(pad, camera), camera,
+                                      estimator),
                    filter=found["filters"].factory(filter_config),
                    names={"detector": detector, "estimator": estimator, "filter": filter})
 
@@ -84,13 +85,15 @@ class Pipeline:
                              f"{self.camera.name} is for {self.camera.width_px}x"
                              f"{self.camera.height_px} px", field=f"--source {source}")
 
-    def estimate(self, detections: list[Detection], attitude=None) -> PoseEstimate | None:
-        """The camera's pose from the detections: the one place an estimator is called (the
-        pose-validity gate wraps the estimator here)."""
+    def estimate(self, detections: list[Detection], attitude=None) -> tuple[PoseEstimate | None,
+                                                                           str]:
+        """The camera's pose from the detections, through the validity gate (land never flies
+        on a pose it refuses), and the gate's reason when there is none."""
         try:
-            return self.estimator.estimate(detections, attitude)
-        except VlError:
-            return None
+            result = self.estimator.estimate(detections, attitude)
+        except VlError as exc:
+            return None, str(exc)
+        return result.pose, result.reason or ""
 
     def measure(self, frame: Frame, attitude=None,
                 detections: tuple[Detection, ...] | None = None) -> Measured:
@@ -103,9 +106,10 @@ class Pipeline:
         if detections:
             prior = None if attitude is None else Attitude(attitude.roll_rad, attitude.pitch_rad,
                                                            self.mount.R_body_cam)
-            pose = self.estimate(list(detections), prior)
+            pose, why = self.estimate(list(detections), prior)
             if pose is None:
-                reason = "no pose from markers " + ", ".join(str(d.marker_id) for d in detections)
+                reason = why or "no pose from markers " + ", ".join(
+                    str(d.marker_id) for d in detections)
         else:
             reason = "no pad marker in view"
         return Measured(frame.index, frame.t_capture_s, tuple(detections), pose, reason,
@@ -115,7 +119,7 @@ class Pipeline:
              rangefinder_m: float | None = None) -> FrameResult:
         """The filter's part: sequential, frames in capture order."""
         start = time.perf_counter()
-        R_ned_body = None if attitude is None else R_ned_body_of(attitude)
+        R_ned_body = None if attitude is None else attitude.R_ned_body
         t_s, pose, reason = measured.t_capture_s, measured.pose, measured.reason
         self.filter.predict(t_s)
         accepted = False
@@ -139,7 +143,3 @@ class Pipeline:
         self.filter.predict(t_s)
         return self.filter.state
 
-
-def R_ned_body_of(attitude) -> np.ndarray:
-    """Body-to-NED rotation of an ATTITUDE record (ZYX Euler angles, as MAVLink)."""
-    return rot_z(attitude.yaw_rad) @ rot_y(attitude.pitch_rad) @ rot_x(attitude.roll_rad)

@@ -15,7 +15,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from vlcli.errors import InputError
-from vlcli.land.pipeline import R_ned_body_of
 from vlcli.types import Command, TargetState
 
 PARAMS = ("PLND_ENABLED", "PLND_TYPE", "PLND_EST_TYPE", "PLND_LAG", "PLND_RET_MAX",
@@ -104,7 +103,7 @@ class PrecLandController:
         attitude = getattr(telemetry, "attitude", None)
         if attitude is None:
             return Command("none", state.t_s, reason="no attitude")
-        p_body = R_ned_body_of(attitude).T @ np.asarray(state.position_ned_m, dtype=float)
+        p_body = attitude.R_ned_body.T @ np.asarray(state.position_ned_m, dtype=float)
         distance = float(np.linalg.norm(p_body))
         if not distance > 0 or p_body[2] <= 0:
             return Command("none", state.t_s, reason="target not below the vehicle")

@@ -78,10 +78,13 @@ def polling(source, to_vehicle_s=None):
 
 
 def host_to_vehicle_clock(link):
-    """Host monotonic time -> the vehicle's clock, from the newest message's two stamps (the
-    link delay is not removed: a TIMESYNC offset does better)."""
+    """Host monotonic time -> the vehicle's clock: the link's TIMESYNC fit, or until there is
+    one, the newest message's two stamps (the link delay not removed)."""
 
     def convert(t_host_s: float) -> float:
+        fitted = link.vehicle_time_s(t_host_s)
+        if fitted is not None:
+            return fitted
         tel = link.telemetry()
         if tel.vehicle_time_s is None or tel.last_message_t_s is None:
             return t_host_s

@@ -150,10 +150,10 @@ class Link:
         self._stop = threading.Event()
         self._threads: list[threading.Thread] = []
         self._confirmation = 0
+        self.rx_bytes_handled = 0  # input bytes parsed and dispatched (a lockstep waits on it)
         self.timesync_period_s = timesync_period_s
         self._clock = ClockSync()
         self._clock_lock = threading.Lock()
-        self.rx_bytes_handled = 0  # input bytes parsed and dispatched (a lockstep waits on it)
 
     # --- opening and closing ---
 

@@ -8,7 +8,6 @@ gives a :class:`Located` carrying its error; the other items still run. No typer
 
 from __future__ import annotations
 
-import inspect
 import math
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
@@ -18,6 +17,7 @@ import numpy as np
 from vlcli import plugins
 from vlcli.camera import CameraModel
 from vlcli.errors import VlError
+from vlcli.estimation.gate import PoseGate
 from vlcli.geometry import camera_rpy_deg
 from vlcli.pipeline.inputs import Item, read_all
 from vlcli.pad import Pad
@@ -35,6 +35,7 @@ class Located:
     found: bool
     pose: PoseEstimate | None = None
     detections: tuple[Detection, ...] = ()
+    rejected_ids: tuple[int, ...] = ()  # detected markers the validity gate dropped
     error: str | None = None  # an input problem with this item (exit status 2)
     reason: str | None = None  # why a readable image gave no position
     size_px: tuple[int, int] | None = None  # width, height
@@ -60,6 +61,7 @@ class Located:
             "position_m": _floats(self.position_m),
             "rpy_deg": _floats(self.rpy_deg),
             "marker_ids": list(pose.marker_ids) if pose is not None else [],
+            "rejected_ids": [int(i) for i in self.rejected_ids],
             "reprojection_px": _float(pose.reprojection_px) if pose is not None else None,
             "estimator": self.estimator,
             "detector": self.detector,
@@ -71,6 +73,7 @@ class Located:
                             "corners_px": np.round(np.asarray(d.corners_px), 3).tolist()}
                            for d in self.detections],
             "notes": list(pose.notes) if pose is not None else [],
+            "yaw_resolved": pose.yaw_resolved if pose is not None else None,
         }
         if self.t_s is not None:
             out["t_s"] = round(self.t_s, 6)
@@ -105,8 +108,7 @@ class Locator:
     registry: plugins.Registry | None = None
     estimator_options: dict = field(default_factory=dict)  # keyword arguments to its factory
     _detector: object = field(init=False, repr=False)
-    _estimator: object = field(init=False, repr=False)
-    _wants_size: bool = field(init=False, repr=False)
+    _gate: PoseGate = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         registry = self.registry or plugins.registry()
@@ -114,15 +116,9 @@ class Locator:
             self.estimator_name = CALIBRATED_ESTIMATOR if self.camera is not None \
                 else UNCALIBRATED_ESTIMATOR
         detector = registry.get("detectors", self.detector_name)
-        estimator = registry.get("estimators", self.estimator_name)
         self._detector = detector.factory(self.pad, self.camera)
-        self._estimator = estimator.factory(self.pad, self.camera, **self.estimator_options)
-        try:
-            params = inspect.signature(self._estimator.estimate).parameters
-        except (TypeError, ValueError):
-            params = {}
-        # Without a camera file the planar estimator needs each image's size.
-        self._wants_size = "image_size_px" in params
+        self._gate = PoseGate.from_registry(self.estimator_name, self.pad, self.camera, registry,
+                                            **self.estimator_options)
 
     @property
     def calibrated(self) -> bool:
@@ -144,18 +140,11 @@ class Locator:
         if not detections:
             return Located(found=False, reason="no pad marker found", **base)
         try:
-            if self._wants_size:
-                pose = self._estimator.estimate(list(detections), image_size_px=(w, h))
-            else:
-                pose = self._estimator.estimate(list(detections))
+            result = self._gate.estimate(detections, image_size_px=(w, h))
         except VlError as exc:
             return Located(found=False, detections=detections, reason=str(exc), **base)
-        if pose is None:
-            return Located(found=False, detections=detections,
-                           reason=f"the {self.estimator_name} estimator found no pose from "
-                                  f"markers {', '.join(str(d.marker_id) for d in detections)}",
-                           **base)
-        return Located(found=True, pose=pose, detections=detections, **base)
+        return Located(found=result.found, pose=result.pose, detections=detections,
+                       rejected_ids=result.rejected_ids, reason=result.reason, **base)
 
     def run(self, specs: Iterable[str]) -> Iterator[tuple[Item, Located]]:
         for item in read_all(specs):

@@ -121,8 +121,10 @@ class SimCamera:
         self._origin_asked_s: float | None = None
         self._sub = link.subscribe("SIM_STATE", maxlen=500)
         # SIM_STATE has no time field: ATTITUDE at the same rate dates each one.
-        link.request_message_interval("SIM_STATE", TRUTH_RATE_HZ)
+        # ATTITUDE first: a simulator sending in the order asked dates each SIM_STATE by the
+        # ATTITUDE of the same tick
         link.request_message_interval("ATTITUDE", TRUTH_RATE_HZ)
+        link.request_message_interval("SIM_STATE", TRUTH_RATE_HZ)
 
     def __iter__(self):
         return self
@@ -197,9 +199,9 @@ class SimCamera:
                         self.link.request_message("GPS_GLOBAL_ORIGIN")
                     return None
                 self.origin = origin_from(got.msg)
-            start = self.link.telemetry().vehicle_time_s if self._next_capture_s is None \
-                else self._next_capture_s
-            start = -math.inf if start is None else start
+            if self._next_capture_s is None:  # the first frame: the first truth from now on
+                self._next_capture_s = self.link.telemetry().vehicle_time_s
+            start = -math.inf if self._next_capture_s is None else self._next_capture_s
             while self._pending is None:
                 item = self._sub.get(timeout_s=0)
                 if item is None:

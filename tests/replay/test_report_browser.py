@@ -37,7 +37,7 @@ def test_report_renders_its_plots_and_table(flight_log, tmp_path):
     rows = re.findall(r"<tr>(.*?)</tr>", table, re.S)
     assert len(rows) == 3 and "joint" in rows[1] and "ippe" in rows[2]
     cells = re.findall(r"<td>(.*?)</td>", rows[1])
-    assert cells[0].isdigit() and int(cells[0]) > 50  # frames
+    assert cells[0] == "joint" and cells[1].isdigit() and int(cells[1]) > 50  # frames
     shot = tmp_path / "shot.png"
     chromium("--screenshot=" + str(shot), "--window-size=1200,2400", report.as_uri(),
              cwd=tmp_path)

@@ -20,11 +20,13 @@ def read_log(path: str | Path, *, pad=None, camera=None, mount: CameraMount | No
     log = Log(path)
     name = str(path)
     pad = pad if pad is not None else log.pad()
-    camera = camera if camera is not None else log.camera()
+    if camera is None:
+        camera = _sim_camera(log) if not (log.path / "camera.yaml").is_file() else log.camera()
     entries = log.frame_entries()
     frames = [FrameRef(e.index, e.t_s, e.path, truth=e.truth) for e in entries if e.path]
     dropped = [e for e in entries if e.path is None]
-    rec = Recording(name, "log", frames, pad, camera, mount or _mount(log.config),
+    rec = Recording(name, "log", frames, pad, camera, mount or _mount(log.config)
+                    or _sim_mount(log.config),
                     plugins=_plugins(log.config))
     rec.skipped.extend(log.problems)
     if dropped:
@@ -91,7 +93,34 @@ def _plugins(config: dict) -> dict[str, str]:
     return found
 
 
-def _mount(config: dict) -> CameraMount:
+def _scenario_camera(config: dict) -> dict | None:
+    c = (config.get("scenario") or {}).get("camera") if isinstance(config.get("scenario"),
+                                                                   dict) else None
+    return c if isinstance(c, dict) else None
+
+
+def _sim_camera(log: Log):
+    """A `vl land --sim` log without camera.yaml: the scenario's camera, as the sim built it."""
+    c = _scenario_camera(log.config)
+    if c is None or not c.get("model"):
+        return log.camera()  # the error: the log has no camera.yaml
+    from vlcli.camera.file import load_camera
+
+    camera = load_camera(c["model"])
+    if c.get("width_px") and c.get("height_px"):
+        camera = camera.scaled(int(c["width_px"]), int(c["height_px"]))
+    return camera
+
+
+def _sim_mount(config: dict) -> CameraMount:
+    c = _scenario_camera(config)
+    if c is None:
+        return CameraMount()
+    return CameraMount(*(float(c.get(k) or 0.0) for k in (
+        "roll_deg", "pitch_deg", "yaw_deg", "forward_m", "right_m", "down_m")))
+
+
+def _mount(config: dict) -> CameraMount | None:
     value = config.get("mount")
     if isinstance(value, dict):
         fields = {k: float(v) for k, v in value.items()
@@ -100,4 +129,4 @@ def _mount(config: dict) -> CameraMount:
     if isinstance(value, str) and value.strip():
         parts = [float(p) for p in value.split(",")]
         return CameraMount(*parts)
-    return CameraMount()
+    return None

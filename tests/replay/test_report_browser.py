@@ -28,6 +28,11 @@ def test_report_renders_its_plots_and_table(flight_log, tmp_path):
                                       "--out", str(out), "--summary"])
     assert result.exit_code == 0, result.output
     report = out / "report.html"
+    import cv2
+
+    video = cv2.VideoCapture(str(out / "annotated.mp4"))
+    assert video.get(cv2.CAP_PROP_FRAME_COUNT) > 50  # the annotated video, one frame a frame
+    video.release()
     dom = chromium("--dump-dom", report.as_uri(), cwd=tmp_path).stdout
     decoded = re.findall(r'data-decoded="(\d+)x(\d+)"', dom)
     assert len(decoded) == 3  # trajectory, error against height, latency

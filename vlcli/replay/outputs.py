@@ -34,6 +34,7 @@ def write_outputs(result: Replay, out: Path | None, *, video: bool = True) -> di
     if out is None:
         return s
     written: dict[str, str] = {}
+    video_job = _start_video(result, out) if video else None  # beside the tables and plots
     for run in result.runs:
         name = file_label(run.spec.label)
         write_csv(out / f"{name}.csv", tables[run.spec.label])
@@ -46,20 +47,39 @@ def write_outputs(result: Replay, out: Path | None, *, video: bool = True) -> di
     plots.latency(out / "latency.png", tables, result.recording.latency)
     pngs.append(("latency over the flight", out / "latency.png"))
     written.update({p.name: str(p) for _, p in pngs})
-    if video:
-        from vlcli.replay.video import write_video
-
-        first = result.runs[0]
-        times = [r.t_s for r in first.refs]
-        fps = (len(times) - 1) / (times[-1] - times[0]) if len(times) > 1 and \
-            times[-1] > times[0] else 10.0
-        try:
-            if write_video(out / "annotated.mp4", first, result.recording.camera,
-                           result.recording.pad, fps):
-                written["annotated.mp4"] = str(out / "annotated.mp4")
-        except OSError as exc:
-            s["skipped"].append(f"annotated video: {exc}; not written")
+    if video_job is not None:
+        thread, box = video_job
+        thread.join()
+        if box.get("error"):
+            s["skipped"].append(f"annotated video: {box['error']}; not written")
+        elif box.get("frames"):
+            written["annotated.mp4"] = str(out / "annotated.mp4")
     s["outputs"] = written
     write_report(out / "report.html", s, pngs)
     written["report.html"] = str(out / "report.html")
     return s
+
+
+def _start_video(result: Replay, out: Path):
+    """The annotated video in a thread (OpenCV's decoding, drawing and encoding let go of the
+    GIL, so it runs beside the plots); ``(thread, box)``, box filled with frames or error."""
+    import threading
+
+    from vlcli.replay.video import write_video
+
+    first = result.runs[0]
+    times = [r.t_s for r in first.refs]
+    fps = (len(times) - 1) / (times[-1] - times[0]) if len(times) > 1 and \
+        times[-1] > times[0] else 10.0
+    box: dict = {}
+
+    def work() -> None:
+        try:
+            box["frames"] = write_video(out / "annotated.mp4", first, result.recording.camera,
+                                        result.recording.pad, fps)
+        except (OSError, ValueError) as exc:
+            box["error"] = str(exc)
+
+    thread = threading.Thread(target=work, name="vl-replay-video", daemon=True)
+    thread.start()
+    return thread, box

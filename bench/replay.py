@@ -23,7 +23,7 @@ from vlcli.camera.file import load_camera
 from vlcli.frames import CameraMount, PadPlacement, camera_pose_in_pad
 from vlcli.geometry import matrix_from_rpy
 from vlcli.land.log import Log
-from vlcli.land.pipeline import Pipeline
+from vlcli.pipeline.pipeline import Pipeline
 from vlcli.land.recorder import Recorder
 from vlcli.mavlink.telemetry import Attitude
 from vlcli.pad.resolve import resolve_pad

@@ -5,7 +5,7 @@ from __future__ import annotations
 from vlcli.errors import InputError
 from vlcli.frames import CameraMount
 from vlcli.land.clock import WallClock
-from vlcli.land.pipeline import Pipeline
+from vlcli.pipeline.pipeline import Pipeline
 from vlcli.land.runner import LandOptions, Runner
 from vlcli.land.sim_run import controller_from
 from vlcli.land.sources import host_to_vehicle_clock, polling

@@ -21,7 +21,7 @@ from vlcli.frames import CameraMount
 from vlcli.land.camera_faults import CameraFaults, FaultyCamera
 from vlcli.land.clock import LockstepClock
 from vlcli.land.events import Event
-from vlcli.land.pipeline import Pipeline
+from vlcli.pipeline.pipeline import Pipeline
 from vlcli.land.runner import LandOptions, Runner
 from vlcli.land.sources import polling
 from vlcli.mavlink.link import Link

@@ -6,12 +6,12 @@ import time
 
 import numpy as np
 
-from vlcli.land.pipeline import FrameResult
+from vlcli.pipeline.pipeline import FrameResult
 from vlcli.types import TargetState
 
 
 class TruthPipeline:
-    """Same interface as :class:`vlcli.land.pipeline.Pipeline`; the frame's true pose in."""
+    """Same interface as :class:`vlcli.pipeline.pipeline.Pipeline`; the frame's true pose in."""
 
     def __init__(self, pipeline, placement):
         self.inner = pipeline

@@ -1,1 +1,1 @@
-"""The per-frame pipeline locate, land and replay share, and locate's front door."""
+"""The per-frame pipeline locate, land and replay share (pipeline.py), and locate's front door."""

@@ -16,12 +16,11 @@ import numpy as np
 
 from vlcli import plugins
 from vlcli.camera import CameraModel
-from vlcli.errors import VlError
-from vlcli.estimation.gate import PoseGate
 from vlcli.geometry import camera_rpy_deg
 from vlcli.pipeline.inputs import Item, read_all
+from vlcli.pipeline.pipeline import Pipeline
 from vlcli.pad import Pad
-from vlcli.types import Detection, PoseEstimate
+from vlcli.types import Detection, Frame, PoseEstimate
 
 CALIBRATED_ESTIMATOR = "joint"
 UNCALIBRATED_ESTIMATOR = "planar"
@@ -107,18 +106,16 @@ class Locator:
     camera_label: str | None = None  # how the user named the camera file, for messages
     registry: plugins.Registry | None = None
     estimator_options: dict = field(default_factory=dict)  # keyword arguments to its factory
-    _detector: object = field(init=False, repr=False)
-    _gate: PoseGate = field(init=False, repr=False)
+    _pipeline: Pipeline = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        registry = self.registry or plugins.registry()
         if self.estimator_name is None:
             self.estimator_name = CALIBRATED_ESTIMATOR if self.camera is not None \
                 else UNCALIBRATED_ESTIMATOR
-        detector = registry.get("detectors", self.detector_name)
-        self._detector = detector.factory(self.pad, self.camera)
-        self._gate = PoseGate.from_registry(self.estimator_name, self.pad, self.camera, registry,
-                                            **self.estimator_options)
+        # the pipeline land and replay run, without the filter: a photo has no vehicle
+        self._pipeline = Pipeline.from_plugins(
+            self.pad, self.camera, detector=self.detector_name, estimator=self.estimator_name,
+            filter=None, estimator_options=self.estimator_options, registry=self.registry)
 
     @property
     def calibrated(self) -> bool:
@@ -136,15 +133,11 @@ class Locator:
             return Located(found=False, error=(
                 f"image is {w}x{h} px but the camera file {label} is for "
                 f"{self.camera.width_px}x{self.camera.height_px} px"), **base)
-        detections = tuple(self._detector.detect(item.image))
-        if not detections:
+        m = self._pipeline.measure(Frame(item.image, item.t_s or 0.0))
+        if not m.detections:
             return Located(found=False, reason="no pad marker found", **base)
-        try:
-            result = self._gate.estimate(detections, image_size_px=(w, h))
-        except VlError as exc:
-            return Located(found=False, detections=detections, reason=str(exc), **base)
-        return Located(found=result.found, pose=result.pose, detections=detections,
-                       rejected_ids=result.rejected_ids, reason=result.reason, **base)
+        return Located(found=m.pose is not None, pose=m.pose, detections=m.detections,
+                       rejected_ids=m.rejected_ids, reason=m.reason or None, **base)
 
     def run(self, specs: Iterable[str]) -> Iterator[tuple[Item, Located]]:
         for item in read_all(specs):

@@ -1,5 +1,5 @@
 """Detection and estimation over many frames, in parallel: the per-frame part of
-:class:`vlcli.land.pipeline.Pipeline` (:meth:`~vlcli.land.pipeline.Pipeline.measure`), one
+:class:`vlcli.pipeline.pipeline.Pipeline` (:meth:`~vlcli.pipeline.pipeline.Pipeline.measure`), one
 pipeline object per plugin combination in each worker process. Frames that share a detector
 are detected once. Images are read in the workers (a video in contiguous chunks), so only
 file names and results cross between processes."""
@@ -11,7 +11,7 @@ import os
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, replace
 
-from vlcli.land.pipeline import Measured, Pipeline
+from vlcli.pipeline.pipeline import Measured, Pipeline
 from vlcli.replay.recording import FrameRef
 from vlcli.types import Frame
 

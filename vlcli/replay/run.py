@@ -2,7 +2,7 @@
 
 Detection and estimation run in parallel over frames (:mod:`.measure`); each pipeline's
 filter then takes the frames in capture order through
-:meth:`vlcli.land.pipeline.Pipeline.fuse`, exactly as ``vl land`` runs them
+:meth:`vlcli.pipeline.pipeline.Pipeline.fuse`, exactly as ``vl land`` runs them
 (``Pipeline.process`` is ``fuse(measure(...))``). A video with a telemetry log and no
 ``offset_s`` takes one extra pass: poses without the attitude prior, the clock offset from
 them (:mod:`.align`), then the estimates again with the prior (detections reused)."""
@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from vlcli.errors import InputError
-from vlcli.land.pipeline import FrameResult, Pipeline
+from vlcli.pipeline.pipeline import FrameResult, Pipeline
 from vlcli.replay.align import Alignment, align
 from vlcli.replay.measure import Job, Measurer, Spec, chunks
 from vlcli.replay.recording import FrameRef, Inputs, Recording

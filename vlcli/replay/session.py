@@ -123,7 +123,7 @@ def run_replay(path: str | Path, opt: ReplayOptions, progress=None) -> dict:
     rec, info = open_recording(path, opt)
     specs = specs_for(rec, opt)
     for s in specs:  # a bad plugin name is refused before any work
-        from vlcli.land.pipeline import Pipeline
+        from vlcli.pipeline.pipeline import Pipeline
 
         Pipeline.from_plugins(rec.pad, rec.camera, rec.mount, detector=s.detector,
                               estimator=s.estimator, filter=s.filter)

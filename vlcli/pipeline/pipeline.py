@@ -16,7 +16,7 @@ from vlcli import plugins
 from vlcli.camera import CameraModel
 from vlcli.errors import InputError, VlError
 from vlcli.estimation.attitude import Attitude
-from vlcli.estimation.gate import PoseGate
+from vlcli.estimation.gate import GateResult, PoseGate
 from vlcli.frames import CameraMount
 from vlcli.pad import Pad
 from vlcli.types import Detection, Frame, Measurement, PoseEstimate, TargetState
@@ -44,10 +44,11 @@ class Measured:
     pose: PoseEstimate | None
     reason: str
     compute_s: float
+    rejected_ids: tuple[int, ...] = ()  # markers the validity gate dropped
 
 
 class Pipeline:
-    def __init__(self, pad: Pad, camera: CameraModel, mount: CameraMount, *, detector,
+    def __init__(self, pad: Pad, camera: CameraModel | None, mount: CameraMount, *, detector,
                  estimator, filter, names: dict[str, str] | None = None):
         self.pad = pad
         self.camera = camera
@@ -58,24 +59,30 @@ class Pipeline:
         self.names = names or {}
 
     @classmethod
-    def from_plugins(cls, pad: Pad, camera: CameraModel, mount: CameraMount = CameraMount(), *,
-                     detector: str = "aruco", estimator: str = "joint", filter: str = "none",
-                     filter_config: dict | None = None,
+    def from_plugins(cls, pad: Pad, camera: CameraModel | None,
+                     mount: CameraMount = CameraMount(), *, detector: str = "aruco",
+                     estimator: str = "joint", filter: str | None = "none",
+                     filter_config: dict | None = None, estimator_options: dict | None = None,
                      registry: plugins.Registry | None = None) -> "Pipeline":
+        """The named plugins, built once. ``filter`` None: detection and estimation only
+        (``vl locate``, which has no vehicle); ``camera`` None: uncalibrated estimators."""
         registry = registry or plugins.registry()
         found = {}
         for hook, name, flag in (("detectors", detector, "--detector"),
                                  ("estimators", estimator, "--estimator"),
                                  ("filters", filter, "--filter")):
+            if name is None:
+                continue
             try:
                 found[hook] = registry.get(hook, name)
             except InputError as exc:
                 raise InputError(str(exc), field=flag) from None
         return cls(pad, camera, mount,
                    detector=found["detectors"].factory(pad, camera),
-                   estimator=PoseGate(found["estimators"].factory(pad, camera), camera,
-                                      estimator),
-                   filter=found["filters"].factory(filter_config),
+                   estimator=PoseGate(found["estimators"].factory(pad, camera,
+                                                                  **(estimator_options or {})),
+                                      camera, estimator),
+                   filter=None if filter is None else found["filters"].factory(filter_config),
                    names={"detector": detector, "estimator": estimator, "filter": filter})
 
     def check_frame_size(self, frame: Frame, source: str) -> None:
@@ -85,15 +92,14 @@ class Pipeline:
                              f"{self.camera.name} is for {self.camera.width_px}x"
                              f"{self.camera.height_px} px", field=f"--source {source}")
 
-    def estimate(self, detections: list[Detection], attitude=None) -> tuple[PoseEstimate | None,
-                                                                           str]:
+    def estimate(self, detections: list[Detection], attitude=None,
+                 image_size_px: tuple[int, int] | None = None) -> GateResult:
         """The camera's pose from the detections, through the validity gate (land never flies
-        on a pose it refuses), and the gate's reason when there is none."""
+        on a pose it refuses), with the markers it dropped and its reason when there is none."""
         try:
-            result = self.estimator.estimate(detections, attitude)
+            return self.estimator.estimate(detections, attitude, image_size_px=image_size_px)
         except VlError as exc:
-            return None, str(exc)
-        return result.pose, result.reason or ""
+            return GateResult(None, (), (), str(exc))
 
     def measure(self, frame: Frame, attitude=None,
                 detections: tuple[Detection, ...] | None = None) -> Measured:
@@ -102,18 +108,20 @@ class Pipeline:
         start = time.perf_counter()
         if detections is None:
             detections = tuple(self.detector.detect(frame.image))
-        pose, reason = None, ""
+        pose, reason, rejected = None, "", ()
         if detections:
             prior = None if attitude is None else Attitude(attitude.roll_rad, attitude.pitch_rad,
                                                            self.mount.R_body_cam)
-            pose, why = self.estimate(list(detections), prior)
+            h, w = frame.image.shape[:2]
+            result = self.estimate(list(detections), prior, image_size_px=(w, h))
+            pose, rejected = result.pose, result.rejected_ids
             if pose is None:
-                reason = why or "no pose from markers " + ", ".join(
+                reason = result.reason or "no pose from markers " + ", ".join(
                     str(d.marker_id) for d in detections)
         else:
             reason = "no pad marker in view"
         return Measured(frame.index, frame.t_capture_s, tuple(detections), pose, reason,
-                        time.perf_counter() - start)
+                        time.perf_counter() - start, rejected)
 
     def fuse(self, measured: Measured, attitude=None,
              rangefinder_m: float | None = None) -> FrameResult:

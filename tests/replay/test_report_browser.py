@@ -1,6 +1,7 @@
 """report.html in a real headless browser (Debian's chromium): the plots decode and the
 summary table renders."""
 
+import os
 import re
 import shutil
 import subprocess
@@ -12,8 +13,9 @@ from typer.testing import CliRunner
 from vlcli.cli import app
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
-pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="chromium is not installed "
-                                "(.ci/run installs it: apt-get install chromium)")
+# Outside CI a machine without chromium skips; CI (.ci/run installs it) must run these.
+pytestmark = pytest.mark.skipif(CHROMIUM is None and not os.environ.get("CI"),
+                                reason="chromium is not installed (apt-get install chromium)")
 
 
 def chromium(*args, cwd):

@@ -79,3 +79,10 @@ def test_engage_auto_never_changes_the_mode():
     _, actions = m.step(replace(FLYING, t_s=12.0, mode=LAND, target_age_s=5.0,
                                 horizontal_error_m=None))
     assert actions == []
+
+
+def test_taking_control_is_a_transition_from_the_hand_over():
+    m = Machine()
+    assert m.state == "handover"
+    (event,) = m.start(0.0, GUIDED, "vl in control")
+    assert (event.previous, event.state) == ("handover", "search")

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from vlcli.land.events import Event
 from vlcli.mavlink.modes import GUIDED, LAND, mode_name
 
+HANDOVER = "handover"  # before vl has control: preflight, the take-off or the pilot's hand-over
 SEARCH, APPROACH, DESCEND, FINAL = "search", "approach", "descend", "final"
 HOLD, LINK_LOST, LANDED, DISARMED, RELEASED = "hold", "link_lost", "landed", "disarmed", "released"
 TERMINAL = (DISARMED, RELEASED)
@@ -73,7 +74,7 @@ class Machine:
     hold_climbs: bool = True  # the hold is flown on vl's position target (PX4's Hold: not)
     motors_cut: bool = False  # the servo's cut was sent (a forced disarm)
     limits: Limits = field(default_factory=Limits)
-    state: str = SEARCH
+    state: str = HANDOVER
     retries: int = 0
     events: list[Event] = field(default_factory=list)
     _expected_mode: int | None = None  # the mode vl asked for (or found at hand-over)

@@ -38,6 +38,12 @@ def _mark_events(ax, events, dropouts):
                        ls="--", lw=0.8)
 
 
+def _save(plt, fig, path: Path) -> None:
+    fig.tight_layout()
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+
+
 def trajectory(path: Path, tables: dict[str, list[dict]], events: list[dict]) -> None:
     """x (north), y (east), z (down) and yaw of the pad relative to the vehicle."""
     plt = _plt()
@@ -62,9 +68,7 @@ def trajectory(path: Path, tables: dict[str, list[dict]], events: list[dict]) ->
     axes[0].set_title("pad relative to the vehicle (grey: frames without a marker; dashed: "
                       "state changes)", fontsize=9)
     axes[-1].set_xlabel("time (s, vehicle clock)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=80)
-    plt.close(fig)
+    _save(plt, fig, path)
 
 
 def error_vs_height(path: Path, tables: dict[str, list[dict]]) -> bool:
@@ -81,9 +85,7 @@ def error_vs_height(path: Path, tables: dict[str, list[dict]]) -> bool:
     ax.set_ylabel("3D error (cm)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=80)
-    plt.close(fig)
+    _save(plt, fig, path)
     return True
 
 
@@ -100,6 +102,4 @@ def latency(path: Path, tables: dict[str, list[dict]], flight_latency) -> None:
     ax.set_ylabel("ms")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=80)
-    plt.close(fig)
+    _save(plt, fig, path)

@@ -7,17 +7,11 @@ import numpy as np
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
+from support.vehicle_steps import run
 from vlcli.sim.precland import PosVelEKF, PrecLandParams
 from vlcli.sim.vehicle import GUIDED, LAND, Params, Vehicle
 
 POSITION_MASK = 0b110111111000
-
-
-def run(v, seconds, each_step=None):
-    for _ in range(int(round(seconds / v.dt_s))):
-        if each_step is not None:
-            each_step(v)
-        v.step()
 
 
 def hovering(height_m=5.0, **plnd):

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
+from support.vehicle_steps import run
 from vlcli.sim.dynamics import Wind
 from vlcli.sim.precland import PrecLandParams
 from vlcli.sim.vehicle import (GUIDED, LAND, LOITER, ON_GROUND, RTL, STABILIZE, TAKEOFF,
@@ -14,13 +15,6 @@ from vlcli.sim.vehicle import (GUIDED, LAND, LOITER, ON_GROUND, RTL, STABILIZE, 
 ACCEPTED, FAILED = mav.MAV_RESULT_ACCEPTED, mav.MAV_RESULT_FAILED
 VELOCITY_MASK = 0b110111000111
 POSITION_MASK = 0b110111111000
-
-
-def run(v, seconds, each_step=None):
-    for _ in range(int(round(seconds / v.dt_s))):
-        if each_step is not None:
-            each_step(v)
-        v.step()
 
 
 def airborne(height_m=5.0, **kwargs):

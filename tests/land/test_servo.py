@@ -99,6 +99,70 @@ def test_lost_below_the_final_height_keeps_going_straight_down_slowly():
     np.testing.assert_allclose(cmd.velocity_ned_mps, [0.0, 0.0, ServoConfig().min_descent_mps])
 
 
+def _tel(x=0.0, y=0.0, vx=0.0, vy=0.0, t=1.0):
+    lp = SimpleNamespace(x_m=x, y_m=y, z_m=-0.3, vx_mps=vx, vy_mps=vy, vz_mps=0.0, time_boot_s=t)
+    return SimpleNamespace(attitude=TEL.attitude, local_position=lp)
+
+
+def test_touchdown_band_commits_to_a_steady_descent_that_a_drift_does_not_stop():
+    c = ServoController({"gear_height_m": 0.0})
+    touchdown = ServoConfig().touchdown_mps
+    # in the band but 8 cm off: not committed, the cone (0.06 + 0.2 * 0.25 m) slows the descent
+    assert c.step(_state(0.08, 0.0, 0.25), TEL).velocity_ned_mps[2] < touchdown
+    assert not c.committed
+    cmd = c.step(_state(0.03, 0.0, 0.25), TEL)  # centred within 5 cm: committed
+    assert c.committed and cmd.velocity_ned_mps[2] == pytest.approx(touchdown)
+    # a gust pushes it 9 cm off, outside the cone at 0.15 m: it keeps going down regardless
+    cmd = c.step(_state(0.09, 0.0, 0.15), TEL)
+    assert cmd.velocity_ned_mps[2] == pytest.approx(touchdown) and cmd.velocity_ned_mps[0] > 0
+    # above the band (a hold climbed it out) the cone rules again
+    assert c.step(_state(0.3, 0.0, 0.5), TEL).velocity_ned_mps[2] == 0.0
+    assert not c.committed
+
+
+def test_lost_in_the_touchdown_band_keeps_descending_onto_the_pads_last_local_position():
+    c = ServoController({"gear_height_m": 0.0, "kp_pos": 1.0})
+    c.step(_state(0.02, 0.01, 0.2, t=1.0), _tel(x=5.0, y=-2.0, t=1.0))  # pad at (5.02, -1.99)
+    assert c.committed
+    # blind: the autopilot's odometry says the wind pushed the vehicle 6 cm south, 3 cm west
+    cmd = c.step(_state(0.02, 0.01, 0.2, t=1.6, valid=False), _tel(x=4.94, y=-2.03, t=1.6))
+    np.testing.assert_allclose(cmd.velocity_ned_mps, [0.08, 0.04, ServoConfig().touchdown_mps])
+    assert "last seen" in cmd.reason
+    # a stale fix in the band steers on the odometry too, not on the stale vector
+    c2 = ServoController({"gear_height_m": 0.0, "law": "p", "kp": 1.0})
+    c2.step(_state(0.0, 0.0, 0.2, t=1.0), _tel(x=1.0, y=1.0, t=1.0))
+    cmd = c2.step(_state(0.0, 0.0, 0.2, t=1.2, stale=0.2), _tel(x=0.9, y=1.0, t=1.2))
+    assert cmd.velocity_ned_mps[0] == pytest.approx(0.1)
+    # without a local position: straight down at the touchdown speed
+    c3 = ServoController({"gear_height_m": 0.0})
+    c3.step(_state(0.0, 0.0, 0.2), TEL)
+    cmd = c3.lost_command(2.0, None, "no frame: hold and climb")
+    np.testing.assert_allclose(cmd.velocity_ned_mps, [0.0, 0.0, ServoConfig().touchdown_mps])
+
+
+def test_lost_after_leaving_the_band_is_no_longer_a_committed_touchdown():
+    c = ServoController({"gear_height_m": 0.0})
+    c.step(_state(0.0, 0.0, 0.2), TEL)
+    assert c.committed
+    cmd = c.lost_command(2.0, 2.0, "no frame: hold and climb")  # the vehicle is 2 m up now
+    assert not c.committed  # last seen below 1 m: the slow straight-down of a final descent
+    np.testing.assert_allclose(cmd.velocity_ned_mps, [0.0, 0.0, ServoConfig().min_descent_mps])
+
+
+def test_pid_inner_loop_takes_the_autopilots_velocity_when_the_filter_has_none():
+    unknown = np.eye(6) * 1e6  # the ``none`` filter: velocity not estimated
+    state = TargetState(1.0, np.array([0.1, 0.0, 3.0]), np.zeros(3), unknown, None, 0.0, True)
+    c = ServoController({"law": "pid", "kp_pos": 1.0, "ki_pos": 0.0, "kp_vel": 0.5})
+    cmd = c.step(state, _tel(vx=-0.2))  # drifting away at 0.2 m/s: push harder
+    assert cmd.velocity_ned_mps[0] == pytest.approx(0.1 + 0.5 * (0.1 + 0.2))
+    # with no velocity at all the inner loop adds nothing and integrates nothing
+    c = ServoController({"law": "pid", "kp_pos": 1.0, "ki_pos": 0.0})
+    for k in range(50):
+        cmd = c.step(TargetState(k * 0.1, np.array([0.1, 0.0, 3.0]), np.zeros(3), unknown,
+                                 None, 0.0, True), TEL)
+    assert cmd.velocity_ned_mps[0] == pytest.approx(0.1)
+
+
 def test_lock_needs_consecutive_fresh_fixes():
     c = ServoController({"lock_fixes": 3})
     for k in range(3):

@@ -603,7 +603,7 @@ class Runner:
             # no frame for half a second: hold and climb, never less than 2 Hz (servo)
             height = None if tel.local_position is None else -tel.local_position.z_m
             self._send_velocity(self.controller.lost_command(self._vehicle_now(), height,
-                                                             "no frame: hold and climb"))
+                                                             "no frame: hold and climb", tel))
         if self.flavour.is_px4 and self.by_velocity and self.machine.state == sm.SEARCH and \
                 now - self._velocity_sent_s >= 0.25:
             # PX4 enters OFFBOARD only with a setpoint stream already running: hover setpoints

@@ -6,7 +6,11 @@ descent proportional to the height), and ``pid``, seed 002's cascade (an outer P
 giving the velocity wanted, an inner PI velocity loop on top of it; both integrators clamped and
 frozen while the output saturates). Common to both: yaw turns to the pad's orientation, the
 descent runs only while the pad is inside a cone narrowing with height (slower near the ground),
-a lost target gives a hold and a slow climb, and seed 002's cut: the motors are cut (a forced
+a lost target gives a hold and a slow climb; the touchdown band: once the feet are below
+``commit_height_m`` with the pad within ``commit_radius_m``, vl commits to the touchdown and
+descends at ``touchdown_mps`` without stopping, through the last centimetres where a tilted
+camera loses the pad (a loss there keeps going down, as the autopilots' LAND does); seed 002's
+cut: the motors are cut (a forced
 disarm) when the height is under ``cut_height_m`` and the horizontal error under
 ``cut_radius_m``, and only then.
 
@@ -24,6 +28,7 @@ from vlcli.errors import InputError
 from vlcli.types import Command, TargetState
 
 LAWS = ("p", "pid")
+VELOCITY_KNOWN_VAR = 1e2  # (m/s)^2: a filter's velocity variance above this is "not estimated"
 
 
 @dataclass(frozen=True)
@@ -46,6 +51,12 @@ class ServoConfig:
     cone_slope: float = 0.2  # ... widening by this many metres per metre of height
     climb_mps: float = 0.3  # target lost: hold horizontally and climb this fast ...
     final_height_m: float = 1.0  # ... but below this keep going straight down, slowly
+    # the touchdown band: below commit_height_m (feet) and centred within commit_radius_m, go
+    # down at touchdown_mps without stopping: lower, a tilted camera loses the pad, and hovering
+    # blind there drifts with the wind (the autopilots' LAND keeps descending too)
+    commit_height_m: float = 0.3
+    commit_radius_m: float = 0.05
+    touchdown_mps: float = 0.4
     max_height_m: float = 10.0  # never climbs above this when lost
     # yaw to the pad's orientation (the image top, the nose, toward the pad's top edge)
     k_yaw: float = 1.0  # 1/s
@@ -105,6 +116,8 @@ class ServoController:
         self._i_pos = np.zeros(2)
         self._i_vel = np.zeros(2)
         self._last_height_m: float | None = None
+        self.committed = False  # in the touchdown band: down at touchdown_mps, come what may
+        self._pad_local_m: np.ndarray | None = None  # the pad in the autopilot's local frame
 
     def locked(self) -> bool:
         return self._fixes >= self.config.lock_fixes
@@ -114,12 +127,30 @@ class ServoController:
         self._i_vel[:] = 0.0
         self._last_t_s = None
 
-    def lost_command(self, t_s: float, height_m: float | None, reason: str) -> Command:
+    def lost_command(self, t_s: float, height_m: float | None, reason: str,
+                     telemetry=None) -> Command:
         """Hold horizontally and climb slowly (not above ``max_height_m``); last seen below
-        ``final_height_m``: straight down at the slowest descent, as an autopilot's LAND."""
+        ``final_height_m``: straight down at the slowest descent, as an autopilot's LAND; in
+        the touchdown band: on down at ``touchdown_mps``, steering onto where the pad was last
+        seen in the autopilot's local frame (its own odometry carries the vehicle through the
+        blind centimetres)."""
         c = self.config
         last = self._last_height_m
         self.reset()
+        if height_m is not None and height_m - c.gear_height_m > c.commit_height_m + 0.1:
+            self.committed = False
+        if self.committed:
+            v_xy = np.zeros(2)
+            lp = getattr(telemetry, "local_position", None)
+            if lp is not None and self._pad_local_m is not None:
+                v_xy = c.kp_pos * (self._pad_local_m - np.array([lp.x_m, lp.y_m]))
+                speed = float(np.hypot(*v_xy))
+                if speed > c.max_speed_mps:
+                    v_xy = v_xy * (c.max_speed_mps / speed)
+            return Command("velocity", t_s, velocity_ned_mps=np.array(
+                [v_xy[0], v_xy[1], c.touchdown_mps]), yaw_rate_radps=0.0,
+                reason=reason.replace("hold and climb", "touchdown, on down over where the "
+                                      "pad was last seen"))
         if last is not None and last < c.final_height_m:
             return Command("velocity", t_s, velocity_ned_mps=np.array(
                 [0.0, 0.0, c.min_descent_mps]), yaw_rate_radps=0.0,
@@ -133,11 +164,17 @@ class ServoController:
         fresh = state.valid and state.stale_s <= c.max_stale_s
         if not fresh:
             self._fixes = 0
-            return self.lost_command(state.t_s, None, "target lost: hold and climb")
+            return self.lost_command(state.t_s, None, "target lost: hold and climb", telemetry)
         if state.stale_s == 0.0 and state.t_s != self._last_fix_t_s:
             self._fixes += 1
             self._last_fix_t_s = state.t_s
         p = np.asarray(state.position_ned_m, dtype=float)
+        self._remember_pad(state, p, telemetry)
+        lp = getattr(telemetry, "local_position", None)
+        if self.committed and state.stale_s > 0.0 and lp is not None and \
+                self._pad_local_m is not None:
+            # a stale fix in the touchdown band: the pad from the autopilot's odometry
+            p = np.array([*(self._pad_local_m - np.array([lp.x_m, lp.y_m])), p[2]])
         height = float(p[2]) - c.gear_height_m
         self._last_height_m = height
         error = float(math.hypot(p[0], p[1]))
@@ -149,17 +186,43 @@ class ServoController:
         if c.law == "p":
             v_xy = c.kp * p[:2]
         else:
-            v_xy = self._cascade(p[:2], -np.asarray(state.velocity_ned_mps[:2], dtype=float),
-                                 dt)
+            v_xy = self._cascade(p[:2], self._vehicle_velocity(state, telemetry), dt)
         speed = float(np.hypot(*v_xy))
         if speed > c.max_speed_mps:
             v_xy = v_xy * (c.max_speed_mps / speed)
-        v_down = self._descent(height, error)
+        if height > c.commit_height_m + 0.1:
+            self.committed = False  # back above the band (a hold climbed)
+        elif height < c.commit_height_m and error < c.commit_radius_m:
+            self.committed = True
+        v_down = c.touchdown_mps if self.committed else self._descent(height, error)
         return Command("velocity", state.t_s,
                        velocity_ned_mps=np.array([v_xy[0], v_xy[1], v_down]),
                        yaw_rate_radps=self._yaw_rate(state, telemetry))
 
-    def _cascade(self, e_m: np.ndarray, v_vehicle_mps: np.ndarray, dt: float) -> np.ndarray:
+    def _remember_pad(self, state: TargetState, p: np.ndarray, telemetry) -> None:
+        """The pad in the local frame: the vehicle's local position carried back to the fix's
+        capture time, plus the fix."""
+        lp = getattr(telemetry, "local_position", None)
+        if lp is None or state.stale_s > 0.0:
+            return
+        dt = 0.0 if lp.time_boot_s is None else max(0.0, min(0.5, lp.time_boot_s - state.t_s))
+        self._pad_local_m = np.array([lp.x_m - lp.vx_mps * dt + p[0],
+                                      lp.y_m - lp.vy_mps * dt + p[1]])
+
+    def _vehicle_velocity(self, state: TargetState, telemetry) -> np.ndarray | None:
+        """The inner loop's feedback: the filter's (the pad is still, so the vehicle's velocity
+        is minus the pad's relative one) when it estimates one, else the autopilot's own
+        (LOCAL_POSITION_NED); None without either (the inner loop then adds nothing: integrating
+        the wanted velocity with no feedback would wind up into a slow orbit)."""
+        P = np.asarray(state.covariance, dtype=float)
+        if P.shape == (6, 6) and max(P[3, 3], P[4, 4]) < VELOCITY_KNOWN_VAR:
+            return -np.asarray(state.velocity_ned_mps[:2], dtype=float)
+        lp = getattr(telemetry, "local_position", None)
+        if lp is not None:
+            return np.array([lp.vx_mps, lp.vy_mps])
+        return None
+
+    def _cascade(self, e_m: np.ndarray, v_vehicle_mps: np.ndarray | None, dt: float) -> np.ndarray:
         c = self.config
         lim = c.i_limit_mps
         v_want = c.kp_pos * e_m + self._i_pos
@@ -167,7 +230,7 @@ class ServoController:
         if not saturated:  # anti-windup: integrate only while the output is not saturated
             self._i_pos = np.clip(self._i_pos + c.ki_pos * e_m * dt, -lim, lim)
         v_want = c.kp_pos * e_m + self._i_pos
-        e_v = v_want - v_vehicle_mps
+        e_v = np.zeros(2) if v_vehicle_mps is None else v_want - v_vehicle_mps
         out = v_want + c.kp_vel * e_v + self._i_vel
         if float(np.hypot(*out)) < c.max_speed_mps:
             self._i_vel = np.clip(self._i_vel + c.ki_vel * e_v * dt, -lim, lim)

@@ -33,11 +33,11 @@ class ListSink:
 
 @pytest.fixture
 def fly():
-    """fly(overrides, **land_sim kwargs) -> (summary, events sink)."""
+    """fly(overrides, sink=None, **land_sim kwargs) -> (summary, events sink)."""
     from vlcli.land.sim_run import land_sim
 
-    def run(overrides=None, **kwargs):
-        sink = ListSink()
+    def run(overrides=None, sink=None, **kwargs):
+        sink = sink if sink is not None else ListSink()
         kwargs.setdefault("speedup", math.inf)
         # half seed 002's resolution keeps CI fast; the 1280x720 landing is test_sim_landing's
         world = {"camera.width_px": 640, "camera.height_px": 360, **(overrides or {})}

@@ -47,11 +47,22 @@ def test_descent_is_slower_near_the_ground():
 
 def test_pid_integrators_remove_a_steady_offset_and_are_clamped():
     c = ServoController({"law": "pid", "ki_pos": 0.5, "i_limit_mps": 0.2})
-    first = c.step(_state(0.3, 0.0, 3.0, t=0.0), TEL).velocity_ned_mps[0]
-    for k in range(1, 200):  # a steady 0.3 m offset the vehicle never closes (a wind)
-        last = c.step(_state(0.3, 0.0, 3.0, t=k * 0.1), TEL).velocity_ned_mps[0]
+    first = c.step(_state(0.25, 0.0, 3.0, t=0.0), TEL).velocity_ned_mps[0]
+    for k in range(1, 200):  # a steady 0.25 m offset the vehicle never closes (a wind)
+        last = c.step(_state(0.25, 0.0, 3.0, t=k * 0.1), TEL).velocity_ned_mps[0]
     assert last > first
     np.testing.assert_allclose(c._i_pos, [0.2, 0.0])  # clamped at i_limit_mps
+
+
+def test_pid_integrators_wait_for_the_pad_to_be_near():
+    c = ServoController({"law": "pid", "i_zone_m": 0.3})
+    for k in range(100):  # 10 s of a 1 m approach: nothing is integrated
+        c.step(_state(-1.0, 0.6, 3.0, t=k * 0.1), TEL)
+    np.testing.assert_allclose(c._i_pos, [0.0, 0.0])
+    np.testing.assert_allclose(c._i_vel, [0.0, 0.0])
+    c.step(_state(0.2, 0.0, 3.0, t=10.0), TEL)
+    c.step(_state(0.2, 0.0, 3.0, t=10.1), TEL)
+    assert c._i_pos[0] > 0.0
 
 
 def test_pid_anti_windup_freezes_the_integrator_while_saturated():

@@ -44,13 +44,74 @@ def test_servo_target_lost_at_3_m_climbs_holds_and_retries(fly):
     assert summary["landed"] and summary["touchdown_error_m"] < 0.1
 
 
-def test_servo_target_lost_at_0_3_m_hands_the_last_bit_to_land(fly):
+def test_servo_target_lost_at_0_6_m_hands_the_last_bit_to_land(fly):
     summary, sink = fly(OFFSET, strategy="servo",
-                        camera_faults=CameraFaults(target_lost_at_m=0.3, target_lost_s=30.0))
+                        camera_faults=CameraFaults(target_lost_at_m=0.6, target_lost_s=30.0))
     assert not [e for e in sink.events if e.state == "hold"]
     finals = [e for e in sink.events if e.state == "final" and "lands straight down" in e.reason]
     assert finals and summary["mode"] == "LAND"
     assert summary["landed"] and summary["touchdown_error_m"] < 0.1
+
+
+class Commands:
+    """The events and the controller's commands."""
+
+    def __init__(self):
+        self.events, self.commands = [], []
+
+    def event(self, event):
+        self.events.append(event)
+
+    def record(self, stream, t_s, item):
+        if stream == "commands":
+            self.commands.append(item)
+
+    def status(self, status):
+        pass
+
+    def frame(self, frame):
+        pass
+
+    def close(self):
+        pass
+
+
+def test_servo_target_lost_in_the_touchdown_band_keeps_descending_onto_the_pad(fly):
+    sink = Commands()
+    summary, _ = fly(OFFSET, strategy="servo", sink=sink,
+                     camera_faults=CameraFaults(target_lost_at_m=0.3, target_lost_s=30.0))
+    assert not [e for e in sink.events if e.state == "hold"]
+    blind = [c for c in sink.commands if "last seen" in c.reason]
+    assert blind and all(c.velocity_ned_mps[2] == pytest.approx(0.4) for c in blind)
+    assert not any(c.kind == "velocity" and c.velocity_ned_mps[2] < 0 for c in
+                   sink.commands[sink.commands.index(blind[0]):])  # never a climb
+    assert summary["mode"] == "LAND" and summary["state"] == "disarmed"  # LAND disarmed it
+    assert summary["landed"] and summary["touchdown_error_m"] < 0.1
+
+
+STRONG = {"wind.speed_mps": 5.0, "wind.gust_mps": 1.0, "vehicle.ekf_ready_s": 5.0}
+
+
+@pytest.mark.parametrize("autopilot, seed, wind_from", [("ardupilot", 120, 250.0),
+                                                        ("px4", 124, 40.0)])
+def test_servo_lands_within_10_cm_in_5_mps_wind(fly, autopilot, seed, wind_from):
+    summary, sink = fly({**STRONG, "seed": seed, "wind.from_deg": wind_from,
+                         "vehicle.autopilot": autopilot, "pad.north_m": 1.2,
+                         "pad.east_m": -0.8}, strategy="servo", start_height_m=5.0)
+    assert summary["landed"] and summary["touchdown_error_m"] < 0.1, summary  # the truth
+    assert summary["landing_targets_received"] == 0
+
+
+def test_servo_lands_within_10_cm_in_5_mps_wind_without_gps_on_px4(fly):
+    from vlcli.land.runner import LandOptions
+
+    world = {**STRONG, "seed": 100, "wind.from_deg": 100.0, "vehicle.autopilot": "px4",
+             "vehicle.gps": False, "pad.north_m": 0.0, "pad.east_m": 0.0,
+             "camera.oversample": 1}
+    summary, sink = fly(world, strategy="servo", start_height_m=3.0,
+                        options=LandOptions(vision_position=True, hold_s=10.0))
+    assert summary["landed"] and summary["touchdown_error_m"] < 0.1, summary  # the truth
+    assert summary["vision_received"] == summary["vision_sent"] > 100
 
 
 def test_servo_link_drop_and_camera_freeze(fly):

@@ -42,7 +42,8 @@ class ServoConfig:
     ki_pos: float = 0.15  # 1/s^2
     kp_vel: float = 0.3  # velocity-error feedback on top of the wanted velocity
     ki_vel: float = 0.2  # 1/s
-    i_limit_mps: float = 0.5  # anti-windup: each integrator's contribution at most this
+    i_limit_mps: float = 0.5  # anti-windup: each integrator's contribution at most this ...
+    i_zone_m: float = 0.3  # ... and they integrate only this close to the pad (not on the way)
     max_speed_mps: float = 1.5  # horizontal
     # the descent
     max_descent_mps: float = 0.8
@@ -226,13 +227,16 @@ class ServoController:
         c = self.config
         lim = c.i_limit_mps
         v_want = c.kp_pos * e_m + self._i_pos
+        # anti-windup: integrate only near the pad (an approach from metres away would leave
+        # the integrator pushing off the pad for many seconds) and while not saturated
+        near = float(np.hypot(*e_m)) < c.i_zone_m
         saturated = float(np.hypot(*v_want)) >= c.max_speed_mps
-        if not saturated:  # anti-windup: integrate only while the output is not saturated
+        if near and not saturated:
             self._i_pos = np.clip(self._i_pos + c.ki_pos * e_m * dt, -lim, lim)
         v_want = c.kp_pos * e_m + self._i_pos
         e_v = np.zeros(2) if v_vehicle_mps is None else v_want - v_vehicle_mps
         out = v_want + c.kp_vel * e_v + self._i_vel
-        if float(np.hypot(*out)) < c.max_speed_mps:
+        if near and float(np.hypot(*out)) < c.max_speed_mps:
             self._i_vel = np.clip(self._i_vel + c.ki_vel * e_v * dt, -lim, lim)
         return v_want + c.kp_vel * e_v + self._i_vel
 

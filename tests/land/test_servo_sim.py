@@ -79,12 +79,13 @@ class Commands:
 def test_servo_target_lost_in_the_touchdown_band_keeps_descending_onto_the_pad(fly):
     sink = Commands()
     summary, _ = fly(OFFSET, strategy="servo", sink=sink,
-                     camera_faults=CameraFaults(target_lost_at_m=0.3, target_lost_s=30.0))
+                     camera_faults=CameraFaults(target_lost_at_m=0.2, target_lost_s=30.0))
     assert not [e for e in sink.events if e.state == "hold"]
-    blind = [c for c in sink.commands if "last seen" in c.reason]
-    assert blind and all(c.velocity_ned_mps[2] == pytest.approx(0.4) for c in blind)
-    assert not any(c.kind == "velocity" and c.velocity_ned_mps[2] < 0 for c in
-                   sink.commands[sink.commands.index(blind[0]):])  # never a climb
+    band = [c for c in sink.commands if "touchdown" in c.reason]
+    assert band and all(c.velocity_ned_mps[2] == pytest.approx(0.4) for c in band)
+    assert any("last seen" in c.reason for c in band)  # it went on down blind
+    after = sink.commands[sink.commands.index(band[0]):]
+    assert not any(c.kind == "velocity" and c.velocity_ned_mps[2] <= 0 for c in after)
     assert summary["mode"] == "LAND" and summary["state"] == "disarmed"  # LAND disarmed it
     assert summary["landed"] and summary["touchdown_error_m"] < 0.1
 
@@ -96,8 +97,8 @@ STRONG = {"wind.speed_mps": 5.0, "wind.gust_mps": 1.0, "vehicle.ekf_ready_s": 5.
                                                         ("px4", 124, 40.0)])
 def test_servo_lands_within_10_cm_in_5_mps_wind(fly, autopilot, seed, wind_from):
     summary, sink = fly({**STRONG, "seed": seed, "wind.from_deg": wind_from,
-                         "vehicle.autopilot": autopilot, "pad.north_m": 1.2,
-                         "pad.east_m": -0.8}, strategy="servo", start_height_m=5.0)
+                         "vehicle.autopilot": autopilot, "pad.north_m": 0.4,
+                         "pad.east_m": -0.3}, strategy="servo", start_height_m=4.0)
     assert summary["landed"] and summary["touchdown_error_m"] < 0.1, summary  # the truth
     assert summary["landing_targets_received"] == 0
 

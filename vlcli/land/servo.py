@@ -172,10 +172,13 @@ class ServoController:
         p = np.asarray(state.position_ned_m, dtype=float)
         self._remember_pad(state, p, telemetry)
         lp = getattr(telemetry, "local_position", None)
+        reason = ""
         if self.committed and state.stale_s > 0.0 and lp is not None and \
                 self._pad_local_m is not None:
             # a stale fix in the touchdown band: the pad from the autopilot's odometry
             p = np.array([*(self._pad_local_m - np.array([lp.x_m, lp.y_m])), p[2]])
+            reason = f"touchdown band: fix {state.stale_s:.2f} s old, on down over where the " \
+                "pad was last seen"
         height = float(p[2]) - c.gear_height_m
         self._last_height_m = height
         error = float(math.hypot(p[0], p[1]))
@@ -196,9 +199,11 @@ class ServoController:
         elif height < c.commit_height_m and error < c.commit_radius_m:
             self.committed = True
         v_down = c.touchdown_mps if self.committed else self._descent(height, error)
+        if self.committed and not reason:
+            reason = f"touchdown band: down at {c.touchdown_mps:g} m/s"
         return Command("velocity", state.t_s,
                        velocity_ned_mps=np.array([v_xy[0], v_xy[1], v_down]),
-                       yaw_rate_radps=self._yaw_rate(state, telemetry))
+                       yaw_rate_radps=self._yaw_rate(state, telemetry), reason=reason)
 
     def _remember_pad(self, state: TargetState, p: np.ndarray, telemetry) -> None:
         """The pad in the local frame: the vehicle's local position carried back to the fix's

@@ -1,77 +1,29 @@
 """`vl replay VIDEO --telemetry FLIGHT.tlog`: a rendered video of a rocking vehicle over the
 pad and the same motion in a tlog written by pymavlink, its clock ahead by a known offset."""
 
-import json
-import math
-import struct
-
-import cv2
 import numpy as np
 import pytest
-from typer.testing import CliRunner
 
-from vlcli.camera.file import load_camera, save_camera
-from vlcli.cli import app
-from vlcli.frames import CameraMount, PadPlacement, camera_pose_in_pad
-from vlcli.geometry import matrix_from_rpy
-from vlcli.pad.resolve import resolve_pad
-from vlcli.synth.capture import SyntheticCamera
-from vlcli.synth.effects import Effects
+from support.replay_media import (HEIGHT_M, csv_rows, replay_json, save_camera_file,
+                                  write_tlog, write_video)
 
 FPS = 15.0
 SECONDS = 4.0
 OFFSET_S = 12.34  # vehicle clock minus video clock
-HEIGHT_M = 2.0
-
-
-def rpy(t):
-    return (math.radians(6) * math.sin(2 * math.pi * 0.7 * t),
-            math.radians(5) * math.sin(2 * math.pi * 0.45 * t + 1.0),
-            math.radians(25) * math.sin(2 * math.pi * 0.23 * t))
 
 
 @pytest.fixture(scope="module")
 def media(tmp_path_factory):
     d = tmp_path_factory.mktemp("media")
-    camera = load_camera("generic-720p").scaled(640, 360)
-    save_camera(camera, d / "camera.yaml", "ros")
-    pad = resolve_pad("aruco-8")
-    cam = SyntheticCamera(camera, pad)
-    writer = cv2.VideoWriter(str(d / "flight.mp4"), cv2.VideoWriter_fourcc(*"mp4v"), FPS,
-                             (640, 360), True)
-    for i in range(int(SECONDS * FPS)):
-        R = matrix_from_rpy(*rpy(i / FPS))
-        pose = camera_pose_in_pad([0.1, -0.05, -HEIGHT_M], R, CameraMount(), PadPlacement())
-        image, _ = cam.capture(pose, Effects.none())
-        writer.write(cv2.cvtColor(image, cv2.COLOR_GRAY2BGR) if image.ndim == 2 else image)
-    writer.release()
-    from pymavlink import mavutil
-
-    tlog = mavutil.mavlogfile(str(d / "flight.tlog"), write=True)
-    t = 0.0
-    while t < SECONDS + OFFSET_S + 5:  # the log starts at boot, before the video
-        tlog.write(struct.pack(">Q", int((1.7e9 + t) * 1e6)))  # a tlog's own time stamp
-        r, p, y = rpy(t - OFFSET_S)
-        tlog.mav.attitude_send(int(round(t * 1000)), r, p, y, 0.0, 0.0, 0.0)
-        t += 0.02
-    tlog.close()
+    camera = save_camera_file(d)
+    write_video(d / "flight.mp4", camera, FPS, SECONDS)
+    write_tlog(d / "flight.tlog", OFFSET_S, SECONDS + OFFSET_S + 5)  # from boot, before the video
     return d
 
 
 def replay(media, *args):
-    result = CliRunner().invoke(app, ["replay", str(media / "flight.mp4"), "--telemetry",
-                                      str(media / "flight.tlog"), "--camera",
-                                      str(media / "camera.yaml"), "--json", "--no-video",
-                                      "--filter", "none", *map(str, args)])
-    assert result.exit_code == 0, result.output
-    return json.loads(result.stdout)
-
-
-def frames_with_attitude_consistent(out_csv):
-    import csv
-
-    rows = list(csv.DictReader(open(out_csv)))
-    return rows
+    return replay_json(media / "flight.mp4", "--telemetry", media / "flight.tlog", "--camera",
+                       media / "camera.yaml", "--no-video", "--filter", "none", *args)
 
 
 def test_offset_given_and_found_from_the_motion_agree(media, tmp_path):
@@ -87,7 +39,7 @@ def test_offset_given_and_found_from_the_motion_agree(media, tmp_path):
         assert p["accepted"] >= 0.95 * s["frames"]  # the filter had the attitude
         assert not any("no attitude" in line for line in s["skipped"])
     # with the attitude at the right time the pad stays put under the rocking vehicle
-    rows = frames_with_attitude_consistent(tmp_path / "found" / "aruco_joint_none.csv")
+    rows = csv_rows(tmp_path / "found" / "aruco_joint_none.csv")
     north = np.array([float(r["north_m"]) for r in rows if r["valid"] == "True"])
     down = np.array([float(r["down_m"]) for r in rows if r["valid"] == "True"])
     assert np.abs(north - (-0.1)).max() < 0.03 and np.abs(down - HEIGHT_M).max() < 0.05
@@ -95,7 +47,7 @@ def test_offset_given_and_found_from_the_motion_agree(media, tmp_path):
 
 def test_a_wrong_offset_is_visible_and_a_tlog_outside_the_video_is_reported(media, tmp_path):
     wrong = replay(media, "--offset-s", OFFSET_S + 0.5, "--out", tmp_path / "wrong")
-    rows = frames_with_attitude_consistent(tmp_path / "wrong" / "aruco_joint_none.csv")
+    rows = csv_rows(tmp_path / "wrong" / "aruco_joint_none.csv")
     north = np.array([float(r["north_m"]) for r in rows if r["valid"] == "True"])
     assert np.abs(north - (-0.1)).max() > 0.05  # attitude at the wrong time: the pad swings
     outside = replay(media, "--offset-s", 1000, "--jobs", 1)

@@ -75,6 +75,7 @@ def open_recording(path: Path, opt: ReplayOptions) -> tuple[Recording, dict | No
                         f"{info['end_s']:.2f} s")
         if "note" in info:
             rec.skipped.append(f"{opt.telemetry}: {info['note']}")
+        rec.skipped.extend(f"{opt.telemetry}: {line}" for line in info.get("left_out", ()))
     else:
         rec.used.append("no telemetry: poses only (the filter needs the attitude)")
     return rec, info

@@ -4,6 +4,7 @@ byte for byte as AP_Logger does, read by pymavlink's DFReader), its clock ahead 
 offset, a forward-facing rangefinder beside the downward one."""
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -136,3 +137,22 @@ def test_a_legacy_centidegree_log_replays_the_same(media, tmp_path):
     found = replay(media, "--out", tmp_path / "legacy", log="legacy.bin")
     assert found["alignment"]["offset_s"] == pytest.approx(OFFSET_S, abs=0.01)
     check_against_the_render(tmp_path / "legacy" / "aruco_joint_none.csv", found)
+
+
+def test_a_bin_that_is_no_log_is_one_error_line(media, tmp_path):
+    from typer.testing import CliRunner
+
+    from vlcli.cli import app
+
+    noise = tmp_path / "noise.bin"
+    noise.write_bytes(bytes(range(256)) * 40)
+    result = CliRunner().invoke(app, ["replay", str(media / "flight.mp4"), "--telemetry",
+                                      str(noise), "--camera", str(media / "camera.yaml"),
+                                      "--out", str(tmp_path / "out")])
+    assert result.exit_code == 2, result.output
+    lines = [line for line in result.output.splitlines() if line.strip()]
+    assert len(lines) == 1 and "Traceback" not in result.output
+    assert re.fullmatch(rf"error: {re.escape(str(noise))}: --telemetry: no attitude in this "
+                        r"telemetry log \(ATTITUDE in a tlog, ATT in a dataflash log\); "
+                        r"9\d\d\d bytes were no dataflash record", lines[0]), lines[0]
+    assert not (tmp_path / "out").exists()

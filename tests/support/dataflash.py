@@ -79,3 +79,19 @@ class DataflashWriter:
 
     def __exit__(self, *exc):
         self.close()
+
+
+class DataflashTextWriter(DataflashWriter):
+    """The same log in the text form (``.log``) MAVProxy and Mission Planner export: one line
+    a record, ``NAME, v1, v2, ...``, values in display units (degrees, metres)."""
+
+    def __init__(self, path):
+        self._f = open(path, "w", encoding="ascii")
+        self._formats = {}
+        self._define(FMT_TYPE, "FMT", "BBnNZ", "Type,Length,Name,Format,Columns")
+
+    def _record(self, name: str, values: list) -> None:
+        self._f.write(", ".join([name, *(str(v) for v in values)]) + "\n")
+
+    def write_raw(self, data: bytes) -> None:
+        raise TypeError("a text log holds lines")

@@ -81,13 +81,31 @@ def _chatter_caught():
             said.append(text.getvalue() + tmp.read().decode("utf-8", "replace"))
 
 
-def _read(path: Path, counts: dict) -> tuple[TelemetryStore, list[float]]:
-    from pymavlink import mavutil
+def _open(path: Path):
+    """pymavlink's reader for the file: the dataflash readers for .bin/.px4log and a text
+    .log, the tlog reader for anything else. Not ``mavutil.mavlink_connection``: it guesses
+    from the name, and a path with ``/bin/`` in it is run as a program, one with a colon
+    opened as a UDP socket."""
+    from pymavlink import DFReader, mavutil
 
-    dataflash = path.suffix.lower() in (".bin", ".log")
+    suffix = path.suffix.lower()
+    if suffix in (".bin", ".px4log"):
+        return DFReader.DFReader_binary(str(path)), True
+    if suffix == ".log":
+        if not DFReader.DFReader_is_text_log(str(path)):
+            raise InputError("a .log must be a dataflash text log (FMT lines); give a "
+                             "binary log as .bin, a MAVLink log as .tlog", source=str(path),
+                             field="--telemetry")
+        return DFReader.DFReader_text(str(path)), True
+    mavutil.set_dialect("ardupilotmega")
+    return mavutil.mavmmaplog(str(path)), False
+
+
+def _read(path: Path, counts: dict) -> tuple[TelemetryStore, list[float]]:
     try:
-        conn = mavutil.mavlink_connection(str(path), dialect="ardupilotmega") if not dataflash \
-            else mavutil.mavlink_connection(str(path))
+        conn, dataflash = _open(path)
+    except InputError:
+        raise
     except Exception as exc:  # pymavlink raises anything on a file it cannot open
         raise InputError(f"cannot read as a telemetry log: {exc}", source=str(path),
                          field="--telemetry") from None

@@ -144,6 +144,19 @@ def test_images_without_times_are_skipped_by_name_and_the_rest_replayed(rendered
                 [round(t, 2) for t in kept])
 
 
+def test_an_unreadable_image_is_skipped_and_the_rest_replayed(rendered, tmp_path):
+    frames = folder(rendered, tmp_path, NAMINGS["seconds"])
+    broken = frames / f"frame_{TIMES_S[3]:.3f}.png"
+    broken.write_bytes(broken.read_bytes()[:200])  # cut off: no image left in it
+    s = replay_json(frames, "--camera", rendered[0] / "camera.yaml", "--no-video",
+                    "--out", tmp_path / "out")
+    assert s["frames"] == len(TIMES_S) - 1
+    assert [line for line in s["skipped"] if "could not be read" in line] == [
+        "1 frames could not be read (e.g. frame 3): skipped"]
+    check_poses(csv_rows(tmp_path / "out" / "aruco_joint_none.csv"), rendered[1],
+                [t for k, t in enumerate(TIMES_S) if k != 3])
+
+
 def test_a_folder_of_images_none_with_a_time_is_an_error(rendered, tmp_path):
     frames = folder(rendered, tmp_path, lambda k, t: None, extra=["cover.png", "pad.png"])
     line = one_error(invoke(frames, "--camera", rendered[0] / "camera.yaml"),

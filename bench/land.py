@@ -10,13 +10,15 @@ and the ratio of the means. GPS-denied (``--vision-position``, ``vehicle.gps: fa
 vehicle takes off from the pad, holds 60 s in 5 m/s wind on vl's vision position (the RMS of
 its true horizontal distance from the pad centre), then lands. PX4's estimator settle time is
 cut to 5 s (``vehicle.ekf_ready_s``) to keep the run short; nothing else changes.
-Run: ``python bench/land.py --trials 10``.
+The truth-fed flights do not draw the camera's images (they never look at them).
+Run: ``python bench/land.py --trials 10`` (``--jobs 2`` flies two at once).
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import multiprocessing
 import statistics
 import time
 
@@ -98,13 +100,75 @@ def gps_denied(args) -> None:
                       f"{'-' if err is None else f'{err * 100:.1f} cm'}", flush=True)
 
 
-def main() -> None:
+def fly(job: tuple[str, str, int, bool]) -> tuple[float, bool, float | None]:
+    """One flight: (touchdown error or inf, landed, pipeline median ms)."""
+    strategy, flavour, seed, truth_fed = job
+    overrides, height = trial(seed)
+    overrides["vehicle.autopilot"] = flavour
+    overrides["vehicle.ekf_ready_s"] = 5.0
+    s = land_sim(load_scenario(None, overrides), Sinks(), start_height_m=height,
+                 truth_fed=truth_fed, strategy=strategy)
+    err = s["touchdown_error_m"]
+    return (math.inf if err is None else err), bool(s["landed"]), s["pipeline_ms_median"]
+
+
+def _worker_init() -> None:
     import cv2
 
     cv2.setNumThreads(1)  # the pipeline's figures are for one core
+
+
+def trials(args) -> None:
+    seeds = range(args.first_seed, args.first_seed + args.trials)
+    compute_ms: list[float] = []
+    pool = multiprocessing.get_context("spawn").Pool(args.jobs, _worker_init) \
+        if args.jobs > 1 else None
+    try:
+        for strategy in args.strategies.split(","):
+            for flavour in args.flavours.split(","):
+                jobs = [(strategy, flavour, seed, tf) for seed in seeds for tf in (True, False)]
+                flown = pool.imap(fly, jobs) if pool is not None else map(fly, jobs)
+                truth_err, vl_err, landed = [], [], [0, 0]
+                row_start = time.perf_counter()
+                for seed in seeds:
+                    (t_err, t_landed, _), (v_err, v_landed, ms) = next(flown), next(flown)
+                    truth_err.append(t_err)
+                    vl_err.append(v_err)
+                    landed[0] += t_landed
+                    landed[1] += v_landed
+                    if ms is not None:
+                        compute_ms.append(ms)
+                    overrides, height = trial(seed)
+                    print(f"{strategy} {flavour} seed {seed}: start {height:.1f} m, pad "
+                          f"{math.hypot(overrides['pad.north_m'], overrides['pad.east_m']):.2f} "
+                          f"m off, wind {overrides['wind.speed_mps']:.1f} m/s: truth-fed "
+                          f"{t_err * 100:6.1f} cm, vl {v_err * 100:6.1f} cm", flush=True)
+                n = args.trials
+                within = sum(e <= 0.10 for e in vl_err)
+                print(f"\n== {strategy} on {flavour}: {n} trials "
+                      f"({time.perf_counter() - row_start:.0f} s)")
+                print(f"truth-fed: landed {landed[0]}/{n}; {stats(truth_err)}")
+                print(f"vl camera: landed {landed[1]}/{n}; {stats(vl_err)}; within 10 cm "
+                      f"{within}/{n} ({100 * within / n:.0f} %)")
+                print(f"ratio of means vl / truth-fed: "
+                      f"{np.mean(vl_err) / max(1e-9, np.mean(truth_err)):.2f}\n", flush=True)
+    finally:
+        if pool is not None:
+            pool.close()
+            pool.join()
+    med = statistics.median(compute_ms)
+    print(f"pipeline at 1280x720 (detect + estimate + filter, one thread): median "
+          f"{med:.1f} ms a frame, {1000 / med:.0f} Hz")
+
+
+def main() -> None:
+    _worker_init()
     ap = argparse.ArgumentParser()
     ap.add_argument("--trials", type=int, default=10)
     ap.add_argument("--first-seed", type=int, default=100)
+    ap.add_argument("--jobs", type=int, default=1,
+                    help="flights at once, each in its own process (the figures do not change: "
+                         "every flight runs in lockstep on the simulated clock)")
     ap.add_argument("--strategies", default=",".join(STRATEGIES))
     ap.add_argument("--flavours", default=",".join(FLAVOURS))
     ap.add_argument("--hold-s", type=float, default=60.0)
@@ -113,42 +177,8 @@ def main() -> None:
     ap.add_argument("--skip-trials", action="store_true")
     args = ap.parse_args()
     wall = time.perf_counter()
-    compute_ms: list[float] = []
     if not args.skip_trials:
-        for strategy in args.strategies.split(","):
-            for flavour in args.flavours.split(","):
-                truth_err, vl_err, landed = [], [], [0, 0]
-                for seed in range(args.first_seed, args.first_seed + args.trials):
-                    overrides, height = trial(seed)
-                    overrides["vehicle.autopilot"] = flavour
-                    overrides["vehicle.ekf_ready_s"] = 5.0
-                    row = []
-                    for k, truth_fed in enumerate((True, False)):
-                        s = land_sim(load_scenario(None, overrides), Sinks(),
-                                     start_height_m=height, truth_fed=truth_fed,
-                                     strategy=strategy)
-                        err = s["touchdown_error_m"] if s["touchdown_error_m"] is not None \
-                            else math.inf
-                        (truth_err if truth_fed else vl_err).append(err)
-                        landed[k] += bool(s["landed"])
-                        if not truth_fed and s["pipeline_ms_median"] is not None:
-                            compute_ms.append(s["pipeline_ms_median"])
-                        row.append(f"{err * 100:6.1f} cm")
-                    print(f"{strategy} {flavour} seed {seed}: start {height:.1f} m, pad "
-                          f"{math.hypot(overrides['pad.north_m'], overrides['pad.east_m']):.2f} "
-                          f"m off, wind {overrides['wind.speed_mps']:.1f} m/s: truth-fed "
-                          f"{row[0]}, vl {row[1]}", flush=True)
-                n = args.trials
-                within = sum(e <= 0.10 for e in vl_err)
-                print(f"\n== {strategy} on {flavour}: {n} trials")
-                print(f"truth-fed: landed {landed[0]}/{n}; {stats(truth_err)}")
-                print(f"vl camera: landed {landed[1]}/{n}; {stats(vl_err)}; within 10 cm "
-                      f"{within}/{n} ({100 * within / n:.0f} %)")
-                print(f"ratio of means vl / truth-fed: "
-                      f"{np.mean(vl_err) / max(1e-9, np.mean(truth_err)):.2f}\n", flush=True)
-        med = statistics.median(compute_ms)
-        print(f"pipeline at 1280x720 (detect + estimate + filter, one thread): median "
-              f"{med:.1f} ms a frame, {1000 / med:.0f} Hz")
+        trials(args)
     if args.hold_trials > 0:
         gps_denied(args)
     print(f"\n({time.perf_counter() - wall:.0f} s)")

@@ -125,6 +125,23 @@ def test_motion_blur_comes_from_the_motion():
         sharp.render(moving)[1].pose.t_pad_cam_m)
 
 
+def test_a_camera_that_does_not_draw_still_tells_the_exact_truth():
+    camera = load_camera("seed-002").scaled(320, 180)
+    pad = resolve_pad("aruco-8")
+    placement = PadPlacement(0.3, -0.2, 0.1, 20.0)
+    pose = TruePose(0.0, np.array([0.1, 0.0, -1.6]), matrix_from_rpy(0.05, -0.08, 0.4),
+                    np.array([0.5, 0.0, 0.0]), np.zeros(3))
+    drawn_image, drawn = BodyCamera(camera, pad, placement, exposure_s=0.02).render(pose)
+    blank_image, told = BodyCamera(camera, pad, placement, exposure_s=0.02,
+                                   draw=False).render(pose)
+    assert drawn_image.std() > 10 and blank_image.shape == drawn_image.shape
+    assert not blank_image.any()
+    assert told.marker_ids == drawn.marker_ids and len(told.markers) >= 4
+    for a, b in zip(told.markers, drawn.markers):
+        np.testing.assert_array_equal(a.corners_px, b.corners_px)
+    np.testing.assert_array_equal(told.pose.t_pad_cam_m, drawn.pose.t_pad_cam_m)
+
+
 def test_sim_state_as_arducopter_sitl_sends_it():
     origin = Origin()
     R = matrix_from_rpy(0.1, -0.05, 1.2)

@@ -59,7 +59,8 @@ def land_sim(scenario: Scenario, sinks, *, speedup: float = math.inf, start_heig
         server.start()
         link = Link.open(server.endpoints[0].address, heartbeat_timeout_s=10.0)
         clock = LockstepClock(lockstep, link)
-        cam = sim_camera_from_scenario(link, scenario)  # renders the scenario's camera
+        # renders the scenario's camera; the truth-fed baseline never looks at the pixels
+        cam = sim_camera_from_scenario(link, scenario, draw=not truth_fed)
         source = polling(cam)
         if camera_faults.any:
             source = FaultyCamera(source, camera_faults)

@@ -75,7 +75,8 @@ class BodyCamera:
 
     def __init__(self, camera: CameraModel, pad: Pad, placement: PadPlacement,
                  mount: CameraMount = CameraMount(), *, exposure_s: float = 0.0,
-                 oversample: int = 2, effects: Effects | None = None, seed: int = 0):
+                 oversample: int = 2, effects: Effects | None = None, seed: int = 0,
+                 draw: bool = True):
         self.camera = camera
         self.pad = pad
         self.placement = placement
@@ -84,6 +85,8 @@ class BodyCamera:
         self.effects = Effects.none() if effects is None else effects
         self.synth = SyntheticCamera(camera, pad, oversample=oversample)
         self.rng = np.random.default_rng(seed)
+        self.draw = draw
+        self._blank: np.ndarray | None = None
 
     def pose_of(self, truth: TruePose):
         """The camera's pose in the pad frame."""
@@ -91,7 +94,14 @@ class BodyCamera:
 
     def render(self, truth: TruePose):
         """(uint8 image, :class:`vlcli.synth.capture.Truth` at mid-exposure). With an
-        exposure, the poses across it make one image: motion blur."""
+        exposure, the poses across it make one image: motion blur. With ``draw`` off the
+        image is blank (the truth is exact all the same): for runs that take the target from
+        the truth and never look at the pixels."""
+        if not self.draw:
+            if self._blank is None:
+                self._blank = np.zeros((self.camera.height_px, self.camera.width_px), np.uint8)
+                self._blank.setflags(write=False)
+            return self._blank, self.synth.truth(self.pose_of(truth))
         offsets = [0.0]
         if self.exposure_s > 0:
             offsets = (np.arange(BLUR_SAMPLES) / (BLUR_SAMPLES - 1) - 0.5) * self.exposure_s
@@ -236,8 +246,10 @@ class SimCamera:
 
 
 def sim_camera_from_scenario(link, scenario, *, camera: CameraModel | None = None,
-                             owns_link: bool = False, timeout_s: float = 10.0) -> SimCamera:
-    """The camera a scenario describes (its ``camera`` and ``pad`` sections)."""
+                             owns_link: bool = False, timeout_s: float = 10.0,
+                             draw: bool = True) -> SimCamera:
+    """The camera a scenario describes (its ``camera`` and ``pad`` sections); ``draw``: see
+    :class:`BodyCamera`."""
     from vlcli.camera.file import load_camera
     from vlcli.pad.resolve import resolve_pad
 
@@ -253,6 +265,7 @@ def sim_camera_from_scenario(link, scenario, *, camera: CameraModel | None = Non
         background=c.floor or c.background, background_seed=scenario.seed)
     view = BodyCamera(camera, resolve_pad(p.name), placement, mount, exposure_s=c.exposure_s,
                       oversample=c.oversample, effects=effects,
-                      seed=np.random.SeedSequence([scenario.seed, 1]).generate_state(1)[0])
+                      seed=np.random.SeedSequence([scenario.seed, 1]).generate_state(1)[0],
+                      draw=draw)
     return SimCamera(link, view, rate_hz=c.rate_hz, latency_s=c.latency_s, owns_link=owns_link,
                      timeout_s=timeout_s)

@@ -61,3 +61,18 @@ def test_takeoff_needs_arm_and_sim_excludes_device():
     assert _run("--device", "tcp:127.0.0.1:1", "--takeoff", "5").exit_code == 2
     assert _run("--sim", "--device", "tcp:127.0.0.1:1").exit_code == 2
     assert _run().exit_code == 2
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--packet-loss-percent", "150"], "--packet-loss-percent: 150 is out of range [0, 100]"),
+    (["--latency-ms", "-5"], "--latency-ms: -5 is out of range [0, 10000]"),
+    (["--wind-mps", "40"], "--wind-mps: 40 is out of range [0, 25]"),
+    (["--speedup", "fast"], "--speedup: 'fast' is not a number in (0, 1000] or max"),
+    (["--mount", "0,0"], "--mount: '0,0': expected ROLL,PITCH,YAW"),
+])
+def test_world_options_are_checked_in_the_unit_typed_before_anything_is_recorded(
+        tmp_path, args, message):
+    result = _run("--sim", *args)
+    assert result.exit_code == 2
+    assert message in _one_error_line(result)
+    assert not (tmp_path / "runs").exists()  # refused before the log directory is made

@@ -11,6 +11,8 @@ from typing import Annotated, Optional
 
 import typer
 
+from vlcli.commands import scenario_options as opts
+
 DEFAULT_ENDPOINT = "tcpin:127.0.0.1:5760"
 
 
@@ -27,59 +29,37 @@ def sim(
     duration_s: Annotated[Optional[float], typer.Option(
         help="Stop after this many simulated seconds (default: run until Ctrl-C).",
         show_default=False)] = None,
-    seed: Annotated[Optional[int], typer.Option(help="Random seed (wind gusts, noise, faults).",
-                                                 show_default=False)] = None,
+    seed: opts.Seed = None,
     signing_key: Annotated[Optional[Path], typer.Option(
         help="MAVLink 2 signing key file: sign everything, refuse unsigned messages.",
         show_default=False)] = None,
     pad: Annotated[Optional[str], typer.Option(help="Pad name or YAML file.",
                                                show_default=False)] = None,
-    pad_north_m: Annotated[Optional[float], typer.Option(
-        help="Pad centre in the local NED frame, m.",
-        show_default=False)] = None,
-    pad_east_m: Annotated[Optional[float], typer.Option(show_default=False)] = None,
-    pad_yaw_deg: Annotated[Optional[float], typer.Option(
-        help="Compass heading of the pad's top edge, degrees.", show_default=False)] = None,
-    start_north_m: Annotated[Optional[float], typer.Option(
-        help="Where the vehicle sits at start, local NED, m (default: the origin).",
-        show_default=False)] = None,
-    start_east_m: Annotated[Optional[float], typer.Option(show_default=False)] = None,
-    start_yaw_deg: Annotated[Optional[float], typer.Option(
-        help="Its heading at start, compass degrees.", show_default=False)] = None,
-    wind_mps: Annotated[Optional[float], typer.Option(help="Steady wind speed, m/s.",
-                                                      show_default=False)] = None,
-    wind_from_deg: Annotated[Optional[float], typer.Option(
-        help="Where the wind blows from, compass degrees.", show_default=False)] = None,
-    gust_mps: Annotated[Optional[float], typer.Option(help="Gust standard deviation, m/s.",
-                                                      show_default=False)] = None,
-    latency_ms: Annotated[Optional[float], typer.Option(
-        help="Fault: link latency each way, milliseconds.", show_default=False)] = None,
-    packet_loss_percent: Annotated[Optional[float], typer.Option(
-        help="Fault: packets lost each way, percent.", show_default=False)] = None,
-    dropout_at_s: Annotated[Optional[float], typer.Option(
-        help="Fault: the link goes dead at this simulated time...", show_default=False)] = None,
-    dropout_s: Annotated[Optional[float], typer.Option(
-        help="...for this many seconds.", show_default=False)] = None,
-    garbage_hz: Annotated[Optional[float], typer.Option(
-        help="Fault: bursts of random bytes per second on the link.", show_default=False)] = None,
-    mode_change_at_s: Annotated[Optional[float], typer.Option(
-        help="Fault: the pilot flips the mode switch at this simulated time...",
-        show_default=False)] = None,
-    mode_change_to: Annotated[Optional[str], typer.Option(
-        help="...to this mode (default LOITER).", show_default=False)] = None,
+    pad_north_m: opts.PadNorthM = None,
+    pad_east_m: opts.PadEastM = None,
+    pad_yaw_deg: opts.PadYawDeg = None,
+    start_north_m: opts.StartNorthM = None,
+    start_east_m: opts.StartEastM = None,
+    start_yaw_deg: opts.StartYawDeg = None,
+    wind_mps: opts.WindMps = None,
+    wind_from_deg: opts.WindFromDeg = None,
+    gust_mps: opts.GustMps = None,
+    latency_ms: opts.LatencyMs = None,
+    packet_loss_percent: opts.PacketLossPercent = None,
+    dropout_at_s: opts.DropoutAtS = None,
+    dropout_s: opts.DropoutS = None,
+    garbage_hz: opts.GarbageHz = None,
+    mode_change_at_s: opts.ModeChangeAtS = None,
+    mode_change_to: opts.ModeChangeTo = None,
     autopilot: Annotated[Optional[str], typer.Option(
         help="The autopilot to speak as: ardupilot (default) or px4 (its heartbeat, modes, "
         "parameters, streams and precision landing).", show_default=False)] = None,
-    no_gps: Annotated[bool, typer.Option(
-        "--no-gps", help="No GPS: the EKF's position only from VISION_POSITION_ESTIMATE / "
-        "ODOMETRY; position modes and arming in them are refused without it.")] = False,
+    no_gps: opts.NoGps = False,
     default_streams: Annotated[bool, typer.Option(
         "--default-streams", help="Stream telemetry without being asked (vl sim's old "
         "defaults). Like ArduPilot SITL, vl sim otherwise sends only HEARTBEAT and STATUSTEXT "
         "until a client asks (REQUEST_DATA_STREAM, SET_MESSAGE_INTERVAL).")] = False,
-    set_: Annotated[Optional[list[str]], typer.Option(
-        "--set", help="Any scenario field, SECTION.FIELD=VALUE (e.g. camera.rate_hz=30); "
-        "repeatable.", show_default=False)] = None,
+    set_: opts.Set = None,
     as_json: Annotated[bool, typer.Option(
         "--json", help="Print the final summary as JSON.")] = False,
 ) -> None:
@@ -89,35 +69,14 @@ def sim(
     `vl land`; stop with Ctrl-C. Its camera is the `sim` camera source."""
     from vlcli.errors import InputError
     from vlcli.mavlink.signing import load_key
-    from vlcli.sim.scenario import load_scenario, parse_set_option
+    from vlcli.sim.options import scenario_from_options
     from vlcli.sim.server import serve
 
-    given = {"--pad-north-m": pad_north_m, "--pad-east-m": pad_east_m,
-             "--pad-yaw-deg": pad_yaw_deg, "--start-north-m": start_north_m,
-             "--start-east-m": start_east_m, "--start-yaw-deg": start_yaw_deg,
-             "--wind-mps": wind_mps, "--wind-from-deg": wind_from_deg, "--gust-mps": gust_mps,
-             "--latency-ms": latency_ms, "--packet-loss-percent": packet_loss_percent,
-             "--dropout-at-s": dropout_at_s, "--dropout-s": dropout_s,
-             "--garbage-hz": garbage_hz, "--mode-change-at-s": mode_change_at_s}
-    flags = {"seed": seed, "pad.name": pad, "faults.mode_change_to": mode_change_to}
-    for option, value in given.items():
-        if value is not None:
-            key, to_field = SCENARIO_OPTIONS[option]
-            check_option(option, value, key, to_field)
-            flags[key] = value * to_field
     if duration_s is not None and not duration_s > 0:
         raise InputError(f"{duration_s:g} must be greater than 0", field="--duration-s")
-    overrides = dict(parse_set_option(text) for text in set_ or [])
-    overrides.update({k: v for k, v in flags.items() if v is not None})
-    if default_streams:
-        overrides["telemetry.default_streams"] = True
-    if autopilot is not None:
-        if autopilot.strip().lower() not in ("ardupilot", "px4"):
-            raise InputError(f"{autopilot!r} is not ardupilot or px4", field="--autopilot")
-        overrides["vehicle.autopilot"] = autopilot.strip().lower()
-    if no_gps:
-        overrides["vehicle.gps"] = False
-    world = load_scenario(scenario, overrides)
+    world = scenario_from_options(scenario, opts.scenario_given(locals()), set_ or [], pad=pad,
+                                  autopilot=autopilot, no_gps=no_gps,
+                                  default_streams=default_streams)
     key = load_key(signing_key) if signing_key is not None else None
     endpoints = mavlink or [DEFAULT_ENDPOINT]
 
@@ -140,40 +99,6 @@ def sim(
         typer.echo(json.dumps(summary, indent=2))
         return
     _print_summary(summary)
-
-
-# Each option's scenario field, and the factor from the option's unit to the field's.
-SCENARIO_OPTIONS = {
-    "--pad-north-m": ("pad.north_m", 1.0), "--pad-east-m": ("pad.east_m", 1.0),
-    "--pad-yaw-deg": ("pad.yaw_deg", 1.0), "--start-north-m": ("start.north_m", 1.0),
-    "--start-east-m": ("start.east_m", 1.0), "--start-yaw-deg": ("start.yaw_deg", 1.0),
-    "--wind-mps": ("wind.speed_mps", 1.0), "--wind-from-deg": ("wind.from_deg", 1.0),
-    "--gust-mps": ("wind.gust_mps", 1.0), "--latency-ms": ("faults.latency_s", 1e-3),
-    "--packet-loss-percent": ("faults.packet_loss", 1e-2),
-    "--dropout-at-s": ("faults.dropout_at_s", 1.0), "--dropout-s": ("faults.dropout_s", 1.0),
-    "--garbage-hz": ("faults.garbage_hz", 1.0),
-    "--mode-change-at-s": ("faults.mode_change_at_s", 1.0),
-}
-
-
-def check_option(option: str, value: float, key: str, to_field: float) -> None:
-    """Refuse ``value`` outside its scenario field's range, in the unit the option takes."""
-    import dataclasses
-
-    from vlcli.errors import InputError
-    from vlcli.sim.scenario import Scenario
-
-    cls, lo, hi = Scenario, None, None
-    for part in key.split("."):
-        spec = {f.name: f for f in dataclasses.fields(cls)}[part]
-        lo, hi = spec.metadata.get("range", (None, None))
-        cls = spec.default_factory if spec.default_factory is not dataclasses.MISSING else None
-    if not math.isfinite(value):
-        raise InputError(f"{value!r} is not a finite number", field=option)
-    low = None if lo is None else lo / to_field
-    high = None if hi is None else hi / to_field
-    if (low is not None and value < low) or (high is not None and value > high):
-        raise InputError(f"{value:g} is out of range [{low:g}, {high:g}]", field=option)
 
 
 def _print_summary(s: dict) -> None:

@@ -1,0 +1,179 @@
+"""One ``vl land`` run as the command line asks for it: checked whole before anything flies,
+recorded, then flown against the built-in simulator (:mod:`.sim_run`) or a vehicle
+(:mod:`.device_run`)."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from vlcli.errors import InputError
+from vlcli.frames import CameraMount
+from vlcli.land.camera_faults import CameraFaults
+from vlcli.land.events import Event, Sink, Sinks
+from vlcli.land.recorder import Recorder, default_log_dir
+from vlcli.land.runner import LandOptions
+from vlcli.land.strategy import controller_config
+from vlcli.pad.resolve import resolve_pad
+from vlcli.sim.options import scenario_from_options
+
+AUTOPILOTS = ("auto", "ardupilot", "px4")
+
+
+@dataclass(frozen=True)
+class LandRequest:
+    """Everything ``vl land`` was told (docs/land.md has each option)."""
+
+    sim: bool = False
+    device: str | None = None
+    baud: int = 115200
+    heartbeat_timeout_s: float = 10.0
+    signing_key: Path | None = None
+    source: str = "sim"
+    camera: str | None = None
+    pad: str = "aruco-8"
+    mount: str | None = None
+    detector: str = "aruco"
+    estimator: str = "joint"
+    filter_: str = "none"
+    strategy: str = "precland"
+    law: str | None = None
+    servo: list[str] | None = None
+    engage: str = "land"
+    autopilot: str = "auto"
+    no_gps: bool = False
+    vision_position: bool = False
+    hold_s: float = 0.0
+    arm: bool = False
+    takeoff: float | None = None
+    log_dir: Path | None = None
+    scenario: Path | None = None
+    # --sim: the world (vlcli.sim.options: parameter name -> value, None when not given)
+    world: dict[str, Any] = dataclasses.field(default_factory=dict)
+    set_: list[str] | None = None
+    speedup: str = "max"
+    start_height_m: float = 5.0
+    target_lost_at_m: float | None = None
+    target_lost_s: float = 5.0
+    camera_freeze_at_s: float | None = None
+    camera_freeze_s: float = 3.0
+
+    @classmethod
+    def of(cls, values: dict[str, Any], world: dict[str, Any]) -> "LandRequest":
+        """From a command's parameters (those named as this class's fields are taken)."""
+        names = {f.name for f in dataclasses.fields(cls)} - {"world"}
+        return cls(**{k: v for k, v in values.items() if k in names}, world=world)
+
+
+def land(request: LandRequest, output: Callable[[Recorder], Sink]) -> dict:
+    """Checks ``request``, records the run (``output(recorder)`` is the display beside the
+    recorder) and flies it; returns the summary (``landed`` among it)."""
+    r = request
+    if r.engage not in ("land", "auto"):
+        raise InputError(f"{r.engage!r} is not land or auto", field="--engage")
+    if r.sim == (r.device is not None):
+        raise InputError("give --device DEV for a vehicle, or --sim for the built-in simulator"
+                         if not r.sim else "--sim and --device exclude each other",
+                         field="--device")
+    if r.takeoff is not None and not r.arm:
+        raise InputError("--takeoff flies only with --arm as well", field="--takeoff")
+    config = controller_config(r.strategy, engage=r.engage, law=r.law, servo=r.servo)
+    if not (0 <= r.hold_s <= 3600):
+        raise InputError(f"{r.hold_s:g} is not in 0..3600 s", field="--hold-s")
+    if r.autopilot not in AUTOPILOTS:
+        raise InputError(f"{r.autopilot!r} is not auto, ardupilot or px4", field="--autopilot")
+    if r.no_gps and not r.sim:
+        raise InputError("--no-gps is the simulator's (a real vehicle's GPS is its "
+                         "parameters' business)", field="--no-gps")
+    world = scenario_from_options(r.scenario, r.world, r.set_ or [], pad=r.pad,
+                                  autopilot=r.autopilot if r.sim and r.autopilot != "auto"
+                                  else None, no_gps=r.no_gps)
+    speedup = parse_speedup(r.speedup)
+    mount = parse_mount(r.mount)
+    camera = _camera(r.camera)
+    pad = resolve_pad(world.pad.name if r.sim else r.pad)
+    recorder = Recorder(r.log_dir if r.log_dir is not None else default_log_dir(), sim=r.sim,
+                        pad=pad, camera=camera, config={
+                            "sim": r.sim, "device": r.device,
+                            "source": "sim" if r.sim else r.source, "camera": r.camera,
+                            "pad": r.pad, "mount": r.mount, "detector": r.detector,
+                            "estimator": r.estimator, "filter": r.filter_,
+                            "strategy": r.strategy, "law": r.law, "servo": r.servo,
+                            "autopilot": r.autopilot, "vision_position": r.vision_position,
+                            "hold_s": r.hold_s, "engage": r.engage, "arm": r.arm,
+                            "takeoff_m": r.takeoff,
+                            "scenario": dataclasses.asdict(world) if r.sim else None})
+    sinks = Sinks(output(recorder), recorder)
+    options = LandOptions(engage=r.engage, arm=r.arm, takeoff_m=r.takeoff,
+                          vision_position=r.vision_position, hold_s=r.hold_s,
+                          autopilot=r.autopilot)
+    try:
+        if r.sim:
+            from vlcli.land.sim_run import land_sim
+
+            faults = CameraFaults(_nan(r.target_lost_at_m), r.target_lost_s,
+                                  _nan(r.camera_freeze_at_s), r.camera_freeze_s)
+            return land_sim(world, sinks, speedup=speedup, start_height_m=r.start_height_m,
+                            options=options, camera_faults=faults, detector=r.detector,
+                            estimator=r.estimator, filter=r.filter_, strategy=r.strategy,
+                            camera=camera, controller_config=config)
+        from vlcli.land.device_run import land_device
+
+        summary = land_device(r.device, r.source, pad=pad, camera=camera, mount=mount,
+                              sinks=sinks, options=options, baud=r.baud,
+                              signing_key=None if r.signing_key is None else str(r.signing_key),
+                              scenario=world, detector=r.detector, estimator=r.estimator,
+                              filter=r.filter_, strategy=r.strategy,
+                              heartbeat_timeout_s=r.heartbeat_timeout_s,
+                              controller_config=config)
+        sinks.event(Event(0.0, "summary", "landed" if summary["landed"] else "not landed",
+                          data=summary))
+        return summary
+    finally:
+        sinks.close()
+
+
+def parse_speedup(text: str) -> float:
+    """``--speedup``: simulated seconds per second, or ``max``."""
+    if text.strip().lower() == "max":
+        return math.inf
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not 0 < value <= 1000:
+        raise InputError(f"{text!r} is not a number in (0, 1000] or max", field="--speedup")
+    return value
+
+
+def parse_mount(text: str | None) -> CameraMount:
+    """``--mount ROLL,PITCH,YAW[,FORWARD,RIGHT,DOWN]``."""
+    if text is None:
+        return CameraMount()
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        values = []
+    if len(values) not in (3, 6):
+        raise InputError(f"{text!r}: expected ROLL,PITCH,YAW degrees [,FORWARD,RIGHT,DOWN "
+                         "metres]", field="--mount")
+    return CameraMount(*values)
+
+
+def _camera(spec: str | None):
+    if spec is None:
+        return None
+    from vlcli.camera.file import load_camera
+
+    try:
+        return load_camera(spec)
+    except InputError as exc:
+        raise InputError(str(exc), field="--camera") from None
+
+
+def _nan(value: float | None) -> float:
+    return math.nan if value is None else value

@@ -96,8 +96,13 @@ def land(request: LandRequest, output: Callable[[Recorder], Sink]) -> dict:
     mount = parse_mount(r.mount)
     camera = _camera(r.camera)
     pad = resolve_pad(world.pad.name if r.sim else r.pad)
+    recorded_camera = camera
+    if recorded_camera is None and r.sim:
+        from vlcli.sim.camera_source import scenario_camera
+
+        recorded_camera = scenario_camera(world)  # the camera the simulator renders
     recorder = Recorder(r.log_dir if r.log_dir is not None else default_log_dir(), sim=r.sim,
-                        pad=pad, camera=camera, config={
+                        pad=pad, camera=recorded_camera, config={
                             "sim": r.sim, "device": r.device,
                             "source": "sim" if r.sim else r.source, "camera": r.camera,
                             "pad": r.pad, "mount": r.mount, "detector": r.detector,

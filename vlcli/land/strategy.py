@@ -31,9 +31,12 @@ def controller_config(strategy: str, *, engage: str = "land", law: str | None = 
         raise InputError("--strategy servo flies the landing itself: it needs --engage land "
                          "(with --engage auto the pilot's LAND lands, use --strategy precland)",
                          field="--engage")
+    from vlcli.land.servo import LAWS, servo_config
+
     if law is not None:
+        if law not in LAWS:
+            raise InputError(f"{law!r} is not one of {', '.join(LAWS)}", field="--law")
         options["law"] = law
-    from vlcli.land.servo import servo_config
 
     servo_config(options)  # refuse bad values now
     return options

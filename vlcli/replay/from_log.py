@@ -100,16 +100,14 @@ def _scenario_camera(config: dict) -> dict | None:
 
 
 def _sim_camera(log: Log):
-    """A `vl land --sim` log without camera.yaml: the scenario's camera, as the sim built it."""
-    c = _scenario_camera(log.config)
-    if c is None or not c.get("model"):
+    """A `vl land --sim` log without camera.yaml (written before vl recorded it): the scenario's
+    camera, as the simulator built it."""
+    if _scenario_camera(log.config) is None:
         return log.camera()  # the error: the log has no camera.yaml
-    from vlcli.camera.file import load_camera
+    from vlcli.sim.camera_source import scenario_camera
+    from vlcli.sim.scenario import scenario_from_dict
 
-    camera = load_camera(c["model"])
-    if c.get("width_px") and c.get("height_px"):
-        camera = camera.scaled(int(c["width_px"]), int(c["height_px"]))
-    return camera
+    return scenario_camera(scenario_from_dict(log.config["scenario"]))
 
 
 def _sim_mount(config: dict) -> CameraMount:

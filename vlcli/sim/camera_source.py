@@ -238,14 +238,10 @@ class SimCamera:
 def sim_camera_from_scenario(link, scenario, *, camera: CameraModel | None = None,
                              owns_link: bool = False, timeout_s: float = 10.0) -> SimCamera:
     """The camera a scenario describes (its ``camera`` and ``pad`` sections)."""
-    from vlcli.camera.file import load_camera
     from vlcli.pad.resolve import resolve_pad
 
     c = scenario.camera
-    if camera is None:
-        camera = load_camera(c.model)
-        if c.width_px and c.height_px:
-            camera = camera.scaled(c.width_px, c.height_px)
+    camera = camera if camera is not None else scenario_camera(scenario)
     p = scenario.pad
     placement = PadPlacement(p.north_m, p.east_m, scenario.vehicle.gear_height_m, p.yaw_deg)
     mount = CameraMount(c.roll_deg, c.pitch_deg, c.yaw_deg, c.forward_m, c.right_m, c.down_m)
@@ -256,3 +252,14 @@ def sim_camera_from_scenario(link, scenario, *, camera: CameraModel | None = Non
                       seed=np.random.SeedSequence([scenario.seed, 1]).generate_state(1)[0])
     return SimCamera(link, view, rate_hz=c.rate_hz, latency_s=c.latency_s, owns_link=owns_link,
                      timeout_s=timeout_s)
+
+
+def scenario_camera(scenario) -> CameraModel:
+    """The camera model of a scenario's ``camera`` section (its preset, at its image size)."""
+    from vlcli.camera.file import load_camera
+
+    c = scenario.camera
+    camera = load_camera(c.model)
+    if c.width_px and c.height_px:
+        camera = camera.scaled(c.width_px, c.height_px)
+    return camera

@@ -241,3 +241,13 @@ def test_images_with_a_dataflash_log_overlapping_and_not(rendered, tmp_path):
     assert note[0].startswith(f"the telemetry covers {OFFSET_S:.2f}-")
     assert (f"the frames {TIMES_S[0]:.2f}-{TIMES_S[-1]:.2f} s (vehicle clock); "
             f"{len(TIMES_S)} of {len(TIMES_S)} frames have no attitude") in note[0]
+
+
+def test_a_mount_is_parsed_and_a_bad_one_refused(rendered, tmp_path):
+    frames = folder(rendered, tmp_path, NAMINGS["seconds"])
+    one_error(invoke(frames, "--camera", rendered[0] / "camera.yaml", "--mount", "1,2"),
+              "--mount", "'1,2'", "ROLL,PITCH,YAW")
+    s = replay_json(frames, "--camera", rendered[0] / "camera.yaml", "--no-video",
+                    "--mount", "0,0,0", "--out", tmp_path / "out")
+    check_poses(csv_rows(tmp_path / "out" / "aruco_joint_none.csv"), rendered[1])
+    assert s["frames"] == len(TIMES_S)

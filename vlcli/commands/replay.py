@@ -52,12 +52,12 @@ def replay(
 ) -> None:
     """Re-run a recorded flight through the landing pipeline with any plugins; plots, an
     annotated video and report.html in --out."""
-    from vlcli.commands.land import _mount
+    from vlcli.land.request import parse_mount
     from vlcli.replay.session import ReplayOptions, run_replay
 
     options = ReplayOptions(
         out=out, telemetry=telemetry, offset_s=offset_s, pad=pad, camera=camera,
-        mount=None if mount is None else _mount(mount), detector=detector,
+        mount=None if mount is None else parse_mount(mount), detector=detector,
         estimator=estimator, filter=filter_,
         compare=tuple(c for c in (compare or "").split(",") if c.strip()), jobs=jobs,
         video=not no_video)

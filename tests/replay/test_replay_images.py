@@ -119,7 +119,7 @@ def test_images_with_a_csv_of_times_in_the_folder(rendered, tmp_path, column, sc
 
 
 def test_a_csv_given_as_the_argument_with_paths_below_it(rendered, tmp_path):
-    frames = folder(rendered, tmp_path, lambda k, t: f"img_{k}.png")
+    folder(rendered, tmp_path, lambda k, t: f"img_{k}.png")  # frames/img_K.png
     table = write_times(tmp_path / "flight_times.csv", "Image,Time_S",  # any case
                         [(f"frames/img_{k}.png", t) for k, (t, _) in rendered[1].items()])
     s = replay_json(table, "--camera", rendered[0] / "camera.yaml", "--no-video",

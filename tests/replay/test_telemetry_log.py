@@ -105,3 +105,11 @@ def test_files_that_are_no_log_are_refused_by_name(tmp_path, capfd, name, conten
     assert str(err.value).startswith(f"{path}: --telemetry: {message}")
     said = capfd.readouterr()
     assert said.out == "" and said.err == ""
+
+
+def test_the_suffix_is_read_in_any_case(tmp_path, bin_log):
+    upper = tmp_path / "00000042.BIN"  # as an autopilot's SD card names them
+    upper.write_bytes(bin_log.read_bytes())
+    store, info = read_telemetry(upper)
+    assert info["attitude"] == RECORDS
+    check_attitude(store, [2.0, 8.0])

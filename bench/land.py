@@ -167,8 +167,7 @@ def main() -> None:
     ap.add_argument("--trials", type=int, default=10)
     ap.add_argument("--first-seed", type=int, default=100)
     ap.add_argument("--jobs", type=int, default=1,
-                    help="flights at once, each in its own process (the figures do not change: "
-                         "every flight runs in lockstep on the simulated clock)")
+                    help="flights at once, each in its own process")
     ap.add_argument("--strategies", default=",".join(STRATEGIES))
     ap.add_argument("--flavours", default=",".join(FLAVOURS))
     ap.add_argument("--hold-s", type=float, default=60.0)

@@ -10,9 +10,9 @@ a lost target gives a hold and a slow climb; the touchdown band: once the feet a
 ``commit_height_m`` with the pad within ``commit_radius_m``, vl commits to the touchdown and
 descends at ``touchdown_mps`` without stopping, through the last centimetres where a tilted
 camera loses the pad (a loss there keeps going down, as the autopilots' LAND does); seed 002's
-cut: the motors are cut (a forced
-disarm) when the height is under ``cut_height_m`` and the horizontal error under
-``cut_radius_m``, and only then.
+cut: the motors are cut (a forced disarm) when the height is under ``cut_height_m`` and the
+horizontal error under ``cut_radius_m``, and only then. The cascade's integrators work only
+within ``i_zone_m`` of the pad; its inner loop takes the filter's velocity, or the autopilot's.
 
 Signs: ``state.position_ned_m`` is the pad minus the vehicle, so the vehicle flies along it.
 """
@@ -228,7 +228,8 @@ class ServoController:
             return np.array([lp.vx_mps, lp.vy_mps])
         return None
 
-    def _cascade(self, e_m: np.ndarray, v_vehicle_mps: np.ndarray | None, dt: float) -> np.ndarray:
+    def _cascade(self, e_m: np.ndarray, v_vehicle_mps: np.ndarray | None,
+                 dt: float) -> np.ndarray:
         c = self.config
         lim = c.i_limit_mps
         v_want = c.kp_pos * e_m + self._i_pos

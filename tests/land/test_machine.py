@@ -86,3 +86,38 @@ def test_taking_control_is_a_transition_from_the_hand_over():
     assert m.state == "handover"
     (event,) = m.start(0.0, GUIDED, "vl in control")
     assert (event.previous, event.state) == ("handover", "search")
+
+
+def test_search_climbs_in_steps_to_see_more_of_the_ground_then_stops_climbing():
+    m = Machine(limits=Limits(search_climb_s=3.0, climb_m=1.0, search_height_m=6.5))
+    m.start(0.0, LOITER, "go")
+    nothing = replace(FLYING, mode=LOITER, horizontal_error_m=None, target_age_s=float("inf"),
+                      locked=False, height_m=4.0)
+    assert m.step(replace(nothing, t_s=2.9)) == ([], [])  # not yet
+    events, actions = m.step(replace(nothing, t_s=3.0))
+    assert [(a.kind, a.mode) for a in actions] == [("set_mode", GUIDED), ("hold", None)]
+    assert actions[1].climb_m == 1.0 and "climbing 1.0 m" in events[0].reason
+    assert m.state == "search"
+    assert m.step(replace(nothing, t_s=5.0, mode=GUIDED, height_m=5.0)) == ([], [])
+    _, actions = m.step(replace(nothing, t_s=6.0, mode=GUIDED, height_m=5.0))
+    assert [a.kind for a in actions] == ["hold"] and actions[0].climb_m == 1.0
+    _, actions = m.step(replace(nothing, t_s=9.0, mode=GUIDED, height_m=6.0))
+    assert actions[0].climb_m == 0.5  # up to search_height_m, no further
+    assert m.step(replace(nothing, t_s=12.0, mode=GUIDED, height_m=6.5)) == ([], [])
+    _, actions = m.step(replace(FLYING, t_s=13.0, height_m=6.5))  # seen: land
+    assert m.state == "approach" and actions[0].mode == LAND
+
+
+def test_search_does_not_climb_while_the_pad_is_seen_nor_when_the_pilot_lands():
+    m = Machine(limits=Limits(search_climb_s=3.0))
+    m.start(0.0, GUIDED, "go")
+    seen_not_locked = replace(FLYING, t_s=10.0, locked=False)
+    assert m.step(seen_not_locked) == ([], [])
+    auto = Machine(engage="auto", limits=Limits(search_climb_s=3.0))
+    auto.start(0.0, LOITER, "go")
+    nothing = replace(FLYING, t_s=10.0, mode=LOITER, horizontal_error_m=None,
+                      target_age_s=float("inf"), locked=False)
+    assert auto.step(nothing) == ([], [])  # --engage auto: vl never changes the mode
+    px4_hold = Machine(hold_climbs=False, limits=Limits(search_climb_s=3.0))
+    px4_hold.start(0.0, LOITER, "go")
+    assert px4_hold.step(nothing) == ([], [])  # a hold vl cannot steer does not climb

@@ -36,3 +36,15 @@ def test_same_seed_lands_in_the_same_place_whatever_the_speed(fly):
     for key in ("touchdown_error_m", "duration_s", "frames", "fixes", "targets_sent",
                 "landing_targets_received"):
         assert runs[0][key] == runs[1][key] == runs[2][key], key
+
+
+def test_a_pad_out_of_view_at_the_hand_over_is_found_by_climbing(fly):
+    """3 m up, the pad 1.8 m off: outside the camera's view (21.6 degrees half-height) until
+    the search has climbed."""
+    world = {"seed": 11, "pad.north_m": 1.8, "pad.east_m": 0.0, "start.yaw_deg": 0.0}
+    summary, sink = fly(world, start_height_m=3.0)
+    climbs = [e for e in sink.events if e.kind == "info" and "climbing" in e.reason]
+    assert climbs and all(e.data["climb_m"] <= 1.0 for e in climbs)
+    states = [e.state for e in sink.events if e.kind == "state"]
+    assert states.index("approach") > states.index("search")
+    assert summary["landed"] and summary["touchdown_error_m"] < 0.05

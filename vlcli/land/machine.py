@@ -36,6 +36,11 @@ class Limits:
     hold_timeout_s: float = 20.0  # a hold without re-acquiring the target gives up
     min_hold_s: float = 2.0  # a hold lasts at least this long before a retry
     search_timeout_s: float = 60.0
+    # no target this long in search: climb climb_m to widen the camera's view, again after each
+    # further search_climb_s, up to search_height_m (PX4's own precision landing climbs to
+    # PLD_SRCH_ALT to search); only where vl flies the hold on its own setpoints
+    search_climb_s: float = 3.0
+    search_height_m: float = 10.0
     mode_change_s: float = 2.0  # the autopilot has this long to enter a commanded mode
 
 
@@ -84,6 +89,7 @@ class Machine:
     _was_airborne: bool = False
     _diverging_since_s: float | None = None
     _regained_s: float = -math.inf
+    _search_step_s: float = 0.0  # when search last climbed (or began)
 
     def start(self, t_s: float, mode: int | None, reason: str) -> list[Event]:
         self._expected_mode = mode
@@ -204,6 +210,8 @@ class Machine:
                     events += self._go(o.t_s, APPROACH, "target locked and the pilot chose LAND")
             elif o.t_s - self._entered_s > L.search_timeout_s:
                 events += self._give_up(o, f"no target within {L.search_timeout_s:g} s", actions)
+            else:
+                events += self._search_climb(o, actions)
             return events, actions
 
         if self.state == HOLD:
@@ -248,6 +256,26 @@ class Machine:
         if self.state in (APPROACH, DESCEND) and low:
             events += self._go(o.t_s, FINAL, f"below {L.final_height_m:g} m: final descent")
         return events, actions
+
+    def _search_climb(self, o: Observation, actions: list[Action]) -> list[Event]:
+        """Nothing seen for a while: climb a step, so the camera sees more of the ground."""
+        L = self.limits
+        if self.engage != "land" or not self.hold_climbs or o.height_m is None or \
+                o.target_age_s < L.search_climb_s or \
+                o.t_s - max(self._entered_s, self._search_step_s) < L.search_climb_s:
+            return []
+        climb = min(L.climb_m, L.search_height_m - o.height_m)
+        if climb <= 0.05:
+            return []
+        self._search_step_s = o.t_s
+        if o.mode != self.hold_mode:
+            actions.append(self._command_mode(o.t_s, self.hold_mode))
+        actions.append(Action("hold", climb_m=climb))
+        event = Event(o.t_s, "info", f"no target for {min(o.target_age_s, 99):.0f} s at "
+                      f"{o.height_m:.1f} m: climbing {climb:.1f} m to see more of the ground "
+                      f"(up to {L.search_height_m:g} m)", data={"climb_m": round(climb, 2)})
+        self.events.append(event)
+        return [event]
 
     def _diverging(self, o: Observation) -> bool:
         """A sigma above the limit on every fix for ``target_lost_s`` (one uncertain frame, a

@@ -605,12 +605,12 @@ class Runner:
             self._send_velocity(self.controller.lost_command(self._vehicle_now(), height,
                                                              "no frame: hold and climb"))
         if self.flavour.is_px4 and self.by_velocity and self.machine.state == sm.SEARCH and \
-                now - self._velocity_sent_s >= 0.25:
+                self._hold_target is None and now - self._velocity_sent_s >= 0.25:
             # PX4 enters OFFBOARD only with a setpoint stream already running: hover setpoints
             # from the start (ignored in any other mode)
             self.link.send_velocity_ned(0.0, 0.0, 0.0, 0.0)
             self._velocity_sent_s = now
-        if self._hold_target is not None and self.machine.state == sm.HOLD and \
+        if self._hold_target is not None and self.machine.state in (sm.HOLD, sm.SEARCH) and \
                 self.flavour.hold_takes_setpoints and \
                 self._mode() in (self.flavour.hold_mode, None) and now - self._hold_sent_s >= 0.3:
             self.link.send_position_ned(*self._hold_target)

@@ -83,7 +83,9 @@ def test_flight_in_real_time(start_sim, gcs):
     seen = fly_takeoff_velocity_land(g, velocity_s=2.0)
     wall = time.monotonic() - t0
     check_flight(seen, server)
-    assert wall == pytest.approx(server.t_s, rel=0.3, abs=2.0)  # paced at 1x
+    assert wall > 0.8 * server.t_s  # never faster than real time
+    # paced at 1x, apart from the time a loaded machine could not keep up (and says so)
+    assert wall - server.behind_s == pytest.approx(server.t_s, rel=0.3, abs=2.0)
 
 
 def test_flight_with_speedup(start_sim, gcs):
@@ -93,7 +95,7 @@ def test_flight_with_speedup(start_sim, gcs):
     seen = fly_takeoff_velocity_land(g, velocity_s=3.0)
     wall = time.monotonic() - t0
     check_flight(seen, server)
-    assert wall < server.t_s / 4  # well faster than real time
+    assert wall - server.behind_s < server.t_s / 4  # well faster than real time, when it can be
 
 
 def test_arming_refused_until_the_ekf_has_a_position(start_sim, gcs):

@@ -24,7 +24,7 @@ import time
 
 import numpy as np
 
-from vlcli.land.events import Sinks
+from vlcli.land.events import NullSink, Sinks
 from vlcli.land.runner import LandOptions
 from vlcli.land.sim_run import land_sim
 from vlcli.sim.scenario import load_scenario
@@ -49,7 +49,7 @@ def stats(errors: list[float]) -> str:
             f"max {e.max():.1f}")
 
 
-class HoldTruth:
+class HoldTruth(NullSink):
     """Keeps the truth's horizontal distance from the pad between the hold's two events."""
 
     def __init__(self):
@@ -67,15 +67,6 @@ class HoldTruth:
         if stream == "truth" and self.holding and "pad_ned_m" in item:
             p, pad = np.asarray(item["p_ned_m"]), np.asarray(item["pad_ned_m"])
             self.distances_m.append(float(np.hypot(*(p[:2] - pad[:2]))))
-
-    def status(self, status):
-        pass
-
-    def frame(self, frame):
-        pass
-
-    def close(self):
-        pass
 
 
 def gps_denied(args) -> None:

@@ -2,11 +2,11 @@ import math
 
 import pytest
 
-from vlcli.land.events import Sinks
+from vlcli.land.events import NullSink, Sinks
 from vlcli.sim.scenario import load_scenario
 
 
-class ListSink:
+class ListSink(NullSink):
     """Keeps every event; ignores the rest."""
 
     def __init__(self):
@@ -14,18 +14,6 @@ class ListSink:
 
     def event(self, event):
         self.events.append(event)
-
-    def status(self, status):
-        pass
-
-    def frame(self, frame):
-        pass
-
-    def record(self, stream, t_s, item):
-        pass
-
-    def close(self):
-        pass
 
     def states(self):
         return [e.state for e in self.events if e.kind in ("state", "abort") and e.state]

@@ -5,15 +5,8 @@ import pytest
 
 from vlcli.errors import InputError
 from vlcli.land.log import Log
+from vlcli.land.events import NullSink
 from vlcli.land.request import LandRequest, land
-
-
-class Nothing:
-    def event(self, event): pass
-    def status(self, status): pass
-    def frame(self, frame): pass
-    def record(self, stream, t_s, item): pass
-    def close(self): pass
 
 
 def test_a_sim_log_records_the_camera_the_simulator_renders(tmp_path):
@@ -23,7 +16,7 @@ def test_a_sim_log_records_the_camera_the_simulator_renders(tmp_path):
                           set_=["camera.width_px=640", "camera.height_px=360",
                                 "vehicle.plnd_enabled=false"])
     with pytest.raises(InputError, match="PLND_ENABLED"):  # refused at preflight: quick
-        land(request, lambda recorder: Nothing())
+        land(request, lambda recorder: NullSink())
     camera = Log(log_dir).camera()
     assert (camera.width_px, camera.height_px) == (640, 360)
     from vlcli.camera.file import load_camera
@@ -42,6 +35,6 @@ def test_a_sim_log_records_the_camera_the_simulator_renders(tmp_path):
 def test_a_refused_request_leaves_no_log_behind(tmp_path, request_, field):
     log_dir = tmp_path / "run"
     with pytest.raises(InputError) as refused:
-        land(LandRequest(**{**request_.__dict__, "log_dir": log_dir}), lambda r: Nothing())
+        land(LandRequest(**{**request_.__dict__, "log_dir": log_dir}), lambda r: NullSink())
     assert refused.value.field == field
     assert not log_dir.exists()

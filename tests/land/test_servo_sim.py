@@ -6,6 +6,7 @@ from typer.testing import CliRunner
 
 from vlcli.cli import app
 from vlcli.land.camera_faults import CameraFaults
+from vlcli.land.events import NullSink
 
 OFFSET = {"seed": 2, "pad.north_m": 0.8, "pad.east_m": 0.5}
 WINDY = {"seed": 7, "pad.north_m": -1.0, "pad.east_m": 0.9, "wind.speed_mps": 3.0,
@@ -53,7 +54,7 @@ def test_servo_target_lost_at_0_6_m_hands_the_last_bit_to_land(fly):
     assert summary["landed"] and summary["touchdown_error_m"] < 0.1
 
 
-class Commands:
+class Commands(NullSink):
     """The events and the controller's commands."""
 
     def __init__(self):
@@ -65,15 +66,6 @@ class Commands:
     def record(self, stream, t_s, item):
         if stream == "commands":
             self.commands.append(item)
-
-    def status(self, status):
-        pass
-
-    def frame(self, frame):
-        pass
-
-    def close(self):
-        pass
 
 
 def test_servo_target_lost_in_the_touchdown_band_keeps_descending_onto_the_pad(fly):

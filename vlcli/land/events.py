@@ -57,6 +57,25 @@ class Sink(Protocol):
     def close(self) -> None: ...
 
 
+class NullSink:
+    """A sink that keeps nothing: subclass it and override what you want to see."""
+
+    def event(self, event: Event) -> None:
+        pass
+
+    def status(self, status: Status) -> None:
+        pass
+
+    def frame(self, frame: Frame) -> None:
+        pass
+
+    def record(self, stream: str, t_s: float, item: Any) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
 class Sinks:
     """Several sinks as one."""
 

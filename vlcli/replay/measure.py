@@ -2,20 +2,26 @@
 :class:`vlcli.pipeline.pipeline.Pipeline` (:meth:`~vlcli.pipeline.pipeline.Pipeline.measure`), one
 pipeline object per plugin combination in each worker process. Frames that share a detector
 are detected once. Images are read in the workers (a video in contiguous chunks), so only
-file names and results cross between processes."""
+file names and results cross between processes, and, when asked for (the annotated video), a
+copy of each image scaled down to a preview width: the frame is decoded once, not again in the
+main process. At most a few chunks are in flight at a time, so results wait in memory only as
+long as the caller is behind."""
 
 from __future__ import annotations
 
 import multiprocessing
 import os
+from collections import deque
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, replace
+from typing import Iterator
 
 from vlcli.pipeline.pipeline import Measured, Pipeline
 from vlcli.replay.recording import FrameRef
 from vlcli.types import Frame
 
 CHUNK_FRAMES = 24
+CHUNKS_IN_FLIGHT_PER_JOB = 3  # enough to keep every worker busy while the caller catches up
 
 
 @dataclass(frozen=True)
@@ -73,15 +79,42 @@ class Measurer:
 
     def measure(self, parts: list[list[Job]], done=None) -> list[list[Measured | None]]:
         out: list[list[Measured | None]] = [[] for _ in self.specs]
-        results = (self._pool.map(_measure_chunk, parts) if self._pool is not None
-                   else map(_measure_chunk, parts))
-        for part, got in zip(parts, results):
+        for part, got, _ in self.stream(parts):
             for per_spec in got:
                 for i, m in enumerate(per_spec):
                     out[i].append(m)
             if done is not None:
                 done(len(part))
         return out
+
+    def stream(self, parts: list[list[Job]], preview_width_px: int | None = None
+               ) -> Iterator[tuple[list[Job], list[list[Measured | None]], list]]:
+        """``(part, per job per spec Measured or None, previews)`` for each part, in order.
+        With ``preview_width_px`` each preview is ``(image, scale)``: the frame scaled down to
+        at most that width (``scale`` its size over the frame's), None when unreadable;
+        without, previews is []."""
+        if self._pool is None:
+            for part in parts:
+                yield (part, *_measure_chunk(part, preview_width_px))
+            return
+        pending: deque = deque()
+        queued = iter(parts)
+        for part in queued:
+            pending.append((part, self._pool.submit(_measure_chunk, part, preview_width_px)))
+            if len(pending) >= CHUNKS_IN_FLIGHT_PER_JOB * self.jobs:
+                break
+        try:
+            while pending:
+                part, future = pending.popleft()
+                got = future.result()
+                nxt = next(queued, None)
+                if nxt is not None:
+                    pending.append((nxt, self._pool.submit(_measure_chunk, nxt,
+                                                           preview_width_px)))
+                yield (part, *got)
+        finally:
+            for _, future in pending:
+                future.cancel()
 
     def close(self) -> None:
         if self._pool is not None:
@@ -113,11 +146,14 @@ def _init(pad, camera, mount, specs) -> None:
     _WORKER["detectors"] = [s.detector for s in specs]
 
 
-def _measure_chunk(part: list[Job]) -> list[list[Measured | None]]:
-    """Per job, per spec: the Measured, or None when the image could not be read."""
+def _measure_chunk(part: list[Job], preview_width_px: int | None = None):
+    """Per job, per spec: the Measured, or None when the image could not be read; and the
+    previews (see :meth:`Measurer.stream`)."""
     pipelines, detectors = _WORKER["pipelines"], _WORKER["detectors"]
-    out = []
+    out, previews = [], []
     for job, image in zip(part, read_images([j.ref for j in part])):
+        if preview_width_px is not None:
+            previews.append(None if image is None else preview(image, preview_width_px))
         if image is None:
             out.append([None] * len(pipelines))
             continue
@@ -131,7 +167,19 @@ def _measure_chunk(part: list[Job]) -> list[list[Measured | None]]:
                 found[det] = m.detections
             row.append(m)
         out.append(row)
-    return out
+    return out, previews
+
+
+def preview(image, width_px: int):
+    """``(image, scale)``: the image scaled down (area-averaged) to at most ``width_px``."""
+    import cv2
+
+    w = image.shape[1]
+    if w <= width_px:
+        return image, 1.0
+    scale = width_px / w
+    return cv2.resize(image, (width_px, int(round(image.shape[0] * scale))),
+                      interpolation=cv2.INTER_AREA), scale
 
 
 def read_images(refs: list[FrameRef]):

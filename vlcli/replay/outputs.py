@@ -8,6 +8,7 @@ from vlcli.errors import InputError
 from vlcli.replay import plots
 from vlcli.replay.metrics import rows, summary
 from vlcli.replay.report import write_report
+from vlcli.replay.recording import Recording
 from vlcli.replay.run import Replay
 from vlcli.replay.tables import file_label, write_csv, write_jsonl
 
@@ -27,14 +28,15 @@ def tables_of(result: Replay) -> dict[str, list[dict]]:
     return {run.spec.label: rows(run, result.recording.flight) for run in result.runs}
 
 
-def write_outputs(result: Replay, out: Path | None, *, video: bool = True) -> dict:
-    """The summary (with ``outputs``: the files written)."""
+def write_outputs(result: Replay, out: Path | None, *, video: "VideoSink | None" = None
+                  ) -> dict:
+    """The summary (with ``outputs``: the files written). ``video``: the annotated video the
+    replay drew its frames into (:func:`video_sink`), closed here."""
     tables = tables_of(result)
     s = summary(result, tables)
     if out is None:
         return s
     written: dict[str, str] = {}
-    video_job = _start_video(result, out) if video else None  # beside the tables and plots
     for run in result.runs:
         name = file_label(run.spec.label)
         write_csv(out / f"{name}.csv", tables[run.spec.label])
@@ -47,39 +49,59 @@ def write_outputs(result: Replay, out: Path | None, *, video: bool = True) -> di
     plots.latency(out / "latency.png", tables, result.recording.latency)
     pngs.append(("latency over the flight", out / "latency.png"))
     written.update({p.name: str(p) for _, p in pngs})
-    if video_job is not None:
-        thread, box = video_job
-        thread.join()
-        if box.get("error"):
-            s["skipped"].append(f"annotated video: {box['error']}; not written")
-        elif box.get("frames"):
-            written["annotated.mp4"] = str(out / "annotated.mp4")
+    if video is not None:
+        frames = video.finish()
+        if video.error:
+            s["skipped"].append(f"annotated video: {video.error}; not written")
+        elif frames:
+            written["annotated.mp4"] = str(video.video.path)
     s["outputs"] = written
     write_report(out / "report.html", s, pngs)
     written["report.html"] = str(out / "report.html")
     return s
 
 
-def _start_video(result: Replay, out: Path):
-    """The annotated video in a thread (OpenCV's decoding, drawing and encoding let go of the
-    GIL, so it runs beside the plots); ``(thread, box)``, box filled with frames or error."""
-    import threading
+class VideoSink:
+    """The replay's ``on_frame`` for the annotated video: a frame that cannot be written
+    stops the video (the error is kept for the summary), never the replay."""
 
-    from vlcli.replay.video import write_video
+    def __init__(self, video):
+        self.video = video
+        self.error: str | None = None
 
-    first = result.runs[0]
-    times = [r.t_s for r in first.refs]
+    def __call__(self, result, preview) -> None:
+        if self.error is not None or preview is None:
+            return
+        import cv2
+
+        try:
+            self.video.add(result, preview)
+        except (OSError, ValueError, cv2.error) as exc:
+            self.error = str(exc)
+            self.video.abort()
+
+    def finish(self) -> int:
+        """Frames written (0 after an error)."""
+        if self.error is not None:
+            return 0
+        try:
+            return self.video.close()
+        except OSError as exc:
+            self.error = str(exc)
+            self.video.abort()
+            return 0
+
+    def abort(self) -> None:
+        self.video.abort()
+
+
+def video_sink(recording: Recording, label: str, out: Path) -> VideoSink:
+    """The annotated video of the first pipeline, ``out/annotated.mp4``, at the recording's
+    frame rate."""
+    from vlcli.replay.video import AnnotatedVideo
+
+    times = [r.t_s for r in recording.frames]
     fps = (len(times) - 1) / (times[-1] - times[0]) if len(times) > 1 and \
         times[-1] > times[0] else 10.0
-    box: dict = {}
-
-    def work() -> None:
-        try:
-            box["frames"] = write_video(out / "annotated.mp4", first, result.recording.camera,
-                                        result.recording.pad, fps)
-        except (OSError, ValueError) as exc:
-            box["error"] = str(exc)
-
-    thread = threading.Thread(target=work, name="vl-replay-video", daemon=True)
-    thread.start()
-    return thread, box
+    return VideoSink(AnnotatedVideo(out / "annotated.mp4", recording.camera, recording.pad, fps,
+                                    label))

@@ -5,7 +5,10 @@ filter then takes the frames in capture order through
 :meth:`vlcli.pipeline.pipeline.Pipeline.fuse`, exactly as ``vl land`` runs them
 (``Pipeline.process`` is ``fuse(measure(...))``). A video with a telemetry log and no
 ``offset_s`` takes one extra pass: poses without the attitude prior, the clock offset from
-them (:mod:`.align`), then the estimates again with the prior (detections reused)."""
+them (:mod:`.align`), then the estimates again with the prior (detections reused).
+
+The filters take each chunk of frames as soon as it is measured, so a caller's ``on_frame``
+(the annotated video) works beside the workers instead of after them."""
 
 from __future__ import annotations
 
@@ -43,8 +46,12 @@ class Replay:
 
 
 def replay(rec: Recording, specs: list[Spec], *, jobs: int = 1, offset_s: float | None = None,
-           telemetry_info: dict | None = None, progress=None) -> Replay:
-    """``progress(done, total)`` after each chunk of frames."""
+           telemetry_info: dict | None = None, progress=None, on_frame=None,
+           preview_width_px: int | None = None) -> Replay:
+    """``progress(done, total)`` after each chunk of frames; ``on_frame(result, preview)`` for
+    each replayed frame of the first pipeline, in order, with the frame's ``(image, scale)``
+    scaled down to at most ``preview_width_px`` (:func:`vlcli.replay.measure.preview`), when
+    given, else None."""
     start = time.perf_counter()
     refs = list(rec.frames)
     auto = rec.kind != "log" and rec.telemetry is not None and offset_s is None
@@ -75,20 +82,28 @@ def replay(rec: Recording, specs: list[Spec], *, jobs: int = 1, offset_s: float 
         _overlap_note(rec, refs, inputs, telemetry_info)
         jobs_ = [Job(r, i.attitude, None if given is None else given[k])
                  for k, (r, i) in enumerate(zip(refs, inputs))]
+        pipelines = [Pipeline.from_plugins(rec.pad, rec.camera, rec.mount,
+                                           detector=s.detector, estimator=s.estimator,
+                                           filter=s.filter) for s in specs]
+        width = preview_width_px if on_frame is not None else None
+        unread = set()
+        k = 0
         t0 = time.perf_counter()
-        measured = measurer.measure(chunks(jobs_), step)
+        for part, got, previews in measurer.stream(chunks(jobs_), width):
+            for j, per_spec in enumerate(got):
+                ref, inp = refs[k], inputs[k]
+                k += 1
+                if per_spec[0] is None:
+                    unread.add(ref.index)
+                    continue
+                for pipeline, run, m in zip(pipelines, out.runs, per_spec):
+                    run.refs.append(ref)
+                    run.inputs.append(inp)
+                    run.results.append(pipeline.fuse(m, inp.attitude, inp.rangefinder_m))
+                if on_frame is not None:
+                    on_frame(out.runs[0].results[-1], previews[j] if previews else None)
+            step(len(part))
         out.measure_s = time.perf_counter() - t0
-    unread = set()
-    for spec, run, per in zip(specs, out.runs, measured):
-        pipeline = Pipeline.from_plugins(rec.pad, rec.camera, rec.mount, detector=spec.detector,
-                                         estimator=spec.estimator, filter=spec.filter)
-        for ref, inp, m in zip(refs, inputs, per):
-            if m is None:
-                unread.add(ref.index)
-                continue
-            run.refs.append(ref)
-            run.inputs.append(inp)
-            run.results.append(pipeline.fuse(m, inp.attitude, inp.rangefinder_m))
     out.frames_unread = len(unread)
     if unread:
         rec.skipped.append(f"{len(unread)} frames could not be read (e.g. frame "

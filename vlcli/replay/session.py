@@ -116,8 +116,9 @@ def specs_for(rec: Recording, opt: ReplayOptions, registry=None) -> list[Spec]:
 
 
 def run_replay(path: str | Path, opt: ReplayOptions, progress=None) -> dict:
-    from vlcli.replay.outputs import prepare_out, write_outputs
+    from vlcli.replay.outputs import prepare_out, video_sink, write_outputs
     from vlcli.replay.run import replay
+    from vlcli.replay.video import MAX_WIDTH_PX
 
     path = Path(path)
     rec, info = open_recording(path, opt)
@@ -129,6 +130,13 @@ def run_replay(path: str | Path, opt: ReplayOptions, progress=None) -> dict:
                               estimator=s.estimator, filter=s.filter)
     out = prepare_out(opt.out) if opt.out is not None else None
     jobs = opt.jobs or default_jobs()
-    result = replay(rec, specs, jobs=min(jobs, max(1, len(rec.frames) // 8)),
-                    offset_s=opt.offset_s, telemetry_info=info, progress=progress)
-    return write_outputs(result, out, video=opt.video)
+    video = video_sink(rec, specs[0].label, out) if out is not None and opt.video else None
+    try:
+        result = replay(rec, specs, jobs=min(jobs, max(1, len(rec.frames) // 8)),
+                        offset_s=opt.offset_s, telemetry_info=info, progress=progress,
+                        on_frame=video, preview_width_px=MAX_WIDTH_PX)
+    except BaseException:
+        if video is not None:
+            video.abort()
+        raise
+    return write_outputs(result, out, video=video)

@@ -1,5 +1,9 @@
 """The annotated video: each frame with the first pipeline's markers, the pad's axes from its
-pose, and the pose and filter state written on it."""
+pose, and the pose and filter state written on it.
+
+Frames come in as the replay fuses them (:func:`vlcli.replay.run.replay`'s ``on_frame``), each
+with the preview the worker process scaled down from the image it decoded for detection, so
+the video costs no second decoding and is drawn at the size it is written at."""
 
 from __future__ import annotations
 
@@ -8,70 +12,109 @@ from pathlib import Path
 
 import numpy as np
 
-from vlcli.replay.measure import read_images
-from vlcli.replay.run import PipelineRun
-
 MAX_WIDTH_PX = 960  # larger frames are scaled down (the video is for looking at)
+FONT_SCALE = 0.7  # at full size; the text, lines and marks scale with the frame
+LINE_STEP_PX = 26
 
 
-def write_video(path: Path, run: PipelineRun, camera, pad, fps: float) -> int:
-    """Frames written."""
+class AnnotatedVideo:
+    """``add(result, (image, scale))`` per frame in order, then ``close()`` -> frames written.
+    The file appears whole under ``path`` on close (written under a temporary name); a write
+    that fails raises OSError from ``add`` and leaves no file."""
+
+    def __init__(self, path: Path, camera, pad, fps: float, label: str):
+        self.path = path
+        self.camera = camera
+        self.fps = fps
+        self.label = label
+        self.axis_m = max(0.05, 0.25 * float(max(pad.size_m)))
+        self.frames = 0
+        self._tmp = path.with_name(f".{path.stem}.part{path.suffix}")
+        self._writer = None
+
+    def add(self, res, preview) -> None:
+        import cv2
+
+        image, scale = preview
+        out = cv2.cvtColor(image, cv2.COLOR_GRAY2BGR) if image.ndim == 2 else image.copy()
+        draw(out, res, self.camera, self.axis_m, self.label, scale)
+        if self._writer is None:
+            self._writer = cv2.VideoWriter(str(self._tmp), cv2.VideoWriter_fourcc(*"mp4v"),
+                                           self.fps, (out.shape[1], out.shape[0]), True)
+            if not self._writer.isOpened():
+                self._writer = None
+                raise OSError("the video writer did not open")
+        self._writer.write(out)
+        self.frames += 1
+
+    def close(self) -> int:
+        if self._writer is not None:
+            self._writer.release()
+            self._writer = None
+        if self.frames:
+            self._tmp.replace(self.path)
+        return self.frames
+
+    def abort(self) -> None:
+        if self._writer is not None:
+            self._writer.release()
+            self._writer = None
+        self._tmp.unlink(missing_ok=True)
+        self.frames = 0
+
+
+def draw(out, res, camera, axis_m: float, label: str, scale: float = 1.0) -> None:
+    """The annotations on ``out``, an image ``scale`` times the size of the frame (pixel
+    coordinates from the pipeline are scaled to it)."""
     import cv2
 
-    writer = None
-    n = 0
-    axis_m = max(0.05, 0.25 * float(max(pad.size_m)))
-    tmp = path.with_name(f".{path.stem}.part{path.suffix}")
-    try:
-        for ref, res, image in zip(run.refs, run.results, read_images(run.refs)):
-            if image is None:
-                continue
-            out = cv2.cvtColor(image, cv2.COLOR_GRAY2BGR) if image.ndim == 2 else image.copy()
-            for d in res.detections:
-                c = np.asarray(d.corners_px[:4], dtype=np.float32).reshape(-1, 1, 2)
-                cv2.polylines(out, [np.rint(c).astype(np.int32)], True, (0, 255, 0), 2)
-            if res.pose is not None:
-                _axes(out, camera, res.pose, axis_m)
-            s = res.state
-            lines = [f"t {res.t_capture_s:8.3f} s  frame {res.frame_index}  "
-                     f"{run.spec.label}"]
-            if res.pose is not None:
-                x, y, z = (float(v) for v in res.pose.t_pad_cam_m)
-                lines.append(f"camera in pad: {x:+.3f} {y:+.3f} {z:+.3f} m")
-            else:
-                lines.append(res.reason or "no pose")
-            p = np.asarray(s.position_ned_m, dtype=float)
-            yaw = "-" if s.yaw_pad_rad is None else f"{math.degrees(s.yaw_pad_rad):+.1f} deg"
-            lines.append(("valid" if s.valid else "not valid") + f"  N {p[0]:+.3f} E {p[1]:+.3f}"
-                         f" D {p[2]:+.3f} m  yaw {yaw}")
-            for k, text in enumerate(lines):
-                org = (10, 28 + 26 * k)
-                cv2.putText(out, text, org, cv2.FONT_HERSHEY_SIMPLEX, 0.7, (0, 0, 0), 4,
-                            cv2.LINE_AA)
-                cv2.putText(out, text, org, cv2.FONT_HERSHEY_SIMPLEX, 0.7, (255, 255, 255), 1,
-                            cv2.LINE_AA)
-            if out.shape[1] > MAX_WIDTH_PX:
-                scale = MAX_WIDTH_PX / out.shape[1]
-                out = cv2.resize(out, (MAX_WIDTH_PX, int(round(out.shape[0] * scale))),
-                                 interpolation=cv2.INTER_AREA)
-            if writer is None:
-                writer = cv2.VideoWriter(str(tmp), cv2.VideoWriter_fourcc(*"mp4v"), fps,
-                                         (out.shape[1], out.shape[0]), True)
-                if not writer.isOpened():
-                    raise OSError("the video writer did not open")
-            writer.write(out)
-            n += 1
-    finally:
-        if writer is not None:
-            writer.release()
-    if n:
-        tmp.replace(path)
+    shift = 4  # sub-pixel coordinates: 1/16 px
+    k = scale * (1 << shift)
+    width = max(1, int(round(2 * scale)))
+    for d in res.detections:
+        c = np.asarray(d.corners_px[:4], dtype=np.float64).reshape(-1, 1, 2)
+        cv2.polylines(out, [np.rint(c * k).astype(np.int32)], True, (0, 255, 0), width,
+                      cv2.LINE_AA, shift)
+    if res.pose is not None:
+        _axes(out, camera, res.pose, axis_m, scale)
+    s = res.state
+    lines = [f"t {res.t_capture_s:8.3f} s  frame {res.frame_index}  {label}"]
+    if res.pose is not None:
+        x, y, z = (float(v) for v in res.pose.t_pad_cam_m)
+        lines.append(f"camera in pad: {x:+.3f} {y:+.3f} {z:+.3f} m")
     else:
-        tmp.unlink(missing_ok=True)
-    return n
+        lines.append(res.reason or "no pose")
+    p = np.asarray(s.position_ned_m, dtype=float)
+    yaw = "-" if s.yaw_pad_rad is None else f"{math.degrees(s.yaw_pad_rad):+.1f} deg"
+    lines.append(("valid" if s.valid else "not valid") + f"  N {p[0]:+.3f} E {p[1]:+.3f}"
+                 f" D {p[2]:+.3f} m  yaw {yaw}")
+    _text(out, lines, scale)
 
 
-def _axes(out, camera, pose, axis_m: float) -> None:
+def _text(out, lines: list[str], scale: float) -> None:
+    """White text with a black halo: the glyphs drawn once into a mask, the halo that mask
+    grown by a pixel or two (putText drawn thick for a halo moves each glyph along by its
+    thickness, so the two would not line up)."""
+    import cv2
+
+    font = FONT_SCALE * scale
+    orgs = [(int(round(10 * scale)), int(round((28 + LINE_STEP_PX * n) * scale)))
+            for n in range(len(lines))]
+    grow = max(1, int(round(1.5 * scale)))
+    height = min(out.shape[0], orgs[-1][1] + int(round(14 * scale)) + 2 * grow)
+    width = min(out.shape[1], max(orgs[0][0] + cv2.getTextSize(
+        t, cv2.FONT_HERSHEY_SIMPLEX, font, 1)[0][0] for t in lines) + 2 * grow + 2)
+    mask = np.zeros((height, width), np.uint8)
+    for text, org in zip(lines, orgs):
+        cv2.putText(mask, text, org, cv2.FONT_HERSHEY_SIMPLEX, font, 255, 1, cv2.LINE_AA)
+    halo = cv2.dilate(mask, np.ones((2 * grow + 1, 2 * grow + 1), np.uint8))
+    strip = out[:height, :width]
+    kept = cv2.cvtColor(255 - halo, cv2.COLOR_GRAY2BGR)
+    strip[:] = cv2.add(cv2.multiply(strip, kept, scale=1 / 255),
+                       cv2.cvtColor(mask, cv2.COLOR_GRAY2BGR))
+
+
+def _axes(out, camera, pose, axis_m: float, scale: float) -> None:
     """The pad's x (red), y (green) and z (blue) axes from the pose."""
     import cv2
 
@@ -83,6 +126,9 @@ def _axes(out, camera, pose, axis_m: float) -> None:
     px = camera.project(in_cam)
     if not np.all(np.isfinite(px)) or np.abs(px).max() > 1e5:
         return
-    o = tuple(int(v) for v in np.rint(px[0]))
+    shift = 4
+    q = np.rint(px * scale * (1 << shift)).astype(np.int64)
+    o = (int(q[0, 0]), int(q[0, 1]))
+    width = max(1, int(round(3 * scale)))
     for k, colour in ((1, (0, 0, 255)), (2, (0, 255, 0)), (3, (255, 0, 0))):
-        cv2.line(out, o, tuple(int(v) for v in np.rint(px[k])), colour, 3, cv2.LINE_AA)
+        cv2.line(out, o, (int(q[k, 0]), int(q[k, 1])), colour, width, cv2.LINE_AA, shift)

@@ -270,10 +270,15 @@ def _encode_params(frame_format: str, jpeg_quality: int) -> list[int]:
     import cv2
 
     if frame_format == "png":
-        # Lossless whatever the settings; Huffman-only is the fastest and, on a camera's noisy
-        # frames, also the smallest (bench/recorder.py).
-        return [cv2.IMWRITE_PNG_COMPRESSION, 1,
-                cv2.IMWRITE_PNG_STRATEGY, cv2.IMWRITE_PNG_STRATEGY_HUFFMAN_ONLY]
+        # Lossless whatever the settings. Run-length matches after the "up" row filter: on a
+        # camera's noisy frames 6 % larger than the default filters with Huffman-only coding,
+        # but 40 % faster to encode and 30 % faster to decode; on flat (synthetic) frames a
+        # tenth of the size and 3-5x faster both ways (docs/performance.md, Recorder).
+        params = [cv2.IMWRITE_PNG_COMPRESSION, 1,
+                  cv2.IMWRITE_PNG_STRATEGY, cv2.IMWRITE_PNG_STRATEGY_RLE]
+        if hasattr(cv2, "IMWRITE_PNG_FILTER"):  # OpenCV >= 4.10
+            params += [cv2.IMWRITE_PNG_FILTER, cv2.IMWRITE_PNG_FILTER_UP]
+        return params
     return [cv2.IMWRITE_JPEG_QUALITY, int(jpeg_quality)]
 
 

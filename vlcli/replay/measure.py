@@ -140,8 +140,9 @@ def _init(pad, camera, mount, specs) -> None:
 
     if multiprocessing.parent_process() is not None:
         cv2.setNumThreads(1)  # the processes are the parallelism
+    # no filter: measure() never uses it, and a filter's imports cost every worker its start
     _WORKER["pipelines"] = [Pipeline.from_plugins(pad, camera, mount, detector=s.detector,
-                                                  estimator=s.estimator, filter="none")
+                                                  estimator=s.estimator, filter=None)
                             for s in specs]
     _WORKER["detectors"] = [s.detector for s in specs]
 
@@ -171,7 +172,8 @@ def _measure_chunk(part: list[Job], preview_width_px: int | None = None):
 
 
 def preview(image, width_px: int):
-    """``(image, scale)``: the image scaled down (area-averaged) to at most ``width_px``."""
+    """``(image, scale)``: the image scaled down to at most ``width_px`` (bilinear: for
+    the video's 3/4 it looks as area averaging does, at a third of the cost)."""
     import cv2
 
     w = image.shape[1]
@@ -179,7 +181,7 @@ def preview(image, width_px: int):
         return image, 1.0
     scale = width_px / w
     return cv2.resize(image, (width_px, int(round(image.shape[0] * scale))),
-                      interpolation=cv2.INTER_AREA), scale
+                      interpolation=cv2.INTER_LINEAR), scale
 
 
 def read_images(refs: list[FrameRef]):

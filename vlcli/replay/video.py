@@ -7,7 +7,9 @@ the video costs no second decoding and is drawn at the size it is written at."""
 
 from __future__ import annotations
 
+import functools
 import math
+import string
 from pathlib import Path
 
 import numpy as np
@@ -102,8 +104,8 @@ def _text(out, lines: list[str], scale: float) -> None:
             for n in range(len(lines))]
     grow = max(1, int(round(1.5 * scale)))
     height = min(out.shape[0], orgs[-1][1] + int(round(14 * scale)) + 2 * grow)
-    width = min(out.shape[1], max(orgs[0][0] + cv2.getTextSize(
-        t, cv2.FONT_HERSHEY_SIMPLEX, font, 1)[0][0] for t in lines) + 2 * grow + 2)
+    widest_px = _widest_glyph_px(font)
+    width = min(out.shape[1], orgs[0][0] + widest_px * max(map(len, lines)) + 2 * grow)
     mask = np.zeros((height, width), np.uint8)
     for text, org in zip(lines, orgs):
         cv2.putText(mask, text, org, cv2.FONT_HERSHEY_SIMPLEX, font, 255, 1, cv2.LINE_AA)
@@ -112,6 +114,14 @@ def _text(out, lines: list[str], scale: float) -> None:
     kept = cv2.cvtColor(255 - halo, cv2.COLOR_GRAY2BGR)
     strip[:] = cv2.add(cv2.multiply(strip, kept, scale=1 / 255),
                        cv2.cvtColor(mask, cv2.COLOR_GRAY2BGR))
+
+
+@functools.lru_cache(maxsize=8)
+def _widest_glyph_px(font_scale: float) -> int:
+    import cv2
+
+    return max(cv2.getTextSize(c, cv2.FONT_HERSHEY_SIMPLEX, font_scale, 1)[0][0]
+               for c in string.printable if c.isprintable())
 
 
 def _axes(out, camera, pose, axis_m: float, scale: float) -> None:

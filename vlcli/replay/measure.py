@@ -4,17 +4,24 @@ pipeline object per plugin combination in each worker process. Frames that share
 are detected once. Images are read in the workers (a video in contiguous chunks), so only
 file names and results cross between processes, and, when asked for (the annotated video), a
 copy of each image scaled down to a preview width: the frame is decoded once, not again in the
-main process. At most a few chunks are in flight at a time, so results wait in memory only as
-long as the caller is behind."""
+main process. The previews go through a file per chunk in a scratch directory (in memory where
+/dev/shm is), not through the result pipe: megabytes down a pipe take one context switch per
+64 kB, which on a busy machine costs more than the decoding they save. At most a few chunks
+are in flight at a time, so results wait only as long as the caller is behind."""
 
 from __future__ import annotations
 
 import multiprocessing
 import os
+import shutil
+import tempfile
 from collections import deque
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, replace
+from pathlib import Path
 from typing import Iterator
+
+import numpy as np
 
 from vlcli.pipeline.pipeline import Measured, Pipeline
 from vlcli.replay.recording import FrameRef
@@ -93,28 +100,39 @@ class Measurer:
         With ``preview_width_px`` each preview is ``(image, scale)``: the frame scaled down to
         at most that width (``scale`` its size over the frame's), None when unreadable;
         without, previews is []."""
-        if self._pool is None:
-            for part in parts:
-                yield (part, *_measure_chunk(part, preview_width_px))
-            return
-        pending: deque = deque()
-        queued = iter(parts)
-        for part in queued:
-            pending.append((part, self._pool.submit(_measure_chunk, part, preview_width_px)))
-            if len(pending) >= CHUNKS_IN_FLIGHT_PER_JOB * self.jobs:
-                break
+        scratch = _scratch_dir() if preview_width_px is not None else None
+        args = None if scratch is None else (preview_width_px, str(scratch))
         try:
-            while pending:
-                part, future = pending.popleft()
-                got = future.result()
-                nxt = next(queued, None)
-                if nxt is not None:
-                    pending.append((nxt, self._pool.submit(_measure_chunk, nxt,
-                                                           preview_width_px)))
-                yield (part, *got)
+            if self._pool is None:
+                for part in parts:
+                    yield _collected(part, _measure_chunk(part, args))
+                return
+            pending: deque = deque()
+            queued = iter(parts)
+            for part in queued:
+                pending.append((part, self._pool.submit(_measure_chunk, part, args)))
+                if len(pending) >= CHUNKS_IN_FLIGHT_PER_JOB * self.jobs:
+                    break
+            try:
+                while pending:
+                    part, future = pending.popleft()
+                    got = future.result()
+                    nxt = next(queued, None)
+                    if nxt is not None:
+                        pending.append((nxt, self._pool.submit(_measure_chunk, nxt, args)))
+                    yield _collected(part, got)
+            finally:
+                for _, future in pending:
+                    future.cancel()
+                for _, future in pending:  # a running chunk may still write its file
+                    if not future.cancelled():
+                        try:
+                            future.result()
+                        except Exception:  # noqa: BLE001 - reported by the caller's result
+                            pass
         finally:
-            for _, future in pending:
-                future.cancel()
+            if scratch is not None:
+                shutil.rmtree(scratch, ignore_errors=True)
 
     def close(self) -> None:
         if self._pool is not None:
@@ -147,14 +165,14 @@ def _init(pad, camera, mount, specs) -> None:
     _WORKER["detectors"] = [s.detector for s in specs]
 
 
-def _measure_chunk(part: list[Job], preview_width_px: int | None = None):
-    """Per job, per spec: the Measured, or None when the image could not be read; and the
-    previews (see :meth:`Measurer.stream`)."""
+def _measure_chunk(part: list[Job], preview_args: tuple[int, str] | None = None):
+    """Per job, per spec: the Measured, or None when the image could not be read; and, with
+    ``preview_args`` (width, scratch directory), where each preview is in the chunk's file."""
     pipelines, detectors = _WORKER["pipelines"], _WORKER["detectors"]
-    out, previews = [], []
+    out, images = [], []
     for job, image in zip(part, read_images([j.ref for j in part])):
-        if preview_width_px is not None:
-            previews.append(None if image is None else preview(image, preview_width_px))
+        if preview_args is not None:
+            images.append(None if image is None else preview(image, preview_args[0]))
         if image is None:
             out.append([None] * len(pipelines))
             continue
@@ -168,7 +186,51 @@ def _measure_chunk(part: list[Job], preview_width_px: int | None = None):
                 found[det] = m.detections
             row.append(m)
         out.append(row)
-    return out, previews
+    if preview_args is None:
+        return out, None
+    return out, _write_previews(Path(preview_args[1]) / f"{part[0].ref.index}.raw", images)
+
+
+def _write_previews(path: Path, images: list) -> tuple[str, list]:
+    """The images' bytes one after another in ``path``; ``(path, [(offset, shape, dtype,
+    scale) or None])``."""
+    layout, offset = [], 0
+    with open(path, "wb") as f:
+        for item in images:
+            if item is None:
+                layout.append(None)
+                continue
+            image, scale = item
+            image = np.ascontiguousarray(image)
+            f.write(image.data)
+            layout.append((offset, image.shape, image.dtype.str, scale))
+            offset += image.nbytes
+    return str(path), layout
+
+
+def _collected(part: list[Job], got) -> tuple[list[Job], list, list]:
+    """A chunk's result with its previews read back (and their file removed)."""
+    rows, where = got
+    if where is None:
+        return part, rows, []
+    path, layout = where
+    data = np.fromfile(path, dtype=np.uint8)
+    os.unlink(path)
+    previews = []
+    for item in layout:
+        if item is None:
+            previews.append(None)
+            continue
+        offset, shape, dtype, scale = item
+        n = int(np.prod(shape)) * np.dtype(dtype).itemsize
+        previews.append((data[offset:offset + n].view(dtype).reshape(shape), scale))
+    return part, rows, previews
+
+
+def _scratch_dir() -> Path:
+    shm = Path("/dev/shm")
+    base = str(shm) if shm.is_dir() and os.access(shm, os.W_OK) else None
+    return Path(tempfile.mkdtemp(prefix="vl-replay-", dir=base))
 
 
 def preview(image, width_px: int):

@@ -39,7 +39,7 @@ def test_the_video_has_one_frame_for_each_replayed_frame(flight_log, tmp_path):
     rec = read_log(flight_log)
     sink = video_sink(rec, "flight", tmp_path)
     result = replay(rec, [Spec("flight", "aruco", "joint", "kf")], jobs=2, on_frame=sink,
-                    preview_width_px=960)
+                    video=sink.video.preview)
     assert sink.finish() == len(result.runs[0].results) > 50 and sink.error is None
     video = cv2.VideoCapture(str(tmp_path / "annotated.mp4"))
     assert int(video.get(cv2.CAP_PROP_FRAME_COUNT)) == len(result.runs[0].results)

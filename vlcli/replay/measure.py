@@ -94,14 +94,15 @@ class Measurer:
                 done(len(part))
         return out
 
-    def stream(self, parts: list[list[Job]], preview_width_px: int | None = None
+    def stream(self, parts: list[list[Job]], video: tuple | None = None
                ) -> Iterator[tuple[list[Job], list[list[Measured | None]], list]]:
         """``(part, per job per spec Measured or None, previews)`` for each part, in order.
-        With ``preview_width_px`` each preview is ``(image, scale)``: the frame scaled down to
-        at most that width (``scale`` its size over the frame's), None when unreadable;
-        without, previews is []."""
-        scratch = _scratch_dir() if preview_width_px is not None else None
-        args = None if scratch is None else (preview_width_px, str(scratch))
+        With ``video`` (:attr:`vlcli.replay.video.AnnotatedVideo.preview`) each preview is
+        ``(image, scale)``: the frame scaled down to at most the video's width (``scale`` its
+        size over the frame's) with the first pipeline's part of the annotations drawn, None
+        when unreadable; without, previews is []."""
+        scratch = _scratch_dir() if video is not None else None
+        args = None if scratch is None else (str(scratch), *video)
         try:
             if self._pool is None:
                 for part in parts:
@@ -163,18 +164,20 @@ def _init(pad, camera, mount, specs) -> None:
                                                   estimator=s.estimator, filter=None)
                             for s in specs]
     _WORKER["detectors"] = [s.detector for s in specs]
+    _WORKER["camera"] = camera
 
 
-def _measure_chunk(part: list[Job], preview_args: tuple[int, str] | None = None):
+def _measure_chunk(part: list[Job], preview_args: tuple | None = None):
     """Per job, per spec: the Measured, or None when the image could not be read; and, with
-    ``preview_args`` (width, scratch directory), where each preview is in the chunk's file."""
+    ``preview_args`` (scratch directory, then :attr:`AnnotatedVideo.preview
+    <vlcli.replay.video.AnnotatedVideo.preview>`), where each video frame is in the chunk's
+    file."""
     pipelines, detectors = _WORKER["pipelines"], _WORKER["detectors"]
     out, images = [], []
     for job, image in zip(part, read_images([j.ref for j in part])):
-        if preview_args is not None:
-            images.append(None if image is None else preview(image, preview_args[0]))
         if image is None:
             out.append([None] * len(pipelines))
+            images.append(None)
             continue
         frame = Frame(image, job.ref.t_s, job.ref.index)
         found: dict[str, tuple] = {}
@@ -186,9 +189,21 @@ def _measure_chunk(part: list[Job], preview_args: tuple[int, str] | None = None)
                 found[det] = m.detections
             row.append(m)
         out.append(row)
+        if preview_args is not None:
+            images.append(_video_frame(image, row[0], preview_args[1:]))
     if preview_args is None:
         return out, None
-    return out, _write_previews(Path(preview_args[1]) / f"{part[0].ref.index}.raw", images)
+    return out, _write_previews(Path(preview_args[0]) / f"{part[0].ref.index}.raw", images)
+
+
+def _video_frame(image, measured: Measured, video: tuple):
+    """The annotated video's frame without the filter's line (drawn here, beside the
+    detection, rather than in the one main process), and its scale."""
+    from vlcli.replay.video import frame_before_filter
+
+    width_px, label, axis_m = video
+    small, scale = preview(image, width_px)
+    return frame_before_filter(small, measured, _WORKER["camera"], axis_m, label, scale), scale
 
 
 def _write_previews(path: Path, images: list) -> tuple[str, list]:

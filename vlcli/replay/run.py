@@ -47,11 +47,11 @@ class Replay:
 
 def replay(rec: Recording, specs: list[Spec], *, jobs: int = 1, offset_s: float | None = None,
            telemetry_info: dict | None = None, progress=None, on_frame=None,
-           preview_width_px: int | None = None) -> Replay:
+           video: tuple | None = None) -> Replay:
     """``progress(done, total)`` after each chunk of frames; ``on_frame(result, preview)`` for
-    each replayed frame of the first pipeline, in order, with the frame's ``(image, scale)``
-    scaled down to at most ``preview_width_px`` (:func:`vlcli.replay.measure.preview`), when
-    given, else None."""
+    each replayed frame of the first pipeline, in order, with its video frame as the worker
+    drew it when ``video`` (:attr:`vlcli.replay.video.AnnotatedVideo.preview`) is given
+    (:meth:`vlcli.replay.measure.Measurer.stream`), else None."""
     start = time.perf_counter()
     refs = list(rec.frames)
     auto = rec.kind != "log" and rec.telemetry is not None and offset_s is None
@@ -85,11 +85,11 @@ def replay(rec: Recording, specs: list[Spec], *, jobs: int = 1, offset_s: float 
         pipelines = [Pipeline.from_plugins(rec.pad, rec.camera, rec.mount,
                                            detector=s.detector, estimator=s.estimator,
                                            filter=s.filter) for s in specs]
-        width = preview_width_px if on_frame is not None else None
+        video = video if on_frame is not None else None
         unread = set()
         k = 0
         t0 = time.perf_counter()
-        for part, got, previews in measurer.stream(chunks(jobs_), width):
+        for part, got, previews in measurer.stream(chunks(jobs_), video):
             for j, per_spec in enumerate(got):
                 ref, inp = refs[k], inputs[k]
                 k += 1

@@ -118,7 +118,6 @@ def specs_for(rec: Recording, opt: ReplayOptions, registry=None) -> list[Spec]:
 def run_replay(path: str | Path, opt: ReplayOptions, progress=None) -> dict:
     from vlcli.replay.outputs import prepare_out, video_sink, write_outputs
     from vlcli.replay.run import replay
-    from vlcli.replay.video import MAX_WIDTH_PX
 
     path = Path(path)
     rec, info = open_recording(path, opt)
@@ -134,7 +133,8 @@ def run_replay(path: str | Path, opt: ReplayOptions, progress=None) -> dict:
     try:
         result = replay(rec, specs, jobs=min(jobs, max(1, len(rec.frames) // 8)),
                         offset_s=opt.offset_s, telemetry_info=info, progress=progress,
-                        on_frame=video, preview_width_px=MAX_WIDTH_PX)
+                        on_frame=video,
+                        video=None if video is None else video.video.preview)
     except BaseException:
         if video is not None:
             video.abort()

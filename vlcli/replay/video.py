@@ -34,12 +34,24 @@ class AnnotatedVideo:
         self._tmp = path.with_name(f".{path.stem}.part{path.suffix}")
         self._writer = None
 
+    @property
+    def preview(self) -> tuple[int, str, float]:
+        """What the workers need to draw a frame's part before the filter
+        (:func:`frame_before_filter`): the video's width, the label, the axes' length."""
+        return MAX_WIDTH_PX, self.label, self.axis_m
+
     def add(self, res, preview) -> None:
+        """``preview``: ``(image, scale)``, the frame as :func:`frame_before_filter` drew it
+        (colour), or the bare scaled frame (grey: drawn whole here)."""
         import cv2
 
         image, scale = preview
-        out = cv2.cvtColor(image, cv2.COLOR_GRAY2BGR) if image.ndim == 2 else image.copy()
-        draw(out, res, self.camera, self.axis_m, self.label, scale)
+        if image.ndim == 2:
+            out = cv2.cvtColor(image, cv2.COLOR_GRAY2BGR)
+            draw(out, res, self.camera, self.axis_m, self.label, scale)
+        else:
+            out = image
+            draw_state(out, res.state, scale)
         if self._writer is None:
             self._writer = cv2.VideoWriter(str(self._tmp), cv2.VideoWriter_fourcc(*"mp4v"),
                                            self.fps, (out.shape[1], out.shape[0]), True)
@@ -67,33 +79,53 @@ class AnnotatedVideo:
 
 def draw(out, res, camera, axis_m: float, label: str, scale: float = 1.0) -> None:
     """The annotations on ``out``, an image ``scale`` times the size of the frame (pixel
-    coordinates from the pipeline are scaled to it)."""
+    coordinates from the pipeline are scaled to it); ``res`` a FrameResult."""
+    draw_measured(out, res, camera, axis_m, label, scale)
+    draw_state(out, res.state, scale)
+
+
+def frame_before_filter(image, measured, camera, axis_m: float, label: str, scale: float):
+    """The video frame (colour) with all but the filter's line, from the scaled-down image
+    and the frame's Measured: what a worker process draws."""
+    import cv2
+
+    out = cv2.cvtColor(image, cv2.COLOR_GRAY2BGR) if image.ndim == 2 else image.copy()
+    draw_measured(out, measured, camera, axis_m, label, scale)
+    return out
+
+
+def draw_measured(out, m, camera, axis_m: float, label: str, scale: float = 1.0) -> None:
+    """Marker outlines, the pad's axes and the first two lines (time, frame, pose or why
+    there is none) from ``m`` (a Measured or a FrameResult: detections, pose, reason)."""
     import cv2
 
     shift = 4  # sub-pixel coordinates: 1/16 px
     k = scale * (1 << shift)
     width = max(1, int(round(2 * scale)))
-    for d in res.detections:
+    for d in m.detections:
         c = np.asarray(d.corners_px[:4], dtype=np.float64).reshape(-1, 1, 2)
         cv2.polylines(out, [np.rint(c * k).astype(np.int32)], True, (0, 255, 0), width,
                       cv2.LINE_AA, shift)
-    if res.pose is not None:
-        _axes(out, camera, res.pose, axis_m, scale)
-    s = res.state
-    lines = [f"t {res.t_capture_s:8.3f} s  frame {res.frame_index}  {label}"]
-    if res.pose is not None:
-        x, y, z = (float(v) for v in res.pose.t_pad_cam_m)
+    if m.pose is not None:
+        _axes(out, camera, m.pose, axis_m, scale)
+    lines = [f"t {m.t_capture_s:8.3f} s  frame {m.frame_index}  {label}"]
+    if m.pose is not None:
+        x, y, z = (float(v) for v in m.pose.t_pad_cam_m)
         lines.append(f"camera in pad: {x:+.3f} {y:+.3f} {z:+.3f} m")
     else:
-        lines.append(res.reason or "no pose")
-    p = np.asarray(s.position_ned_m, dtype=float)
-    yaw = "-" if s.yaw_pad_rad is None else f"{math.degrees(s.yaw_pad_rad):+.1f} deg"
-    lines.append(("valid" if s.valid else "not valid") + f"  N {p[0]:+.3f} E {p[1]:+.3f}"
-                 f" D {p[2]:+.3f} m  yaw {yaw}")
+        lines.append(m.reason or "no pose")
     _text(out, lines, scale)
 
 
-def _text(out, lines: list[str], scale: float) -> None:
+def draw_state(out, s, scale: float = 1.0) -> None:
+    """The third line: the filter's state."""
+    p = np.asarray(s.position_ned_m, dtype=float)
+    yaw = "-" if s.yaw_pad_rad is None else f"{math.degrees(s.yaw_pad_rad):+.1f} deg"
+    _text(out, [("valid" if s.valid else "not valid") + f"  N {p[0]:+.3f} E {p[1]:+.3f}"
+                f" D {p[2]:+.3f} m  yaw {yaw}"], scale, first=2)
+
+
+def _text(out, lines: list[str], scale: float, first: int = 0) -> None:
     """White text with a black halo: the glyphs drawn once into a mask, the halo that mask
     grown by a pixel or two (putText drawn thick for a halo moves each glyph along by its
     thickness, so the two would not line up)."""
@@ -101,16 +133,18 @@ def _text(out, lines: list[str], scale: float) -> None:
 
     font = FONT_SCALE * scale
     orgs = [(int(round(10 * scale)), int(round((28 + LINE_STEP_PX * n) * scale)))
-            for n in range(len(lines))]
+            for n in range(first, first + len(lines))]
     grow = max(1, int(round(1.5 * scale)))
+    top = max(0, orgs[0][1] - int(round(22 * scale)) - 2 * grow)  # above the first line
     height = min(out.shape[0], orgs[-1][1] + int(round(14 * scale)) + 2 * grow)
     widest_px = _widest_glyph_px(font)
     width = min(out.shape[1], orgs[0][0] + widest_px * max(map(len, lines)) + 2 * grow)
-    mask = np.zeros((height, width), np.uint8)
-    for text, org in zip(lines, orgs):
-        cv2.putText(mask, text, org, cv2.FONT_HERSHEY_SIMPLEX, font, 255, 1, cv2.LINE_AA)
+    mask = np.zeros((height - top, width), np.uint8)
+    for text, (x, y) in zip(lines, orgs):
+        cv2.putText(mask, text, (x, y - top), cv2.FONT_HERSHEY_SIMPLEX, font, 255, 1,
+                    cv2.LINE_AA)
     halo = cv2.dilate(mask, np.ones((2 * grow + 1, 2 * grow + 1), np.uint8))
-    strip = out[:height, :width]
+    strip = out[top:height, :width]
     kept = cv2.cvtColor(255 - halo, cv2.COLOR_GRAY2BGR)
     strip[:] = cv2.add(cv2.multiply(strip, kept, scale=1 / 255),
                        cv2.cvtColor(mask, cv2.COLOR_GRAY2BGR))

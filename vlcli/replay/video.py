@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import functools
 import math
+import queue
 import string
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -17,12 +19,14 @@ import numpy as np
 MAX_WIDTH_PX = 960  # larger frames are scaled down (the video is for looking at)
 FONT_SCALE = 0.7  # at full size; the text, lines and marks scale with the frame
 LINE_STEP_PX = 26
+QUEUE_FRAMES = 8  # frames waiting for the encoder (memory: that many frames)
 
 
 class AnnotatedVideo:
     """``add(result, (image, scale))`` per frame in order, then ``close()`` -> frames written.
     The file appears whole under ``path`` on close (written under a temporary name); a write
-    that fails raises OSError from ``add`` and leaves no file."""
+    that fails raises OSError from ``add`` or ``close`` and leaves no file. Frames are encoded
+    by a thread of their own (the encoder lets go of the GIL), beside the replay's filters."""
 
     def __init__(self, path: Path, camera, pad, fps: float, label: str):
         self.path = path
@@ -32,7 +36,9 @@ class AnnotatedVideo:
         self.axis_m = max(0.05, 0.25 * float(max(pad.size_m)))
         self.frames = 0
         self._tmp = path.with_name(f".{path.stem}.part{path.suffix}")
-        self._writer = None
+        self._queue: queue.Queue | None = None
+        self._thread: threading.Thread | None = None
+        self._error: str | None = None
 
     @property
     def preview(self) -> tuple[int, str, float]:
@@ -45,6 +51,8 @@ class AnnotatedVideo:
         (colour), or the bare scaled frame (grey: drawn whole here)."""
         import cv2
 
+        if self._error is not None:
+            raise OSError(self._error)
         image, scale = preview
         if image.ndim == 2:
             out = cv2.cvtColor(image, cv2.COLOR_GRAY2BGR)
@@ -52,27 +60,46 @@ class AnnotatedVideo:
         else:
             out = image
             draw_state(out, res.state, scale)
-        if self._writer is None:
-            self._writer = cv2.VideoWriter(str(self._tmp), cv2.VideoWriter_fourcc(*"mp4v"),
-                                           self.fps, (out.shape[1], out.shape[0]), True)
-            if not self._writer.isOpened():
-                self._writer = None
+        if self._thread is None:
+            writer = cv2.VideoWriter(str(self._tmp), cv2.VideoWriter_fourcc(*"mp4v"),
+                                     self.fps, (out.shape[1], out.shape[0]), True)
+            if not writer.isOpened():
                 raise OSError("the video writer did not open")
-        self._writer.write(out)
+            self._queue = queue.Queue(maxsize=QUEUE_FRAMES)
+            self._thread = threading.Thread(target=self._encode, args=(writer,),
+                                            name="vl-replay-video", daemon=True)
+            self._thread.start()
+        self._queue.put(out)
         self.frames += 1
 
+    def _encode(self, writer) -> None:
+        try:
+            while (image := self._queue.get()) is not None:
+                if self._error is None:
+                    try:
+                        writer.write(image)
+                    except Exception as exc:  # noqa: BLE001 - handed to add/close
+                        self._error = str(exc) or type(exc).__name__
+        finally:
+            writer.release()
+
+    def _stop(self) -> None:
+        if self._thread is not None:
+            self._queue.put(None)
+            self._thread.join()
+            self._thread = None
+
     def close(self) -> int:
-        if self._writer is not None:
-            self._writer.release()
-            self._writer = None
+        self._stop()
+        if self._error is not None:
+            self.abort()
+            raise OSError(self._error)
         if self.frames:
             self._tmp.replace(self.path)
         return self.frames
 
     def abort(self) -> None:
-        if self._writer is not None:
-            self._writer.release()
-            self._writer = None
+        self._stop()
         self._tmp.unlink(missing_ok=True)
         self.frames = 0
 

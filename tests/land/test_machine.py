@@ -89,7 +89,8 @@ def test_taking_control_is_a_transition_from_the_hand_over():
 
 
 def test_search_climbs_in_steps_to_see_more_of_the_ground_then_stops_climbing():
-    m = Machine(limits=Limits(search_climb_s=3.0, climb_m=1.0, search_height_m=6.5))
+    m = Machine(hold_climbs=False, limits=Limits(search_climb_s=3.0, climb_m=1.0,
+                                                 search_height_m=6.5))
     m.start(0.0, LOITER, "go")
     nothing = replace(FLYING, mode=LOITER, horizontal_error_m=None, target_age_s=float("inf"),
                       locked=False, height_m=4.0)
@@ -118,6 +119,6 @@ def test_search_does_not_climb_while_the_pad_is_seen_nor_when_the_pilot_lands():
     nothing = replace(FLYING, t_s=10.0, mode=LOITER, horizontal_error_m=None,
                       target_age_s=float("inf"), locked=False)
     assert auto.step(nothing) == ([], [])  # --engage auto: vl never changes the mode
-    px4_hold = Machine(hold_climbs=False, limits=Limits(search_climb_s=3.0))
-    px4_hold.start(0.0, LOITER, "go")
-    assert px4_hold.step(nothing) == ([], [])  # a hold vl cannot steer does not climb
+    waits = Machine(search_mode=None, limits=Limits(search_climb_s=3.0))
+    waits.start(0.0, LOITER, "go")
+    assert waits.step(nothing) == ([], [])  # nowhere to steer a climb: the search waits

@@ -3,6 +3,8 @@
 import json
 import math
 
+import pytest
+
 from typer.testing import CliRunner
 
 from vlcli.cli import app
@@ -38,10 +40,12 @@ def test_same_seed_lands_in_the_same_place_whatever_the_speed(fly):
         assert runs[0][key] == runs[1][key] == runs[2][key], key
 
 
-def test_a_pad_out_of_view_at_the_hand_over_is_found_by_climbing(fly):
+@pytest.mark.parametrize("autopilot", ["ardupilot", "px4"])
+def test_a_pad_out_of_view_at_the_hand_over_is_found_by_climbing(fly, autopilot):
     """3 m up, the pad 1.8 m off: outside the camera's view (21.6 degrees half-height) until
-    the search has climbed."""
-    world = {"seed": 11, "pad.north_m": 1.8, "pad.east_m": 0.0, "start.yaw_deg": 0.0}
+    the search has climbed (ArduPilot: in GUIDED; PX4: in OFFBOARD, then AUTO.PRECLAND)."""
+    world = {"seed": 11, "pad.north_m": 1.8, "pad.east_m": 0.0, "start.yaw_deg": 0.0,
+             "vehicle.autopilot": autopilot, "vehicle.ekf_ready_s": 5.0}
     summary, sink = fly(world, start_height_m=3.0)
     climbs = [e for e in sink.events if e.kind == "info" and "climbing" in e.reason]
     assert climbs and all(e.data["climb_m"] <= 1.0 for e in climbs)

@@ -27,6 +27,7 @@ class Flavour:
     hold_mode: int  # a hold after a loss
     land_mode: int  # the autopilot's plain landing (servo's last resort, below 1 m)
     hold_takes_setpoints: bool  # the hold is flown on vl's position setpoints
+    search_mode: int  # where a search climbs, on vl's position setpoints
 
     @property
     def is_px4(self) -> bool:
@@ -39,10 +40,12 @@ class Flavour:
 def flavour(autopilot: int, by_velocity: bool) -> Flavour:
     if autopilot == m.PX4:
         if by_velocity:
-            return Flavour("px4", m.PX4, m.PX4_OFFBOARD, m.PX4_OFFBOARD, m.PX4_LAND, True)
-        return Flavour("px4", m.PX4, m.PX4_PRECLAND, m.PX4_LOITER, m.PX4_LAND, False)
+            return Flavour("px4", m.PX4, m.PX4_OFFBOARD, m.PX4_OFFBOARD, m.PX4_LAND, True,
+                           m.PX4_OFFBOARD)
+        return Flavour("px4", m.PX4, m.PX4_PRECLAND, m.PX4_LOITER, m.PX4_LAND, False,
+                       m.PX4_OFFBOARD)
     landing = m.GUIDED if by_velocity else m.LAND
-    return Flavour("ardupilot", m.ARDUPILOT, landing, m.GUIDED, m.LAND, True)
+    return Flavour("ardupilot", m.ARDUPILOT, landing, m.GUIDED, m.LAND, True, m.GUIDED)
 
 
 def resolve(asked: str, heartbeat_autopilot: int | None, device: str = "") -> int:

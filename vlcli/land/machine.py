@@ -77,6 +77,7 @@ class Machine:
     giveup_mode: int = GUIDED  # where vl leaves the vehicle holding when it gives up
     autopilot: int = 3  # for the mode names (MAV_AUTOPILOT_*)
     hold_climbs: bool = True  # the hold is flown on vl's position target (PX4's Hold: not)
+    search_mode: int | None = GUIDED  # a search climbs here on vl's setpoints (None: it waits)
     motors_cut: bool = False  # the servo's cut was sent (a forced disarm)
     limits: Limits = field(default_factory=Limits)
     state: str = HANDOVER
@@ -260,7 +261,7 @@ class Machine:
     def _search_climb(self, o: Observation, actions: list[Action]) -> list[Event]:
         """Nothing seen for a while: climb a step, so the camera sees more of the ground."""
         L = self.limits
-        if self.engage != "land" or not self.hold_climbs or o.height_m is None or \
+        if self.engage != "land" or self.search_mode is None or o.height_m is None or \
                 o.target_age_s < L.search_climb_s or \
                 o.t_s - max(self._entered_s, self._search_step_s) < L.search_climb_s:
             return []
@@ -268,8 +269,8 @@ class Machine:
         if climb <= 0.05:
             return []
         self._search_step_s = o.t_s
-        if o.mode != self.hold_mode:
-            actions.append(self._command_mode(o.t_s, self.hold_mode))
+        if o.mode != self.search_mode:
+            actions.append(self._command_mode(o.t_s, self.search_mode))
         actions.append(Action("hold", climb_m=climb))
         event = Event(o.t_s, "info", f"no target for {min(o.target_age_s, 99):.0f} s at "
                       f"{o.height_m:.1f} m: climbing {climb:.1f} m to see more of the ground "

@@ -119,7 +119,8 @@ class Runner:
                           landing_mode=f.landing_mode, velocity=self.by_velocity,
                           hold_mode=f.hold_mode, land_mode=f.land_mode,
                           giveup_mode=PX4_LOITER if f.is_px4 else GUIDED,
-                          autopilot=f.autopilot, hold_climbs=f.hold_takes_setpoints)
+                          autopilot=f.autopilot, hold_climbs=f.hold_takes_setpoints,
+                          search_mode=f.search_mode)
 
     # --- reporting ---
 
@@ -604,15 +605,18 @@ class Runner:
             height = None if tel.local_position is None else -tel.local_position.z_m
             self._send_velocity(self.controller.lost_command(self._vehicle_now(), height,
                                                              "no frame: hold and climb", tel))
-        if self.flavour.is_px4 and self.by_velocity and self.machine.state == sm.SEARCH and \
-                self._hold_target is None and now - self._velocity_sent_s >= 0.25:
+        if self.flavour.is_px4 and self.opt.engage == "land" and \
+                self.machine.state == sm.SEARCH and self._hold_target is None and \
+                now - self._velocity_sent_s >= 0.25:
             # PX4 enters OFFBOARD only with a setpoint stream already running: hover setpoints
             # from the start (ignored in any other mode)
             self.link.send_velocity_ned(0.0, 0.0, 0.0, 0.0)
             self._velocity_sent_s = now
+        searching = self.machine.state == sm.SEARCH
+        steer_mode = self.flavour.search_mode if searching else self.flavour.hold_mode
         if self._hold_target is not None and self.machine.state in (sm.HOLD, sm.SEARCH) and \
-                self.flavour.hold_takes_setpoints and \
-                self._mode() in (self.flavour.hold_mode, None) and now - self._hold_sent_s >= 0.3:
+                (searching or self.flavour.hold_takes_setpoints) and \
+                self._mode() in (steer_mode, None) and now - self._hold_sent_s >= 0.3:
             self.link.send_position_ned(*self._hold_target)
             self._hold_sent_s = now
 

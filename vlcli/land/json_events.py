@@ -11,8 +11,7 @@ import sys
 from typing import Any, TextIO
 
 from vlcli.land.jsonable import dumps, to_json
-from vlcli.land.events import Event, Status
-from vlcli.types import Frame
+from vlcli.land.events import Event, NullSink
 
 
 def event_json(event: Event) -> dict[str, Any]:
@@ -34,7 +33,7 @@ def event_json(event: Event) -> dict[str, Any]:
     out.update((k, v) for k, v in data.items() if k not in out)
     return out
 
-class JsonEvents:
+class JsonEvents(NullSink):
     """A :class:`~vlcli.land.events.Sink` writing :func:`event_json` lines to ``stream``."""
 
     def __init__(self, stream: TextIO | None = None):
@@ -49,15 +48,6 @@ class JsonEvents:
             self.stream.flush()
         except (BrokenPipeError, OSError, ValueError):  # reader gone, or stream closed
             self.broken = True
-
-    def status(self, status: Status) -> None:
-        pass
-
-    def frame(self, frame: Frame) -> None:
-        pass
-
-    def record(self, stream: str, t_s: float, item: Any) -> None:
-        pass
 
     def close(self) -> None:
         if not self.broken:

@@ -12,6 +12,24 @@ from vlcli.sim.server import SimServer
 
 
 @pytest.fixture
+def drivers():
+    """``drivers(overrides)`` -> a stepped vl sim (:class:`support.sim_client.Driver`), closed
+    after the test."""
+    from support.sim_client import Driver
+
+    made = []
+
+    def start(overrides):
+        d = Driver(overrides)
+        made.append(d)
+        return d
+
+    yield start
+    for d in made:
+        d.close()
+
+
+@pytest.fixture
 def start_sim():
     """``start_sim(overrides, speedup=10, endpoints=...)`` -> a running SimServer, closed after."""
     servers = []

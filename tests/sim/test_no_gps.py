@@ -6,22 +6,15 @@ import math
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
-from support.sim_client import Driver, horizontal_m
+from support.sim_client import horizontal_m
 
 GUIDED, LAND, STABILIZE = 4, 9, 0
 
 
 @pytest.fixture
-def drive():
-    made = []
-
-    def start(overrides):
-        d = Driver({"vehicle.ekf_ready_s": 1.0, "vehicle.gps": False, **overrides})
-        made.append(d)
-        return d
-    yield start
-    for d in made:
-        d.close()
+def drive(drivers):
+    return lambda overrides: drivers({"vehicle.ekf_ready_s": 1.0, "vehicle.gps": False,
+                                      **overrides})
 
 
 def test_position_modes_refused_without_vision(drive):

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
-from support.sim_client import Driver, horizontal_m
+from support.sim_client import horizontal_m
 from vlcli.mavlink.modes import PX4_LOITER, PX4_OFFBOARD, PX4_PRECLAND
 
 PX4 = {"vehicle.autopilot": "px4", "vehicle.ekf_ready_s": 1.0}
@@ -16,16 +16,8 @@ REJECTED = mav.MAV_RESULT_TEMPORARILY_REJECTED
 
 
 @pytest.fixture
-def drive():
-    made = []
-
-    def start(overrides=None):
-        d = Driver({**PX4, **(overrides or {})})
-        made.append(d)
-        return d
-    yield start
-    for d in made:
-        d.close()
+def drive(drivers):
+    return lambda overrides=None: drivers({**PX4, **(overrides or {})})
 
 
 def test_heartbeat_and_parameters_are_px4s(drive):

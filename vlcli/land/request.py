@@ -13,6 +13,7 @@ from typing import Any
 
 from vlcli.errors import InputError
 from vlcli.frames import CameraMount
+from vlcli.land.autopilot import AUTOPILOTS
 from vlcli.land.camera_faults import CameraFaults
 from vlcli.land.events import Event, Sink, Sinks
 from vlcli.land.recorder import Recorder, default_log_dir
@@ -20,8 +21,6 @@ from vlcli.land.runner import LandOptions
 from vlcli.land.strategy import controller_config
 from vlcli.pad.resolve import resolve_pad
 from vlcli.sim.options import scenario_from_options
-
-AUTOPILOTS = ("auto", "ardupilot", "px4")
 
 
 @dataclass(frozen=True)

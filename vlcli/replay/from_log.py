@@ -125,6 +125,7 @@ def _mount(config: dict) -> CameraMount | None:
                   if k in CameraMount.__dataclass_fields__ and isinstance(v, (int, float))}
         return CameraMount(**fields)
     if isinstance(value, str) and value.strip():
-        parts = [float(p) for p in value.split(",")]
-        return CameraMount(*parts)
+        from vlcli.land.request import parse_mount
+
+        return parse_mount(value)  # as vl land read it
     return None

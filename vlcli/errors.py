@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 
 class VlError(Exception):
     """Something vl cannot do; the message is shown to the user as it is."""
@@ -34,3 +36,21 @@ class InputErrors(InputError):
         VlError.__init__(self, text)
         self.source = source
         self.field = None
+
+
+def check_number(value: float, *, field: str, lo: float | None = None, hi: float | None = None,
+                 above: bool = False, hint: str = "", source: str | None = None) -> float:
+    """``value`` if it is a finite number in ``[lo, hi]`` (``(lo, hi]`` with ``above``), else
+    one :class:`InputError` naming ``field`` and the value; ``hint`` (how to go further) is
+    added to an out-of-range message."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise InputError(f"{value!r} is not a finite number", source=source, field=field)
+    low_ok = lo is None or (value > lo if above else value >= lo)
+    if low_ok and (hi is None or value <= hi):
+        return value
+    left = "(" if above or lo is None else "["
+    low = -math.inf if lo is None else lo
+    high = math.inf if hi is None else hi
+    tail = f" ({hint})" if hint and hi is not None and value > hi else ""
+    raise InputError(f"{value:g} is out of range {left}{low:g}, {high:g}]{tail}", source=source,
+                     field=field)

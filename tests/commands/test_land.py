@@ -76,3 +76,47 @@ def test_world_options_are_checked_in_the_unit_typed_before_anything_is_recorded
     assert result.exit_code == 2
     assert message in _one_error_line(result)
     assert not (tmp_path / "runs").exists()  # refused before the log directory is made
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--arm", "--takeoff", "1000"], "--takeoff: 1000 is out of range (0, 120] (the maximum "
+     "height is --max-height-m 120; give --max-height-m to fly higher)"),
+    (["--arm", "--takeoff", "nan"], "--takeoff: nan is not a finite number"),
+    (["--arm", "--takeoff", "-1"], "--takeoff: -1 is out of range (0, 120]"),
+    (["--arm", "--takeoff", "150", "--max-height-m", "nan"],
+     "--max-height-m: nan is not a finite number"),
+    (["--heartbeat-timeout-s", "inf"], "--heartbeat-timeout-s: inf is not a finite number"),
+    (["--heartbeat-timeout-s", "nan"], "--heartbeat-timeout-s: nan is not a finite number"),
+    (["--heartbeat-timeout-s", "-1"], "--heartbeat-timeout-s: -1 is out of range (0, 3600]"),
+    (["--hold-s", "nan"], "--hold-s: nan is not a finite number"),
+    (["--baud", "-5"], "--baud: -5 is out of range [1, 1e+07]"),
+    (["--mount", "nan,0,0"], "--mount roll_deg: nan is not a finite number"),
+    (["--mount", "0,0,0,0,0,1e9"], "--mount down_m: 1e+09 is out of range [-5, 5]"),
+])
+def test_numeric_options_are_finite_and_in_range_before_anything_connects(args, message):
+    # port 1 refuses connections: anything that got as far as connecting would say so instead
+    result = _run("--device", "tcp:127.0.0.1:1", *args)
+    assert result.exit_code == 2
+    assert _one_error_line(result) == f"error: {message}"
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--start-height-m", "nan"], "--start-height-m: nan is not a finite number"),
+    (["--start-height-m", "inf"], "--start-height-m: inf is not a finite number"),
+    (["--start-height-m", "-1"], "--start-height-m: -1 is out of range (0, 120]"),
+    (["--start-height-m", "500"], "--start-height-m: 500 is out of range (0, 120] (the "
+     "maximum height is --max-height-m 120; give --max-height-m to fly higher)"),
+    (["--start-height-m", "500", "--max-height-m", "400"],
+     "--start-height-m: 500 is out of range (0, 400]"),
+    (["--camera-freeze-s", "nan"], "--camera-freeze-s: nan is not a finite number"),
+    (["--camera-freeze-at-s", "nan"], "--camera-freeze-at-s: nan is not a finite number"),
+    (["--target-lost-s", "nan"], "--target-lost-s: nan is not a finite number"),
+    (["--target-lost-at-m", "nan"], "--target-lost-at-m: nan is not a finite number"),
+    (["--target-lost-s", "-1"], "--target-lost-s: -1 is out of range [0, 1e+06]"),
+    (["--dropout-s", "nan"], "--dropout-s: nan is not a finite number"),
+])
+def test_sim_heights_and_faults_are_checked_before_anything_is_recorded(tmp_path, args, message):
+    result = _run("--sim", *args)
+    assert result.exit_code == 2
+    assert message in _one_error_line(result)
+    assert not (tmp_path / "runs").exists()

@@ -9,6 +9,7 @@ from typing import Annotated, Optional
 import typer
 
 from vlcli.commands import scenario_options as opts
+from vlcli.land import MAX_HEIGHT_M
 
 OPT = dict(show_default=False)
 
@@ -63,8 +64,11 @@ def land(
         "on vl's position over the pad).")] = 0.0,
     arm: Annotated[bool, typer.Option("--arm", help="Arm in GUIDED and take off (with "
                                       "--takeoff); never without it.")] = False,
-    takeoff: Annotated[Optional[float], typer.Option(help="Take-off height, m (with --arm).",
-                                                     **OPT)] = None,
+    takeoff: Annotated[Optional[float], typer.Option(
+        help="Take-off height, m (with --arm), up to --max-height-m.", **OPT)] = None,
+    max_height_m: Annotated[float, typer.Option(
+        help="The highest a height option (--takeoff, --start-height-m, --target-lost-at-m) "
+        "may ask for, m; raise it to fly higher.")] = MAX_HEIGHT_M,
     as_json: Annotated[bool, typer.Option("--json", help="One JSON object per event on "
                                           "stdout; with --sim the last is the summary.")] = False,
     log_dir: Annotated[Optional[Path], typer.Option(

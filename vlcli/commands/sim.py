@@ -67,13 +67,14 @@ def sim(
     LAND = 9, arming, takeoff, precision landing on LANDING_TARGET), or like PX4 with
     --autopilot px4 (AUTO.PRECLAND, OFFBOARD). Connect MAVProxy, a ground station or
     `vl land`; stop with Ctrl-C. Its camera is the `sim` camera source."""
-    from vlcli.errors import InputError
+    from vlcli.errors import check_number
     from vlcli.mavlink.signing import load_key
     from vlcli.sim.options import scenario_from_options
     from vlcli.sim.server import serve
 
-    if duration_s is not None and not duration_s > 0:
-        raise InputError(f"{duration_s:g} must be greater than 0", field="--duration-s")
+    check_number(speedup, field="--speedup", lo=0, hi=1000, above=True)
+    if duration_s is not None:
+        check_number(duration_s, field="--duration-s", lo=0, hi=1e6, above=True)
     world = scenario_from_options(scenario, opts.scenario_given(locals()), set_ or [], pad=pad,
                                   autopilot=autopilot, no_gps=no_gps,
                                   default_streams=default_streams)

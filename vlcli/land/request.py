@@ -11,8 +11,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from vlcli.errors import InputError
+from vlcli.errors import InputError, check_number
 from vlcli.frames import CameraMount
+from vlcli.land import MAX_HEIGHT_M
 from vlcli.land.autopilot import AUTOPILOTS
 from vlcli.land.camera_faults import CameraFaults
 from vlcli.land.events import Event, Sink, Sinks
@@ -23,14 +24,26 @@ from vlcli.pad.resolve import resolve_pad
 from vlcli.sim.options import scenario_from_options
 
 
+_HEIGHT = "max_height_m"
+MAX_MOUNT_OFFSET_M = 5.0  # the camera's offset from the centre of mass, each axis  # a bound that is this option's value
+
+
+def _number(default, lo: float | None = None, hi: float | str | None = None, *,
+            above: bool = False):
+    """A numeric option refused (by :func:`check_request_numbers`) outside ``[lo, hi]``
+    (``(lo, hi]`` with ``above``); ``hi`` may name the option that bounds it."""
+    return dataclasses.field(default=default, metadata={"range": (lo, hi, above)})
+
+
 @dataclass(frozen=True)
 class LandRequest:
-    """Everything ``vl land`` was told (docs/land.md has each option)."""
+    """Everything ``vl land`` was told (docs/land.md has each option); each number is checked
+    against its bounds here."""
 
     sim: bool = False
     device: str | None = None
-    baud: int = 115200
-    heartbeat_timeout_s: float = 10.0
+    baud: int = _number(115200, 1, 10_000_000)
+    heartbeat_timeout_s: float = _number(10.0, 0, 3600, above=True)
     signing_key: Path | None = None
     source: str = "sim"
     camera: str | None = None
@@ -46,20 +59,21 @@ class LandRequest:
     autopilot: str = "auto"
     no_gps: bool = False
     vision_position: bool = False
-    hold_s: float = 0.0
+    hold_s: float = _number(0.0, 0, 3600)
     arm: bool = False
-    takeoff: float | None = None
+    takeoff: float | None = _number(None, 0, _HEIGHT, above=True)
+    max_height_m: float = _number(MAX_HEIGHT_M, 0, 10_000, above=True)
     log_dir: Path | None = None
     scenario: Path | None = None
     # --sim: the world (vlcli.sim.options: parameter name -> value, None when not given)
     world: dict[str, Any] = dataclasses.field(default_factory=dict)
     set_: list[str] | None = None
     speedup: str = "max"
-    start_height_m: float = 5.0
-    target_lost_at_m: float | None = None
-    target_lost_s: float = 5.0
-    camera_freeze_at_s: float | None = None
-    camera_freeze_s: float = 3.0
+    start_height_m: float = _number(5.0, 0, _HEIGHT, above=True)
+    target_lost_at_m: float | None = _number(None, 0, _HEIGHT, above=True)
+    target_lost_s: float = _number(5.0, 0, 1e6)
+    camera_freeze_at_s: float | None = _number(None, 0, 1e6)
+    camera_freeze_s: float = _number(3.0, 0, 1e6)
 
     @classmethod
     def of(cls, values: dict[str, Any], world: dict[str, Any]) -> "LandRequest":
@@ -72,6 +86,7 @@ def land(request: LandRequest, output: Callable[[Recorder], Sink]) -> dict:
     """Checks ``request``, records the run (``output(recorder)`` is the display beside the
     recorder) and flies it; returns the summary (``landed`` among it)."""
     r = request
+    check_request_numbers(r)
     if r.engage not in ("land", "auto"):
         raise InputError(f"{r.engage!r} is not land or auto", field="--engage")
     if r.sim == (r.device is not None):
@@ -81,8 +96,6 @@ def land(request: LandRequest, output: Callable[[Recorder], Sink]) -> dict:
     if r.takeoff is not None and not r.arm:
         raise InputError("--takeoff flies only with --arm as well", field="--takeoff")
     config = controller_config(r.strategy, engage=r.engage, law=r.law, servo=r.servo)
-    if not (0 <= r.hold_s <= 3600):
-        raise InputError(f"{r.hold_s:g} is not in 0..3600 s", field="--hold-s")
     if r.autopilot not in AUTOPILOTS:
         raise InputError(f"{r.autopilot!r} is not auto, ardupilot or px4", field="--autopilot")
     if r.no_gps and not r.sim:
@@ -141,6 +154,26 @@ def land(request: LandRequest, output: Callable[[Recorder], Sink]) -> dict:
         sinks.close()
 
 
+def check_request_numbers(request: LandRequest) -> None:
+    """Every numeric option finite and within its bounds; a height above ``--max-height-m``
+    is refused with the way to allow it."""
+    bounded = [f for f in dataclasses.fields(request) if "range" in f.metadata]
+    # the options that bound others first
+    for f in sorted(bounded, key=lambda f: isinstance(f.metadata["range"][1], str)):
+        value = getattr(request, f.name)
+        if value is None:
+            continue
+        lo, hi, above = f.metadata["range"]
+        hint = ""
+        if isinstance(hi, str):
+            option = "--" + hi.replace("_", "-")
+            hint = (f"the maximum height is {option} {getattr(request, hi):g}; give "
+                    f"{option} to fly higher")
+            hi = getattr(request, hi)
+        check_number(value, field="--" + f.name.replace("_", "-"), lo=lo, hi=hi, above=above,
+                     hint=hint)
+
+
 def parse_speedup(text: str) -> float:
     """``--speedup``: simulated seconds per second, or ``max``."""
     if text.strip().lower() == "max":
@@ -165,6 +198,9 @@ def parse_mount(text: str | None) -> CameraMount:
     if len(values) not in (3, 6):
         raise InputError(f"{text!r}: expected ROLL,PITCH,YAW degrees [,FORWARD,RIGHT,DOWN "
                          "metres]", field="--mount")
+    for f, value in zip(dataclasses.fields(CameraMount), values):
+        limit = 180 if f.name.endswith("_deg") else MAX_MOUNT_OFFSET_M
+        check_number(value, field=f"--mount {f.name}", lo=-limit, hi=limit)
     return CameraMount(*values)
 
 

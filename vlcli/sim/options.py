@@ -5,12 +5,11 @@ file, the options that override single fields (in the unit the option is named i
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from vlcli.errors import InputError
+from vlcli.errors import InputError, check_number
 from vlcli.sim.scenario import Scenario, load_scenario, parse_set_option
 
 # Each numeric option (by its parameter name): the option as typed, its scenario field, and the
@@ -75,10 +74,5 @@ def check_option(option: str, value: float, key: str, to_field: float) -> None:
         spec = {f.name: f for f in dataclasses.fields(cls)}[part]
         lo, hi = spec.metadata.get("range", (None, None))
         cls = spec.default_factory if spec.default_factory is not dataclasses.MISSING else None
-    if not math.isfinite(value):
-        raise InputError(f"{value!r} is not a finite number", field=option)
-    low = None if lo is None else lo / to_field
-    high = None if hi is None else hi / to_field
-    if (low is not None and value < low) or (high is not None and value > high):
-        raise InputError(f"{value:g} is out of range [{-math.inf if low is None else low:g}, "
-                         f"{math.inf if high is None else high:g}]", field=option)
+    check_number(value, field=option, lo=None if lo is None else lo / to_field,
+                 hi=None if hi is None else hi / to_field)

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from vlcli.errors import VlError
+from vlcli.estimation.homography import homography_jacobian
 
 MAX_FOCAL_SIGMA = 0.10  # largest accepted standard deviation of f, relative to f
 # How far a real lens's principal point lies from the image centre (1 sigma, per axis, of the
@@ -37,8 +38,6 @@ def homography_covariance(H_ground_to_image: np.ndarray, world_xy_m: np.ndarray,
                           sigma_px) -> np.ndarray:
     """(8, 8) covariance of the homography's entries (row-major, ``H[2, 2] = 1``) fitted by
     least squares to image points with per-point noise ``sigma_px`` (scalar or (N,)), per axis."""
-    from vlcli.estimation.planar import homography_jacobian
-
     H = H_ground_to_image / H_ground_to_image[2, 2]
     _, J = homography_jacobian(H, np.asarray(world_xy_m, dtype=float))
     inv = np.linalg.pinv(J.T @ J)

@@ -43,8 +43,8 @@ from vlcli.camera import CameraModel
 from vlcli.errors import InputError, VlError
 from vlcli.estimation import fit, noise
 from vlcli.estimation.attitude import as_attitude
+from vlcli.estimation.homography import ground_to_image_homography, homography_jacobian
 from vlcli.estimation.jacobian import pixel_jacobian
-from vlcli.estimation.planar import ground_to_image_homography, homography_jacobian
 from vlcli.estimation.refine import stack
 from vlcli.types import Detection, PoseEstimate
 

@@ -57,6 +57,22 @@ def test_pad_file_error(tmp_path):
     assert "pad.yaml" in _one_error_line(result)
 
 
+@pytest.mark.parametrize("flags, marker, message", [
+    (["--device", "tcp:127.0.0.1:1"], "{id: 1, size_mm: 100, center_mm: [.nan, 0]}",
+     "markers[0].center_mm: [nan, 0]: x nan is not a finite number"),
+    (["--sim"], "{id: 1, size_mm: .inf, center_mm: [0, 0]}",
+     "markers[0].size_mm: inf is not a finite number"),
+])
+def test_pad_file_with_nan_or_inf_is_refused_with_the_field_named(tmp_path, flags, marker,
+                                                                   message):
+    bad = tmp_path / "pad.yaml"
+    bad.write_text(f"vl_pad: 1\ndictionary: 6x6_250\nmarkers:\n  - {marker}\n")
+    result = _run(*flags, "--pad", str(bad))
+    assert result.exit_code == 2
+    assert f"{bad}: {message}" in _one_error_line(result)
+    assert not (tmp_path / "runs").exists()
+
+
 def test_takeoff_needs_arm_and_sim_excludes_device():
     assert _run("--device", "tcp:127.0.0.1:1", "--takeoff", "5").exit_code == 2
     assert _run("--sim", "--device", "tcp:127.0.0.1:1").exit_code == 2

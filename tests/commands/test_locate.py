@@ -369,3 +369,14 @@ def test_a_folder_is_its_images_as_calibrate_takes_it(frames):
     assert names == [str(frames / n) for n in ("big.png", "blank.png", "corrupt.png",
                                                "far.png", "near.png")]
     assert result.exit_code == 2  # corrupt.png and big.png are bad input
+
+
+def test_a_pad_file_with_nan_is_refused_with_the_field_named(frames, tmp_path):
+    bad = tmp_path / "nan.yaml"
+    bad.write_text("vl_pad: 1\ndictionary: 6x6_250\nmarkers:\n"
+                   "  - {id: 1, size_mm: 100, center_mm: [0, .nan]}\n")
+    result = runner().invoke(app, ["locate", str(frames / "near.png"), "--pad", str(bad)])
+    assert result.exit_code == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in result.output, result.output
+    assert lines[0] == f"error: {bad}: markers[0].center_mm: [0, nan]: y nan is not a finite number"

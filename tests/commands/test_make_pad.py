@@ -66,6 +66,16 @@ BAD_FILES = {
                             "overlaps"),
     "too small to print": (PAD_HEAD + "  - {id: 1, size_mm: 5, center_mm: [0, 0]}\n",
                            "too small to print"),
+    "NaN centre": (PAD_HEAD + "  - {id: 1, size_mm: 100, center_mm: [.nan, 0]}\n",
+                   "markers[0].center_mm: [nan, 0]: x nan is not a finite number"),
+    "infinite extent": (PAD_HEAD + "  - {id: 1, size_mm: 100, center_mm: [0, 0]}\n"
+                                   "extent_mm: [.inf, 300]\n",
+                        "extent_mm: [inf, 300]: x inf is not a finite number"),
+    "NaN ring": (PAD_HEAD + "  - {id: 1, size_mm: 100, center_mm: [0, 0]}\n"
+                            "rings: [{radius_mm: .nan, width_mm: 20}]\n",
+                 "rings[0].radius_mm: nan is not a finite number"),
+    "infinite nested squares": ("vl_pad: 1\nnested_squares: [{sizes_mm: [.inf, 50]}]\n",
+                                "nested_squares[0].sizes_mm[0]: inf is not a finite number"),
 }
 
 

@@ -188,3 +188,53 @@ def test_cue_must_sit_in_one_band(tmp_path):
     message = problems_of(tmp_path, {"nested_squares": [
         {"sizes_mm": [400, 200, 100], "cue": {"center_mm": [100, 100], "size_mm": 60}}]})
     assert "nested_squares[0].cue" in message and "wholly inside one band" in message
+
+
+MARKER = {"id": 1, "size_mm": 100, "center_mm": [0, 0]}
+SQUARES = {"center_mm": [0, 0], "sizes_mm": [200, 120, 60],
+           "cue": {"center_mm": [80, 0], "size_mm": 10}}
+
+
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf, 1e300])
+@pytest.mark.parametrize("where, pad, field", [
+    ("center x", lambda v: {"markers": [{**MARKER, "center_mm": [v, 0]}]}, "markers[0].center_mm"),
+    ("center y", lambda v: {"markers": [{**MARKER, "center_mm": [0, v]}]}, "markers[0].center_mm"),
+    ("size", lambda v: {"markers": [{**MARKER, "size_mm": v}]}, "markers[0].size_mm"),
+    ("rotation", lambda v: {"markers": [{**MARKER, "rotation_deg": v}]}, "markers[0].rotation_deg"),
+    ("quiet zone", lambda v: {"markers": [{**MARKER, "quiet_zone_mm": v}]},
+     "markers[0].quiet_zone_mm"),
+    ("extent", lambda v: {"markers": [MARKER], "extent_mm": [300, v]}, "extent_mm"),
+    ("ring centre", lambda v: {"markers": [MARKER], "rings": [
+        {"center_mm": [v, 0], "radius_mm": 400, "width_mm": 20}]}, "rings[0].center_mm"),
+    ("ring radius", lambda v: {"markers": [MARKER], "rings": [
+        {"radius_mm": v, "width_mm": 20}]}, "rings[0].radius_mm"),
+    ("ring width", lambda v: {"markers": [MARKER], "rings": [
+        {"radius_mm": 400, "width_mm": v}]}, "rings[0].width_mm"),
+    ("squares centre", lambda v: {"nested_squares": [{**SQUARES, "center_mm": [0, v]}]},
+     "nested_squares[0].center_mm"),
+    ("squares size", lambda v: {"nested_squares": [{**SQUARES, "sizes_mm": [v, 120, 60]}]},
+     "nested_squares[0].sizes_mm[0]"),
+    ("squares rotation", lambda v: {"nested_squares": [{**SQUARES, "rotation_deg": v}]},
+     "nested_squares[0].rotation_deg"),
+    ("cue centre", lambda v: {"nested_squares": [{**SQUARES, "cue": {"center_mm": [v, 0],
+                                                                       "size_mm": 10}}]},
+     "nested_squares[0].cue.center_mm"),
+    ("cue size", lambda v: {"nested_squares": [{**SQUARES, "cue": {"center_mm": [80, 0],
+                                                                     "size_mm": v}}]},
+     "nested_squares[0].cue.size_mm"),
+])
+def test_non_finite_and_absurd_numbers_are_refused_with_the_field_named(tmp_path, where, pad,
+                                                                         field, bad):
+    data = {"vl_pad": 1, "name": "bad", "dictionary": "6x6_250", **pad(bad)}
+    message = problems_of(tmp_path, data)
+    assert f"pad.yaml: {field}: " in message and "problems" not in message, message
+    if math.isfinite(bad):
+        assert "beyond 100000" in message, message
+    else:
+        assert f"{bad!r} is not a finite number" in message, message
+
+
+def test_a_pad_of_100_m_is_still_read(tmp_path):
+    pad = load_pad_file(write(tmp_path, {"vl_pad": 1, "dictionary": "6x6_250", "markers": [
+        {**MARKER, "size_mm": 100_000}]}))
+    assert pad.markers[0].size_m == 100.0

@@ -19,6 +19,7 @@ from vlcli.pad import Marker, NestedSquares, Pad, Ring, Square
 FORMAT_VERSION = 1
 MIN_CELL_MM = 1.0  # a marker cell smaller than this does not print or detect reliably
 DEFAULT_MARGIN_MM = 10.0
+MAX_PAD_MM = 100_000.0  # no length or coordinate in a pad file beyond 100 m (docs/pads.md)
 # A nested marker and its quiet zone may reach this far (in cells) past the outer marker's
 # central cells: OpenCV ignores 13% of each cell at its edge when reading bits.
 NEST_SLACK_CELLS = 0.12
@@ -55,8 +56,9 @@ class _Checker:
                 self.fail(where, "missing")
             return default
         value = data[key]
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            self.fail(where, f"{value!r} is not a number")
+        problem = _not_a_length(value)
+        if problem:
+            self.fail(where, problem)
             return default
         if positive and value <= 0:
             self.fail(where, f"{value!r} must be greater than 0")
@@ -77,6 +79,11 @@ class _Checker:
                 or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)):
             self.fail(where, f"{value!r} is not a pair of numbers [x, y]")
             return default
+        for axis, v in zip("xy", value):
+            problem = _not_a_length(v)
+            if problem:
+                self.fail(where, f"{list(value)!r}: {axis} {problem}")
+                return default
         return float(value[0]), float(value[1])
 
     def items(self, data: dict, key: str) -> list:
@@ -87,6 +94,17 @@ class _Checker:
             self.fail(key, f"must be a list, got {type(value).__name__}")
             return []
         return value
+
+
+def _not_a_length(value: Any) -> str | None:
+    """Why ``value`` cannot be a number in a pad file (None when it can)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return f"{value!r} is not a number"
+    if not math.isfinite(value):
+        return f"{value!r} is not a finite number"
+    if abs(value) > MAX_PAD_MM:
+        return f"{value!r} is beyond {MAX_PAD_MM:g} (a pad file's largest number: 100 m)"
+    return None
 
 
 def _dictionary(check: _Checker, value: Any, field: str, base_dir: Path | None) -> str | None:
@@ -163,8 +181,12 @@ def _read_squares(check: _Checker, raw: Any, field: str) -> NestedSquares | None
     center = check.point(raw, "center_mm", field, default=(0.0, 0.0))
     rotation = check.number(raw, "rotation_deg", field, default=0.0)
     sizes = raw.get("sizes_mm")
+    for i, size in enumerate(sizes if isinstance(sizes, list) else []):
+        if _not_a_length(size):
+            check.fail(f"{field}.sizes_mm[{i}]", _not_a_length(size))
+            return None
     if (not isinstance(sizes, list) or len(sizes) < 2
-            or not all(isinstance(s, (int, float)) and not isinstance(s, bool) and s > 0 for s in sizes)):
+            or not all(s > 0 for s in sizes)):
         check.fail(f"{field}.sizes_mm", f"{sizes!r} must be a list of at least two edge lengths > 0")
         return None
     if any(b >= a for a, b in zip(sizes, sizes[1:])):

@@ -85,7 +85,7 @@ def test_project_and_undistort_are_inverse():
 @pytest.mark.parametrize("text, message", [
     ("image_width: 640\n", "camera_matrix: missing"),
     ("image_width: 0\nimage_height: 1\ncamera_matrix: [1,0,0,0,1,0,0,0,1]\n",
-     "image_width: 0 is not a positive whole number"),
+     "image_width: 0 is not a whole number of pixels from 1 to 100000"),
     ("image_width: 640\nimage_height: 480\ncamera_matrix: [1,2,3]\n", "camera_matrix: needs 9 numbers, got 3"),
     ("image_width: 640\nimage_height: 480\ncamera_matrix: [1,0,0,0,1,0,0,0,1]\n"
      "distortion_model: bogus\n", "distortion_model: 'bogus' is not supported"),
@@ -177,3 +177,64 @@ def test_a_folder_or_a_file_that_is_no_camera_file_is_one_clean_line(tmp_path):
             load_camera(path)
         text = str(info.value)
         assert text.startswith(f"{path}: {message}") and "\n" not in text, text
+
+
+def opencv_file(path, K_data="[500., 0., 320., 0., 500., 180., 0., 0., 1.]", rows=3, cols=3,
+                plain=False):
+    """An OpenCV FileStorage camera file as written by hand, its camera_matrix as given."""
+    matrix = K_data if plain else (f"!!opencv-matrix\n   rows: {rows}\n   cols: {cols}\n"
+                                   f"   dt: d\n   data: {K_data}")
+    path.write_text(f"%YAML:1.0\n---\nimage_width: 640\nimage_height: 360\n"
+                    f"camera_matrix: {matrix}\n")
+    return path
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    (dict(K_data="[500., 0., 320., 0., 500., 180., 0., 0.]"),
+     "camera_matrix: data has 8 numbers, rows x cols is 3 x 3 = 9"),
+    (dict(rows=2), "camera_matrix: data has 9 numbers, rows x cols is 2 x 3 = 6"),
+    (dict(plain=True), "camera_matrix: a plain list: write it as an !!opencv-matrix"),
+    (dict(K_data="[500., 0., 320., 0., 500., 180., 0., 0., 0.]"),
+     "camera_matrix: the last row must be [0, 0, 1], got [0, 0, 0]"),
+    (dict(K_data="[500., 0., 320., 0., 500., 180., 0., 0., 2.]"),
+     "camera_matrix: the last row must be [0, 0, 1], got [0, 0, 2]"),
+    (dict(K_data="[500., 0., 320., 3., 500., 180., 0., 0., 1.]"),
+     "camera_matrix: K[1][0] must be 0, got 3"),
+    (dict(K_data="[500., 1.0e+6, 320., 0., 500., 180., 0., 0., 1.]"),
+     "camera_matrix: skew K[0][1] = 1e+06 px: vl's camera model has none"),
+    (dict(K_data="[500., 0., .nan, 0., 500., 180., 0., 0., 1.]"),
+     "camera_matrix: [500, 0, nan, 0, 500, 180, 0, 0, 1] has a value that is not a finite"),
+    (dict(K_data="[1.0e+300, 0., 320., 0., 500., 180., 0., 0., 1.]"),
+     "camera_matrix: focal lengths must be positive and at most 1e+06 px"),
+    (dict(K_data="[500., 0., 9000., 0., 500., 180., 0., 0., 1.]"),
+     "camera_matrix: principal point (9000, 180) is outside the 640x360 image"),
+])
+def test_bad_opencv_camera_files_are_refused_with_the_field_named(tmp_path, kwargs, message):
+    path = opencv_file(tmp_path / "cv.yaml", **kwargs)
+    with pytest.raises(InputError) as info:
+        load_camera(path)
+    assert str(info.value).startswith(f"{path}: {message}"), str(info.value)
+
+
+@pytest.mark.parametrize("matrix, message", [
+    ("{rows: 3, cols: 3, data: [500, 0, 320, 0, 500, 180, 0, 0, 1, 7]}",
+     "camera_matrix: rows x cols (3 x 3) does not match the 10 numbers of data"),
+    ("{rows: 3, cols: 3, data: [500, 0, 320, 0, 500, 180, 0, 0, 0]}",
+     "camera_matrix: the last row must be [0, 0, 1], got [0, 0, 0]"),
+    ("{rows: 3, cols: 3, data: [500, 1.0e+6, 320, 0, 500, 180, 0, 0, 1]}", "skew"),
+    ("{rows: 3, cols: 3, data: [500, 0, .inf, 0, 500, 180, 0, 0, 1]}", "not a finite number"),
+])
+def test_bad_ros_camera_matrices_are_refused_with_the_field_named(tmp_path, matrix, message):
+    path = tmp_path / "ros.yaml"
+    path.write_text(f"image_width: 640\nimage_height: 360\ncamera_matrix: {matrix}\n")
+    with pytest.raises(InputError) as info:
+        load_camera(path)
+    assert message in str(info.value) and str(info.value).startswith(str(path))
+
+
+def test_a_small_skew_and_every_preset_are_accepted(tmp_path):
+    cam = load_camera(opencv_file(tmp_path / "cv.yaml",
+                                  K_data="[500., 0.2, 320., 0., 500., 180., 0., 0., 1.]"))
+    assert (cam.fx, cam.cx) == (500.0, 320.0)
+    for name in presets():
+        load_camera(name)

@@ -251,3 +251,14 @@ def test_opencvs_own_sample_camera_file_checks_its_own_photos(realdata, tmp_path
     assert result.exit_code == 0, result.output
     assert "gives no image size: taking 640x480 px from" in result.stderr
     assert json.loads(result.stdout)["rms_px"] < 0.25
+
+
+def test_check_refuses_a_camera_file_with_a_plain_list(images, tmp_path):
+    bad = tmp_path / "cv.yaml"
+    bad.write_text("%YAML:1.0\n---\nimage_width: 640\nimage_height: 360\ncamera_matrix: [500., 0., 320., 0., 500., 180., 0., 0., 1.]\n")
+    result = vl("calibrate", "check", bad, images, *BOARD_ARGS)
+    assert result.exit_code == 2 and "Traceback" not in result.output, result.output
+    lines = result.output.strip().splitlines()
+    assert len(lines) == 1, result.output
+    assert lines[0].startswith(f"error: {bad}: camera_matrix: a plain list: write it as an "
+                               "!!opencv-matrix")

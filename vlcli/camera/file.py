@@ -18,6 +18,11 @@ from vlcli.camera import FISHEYE, PINHOLE, ROS_MODELS, CameraModel
 from vlcli.errors import InputError
 
 
+MAX_SIZE_PX = 100_000  # image width or height
+MAX_FOCAL_PX = 1e6
+MAX_SKEW = 1e-3  # |K[0][1]| / fx: vl's camera model has no skew, so more is refused, not ignored
+
+
 def presets() -> list[str]:
     return sorted(p.name.removesuffix(".yaml") for p in resources.files("vlcli.camera.presets").iterdir()
                   if p.name.endswith(".yaml"))
@@ -61,8 +66,15 @@ def _matrix(data: dict, key: str, source: str, shape: tuple[int, ...] | None = N
     except (TypeError, ValueError):
         raise InputError(f"{values!r} is not a list of numbers", source=source, field=key) from None
     if not np.all(np.isfinite(arr)):
-        raise InputError(f"{values!r} has a value that is not a finite number", source=source,
+        shown = ", ".join(f"{v:g}" for v in arr)
+        raise InputError(f"[{shown}] has a value that is not a finite number", source=source,
                          field=key)
+    if isinstance(value, dict) and ("rows" in value or "cols" in value):
+        rows, cols = value.get("rows"), value.get("cols")
+        if not all(isinstance(n, int) and not isinstance(n, bool) for n in (rows, cols)) \
+                or rows * cols != arr.size:
+            raise InputError(f"rows x cols ({rows!r} x {cols!r}) does not match the {arr.size} "
+                             "numbers of data", source=source, field=key)
     if shape is not None:
         if arr.size != int(np.prod(shape)):
             raise InputError(f"needs {int(np.prod(shape))} numbers, got {arr.size}", source=source,
@@ -76,11 +88,31 @@ def _size(data: dict, key: str, source: str) -> int | None:
     value = data.get(key)
     if value is None:
         return None
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or value <= 0 \
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 < value <= MAX_SIZE_PX \
             or int(value) != value:
-        raise InputError(f"{value!r} is not a positive whole number of pixels", source=source,
-                         field=key)
+        raise InputError(f"{value!r} is not a whole number of pixels from 1 to {MAX_SIZE_PX}",
+                         source=source, field=key)
     return int(value)
+
+
+def _check_intrinsics(K: np.ndarray, source: str, width: int | None, height: int | None) -> None:
+    """A pinhole camera matrix [[fx, s, cx], [0, fy, cy], [0, 0, 1]] that vl can use as it is."""
+    def refuse(message: str) -> None:
+        raise InputError(message, source=source, field="camera_matrix")
+
+    fx, fy, cx, cy = K[0, 0], K[1, 1], K[0, 2], K[1, 2]
+    if list(K[2]) != [0.0, 0.0, 1.0]:
+        refuse(f"the last row must be [0, 0, 1], got [{', '.join(f'{v:g}' for v in K[2])}]")
+    if K[1, 0] != 0.0:
+        refuse(f"K[1][0] must be 0, got {K[1, 0]:g}")
+    if not (0 < fx <= MAX_FOCAL_PX and 0 < fy <= MAX_FOCAL_PX):
+        refuse(f"focal lengths must be positive and at most {MAX_FOCAL_PX:g} px, got "
+               f"fx={fx:g}, fy={fy:g}")
+    if abs(K[0, 1]) > MAX_SKEW * fx:
+        refuse(f"skew K[0][1] = {K[0, 1]:g} px: vl's camera model has none (at most "
+               f"{MAX_SKEW:g} fx = {MAX_SKEW * fx:g} px)")
+    if width is not None and not (0 <= cx <= width and 0 <= cy <= height):
+        refuse(f"principal point ({cx:g}, {cy:g}) is outside the {width}x{height} image")
 
 
 def _build(data: dict, source: str, model: str, K: np.ndarray, dist: np.ndarray,
@@ -93,10 +125,8 @@ def _build(data: dict, source: str, model: str, K: np.ndarray, dist: np.ndarray,
             else ("image_height", "image_width")
         raise InputError(f"missing (give both {given} and {missing}, or neither)",
                          source=source, field=missing)
+    _check_intrinsics(K, source, width, height)
     fx, fy, cx, cy = K[0, 0], K[1, 1], K[0, 2], K[1, 2]
-    if fx <= 0 or fy <= 0:
-        raise InputError(f"focal lengths must be positive, got fx={fx:g}, fy={fy:g}",
-                         source=source, field="camera_matrix")
     if model == FISHEYE and dist.size not in (0, 4):
         raise InputError(f"a fisheye model has 4 coefficients, got {dist.size}", source=source,
                          field="distortion_coefficients")
@@ -153,7 +183,7 @@ def _load_opencv(path: Path) -> CameraModel:
         for key in ("camera_matrix", "distortion_coefficients"):
             node = fs.getNode(key)
             if not node.empty():
-                data[key] = node.mat()
+                data[key] = _opencv_matrix(node, key, source)
         model_node = fs.getNode("distortion_model")
         model_name = model_node.string() if not model_node.empty() else "plumb_bob"
         name_node = fs.getNode("camera_name")
@@ -172,6 +202,32 @@ def _load_opencv(path: Path) -> CameraModel:
     dist = (_matrix(data, "distortion_coefficients", source)
             if data.get("distortion_coefficients") is not None else np.zeros(0))
     return _build(data, source, ROS_MODELS[model_name], K, dist, name)
+
+
+def _opencv_matrix(node, key: str, source: str) -> np.ndarray:
+    """An ``!!opencv-matrix`` node's values, refused (naming ``key``) when it is anything else
+    or its data does not fill rows x cols."""
+    import cv2
+
+    def refuse(message: str) -> None:
+        raise InputError(message, source=source, field=key)
+
+    if not node.isMap():
+        got = "a plain list" if node.isSeq() else "a single value"
+        refuse(f"{got}: write it as an !!opencv-matrix (rows, cols, dt, data), as "
+               "cv2.FileStorage does")
+    rows, cols, values = node.getNode("rows"), node.getNode("cols"), node.getNode("data")
+    if not (rows.isInt() and cols.isInt() and values.isSeq()):
+        refuse("an !!opencv-matrix needs whole-number rows and cols and a data list")
+    r, c, n = int(rows.real()), int(cols.real()), values.size()
+    if r < 1 or c < 1 or r * c != n:
+        refuse(f"data has {n} numbers, rows x cols is {r} x {c} = {r * c}")
+    if not all(values.at(i).isReal() or values.at(i).isInt() for i in range(n)):
+        refuse("data must be numbers")
+    try:
+        return node.mat()
+    except cv2.error as exc:
+        refuse(f"not a readable matrix ({' '.join(str(exc.err).split())})")
 
 
 def camera_to_ros_dict(camera: CameraModel) -> dict:

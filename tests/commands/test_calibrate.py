@@ -262,3 +262,32 @@ def test_check_refuses_a_camera_file_with_a_plain_list(images, tmp_path):
     assert len(lines) == 1, result.output
     assert lines[0].startswith(f"error: {bad}: camera_matrix: a plain list: write it as an "
                                "!!opencv-matrix")
+
+
+@pytest.mark.parametrize("case", ["report under a file", "report file is a folder",
+                                  "camera folder missing"])
+def test_nothing_is_written_until_everything_can_be(case, images, tmp_path):
+    out, report = tmp_path / "camera.yaml", tmp_path / "report"
+    out.write_text("the old calibration\n")
+    (tmp_path / "afile").write_text("")
+    if case == "report under a file":
+        report = tmp_path / "afile" / "report"
+    elif case == "report file is a folder":
+        (report / "view_errors.png").mkdir(parents=True)
+    else:
+        out = tmp_path / "gone" / "camera.yaml"
+    result = vl("calibrate", *sorted(images.glob("*.png"))[:6], *BOARD_ARGS, "-o", out,
+                "--report", report)
+    assert result.exit_code == 2, result.output
+    assert result.stderr.startswith("error: ") and result.stderr.count("\n") == 1, result.stderr
+    assert "Traceback" not in result.output
+    if case == "camera folder missing":
+        assert not out.parent.exists() and not report.exists()  # no report made for nothing
+    else:
+        assert (tmp_path / "camera.yaml").read_text() == "the old calibration\n"
+    left = sorted(p.relative_to(tmp_path).as_posix() for p in tmp_path.rglob("*"))
+    expected = {"report under a file": ["afile", "camera.yaml"],
+                "report file is a folder": ["afile", "camera.yaml", "report",
+                                            "report/view_errors.png"],
+                "camera folder missing": ["afile", "camera.yaml"]}[case]
+    assert left == expected  # no temporary file anywhere

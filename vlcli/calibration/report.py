@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import colorsys
+import contextlib
 from pathlib import Path
 
 import numpy as np
 
 from vlcli.calibration.run import Outcome
 from vlcli.camera import FISHEYE, CameraModel
-from vlcli.atomic import atomic_write
+from vlcli.atomic import Staging
 from vlcli.errors import InputError
 
 COVERAGE = "coverage.png"
@@ -143,22 +144,51 @@ def check_report_dir(directory: str | Path) -> None:
                          source=str(directory))
 
 
-def write_report(directory: str | Path, outcome: Outcome) -> list[Path]:
-    """Write the three PNGs into ``directory`` (made if missing); returns their paths."""
+def report_pngs(outcome: Outcome) -> dict[str, bytes]:
+    """The three PNGs, encoded, by file name."""
     import cv2
 
-    directory = Path(directory)
-    try:
-        directory.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise InputError(f"cannot make the report folder: {exc.strerror}",
-                         source=str(directory)) from None
     images = {COVERAGE: coverage_image(outcome), UNDISTORTED: undistorted_image(outcome),
               VIEW_ERRORS: view_errors_image(outcome)}
-    written = []
-    for name, image in images.items():
-        _ok, data = cv2.imencode(".png", image)
-        path = directory / name
-        atomic_write(path, lambda p, data=data: p.write_bytes(data.tobytes()))
-        written.append(path)
-    return written
+    return {name: cv2.imencode(".png", image)[1].tobytes() for name, image in images.items()}
+
+
+def write_report(directory: str | Path, outcome: Outcome) -> list[Path]:
+    """Write the three PNGs into ``directory`` (made if missing); returns their paths."""
+    return save_outcome(outcome, None, report_dir=directory)
+
+
+def save_outcome(outcome: Outcome, camera_path: str | Path | None, fmt: str = "ros", *,
+                 report_dir: str | Path | None = None) -> list[Path]:
+    """The camera file (unless ``camera_path`` is None) and the report's PNGs in
+    ``report_dir`` (made if missing), all or none: each is staged beside its target first, so
+    a folder that cannot be written leaves an existing camera file as it was. Returns the
+    paths written, the camera file first."""
+    from vlcli.camera.file import camera_writer
+
+    files: dict[Path, object] = {}
+    if camera_path is not None:
+        files[Path(camera_path)] = camera_writer(outcome.camera, fmt)
+    made: list[Path] = []  # folders made here, innermost first
+    if report_dir is not None:
+        directory = Path(report_dir)
+        check_report_dir(directory)
+        for name, data in report_pngs(outcome).items():
+            files[directory / name] = lambda p, data=data: p.write_bytes(data)
+        made = [d for d in (directory, *directory.parents) if not d.exists()]
+        try:
+            directory.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise InputError(f"cannot make the report folder: {exc.strerror}",
+                             source=str(directory)) from None
+    try:
+        with Staging() as stage:
+            for path, fill in files.items():
+                stage.write(path, fill)
+            stage.commit()
+    except Exception:
+        for folder in made:
+            with contextlib.suppress(OSError):
+                folder.rmdir()
+        raise
+    return list(files)

@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -252,13 +252,18 @@ def camera_to_ros_dict(camera: CameraModel) -> dict:
 
 def save_camera(camera: CameraModel, path: str | Path, fmt: str = "ros") -> None:
     """Write ``camera`` as ROS camera_info YAML (``fmt="ros"``) or OpenCV YAML (``"opencv"``)."""
-    path = Path(path)
+    atomic_write(Path(path), camera_writer(camera, fmt))
+
+
+def camera_writer(camera: CameraModel, fmt: str = "ros") -> Callable[[Path], None]:
+    """What writes ``camera``'s file to a path in ``fmt`` (checked now, written later: for
+    :func:`save_camera` or a :class:`vlcli.atomic.Staging` of several files)."""
     _require_size(camera)
     if fmt == "ros":
         import yaml
 
         text = yaml.safe_dump(camera_to_ros_dict(camera), sort_keys=False)
-        atomic_write(path, lambda p: p.write_text(text, encoding="utf-8"))
+        return lambda p: p.write_text(text, encoding="utf-8")
     elif fmt == "opencv":
         import cv2
 
@@ -277,7 +282,7 @@ def save_camera(camera: CameraModel, path: str | Path, fmt: str = "ros") -> None
                     fs.write(f"vl_{key}", value)
             fs.release()
 
-        atomic_write(path, write)
+        return write
     else:
         raise InputError(f"unknown camera file format {fmt!r} (ros or opencv)")
 

@@ -113,7 +113,6 @@ def calibrate(
     To check an existing calibration on new views: vl calibrate check CAMERA INPUT...
     """
     from vlcli.calibration import run as core
-    from vlcli.camera.file import save_camera
     from vlcli.errors import InputError
 
     if output is None:
@@ -130,14 +129,9 @@ def calibrate(
     outcome = core.calibrate_detected(detected, the_board, model.value,
                                       keep_outliers=keep_outliers,
                                       name=core.default_name(output))
-    written = []
-    if report is not None:
-        from vlcli.calibration.report import check_report_dir, write_report
+    from vlcli.calibration.report import save_outcome
 
-        check_report_dir(report)
-    save_camera(outcome.camera, output, fmt.value)
-    if report is not None:
-        written = write_report(report, outcome)
+    written = save_outcome(outcome, output, fmt.value, report_dir=report)[1:]
     if as_json:
         typer.echo(json.dumps(_outcome_json(outcome, output, written), indent=2))
     else:

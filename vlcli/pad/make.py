@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import os
 import struct
-import tempfile
 import zlib
 from dataclasses import dataclass
 from pathlib import Path
@@ -15,8 +14,8 @@ from typing import Callable
 import numpy as np
 
 from vlcli.pad import pdf as pad_pdf
-from vlcli.atomic import umask
-from vlcli.errors import InputError, VlError
+from vlcli.atomic import Staging
+from vlcli.errors import InputError
 
 DEFAULT_DPI = 300
 MIN_DPI, MAX_DPI = 10, 2400
@@ -116,13 +115,16 @@ def make_pad(output: str | Path | None = None, *, pad: str | None = None, board:
     _check_targets(targets)
 
     pdf_bytes = pad_pdf.render_pdf(artwork, layout, yaml_path.name)
-    with _Staging() as stage:
-        stage.write(pdf_path, lambda f: f.write(pdf_bytes))
+    with Staging() as stage:
+        stage.write(pdf_path, lambda p: p.write_bytes(pdf_bytes))
         if yaml_written:
-            stage.write(yaml_path, lambda f: f.write(yaml_text.encode("utf-8")))
+            stage.write(yaml_path, lambda p: p.write_bytes(yaml_text.encode("utf-8")))
         if png:
-            stage.write(png_path,
-                        lambda f: write_png(f, artwork.shapes, artwork.bounds_m, dpi, progress))
+            def fill_png(p: Path) -> None:
+                with open(p, "wb") as f:
+                    write_png(f, artwork.shapes, artwork.bounds_m, dpi, progress)
+
+            stage.write(png_path, fill_png)
         stage.commit()
     return MadePad(artwork, layout, pdf_path, yaml_path, yaml_written, the_pad, the_board,
                    png_path if png else None, png_size, dpi if png else None)
@@ -185,45 +187,6 @@ def _check_targets(targets: list[Path]) -> None:
             raise InputError(f"cannot write: {why} {str(parent)!r}", source=str(target))
         if target.is_dir():
             raise InputError("cannot write: it is a directory", source=str(target))
-
-
-class _Staging:
-    """Files written to temporary names beside their targets and moved into place together."""
-
-    def __init__(self) -> None:
-        self._staged: list[tuple[str, Path]] = []
-        self._placed: list[Path] = []
-
-    def __enter__(self) -> _Staging:
-        return self
-
-    def write(self, target: Path, fill: Callable) -> None:
-        try:
-            fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".part")
-        except OSError as exc:
-            raise InputError(f"cannot write: {exc.strerror or exc}", source=str(target)) from None
-        self._staged.append((tmp, target))
-        try:
-            with os.fdopen(fd, "wb") as f:
-                fill(f)
-        except OSError as exc:
-            raise VlError(f"{target}: cannot write: {exc.strerror or exc}") from None
-
-    def commit(self) -> None:
-        try:
-            for tmp, target in self._staged:
-                os.chmod(tmp, 0o666 & ~umask())
-                os.replace(tmp, target)
-                self._placed.append(target)
-        except OSError as exc:
-            for target in self._placed:
-                target.unlink(missing_ok=True)
-            raise VlError(f"cannot write {target}: {exc.strerror or exc}") from None
-        self._staged = []
-
-    def __exit__(self, *exc) -> None:
-        for tmp, _ in self._staged:
-            Path(tmp).unlink(missing_ok=True)
 
 
 # ---- PNG ----------------------------------------------------------------------------------

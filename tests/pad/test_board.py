@@ -64,6 +64,9 @@ def test_squares():
         parse_squares("7by5")
     with pytest.raises(InputError, match="at least 3x3"):
         parse_squares("2x5")
+    assert parse_squares("50x50") == (50, 50)
+    with pytest.raises(InputError, match="'500x500': at most 50 squares a side"):
+        parse_squares("500x500")
 
 
 def test_charuco_needs_marker_smaller_than_square_and_enough_ids():
@@ -95,5 +98,9 @@ def test_board_file_round_trip(tmp_path):
 def test_bad_board_file(tmp_path):
     with pytest.raises(InputError, match="squares: .* must be"):
         board_from_dict({"board": "chessboard", "squares": [2, 9], "square_size_mm": 20}, "b.yaml")
+    with pytest.raises(InputError, match=r"squares: \[500, 500\] must be \[across, down\], each "
+                                         "from 3 to 50"):
+        board_from_dict({"board": "chessboard", "squares": [500, 500], "square_size_mm": 20},
+                        "b.yaml")
     with pytest.raises(InputError, match="b.yaml: marker_size_mm"):
         board_from_dict({"board": "charuco", "squares": [5, 5], "square_size_mm": 20}, "b.yaml")

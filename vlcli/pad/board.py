@@ -24,6 +24,8 @@ CHARUCO = "charuco"
 KINDS = (CHARUCO, CHESSBOARD)
 FORMAT_VERSION = 1
 MIN_SQUARE_MM = 3.0
+# Squares along a side: more is no board a camera resolves, and takes minutes to lay out.
+MAX_SQUARES = 50
 
 
 @dataclass(frozen=True)
@@ -128,6 +130,8 @@ def parse_squares(text: str, field: str = "squares") -> tuple[int, int]:
     sx, sy = int(match.group(1)), int(match.group(2))
     if sx < 3 or sy < 3:
         raise InputError(f"{text!r}: a board needs at least 3x3 squares", field=field)
+    if sx > MAX_SQUARES or sy > MAX_SQUARES:
+        raise InputError(f"{text!r}: at most {MAX_SQUARES} squares a side", field=field)
     return sx, sy
 
 
@@ -200,8 +204,10 @@ def board_from_dict(data: Any, source: str | None = None) -> Board:
         problems.append(f"board: {data.get('board')!r} is not one of {', '.join(KINDS)}")
     squares = data.get("squares")
     if (not isinstance(squares, list) or len(squares) != 2
-            or not all(isinstance(v, int) and not isinstance(v, bool) and v >= 3 for v in squares)):
-        problems.append(f"squares: {squares!r} must be [across, down], each at least 3")
+            or not all(isinstance(v, int) and not isinstance(v, bool) and 3 <= v <= MAX_SQUARES
+                       for v in squares)):
+        problems.append(f"squares: {squares!r} must be [across, down], each from 3 to "
+                        f"{MAX_SQUARES}")
     size = data.get("square_size_mm")
     if isinstance(size, bool) or not isinstance(size, (int, float)) or size <= 0:
         problems.append(f"square_size_mm: {size!r} must be a number > 0")

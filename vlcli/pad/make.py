@@ -149,8 +149,10 @@ def _subject(pad, board, squares, square_size, marker_size, dictionary, registry
         return resolve_pad(pad, registry), None
     if pad is not None:
         raise InputError(f"give a pad ({pad!r}) or --board, not both", field="--board")
-    from vlcli.pad.board import make_board
+    from vlcli.pad.board import KINDS, make_board
 
+    if str(board).lower() not in KINDS:
+        raise InputError(f"unknown board {board!r} (known: {', '.join(KINDS)})", field="--board")
     if squares is None:
         raise InputError("--board needs --squares, counted as printed (e.g. 7x5)",
                          field="--squares")

@@ -62,6 +62,9 @@ def parse_page(text: str) -> Paper:
     w, h = float(match.group(1)), float(match.group(2))
     if w <= 0 or h <= 0:
         raise InputError(f"{text!r}: both sides must be greater than 0", field="--page")
+    if w > MAX_PAGE_MM or h > MAX_PAGE_MM:
+        raise InputError(f"{text!r}: a page side may be at most {MAX_PAGE_MM:g} mm (200 in, the "
+                         "largest page PDF viewers accept)", field="--page")
     return Paper(f"{w:g} x {h:g} mm", (w, h))
 
 

@@ -142,6 +142,10 @@ def test_images_without_times_are_skipped_by_name_and_the_rest_replayed(rendered
             "...): skipped") in result.output
     check_poses(csv_rows(tmp_path / "out" / "aruco_joint_none.csv"), rendered[1],
                 [round(t, 2) for t in kept])
+    wrote = next(line for line in result.output.splitlines() if line.startswith("wrote: "))
+    names = wrote.removeprefix("wrote: ").split(", ")
+    assert "aruco_joint_none.csv" in names and "aruco_joint_none.jsonl" in names, wrote
+    assert all((tmp_path / "out" / name).is_file() for name in names), wrote
 
 
 def test_an_unreadable_image_is_skipped_and_the_rest_replayed(rendered, tmp_path):

@@ -41,7 +41,8 @@ def write_outputs(result: Replay, out: Path | None, *, video: "VideoSink | None"
         name = file_label(run.spec.label)
         write_csv(out / f"{name}.csv", tables[run.spec.label])
         write_jsonl(out / f"{name}.jsonl", run)
-        written[f"{run.spec.label}.csv"] = str(out / f"{name}.csv")
+        for suffix in (".csv", ".jsonl"):
+            written[name + suffix] = str(out / (name + suffix))
     pngs = [("position and yaw against time", out / "trajectory.png")]
     plots.trajectory(pngs[0][1], tables, s["events"])
     if plots.error_vs_height(out / "error_vs_height.png", tables):

@@ -63,3 +63,22 @@ def test_an_option_without_its_value_points_to_the_commands_help():
     assert result.exit_code == 2
     assert result.stderr.strip() == ("error: option '--pad' requires an argument "
                                      "(see vl locate --help)")
+
+
+def test_opencv_and_ffmpeg_print_nothing_of_their_own_before_the_error_line(tmp_path):
+    import os
+
+    (tmp_path / "corrupt.png").write_bytes(b"\x89PNG\r\n\x1a\n truncated")
+    (tmp_path / "corrupt.mp4").write_bytes(bytes(range(256)) * 8)
+    env = {k: v for k, v in os.environ.items() if not k.startswith("OPENCV_")}
+    cases = [(["locate", "corrupt.png", "--camera", "seed-002"], "corrupt.png: cannot read"),
+             (["replay", "corrupt.mp4", "--camera", "seed-002"], "corrupt.mp4: cannot open"),
+             (["calibrate", "corrupt.mp4", "--squares", "7x5", "--square-size", "30mm",
+               "--marker-size", "22mm", "-o", "camera.yaml"], "corrupt.mp4: does not open")]
+    for args, words in cases:
+        out = subprocess.run([sys.executable, "-m", "vlcli", *args], capture_output=True,
+                             text=True, timeout=120, cwd=tmp_path, env=env)
+        assert out.returncode == 2, (args, out.stderr)
+        lines = out.stderr.splitlines()
+        assert len(lines) == 1 and lines[0].startswith("error: ") and words in lines[0], \
+            (args, out.stderr)

@@ -5,6 +5,7 @@ This is the one place that turns vl's own errors into ``error: ...`` and an exit
 
 from __future__ import annotations
 
+import os
 import sys
 import warnings
 
@@ -14,6 +15,19 @@ from typer.exceptions import TyperException
 
 from vlcli import __version__, plugins
 from vlcli.errors import VlError
+
+
+def _quiet_native_logs() -> None:
+    """OpenCV's own log (libpng's "IHDR chunk shall be first") and FFmpeg's ("moov atom not
+    found") go straight to the terminal, before vl's one ``error:`` line that says the same in
+    its words. Off unless the environment asks for them (``OPENCV_LOG_LEVEL=WARNING``,
+    ``OPENCV_FFMPEG_LOGLEVEL=24``); read by OpenCV when it loads, so set before anything
+    imports cv2."""
+    os.environ.setdefault("OPENCV_LOG_LEVEL", "SILENT")
+    os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")  # AV_LOG_QUIET
+
+
+_quiet_native_logs()
 
 
 def report_error(message: str) -> None:

@@ -186,6 +186,12 @@ def test_lock_needs_consecutive_fresh_fixes():
     ({"nonsense": "1"}, "--servo", "unknown servo option 'nonsense'"),
     ({"kp": "fast"}, "--servo", "kp='fast' is not a number"),
     ({"kp": "-1"}, "--servo", ">= 0"),
+    ({"kp": "nan"}, "--servo", "kp='nan' must be a finite number"),
+    ({"max_descent_mps": "1e9"}, "--servo", "max_descent_mps='1e9' must be a finite number >= 0 "
+                                            "and at most 10"),
+    ({"max_height_m": "5000"}, "--servo", "at most 120"),
+    ({"max_yaw_rate_dps": "1000"}, "--servo", "at most 360"),
+    ({"kp_pos": "1e6"}, "--servo", "at most 1000"),
     ({"law": "lqr"}, "--servo", "law='lqr'"),
     ({"min_descent_mps": "1.0", "max_descent_mps": "0.5"}, "--servo", "below"),
 ])

@@ -90,14 +90,27 @@ def servo_config(options: dict | None) -> ServoConfig:
             value = int(raw) if key == "lock_fixes" else float(raw)
         except (TypeError, ValueError):
             raise InputError(f"{key}={raw!r} is not a number", field="--servo") from None
-        if not math.isfinite(value) or value < 0:
-            raise InputError(f"{key}={raw!r} must be a finite number >= 0", field="--servo")
+        top = _servo_maximum(key)
+        if not math.isfinite(value) or not 0 <= value <= top:
+            raise InputError(f"{key}={raw!r} must be a finite number >= 0 and at most {top:g}",
+                             field="--servo")
         values[key] = value
     config = ServoConfig(**values)
     if config.max_descent_mps < config.min_descent_mps:
         raise InputError(f"max_descent_mps={config.max_descent_mps:g} is below "
                          f"min_descent_mps={config.min_descent_mps:g}", field="--servo")
     return config
+
+
+def _servo_maximum(name: str) -> float:
+    """The largest value a servo option may take, by its unit: speeds 10 m/s, lengths the
+    highest vl flies, rates a turn a second, gains and the rest 1000."""
+    from vlcli.land import MAX_HEIGHT_M
+
+    for suffix, top in (("_mps", 10.0), ("_m", MAX_HEIGHT_M), ("_dps", 360.0)):
+        if name.endswith(suffix):
+            return top
+    return 1000.0
 
 
 def wrap_pi(a: float) -> float:

@@ -24,8 +24,8 @@ from vlcli.pad.resolve import resolve_pad
 from vlcli.sim.options import scenario_from_options
 
 
-_HEIGHT = "max_height_m"
-MAX_MOUNT_OFFSET_M = 5.0  # the camera's offset from the centre of mass, each axis  # a bound that is this option's value
+_HEIGHT = "max_height_m"  # a bound that is this option's value
+MAX_MOUNT_OFFSET_M = 5.0  # the camera's offset from the centre of mass, each axis
 
 
 def _number(default, lo: float | None = None, hi: float | str | None = None, *,
@@ -122,7 +122,7 @@ def land(request: LandRequest, output: Callable[[Recorder], Sink]) -> dict:
                             "strategy": r.strategy, "law": r.law, "servo": r.servo,
                             "autopilot": r.autopilot, "vision_position": r.vision_position,
                             "hold_s": r.hold_s, "engage": r.engage, "arm": r.arm,
-                            "takeoff_m": r.takeoff,
+                            "takeoff_m": r.takeoff, "max_height_m": r.max_height_m,
                             "scenario": dataclasses.asdict(world) if r.sim else None})
     sinks = Sinks(output(recorder), recorder)
     options = LandOptions(engage=r.engage, arm=r.arm, takeoff_m=r.takeoff,

@@ -255,7 +255,8 @@ def test_opencvs_own_sample_camera_file_checks_its_own_photos(realdata, tmp_path
 
 def test_check_refuses_a_camera_file_with_a_plain_list(images, tmp_path):
     bad = tmp_path / "cv.yaml"
-    bad.write_text("%YAML:1.0\n---\nimage_width: 640\nimage_height: 360\ncamera_matrix: [500., 0., 320., 0., 500., 180., 0., 0., 1.]\n")
+    bad.write_text("%YAML:1.0\n---\nimage_width: 640\nimage_height: 360\n"
+                   "camera_matrix: [500., 0., 320., 0., 500., 180., 0., 0., 1.]\n")
     result = vl("calibrate", "check", bad, images, *BOARD_ARGS)
     assert result.exit_code == 2 and "Traceback" not in result.output, result.output
     lines = result.output.strip().splitlines()

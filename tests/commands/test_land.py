@@ -140,7 +140,9 @@ def test_sim_heights_and_faults_are_checked_before_anything_is_recorded(tmp_path
 
 def test_a_camera_matrix_whose_last_entry_is_0_is_refused(tmp_path):
     bad = tmp_path / "cv.yaml"
-    bad.write_text("%YAML:1.0\n---\nimage_width: 640\nimage_height: 360\ncamera_matrix: !!opencv-matrix\n  rows: 3\n  cols: 3\n  dt: d\n  data: [500., 0., 320., 0., 500., 180., 0., 0., 0.]\n")
+    bad.write_text("%YAML:1.0\n---\nimage_width: 640\nimage_height: 360\n"
+                   "camera_matrix: !!opencv-matrix\n  rows: 3\n  cols: 3\n  dt: d\n"
+                   "  data: [500., 0., 320., 0., 500., 180., 0., 0., 0.]\n")
     result = _run("--sim", "--camera", str(bad))
     assert result.exit_code == 2
     assert _one_error_line(result) == (f"error: --camera: {bad}: camera_matrix: the last row "

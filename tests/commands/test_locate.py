@@ -384,7 +384,9 @@ def test_a_pad_file_with_nan_is_refused_with_the_field_named(frames, tmp_path):
 
 def test_an_opencv_camera_file_with_too_few_numbers_is_refused(frames, tmp_path):
     bad = tmp_path / "cv.yaml"
-    bad.write_text("%YAML:1.0\n---\nimage_width: 640\nimage_height: 360\ncamera_matrix: !!opencv-matrix\n  rows: 3\n  cols: 3\n  dt: d\n  data: [500., 0., 320., 0., 500., 180., 0., 0.]\n")
+    bad.write_text("%YAML:1.0\n---\nimage_width: 640\nimage_height: 360\n"
+                   "camera_matrix: !!opencv-matrix\n  rows: 3\n  cols: 3\n  dt: d\n"
+                   "  data: [500., 0., 320., 0., 500., 180., 0., 0.]\n")
     result = runner().invoke(app, ["locate", str(frames / "near.png"), "--camera", str(bad)])
     assert result.exit_code == 2 and "Traceback" not in result.output, result.output
     assert result.stderr.strip() == (f"error: {bad}: camera_matrix: data has 8 numbers, "

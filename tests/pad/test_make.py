@@ -9,7 +9,7 @@ from PIL import Image
 
 from vlcli.pad import make as core
 from vlcli.pad.board import load_board_file, make_board
-from vlcli.errors import InputError
+from vlcli.errors import InputError, VlError
 from vlcli.pad.drawing import pad_shapes, rasterize
 from vlcli.pad.file import load_pad_file
 from vlcli.pad.resolve import resolve_pad
@@ -99,7 +99,7 @@ def test_nothing_is_left_when_a_late_step_fails(tmp_path, monkeypatch):
         raise OSError(28, "No space left on device")
 
     monkeypatch.setattr(core, "write_png", broken)
-    with pytest.raises(core.VlError, match="No space left"):
+    with pytest.raises(VlError, match="No space left"):
         core.make_pad(tmp_path / "pad.pdf", pad="aruco-single", png=True)
     assert sorted(os.listdir(tmp_path)) == ["pad.pdf"]
     assert (tmp_path / "pad.pdf").read_bytes() == b"old pdf"

@@ -259,6 +259,8 @@ def test_a_mount_is_parsed_and_a_bad_one_refused(rendered, tmp_path):
 
 def test_a_camera_file_with_a_huge_skew_is_refused(rendered, tmp_path):
     bad = tmp_path / "cv.yaml"
-    bad.write_text("%YAML:1.0\n---\nimage_width: 640\nimage_height: 360\ncamera_matrix: !!opencv-matrix\n  rows: 3\n  cols: 3\n  dt: d\n  data: [500., 2.0e+5, 320., 0., 500., 180., 0., 0., 1.]\n")
+    bad.write_text("%YAML:1.0\n---\nimage_width: 640\nimage_height: 360\n"
+                   "camera_matrix: !!opencv-matrix\n  rows: 3\n  cols: 3\n  dt: d\n"
+                   "  data: [500., 2.0e+5, 320., 0., 500., 180., 0., 0., 1.]\n")
     one_error(invoke(rendered[0], "--camera", bad, "--no-video"), str(bad),
               "camera_matrix: skew K[0][1] = 200000 px: vl's camera model has none")

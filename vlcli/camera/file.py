@@ -88,8 +88,8 @@ def _size(data: dict, key: str, source: str) -> int | None:
     value = data.get(key)
     if value is None:
         return None
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 < value <= MAX_SIZE_PX \
-            or int(value) != value:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) \
+            or not 0 < value <= MAX_SIZE_PX or int(value) != value:
         raise InputError(f"{value!r} is not a whole number of pixels from 1 to {MAX_SIZE_PX}",
                          source=source, field=key)
     return int(value)

@@ -56,7 +56,7 @@ class _Checker:
                 self.fail(where, "missing")
             return default
         value = data[key]
-        problem = _not_a_length(value)
+        problem = _bad_number(value)
         if problem:
             self.fail(where, problem)
             return default
@@ -80,7 +80,7 @@ class _Checker:
             self.fail(where, f"{value!r} is not a pair of numbers [x, y]")
             return default
         for axis, v in zip("xy", value):
-            problem = _not_a_length(v)
+            problem = _bad_number(v)
             if problem:
                 self.fail(where, f"{list(value)!r}: {axis} {problem}")
                 return default
@@ -96,7 +96,7 @@ class _Checker:
         return value
 
 
-def _not_a_length(value: Any) -> str | None:
+def _bad_number(value: Any) -> str | None:
     """Why ``value`` cannot be a number in a pad file (None when it can)."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         return f"{value!r} is not a number"
@@ -182,8 +182,8 @@ def _read_squares(check: _Checker, raw: Any, field: str) -> NestedSquares | None
     rotation = check.number(raw, "rotation_deg", field, default=0.0)
     sizes = raw.get("sizes_mm")
     for i, size in enumerate(sizes if isinstance(sizes, list) else []):
-        if _not_a_length(size):
-            check.fail(f"{field}.sizes_mm[{i}]", _not_a_length(size))
+        if _bad_number(size):
+            check.fail(f"{field}.sizes_mm[{i}]", _bad_number(size))
             return None
     if (not isinstance(sizes, list) or len(sizes) < 2
             or not all(s > 0 for s in sizes)):

@@ -45,7 +45,7 @@ def test_file_then_flags(tmp_path):
     ("bogus: 1", "windy.yaml: bogus: unknown field (known: seed, start, pad,"),
     ("wind: 3", "windy.yaml: wind: expected a mapping of fields, got 3"),
     ("- 1\n- 2", "windy.yaml: a scenario file is a mapping of sections"),
-    ("wind: {speed_mps: [1", "windy.yaml: not valid YAML at line 1"),
+    ("wind: {speed_mps: [1", "windy.yaml: invalid YAML at line 1"),
 ])
 def test_bad_scenarios_name_file_field_and_value(tmp_path, text, message):
     path = tmp_path / "windy.yaml"
@@ -63,7 +63,7 @@ def test_every_problem_is_reported_at_once():
 
 
 def test_missing_file():
-    with pytest.raises(InputError, match="nope.yaml: cannot read scenario"):
+    with pytest.raises(InputError, match="nope.yaml: no such file"):
         load_scenario("nope.yaml")
 
 

@@ -109,16 +109,10 @@ def _build(data: dict, source: str, model: str, K: np.ndarray, dist: np.ndarray,
 
 
 def _load_ros(path: Path, text: str) -> CameraModel:
-    import yaml
+    from vlcli.yaml_file import parse_yaml
 
     source = str(path)
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f"line {mark.line + 1}: " if mark else ""
-        problem = " ".join(str(getattr(exc, "problem", None) or exc).split())
-        raise InputError(f"invalid YAML: {where}{problem}", source=source) from None
+    data = parse_yaml(text, source)
     if not isinstance(data, dict):
         raise InputError("a camera file must be a YAML mapping", source=source)
     distortion_model = str(data.get("distortion_model", "plumb_bob"))

@@ -24,6 +24,7 @@ CHARUCO = "charuco"
 KINDS = (CHARUCO, CHESSBOARD)
 FORMAT_VERSION = 1
 MIN_SQUARE_MM = 3.0
+MAX_SQUARE_MM = 1000.0  # a board of metre squares is no calibration board any more
 
 
 @dataclass(frozen=True)
@@ -142,6 +143,9 @@ def make_board(kind: str, squares: str, square_size: str, marker_size: str | Non
     if square_mm < MIN_SQUARE_MM:
         raise InputError(f"{square_size!r} is too small to print and detect (at least "
                          f"{MIN_SQUARE_MM:g} mm)", field="--square-size")
+    if square_mm > MAX_SQUARE_MM:
+        raise InputError(f"{square_size!r} is larger than a board square can be (at most "
+                         f"{MAX_SQUARE_MM:g} mm)", field="--square-size")
     if kind == CHESSBOARD:
         return Board(CHESSBOARD, sx, sy, square_mm / 1000)
     if marker_size is None:
@@ -203,15 +207,17 @@ def board_from_dict(data: Any, source: str | None = None) -> Board:
             or not all(isinstance(v, int) and not isinstance(v, bool) and v >= 3 for v in squares)):
         problems.append(f"squares: {squares!r} must be [across, down], each at least 3")
     size = data.get("square_size_mm")
-    if isinstance(size, bool) or not isinstance(size, (int, float)) or size <= 0:
-        problems.append(f"square_size_mm: {size!r} must be a number > 0")
+    if not _length_mm(size, MAX_SQUARE_MM):
+        problems.append(f"square_size_mm: {size!r} must be a number > 0 and at most "
+                        f"{MAX_SQUARE_MM:g}")
     if problems:
         raise InputErrors(problems, source=source)
     if kind == CHESSBOARD:
         return Board(CHESSBOARD, squares[0], squares[1], size / 1000)
     marker = data.get("marker_size_mm")
-    if isinstance(marker, bool) or not isinstance(marker, (int, float)) or marker <= 0:
-        raise InputError(f"{marker!r} must be a number > 0", source=source, field="marker_size_mm")
+    if not _length_mm(marker, MAX_SQUARE_MM):
+        raise InputError(f"{marker!r} must be a number > 0 and at most {MAX_SQUARE_MM:g}",
+                         source=source, field="marker_size_mm")
 
     def error(field: str, message: str) -> InputError:
         names = {"--marker-size": "marker_size_mm", "--dict": "dictionary"}
@@ -222,16 +228,13 @@ def board_from_dict(data: Any, source: str | None = None) -> Board:
                             Path(source).parent if source else None)
 
 
-def load_board_file(path: str | Path) -> Board:
-    import yaml
+def _length_mm(value: Any, most: float) -> bool:
+    """A finite number of millimetres above 0 and at most ``most`` (NaN is none)."""
+    return (isinstance(value, (int, float)) and not isinstance(value, bool)
+            and 0 < value <= most)
 
-    path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError("no such file", source=str(path)) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"cannot read: {exc}", source=str(path)) from None
-    except yaml.YAMLError as exc:
-        raise InputError(f"invalid YAML: {getattr(exc, 'problem', exc)}", source=str(path)) from None
-    return board_from_dict(data, source=str(path))
+
+def load_board_file(path: str | Path) -> Board:
+    from vlcli.yaml_file import load_yaml_file
+
+    return board_from_dict(load_yaml_file(path), source=str(path))

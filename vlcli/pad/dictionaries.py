@@ -116,23 +116,14 @@ def _custom(name: str) -> CustomDictionary:
 @functools.lru_cache(maxsize=64)
 def _read_file(path: str, _mtime_ns: int, _size: int) -> CustomDictionary:
     import numpy as np
-    import yaml
 
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"cannot read: {getattr(exc, 'strerror', None) or exc}",
-                         source=path) from None
+    from vlcli.yaml_file import parse_yaml, read_text
+
+    text = read_text(path)
     # OpenCV writes a %YAML:1.0 (or 1.2) directive PyYAML does not take; every scalar is read
     # as a string so that bit strings keep their leading zeros even when unquoted.
     body = re.sub(r"^\s*%YAML[: ][^\n]*\n", "", text)
-    try:
-        data = yaml.load(body, Loader=yaml.BaseLoader)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f"line {mark.line + 1}: " if mark else ""
-        problem = " ".join(str(getattr(exc, "problem", None) or exc).split())
-        raise InputError(f"invalid YAML: {where}{problem}", source=path) from None
+    data = parse_yaml(body, path, strings=True)
     if isinstance(data, dict) and "nmarkers" not in data:
         nodes = [v for v in data.values() if isinstance(v, dict) and "nmarkers" in v]
         if len(nodes) == 1:  # written as writeDictionary(fs, "name")

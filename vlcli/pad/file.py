@@ -402,23 +402,9 @@ def pad_from_dict(data: Any, source: str | None = None) -> Pad:
 
 def load_pad_file(path: str | Path) -> Pad:
     """Read and validate a pad YAML file."""
-    import yaml
+    from vlcli.yaml_file import load_yaml_file
 
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError("no such file", source=str(path)) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"cannot read: {exc}", source=str(path)) from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
-        problem = getattr(exc, "problem", None) or str(exc)
-        raise InputError(f"invalid YAML: {where}{problem}", source=str(path)) from None
-    return pad_from_dict(data, source=str(path))
+    return pad_from_dict(load_yaml_file(path), source=str(path))
 
 
 def pad_to_dict(pad: Pad) -> dict:

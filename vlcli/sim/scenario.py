@@ -20,9 +20,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from vlcli.errors import InputError, InputErrors
+from vlcli.yaml_file import load_yaml_file, parse_yaml
 
 
 def _f(default, lo=None, hi=None, *, doc: str = "", optional: bool = False):
@@ -308,16 +307,7 @@ def load_scenario(path: str | Path | None = None, overrides: dict | None = None)
     source = None
     if path is not None:
         source = str(path)
-        try:
-            text = Path(path).read_text(encoding="utf-8")
-        except OSError as exc:
-            raise InputError(f"cannot read scenario: {exc.strerror}", source=source) from None
-        try:
-            data = yaml.safe_load(text) or {}
-        except yaml.YAMLError as exc:
-            mark = getattr(exc, "problem_mark", None)
-            at = f" at line {mark.line + 1}" if mark else ""
-            raise InputError(f"not valid YAML{at}", source=source) from None
+        data = load_yaml_file(path) or {}
         if not isinstance(data, dict):
             raise InputError("a scenario file is a mapping of sections", source=source)
     for key, value in (overrides or {}).items():
@@ -344,8 +334,8 @@ def parse_set_option(text: str) -> tuple[str, Any]:
         raise InputError(f"{text!r}: expected SECTION.FIELD=VALUE, e.g. wind.speed_mps=3",
                          field="--set")
     try:
-        parsed = yaml.safe_load(value) if value.strip() else None
-    except yaml.YAMLError:
+        parsed = parse_yaml(value, "--set") if value.strip() else None
+    except InputError:
         parsed = value
     return key.strip(), parsed
 

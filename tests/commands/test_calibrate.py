@@ -251,3 +251,20 @@ def test_opencvs_own_sample_camera_file_checks_its_own_photos(realdata, tmp_path
     assert result.exit_code == 0, result.output
     assert "gives no image size: taking 640x480 px from" in result.stderr
     assert json.loads(result.stdout)["rms_px"] < 0.25
+
+
+def test_calibrate_with_a_nan_board_file_is_one_line(tmp_path):
+    import cv2
+
+    board = tmp_path / "board.yaml"
+    board.write_text("board: charuco\nsquares: [7, 5]\nsquare_size_mm: .nan\n"
+                     "marker_size_mm: 22\n")
+    image = tmp_path / "view.png"
+    cv2.imwrite(str(image), np.full((480, 640), 255, np.uint8))
+    out = tmp_path / "camera.yaml"
+    result = CliRunner().invoke(app, ["calibrate", str(image), "--board", str(board),
+                                      "-o", str(out)])
+    assert result.exit_code == 2, result.output
+    assert result.output == f"error: {board}: square_size_mm: nan must be a number > 0 and " \
+                            "at most 1000\n"
+    assert not out.exists()

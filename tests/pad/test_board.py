@@ -97,3 +97,24 @@ def test_bad_board_file(tmp_path):
         board_from_dict({"board": "chessboard", "squares": [2, 9], "square_size_mm": 20}, "b.yaml")
     with pytest.raises(InputError, match="b.yaml: marker_size_mm"):
         board_from_dict({"board": "charuco", "squares": [5, 5], "square_size_mm": 20}, "b.yaml")
+
+
+@pytest.mark.parametrize("field, value", [
+    ("square_size_mm", ".nan"), ("square_size_mm", ".inf"), ("square_size_mm", "1e12"),
+    ("square_size_mm", "-30"), ("marker_size_mm", ".nan"), ("marker_size_mm", "-.inf"),
+    ("marker_size_mm", "2e4"),
+])
+def test_board_file_lengths_must_be_finite_and_sane(tmp_path, field, value):
+    fields = {"square_size_mm": "30", "marker_size_mm": "22", field: value}
+    path = tmp_path / "board.yaml"
+    path.write_text("board: charuco\nsquares: [7, 5]\n"
+                    + "".join(f"{k}: {v}\n" for k, v in fields.items()))
+    with pytest.raises(InputError) as exc:
+        load_board_file(path)
+    assert str(exc.value).startswith(f"{path}: {field}: ")
+    assert "must be a number > 0 and at most 1000" in str(exc.value)
+
+
+def test_a_square_over_a_metre_is_refused():
+    with pytest.raises(InputError, match="--square-size: '2m' is larger than a board square"):
+        make_board("chessboard", "7x5", "2m")

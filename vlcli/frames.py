@@ -24,6 +24,9 @@ from vlcli.geometry import CameraPose, rot_x, rot_y, rot_z
 
 LOCATION_SCALING_FACTOR_M = 0.011131884502145034  # metres per 1e-7 degree of latitude
 
+MAX_MOUNT_ANGLE_DEG = 360.0  # a mount's roll, pitch, yaw: at most one turn either way
+MAX_MOUNT_OFFSET_M = 10.0  # a camera further than this from the vehicle's centre is a typo
+
 # Columns: the camera's x (image right), y (image down), z (optical axis) in body FRD.
 R_BODY_CAM_DOWN = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
 
@@ -104,6 +107,19 @@ class CameraMount:
     @property
     def t_body_cam_m(self) -> np.ndarray:
         return np.array([self.forward_m, self.right_m, self.down_m])
+
+    def problem(self) -> str | None:
+        """Why no camera can be mounted so (a value not finite, an angle beyond one turn, an
+        offset beyond ``MAX_MOUNT_OFFSET_M``), or None."""
+        for name in ("roll_deg", "pitch_deg", "yaw_deg", "forward_m", "right_m", "down_m"):
+            value = getattr(self, name)
+            most = MAX_MOUNT_ANGLE_DEG if name.endswith("_deg") else MAX_MOUNT_OFFSET_M
+            unit = "deg" if name.endswith("_deg") else "m"
+            if not (isinstance(value, (int, float)) and math.isfinite(value)):
+                return f"{name} {value!r} is not a finite number"
+            if abs(value) > most:
+                return f"{name} {value:g} is beyond +-{most:g} {unit}"
+        return None
 
 
 def camera_pose_in_pad(p_ned_m, R_ned_body: np.ndarray, mount: CameraMount,

@@ -104,8 +104,7 @@ def test_a_damaged_line_inside_a_stream_is_skipped_and_reported(tmp_path):
     path.write_text("\n".join([lines[0], "#garbage", lines[1], '{"value": 1}', lines[2]]) + "\n")
     log = Log(tmp_path / "run")
     assert [r.value["i"] for r in log.read("telemetry")] == [0, 1, 2]
-    assert log.problems == ["telemetry.jsonl: line 2 is not a log line; skipped",
-                            "telemetry.jsonl: line 4 is not a log line; skipped"]
+    assert log.problems == ["skipped 2 malformed lines in telemetry.jsonl (lines 2, 4)"]
 
 
 def test_a_listed_frame_whose_file_is_gone_is_skipped_and_reported(tmp_path):
@@ -115,7 +114,8 @@ def test_a_listed_frame_whose_file_is_gone_is_skipped_and_reported(tmp_path):
     (tmp_path / "run" / "frames" / "000001.png").unlink()
     log = Log(tmp_path / "run")
     assert [f.index for f in log.frames()] == [0, 2]
-    assert log.problems == ["frames.jsonl: frames/000001.png is listed but missing; skipped"]
+    assert log.problems == ["frames.jsonl: 1 listed frame file is missing (line 2; e.g. "
+                            "frames/000001.png); skipped"]
 
 
 def test_what_is_not_a_log_is_refused_in_one_line(tmp_path):
@@ -145,3 +145,76 @@ def test_a_log_killed_before_its_meta_is_read_as_far_as_it_goes(tmp_path):
     log = Log(tmp_path / "run")
     assert log.read("telemetry")[0].value == {"a": 1}
     assert log.problems == ["meta.json is missing; reading the streams anyway"]
+
+
+@pytest.mark.parametrize("version", ['"abc"', "[1]", "null", "1.5", "NaN", "Infinity", "true",
+                                     "0", "-3"])
+def test_a_meta_version_that_is_no_version_is_one_input_error(tmp_path, version):
+    Recorder(tmp_path / "run").close()
+    meta = tmp_path / "run" / "meta.json"
+    text = meta.read_text()
+    meta.write_text(text.replace('"version": 1', f'"version": {version}'))
+    assert meta.read_text() != text
+    with pytest.raises(InputError) as exc:
+        Log(tmp_path / "run")
+    assert str(exc.value).startswith(f"{meta}: version: ")
+    assert "is not a log format version (a whole number from 1)" in str(exc.value)
+
+
+def test_a_whole_float_version_is_read(tmp_path):
+    Recorder(tmp_path / "run").close()
+    meta = tmp_path / "run" / "meta.json"
+    meta.write_text(meta.read_text().replace('"version": 1', '"version": 1.0'))
+    assert Log(tmp_path / "run").complete
+
+
+def _three_frames(tmp_path):
+    with Recorder(tmp_path / "run") as rec:
+        for i in range(3):
+            rec.frame(Frame(np.full((8, 8), i, np.uint8), 0.1 * i, i))
+    return tmp_path / "run"
+
+
+def test_frame_files_outside_the_log_directory_are_not_read(tmp_path):
+    run = _three_frames(tmp_path)
+    secret = tmp_path / "secret.png"
+    shutil.copy(run / "frames" / "000000.png", secret)  # a readable image, outside
+    (run / "frames" / "000002.png").unlink()
+    (run / "frames" / "000002.png").symlink_to(secret)
+    index = run / "frames.jsonl"
+    lines = index.read_text().splitlines()
+    entry = json.loads(lines[1])
+    lines += [json.dumps({"t_s": 0.3, "value": {**entry["value"], "index": 3,
+                                                "file": "../secret.png"}}),
+              json.dumps({"t_s": 0.4, "value": {**entry["value"], "index": 4,
+                                                "file": str(secret)}})]
+    index.write_text("\n".join(lines) + "\n")
+    log = Log(run)
+    assert [e.index for e in log.frame_entries()] == [0, 1]
+    assert [f.index for f in log.frames()] == [0, 1]
+    assert log.problems == ["frames.jsonl: 3 entries name files outside the log directory "
+                            "(lines 3-5; e.g. frames/000002.png); not read"]
+
+
+def test_every_malformed_line_is_counted_per_file_with_its_number(tmp_path):
+    with Recorder(tmp_path / "run") as rec:
+        for i in range(6):
+            rec.record("filter", float(i), TargetState(float(i), np.zeros(3), np.zeros(3),
+                                                    np.eye(6), None, 0.0, True))
+            rec.event(Event(float(i), "info", f"event {i}"))
+    for stream, bad in (("filter", {1: "#garbage", 3: '{"t_s": 3, "value": {"_type": "Nope"}}',
+                                    4: '{"t_s": NaN, "value": 1}', 5: "[]"}),
+                        ("events", {2: '{"t_s": 2, "value": {"_type": "Event", "t_s": null, '
+                                       '"kind": "info", "reason": "x"}}'})):
+        path = tmp_path / "run" / f"{stream}.jsonl"
+        lines = path.read_text().splitlines()
+        for number, text in bad.items():
+            lines[number - 1] = text
+        path.write_text("\n".join(lines) + "\n")
+    log = Log(tmp_path / "run")
+    states = log.read("filter", valid=lambda v: isinstance(v, TargetState))
+    assert [r.t_s for r in states] == [1.0, 5.0] and [r.line for r in states] == [2, 6]
+    assert [e.reason for e in log.events()] == ["event 0", "event 2", "event 3", "event 4",
+                                                "event 5"]
+    assert log.problems == ["skipped 4 malformed lines in filter.jsonl (lines 1, 3-5)",
+                            "skipped 1 malformed line in events.jsonl (line 2)"]

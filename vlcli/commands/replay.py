@@ -68,7 +68,9 @@ def replay(
         if progress is not None:
             progress.close()
     if as_json:
-        typer.echo(json.dumps(summary, allow_nan=False, default=str))
+        from vlcli.land.jsonable import to_json
+
+        typer.echo(json.dumps(to_json(summary), allow_nan=False))  # NaN as null: strict JSON
         return
     _print(summary, summary_only)
 

@@ -1,14 +1,16 @@
 """Reading a log directory that :class:`vlcli.land.recorder.Recorder` wrote (docs/logs.md),
 also one cut short by a crash or a kill: what is whole is read, what is not is skipped and
-listed in :attr:`Log.problems`, never raised.
+listed in :attr:`Log.problems`, never raised. Malformed lines are counted per file and listed
+by number in one line each; frame files are read only from inside the log directory.
 """
 
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any, Callable, Iterator
 
 import numpy as np
 
@@ -25,6 +27,7 @@ class Record:
 
     t_s: float
     value: Any
+    line: int = field(default=0, compare=False)  # its line number in the stream's file
 
 
 @dataclass(frozen=True)
@@ -43,7 +46,10 @@ class Log:
 
     def __init__(self, path: str | Path):
         self.path = Path(path)
-        self.problems: list[str] = []
+        self._problems: list[str] = []
+        self._malformed: dict[str, set[int]] = {}  # file name -> line numbers
+        self._missing: dict[int, str] = {}  # line -> file listed, not on disk
+        self._outside: dict[int, str] = {}  # line -> file outside the log directory
         if not self.path.is_dir():
             raise InputError("no such log directory" if not self.path.exists()
                              else "not a directory", source=str(self.path))
@@ -57,16 +63,46 @@ class Log:
         elif self.meta.get("format") != FORMAT:
             raise InputError(f"not a vl log (format {self.meta.get('format')!r})",
                              source=str(self.path / "meta.json"))
-        elif int(self.meta.get("version", 0)) > VERSION:
-            raise InputError(f"log format version {self.meta.get('version')} is newer than "
-                             f"this vl reads ({VERSION}); upgrade vl",
-                             source=str(self.path / "meta.json"))
+        else:
+            version = self.meta.get("version", VERSION)
+            if isinstance(version, float) and version.is_integer():
+                version = int(version)
+            if isinstance(version, bool) or not isinstance(version, int) or version < 1:
+                raise InputError(f"{version!r} is not a log format version (a whole number "
+                                 "from 1)", source=str(self.path / "meta.json"), field="version")
+            if version > VERSION:
+                raise InputError(f"log format version {version} is newer than this vl reads "
+                                 f"({VERSION}); upgrade vl", source=str(self.path / "meta.json"))
         self.config: dict = self._json("config.json") or {}
         self.end: dict | None = self._json("end.json")
         if self.end is None:
             self._problem("the run did not finish cleanly (no end.json): killed or crashed; "
                           "reading what was written")
         self._cache: dict[str, list[Record]] = {}
+
+    @property
+    def problems(self) -> list[str]:
+        """One line each: what was skipped and why; malformed lines as one line per file."""
+        out = list(self._problems)
+        for one, many, entries, done in (
+                ("listed frame file is missing", "listed frame files are missing",
+                 self._missing, "skipped"),
+                ("entry names a file outside the log directory",
+                 "entries name files outside the log directory", self._outside, "not read")):
+            if entries:
+                what = one if len(entries) == 1 else many
+                out.append(f"frames.jsonl: {len(entries)} {what} ({line_list(list(entries))}; "
+                           f"e.g. {entries[min(entries)]}); {done}")
+        for name, numbers in self._malformed.items():
+            n = len(numbers)
+            out.append(f"skipped {n} malformed line{'s' if n != 1 else ''} in {name} "
+                       f"({line_list(sorted(numbers))})")
+        return out
+
+    def malformed(self, stream: str, line: int) -> None:
+        """Counts line ``line`` of ``<stream>.jsonl`` as malformed (a reader found its value
+        is not what the stream holds)."""
+        self._malformed.setdefault(f"{stream}.jsonl", set()).add(line)
 
     @property
     def complete(self) -> bool:
@@ -81,32 +117,58 @@ class Log:
         """The JSON-lines streams present (``events``, ``telemetry``...), frames excluded."""
         return sorted(p.stem for p in self.path.glob("*.jsonl") if p.stem != "frames")
 
-    def read(self, stream: str, *, decode: bool = True) -> list[Record]:
+    def read(self, stream: str, *, decode: bool = True,
+             valid: Callable[[Any], bool] | None = None) -> list[Record]:
         """Every whole line of ``<stream>.jsonl`` in order; [] when the stream is absent.
-        With ``decode``, dataclasses come back as themselves (:func:`vlcli.land.jsonable.from_json`)."""
+        With ``decode``, dataclasses come back as themselves (:func:`vlcli.land.jsonable.from_json`).
+        ``valid``: what a value of this stream must be; lines whose value is not are left out
+        and counted as malformed."""
         key = f"{stream}:{decode}"
         if key not in self._cache:
-            self._cache[key] = [Record(t, from_json(v) if decode else v)
-                                for t, v in self._lines(stream)]
-        return self._cache[key]
+            records = []
+            for number, t, v in self._lines(stream):
+                try:
+                    records.append(Record(t, from_json(v) if decode else v, number))
+                except RecursionError:  # nested deeper than the decoder can follow
+                    self.malformed(stream, number)
+            self._cache[key] = records
+        if valid is None:
+            return self._cache[key]
+        kept = []
+        for r in self._cache[key]:
+            if valid(r.value):
+                kept.append(r)
+            else:
+                self.malformed(stream, r.line)
+        return kept
 
     def events(self) -> list[Event]:
-        return [r.value for r in self.read("events") if isinstance(r.value, Event)]
+        return [r.value for r in self.read("events", valid=_event)]
 
     def frame_entries(self) -> list[FrameEntry]:
         """Frames by index: written ones whose image file exists, and dropped ones."""
         truth = self.truth_by_frame()
         entries: dict[int, FrameEntry] = {}
-        for t_s, v in self._lines("frames"):
-            if not isinstance(v, dict) or not isinstance(v.get("index"), int):
-                self._problem(f"frames.jsonl: an entry without an index at t_s={t_s}; skipped")
+        inside = self.path.resolve()
+        for number, t_s, v in self._lines("frames"):
+            if (not isinstance(v, dict) or not _whole(v.get("index"))
+                    or not isinstance(v.get("file"), (str, type(None)))):
+                self.malformed("frames", number)
                 continue
             index = v["index"]
             path = None
             if v.get("file"):
                 path = self.path / v["file"]
+                try:
+                    resolved = path.resolve()
+                except (OSError, ValueError):  # a NUL byte, a symlink loop
+                    self.malformed("frames", number)
+                    continue
+                if not resolved.is_relative_to(inside):  # absolute, ../, a symlink out
+                    self._outside[number] = v["file"]
+                    continue
                 if not path.is_file():
-                    self._problem(f"frames.jsonl: {v['file']} is listed but missing; skipped")
+                    self._missing[number] = v["file"]
                     continue
             entries[index] = FrameEntry(index, t_s, path, v.get("dropped"), truth.get(index, {}))
         return [entries[i] for i in sorted(entries)]
@@ -128,10 +190,10 @@ class Log:
     def truth_by_frame(self) -> dict[int, dict]:
         """The simulator's truth for each frame index (numbers as arrays, see docs/logs.md)."""
         out = {}
-        for r in self.read("truth", decode=False):
+        for r in self.read("truth", decode=False,
+                           valid=lambda v: isinstance(v, dict) and _whole(v.get("frame"))):
             v = r.value
-            if isinstance(v, dict) and isinstance(v.get("frame"), int):
-                out[v["frame"]] = {k: _arrays(x) for k, x in v.items() if k != "frame"}
+            out[v["frame"]] = {k: _arrays(x) for k, x in v.items() if k != "frame"}
         return out
 
     def pad(self):
@@ -166,7 +228,8 @@ class Log:
             return None
         return value
 
-    def _lines(self, stream: str) -> Iterator[tuple[float, Any]]:
+    def _lines(self, stream: str) -> Iterator[tuple[int, float, Any]]:
+        """(line number, t_s, value) of each whole line."""
         path = self.path / f"{stream}.jsonl"
         if not path.is_file():
             return
@@ -184,22 +247,46 @@ class Log:
                 obj = json.loads(raw)
                 t_s = float(obj["t_s"])
                 value = obj["value"]
-            except (ValueError, KeyError, TypeError):
+                if not math.isfinite(t_s):
+                    raise ValueError("t_s is not finite")
+            except (ValueError, KeyError, TypeError, RecursionError):
                 if number - 1 == last:
                     self._problem(f"{path.name}: line {number} is cut short (the run stopped "
                                   "while writing it); skipped")
                 else:
-                    self._problem(f"{path.name}: line {number} is not a log line; skipped")
+                    self.malformed(stream, number)
                 continue
-            yield t_s, value
+            yield number, t_s, value
 
     def _problem(self, message: str) -> None:
-        if message not in self.problems:
-            self.problems.append(message)
+        if message not in self._problems:
+            self._problems.append(message)
 
 
 def open_log(path: str | Path) -> Log:
     return Log(path)
+
+
+def line_list(numbers: list[int]) -> str:
+    """``line 4``, ``lines 4, 9, 12``; runs of consecutive lines as ranges (``lines 4-40``)."""
+    runs: list[list[int]] = []
+    for n in sorted(set(numbers)):
+        if runs and n == runs[-1][1] + 1:
+            runs[-1][1] = n
+        else:
+            runs.append([n, n])
+    text = ", ".join(f"{a}" if a == b else f"{a}-{b}" for a, b in runs)
+    return ("line " if len(numbers) == 1 else "lines ") + text
+
+
+def _event(v: Any) -> bool:
+    return (isinstance(v, Event) and isinstance(v.t_s, (int, float)) and math.isfinite(v.t_s)
+            and isinstance(v.kind, str) and isinstance(v.reason, str)
+            and isinstance(v.state, (str, type(None))))
+
+
+def _whole(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
 
 
 def _arrays(value: Any) -> Any:

@@ -10,7 +10,7 @@ from vlcli.frames import CameraMount
 from vlcli.land.log import Log
 from vlcli.mavlink.telemetry import Attitude, Rangefinder, TelemetryStore
 from vlcli.replay.recording import FrameRef, Inputs, Recording
-from vlcli.types import PoseEstimate, TargetState
+from vlcli.types import Detection, PoseEstimate, TargetState
 
 PLUGIN_KEYS = ("detector", "estimator", "filter")
 
@@ -25,20 +25,16 @@ def read_log(path: str | Path, *, pad=None, camera=None, mount: CameraMount | No
     entries = log.frame_entries()
     frames = [FrameRef(e.index, e.t_s, e.path, truth=e.truth) for e in entries if e.path]
     dropped = [e for e in entries if e.path is None]
-    rec = Recording(name, "log", frames, pad, camera, mount or _mount(log.config)
+    rec = Recording(name, "log", frames, pad, camera, mount or _mount(log)
                     or _sim_mount(log.config),
                     plugins=_plugins(log.config))
-    rec.skipped.extend(log.problems)
     if dropped:
         rec.skipped.append(f"{len(dropped)} frames the recorder dropped in flight (not on "
                            "disk): not replayed")
-    for r in log.read("inputs"):
+    for r in log.read("inputs", valid=_input):
         v = r.value
-        if isinstance(v, dict) and isinstance(v.get("frame"), int):
-            att = v.get("attitude")
-            rng = v.get("rangefinder_m")
-            rec.inputs[v["frame"]] = Inputs(att if isinstance(att, Attitude) else None,
-                                            float(rng) if isinstance(rng, (int, float)) else None)
+        rng = v.get("rangefinder_m")
+        rec.inputs[v["frame"]] = Inputs(v.get("attitude"), None if rng is None else float(rng))
     if rec.inputs:
         rec.used.append(f"attitude and rangefinder as the flight's pipeline got them, "
                         f"{len(rec.inputs)} frames (inputs.jsonl)")
@@ -47,30 +43,68 @@ def read_log(path: str | Path, *, pad=None, camera=None, mount: CameraMount | No
         rec.used.append("attitude and rangefinder interpolated from telemetry.jsonl"
                         if rec.telemetry is not None else
                         "no attitude in the log: the filter runs without it")
-    rec.flight = {r.t_s: r.value for r in log.read("filter") if isinstance(r.value, TargetState)}
-    rec.flight_poses = {r.t_s: r.value for r in log.read("estimates")
-                        if isinstance(r.value, PoseEstimate)}
+    rec.flight = {r.t_s: r.value for r in log.read(
+        "filter", valid=lambda v: isinstance(v, TargetState))}
+    rec.flight_poses = {r.t_s: r.value for r in log.read(
+        "estimates", valid=lambda v: isinstance(v, PoseEstimate))}
+    log.read("detections", valid=lambda v: isinstance(v, list)
+             and all(isinstance(d, Detection) for d in v))  # only checked: replay detects anew
     rec.events = log.events()
-    rec.latency = [(r.t_s, float(r.value.get("latency_ms")))
-                   for r in log.read("status", decode=False)
-                   if isinstance(r.value, dict) and isinstance(r.value.get("latency_ms"),
-                                                                (int, float))]
+    rec.latency = [(r.t_s, float(r.value["latency_ms"])) for r in log.read(
+        "status", decode=False, valid=lambda v: isinstance(v, dict)
+        and (v.get("latency_ms") is None or _number(v["latency_ms"])))
+        if r.value.get("latency_ms") is not None]
     rec.used.append(f"{len(frames)} frames from {name}" + ("" if log.complete else
                                                            " (the run was cut short)"))
+    rec.skipped[:0] = log.problems  # after every stream is read: each file's malformed lines
     if not frames:
         raise InputError("no frame in the log can be replayed" + (
             ": " + "; ".join(rec.skipped) if rec.skipped else ""), source=name)
     return rec
 
 
+def _number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _attitude(v) -> bool:
+    return isinstance(v, Attitude) and all(_number(getattr(v, k)) for k in (
+        "t_s", "roll_rad", "pitch_rad", "yaw_rad"))
+
+
+def _input(v) -> bool:
+    """An inputs.jsonl value: the frame index, its attitude (or null), its range (or null)."""
+    if not isinstance(v, dict) or not isinstance(v.get("frame"), int) \
+            or isinstance(v["frame"], bool):
+        return False
+    att, rng = v.get("attitude"), v.get("rangefinder_m")
+    return (att is None or _attitude(att)) and (rng is None or (_number(rng) and rng >= 0))
+
+
 def _telemetry(log: Log) -> TelemetryStore | None:
     store = TelemetryStore(history_s=math.inf)
     n = 0
     for r in log.read("telemetry"):
-        for item in _records(r.value):
+        items = list(_records(r.value))
+        if not items or not all(_valid_item(i) for i in items):
+            if not _other_telemetry(r.value):
+                log.malformed("telemetry", r.line)
+            continue
+        for item in items:
             store.add(item)
             n += 1
     return store if n else None
+
+
+def _valid_item(item) -> bool:
+    return _attitude(item) if isinstance(item, Attitude) else (
+        isinstance(item, Rangefinder) and _number(item.t_s))
+
+
+def _other_telemetry(value) -> bool:
+    """A telemetry line replay has no use for (a snapshot without attitude or range, another
+    record type): not malformed."""
+    return hasattr(value, "attitude") or (isinstance(value, dict) and "_type" in value)
 
 
 def _records(value):
@@ -118,14 +152,22 @@ def _sim_mount(config: dict) -> CameraMount:
         "roll_deg", "pitch_deg", "yaw_deg", "forward_m", "right_m", "down_m")))
 
 
-def _mount(config: dict) -> CameraMount | None:
-    value = config.get("mount")
+def _mount(log: Log) -> CameraMount | None:
+    value = log.config.get("mount")
+    mount = None
     if isinstance(value, dict):
-        fields = {k: float(v) for k, v in value.items()
-                  if k in CameraMount.__dataclass_fields__ and isinstance(v, (int, float))}
-        return CameraMount(**fields)
-    if isinstance(value, str) and value.strip():
+        mount = CameraMount(**{k: v for k, v in value.items()
+                               if k in CameraMount.__dataclass_fields__})
+    elif isinstance(value, str) and value.strip():
         from vlcli.land.request import parse_mount
 
-        return parse_mount(value)  # as vl land read it
-    return None
+        try:
+            mount = parse_mount(value)  # as vl land read it
+        except InputError as exc:
+            raise InputError(f"{exc}; give --mount", source=str(log.path / "config.json"),
+                             field="mount") from None
+    problem = mount.problem() if mount is not None else None
+    if problem:
+        raise InputError(f"{problem}; give --mount", source=str(log.path / "config.json"),
+                         field="mount")
+    return mount

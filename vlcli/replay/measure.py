@@ -48,6 +48,15 @@ class Job:
     detections: tuple | None = None  # per spec, from an earlier pass
 
 
+@dataclass(frozen=True)
+class WrongSize:
+    """In place of a frame's :class:`Measured`: the image is not the camera model's size, so
+    it is not measured (the model's intrinsics do not hold for it)."""
+
+    width_px: int
+    height_px: int
+
+
 def default_jobs() -> int:
     try:
         return max(1, len(os.sched_getaffinity(0)))
@@ -168,15 +177,18 @@ def _init(pad, camera, mount, specs) -> None:
 
 
 def _measure_chunk(part: list[Job], preview_args: tuple | None = None):
-    """Per job, per spec: the Measured, or None when the image could not be read; and, with
+    """Per job, per spec: the Measured, None when the image could not be read, or
+    :class:`WrongSize`; and, with
     ``preview_args`` (scratch directory, then :attr:`AnnotatedVideo.preview
     <vlcli.replay.video.AnnotatedVideo.preview>`), where each video frame is in the chunk's
     file."""
     pipelines, detectors = _WORKER["pipelines"], _WORKER["detectors"]
+    size = _WORKER["camera"].size
     out, images = [], []
     for job, image in zip(part, read_images([j.ref for j in part])):
-        if image is None:
-            out.append([None] * len(pipelines))
+        if image is None or (size is not None and image.shape[1::-1] != size):
+            out.append([None if image is None else WrongSize(*image.shape[1::-1])]
+                       * len(pipelines))
             images.append(None)
             continue
         frame = Frame(image, job.ref.t_s, job.ref.index)

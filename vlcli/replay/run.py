@@ -18,9 +18,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from vlcli.errors import InputError
-from vlcli.pipeline.pipeline import FrameResult, Pipeline
+from vlcli.pipeline.pipeline import FrameResult, Measured, Pipeline
 from vlcli.replay.align import Alignment, align
-from vlcli.replay.measure import Job, Measurer, Spec, chunks
+from vlcli.replay.measure import Job, Measurer, Spec, WrongSize, chunks
 from vlcli.replay.recording import FrameRef, Inputs, Recording
 
 MAX_GAP_S = 0.1  # telemetry further than this from a frame is not its attitude
@@ -43,6 +43,7 @@ class Replay:
     wall_s: float = 0.0
     measure_s: float = 0.0
     frames_unread: int = 0
+    frames_wrong_size: int = 0
 
 
 def replay(rec: Recording, specs: list[Spec], *, jobs: int = 1, offset_s: float | None = None,
@@ -72,7 +73,7 @@ def replay(rec: Recording, specs: list[Spec], *, jobs: int = 1, offset_s: float 
             first = measurer.measure(chunks([Job(r) for r in refs]), step)
             out.alignment = _align(refs, first[0], rec, telemetry_info or {})
             offset_s = out.alignment.offset_s if out.alignment is not None else 0.0
-            given = [tuple(m.detections if m is not None else () for m in per)
+            given = [tuple(m.detections if isinstance(m, Measured) else () for m in per)
                      for per in zip(*first)]
         out.offset_s = float(offset_s or 0.0)
         if rec.kind != "log" and out.offset_s:
@@ -87,6 +88,7 @@ def replay(rec: Recording, specs: list[Spec], *, jobs: int = 1, offset_s: float 
                                            filter=s.filter) for s in specs]
         video = video if on_frame is not None else None
         unread = set()
+        wrong: dict[int, WrongSize] = {}
         k = 0
         t0 = time.perf_counter()
         for part, got, previews in measurer.stream(chunks(jobs_), video):
@@ -95,6 +97,9 @@ def replay(rec: Recording, specs: list[Spec], *, jobs: int = 1, offset_s: float 
                 k += 1
                 if per_spec[0] is None:
                     unread.add(ref.index)
+                    continue
+                if isinstance(per_spec[0], WrongSize):
+                    wrong[ref.index] = per_spec[0]
                     continue
                 for pipeline, run, m in zip(pipelines, out.runs, per_spec):
                     run.refs.append(ref)
@@ -105,13 +110,29 @@ def replay(rec: Recording, specs: list[Spec], *, jobs: int = 1, offset_s: float 
             step(len(part))
         out.measure_s = time.perf_counter() - t0
     out.frames_unread = len(unread)
+    out.frames_wrong_size = len(wrong)
     if unread:
         rec.skipped.append(f"{len(unread)} frames could not be read (e.g. frame "
                            f"{min(unread)}): skipped")
+    if wrong:
+        rec.skipped.append(_wrong_size_note(rec, wrong))
     if not out.runs or not out.runs[0].results:
+        if wrong:
+            raise InputError(f"no frame can be replayed: {_wrong_size_note(rec, wrong)}; give "
+                             "the camera model they were taken with (--camera)",
+                             source=rec.name)
         raise InputError("not one frame could be read", source=rec.name)
     out.wall_s = time.perf_counter() - start
     return out
+
+
+def _wrong_size_note(rec: Recording, wrong: dict[int, WrongSize]) -> str:
+    first = min(wrong)
+    w, h = rec.camera.size
+    n = len(wrong)
+    return (f"{n} frame{'s are' if n != 1 else ' is'} not the camera model's {w}x{h} px "
+            f"(e.g. frame {first}: {wrong[first].width_px}x{wrong[first].height_px} px): "
+            "not replayed, its intrinsics do not hold for them")
 
 
 def _inputs(rec: Recording, ref: FrameRef) -> Inputs:
@@ -125,7 +146,8 @@ def _inputs(rec: Recording, ref: FrameRef) -> Inputs:
 
 
 def _align(refs, measured, rec: Recording, info: dict) -> Alignment | None:
-    pairs = [(r.t_s, m.pose) for r, m in zip(refs, measured) if m is not None and m.pose]
+    pairs = [(r.t_s, m.pose) for r, m in zip(refs, measured)
+             if isinstance(m, Measured) and m.pose]
     atts = info.get("attitudes") or []
     found = None
     if pairs and atts:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -11,6 +12,9 @@ from vlcli.replay.measure import Spec, default_jobs
 from vlcli.replay.recording import Recording
 
 DEFAULTS = {"detector": "aruco", "estimator": "joint", "filter": "none"}
+# Images named by Unix time in ns put the frames 1.7e9 s from a vehicle clock that starts at
+# boot: an offset of that size is real; one beyond three centuries is not.
+MAX_OFFSET_S = 1e10
 
 
 @dataclass(frozen=True)
@@ -27,6 +31,30 @@ class ReplayOptions:
     compare: tuple[str, ...] = ()
     jobs: int | None = None
     video: bool = True
+
+
+def check_options(opt: ReplayOptions) -> None:
+    """Refuses values no recording can have, before anything is read or written."""
+    if opt.offset_s is not None and not (math.isfinite(opt.offset_s)
+                                         and abs(opt.offset_s) <= MAX_OFFSET_S):
+        raise InputError(f"{opt.offset_s:g} s: the clock offset must be a finite number of "
+                         f"seconds within +-{MAX_OFFSET_S:g}", field="--offset-s")
+    problem = opt.mount.problem() if opt.mount is not None else None
+    if problem:
+        raise InputError(problem, field="--mount")
+
+
+def check_out(out: Path, path: Path) -> None:
+    """``--out`` must lie outside the folder replayed: a flight log is never written into,
+    and plots written among the images would be read as frames next time."""
+    if not path.is_dir():
+        return
+    inside, target = path.resolve(), out.resolve()
+    if target == inside or target.is_relative_to(inside):
+        what = "the flight log" if (path / "meta.json").is_file() or any(path.glob("*.jsonl")) \
+            else "the folder of images replayed"
+        raise InputError(f"{out} is inside {what} ({path}), which replay never writes into: "
+                         "give a folder outside it", field="--out")
 
 
 def open_recording(path: Path, opt: ReplayOptions) -> tuple[Recording, dict | None]:
@@ -121,6 +149,9 @@ def run_replay(path: str | Path, opt: ReplayOptions, progress=None) -> dict:
     from vlcli.replay.run import replay
 
     path = Path(path)
+    check_options(opt)
+    if opt.out is not None:
+        check_out(opt.out, path)
     rec, info = open_recording(path, opt)
     specs = specs_for(rec, opt)
     for s in specs:  # a bad plugin name is refused before any work

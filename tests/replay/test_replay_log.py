@@ -4,6 +4,7 @@ beside it, and a log cut off mid-write."""
 import json
 
 import numpy as np
+import pytest
 from typer.testing import CliRunner
 
 from vlcli.cli import app
@@ -100,3 +101,117 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, flight_copy):
     assert empty.exit_code == 2 and "no frame in the log can be replayed" in empty.output
     unknown = invoke(tmp_path / "nope", "--compare", "joint,nosuch")
     assert unknown.exit_code == 2
+
+
+def _listing(path):
+    return sorted((str(p.relative_to(path)), p.stat().st_size, p.stat().st_mtime_ns)
+                  for p in path.rglob("*"))
+
+
+@pytest.mark.parametrize("args, said", [
+    (["--mount", "nan,0,0"], "error: --mount: roll_deg nan is not a finite number\n"),
+    (["--mount", "0,0,0,0,inf,0"], "error: --mount: right_m inf is not a finite number\n"),
+    (["--mount", "720,0,0"], "error: --mount: roll_deg 720 is beyond +-360 deg\n"),
+    (["--mount", "0,0,0,0,0,1e6"], "error: --mount: down_m 1e+06 is beyond +-10 m\n"),
+    (["--offset-s", "inf"], "error: --offset-s: inf s: the clock offset must be a finite "
+                            "number of seconds within +-1e+10\n"),
+    (["--offset-s", "nan"], "error: --offset-s: nan s: the clock offset must be a finite "
+                            "number of seconds within +-1e+10\n"),
+    (["--offset-s", "-1e12"], "error: --offset-s: -1e+12 s: the clock offset must be a "
+                              "finite number of seconds within +-1e+10\n"),
+])
+@pytest.mark.parametrize("json_out", [True, False])
+def test_non_finite_or_absurd_options_are_refused_before_anything_is_written(
+        flight_log, tmp_path, args, said, json_out):
+    out = tmp_path / "out"
+    before = _listing(flight_log)
+    result = invoke(flight_log, *args, "--out", out, *(["--json"] if json_out else []))
+    assert result.exit_code == 2, result.output
+    assert result.output == said
+    assert not out.exists() and _listing(flight_log) == before
+
+
+def test_out_inside_the_flight_log_is_refused_and_the_log_left_alone(flight_copy):
+    before = _listing(flight_copy)
+    for out in (flight_copy, flight_copy / "review", flight_copy / "frames"):
+        result = invoke(flight_copy, "--out", out, "--json", "--no-video")
+        assert result.exit_code == 2, result.output
+        assert result.output.startswith(f"error: --out: {out} is inside the flight log ")
+        assert "replay never writes into" in result.output
+        assert len(result.output.splitlines()) == 1
+        assert _listing(flight_copy) == before
+
+
+def test_frame_paths_outside_the_log_are_not_read(flight_copy, tmp_path):
+    index = flight_copy / "frames.jsonl"
+    lines = index.read_text().splitlines()
+    outside = tmp_path / "elsewhere"
+    outside.mkdir()
+    moved = []
+    for number in (3, 8):  # these two now point out of the log, at real images
+        record = json.loads(lines[number - 1])
+        target = outside / f"{number}.png"
+        (flight_copy / record["value"]["file"]).rename(target)
+        record["value"]["file"] = "../../elsewhere/" + target.name if number == 3 \
+            else str(target)
+        lines[number - 1] = json.dumps(record)
+        moved.append(record["value"]["index"])
+    index.write_text("\n".join(lines) + "\n")
+    total = len(lines)
+    result = invoke(flight_copy, "--json", "--no-video")
+    assert result.exit_code == 0, result.output
+    s = json.loads(result.stdout)
+    assert s["frames"] == total - 2
+    assert ("frames.jsonl: 2 entries name files outside the log directory (lines 3, 8; e.g. "
+            "../../elsewhere/3.png); not read") in s["skipped"]
+
+
+def test_frames_of_another_size_are_named_and_not_replayed(flight_copy):
+    import cv2
+
+    entries = Log(flight_copy).frame_entries()
+    for e in entries[5:8]:
+        image = cv2.imread(str(e.path), cv2.IMREAD_UNCHANGED)
+        cv2.imwrite(str(e.path), cv2.resize(image, (320, 180)))
+    result = invoke(flight_copy, "--json", "--no-video")
+    assert result.exit_code == 0, result.output
+    s = json.loads(result.stdout)
+    assert s["frames"] == len(entries) - 3
+    assert (f"3 frames are not the camera model's 640x360 px (e.g. frame {entries[5].index}: "
+            "320x180 px): not replayed, its intrinsics do not hold for them") in s["skipped"]
+    for e in entries:
+        image = cv2.imread(str(e.path), cv2.IMREAD_UNCHANGED)
+        cv2.imwrite(str(e.path), cv2.resize(image, (320, 180)))
+    none = invoke(flight_copy, "--json", "--no-video")
+    assert none.exit_code == 2 and none.output.startswith(f"error: {flight_copy}: no frame can "
+                                                          "be replayed: ")
+    assert "give the camera model they were taken with (--camera)" in none.output
+
+
+def test_every_malformed_line_of_every_stream_is_reported_with_its_number(flight_copy):
+    bad = {"inputs": {2: "#garbage", 5: '{"t_s": 1, "value": {"frame": "x"}}'},
+           "estimates": {4: "{not json", 9: '{"t_s": 1, "value": {"_type": "Nope"}}',
+                         12: '{"t_s": 1, "value": 7}'},
+           "detections": {3: '{"t_s": 1, "value": [{"_type": "Detection"}]}'},
+           "events": {1: '{"t_s": 1, "value": {"_type": "Event", "t_s": null, "kind": "x", '
+                         '"reason": "y"}}'},
+           "filter": {6: '{"t_s": Infinity, "value": 1}', 7: '"just text"'}}
+    for stream, lines_ in bad.items():
+        path = flight_copy / f"{stream}.jsonl"
+        lines = path.read_text().splitlines()
+        for number, text in lines_.items():
+            lines[number - 1] = text
+        path.write_text("\n".join(lines) + "\n")
+    result = invoke(flight_copy, "--json", "--no-video")
+    assert result.exit_code == 0, result.output
+    skipped = json.loads(result.stdout)["skipped"]
+    for line in ("skipped 2 malformed lines in inputs.jsonl (lines 2, 5)",
+                 "skipped 3 malformed lines in estimates.jsonl (lines 4, 9, 12)",
+                 "skipped 1 malformed line in detections.jsonl (line 3)",
+                 "skipped 1 malformed line in events.jsonl (line 1)",
+                 "skipped 2 malformed lines in filter.jsonl (lines 6-7)"):
+        assert line in skipped, skipped
+    text = invoke(flight_copy, "--no-video")
+    assert text.exit_code == 0, text.output
+    assert "skipped: skipped 3 malformed lines in estimates.jsonl (lines 4, 9, 12)" \
+        in " ".join(text.output.split())

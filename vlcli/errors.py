@@ -22,7 +22,10 @@ class InputError(VlError):
 
 
 class InputErrors(InputError):
-    """Several problems found at once (a file validated completely before it is refused)."""
+    """Several problems found at once (a file validated completely before it is refused); the
+    message names the first ``SHOWN`` and counts the rest."""
+
+    SHOWN = 20
 
     def __init__(self, problems: list[str], *, source: str | None = None):
         self.problems = list(problems)
@@ -30,7 +33,10 @@ class InputErrors(InputError):
         if len(self.problems) == 1:
             text = prefix + self.problems[0]
         else:
-            text = f"{prefix}{len(self.problems)} problems: " + "; ".join(self.problems)
+            shown = self.problems[:self.SHOWN]
+            more = len(self.problems) - len(shown)
+            text = (f"{prefix}{len(self.problems)} problems: " + "; ".join(shown)
+                    + (f"; and {more} more" if more else ""))
         VlError.__init__(self, text)
         self.source = source
         self.field = None

@@ -149,3 +149,67 @@ def test_image_options_that_do_not_fit(args, message):
     assert result.exit_code == 2
     (line,) = result.stderr.strip().splitlines()
     assert line.startswith("error: ") and message in line
+
+
+def _many(tmp_path, count, seed=8):
+    refs = ground_references(PINHOLE, look_down_pose(0.3, -0.2, 20.0, 15.0, tilt_x_deg=25.0),
+                             count, 0.0, np.random.default_rng(seed))
+    csv = tmp_path / "many.csv"
+    csv.write_text("x_m,y_m,u_px,v_px\n" + "".join(
+        f"{w[0]!r},{w[1]!r},{p[0]!r},{p[1]!r}\n" for w, p in zip(refs.world_xy_m.tolist(),
+                                                                refs.exact_px.tolist())))
+    return csv
+
+
+def test_a_points_csv_of_many_rows_is_located_in_bounded_memory(tmp_path):
+    """30,000 rows with 1.5 GB of address space (the checks this replaced needed 14 GB)."""
+    import resource
+    import subprocess
+    import sys
+
+    def limit():
+        resource.setrlimit(resource.RLIMIT_AS, (1536 * 2**20, 1536 * 2**20))
+
+    csv = _many(tmp_path, 30000)
+    done = subprocess.run([sys.executable, "-m", "vlcli", "locate", "--points", str(csv),
+                           "--camera", "generic-720p", "--json"], capture_output=True,
+                          text=True, timeout=600, preexec_fn=limit)
+    assert done.returncode == 0, done.stderr[-2000:]
+    out = json.loads(done.stdout)
+    assert len(out["residuals"]) == 30000 and out["rms_px"] < 1e-6
+    assert out["camera_position_method"] == "calibrated"
+
+
+def test_the_table_of_many_references_shows_the_largest_residuals(tmp_path):
+    csv = _many(tmp_path, 80)
+    lines = csv.read_text().splitlines()
+    x, y, u, v = lines[40].split(",")
+    lines[40] = f"{x},{y},{float(u) + 25},{v}"  # one reference 25 px off
+    csv.write_text("\n".join(lines) + "\n")
+    result = runner().invoke(app, ["locate", "--points", str(csv)])
+    assert result.exit_code == 0, result.output
+    assert "50 of 80 references, the largest residuals; --json lists every one" \
+        in " ".join(result.stdout.split())
+    rows = [r for r in result.stdout.splitlines() if "│ line " in r]
+    assert len(rows) == 50 and any("│ line 41 " in r for r in rows)
+
+
+def test_a_file_of_many_bad_rows_is_one_short_line(tmp_path):
+    csv = tmp_path / "bad.csv"
+    csv.write_text("x_m,y_m,u_px,v_px\n" + "a,0,1,1\n" * 5000)
+    result = runner().invoke(app, ["locate", "--points", str(csv)])
+    assert result.exit_code == 2
+    (line,) = result.stderr.splitlines()
+    assert line.startswith(f"error: {csv}: 5000 problems: line 2, x_m: 'a' is not a number; ")
+    assert line.endswith("; and 4980 more") and len(line) < 2000
+
+
+def test_a_points_csv_over_the_row_limit_is_refused(tmp_path, monkeypatch):
+    from vlcli.pipeline import points_csv
+
+    monkeypatch.setattr(points_csv, "MAX_ROWS", 50)
+    csv = _many(tmp_path, 51)
+    result = runner().invoke(app, ["locate", "--points", str(csv)])
+    assert result.exit_code == 2
+    assert result.stderr == f"error: {csv}: 51 rows: a points CSV holds at most 50 rows below " \
+                            "its header\n"

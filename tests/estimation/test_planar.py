@@ -9,7 +9,8 @@ import pytest
 
 from vlcli.camera import CameraModel
 from vlcli.errors import InputError, VlError
-from vlcli.estimation.planar import (ReferenceLine, camera_from_homography, cross_ratio_locate,
+from vlcli.estimation.planar import (ReferenceLine, _check_general_position,
+                                     camera_from_homography, cross_ratio_locate,
                                      estimate_focal_px, fit_ground_homography, image_to_ground)
 from vlcli.geometry import look_down_pose
 
@@ -146,3 +147,50 @@ def test_all_but_one_collinear_is_refused_and_bad_shapes_are_input_errors():
     with pytest.raises(InputError, match="not a finite number"):
         fit_ground_homography(np.where(WORLD == 0.9, np.nan, WORLD), IMAGE)
 
+
+
+def test_many_references_are_checked_and_fitted_in_bounded_memory():
+    """50,000 references in a process limited to 1.5 GB of address space: the all-pairs
+    distance and collinearity checks this replaced needed tens of gigabytes."""
+    import subprocess
+    import sys
+
+    code = """
+import resource
+resource.setrlimit(resource.RLIMIT_AS, (1536 * 2**20, 1536 * 2**20))
+import numpy as np
+from vlcli.camera import CameraModel
+from vlcli.errors import InputError
+from vlcli.estimation.planar import fit_ground_homography, image_to_ground
+from vlcli.geometry import look_down_pose
+from vlcli.synth.ground_points import ground_references
+cam = CameraModel(1280, 720, 900.0, 900.0, 639.5, 359.5)
+refs = ground_references(cam, look_down_pose(0.3, -0.2, 20.0, 15.0, tilt_x_deg=25.0), 50000,
+                         0.0, np.random.default_rng(3))
+fit = fit_ground_homography(refs.world_xy_m, refs.exact_px)
+print(np.abs(image_to_ground(fit.H, refs.exact_px) - refs.world_xy_m).max())
+image = refs.exact_px.copy()
+image[40000] = image[123]
+try:
+    fit_ground_homography(refs.world_xy_m, image)
+except InputError as exc:
+    print(exc)
+"""
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=600)
+    assert done.returncode == 0, done.stderr
+    error_m, repeat = done.stdout.splitlines()
+    assert float(error_m) < 1e-9
+    assert repeat.startswith("image points #124 and #40001 are the same point")
+
+
+def test_collinear_checks_see_any_line_holding_all_but_one_point():
+    line = np.column_stack([np.arange(200.0), 2 * np.arange(200.0) + 1])
+    for off in (0, 3, 199):  # the one point off the line first, among the first four, last
+        pts = line.copy()
+        pts[off] += [5.0, -7.0]
+        with pytest.raises(InputError, match="are collinear"):
+            fit_ground_homography(pts, pts)
+    pts = line.copy()
+    pts[[3, 150]] += [[5.0, -7.0], [-2.0, 9.0]]  # two off the line: a homography can follow
+    _check_general_position(pts, "world points", None, None)  # no error

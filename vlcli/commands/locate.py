@@ -230,6 +230,8 @@ def _camera_request(camera_spec, height_m, focal_px, fov_deg, image_size_px):
 
 
 def _points(path: Path, as_json: bool, request) -> None:
+    import numpy as np
+
     from vlcli.pipeline.points_csv import locate_points, read_points
 
     results = [locate_points(t, request) for t in read_points(path)]  # all checked first
@@ -247,22 +249,26 @@ def _points(path: Path, as_json: bool, request) -> None:
     for row in result.H:
         say("  " + "  ".join(f"{v: .6e}" for v in row))
     say(f"RMS reprojection error of the references: {result.rms_px:.3f} px")
-    refs = table("References")
+    t = result.table
+    residual_px = np.hypot(*result.residuals_px.T)
+    shown = _shown(residual_px, "references, the largest residuals")
+    refs = table("References", caption=shown[1])
     for name in ("name", "x m", "y m", "u px", "v px", "residual px", "residual m"):
         refs.add_column(name, justify="left" if name == "name" else "right")
-    t = result.table
-    for n, w, p, rp, rm in zip(t.reference_names, t.world_xy_m, t.image_uv_px,
-                               result.residuals_px, result.residuals_m):
-        refs.add_row(n, f"{w[0]:g}", f"{w[1]:g}", f"{p[0]:g}", f"{p[1]:g}",
-                     f"{(rp @ rp) ** 0.5:.3f}", f"{(rm @ rm) ** 0.5:.4f}")
+    for i in shown[0]:
+        w, p, rm = t.world_xy_m[i], t.image_uv_px[i], result.residuals_m[i]
+        refs.add_row(t.reference_names[i], f"{w[0]:g}", f"{w[1]:g}", f"{p[0]:g}", f"{p[1]:g}",
+                     f"{residual_px[i]:.3f}", f"{(rm @ rm) ** 0.5:.4f}")
     print_table(refs)
     if len(t.query_uv_px):
-        pts = table("Points on the ground")
+        rows, caption = _shown(np.zeros(len(t.query_uv_px)), "points, the first")
+        pts = table("Points on the ground", caption=caption)
         for name in ("name", "u px", "v px", "x m", "y m"):
             pts.add_column(name, justify="left" if name == "name" else "right")
-        for n, p, xy in zip(t.query_names, t.query_uv_px, result.query_xy_m):
-            shown = [f"{v:.4f}" if math.isfinite(v) else "beyond the horizon" for v in xy]
-            pts.add_row(n, f"{p[0]:g}", f"{p[1]:g}", *shown)
+        for i in rows:
+            p, xy = t.query_uv_px[i], result.query_xy_m[i]
+            cells = [f"{v:.4f}" if math.isfinite(v) else "beyond the horizon" for v in xy]
+            pts.add_row(t.query_names[i], f"{p[0]:g}", f"{p[1]:g}", *cells)
         print_table(pts)
     c = result.camera_position
     if c is None:
@@ -271,6 +277,20 @@ def _points(path: Path, as_json: bool, request) -> None:
     (x, y, h), (sx, sy, sh) = c.position_m, c.sigma_m
     say(f"Camera ({c.method}): x {x:.4f} m, y {y:.4f} m, h {h:.4f} m; sigma "
         f"{sx:.4f}, {sy:.4f}, {sh:.4f} m" + (f"; {c.note}" if c.note else ""))
+
+
+TABLE_ROWS = 50  # rows a points table prints; --json gives every one
+
+
+def _shown(worst, what: str):
+    """The rows to print (file order): all, or the ``TABLE_ROWS`` with the largest ``worst``
+    (the first ones when all are equal), and the caption that says so."""
+    import numpy as np
+
+    if len(worst) <= TABLE_ROWS:
+        return range(len(worst)), None
+    rows = np.sort(np.argsort(-np.asarray(worst), kind="stable")[:TABLE_ROWS])
+    return rows, f"{TABLE_ROWS} of {len(worst)} {what}; --json lists every one"
 
 
 def _track(results) -> None:

@@ -59,24 +59,32 @@ def _label(names, i: int) -> str:
 
 def _check_general_position(pts: np.ndarray, what: str, names, source: str | None) -> None:
     """Refuse point sets from which no homography follows: fewer than 4 distinct points, or all
-    but at most one on one line (then every 4 of them have 3 collinear)."""
+    but at most one on one line (then every 4 of them have 3 collinear). Memory and time grow
+    linearly with the points (a k-d tree for the repeats), so any number can be checked."""
+    from scipy.spatial import cKDTree
+
     extent = float(np.ptp(pts, axis=0).max())
     tol = 1e-6 * max(extent, 1e-12)
-    dist = np.linalg.norm(pts[:, None, :] - pts[None, :, :], axis=2)
-    same = np.argwhere(np.triu(dist <= tol, k=1))
-    if len(same):
-        i, j = same[0]
+    dist, nearest = cKDTree(pts).query(pts, k=2)  # each point itself and its nearest other
+    other = np.where(nearest[:, 0] == np.arange(len(pts)), nearest[:, 1], nearest[:, 0])
+    gap = np.where(nearest[:, 0] == np.arange(len(pts)), dist[:, 1], dist[:, 0])
+    repeated = np.flatnonzero(gap <= tol)
+    if len(repeated):
+        i = int(repeated[0])  # the first point with a repeat; its first repeat after it
+        close = np.flatnonzero(np.linalg.norm(pts - pts[i], axis=1) <= tol)
+        j = int(close[close != i].min())
         raise InputError(f"{what} {_label(names, i)} and {_label(names, j)} are the same point "
                          f"{tuple(float(v) for v in np.round(pts[j], 6))}", source=source)
-    i, j = np.triu_indices(len(pts), k=1)
-    d = pts[j] - pts[i]
-    normal = np.column_stack([-d[:, 1], d[:, 0]]) / np.linalg.norm(d, axis=1)[:, None]
-    # distance of every point to the line through every pair: (pairs, N)
-    off = np.abs(np.einsum("pk,pnk->pn", normal, pts[None, :, :] - pts[i][:, None, :]))
-    on_line = off <= tol
-    worst = int(np.argmax(on_line.sum(axis=1)))
-    if on_line[worst].sum() >= len(pts) - 1:
-        listed = ", ".join(_label(names, k) for k in np.flatnonzero(on_line[worst]))
+    # A line holding all but one point holds 3 of the first 4, so it runs through 2 of them.
+    first = range(min(len(pts), 4))
+    best = None
+    for i, j in ((a, b) for a in first for b in first if a < b):
+        d = (pts[j] - pts[i]) / np.linalg.norm(pts[j] - pts[i])
+        on_line = np.abs((pts - pts[i]) @ np.array([-d[1], d[0]])) <= tol
+        if best is None or on_line.sum() > best.sum():
+            best = on_line
+    if best is not None and best.sum() >= len(pts) - 1:
+        listed = ", ".join(_label(names, k) for k in np.flatnonzero(best))
         raise InputError(f"{what} {listed} are collinear: a homography needs 4 references "
                          "with no 3 on one line", source=source)
 
@@ -156,7 +164,7 @@ def ground_to_image_homography(world: np.ndarray, image: np.ndarray,
     A[0::2, 6:9] = -i[:, 0:1] * w
     A[1::2, 3:6] = w
     A[1::2, 6:9] = -i[:, 1:2] * w
-    H = np.linalg.inv(Ti) @ np.linalg.svd(A)[2][-1].reshape(3, 3) @ Tw
+    H = np.linalg.inv(Ti) @ np.linalg.svd(A, full_matrices=False)[2][-1].reshape(3, 3) @ Tw
     H = H / H[2, 2]
     projected, J = homography_jacobian(H, world)
     cost = float(np.sum((projected - image) ** 2))

@@ -27,6 +27,10 @@ from vlcli.estimation.reverse import CameraPosition
 COLUMNS = ("x_m", "y_m", "u_px", "v_px")
 OPTIONAL = ("name", "frame", "t_s")
 MIN_REFERENCES = 4
+# Every check and fit grows linearly with the rows; these bound what one file may ask for
+# (a million rows take about a minute and a gigabyte).
+MAX_ROWS = 1_000_000
+MAX_BYTES = 200_000_000
 
 
 @dataclass(frozen=True)
@@ -56,12 +60,19 @@ def read_points(path: str | Path) -> list[PointsTable]:
     path = Path(path)
     source = str(path)
     try:
+        if path.is_file() and path.stat().st_size > MAX_BYTES:
+            raise InputError(f"{path.stat().st_size} bytes: a points CSV holds at most "
+                             f"{MAX_BYTES // 1_000_000} MB", source=source)
         text = path.read_text(encoding="utf-8-sig")
     except FileNotFoundError:
         raise InputError("no such file", source=source) from None
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError(f"cannot read: {exc}", source=source) from None
-    rows = list(csv.reader(text.splitlines()))
+    lines = text.splitlines()
+    if len(lines) > MAX_ROWS + 1:
+        raise InputError(f"{len(lines) - 1} rows: a points CSV holds at most {MAX_ROWS} rows "
+                         "below its header", source=source)
+    rows = list(csv.reader(lines))
     while rows and not any(c.strip() for c in rows[0]):
         rows.pop(0)
     if not rows:
@@ -211,18 +222,20 @@ class PointsResult:
             "homography": np.round(self.H, 12).tolist(),
             "homography_maps": "image pixels (u, v, 1) to ground metres (x, y, 1)",
             "rms_px": round(self.rms_px, 6),
-            "residuals": [
-                {"name": n, "x_m": float(w[0]), "y_m": float(w[1]), "u_px": float(p[0]),
-                 "v_px": float(p[1]), "residual_px": round(float(np.hypot(*rp)), 6),
-                 "residual_m": round(float(np.hypot(*rm)), 6),
-                 "residual_uv_px": np.round(rp, 6).tolist(),
-                 "residual_xy_m": np.round(rm, 6).tolist()}
-                for n, w, p, rp, rm in zip(t.reference_names, t.world_xy_m, t.image_uv_px,
-                                           self.residuals_px, self.residuals_m)],
+            "residuals": [  # whole arrays rounded at once: a table may hold many rows
+                {"name": n, "x_m": w[0], "y_m": w[1], "u_px": p[0], "v_px": p[1],
+                 "residual_px": r_px, "residual_m": r_m, "residual_uv_px": rp,
+                 "residual_xy_m": rm}
+                for n, w, p, r_px, r_m, rp, rm in zip(
+                    t.reference_names, t.world_xy_m.tolist(), t.image_uv_px.tolist(),
+                    np.round(np.hypot(*self.residuals_px.T), 6).tolist(),
+                    np.round(np.hypot(*self.residuals_m.T), 6).tolist(),
+                    np.round(self.residuals_px, 6).tolist(),
+                    np.round(self.residuals_m, 6).tolist())],
             "points": [
-                {"name": n, "u_px": float(p[0]), "v_px": float(p[1]),
-                 "x_m": round(float(xy[0]), 6), "y_m": round(float(xy[1]), 6)}
-                for n, p, xy in zip(t.query_names, t.query_uv_px, self.query_xy_m)],
+                {"name": n, "u_px": p[0], "v_px": p[1], "x_m": xy[0], "y_m": xy[1]}
+                for n, p, xy in zip(t.query_names, t.query_uv_px.tolist(),
+                                    np.round(self.query_xy_m, 6).tolist())],
         })
         if self.camera_position is not None:
             out.update(self.camera_position.to_json())

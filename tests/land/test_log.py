@@ -218,3 +218,11 @@ def test_every_malformed_line_is_counted_per_file_with_its_number(tmp_path):
                                                 "event 5"]
     assert log.problems == ["skipped 4 malformed lines in filter.jsonl (lines 1, 3-5)",
                             "skipped 1 malformed line in events.jsonl (line 2)"]
+
+
+def test_a_meta_json_nested_thousands_deep_is_reported_not_raised(tmp_path):
+    run = _three_frames(tmp_path)
+    (run / "meta.json").write_text("[" * 100000 + "]" * 100000)
+    log = Log(run)
+    assert [e.index for e in log.frame_entries()] == [0, 1, 2]
+    assert log.problems[0].startswith("meta.json: unreadable (maximum recursion depth")

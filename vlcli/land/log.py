@@ -220,7 +220,7 @@ class Log:
             return None
         try:
             value = json.loads(path.read_text(encoding="utf-8"))
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
             self._problem(f"{name}: unreadable ({exc}); ignored")
             return None
         if not isinstance(value, dict):

@@ -215,3 +215,14 @@ def test_every_malformed_line_of_every_stream_is_reported_with_its_number(flight
     assert text.exit_code == 0, text.output
     assert "skipped: skipped 3 malformed lines in estimates.jsonl (lines 4, 9, 12)" \
         in " ".join(text.output.split())
+
+
+def test_a_sim_log_s_bad_scenario_is_named_with_its_file(flight_copy):
+    config = json.loads((flight_copy / "config.json").read_text())
+    config["scenario"] = {"camera": {"rate_hz": "fast"}}
+    (flight_copy / "config.json").write_text(json.dumps(config))
+    (flight_copy / "camera.yaml").unlink()  # a sim log from before camera.yaml was recorded
+    result = invoke(flight_copy, "--json")
+    assert result.exit_code == 2
+    assert result.output == (f"error: {flight_copy / 'config.json'}: scenario: camera.rate_hz: "
+                             "'fast' is not a number\n")

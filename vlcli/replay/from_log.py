@@ -141,7 +141,8 @@ def _sim_camera(log: Log):
     from vlcli.sim.camera_source import scenario_camera
     from vlcli.sim.scenario import scenario_from_dict
 
-    return scenario_camera(scenario_from_dict(log.config["scenario"]))
+    return scenario_camera(scenario_from_dict(log.config["scenario"],
+                                              source=f"{log.path / 'config.json'}: scenario"))
 
 
 def _sim_mount(config: dict) -> CameraMount:

@@ -226,3 +226,12 @@ def test_a_sim_log_s_bad_scenario_is_named_with_its_file(flight_copy):
     assert result.exit_code == 2
     assert result.output == (f"error: {flight_copy / 'config.json'}: scenario: camera.rate_hz: "
                              "'fast' is not a number\n")
+
+
+def test_a_meta_version_that_is_no_number_is_one_line(flight_copy):
+    meta = flight_copy / "meta.json"
+    meta.write_text(json.dumps({**json.loads(meta.read_text()), "version": "one"}))
+    result = invoke(flight_copy, "--json")
+    assert result.exit_code == 2
+    assert result.output == (f"error: {meta}: version: 'one' is not a log format version (a "
+                             "whole number from 1)\n")

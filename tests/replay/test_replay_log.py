@@ -235,3 +235,21 @@ def test_a_meta_version_that_is_no_number_is_one_line(flight_copy):
     assert result.exit_code == 2
     assert result.output == (f"error: {meta}: version: 'one' is not a log format version (a "
                              "whole number from 1)\n")
+
+
+def test_a_log_without_inputs_counts_malformed_telemetry_lines(flight_copy):
+    """An older log: no inputs.jsonl, the attitude from telemetry.jsonl."""
+    inputs = [json.loads(line) for line in (flight_copy / "inputs.jsonl").read_text()
+              .splitlines()]
+    (flight_copy / "inputs.jsonl").unlink()
+    lines = [json.dumps({"t_s": r["t_s"], "value": r["value"]["attitude"]}) for r in inputs
+             if r["value"]["attitude"] is not None]
+    lines[3] = '{"t_s": 1, "value": {"_type": "Attitude", "t_s": 1, "time_boot_s": 1, ' \
+               '"roll_rad": null, "pitch_rad": 0, "yaw_rad": 0}}'
+    lines[6] = '{"t_s": 1, "value": 42}'
+    (flight_copy / "telemetry.jsonl").write_text("\n".join(lines) + "\n")
+    result = invoke(flight_copy, "--json", "--no-video")
+    assert result.exit_code == 0, result.output
+    s = json.loads(result.stdout)
+    assert "attitude and rangefinder interpolated from telemetry.jsonl" in s["used"]
+    assert "skipped 2 malformed lines in telemetry.jsonl (lines 4, 7)" in s["skipped"]

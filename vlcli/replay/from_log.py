@@ -86,9 +86,10 @@ def _telemetry(log: Log) -> TelemetryStore | None:
     n = 0
     for r in log.read("telemetry"):
         items = list(_records(r.value))
+        if not items and _other_telemetry(r.value):
+            continue
         if not items or not all(_valid_item(i) for i in items):
-            if not _other_telemetry(r.value):
-                log.malformed("telemetry", r.line)
+            log.malformed("telemetry", r.line)
             continue
         for item in items:
             store.add(item)

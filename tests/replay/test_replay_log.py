@@ -182,10 +182,12 @@ def test_frames_of_another_size_are_named_and_not_replayed(flight_copy):
     for e in entries:
         image = cv2.imread(str(e.path), cv2.IMREAD_UNCHANGED)
         cv2.imwrite(str(e.path), cv2.resize(image, (320, 180)))
-    none = invoke(flight_copy, "--json", "--no-video")
+    out = flight_copy.parent / "out"
+    none = invoke(flight_copy, "--json", "--out", out)
     assert none.exit_code == 2 and none.output.startswith(f"error: {flight_copy}: no frame can "
                                                           "be replayed: ")
     assert "give the camera model they were taken with (--camera)" in none.output
+    assert not out.exists()  # the annotated video begun is removed, and the folder made
 
 
 def test_every_malformed_line_of_every_stream_is_reported_with_its_number(flight_copy):

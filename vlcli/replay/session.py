@@ -159,6 +159,7 @@ def run_replay(path: str | Path, opt: ReplayOptions, progress=None) -> dict:
 
         Pipeline.from_plugins(rec.pad, rec.camera, rec.mount, detector=s.detector,
                               estimator=s.estimator, filter=s.filter)
+    created = opt.out is not None and not opt.out.exists()
     out = prepare_out(opt.out) if opt.out is not None else None
     jobs = opt.jobs or default_jobs()
     video = video_sink(rec, specs[0].label, out) if out is not None and opt.video else None
@@ -170,5 +171,10 @@ def run_replay(path: str | Path, opt: ReplayOptions, progress=None) -> dict:
     except BaseException:
         if video is not None:
             video.abort()
+        if created:  # a replay that found nothing to replay leaves no empty --out behind
+            try:
+                out.rmdir()
+            except OSError:
+                pass
         raise
     return write_outputs(result, out, video=video)

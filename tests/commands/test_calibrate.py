@@ -292,3 +292,20 @@ def test_nothing_is_written_until_everything_can_be(case, images, tmp_path):
                                             "report/view_errors.png"],
                 "camera folder missing": ["afile", "camera.yaml"]}[case]
     assert left == expected  # no temporary file anywhere
+
+
+def test_calibrate_with_a_nan_board_file_is_one_line(tmp_path):
+    import cv2
+
+    board = tmp_path / "board.yaml"
+    board.write_text("board: charuco\nsquares: [7, 5]\nsquare_size_mm: .nan\n"
+                     "marker_size_mm: 22\n")
+    image = tmp_path / "view.png"
+    cv2.imwrite(str(image), np.full((480, 640), 255, np.uint8))
+    out = tmp_path / "camera.yaml"
+    result = CliRunner().invoke(app, ["calibrate", str(image), "--board", str(board),
+                                      "-o", str(out)])
+    assert result.exit_code == 2, result.output
+    assert result.output == f"error: {board}: square_size_mm: nan must be a number > 0 and " \
+                            "at most 1000\n"
+    assert not out.exists()

@@ -40,7 +40,7 @@ def ground_to_image_homography(world: np.ndarray, image: np.ndarray,
     A[0::2, 6:9] = -i[:, 0:1] * w
     A[1::2, 3:6] = w
     A[1::2, 6:9] = -i[:, 1:2] * w
-    H = np.linalg.inv(Ti) @ np.linalg.svd(A)[2][-1].reshape(3, 3) @ Tw
+    H = np.linalg.inv(Ti) @ np.linalg.svd(A, full_matrices=False)[2][-1].reshape(3, 3) @ Tw
     H = H / H[2, 2]
     projected, J = homography_jacobian(H, world)
     cost = float(np.sum((projected - image) ** 2))

@@ -55,8 +55,9 @@ ARDUPILOT = Flavour(
 # PX4's onboard MAVLink instance (mavlink start -m onboard) streams these from boot.
 PX4 = Flavour(
     "px4", mav.MAV_AUTOPILOT_PX4, PX4_VERSION, (),
-    {"HEARTBEAT": 1.0, "SYS_STATUS": 5.0, "EXTENDED_SYS_STATE": 5.0,
-     "LOCAL_POSITION_NED": 30.0, "ODOMETRY": 30.0, "HOME_POSITION": 0.5},
+    {"HEARTBEAT": 1.0, "SYS_STATUS": 5.0, "EXTENDED_SYS_STATE": 5.0, "ATTITUDE": 100.0,
+     "LOCAL_POSITION_NED": 30.0, "ODOMETRY": 30.0, "GLOBAL_POSITION_INT": 50.0,
+     "GPS_RAW_INT": 10.0, "ALTITUDE": 10.0, "ESTIMATOR_STATUS": 1.0, "HOME_POSITION": 0.5},
     35.0, 0.1, 0.0,
     frozenset({"PLD_MAX_SRCH", "LTEST_MODE", "LTEST_SENS_ROT", "EKF2_EV_CTRL", "EKF2_HGT_REF",
                "EKF2_GPS_CTRL", "COM_OBL_RC_ACT", "MAV_SYS_ID", "SYS_AUTOSTART",
@@ -88,7 +89,7 @@ def vision_delay_s(scenario: Scenario) -> float:
 
 def ardupilot_params(scenario: Scenario) -> dict[str, float]:
     """The parameters a ground station reads, in ArduPilot's units, with the scenario's
-    values (read-only: PARAM_SET is answered with the unchanged value)."""
+    values (PARAM_SET: vlcli.sim.vehicle.PARAM_FIELDS change the behaviour)."""
     from vlcli.sim.vehicle import Params
 
     v, rf = scenario.vehicle, scenario.rangefinder
@@ -128,7 +129,8 @@ def ardupilot_params(scenario: Scenario) -> dict[str, float]:
 
 
 def px4_params(scenario: Scenario) -> dict[str, float]:
-    """PX4 v1.15's names and defaults for what the simulated vehicle does (read-only)."""
+    """PX4 v1.15's names and defaults for what the simulated vehicle does (PARAM_SET:
+    vlcli.sim.px4.PX4_PARAM_FIELDS change the behaviour)."""
     from vlcli.sim.px4 import Px4Params
 
     v, rf, p = scenario.vehicle, scenario.rangefinder, Px4Params()
@@ -146,6 +148,7 @@ def px4_params(scenario: Scenario) -> dict[str, float]:
         "MPC_LAND_CRWL": p.mpc_land_crwl_mps, "MPC_Z_V_AUTO_DN": p.mpc_z_v_auto_dn_mps,
         "MPC_XY_CRUISE": p.mpc_xy_cruise_mps, "MPC_ACC_HOR": p.mpc_acc_hor_mps2,
         "MIS_TAKEOFF_ALT": p.mis_takeoff_alt_m, "NAV_ACC_RAD": p.nav_acc_rad_m,
+        "NAV_MC_ALT_RAD": p.nav_mc_alt_rad_m,
         "COM_OF_LOSS_T": p.com_of_loss_t_s, "COM_OBL_RC_ACT": 0,
         "COM_DISARM_LAND": p.com_disarm_land_s, "COM_DISARM_PRFLT": v.disarm_delay_s,
         "RTL_RETURN_ALT": v.rtl_alt_m, "RTL_TYPE": 0,

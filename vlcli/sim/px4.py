@@ -8,11 +8,12 @@ controllers are not modelled (docs/sim.md). Pure: no clock, no I/O."""
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
+from vlcli.frames import Origin, global_to_ned
 from vlcli.mavlink import modes as m
 from vlcli.sim.dynamics import Setpoint
 from vlcli.sim.px4_precland import Px4PrecLand, TargetPose
@@ -60,8 +61,35 @@ class Px4Params:
     mpc_acc_hor_mps2: float = 3.0  # MPC_ACC_HOR
     mis_takeoff_alt_m: float = 2.5  # MIS_TAKEOFF_ALT
     nav_acc_rad_m: float = 2.0  # NAV_ACC_RAD
+    nav_mc_alt_rad_m: float = 0.8  # NAV_MC_ALT_RAD: a takeoff is done this far below its altitude
     com_of_loss_t_s: float = 1.0  # COM_OF_LOSS_T: offboard signal lost after this
     com_disarm_land_s: float = 2.0  # COM_DISARM_LAND
+
+
+# PARAM_SET of these changes the behaviour (Px4Params fields; COM_DISARM_PRFLT is Params'
+# disarm_delay_s); the other parameters are only stored by the server
+PX4_PARAM_FIELDS = {
+    "PLD_BTOUT": "pld_btout_s", "PLD_HACC_RAD": "pld_hacc_rad_m",
+    "PLD_FAPPR_ALT": "pld_fappr_alt_m", "PLD_SRCH_ALT": "pld_srch_alt_m",
+    "PLD_SRCH_TOUT": "pld_srch_tout_s", "PLD_MAX_SRCH": "pld_max_srch",
+    "MPC_LAND_SPEED": "mpc_land_speed_mps", "MPC_LAND_ALT1": "mpc_land_alt1_m",
+    "MPC_LAND_ALT2": "mpc_land_alt2_m", "MPC_LAND_ALT3": "mpc_land_alt3_m",
+    "MPC_LAND_CRWL": "mpc_land_crwl_mps", "MPC_Z_V_AUTO_DN": "mpc_z_v_auto_dn_mps",
+    "MPC_XY_CRUISE": "mpc_xy_cruise_mps", "MPC_ACC_HOR": "mpc_acc_hor_mps2",
+    "MIS_TAKEOFF_ALT": "mis_takeoff_alt_m", "NAV_ACC_RAD": "nav_acc_rad_m",
+    "NAV_MC_ALT_RAD": "nav_mc_alt_rad_m", "COM_OF_LOSS_T": "com_of_loss_t_s",
+    "COM_DISARM_LAND": "com_disarm_land_s",
+}
+assert set(PX4_PARAM_FIELDS.values()) <= {f.name for f in fields(Px4Params)}
+
+
+@dataclass(frozen=True)
+class TakeoffRequest:
+    """MAV_CMD_NAV_TAKEOFF as Navigator keeps it (its takeoff triplet) until the takeoff runs."""
+
+    alt_amsl_m: float  # param7; NaN: MIS_TAKEOFF_ALT above where the vehicle is
+    north_east_m: tuple[float, float] | None  # param5/param6 (lat/lon) in the local frame
+    yaw_rad: float  # param4; NaN: the current heading
 
 
 def gradual(x: float, x_lo: float, x_hi: float, y_lo: float, y_hi: float) -> float:
@@ -74,7 +102,7 @@ def gradual(x: float, x_lo: float, x_hi: float, y_lo: float, y_hi: float) -> flo
 
 
 class Px4Vehicle(Vehicle):
-    origin_alt_m = 0.0  # the local origin's AMSL altitude (the server sets the scenario's)
+    origin = Origin(0.0, 0.0, 0.0)  # the local origin (the server sets the scenario's)
 
     def __init__(self, *, px4: Px4Params = Px4Params(), **kwargs):
         super().__init__(**kwargs)
@@ -83,10 +111,22 @@ class Px4Vehicle(Vehicle):
         self.precland_px4 = Px4PrecLand(px4, self.say)
         self.offboard_last_s = -math.inf
         self._offboard_setpoint: tuple | None = None
-        self._takeoff_alt_m: float | None = None
+        self._takeoff_request: TakeoffRequest | None = None
+        self._taken_off_since_arming = False
+        self._takeoff_from_m = 0.0  # the AMSL altitude the takeoff started from
         self._land_xy = np.zeros(2)
-        self._landed_s = 0.0
         self._said: dict[str, float] = {}
+
+    @property
+    def origin_alt_m(self) -> float:
+        return self.origin.alt_m
+
+    def param_set(self, name: str, value: float) -> None:
+        if name in PX4_PARAM_FIELDS:
+            self.px4 = replace(self.px4, **{PX4_PARAM_FIELDS[name]: value})
+            self.precland_px4.p = self.px4
+        elif name == "COM_DISARM_PRFLT":
+            self.params = replace(self.params, disarm_delay_s=value)
 
     @property
     def custom_mode(self) -> int:
@@ -133,19 +173,47 @@ class Px4Vehicle(Vehicle):
     def _enter(self, mode: int) -> None:
         super()._enter(mode)
         self._land_xy = self.nav.p_ned_m[:2].copy()
-        self._landed_s = 0.0
         if mode == AUTO_PRECLAND:
             self.precland_px4.activate(self.t_s, self.nav.p_ned_m, self.px4.nav_acc_rad_m)
-        if mode == AUTO_TAKEOFF:
-            height = self._takeoff_alt_m if self._takeoff_alt_m is not None else \
-                self.px4.mis_takeoff_alt_m
-            s = self.nav
-            self.guided = Guided("takeoff", np.array([s.p_ned_m[0], s.p_ned_m[1],
-                                                       self.home_ned_m[2] - height]),
-                                 yaw_rad=self.state.yaw_rad, last_command_s=self.t_s)
-            self._takeoff_throttle = 0.0
+        if mode == AUTO_TAKEOFF and self.armed:  # Navigator runs no mode while disarmed
+            self._start_takeoff()
         if mode == GUIDED and self._offboard_setpoint is not None:
             self._apply_offboard(*self._offboard_setpoint)  # the stream already running
+
+    def _amsl_m(self) -> float:
+        return self.origin_alt_m - float(self.nav.p_ned_m[2])
+
+    def _start_takeoff(self) -> None:
+        """Takeoff::set_takeoff_position: the request's AMSL altitude, or MIS_TAKEOFF_ALT above
+        the current altitude without one; never lower than where the vehicle is; towards the
+        request's latitude/longitude if it had them, else straight up."""
+        req, self._takeoff_request = self._takeoff_request, None
+        here_m = self._amsl_m()
+        if req is not None and math.isfinite(req.alt_amsl_m):
+            alt_m = req.alt_amsl_m
+        else:
+            alt_m = here_m + self.px4.mis_takeoff_alt_m
+            self.say(f"Using default takeoff altitude: {self.px4.mis_takeoff_alt_m:.1f} m")
+        if alt_m < here_m:
+            alt_m = here_m
+            self.say("Already higher than takeoff altitude", CRITICAL)
+        s = self.nav
+        north, east = (req.north_east_m if req is not None and req.north_east_m is not None
+                       else (s.p_ned_m[0], s.p_ned_m[1]))
+        yaw = req.yaw_rad if req is not None and math.isfinite(req.yaw_rad) else \
+            self.state.yaw_rad
+        self.guided = Guided("takeoff", np.array([north, east, self.origin_alt_m - alt_m]),
+                             yaw_rad=yaw, last_command_s=self.t_s)
+        self._takeoff_from_m = here_m
+        self._takeoff_throttle = 0.0
+        self.events.append((self.t_s, f"takeoff to {alt_m:.2f} m AMSL"))
+
+    def _takeoff_reached(self) -> bool:
+        """MissionBlock::is_mission_item_reached for a multicopter's takeoff: the altitude
+        alone, within NAV_MC_ALT_RAD (at most half the climb, for a low takeoff)."""
+        target_m = self.origin_alt_m - float(self.guided.position_ned_m[2])
+        radius = min(self.px4.nav_mc_alt_rad_m, 0.5 * (target_m - self._takeoff_from_m))
+        return self._amsl_m() >= target_m - max(radius, 0.0)
 
     def arm(self, force: bool = False) -> int:
         if self.armed:
@@ -161,8 +229,9 @@ class Px4Vehicle(Vehicle):
         if self.nav_estimate.gps:
             self.home_ned_m[2] = self.state.p_ned_m[2]
         self._disarm_timer_s = 0.0
-        self._enter(self.mode)
+        self._taken_off_since_arming = False
         self.say("Armed by external command")
+        self._enter(self.mode)
         return mav.MAV_RESULT_ACCEPTED
 
     def disarm(self, force: bool = False, why: str = "") -> int:
@@ -176,23 +245,29 @@ class Px4Vehicle(Vehicle):
                   "auto-disarm": "Disarmed by auto preflight disarming"}.get(
             why, "Disarmed by external command"))
 
-    def takeoff(self, altitude_m: float) -> int:
-        """MAV_CMD_NAV_TAKEOFF as PX4 takes it: switch to AUTO.TAKEOFF; param7 is an AMSL
-        altitude (NaN: MIS_TAKEOFF_ALT above home)."""
-        home_amsl = self.origin_alt_m - float(self.home_ned_m[2])
-        self._takeoff_alt_m = altitude_m - home_amsl if math.isfinite(altitude_m) else None
-        if self._takeoff_alt_m is not None and not self._takeoff_alt_m > 0:
-            self._takeoff_alt_m = None
-            return mav.MAV_RESULT_DENIED
-        before, self._custom_mode = self._custom_mode, None  # re-enter AUTO.TAKEOFF if in it
-        result = self.set_mode(m.PX4_TAKEOFF)
-        if self._custom_mode is None:
-            self._custom_mode = before
-        return result
+    def takeoff(self, altitude_m: float, *, yaw_deg: float = math.nan,
+                lat_deg: float = math.nan, lon_deg: float = math.nan) -> int:
+        """MAV_CMD_NAV_TAKEOFF as PX4 v1.15 takes it. Navigator keeps the request whatever the
+        mode: param7 an AMSL altitude, param5/param6 a latitude/longitude (both finite: the
+        takeoff flies there), param4 a yaw (NaN: not given). Commander only switches to
+        AUTO.TAKEOFF (accepted again while in it); the takeoff itself starts once armed
+        (Navigator runs no mode while disarmed), or at once if already armed."""
+        north_east = None
+        if math.isfinite(lat_deg) and math.isfinite(lon_deg):
+            ned = global_to_ned(self.origin, int(round(lat_deg * 1e7)),
+                                int(round(lon_deg * 1e7)), self.origin_alt_m)
+            north_east = (float(ned[0]), float(ned[1]))
+        self._takeoff_request = TakeoffRequest(
+            altitude_m, north_east, math.radians(yaw_deg) if math.isfinite(yaw_deg) else math.nan)
+        if self._custom_mode == m.PX4_TAKEOFF:
+            if self.armed:  # Takeoff::on_active: a new request resets the takeoff
+                self._start_takeoff()
+            return mav.MAV_RESULT_ACCEPTED
+        return self.set_mode(m.PX4_TAKEOFF)
 
-    def command_land(self, precision_mode: float = 0.0) -> int:
+    def command_land(self, precision_mode: int | None = None) -> int:
         """MAV_CMD_NAV_LAND: AUTO.LAND, or AUTO.PRECLAND with param2 (precision land) 2."""
-        return self.set_mode(m.PX4_PRECLAND if int(precision_mode) == 2 else m.PX4_LAND)
+        return self.set_mode(m.PX4_PRECLAND if precision_mode == 2 else m.PX4_LAND)
 
     def position_target(self, frame: int, type_mask: int, position, velocity, yaw: float,
                         yaw_rate: float) -> bool:
@@ -270,17 +345,28 @@ class Px4Vehicle(Vehicle):
 
     def _on_took_off(self) -> None:
         super()._on_took_off()
+        self._taken_off_since_arming = True
         self.say("Takeoff detected")
 
     def _on_landed(self) -> None:
         super()._on_landed()
         self.say("Landing detected")
 
-    def _landed_disarm(self, dt: float) -> None:
-        """COM_DISARM_LAND after the land detector says landed."""
-        self._landed_s += dt
-        if self._landed_s >= self.px4.com_disarm_land_s:
-            self.disarm(why="landed")
+    def _auto_disarm(self, dt: float) -> None:
+        """Commander's auto-disarm, in any mode: COM_DISARM_LAND after landing once it has
+        taken off since arming, else COM_DISARM_PRFLT after arming without taking off."""
+        if self._taken_off_since_arming:
+            delay_s, why = self.px4.com_disarm_land_s, "landed"
+            counting = self.land_complete
+        else:
+            delay_s, why = self.params.disarm_delay_s, "auto-disarm"
+            counting = True
+        if delay_s > 0 and counting:
+            self._disarm_timer_s += dt
+            if self._disarm_timer_s >= delay_s:
+                self.disarm(why=why)
+        else:
+            self._disarm_timer_s = 0.0
 
     def _wants_takeoff(self) -> bool:
         return self.mode == AUTO_TAKEOFF or super()._wants_takeoff()
@@ -291,12 +377,15 @@ class Px4Vehicle(Vehicle):
         if self.land_complete and not self._wants_takeoff():
             return Setpoint()
         if self.mode == AUTO_TAKEOFF:
-            sp = self._guided_setpoint()
-            if self.guided.kind == "position":  # reached: PX4 goes on to Hold
+            if self._takeoff_reached():  # done: Commander goes on to Hold, at the takeoff point
+                target = self.guided.position_ned_m.copy()
                 self._custom_mode = m.PX4_LOITER
                 self._enter(LOITER)
+                self.hold_ned_m = target
                 self.events.append((self.t_s, "mode AUTO.LOITER (takeoff complete)"))
-            return sp
+                return super()._mode_setpoint()
+            self.guided.kind = "takeoff"  # the whole way: reached is decided above
+            return self._guided_setpoint()
         if self.mode == AUTO_LAND:
             return self._px4_land(self._land_xy)
         if self.mode == AUTO_PRECLAND:

@@ -119,6 +119,46 @@ class Sensors:
                                                        int(round(alt * 1000)),
                                                        int(round(rel * 1000)), vn, ve, vd, hdg)
 
+    def gps_raw_int(self):
+        """The GPS receiver: a 3D fix with 10 satellites once the simulated EKF has started
+        (MAVSDK wants fix_type >= 3 and 8 satellites where SYS_STATUS has no GPS bit), no fix
+        before, NO_GPS without one (``--no-gps``). Its position is the truth."""
+        v = self.v
+        if not self.sc.vehicle.gps:
+            return mav.MAVLink_gps_raw_int_message(int(v.t_s * 1e6), mav.GPS_FIX_TYPE_NO_GPS,
+                                                   0, 0, 0, 65535, 65535, 65535, 65535, 0)
+        fix = v.estimator_started
+        s = v.state
+        lat, lon, alt = ned_to_global(self.origin, s.p_ned_m)
+        ground_cms = int(round(math.hypot(s.v_ned_mps[0], s.v_ned_mps[1]) * 100))
+        cog = int(round(math.degrees(math.atan2(s.v_ned_mps[1], s.v_ned_mps[0])) % 360 * 100))
+        return mav.MAVLink_gps_raw_int_message(
+            int(v.t_s * 1e6), mav.GPS_FIX_TYPE_3D_FIX if fix else mav.GPS_FIX_TYPE_NO_FIX,
+            lat if fix else 0, lon if fix else 0, int(round(alt * 1000)) if fix else 0,
+            70 if fix else 65535, 120 if fix else 65535, ground_cms if fix else 65535,
+            cog % 36000 if fix else 65535, 10 if fix else 0)
+
+    def altitude(self):
+        """ALTITUDE as PX4 fills it: AMSL, local (up from the local origin), above home."""
+        if not self.v.position_ok:
+            return None
+        down = float(self.v.nav.p_ned_m[2])
+        amsl = self.origin.alt_m - down
+        rel = float(self.v.home_ned_m[2]) - down
+        clearance = self.rangefinder_m()
+        return mav.MAVLink_altitude_message(int(self.v.t_s * 1e6), amsl, amsl, -down, rel,
+                                            math.nan, math.nan if clearance is None
+                                            else clearance)
+
+    def estimator_status(self):
+        """PX4's ESTIMATOR_STATUS: the same solution flags as ArduPilot's EKF_STATUS_REPORT
+        (the bit values agree) and test ratios well inside 1."""
+        ok = self.v.position_ok
+        ratio = 0.1 if ok else 1.0
+        return mav.MAVLink_estimator_status_message(
+            int(self.v.t_s * 1e6), _EKF_ALL if ok else _EKF_ATTITUDE_ONLY, ratio, ratio, ratio,
+            ratio, 0.0, 0.0, 0.05 if ok else 1e3, 0.1 if ok else 1e3)
+
     def odometry(self):
         """The EKF's estimate as PX4 streams it: local NED pose, body-frame velocity."""
         if not self.v.position_ok:
@@ -249,6 +289,9 @@ STREAMABLE = {
     "GLOBAL_POSITION_INT": Sensors.global_position_int,
     "EXTENDED_SYS_STATE": Sensors.extended_sys_state,
     "ODOMETRY": Sensors.odometry,
+    "GPS_RAW_INT": Sensors.gps_raw_int,
+    "ALTITUDE": Sensors.altitude,
+    "ESTIMATOR_STATUS": Sensors.estimator_status,
     "DISTANCE_SENSOR": Sensors.distance_sensor,
     "EKF_STATUS_REPORT": Sensors.ekf_status_report,
     "HOME_POSITION": Sensors.home_position,

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
+from vlcli.frames import Origin
 from vlcli.mavlink import signing
 from vlcli.mavlink.connection import bound_address, open_connection
 from vlcli.mavlink.modes import LAND, PX4_RTL, RTL
@@ -50,7 +51,7 @@ DEFAULT_RATES_HZ = {
 }
 # REQUEST_DATA_STREAM groups, as ArduPilot files these messages.
 STREAM_GROUPS = {
-    mav.MAV_DATA_STREAM_EXTENDED_STATUS: ("SYS_STATUS", "EXTENDED_SYS_STATE"),
+    mav.MAV_DATA_STREAM_EXTENDED_STATUS: ("SYS_STATUS", "EXTENDED_SYS_STATE", "GPS_RAW_INT"),
     mav.MAV_DATA_STREAM_POSITION: ("LOCAL_POSITION_NED", "GLOBAL_POSITION_INT"),
     mav.MAV_DATA_STREAM_EXTRA1: ("ATTITUDE", "SIM_STATE"),
     mav.MAV_DATA_STREAM_EXTRA2: ("VFR_HUD",),
@@ -114,7 +115,8 @@ def build_vehicle(scenario: Scenario, rng: np.random.Generator) -> Vehicle:
         from vlcli.sim.px4 import Px4Vehicle
 
         vehicle = Px4Vehicle(**kwargs)
-        vehicle.origin_alt_m = scenario.origin.alt_m
+        o = scenario.origin
+        vehicle.origin = Origin(o.lat_deg, o.lon_deg, o.alt_m)
         return vehicle
     return Vehicle(**kwargs)
 
@@ -301,7 +303,11 @@ class SimServer:
             else:
                 params += [msg.x, msg.y, msg.z]
             replies: list = []
-            result = self._command(ep, msg.command, params, replies)
+            try:
+                result = self._command(ep, msg.command, params, replies)
+            except Exception:  # a command is always answered, as both autopilots do
+                ep.errors += 1
+                result, replies = mav.MAV_RESULT_FAILED, []
             self._send_statustexts()  # a refusal's reason comes before its ack, as in ArduPilot
             self._send(ep, mav.MAVLink_command_ack_message(msg.command, result, 0, 0,
                                                            msg.get_srcSystem(),
@@ -343,8 +349,11 @@ class SimServer:
             if name in self.params:
                 self._send(ep, self._param_value(name))
         elif kind == "PARAM_SET":
-            if msg.param_id in self.params:  # answered with the unchanged value: read-only
+            if self._param_set(msg.param_id, msg.param_value, msg.param_type):
                 self._send(ep, self._param_value(msg.param_id))
+        elif kind == "PING" and msg.target_system == 0:  # a ping request: answered to its sender
+            self._send(ep, mav.MAVLink_ping_message(msg.time_usec, msg.seq, msg.get_srcSystem(),
+                                                    msg.get_srcComponent()))
         elif kind == "MISSION_REQUEST_LIST":
             self._send(ep, mav.MAVLink_mission_count_message(msg.get_srcSystem(),
                                                              msg.get_srcComponent(), 0,
@@ -362,18 +371,39 @@ class SimServer:
         return mav.MAVLink_param_value_message(name.encode(), value, kind, len(self.params),
                                                list(self.params).index(name))
 
+    def _param_set(self, name: str, value: float, param_type: int) -> bool:
+        """PARAM_SET of a parameter in the table: stored and handed to the vehicle (which
+        applies the ones it models), True to answer with PARAM_VALUE. PX4 refuses a type other
+        than the parameter's own and takes integers bytewise; ArduPilot converts any type."""
+        if name not in self.params:
+            return False  # both ignore an unknown name (PX4 logs it on its console)
+        if self.flavour.is_px4:
+            is_int = name in self.flavour.int_params
+            if param_type != (mav.MAV_PARAM_TYPE_INT32 if is_int else mav.MAV_PARAM_TYPE_REAL32):
+                return False
+            if is_int:
+                value = struct.unpack("<i", struct.pack("<f", value))[0]
+        if not math.isfinite(value):
+            return False
+        self.params[name] = float(value)
+        self.vehicle.param_set(name, float(value))
+        return True
+
     def _command(self, ep: Endpoint, command: int, p: list[float], replies: list) -> int:
         v = self.vehicle
         if command == mav.MAV_CMD_COMPONENT_ARM_DISARM:
-            force = int(round(p[1])) == ARM_FORCE_MAGIC
+            # PX4's clients (MAVSDK) send NaN for the parameters they do not use
+            force = _whole(p[1]) == ARM_FORCE_MAGIC
             return v.arm(force) if p[0] >= 0.5 else v.disarm(force)
         if command == mav.MAV_CMD_DO_SET_MODE:
-            custom = self.flavour.do_set_mode(p[0], p[1], p[2])
+            custom = self.flavour.do_set_mode(*(0.0 if math.isnan(x) else x for x in p[:3]))
             return mav.MAV_RESULT_FAILED if custom is None else v.set_mode(custom)
         if command == mav.MAV_CMD_NAV_TAKEOFF:
+            if self.flavour.is_px4:  # yaw, latitude, longitude, AMSL altitude
+                return v.takeoff(p[6], yaw_deg=p[3], lat_deg=p[4], lon_deg=p[5])
             return v.takeoff(p[6])
         if command == mav.MAV_CMD_NAV_LAND:
-            return v.command_land(p[1]) if self.flavour.is_px4 else v.set_mode(LAND)
+            return v.command_land(_whole(p[1])) if self.flavour.is_px4 else v.set_mode(LAND)
         if command == mav.MAV_CMD_NAV_RETURN_TO_LAUNCH:
             return v.set_mode(PX4_RTL if self.flavour.is_px4 else RTL)
         if command == mav.MAV_CMD_SET_MESSAGE_INTERVAL:
@@ -496,6 +526,11 @@ class SimServer:
                           for ep in self.endpoints],
             "behind_s": round(self.behind_s, 3),
         }
+
+
+def _whole(x: float) -> int | None:
+    """An integer command parameter (``None`` for NaN: not given)."""
+    return int(round(x)) if math.isfinite(x) else None
 
 
 def _rx_bytes(ep: Endpoint) -> int:

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mav
@@ -31,6 +31,13 @@ NEEDS_POSITION = (GUIDED, LOITER, RTL)
 NOT_ARMABLE = (RTL, LAND)
 ARM_FORCE_MAGIC = 21196
 HISTORY_PLAUSIBLE_S = 1.0  # a message timestamp older than this is taken as its arrival
+# The ArduPilot parameters a PARAM_SET changes the behaviour of: name -> (Params field, factor
+# from the parameter's unit to the field's)
+PARAM_FIELDS = {"DISARM_DELAY": ("disarm_delay_s", 1.0), "LAND_SPEED": ("land_speed_mps", 0.01),
+                "LAND_SPEED_HIGH": ("land_speed_high_mps", 0.01),
+                "LAND_ALT_LOW": ("land_alt_low_m", 0.01), "RTL_ALT": ("rtl_alt_m", 0.01),
+                "MOT_SPOOL_TIME": ("spool_time_s", 1.0),
+                "TKOFF_SLEW_TIME": ("takeoff_slew_s", 1.0)}
 
 # LANDED_STATE values of EXTENDED_SYS_STATE
 ON_GROUND, IN_AIR, TAKEOFF, LANDING = (mav.MAV_LANDED_STATE_ON_GROUND, mav.MAV_LANDED_STATE_IN_AIR,
@@ -170,6 +177,13 @@ class Vehicle:
         if not self.ekf_ready or (self.mode in NEEDS_POSITION and not self.position_ok):
             return "Need Position Estimate"
         return None
+
+    def param_set(self, name: str, value: float) -> None:
+        """A PARAM_SET the server accepted: the parameters in :data:`PARAM_FIELDS` change the
+        behaviour from now on (the others are only stored by the server)."""
+        if name in PARAM_FIELDS:
+            field_name, factor = PARAM_FIELDS[name]
+            self.params = replace(self.params, **{field_name: value * factor})
 
     # --- commands (return a MAV_RESULT, as the COMMAND_ACK says) ---
 
@@ -387,8 +401,7 @@ class Vehicle:
             self.state.p_ned_m[2] - 0.1 or self.guided.velocity_ned_mps[2] < -0.05)
 
     def _land_detector(self, dt: float) -> None:
-        """Copter::update_land_detector, then the disarms: LAND's once the motors are at
-        ground idle, DISARM_DELAY's otherwise (Copter::auto_disarm_check)."""
+        """Copter::update_land_detector, then the automatic disarms."""
         p, s = self.params, self.state
         a = s.accel_ned_mps2  # the 1 Hz filtered acceleration, gravity removed
         self._accel_filt += (a - self._accel_filt) * (dt / (dt + 1 / (2 * math.pi)))
@@ -417,6 +430,12 @@ class Vehicle:
                 self._land_count_s = 0.0
         self.land_complete_maybe = self.land_complete or self._land_count_s >= \
             p.land_detect_maybe_s
+        self._auto_disarm(dt)
+
+    def _auto_disarm(self, dt: float) -> None:
+        """Copter's disarms: LAND's once the motors are at ground idle, DISARM_DELAY's after
+        that long landed at ground idle in any other mode (Copter::auto_disarm_check)."""
+        p = self.params
         if self.land_complete and self.is_landing():
             self._landed_disarm(dt)
             return

@@ -42,12 +42,17 @@ def test_heartbeat_and_parameters_are_px4s(drive):
 
 
 def test_streams_before_any_request(drive):
+    """PX4's onboard link (mavlink_main.cpp, MAVLINK_MODE_ONBOARD) at its rates, the position
+    messages once the estimator has one (from 1 s here)."""
     d = drive()
     d.pump(4.0)
-    for kind in ("LOCAL_POSITION_NED", "ODOMETRY", "EXTENDED_SYS_STATE", "HOME_POSITION"):
-        assert d.counts.get(kind, 0) > 0, kind
-    assert "ATTITUDE" not in d.counts
-    assert d.counts["LOCAL_POSITION_NED"] == pytest.approx(30 * 3.0, abs=3)  # from 1 s, 30 Hz
+    for kind, hz, seconds in (("ATTITUDE", 100, 4.0), ("SYS_STATUS", 5, 4.0),
+                              ("EXTENDED_SYS_STATE", 5, 4.0), ("GPS_RAW_INT", 10, 4.0),
+                              ("LOCAL_POSITION_NED", 30, 3.0), ("ODOMETRY", 30, 3.0),
+                              ("GLOBAL_POSITION_INT", 50, 3.0), ("ALTITUDE", 10, 3.0),
+                              ("ESTIMATOR_STATUS", 1, 4.0), ("HOME_POSITION", 0.5, 3.0)):
+        assert d.counts.get(kind, 0) == pytest.approx(hz * seconds, abs=2), kind
+    assert "SIM_STATE" not in d.counts and "VFR_HUD" not in d.counts
 
 
 def test_arming_refused_while_the_estimator_settles(drive):
@@ -103,7 +108,8 @@ def test_landing_target_only_in_local_ned_with_a_position(drive):
 def take_off(d, height_m):
     d.pump(3.5)
     home_amsl = d.server.scenario.origin.alt_m
-    assert d.command(mav.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, 0, 0, home_amsl + height_m) == 0
+    assert d.command(mav.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, math.nan, math.nan,
+                     home_amsl + height_m) == 0
     assert d.arm() == 0
     assert d.pump(30.0, until=lambda: d.vehicle.custom_mode == PX4_LOITER)
     d.pump(3.0)

@@ -479,8 +479,10 @@ class Link:
                                  ARM_FORCE_MAGIC if force else 0, wait_s=wait_s, retries=retries)
 
     def takeoff(self, altitude_m: float, *, wait_s: float | None = 3.0, retries: int = 0):
-        return self.command_long(mav.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, 0, 0, altitude_m,
-                                 wait_s=wait_s, retries=retries)
+        # latitude/longitude NaN: PX4 flies to param5/param6 whenever both are finite (0, 0 is
+        # the Gulf of Guinea); ArduPilot reads only param7
+        return self.command_long(mav.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, math.nan, math.nan,
+                                 altitude_m, wait_s=wait_s, retries=retries)
 
     def land(self, *, wait_s: float | None = 3.0, retries: int = 0):
         return self.command_long(mav.MAV_CMD_NAV_LAND, 0, 0, 0, math.nan, 0, 0, 0,

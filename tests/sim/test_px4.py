@@ -9,7 +9,8 @@ import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from support.sim_client import horizontal_m
-from vlcli.mavlink.modes import PX4_LOITER, PX4_OFFBOARD, PX4_PRECLAND
+from vlcli.frames import LOCATION_SCALING_FACTOR_M, Origin, global_to_ned
+from vlcli.mavlink.modes import PX4_LOITER, PX4_OFFBOARD, PX4_PRECLAND, PX4_TAKEOFF
 
 PX4 = {"vehicle.autopilot": "px4", "vehicle.ekf_ready_s": 1.0}
 REJECTED = mav.MAV_RESULT_TEMPORARILY_REJECTED
@@ -194,3 +195,119 @@ def test_an_irlock_report_is_scaled_by_the_distance_sensor():
     assert list(v.precland_px4.target.ned_m) == pytest.approx([1.0 + 0.2, 2.0 + 0.4, 0.0])
     v.rangefinder_m = None  # no distance sensor: no estimate
     assert not v.landing_target(mav.MAV_FRAME_BODY_FRD, False, 0, 0, 0, 0.1, -0.05, 0)
+
+
+def takeoff_cmd(d, alt_amsl_m=math.nan, lat_deg=math.nan, lon_deg=math.nan):
+    return d.command(mav.MAV_CMD_NAV_TAKEOFF, math.nan, math.nan, math.nan, math.nan, lat_deg,
+                     lon_deg, alt_amsl_m)
+
+
+def test_takeoff_waits_for_arming_then_climbs_mis_takeoff_alt_without_an_altitude(drive):
+    """Commander switches to AUTO.TAKEOFF at once; Navigator takes off only once armed, to
+    MIS_TAKEOFF_ALT above where it is when param7 is NaN (MAVSDK's takeoff)."""
+    d = drive()
+    d.pump(3.5)
+    assert takeoff_cmd(d) == mav.MAV_RESULT_ACCEPTED
+    assert d.vehicle.custom_mode == PX4_TAKEOFF
+    d.pump(3.0)
+    assert d.true_ned_m()[2] == 0.0 and not d.vehicle.armed  # nothing while disarmed
+    # MAVSDK's arm: every unused parameter NaN
+    assert d.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1, *[math.nan] * 6) == 0
+    assert d.pump(20.0, until=lambda: d.vehicle.custom_mode == PX4_LOITER)
+    assert "Using default takeoff altitude: 2.5 m" in d.texts
+    d.pump(3.0)
+    assert -d.true_ned_m()[2] == pytest.approx(2.5, abs=0.15)  # holds at the takeoff point
+
+
+def test_takeoff_below_the_vehicle_does_not_climb_and_preflight_disarm_follows(drive):
+    """An AMSL altitude at or below the vehicle's (a height above home sent as if it were
+    AMSL): "Already higher than takeoff altitude", the takeoff is done on the ground, Hold, and
+    COM_DISARM_PRFLT (10 s) later "Disarmed by auto preflight disarming" (what real PX4 did
+    with vl land before)."""
+    d = drive()
+    d.pump(3.5)
+    assert d.arm() == 0
+    t_armed = d.t_s
+    assert takeoff_cmd(d, alt_amsl_m=5.0) == 0  # origin at 584 m AMSL
+    assert "Already higher than takeoff altitude" in d.texts
+    assert d.pump(12.0, until=lambda: not d.vehicle.armed)
+    assert d.t_s - t_armed == pytest.approx(10.0, abs=0.1)
+    assert d.vehicle.custom_mode == PX4_LOITER and d.true_ned_m()[2] == 0.0
+    assert d.texts[-1] == "Disarmed by auto preflight disarming"
+
+
+def test_takeoff_flies_to_a_given_latitude_longitude(drive):
+    """param5/param6 both finite: the takeoff's target lies there (vl's own takeoff sends NaN:
+    0, 0 would be the Gulf of Guinea)."""
+    d = drive()
+    d.pump(3.5)
+    o = d.server.scenario.origin
+    lat = o.lat_deg + 3.0 / LOCATION_SCALING_FACTOR_M * 1e-7  # 3 m north of the origin
+    home_amsl = o.alt_m
+    assert d.arm() == 0
+    assert takeoff_cmd(d, home_amsl + 4.0, lat, o.lon_deg) == 0
+    assert d.pump(20.0, until=lambda: d.vehicle.custom_mode == PX4_LOITER)
+    d.pump(5.0)
+    # COMMAND_LONG carries them as float32: about 0.5 m off at this latitude, as on PX4
+    lat32, lon32 = np.float32(lat), np.float32(o.lon_deg)
+    north, east, _ = global_to_ned(Origin(o.lat_deg, o.lon_deg, o.alt_m),
+                                   round(float(lat32) * 1e7), round(float(lon32) * 1e7), 0.0)
+    assert abs(east) > 0.3  # the float32 rounding shows
+    assert list(d.true_ned_m()) == pytest.approx([north, east, -4.0], abs=0.2)
+    # COMMAND_INT carries 1e-7 degrees: exactly 3 m north
+    d.m.mav.command_int_send(1, 1, mav.MAV_FRAME_GLOBAL, mav.MAV_CMD_NAV_TAKEOFF, 0, 0,
+                             math.nan, math.nan, math.nan, math.nan, round(o.lat_deg * 1e7) + 270,
+                             round(o.lon_deg * 1e7), home_amsl + 5.0)
+    assert d.pump(20.0, until=lambda: d.vehicle.custom_mode == PX4_LOITER and
+                  d.true_ned_m()[2] < -4.5)
+    d.pump(5.0)
+    assert list(d.true_ned_m()) == pytest.approx([270 * LOCATION_SCALING_FACTOR_M, 0.0, -5.0],
+                                                 abs=0.15)
+
+
+def test_a_new_takeoff_in_the_air_goes_to_its_altitude(drive):
+    d = drive()
+    take_off(d, 3.0)
+    home_amsl = d.server.scenario.origin.alt_m
+    assert takeoff_cmd(d, home_amsl + 6.0) == 0  # from Hold: AUTO.TAKEOFF again
+    assert d.pump(20.0, until=lambda: d.vehicle.custom_mode == PX4_LOITER)
+    d.pump(3.0)
+    assert -d.true_ned_m()[2] == pytest.approx(6.0, abs=0.2)
+
+
+def test_parameters_are_set_as_px4_takes_them(drive):
+    """PARAM_SET: a float as REAL32, an integer bytewise as INT32, answered with PARAM_VALUE;
+    the other type is refused unanswered, as PX4 does; MIS_TAKEOFF_ALT takes effect."""
+    d = drive()
+    d.pump(3.5)
+
+    def param_set(name, value, kind):
+        d.last.pop("PARAM_VALUE", None)
+        d.m.mav.param_set_send(1, 1, name.encode(), value, kind)
+        d.pump(0.1)
+        return d.last.get("PARAM_VALUE")
+
+    reply = param_set("MIS_TAKEOFF_ALT", 4.0, mav.MAV_PARAM_TYPE_REAL32)
+    assert reply.param_id == "MIS_TAKEOFF_ALT" and reply.param_value == 4.0
+    bytewise = struct.unpack("<f", struct.pack("<i", 2))[0]
+    reply = param_set("PLD_MAX_SRCH", bytewise, mav.MAV_PARAM_TYPE_INT32)
+    assert reply.param_type == mav.MAV_PARAM_TYPE_INT32
+    assert struct.unpack("<i", struct.pack("<f", reply.param_value))[0] == 2
+    assert d.vehicle.px4.pld_max_srch == 2
+    assert param_set("MIS_TAKEOFF_ALT", 9.0, mav.MAV_PARAM_TYPE_INT32) is None  # wrong type
+    assert param_set("NO_SUCH_PARAM", 1.0, mav.MAV_PARAM_TYPE_REAL32) is None
+    assert d.server.params["MIS_TAKEOFF_ALT"] == 4.0
+    assert takeoff_cmd(d) == 0 and d.arm() == 0
+    assert d.pump(20.0, until=lambda: d.vehicle.custom_mode == PX4_LOITER)
+    d.pump(3.0)
+    assert -d.true_ned_m()[2] == pytest.approx(4.0, abs=0.15)
+
+
+def test_every_command_is_acknowledged(drive):
+    d = drive()
+    d.pump(0.5)
+    assert d.command(mav.MAV_CMD_DO_FENCE_ENABLE, 1) == mav.MAV_RESULT_UNSUPPORTED
+    assert d.command(mav.MAV_CMD_NAV_LAND, *[math.nan] * 7) == REJECTED  # no position yet
+    d.m.mav.ping_send(123, 7, 0, 0)
+    d.pump(0.1)
+    assert d.last["PING"].seq == 7 and d.last["PING"].target_system == 255

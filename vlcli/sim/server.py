@@ -300,8 +300,9 @@ class SimServer:
             params = [msg.param1, msg.param2, msg.param3, msg.param4]
             if kind == "COMMAND_LONG":
                 params += [msg.param5, msg.param6, msg.param7]
-            else:
-                params += [msg.x, msg.y, msg.z]
+            else:  # x, y: latitude/longitude in 1e-7 degrees, as PX4's receiver reads them
+                params += [math.nan if c == 0x7FFFFFFF else c * 1e-7 for c in (msg.x, msg.y)]
+                params.append(msg.z)
             replies: list = []
             try:
                 result = self._command(ep, msg.command, params, replies)

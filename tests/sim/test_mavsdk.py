@@ -10,10 +10,12 @@ import pytest
 from mavsdk import ComponentType, Configuration, Mavsdk, log_subscribe
 from mavsdk.plugins.action import Action, ActionError, ActionResult
 from mavsdk.plugins.mavlink_direct import MavlinkDirect, MavlinkMessage
+from mavsdk.plugins.param import Param
 from mavsdk.plugins.telemetry import FlightMode, Telemetry
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
 TAKEOFF_M = 5.0
+READY_S = 12.0  # PX4's estimator settling (35 s by default)
 SPEEDUP = 4.0  # MAVSDK's own time-outs are wall-clock: a few times real time keeps it happy
 
 statustexts: list[str] = []
@@ -45,6 +47,7 @@ def mavsdk_on():
     made = []
 
     def connect(server):
+        statustexts.clear()
         address = server.endpoints[0].address  # tcp:127.0.0.1:PORT
         _, host, port = address.split(":")
         m = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
@@ -81,7 +84,7 @@ def fly(server, act, tel, *, takeoff_mode):
     act.takeoff()
     wait_for(lambda: tel.flight_mode() == takeoff_mode or tel.in_air(), 5, "the takeoff")
     wait_for(lambda: tel.position().relative_altitude_m > TAKEOFF_M - 0.3, 30, "5 m")
-    time.sleep(2.0 / SPEEDUP * 4)  # a few simulated seconds at the top
+    time.sleep(2.0)  # several simulated seconds holding at the top
     assert tel.position().relative_altitude_m == pytest.approx(TAKEOFF_M, abs=0.3)
     assert -server.vehicle.state.p_ned_m[2] == pytest.approx(TAKEOFF_M, abs=0.3)
     act.land()
@@ -109,18 +112,25 @@ def test_mavsdk_flies_the_ardupilot_flavour(start_sim, mavsdk_on):
 
 
 def test_mavsdk_flies_the_px4_flavour_once_it_is_ready(start_sim, mavsdk_on):
-    server = start_sim({"vehicle.autopilot": "px4", "vehicle.ekf_ready_s": 8.0},
+    server = start_sim({"vehicle.autopilot": "px4", "vehicle.ekf_ready_s": READY_S},
                        speedup=SPEEDUP)
-    act, tel, _ = mavsdk_on(server)
+    act, tel, system = mavsdk_on(server)
     # PX4 streams its onboard set from boot; before its estimator is ready it has a position
     # (from 3 s) but refuses to arm, and says so the way MAVSDK reads it
     wait_for(lambda: tel.health().is_global_position_ok, 10, "a global position")
-    assert server.t_s < 8.0 and not tel.health().is_armable
+    assert not tel.health().is_armable
     with pytest.raises(ActionError) as refused:
         act.arm()
+    assert server.t_s < READY_S  # refused for not being ready, not for anything else
     assert refused.value.result == ActionResult.COMMAND_DENIED
     wait_for(lambda: "Arming denied: Resolve system health failures first" in statustexts, 3,
              "the arming refusal's STATUSTEXT")
+    # PX4's parameter protocol as MAVSDK reads it: integers bytewise in INT32, floats REAL32
+    param = Param(system)
+    assert param.get_param_int("PLD_MAX_SRCH") == 3
+    assert param.get_param_float("MPC_LAND_SPEED") == pytest.approx(0.7)
+    param.set_param_int("PLD_MAX_SRCH", 2)
+    assert server.vehicle.px4.pld_max_srch == 2
     # MIS_TAKEOFF_ALT as MAVSDK sets it: a REAL32 PARAM_SET answered with its PARAM_VALUE
     fly(server, act, tel, takeoff_mode=FlightMode.TAKEOFF)
     assert server.params["MIS_TAKEOFF_ALT"] == TAKEOFF_M

@@ -50,7 +50,9 @@ class Flavour:
 ARDUPILOT = Flavour(
     "ardupilot", mav.MAV_AUTOPILOT_ARDUPILOTMEGA, ARDUPILOT_VERSION,
     (f"ArduCopter V{'.'.join(map(str, ARDUPILOT_VERSION))} (vl sim)", "Frame: QUAD/X"),
-    {"HEARTBEAT": 1.0}, 3.0, 0.2, 0.01)
+    {"HEARTBEAT": 1.0}, 3.0, 0.2, 0.01,
+    # GCS_MAVLINK::capabilities: ArduPilot's parameter values are C casts to float
+    capabilities=mav.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST)
 
 # PX4's onboard MAVLink instance (mavlink start -m onboard) streams these from boot.
 PX4 = Flavour(

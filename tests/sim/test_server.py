@@ -216,6 +216,10 @@ def test_copter_answers_other_commands_as_a_copter_would(start_sim, gcs):
         params[p.param_id] = p.param_value
     assert params["ARMING_CHECK"] == 1 and params["PLND_EST_TYPE"] == 1  # SITL's defaults
     assert params["RNGFND1_TYPE"] == 0 and params["LAND_SPEED"] == 50
+    # PARAM_SET of any type, as ArduPilot converts it, answered with the new value
+    g.m.mav.param_set_send(1, 1, b"LAND_SPEED", 30, mav.MAV_PARAM_TYPE_INT16)
+    reply = g.wait("PARAM_VALUE", lambda p: p.param_id == "LAND_SPEED", timeout_s=2)
+    assert reply.param_value == 30 and server.vehicle.params.land_speed_mps == pytest.approx(0.3)
     assert server.vehicle.guided.kind == "hold"
     # MAVLink FTP (MAVProxy's parameter download): refused at once, so it falls back
     request = bytearray(251)

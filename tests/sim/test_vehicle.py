@@ -131,6 +131,18 @@ def test_armed_on_the_ground_disarms_after_disarm_delay():
     assert not v.armed and "Disarming motors (auto-disarm)" in [e for _, e in v.events]
 
 
+def test_a_parameter_set_changes_the_behaviour_in_its_own_unit():
+    v = Vehicle(params=Params(ekf_ready_s=0.0))
+    v.param_set("DISARM_DELAY", 1.0)
+    v.param_set("LAND_SPEED", 30.0)  # cm/s
+    v.param_set("SIM_WIND_SPD", 9.0)  # not one the vehicle models: no change
+    assert v.params.disarm_delay_s == 1.0 and v.params.land_speed_mps == pytest.approx(0.3)
+    v.set_mode(GUIDED)
+    v.arm()
+    run(v, 1.1)
+    assert not v.armed and "Disarming motors (auto-disarm)" in [e for _, e in v.events]
+
+
 def test_rtl_climbs_flies_home_and_lands():
     v = airborne(3.0, params={"rtl_alt_m": 6.0})
     v.position_target(mav.MAV_FRAME_LOCAL_NED, POSITION_MASK, (6, -4, -3), (0, 0, 0), 0, 0)

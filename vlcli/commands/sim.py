@@ -65,8 +65,8 @@ def sim(
 ) -> None:
     """Fly a simulated quadrotor that speaks MAVLink like ArduPilot Copter (GUIDED = 4,
     LAND = 9, arming, takeoff, precision landing on LANDING_TARGET), or like PX4 with
-    --autopilot px4 (AUTO.PRECLAND, OFFBOARD). Connect MAVProxy, a ground station or
-    `vl land`; stop with Ctrl-C. Its camera is the `sim` camera source."""
+    --autopilot px4 (AUTO.PRECLAND, OFFBOARD, AUTO.TAKEOFF). Connect MAVProxy, MAVSDK, a
+    ground station or `vl land`; stop with Ctrl-C. Its camera is the `sim` camera source."""
     from vlcli.errors import InputError
     from vlcli.mavlink.signing import load_key
     from vlcli.sim.options import scenario_from_options

@@ -93,6 +93,43 @@ def test_sys_status_says_what_ardupilot_says_so_mavproxy_sees_no_fence_breach():
         assert msg.onboard_control_sensors_present & msg.onboard_control_sensors_health & bit
 
 
+def test_px4_sets_only_the_prearm_health_bit():
+    v, s = sensors(**{"vehicle.ekf_ready_s": 2.0, "vehicle.autopilot": "px4"})
+    prearm = mav.MAV_SYS_STATUS_PREARM_CHECK
+    v.t_s = 1.0
+    msg = s.sys_status()
+    assert not (msg.onboard_control_sensors_present | msg.onboard_control_sensors_health) & prearm
+    v.t_s = 3.0
+    msg = s.sys_status()
+    assert msg.onboard_control_sensors_health & prearm
+    assert not (msg.onboard_control_sensors_present | msg.onboard_control_sensors_enabled) & prearm
+
+
+def test_gps_raw_int_altitude_and_estimator_status_as_mavsdk_reads_them():
+    v, s = sensors(**{"vehicle.ekf_ready_s": 2.0})
+    v.t_s = 1.0
+    gps = s.gps_raw_int()
+    assert gps.fix_type == mav.GPS_FIX_TYPE_NO_FIX and gps.satellites_visible == 0
+    assert s.altitude() is None
+    assert not s.estimator_status().flags & mav.ESTIMATOR_POS_HORIZ_ABS
+    v.t_s = 3.0
+    place(v, -7.5)
+    v.state.v_ned_mps = np.array([0.0, 2.0, 0.0])  # east: course 90 degrees
+    v.nav = v.nav_estimate.update(v.state, 0.0)
+    gps = s.gps_raw_int()
+    assert gps.fix_type == mav.GPS_FIX_TYPE_3D_FIX and gps.satellites_visible == 10
+    o = s.origin
+    assert list(global_to_ned(o, gps.lat, gps.lon, gps.alt / 1000)) == pytest.approx(
+        [1.0, 2.0, -7.5], abs=0.01)
+    assert (gps.vel, gps.cog) == (200, 9000)
+    alt = s.altitude()
+    assert alt.altitude_amsl == pytest.approx(o.alt_m + 7.5, abs=0.05)
+    assert alt.altitude_relative == pytest.approx(7.5, abs=0.05)
+    assert s.estimator_status().flags & mav.ESTIMATOR_POS_HORIZ_ABS
+    _, no_gps = sensors(**{"vehicle.gps": False})
+    assert no_gps.gps_raw_int().fix_type == mav.GPS_FIX_TYPE_NO_GPS
+
+
 def test_sim_state_is_the_truth():
     v, s = sensors(**{"noise.attitude_deg": 5.0, "noise.position_m": 1.0})
     R = matrix_from_rpy(0.1, 0.2, -2.0)

@@ -77,6 +77,9 @@ class Sensors:
             health &= ~(mav.MAV_SYS_STATUS_SENSOR_GPS | mav.MAV_SYS_STATUS_AHRS)
         if v.prearm_failure() is not None:
             health &= ~mav.MAV_SYS_STATUS_PREARM_CHECK
+        if self.flavour.is_px4:  # streams/SYS_STATUS.hpp sets only its health bit: can_arm
+            present &= ~mav.MAV_SYS_STATUS_PREARM_CHECK
+            enabled &= ~mav.MAV_SYS_STATUS_PREARM_CHECK
         if not self.sc.vehicle.gps:  # no GPS at all; the vision position instead
             present &= ~mav.MAV_SYS_STATUS_SENSOR_GPS
             enabled &= ~mav.MAV_SYS_STATUS_SENSOR_GPS

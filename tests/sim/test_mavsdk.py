@@ -18,16 +18,9 @@ TAKEOFF_M = 5.0
 READY_S = 12.0  # PX4's estimator settling (35 s by default)
 SPEEDUP = 4.0  # MAVSDK's own time-outs are wall-clock: a few times real time keeps it happy
 
-statustexts: list[str] = []
+statustexts: list[str] = []  # as MAVSDK's Telemetry hands them over
 
-
-def _log(level, message, file, line):
-    if message.startswith("MAVLink: "):  # how MAVSDK logs the vehicle's STATUSTEXTs
-        statustexts.append(message.split(": ", 2)[-1])
-    return True  # kept out of the test output
-
-
-log_subscribe(_log)
+log_subscribe(lambda level, message, file, line: True)  # MAVSDK's log kept out of the output
 
 
 def wait_for(cond, timeout_s, what):
@@ -55,7 +48,9 @@ def mavsdk_on():
         m.add_any_connection(f"tcpout://{host}:{port}")
         system = m.first_autopilot(10.0)
         assert system is not None, "MAVSDK found no autopilot"
-        return Action(system), Telemetry(system), system
+        tel = Telemetry(system)
+        tel.subscribe_status_text(lambda text, _: statustexts.append(text.text))
+        return Action(system), tel, system
 
     yield connect
     for m in made:

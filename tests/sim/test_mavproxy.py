@@ -58,7 +58,8 @@ def test_mavproxy_arms_takes_off_and_lands(start_sim, tmp_path):
     for line in ("Got COMMAND_ACK: NAV_TAKEOFF: ACCEPTED", "ARMED", "DISARMED", "Arming motors",
                  "Disarming motors"):
         assert line in out, (line, out[-3000:])
-    [touchdown] = v.body.touchdowns
+    touchdown, *settling = v.body.touchdowns
     assert touchdown["speed_mps"] < 1.0
+    assert all(t["speed_mps"] < 0.05 for t in settling)  # at most the legs settling, no bounce
     assert abs(touchdown["p_ned_m"][0]) < 0.5 and abs(touchdown["p_ned_m"][1]) < 0.5
     assert v.land_complete and v.mode == 9  # LAND, disarmed by itself on the ground

@@ -88,8 +88,10 @@ def fly(server, act, tel, *, takeoff_mode):
     act.disarm()  # the autopilot may have disarmed itself already: then it is acknowledged
     wait_for(lambda: not tel.armed(), 5, "disarmed")
     assert not server.vehicle.armed and server.vehicle.land_complete
-    [touchdown] = server.vehicle.body.touchdowns
+    touchdown, *settling = server.vehicle.body.touchdowns
     assert math.hypot(*touchdown["p_ned_m"][:2]) < 0.5  # straight up and down
+    assert touchdown["speed_mps"] < 1.0
+    assert all(t["speed_mps"] < 0.05 for t in settling)  # at most the legs settling, no bounce
 
 
 def test_mavsdk_flies_the_ardupilot_flavour(start_sim, mavsdk_on):

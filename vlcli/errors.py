@@ -34,3 +34,12 @@ class InputErrors(InputError):
         VlError.__init__(self, text)
         self.source = source
         self.field = None
+
+
+class PluginError(VlError):
+    """A plugin failed at use time: it raised, or returned what its hook does not allow. The
+    message names the plugin and what it returned (vlcli.plugin_calls)."""
+
+
+class InternalError(VlError):
+    """An unexpected exception ended a run; the message names it (and where it came from)."""

@@ -40,13 +40,14 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from vlcli.camera import CameraModel
-from vlcli.errors import InputError, VlError
+from vlcli.errors import InputError, PluginError, VlError
 from vlcli.estimation import fit, noise
 from vlcli.estimation.attitude import as_attitude
 from vlcli.estimation.jacobian import pixel_jacobian
 from vlcli.estimation.planar import ground_to_image_homography, homography_jacobian
 from vlcli.estimation.refine import stack
 from vlcli.types import Detection, PoseEstimate
+from vlcli.plugin_calls import call, wrong
 
 ALPHA = 1e-6  # how often a test may refuse a good frame under the noise model
 MODEL_PX = 0.3  # a calibrated camera model's own error, px per axis
@@ -263,12 +264,16 @@ class PoseGate:
         little perspective for the uncalibrated focal length) gives none. Input errors (no
         image size without a camera file) still stop the run."""
         try:
-            return self.estimator.estimate(dets, attitude=attitude, image_size_px=image_size_px)
-        except InputError:
+            pose = call("estimator", self.name, "estimate", self.estimator.estimate, dets,
+                        attitude=attitude, image_size_px=image_size_px)
+        except (InputError, PluginError):
             raise
         except VlError as exc:
             self._last_error = str(exc)
             return None
+        if pose is not None and not isinstance(pose, PoseEstimate):
+            raise wrong("estimator", self.name, "estimate", pose, "a PoseEstimate or None")
+        return pose
 
     def _sigmas(self, dets, image_size_px) -> list[float]:
         if self.camera is not None:

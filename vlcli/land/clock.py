@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 import time
 
+from vlcli.land import interrupt
 from vlcli.sim.lockstep import Lockstep
 
 TICK_S = 0.01  # the simulator's link tick
@@ -47,9 +48,11 @@ class LockstepClock:
 
 
 def wait_until(clock, predicate, timeout_s: float, poll_s: float = TICK_S) -> bool:
-    """Let time pass on ``clock`` until ``predicate()`` or ``timeout_s``."""
+    """Let time pass on ``clock`` until ``predicate()`` or ``timeout_s``; a signal noted
+    meanwhile (vlcli.land.interrupt) ends the wait."""
     deadline = clock.now_s() + timeout_s
     while True:
+        interrupt.check()
         if predicate():
             return True
         if clock.now_s() >= deadline:

@@ -40,7 +40,7 @@ def land_device(device: str, source: str, *, pad, camera, mount: CameraMount, si
         pipeline = Pipeline.from_plugins(pad, camera_model, mount, detector=detector,
                                          estimator=estimator, filter=filter)
         runner = Runner(link, cam, pipeline, controller, WallClock(), sinks, options,
-                        device=device, source=source)
+                        device=device, source=source, strategy=strategy)
         result = runner.run()
         runner.finish()
     finally:

@@ -84,6 +84,7 @@ class Machine:
     retries: int = 0
     events: list[Event] = field(default_factory=list)
     _expected_mode: int | None = None  # the mode vl asked for (or found at hand-over)
+    commanded_modes: set[int] = field(default_factory=set)  # every mode vl asked for
     _mode_deadline_s: float = -math.inf
     _entered_s: float = 0.0
     _before_link_loss: str | None = None
@@ -128,6 +129,7 @@ class Machine:
 
     def _command_mode(self, t_s: float, mode: int) -> Action:
         self._expected_mode = mode
+        self.commanded_modes.add(mode)
         self._mode_deadline_s = t_s + self.limits.mode_change_s
         return Action("set_mode", mode)
 

@@ -79,6 +79,7 @@ class Recorder:
         self._closed = False
         self._warned: set[str] = set()
         self.errors: list[str] = []
+        self.stopped_by: dict | None = None
         self.frames_written = self.frames_dropped = self.frames_failed = 0
         created = self._make_dir()
         try:
@@ -95,6 +96,12 @@ class Recorder:
 
     def event(self, event: Event) -> None:
         self._line("events", event.t_s, event)
+        cause = event.data.get("cause") if event.kind == "abort" else None
+        if cause is not None and self.stopped_by is None:
+            # what ended the run early: end.json says so (docs/logs.md)
+            self.stopped_by = {"cause": cause, "reason": event.reason}
+            if cause != "signal":
+                self.errors.append(event.reason)
 
     def status(self, status: Status) -> None:
         self._line("status", status.t_s, status)
@@ -140,7 +147,7 @@ class Recorder:
                 "closed_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
                 "frames_written": self.frames_written, "frames_dropped": self.frames_dropped,
                 "frames_failed": self.frames_failed, "lines": dict(self._lines),
-                "errors": self.errors})
+                "errors": self.errors, "stopped_by": self.stopped_by})
         except InputError as exc:
             self._warn("end", f"recorder: {exc}")
 

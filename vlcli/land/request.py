@@ -11,8 +11,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from vlcli.errors import InputError
+from vlcli.errors import InputError, VlError
 from vlcli.frames import CameraMount
+from vlcli.land import interrupt
 from vlcli.land.autopilot import AUTOPILOTS
 from vlcli.land.camera_faults import CameraFaults
 from vlcli.land.events import Event, Sink, Sinks
@@ -70,7 +71,13 @@ class LandRequest:
 
 def land(request: LandRequest, output: Callable[[Recorder], Sink]) -> dict:
     """Checks ``request``, records the run (``output(recorder)`` is the display beside the
-    recorder) and flies it; returns the summary (``landed`` among it)."""
+    recorder) and flies it; returns the summary (``landed`` among it). SIGINT and SIGTERM stop
+    it safely (vlcli.land.interrupt)."""
+    with interrupt.handlers():
+        return _land(request, output)
+
+
+def _land(request: LandRequest, output: Callable[[Recorder], Sink]) -> dict:
     r = request
     if r.engage not in ("land", "auto"):
         raise InputError(f"{r.engage!r} is not land or auto", field="--engage")
@@ -80,6 +87,12 @@ def land(request: LandRequest, output: Callable[[Recorder], Sink]) -> dict:
                          field="--device")
     if r.takeoff is not None and not r.arm:
         raise InputError("--takeoff flies only with --arm as well", field="--takeoff")
+    if r.sim and r.source != "sim":
+        raise InputError("--sim renders its own camera: --source is for --device",
+                         field="--source")
+    if r.sim and r.signing_key is not None:
+        raise InputError("--sim's link is in-process and unsigned: --signing-key is for "
+                         "--device", field="--signing-key")
     config = controller_config(r.strategy, engage=r.engage, law=r.law, servo=r.servo)
     if not (0 <= r.hold_s <= 3600):
         raise InputError(f"{r.hold_s:g} is not in 0..3600 s", field="--hold-s")
@@ -91,6 +104,8 @@ def land(request: LandRequest, output: Callable[[Recorder], Sink]) -> dict:
     world = scenario_from_options(r.scenario, r.world, r.set_ or [], pad=r.pad,
                                   autopilot=r.autopilot if r.sim and r.autopilot != "auto"
                                   else None, no_gps=r.no_gps)
+    if r.sim and r.engage == "auto":
+        _check_someone_lands(world)
     speedup = parse_speedup(r.speedup)
     mount = parse_mount(r.mount)
     camera = _camera(r.camera)
@@ -137,8 +152,36 @@ def land(request: LandRequest, output: Callable[[Recorder], Sink]) -> dict:
         sinks.event(Event(0.0, "summary", "landed" if summary["landed"] else "not landed",
                           data=summary))
         return summary
+    except VlError as exc:
+        if not getattr(exc, "recorded", False):
+            recorder.event(_refusal(exc))  # the log says why it ends here (docs/logs.md)
+        raise
     finally:
         sinks.close()
+
+
+def _refusal(exc: VlError) -> Event:
+    """The log's last event for a run refused or ended before vl commanded anything."""
+    cause = "signal" if isinstance(exc, interrupt.Interrupted) else \
+        "refused" if isinstance(exc, InputError) else "error"
+    return Event(0.0, "abort", str(exc), data={"cause": cause, "error": str(exc)})
+
+
+def _check_someone_lands(world) -> None:
+    """``--sim --engage auto``: vl never switches to LAND, so only the scenario's pilot (its
+    mode change fault) can; without one the simulated vehicle would hover until vl's time
+    limit."""
+    from vlcli.mavlink.modes import ARDUPILOT, LAND, PX4, PX4_LAND, PX4_PRECLAND, mode_number
+
+    f = world.faults
+    px4 = world.vehicle.autopilot == "px4"
+    landing = (PX4_LAND, PX4_PRECLAND) if px4 else (LAND,)
+    if not math.isnan(f.mode_change_at_s) and mode_number(
+            f.mode_change_to, autopilot=PX4 if px4 else ARDUPILOT) in landing:
+        return
+    raise InputError("with --engage auto the pilot switches to LAND, and nothing in the "
+                     "simulator does: add --mode-change-at-s T --mode-change-to LAND (the "
+                     "simulated pilot), or use --engage land", field="--engage")
 
 
 def parse_speedup(text: str) -> float:

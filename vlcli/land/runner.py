@@ -11,19 +11,26 @@ vl is in control, and reports everything through the sinks.
 from __future__ import annotations
 
 import math
+import signal
 import statistics
 import time
+import traceback
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 
 import numpy as np
 
-from vlcli.errors import InputError, VlError
+from vlcli.errors import InputError, InternalError, PluginError, VlError
 from vlcli.land import autopilot as ap
+from vlcli.land import interrupt
 from vlcli.land import machine as sm
+from vlcli.land import stop
 from vlcli.land.clock import wait_until
 from vlcli.land.events import Event, Status
 from vlcli.land.params import read_params
 from vlcli.land.precland import PARAMS, check_params, lag_advice
+from vlcli.plugin_calls import call, wrong
+from vlcli.types import Command
 from vlcli.mavlink.dialect import mavlink
 from vlcli.mavlink.modes import GUIDED, PX4, PX4_LOITER, PX4_OFFBOARD, PX4_TAKEOFF
 
@@ -70,6 +77,7 @@ class RunResult:
     end_t_s: float = 0.0
     events: list[Event] = field(default_factory=list)
     lag_s: float | None = None
+    stop: Event | None = None  # the abort event of a run ended by an error or a signal
 
     @property
     def latency_ms_median(self) -> float | None:
@@ -82,7 +90,7 @@ class RunResult:
 
 class Runner:
     def __init__(self, link, camera, pipeline, controller, clock, sinks, options: LandOptions,
-                 *, device: str = "", source: str = ""):
+                 *, device: str = "", source: str = "", strategy: str | None = None):
         self.link = link
         self.camera = camera  # polling (vlcli.land.sources)
         self.pipeline = pipeline
@@ -92,6 +100,7 @@ class Runner:
         self.opt = options
         self.device = device
         self.source = source
+        self.strategy = strategy
         self.by_velocity = getattr(controller, "wants", "landing_target") == "velocity"
         self.flavour = ap.flavour(3, self.by_velocity)
         self.machine = self._machine()
@@ -354,35 +363,170 @@ class Runner:
     # --- the loop ---
 
     def run(self) -> RunResult:
+        """The whole run. An exception or a signal once anything may fly ends in the safe stop
+        (:meth:`_stop`), said and recorded, then propagates (a signal as
+        :class:`~vlcli.land.interrupt.Interrupted`, anything unexpected as InternalError)."""
         try:
-            self.preflight()
-            if self.opt.takeoff_m is not None and self.opt.arm:
-                self.takeoff()
-            else:
-                self.wait_for_pilot()
-            self._rc_baseline = self._rc_sticks()
-            if self.opt.hold_s > 0:
-                self.hold_over_pad()
-            self._last_heard_s = self.clock.now_s()
-            self._started = True
-            for e in self.machine.start(self._vehicle_now(), self._mode(),
-                                        "vl in control in "
-                                        f"{self.flavour.mode_name(self._mode())}: searching "
-                                        "for the pad"):
-                self._emit(e)
-            if self._first_frame is not None:
-                self._handle_frame(self._first_frame)
-            self._loop()
-            if self.opt.vision_position:
-                self._stream_after_release()
+            with interrupt.flight():
+                try:
+                    self._fly()
+                except BaseException as exc:
+                    ended = self._ended_by(exc)
+                    if ended is exc:
+                        raise
+                    raise ended from exc
         finally:
             self.result.state = self.machine.state
             self.result.end_t_s = self._vehicle_now()
         return self.result
 
+    def _fly(self) -> None:
+        self.preflight()
+        if self.opt.takeoff_m is not None and self.opt.arm:
+            self.takeoff()
+        else:
+            self.wait_for_pilot()
+        self._rc_baseline = self._rc_sticks()
+        if self.opt.hold_s > 0:
+            self.hold_over_pad()
+        self._last_heard_s = self.clock.now_s()
+        self._started = True
+        for e in self.machine.start(self._vehicle_now(), self._mode(),
+                                    "vl in control in "
+                                    f"{self.flavour.mode_name(self._mode())}: searching "
+                                    "for the pad"):
+            self._emit(e)
+        if self._first_frame is not None:
+            self._handle_frame(self._first_frame)
+        self._loop()
+        if self.opt.vision_position:
+            self._stream_after_release()
+
+    # --- an error or a signal ---
+
+    def _ended_by(self, exc: BaseException) -> BaseException:
+        """What ``exc`` ends the run with, after the safe stop if anything may be flying."""
+        signum = exc.signum if isinstance(exc, interrupt.Interrupted) else \
+            signal.SIGINT if isinstance(exc, KeyboardInterrupt) else None
+        if signum is not None:
+            why = interrupt.signal_name(signum) + (" (Ctrl-C)" if signum ==
+                                                    signal.SIGINT else "")
+            cause, data = "signal", {"signal": interrupt.signal_name(signum)}
+        elif isinstance(exc, VlError):
+            why, cause = str(exc), "internal_error" if isinstance(exc, PluginError) else "error"
+            data = {"error": why, **_traceback(exc.__cause__)}
+        elif isinstance(exc, Exception):
+            why, cause = f"internal error: {type(exc).__name__}: {exc}{_where(exc)}", \
+                "internal_error"
+            data = {"error": why, **_traceback(exc)}
+        else:
+            return exc  # SystemExit and the like: not vl's to judge
+        airborne = self._started or self.link.telemetry().armed
+        if not airborne:  # nothing was commanded: an ordinary refusal or error
+            return InternalError(why) if cause == "internal_error" else exc
+        says = self._stop(stop.SIGNAL if signum is not None else stop.INTERNAL_ERROR,
+                          why, cause, data)
+        if signum is not None:
+            ended = interrupt.Interrupted(signum, f"stopped by {why}: {says}")
+        elif cause == "internal_error":
+            ended = InternalError(f"{why}; {says}")
+        else:
+            exc.args = (f"{why}; {says}",)
+            ended = exc
+        ended.recorded = True  # the abort event is in the log (vlcli.land.request)
+        return ended
+
+    def _stop(self, cause: str, why: str, kind: str, data: dict) -> str:
+        """Stop commanding and leave the vehicle as :func:`vlcli.land.stop.plan` says; say so
+        and record it. Never raises; returns what was done."""
+        phase = self.machine.state
+        try:
+            tel = self.link.telemetry()
+            mode, armed = self._mode(), tel.armed
+        except Exception:  # a broken link: nothing to command through it
+            mode, armed = None, True
+        plan = stop.plan(cause, phase, mode=mode, vl_has_mode=self._vl_has_mode(mode),
+                         armed=armed, flavour=self.flavour,
+                         vision_position=self.opt.vision_position)
+        if self.machine.in_control:
+            self.machine.state = sm.RELEASED
+        self._started = False  # nothing more from the loop
+        failed = self._command_stop(plan)
+        says = plan.says + (f" (could not send: {failed})" if failed else "")
+        target = None if plan.mode is None else self.flavour.mode_name(plan.mode)
+        event = Event(self._safe_now(), "abort", f"{why}: {says}", state=sm.RELEASED,
+                      previous=phase, data={"cause": kind, **data, "phase": phase,
+                                            "mode": target or self.flavour.mode_name(mode)})
+        self.result.stop = event
+        self._emit_safely(event)
+        if plan.mode is not None and not failed:
+            confirmed = self._confirm_mode(plan)
+            self._emit_safely(Event(self._safe_now(), "info" if confirmed else "warning",
+                                    f"the vehicle is in {target}" if confirmed else
+                                    f"the autopilot did not confirm {target} within 3 s: take "
+                                    "over", data={"mode": self.flavour.mode_name(self._mode())}))
+        return says
+
+    def _command_stop(self, plan: stop.StopPlan) -> str | None:
+        try:
+            if plan.zero_velocity:
+                self.link.send_velocity_ned(0.0, 0.0, 0.0, 0.0)
+            if plan.mode is not None:
+                self.link.set_mode(plan.mode, wait_s=None)
+        except Exception as exc:
+            return f"{type(exc).__name__}: {exc}"
+        return None
+
+    def _confirm_mode(self, plan: stop.StopPlan, timeout_s: float = 3.0) -> bool:
+        """Lets the autopilot take the stop's mode (re-sent each second), sending nothing
+        else."""
+        sent = [self.clock.now_s()]
+
+        def entered() -> bool:
+            if self._mode() == plan.mode:
+                return True
+            if self.clock.now_s() - sent[0] >= 1.0:
+                self._command_stop(plan)
+                sent[0] = self.clock.now_s()
+            return False
+
+        try:
+            return wait_until(self.clock, entered, timeout_s)
+        except BaseException:  # a signal during the wait, a closed simulator: stop waiting
+            return self._mode() == plan.mode
+
+    def _vl_has_mode(self, mode: int | None) -> bool:
+        """Whether vl put the vehicle in ``mode`` (else the pilot did); unknown counts as vl's."""
+        if mode is None:
+            return True
+        px4 = self.flavour.is_px4
+        mine = set(self.machine.commanded_modes)
+        if self.opt.arm:
+            mine |= {PX4_LOITER, PX4_TAKEOFF} if px4 else {GUIDED}
+        if self.opt.hold_s > 0:
+            mine.add(PX4_OFFBOARD if px4 else GUIDED)
+        return mode in mine
+
+    def _safe_now(self) -> float:
+        try:
+            return self._vehicle_now()
+        except Exception:
+            return 0.0
+
+    def _emit_safely(self, event: Event) -> None:
+        """An event that must reach every sink that still works (a broken one is skipped)."""
+        self.result.events.append(event)
+        self._last_event = event.reason
+        for sink in getattr(self.sinks, "sinks", [self.sinks]):
+            try:
+                sink.event(event)
+            except Exception:
+                pass
+
     def _loop(self) -> None:
         deadline = self.clock.now_s() + self.opt.max_duration_s
         while self.machine.in_control:
+            interrupt.check()
             if self.clock.now_s() > deadline:
                 self._emit(Event(self._vehicle_now(), "abort", "run too long: vl stops",
                                  state=sm.RELEASED, previous=self.machine.state))
@@ -439,7 +583,10 @@ class Runner:
         self._state = res.state
         if not self._started:
             return
-        command = self.controller.step(res.state, replace(tel, attitude=att))
+        command = call("controller", self.strategy, "step", self.controller.step, res.state,
+                       replace(tel, attitude=att))
+        if not isinstance(command, Command):
+            raise wrong("controller", self.strategy, "step", command, "a Command")
         self.sinks.record("commands", frame.t_capture_s, command)
         self._send(command, frame)
 
@@ -648,3 +795,19 @@ class Runner:
                         "a frame" + (f"; {advice}" if advice else ""),
                         latency_ms_median=round(r.latency_ms_median, 2),
                         pipeline_ms_median=round(r.compute_ms_median, 2))
+
+
+def _where(exc: BaseException) -> str:
+    """`` (file.py:123 in function)``: where ``exc`` was raised."""
+    frames = traceback.extract_tb(exc.__traceback__)
+    if not frames:
+        return ""
+    last = frames[-1]
+    return f" ({Path(last.filename).name}:{last.lineno} in {last.name})"
+
+
+def _traceback(exc: BaseException | None) -> dict:
+    if exc is None:
+        return {}
+    return {"traceback": "".join(traceback.format_exception(type(exc), exc,
+                                                            exc.__traceback__))}

@@ -77,8 +77,13 @@ def land_sim(scenario: Scenario, sinks, *, speedup: float = math.inf, start_heig
             config.setdefault("gear_height_m", scenario.vehicle.gear_height_m)
         controller = controller_from(strategy, config=config)
         runner = Runner(link, source, pipeline, controller, clock, sinks, options,
-                        device="vl sim (built in)", source="sim")
-        result = runner.run()
+                        device="vl sim (built in)", source="sim", strategy=strategy)
+        try:
+            result = runner.run()
+        except BaseException as exc:
+            if runner.result.stop is not None:  # stopped in flight: the truth after the stop
+                exc.summary = _summary(scenario, runner.result, runner, server.summary(), sinks)
+            raise
         runner.finish()
         # let the autopilot finish what it is doing (disarm after touchdown) on the record
         end = clock.now_s() + 0.5
@@ -92,6 +97,12 @@ def land_sim(scenario: Scenario, sinks, *, speedup: float = math.inf, start_heig
         if link is not None:
             link.close()
         server.close()
+    return _summary(scenario, result, runner, truth, sinks)
+
+
+def _summary(scenario: Scenario, result, runner, truth: dict, sinks) -> dict:
+    """The run's summary against the simulator's truth, reported as the last event; with the
+    simulator's own events."""
     pad = np.array([scenario.pad.north_m, scenario.pad.east_m])
     touchdowns = truth["touchdowns"]
     error = None

@@ -16,7 +16,12 @@ def resolve_pad(spec: str, registry: plugins.Registry | None = None) -> Pad:
     registry = registry or plugins.registry()
     path = Path(spec)
     if spec in registry.names("pads") and not path.is_file():
-        return registry.get("pads", spec).factory()
+        from vlcli.plugin_calls import call, wrong
+
+        pad = call("pad", spec, "factory", registry.get("pads", spec).factory)
+        if not isinstance(pad, Pad):
+            raise wrong("pad", spec, "factory", pad, "a Pad")
+        return pad
     if path.suffix.lower() in (".yaml", ".yml") or path.exists():
         return load_pad_file(path)
     known = ", ".join(registry.names("pads")) or "none"

@@ -14,11 +14,12 @@ import numpy as np
 
 from vlcli import plugins
 from vlcli.camera import CameraModel
-from vlcli.errors import InputError, VlError
+from vlcli.errors import InputError, PluginError, VlError
 from vlcli.estimation.attitude import Attitude
 from vlcli.estimation.gate import GateResult, PoseGate
 from vlcli.frames import CameraMount
 from vlcli.pad import Pad
+from vlcli.plugin_calls import call, wrong
 from vlcli.types import Detection, Frame, Measurement, PoseEstimate, TargetState
 
 
@@ -77,12 +78,15 @@ class Pipeline:
                 found[hook] = registry.get(hook, name)
             except InputError as exc:
                 raise InputError(str(exc), field=flag) from None
+        made = call("estimator", estimator, "factory", found["estimators"].factory, pad, camera,
+                    **(estimator_options or {}))
         return cls(pad, camera, mount,
-                   detector=found["detectors"].factory(pad, camera),
-                   estimator=PoseGate(found["estimators"].factory(pad, camera,
-                                                                  **(estimator_options or {})),
-                                      camera, estimator),
-                   filter=None if filter is None else found["filters"].factory(filter_config),
+                   detector=call("detector", detector, "factory", found["detectors"].factory,
+                                 pad, camera),
+                   estimator=PoseGate(made, camera, estimator),
+                   filter=None if filter is None else call("filter", filter, "factory",
+                                                           found["filters"].factory,
+                                                           filter_config),
                    names={"detector": detector, "estimator": estimator, "filter": filter})
 
     def check_frame_size(self, frame: Frame, source: str) -> None:
@@ -98,8 +102,19 @@ class Pipeline:
         on a pose it refuses), with the markers it dropped and its reason when there is none."""
         try:
             return self.estimator.estimate(detections, attitude, image_size_px=image_size_px)
+        except PluginError:
+            raise
         except VlError as exc:
             return GateResult(None, (), (), str(exc))
+
+    def detect(self, image) -> tuple[Detection, ...]:
+        """The detector's markers; a detector that raises or returns anything but a list of
+        :class:`Detection` is named in a :class:`PluginError`."""
+        name = self.names.get("detector")
+        got = call("detector", name, "detect", self.detector.detect, image)
+        if not isinstance(got, (list, tuple)) or not all(isinstance(d, Detection) for d in got):
+            raise wrong("detector", name, "detect", got, "a list of Detection")
+        return tuple(got)
 
     def measure(self, frame: Frame, attitude=None,
                 detections: tuple[Detection, ...] | None = None) -> Measured:
@@ -107,7 +122,7 @@ class Pipeline:
         runs this part in parallel). ``detections`` already found skip the detector."""
         start = time.perf_counter()
         if detections is None:
-            detections = tuple(self.detector.detect(frame.image))
+            detections = self.detect(frame.image)
         pose, reason, rejected = None, "", ()
         if detections:
             prior = None if attitude is None else Attitude(attitude.roll_rad, attitude.pitch_rad,
@@ -129,17 +144,25 @@ class Pipeline:
         start = time.perf_counter()
         R_ned_body = None if attitude is None else attitude.R_ned_body
         t_s, pose, reason = measured.t_capture_s, measured.pose, measured.reason
-        self.filter.predict(t_s)
+        name = self.names.get("filter")
+        call("filter", name, "predict", self.filter.predict, t_s)
         accepted = False
         if pose is not None:
-            accepted = bool(self.filter.update(Measurement(
+            accepted = bool(call("filter", name, "update", self.filter.update, Measurement(
                 t_s, pose, R_ned_body, self.mount.R_body_cam, self.mount.t_body_cam_m,
                 rangefinder_m)))
             if not accepted:
                 reason = "the filter refused the pose"
         return FrameResult(measured.frame_index, t_s, measured.detections, pose, accepted,
-                           self.filter.state, measured.compute_s + time.perf_counter() - start,
-                           reason)
+                           self._filter_state(), measured.compute_s + time.perf_counter() -
+                           start, reason)
+
+    def _filter_state(self) -> TargetState:
+        name = self.names.get("filter")
+        state = call("filter", name, "state", lambda: self.filter.state)
+        if not isinstance(state, TargetState):
+            raise wrong("filter", name, "state", state, "a TargetState")
+        return state
 
     def process(self, frame: Frame, attitude=None,
                 rangefinder_m: float | None = None) -> FrameResult:
@@ -148,6 +171,6 @@ class Pipeline:
         return self.fuse(self.measure(frame, attitude), attitude, rangefinder_m)
 
     def predict(self, t_s: float) -> TargetState:
-        self.filter.predict(t_s)
-        return self.filter.state
+        call("filter", self.names.get("filter"), "predict", self.filter.predict, t_s)
+        return self._filter_state()
 

@@ -56,3 +56,32 @@ def install(monkeypatch, at: int, how: str) -> None:
     monkeypatch.setattr(plugins, "get_plugin_manager", with_faulty)
     monkeypatch.setitem(FAULT, "at", at)
     monkeypatch.setitem(FAULT, "how", how)
+
+
+SMALL = ["--set", "camera.width_px=640", "--set", "camera.height_px=360", "--seed", "2",
+         "--pad-north-m", "0.8", "--pad-east-m", "0.5"]
+# the same seed lands the same way every time: with precland the search is frames 1-5, the
+# approach 5-47, the descent 47-145, the final metre 145-208 (the test checks the phase)
+PHASE_FRAME = {"search": 3, "descend": 100, "final": 170}
+
+
+def land_cli(tmp_path, monkeypatch, at: int, how: str, *args):
+    """``vl land --sim`` at half resolution with the ``faulty`` detector failing at call
+    ``at``; returns (CliRunner result, the run's Log)."""
+    from typer.testing import CliRunner
+
+    from vlcli.cli import app
+    from vlcli.land.log import Log
+
+    install(monkeypatch, at, how)
+    log_dir = tmp_path / "run"
+    result = CliRunner().invoke(app, ["land", "--sim", "--detector", "faulty", "--log-dir",
+                                      str(log_dir), *SMALL, *args])
+    return result, Log(log_dir)
+
+
+def stop_events(log):
+    """The abort event that ended the run, and every event after it."""
+    events = log.events()
+    first = next(i for i, e in enumerate(events) if e.kind == "abort" and "cause" in e.data)
+    return events[first], events[first + 1:]

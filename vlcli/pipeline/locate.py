@@ -16,6 +16,7 @@ import numpy as np
 
 from vlcli import plugins
 from vlcli.camera import CameraModel
+from vlcli.errors import PluginError
 from vlcli.geometry import camera_rpy_deg
 from vlcli.pipeline.inputs import Item, read_all
 from vlcli.pipeline.pipeline import Pipeline
@@ -133,7 +134,10 @@ class Locator:
             return Located(found=False, error=(
                 f"image is {w}x{h} px but the camera file {label} is for "
                 f"{self.camera.width_px}x{self.camera.height_px} px"), **base)
-        m = self._pipeline.measure(Frame(item.image, item.t_s or 0.0))
+        try:
+            m = self._pipeline.measure(Frame(item.image, item.t_s or 0.0))
+        except PluginError as exc:
+            raise PluginError(f"{item.name}: {exc}") from exc
         if not m.detections:
             return Located(found=False, reason="no pad marker found", **base)
         return Located(found=m.pose is not None, pose=m.pose, detections=m.detections,

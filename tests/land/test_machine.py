@@ -81,6 +81,16 @@ def test_engage_auto_never_changes_the_mode():
     assert actions == []
 
 
+def test_engage_auto_tells_the_pilot_once_to_switch_to_land():
+    m = Machine(engage="auto")
+    m.start(0.0, LOITER, "go")
+    events, actions = m.step(replace(FLYING, mode=LOITER))
+    assert [e.reason for e in events] == [
+        "target locked: switch to LAND to land (--engage auto: vl never changes the mode)"]
+    assert actions == []
+    assert m.step(replace(FLYING, t_s=10.5, mode=LOITER)) == ([], [])
+
+
 def test_taking_control_is_a_transition_from_the_hand_over():
     m = Machine()
     assert m.state == "handover"

@@ -92,6 +92,7 @@ class Machine:
     _diverging_since_s: float | None = None
     _regained_s: float = -math.inf
     _search_step_s: float = 0.0  # when search last climbed (or began)
+    _told_to_land: bool = False  # --engage auto: the pilot was told to switch to LAND
 
     def start(self, t_s: float, mode: int | None, reason: str) -> list[Event]:
         self._expected_mode = mode
@@ -211,6 +212,11 @@ class Machine:
                                        f"target locked: {self._name(self.landing_mode)}")
                 elif landing:
                     events += self._go(o.t_s, APPROACH, "target locked and the pilot chose LAND")
+                elif not self._told_to_land:
+                    self._told_to_land = True
+                    events.append(Event(o.t_s, "info", "target locked: switch to "
+                                        f"{self._name(self.landing_mode)} to land (--engage "
+                                        "auto: vl never changes the mode)"))
             elif o.t_s - self._entered_s > L.search_timeout_s:
                 events += self._give_up(o, f"no target within {L.search_timeout_s:g} s", actions)
             else:

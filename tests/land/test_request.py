@@ -31,6 +31,8 @@ def test_a_sim_log_records_the_camera_the_simulator_renders(tmp_path):
     (LandRequest(sim=True, speedup="0"), "--speedup"),
     (LandRequest(sim=True, engage="later"), "--engage"),
     (LandRequest(sim=True, no_gps=True, strategy="servo", law="q"), "--law"),
+    (LandRequest(sim=True, detector="nonesuch"), "--detector"),
+    (LandRequest(sim=True, filter_="nonesuch"), "--filter"),
 ])
 def test_a_refused_request_leaves_no_log_behind(tmp_path, request_, field):
     log_dir = tmp_path / "run"

@@ -106,6 +106,7 @@ def _land(request: LandRequest, output: Callable[[Recorder], Sink]) -> dict:
                                   else None, no_gps=r.no_gps)
     if r.sim and r.engage == "auto":
         _check_someone_lands(world)
+    _check_plugin_names(r)
     speedup = parse_speedup(r.speedup)
     mount = parse_mount(r.mount)
     camera = _camera(r.camera)
@@ -165,6 +166,20 @@ def _refusal(exc: VlError) -> Event:
     cause = "signal" if isinstance(exc, interrupt.Interrupted) else \
         "refused" if isinstance(exc, InputError) else "error"
     return Event(0.0, "abort", str(exc), data={"cause": cause, "error": str(exc)})
+
+
+def _check_plugin_names(r: LandRequest) -> None:
+    """Unknown plugin names are usage errors: refused before a log directory is made."""
+    from vlcli import plugins
+
+    registry = plugins.registry()
+    for hook, name, flag in (("detectors", r.detector, "--detector"),
+                             ("estimators", r.estimator, "--estimator"),
+                             ("filters", r.filter_, "--filter")):
+        try:
+            registry.get(hook, name)
+        except InputError as exc:
+            raise InputError(str(exc), field=flag) from None
 
 
 def _check_someone_lands(world) -> None:

@@ -421,7 +421,10 @@ class Runner:
             data = {"error": why, **_traceback(exc)}
         else:
             return exc  # SystemExit and the like: not vl's to judge
-        airborne = self._started or self.link.telemetry().armed
+        try:
+            airborne = self._started or self.link.telemetry().armed
+        except Exception:  # a broken link: act as if the vehicle may be flying
+            airborne = True
         if not airborne:  # nothing was commanded: an ordinary refusal or error
             return InternalError(why) if cause == "internal_error" else exc
         says = self._stop(stop.SIGNAL if signum is not None else stop.INTERNAL_ERROR,

@@ -4,11 +4,12 @@ An internal error (an exception in a plugin, the controller, the recorder) or a 
 (Ctrl-C, SIGTERM) ends vl's control the way a loss or a pilot's abort does: vl stops
 commanding and leaves the vehicle in a mode the autopilot flies by itself. Above the final
 height that is a hold (ArduPilot LOITER, PX4 AUTO.LOITER), which needs no setpoint from vl; in
-the final metre an internal error lets the autopilot land straight down (LAND), as a lost target
-does there, while a signal is the pilot's abort and holds. A mode the pilot chose (``--engage auto``: every mode but vl's take-off) stays; with
-``--vision-position`` vl's position stream ends with vl, so the hold is the autopilot's LAND.
-Where vl was flying setpoints (GUIDED, OFFBOARD) a zero-velocity setpoint goes first, so no
-descending setpoint stays in place while the mode changes.
+the final metre an internal error lets the autopilot land straight down (LAND), as a lost
+target does there, while a signal is the pilot's abort and holds. A mode the pilot chose
+(with ``--engage auto``, every mode but vl's take-off) stays; with ``--vision-position`` vl's
+position stream ends with vl, so the hold is the autopilot's LAND. Where vl was flying
+setpoints (GUIDED, OFFBOARD) a zero-velocity setpoint goes first, so no descending setpoint
+stays in place while the mode changes.
 """
 
 from __future__ import annotations

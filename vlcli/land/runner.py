@@ -5,7 +5,8 @@ autopilot's precision-landing parameters, a first camera frame of the camera mod
 EKF's absolute position. Then either the pilot hands over (armed and airborne), or, only when
 told (``arm``/``takeoff_m``), vl arms in GUIDED and takes off. The loop runs every frame through
 the pipeline and the controller, sends what the controller asks while the state machine says
-vl is in control, and reports everything through the sinks.
+vl is in control, and reports everything through the sinks. An exception or a signal once
+anything may fly ends in the safe stop (:mod:`vlcli.land.stop`), said and recorded.
 """
 
 from __future__ import annotations
@@ -426,7 +427,7 @@ class Runner:
         except Exception:  # a broken link: act as if the vehicle may be flying
             airborne = True
         if not airborne:  # nothing was commanded: an ordinary refusal or error
-            return InternalError(why) if cause == "internal_error" else exc
+            return exc if isinstance(exc, VlError) else InternalError(why)
         says = self._stop(stop.SIGNAL if signum is not None else stop.INTERNAL_ERROR,
                           why, cause, data)
         if signum is not None:

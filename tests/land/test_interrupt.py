@@ -15,24 +15,27 @@ from support.faulty_plugins import PHASE_FRAME, SMALL, land_cli, stop_events
 from vlcli.land.log import Log
 
 
-@pytest.mark.parametrize("phase, how, args, code", [
-    ("search", "SIGINT", [], 130),
-    ("descend", "SIGTERM", [], 143),
-    ("final", "SIGINT", [], 130),  # the pilot's abort holds, even in the final metre
-    ("descend", "SIGINT", ["--strategy", "servo"], 130),  # servo's descent: frames 25-88
+@pytest.mark.parametrize("phase, how, args, code, mode", [
+    ("search", "SIGINT", [], 130, "LOITER"),
+    ("descend", "SIGTERM", [], 143, "LOITER"),
+    ("final", "SIGINT", [], 130, "LOITER"),  # the pilot's abort holds, even in the final metre
+    # servo's descent: frames 25-88; PX4's precland descent: frames 25-133
+    ("descend", "SIGINT", ["--strategy", "servo"], 130, "LOITER"),
+    ("descend", "SIGINT", ["--autopilot", "px4"], 130, "AUTO.LOITER"),
 ])
-def test_a_signal_stops_commanding_and_holds(tmp_path, monkeypatch, phase, how, args, code):
+def test_a_signal_stops_commanding_and_holds(tmp_path, monkeypatch, phase, how, args, code,
+                                             mode):
     at = 60 if args else PHASE_FRAME[phase]
     result, log = land_cli(tmp_path, monkeypatch, at, how, *args)
     assert result.exit_code == code, result.output
     assert "Traceback" not in result.output
     abort, after = stop_events(log)
     assert abort.previous == phase and abort.data == {
-        "cause": "signal", "signal": how, "phase": phase, "mode": "LOITER"}
-    assert abort.reason.startswith(how) and "LOITER holds position" in abort.reason
+        "cause": "signal", "signal": how, "phase": phase, "mode": mode}
+    assert abort.reason.startswith(how) and f"{mode} holds position" in abort.reason
     assert [e.kind for e in after] == ["info", "summary"]
-    assert after[0].reason == "the vehicle is in LOITER"
-    assert after[1].data["mode"] == "LOITER" and not after[1].data["landed"]
+    assert after[0].reason == f"the vehicle is in {mode}"
+    assert after[1].data["mode"] == mode and not after[1].data["landed"]
     # said on the console: the event, then one line
     assert f"abort: {how}" in result.output
     assert f"error: stopped by {how}" in result.output.splitlines()[-1]
@@ -41,7 +44,7 @@ def test_a_signal_stops_commanding_and_holds(tmp_path, monkeypatch, phase, how, 
     # nothing went out after the stop: every command was logged before it
     commands = log.read("commands")
     assert commands and commands[-1].t_s <= abort.t_s
-    if args:  # servo: GUIDED's last setpoint was a descent; LOITER flies none of it
+    if "servo" in args:  # GUIDED's last setpoint was a descent; LOITER flies none of it
         assert commands[-1].value.kind == "velocity" and commands[-1].value.velocity_ned_mps[2] > 0
 
 

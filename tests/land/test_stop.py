@@ -65,23 +65,27 @@ def _check_recorded(result, log, phase, mode, cause="internal_error"):
     return abort, errors[0]
 
 
-@pytest.mark.parametrize("phase, how, mode, says", [
-    ("search", "none", "LOITER", "returned None, not a list of Detection"),
-    ("descend", "raise", "LOITER", "raised RuntimeError: boom at frame 100"),
-    ("final", "wrong", "LAND", "returned a str ('markers'), not a list of Detection"),
+@pytest.mark.parametrize("phase, how, mode, says, args", [
+    ("search", "none", "LOITER", "returned None, not a list of Detection", []),
+    ("descend", "raise", "LOITER", "raised RuntimeError: boom at frame 100", []),
+    ("final", "wrong", "LAND", "returned a str ('markers'), not a list of Detection", []),
+    # PX4's precland final metre is frames 133-166: from AUTO.PRECLAND to AUTO.LAND
+    ("final", "raise", "AUTO.LAND", "raised RuntimeError: boom at frame 150",
+     ["--autopilot", "px4"]),
 ])
 def test_a_failing_detector_stops_the_flight_safely(tmp_path, monkeypatch, phase, how, mode,
-                                                    says):
-    result, log = land_cli(tmp_path, monkeypatch, PHASE_FRAME[phase], how)
+                                                    says, args):
+    at = 150 if args else PHASE_FRAME[phase]
+    result, log = land_cli(tmp_path, monkeypatch, at, how, *args)
     assert result.exit_code == 1, result.output
     abort, line = _check_recorded(result, log, phase, mode)
     assert f"detector plugin 'faulty': detect() {says}" in abort.reason
     assert f"detector plugin 'faulty': detect() {says}" in line
     assert log.end["errors"] == [abort.reason]
     if how == "raise":  # the plugin's own traceback is in the log, not on the console
-        assert "boom at frame 100" in abort.data["traceback"]
-    if mode == "LOITER":
-        assert after_is_confirmed(log, "LOITER")
+        assert f"boom at frame {at}" in abort.data["traceback"]
+    if mode != "LAND":  # a mode change vl asked for, confirmed by the autopilot
+        assert after_is_confirmed(log, mode)
 
 
 def after_is_confirmed(log, mode):

@@ -11,9 +11,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from vlcli.errors import InputError, check_number
+from vlcli.errors import InputError, VlError, check_number
 from vlcli.frames import CameraMount
-from vlcli.land import MAX_HEIGHT_M
+from vlcli.land import MAX_HEIGHT_M, interrupt
 from vlcli.land.autopilot import AUTOPILOTS
 from vlcli.land.camera_faults import CameraFaults
 from vlcli.land.events import Event, Sink, Sinks
@@ -84,7 +84,13 @@ class LandRequest:
 
 def land(request: LandRequest, output: Callable[[Recorder], Sink]) -> dict:
     """Checks ``request``, records the run (``output(recorder)`` is the display beside the
-    recorder) and flies it; returns the summary (``landed`` among it)."""
+    recorder) and flies it; returns the summary (``landed`` among it). SIGINT and SIGTERM stop
+    it safely (vlcli.land.interrupt)."""
+    with interrupt.handlers():
+        return _land(request, output)
+
+
+def _land(request: LandRequest, output: Callable[[Recorder], Sink]) -> dict:
     r = request
     check_request_numbers(r)
     if r.engage not in ("land", "auto"):
@@ -95,6 +101,12 @@ def land(request: LandRequest, output: Callable[[Recorder], Sink]) -> dict:
                          field="--device")
     if r.takeoff is not None and not r.arm:
         raise InputError("--takeoff flies only with --arm as well", field="--takeoff")
+    if r.sim and r.source != "sim":
+        raise InputError("--sim renders its own camera: --source is for --device",
+                         field="--source")
+    if r.sim and r.signing_key is not None:
+        raise InputError("--sim's link is in-process and unsigned: --signing-key is for "
+                         "--device", field="--signing-key")
     config = controller_config(r.strategy, engage=r.engage, law=r.law, servo=r.servo)
     if r.autopilot not in AUTOPILOTS:
         raise InputError(f"{r.autopilot!r} is not auto, ardupilot or px4", field="--autopilot")
@@ -104,6 +116,9 @@ def land(request: LandRequest, output: Callable[[Recorder], Sink]) -> dict:
     world = scenario_from_options(r.scenario, r.world, r.set_ or [], pad=r.pad,
                                   autopilot=r.autopilot if r.sim and r.autopilot != "auto"
                                   else None, no_gps=r.no_gps)
+    if r.sim and r.engage == "auto":
+        _check_someone_lands(world)
+    _check_plugin_names(r)
     speedup = parse_speedup(r.speedup)
     mount = parse_mount(r.mount)
     camera = _camera(r.camera)
@@ -150,6 +165,10 @@ def land(request: LandRequest, output: Callable[[Recorder], Sink]) -> dict:
         sinks.event(Event(0.0, "summary", "landed" if summary["landed"] else "not landed",
                           data=summary))
         return summary
+    except VlError as exc:
+        if not getattr(exc, "recorded", False):
+            recorder.event(_refusal(exc))  # the log says why it ends here (docs/logs.md)
+        raise
     finally:
         sinks.close()
 
@@ -172,6 +191,44 @@ def check_request_numbers(request: LandRequest) -> None:
             hi = getattr(request, hi)
         check_number(value, field="--" + f.name.replace("_", "-"), lo=lo, hi=hi, above=above,
                      hint=hint)
+
+
+def _refusal(exc: VlError) -> Event:
+    """The log's last event for a run refused or ended before vl commanded anything."""
+    cause = "signal" if isinstance(exc, interrupt.Interrupted) else \
+        "refused" if isinstance(exc, InputError) else "error"
+    return Event(0.0, "abort", str(exc), data={"cause": cause, "error": str(exc)})
+
+
+def _check_plugin_names(r: LandRequest) -> None:
+    """Unknown plugin names are usage errors: refused before a log directory is made."""
+    from vlcli import plugins
+
+    registry = plugins.registry()
+    for hook, name, flag in (("detectors", r.detector, "--detector"),
+                             ("estimators", r.estimator, "--estimator"),
+                             ("filters", r.filter_, "--filter")):
+        try:
+            registry.get(hook, name)
+        except InputError as exc:
+            raise InputError(str(exc), field=flag) from None
+
+
+def _check_someone_lands(world) -> None:
+    """``--sim --engage auto``: vl never switches to LAND, so only the scenario's pilot (its
+    mode change fault) can; without one the simulated vehicle would hover until vl's time
+    limit."""
+    from vlcli.mavlink.modes import ARDUPILOT, LAND, PX4, PX4_LAND, PX4_PRECLAND, mode_number
+
+    f = world.faults
+    px4 = world.vehicle.autopilot == "px4"
+    landing = (PX4_LAND, PX4_PRECLAND) if px4 else (LAND,)
+    if not math.isnan(f.mode_change_at_s) and mode_number(
+            f.mode_change_to, autopilot=PX4 if px4 else ARDUPILOT) in landing:
+        return
+    raise InputError("with --engage auto the pilot switches to LAND, and nothing in the "
+                     "simulator does: add --mode-change-at-s T --mode-change-to LAND (the "
+                     "simulated pilot), or use --engage land", field="--engage")
 
 
 def parse_speedup(text: str) -> float:

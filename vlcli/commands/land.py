@@ -23,6 +23,10 @@ def land(
     baud: Annotated[int, typer.Option(help="Serial baud rate.")] = 115200,
     heartbeat_timeout_s: Annotated[float, typer.Option(
         help="Give up when no vehicle heartbeat comes within this long.")] = 10.0,
+    ready_timeout_s: Annotated[float, typer.Option(
+        help="How long the preflight waits for the vehicle: the EKF origin the sim camera "
+        "needs (a cold ArduPilot SITL: ~20 s), the EKF's position, the pre-arm checks before "
+        "--arm (PX4: ~35 s after boot), s.")] = 60.0,
     signing_key: Annotated[Optional[Path], typer.Option(help="MAVLink 2 signing key file.",
                                                         **OPT)] = None,
     source: Annotated[str, typer.Option(help="Where frames come from: a camera source "

@@ -52,5 +52,9 @@ class FaultyCamera:
             return replace(frame, image=blank)
         return frame
 
+    @property
+    def wrapped(self):
+        return self.camera
+
     def close(self) -> None:
         self.camera.close()

@@ -50,4 +50,5 @@ def land_device(device: str, source: str, *, pad, camera, mount: CameraMount, si
     return {"event": "summary", "landed": result.landed, "state": result.state,
             "duration_s": round(result.end_t_s - result.start_t_s, 3), "frames": result.frames,
             "latency_ms_median": None if result.latency_ms_median is None
-            else round(result.latency_ms_median, 2)}
+            else round(result.latency_ms_median, 2),
+            "latency_budget_ms": result.latency_budget_ms or None, "outcome": result.outcome}

@@ -197,7 +197,8 @@ class Machine:
         elif o.camera_age_s >= L.camera_stall_s and o.t_s - self._regained_s >= L.camera_stall_s:
             problem = f"camera stalled: no frame for {o.camera_age_s:.1f} s"
         elif o.target_age_s >= L.target_lost_s and o.t_s - self._regained_s >= L.target_lost_s:
-            problem = f"target lost for {min(o.target_age_s, 99):.1f} s"
+            problem = f"target lost for {o.target_age_s:.1f} s" if \
+                math.isfinite(o.target_age_s) else "no target seen"
         elif self._diverging(o):
             problem = f"estimate diverging: sigma {o.sigma_m:.2f} m for {L.target_lost_s:g} s"
 
@@ -210,7 +211,10 @@ class Machine:
                 elif landing:
                     events += self._go(o.t_s, APPROACH, "target locked and the pilot chose LAND")
             elif o.t_s - self._entered_s > L.search_timeout_s:
-                events += self._give_up(o, f"no target within {L.search_timeout_s:g} s", actions)
+                seen = "no target seen" if not math.isfinite(o.target_age_s) else \
+                    f"target not seen again (last {o.target_age_s:.0f} s ago)"
+                events += self._give_up(o, f"{seen} in {L.search_timeout_s:g} s of searching",
+                                        actions)
             else:
                 events += self._search_climb(o, actions)
             return events, actions
@@ -272,11 +276,19 @@ class Machine:
         if o.mode != self.search_mode:
             actions.append(self._command_mode(o.t_s, self.search_mode))
         actions.append(Action("hold", climb_m=climb))
-        event = Event(o.t_s, "info", f"no target for {min(o.target_age_s, 99):.0f} s at "
-                      f"{o.height_m:.1f} m: climbing {climb:.1f} m to see more of the ground "
-                      f"(up to {L.search_height_m:g} m)", data={"climb_m": round(climb, 2)})
+        event = Event(o.t_s, "info", f"{self._search_words(o)}: climbing {climb:.1f} m to see "
+                      f"more of the ground (up to {L.search_height_m:g} m)",
+                      data={"climb_m": round(climb, 2)})
         self.events.append(event)
         return [event]
+
+    def _search_words(self, o: Observation) -> str:
+        """``no target seen yet (searching 3 s at 8.0 m)`` or ``target last seen 4 s ago
+        (searching 12 s at 9.0 m)``: what the search has found, in plain words."""
+        searching = f"searching {o.t_s - self._entered_s:.0f} s at {o.height_m:.1f} m"
+        if not math.isfinite(o.target_age_s):
+            return f"no target seen yet ({searching})"
+        return f"target last seen {o.target_age_s:.0f} s ago ({searching})"
 
     def _diverging(self, o: Observation) -> bool:
         """A sigma above the limit on every fix for ``target_lost_s`` (one uncertain frame, a

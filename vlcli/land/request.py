@@ -31,6 +31,7 @@ class LandRequest:
     device: str | None = None
     baud: int = 115200
     heartbeat_timeout_s: float = 10.0
+    ready_timeout_s: float = 60.0
     signing_key: Path | None = None
     source: str = "sim"
     camera: str | None = None
@@ -83,6 +84,8 @@ def land(request: LandRequest, output: Callable[[Recorder], Sink]) -> dict:
     config = controller_config(r.strategy, engage=r.engage, law=r.law, servo=r.servo)
     if not (0 <= r.hold_s <= 3600):
         raise InputError(f"{r.hold_s:g} is not in 0..3600 s", field="--hold-s")
+    if not (1 <= r.ready_timeout_s <= 3600):
+        raise InputError(f"{r.ready_timeout_s:g} is not in 1..3600 s", field="--ready-timeout-s")
     if r.autopilot not in AUTOPILOTS:
         raise InputError(f"{r.autopilot!r} is not auto, ardupilot or px4", field="--autopilot")
     if r.no_gps and not r.sim:
@@ -114,7 +117,7 @@ def land(request: LandRequest, output: Callable[[Recorder], Sink]) -> dict:
     sinks = Sinks(output(recorder), recorder)
     options = LandOptions(engage=r.engage, arm=r.arm, takeoff_m=r.takeoff,
                           vision_position=r.vision_position, hold_s=r.hold_s,
-                          autopilot=r.autopilot)
+                          autopilot=r.autopilot, ready_timeout_s=r.ready_timeout_s)
     try:
         if r.sim:
             from vlcli.land.sim_run import land_sim

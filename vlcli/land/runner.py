@@ -23,9 +23,12 @@ from vlcli.land import machine as sm
 from vlcli.land.clock import wait_until
 from vlcli.land.events import Event, Status
 from vlcli.land.params import read_params
+from vlcli.land.latency import LatencyBudget
 from vlcli.land.precland import PARAMS, check_params, lag_advice
+from vlcli.land.sources import innermost
+from vlcli.land.takeoff import Takeoff
 from vlcli.mavlink.dialect import mavlink
-from vlcli.mavlink.modes import GUIDED, PX4, PX4_LOITER, PX4_OFFBOARD, PX4_TAKEOFF
+from vlcli.mavlink.modes import GUIDED, PX4, PX4_LOITER, PX4_OFFBOARD
 
 mav = mavlink()
 
@@ -43,8 +46,10 @@ class LandOptions:
     takeoff_m: float | None = None
     limits: sm.Limits = field(default_factory=sm.Limits)
     pipeline_charge_s: float = 0.01  # lockstep: the pipeline's modelled time per frame
-    camera_timeout_s: float = 15.0
-    ekf_timeout_s: float = 60.0
+    camera_timeout_s: float = 15.0  # a silent camera
+    # the vehicle's readiness: the EKF origin the sim camera needs, the EKF's position, the
+    # pre-arm checks before --arm (a cold ArduPilot SITL has its origin ~20 s after boot)
+    ready_timeout_s: float = 60.0
     handover_timeout_s: float | None = None  # None: wait for the pilot as long as it takes
     max_duration_s: float = 600.0
     status_hz: float = 5.0
@@ -70,6 +75,15 @@ class RunResult:
     end_t_s: float = 0.0
     events: list[Event] = field(default_factory=list)
     lag_s: float | None = None
+    latency_budget_ms: dict[str, float] = field(default_factory=dict)  # vlcli.land.latency
+
+    @property
+    def outcome(self) -> str:
+        """What happened, in a sentence: the reason of the run's last abort or state change."""
+        for e in reversed(self.events):
+            if e.kind in ("abort", "state"):
+                return e.reason
+        return self.state
 
     @property
     def latency_ms_median(self) -> float | None:
@@ -112,6 +126,10 @@ class Runner:
         self._started = False  # commands go out only once vl is in control
         self._pad_local_m = None  # where the pad was last seen, local frame (servo's holds)
         self.vision_sent = 0
+        self._relayed_text_s = -math.inf
+        self._notes_said = 0
+        self.latency = LatencyBudget()
+        self._timing = (0.0, 0.0, 0.0, None)  # the last frame's arrival, loop, pipeline end
 
     def _machine(self) -> sm.Machine:
         f = self.flavour
@@ -158,12 +176,8 @@ class Runner:
         link.request_streams(STREAMS_HZ)
         if self.opt.check_params:
             self._check_params(autopilot)
-        got = wait_until(self.clock, self._try_first_frame, self.opt.camera_timeout_s)
-        if not got:
-            err = getattr(self.camera, "error", None)
-            why = f" ({err})" if err else ""
-            raise InputError(f"no frame from the camera within {self.opt.camera_timeout_s:g} s"
-                             f"{why}", field=f"--source {self.source}")
+        self._wait_first_frame()
+        self._say_camera_notes()
         self.pipeline.check_frame_size(self._first_frame, self.source)
         self._event("info", "camera ok: {}x{} px".format(*self._first_frame.image.shape[1::-1]))
         if self.opt.vision_position:
@@ -173,10 +187,10 @@ class Runner:
             self._event("info", "waiting for the EKF's position" + (
                 " (from vl's vision position)" if self.opt.vision_position else
                 " (absolute)"))
-            if not wait_until(self.clock, lambda: self._pump() or self._ekf_ok(),
-                              self.opt.ekf_timeout_s):
+            if not wait_until(self.clock, lambda: self._pump() or self._relay_statustexts()
+                              or self._ekf_ok(), self.opt.ready_timeout_s):
                 raise VlError(f"the autopilot's EKF reported no position within "
-                              f"{self.opt.ekf_timeout_s:g} s " + (
+                              f"{self.opt.ready_timeout_s:g} s " + (
                                   "(does the camera see the pad? EK3_SRC1_POSXY=6, VISO_TYPE=1 "
                                   "/ EKF2_EV_CTRL; docs/land.md)" if self.opt.vision_position
                                   else "(GPS fix? EKF origin set?)") + "; landing needs one")
@@ -199,6 +213,54 @@ class Runner:
             ap.check_vision(autopilot, params, self.device)
         for note in notes:
             self._event("info", note)
+
+    def _wait_first_frame(self) -> None:
+        """The first frame within ``camera_timeout_s``, or, while the source waits for the
+        vehicle (the sim camera for the EKF origin), within ``ready_timeout_s``, said in a
+        status line; the vehicle's messages shown meanwhile. A failure says why."""
+        source = innermost(self.camera)
+        t0 = since = self.clock.now_s()
+        said = False
+        while not self._try_first_frame():
+            self._relay_statustexts()
+            now = self.clock.now_s()
+            if getattr(source, "waiting_for_origin", False):
+                since = now
+                if not said:
+                    said = True
+                    self._event("info", "waiting for the EKF origin (GPS_GLOBAL_ORIGIN): the "
+                                "sim camera places the simulator's position with it; ArduPilot "
+                                "SITL sets it ~20 s after it boots (at most "
+                                f"{self.opt.ready_timeout_s:g} s, --ready-timeout-s)",
+                                phase="origin_wait")
+                if now - t0 >= self.opt.ready_timeout_s:
+                    raise InputError(f"no frame from the camera within "
+                                     f"{self.opt.ready_timeout_s:g} s (--ready-timeout-s): "
+                                     f"{self._why_no_frame(source)}",
+                                     field=f"--source {self.source}")
+            elif now - since >= self.opt.camera_timeout_s or getattr(self.camera, "ended", False):
+                raise InputError(f"no frame from the camera within "
+                                 f"{self.opt.camera_timeout_s:g} s: "
+                                 f"{self._why_no_frame(source)}", field=f"--source {self.source}")
+            self.clock.sleep(0.01)
+        if said:
+            self._event("info", "the EKF origin is known: the sim camera renders",
+                        phase="origin_known")
+
+    def _why_no_frame(self, source) -> str:
+        """The camera's error, else what the source says it waits for, else silence."""
+        err = getattr(self.camera, "error", None)
+        if err is not None:
+            return str(err)
+        why = getattr(source, "why_no_frame", None)
+        return why() if why is not None else "the camera delivered nothing (camera silent)"
+
+    def _say_camera_notes(self) -> None:
+        """What the camera source says of itself (the sim camera: what it renders from)."""
+        notes = getattr(innermost(self.camera), "notes", ())
+        for note in notes[self._notes_said:]:
+            self._event("info", note)
+        self._notes_said = len(notes)
 
     def _try_first_frame(self) -> bool:
         frame = self.camera.poll()
@@ -231,42 +293,8 @@ class Runner:
     # --- hand-over ---
 
     def takeoff(self) -> None:
-        link, tel = self.link, self.link.telemetry
-        alt = float(self.opt.takeoff_m)
-        px4 = self.flavour.is_px4
-        self._event("info", f"arming in {'AUTO.LOITER' if px4 else 'GUIDED'} and taking off to "
-                    f"{alt:g} m (asked to)")
-        self._set_mode_blocking(PX4_LOITER if px4 else GUIDED)
-        arm_s = 60.0 if px4 else 5.0  # PX4 refuses to arm while its estimator settles
-        sent = [-math.inf]
-
-        def armed() -> bool:
-            self._pump()
-            if not tel().armed and self.clock.now_s() - sent[0] >= 2.0:
-                link.arm(wait_s=None)
-                sent[0] = self.clock.now_s()
-            return tel().armed
-
-        if not wait_until(self.clock, armed, arm_s):
-            raise VlError("the autopilot refused to arm" + self._last_statustext())
-        home_d = tel().local_position.z_m if tel().local_position else 0.0
-        if px4:  # PX4's NAV_TAKEOFF takes an AMSL altitude and switches to AUTO.TAKEOFF
-            home = link.last("HOME_POSITION")
-            home_amsl = home.msg.altitude / 1000.0 if home is not None else 0.0
-            link.takeoff(home_amsl + alt, wait_s=None)
-        else:
-            link.takeoff(alt, wait_s=None)
-        allowed = (PX4_TAKEOFF, PX4_LOITER) if px4 else (GUIDED,)
-
-        def up() -> bool:
-            self._pump()
-            self._guard_pilot(allowed)
-            lp = tel().local_position
-            done = lp is not None and home_d - lp.z_m >= alt - 0.3
-            return done and (not px4 or self._mode() == PX4_LOITER)  # PX4: takeoff complete
-
-        if not wait_until(self.clock, up, 30.0 + alt):
-            raise VlError(f"the vehicle did not reach {alt:g} m" + self._last_statustext())
+        """Arm and take off, only when told to (vlcli.land.takeoff)."""
+        Takeoff(self).run(float(self.opt.takeoff_m))
 
     def _guard_pilot(self, allowed: tuple[int, ...]) -> None:
         mode = self.link.telemetry().mode
@@ -287,9 +315,21 @@ class Runner:
         hb = self.link.telemetry().heartbeat
         return None if hb is None else hb.custom_mode
 
-    def _last_statustext(self) -> str:
-        texts = self.link.telemetry_store.status_texts()
+    def _last_statustext(self, since_host_s: float | None = None) -> str:
+        """The vehicle's newest STATUSTEXT (since host time ``since_host_s``), as a reason."""
+        texts = [t for t in self.link.telemetry_store.status_texts()
+                 if since_host_s is None or t.t_s >= since_host_s]
         return f" (autopilot: {texts[-1].text})" if texts else ""
+
+    def _relay_statustexts(self) -> bool:
+        """While vl waits: each STATUSTEXT the vehicle sends, on the console and in the log.
+        Returns False (a predicate helper)."""
+        for text in self.link.telemetry_store.status_texts():
+            if text.t_s > self._relayed_text_s:
+                self._relayed_text_s = text.t_s
+                self._event("info", f"vehicle: {text.text}", statustext=text.text,
+                            severity=text.severity)
+        return False
 
     def wait_for_pilot(self) -> None:
         self._event("info", "waiting for the pilot: arm, fly over the pad and hold; vl takes "
@@ -298,6 +338,7 @@ class Runner:
 
         def airborne() -> bool:
             self._pump()
+            self._relay_statustexts()
             tel = self.link.telemetry()
             return tel.armed and tel.landed_state in ("IN_AIR",)
 
@@ -409,6 +450,8 @@ class Runner:
     def _handle_frame(self, frame) -> None:
         self.result.frames += 1
         self._last_frame_clock_s = self.clock.now_s()
+        t_loop = self._vehicle_now()
+        t_arrival = self._arrival_vehicle_s(t_loop)
         self.sinks.frame(frame)
         store = self.link.telemetry_store
         att = store.attitude_at(frame.t_capture_s, vehicle_clock=True, max_gap_s=0.1)
@@ -421,6 +464,7 @@ class Runner:
                           {"frame": frame.index, "attitude": att, "rangefinder_m": rng})
         self.result.compute_s.append(res.compute_s)
         self.clock.charge(self.opt.pipeline_charge_s)
+        self._timing = (t_arrival, t_loop, self._vehicle_now(), frame.truth.get("render_s"))
         if res.accepted:
             self.result.fixes += 1
             self._last_fix_vehicle_s = frame.t_capture_s
@@ -452,7 +496,7 @@ class Runner:
                     distance_m=command.distance_m, position_m=target,
                     frame=mav.MAV_FRAME_LOCAL_NED, time_usec=int(frame.t_capture_s * 1e6))
                 self.result.targets_sent += 1
-                self.result.latency_s.append(self._vehicle_now() - frame.t_capture_s)
+                self._sent(frame)
         elif command.kind == "landing_target" and self.machine.sends_targets:
             self.link.send_landing_target(
                 angle_x_rad=command.angle_x_rad, angle_y_rad=command.angle_y_rad,
@@ -460,12 +504,28 @@ class Runner:
                 position_m=tuple(float(x) for x in command.position_body_frd_m),
                 frame=mav.MAV_FRAME_BODY_FRD, time_usec=int(frame.t_capture_s * 1e6))
             self.result.targets_sent += 1
-            self.result.latency_s.append(self._vehicle_now() - frame.t_capture_s)
+            self._sent(frame)
         elif command.kind == "velocity" and self.machine.flies_velocity:
             self._send_velocity(command)
-            self.result.latency_s.append(self._vehicle_now() - frame.t_capture_s)
+            self._sent(frame)
         elif command.kind == "disarm" and self.machine.flies_velocity:
             self._cut(command)
+
+    def _arrival_vehicle_s(self, t_loop_s: float) -> float:
+        """When the frame the loop now holds reached vl, on the vehicle's clock."""
+        host = getattr(self.camera, "arrival_host_s", None)
+        if self.clock.lockstep or host is None:
+            return t_loop_s
+        fitted = self.link.vehicle_time_s(host)
+        return t_loop_s if fitted is None else min(t_loop_s, fitted)
+
+    def _sent(self, frame) -> None:
+        """A message sent for ``frame``: its capture-to-message latency, stage by stage."""
+        t_sent = self._vehicle_now()
+        self.result.latency_s.append(t_sent - frame.t_capture_s)
+        t_arrival, t_loop, t_pipeline_end, render_s = self._timing
+        self.latency.add(t_capture_s=frame.t_capture_s, t_arrival_s=t_arrival, t_loop_s=t_loop,
+                         t_pipeline_end_s=t_pipeline_end, t_sent_s=t_sent, render_s=render_s)
 
     def _target_local_ned(self, command, t_capture_s: float):
         """PX4: the pad's absolute position in the local frame, from the vehicle's local
@@ -522,6 +582,7 @@ class Runner:
         return (m.chan1_raw, m.chan2_raw, m.chan3_raw, m.chan4_raw)
 
     def _observe(self) -> None:
+        self._say_camera_notes()
         tel = self.link.telemetry()
         now = self.clock.now_s()
         mark = tel.last_message_t_s
@@ -643,8 +704,14 @@ class Runner:
             advice = None if self.by_velocity else lag_advice(statistics.median(r.latency_s),
                                                               r.lag_s)
             sent = "velocity setpoint" if self.by_velocity else "LANDING_TARGET"
+            if not self.clock.lockstep:
+                self.latency.set_clock(self.link.clock_fit())
+            budget = self.latency.text()
+            r.latency_budget_ms = self.latency.medians_ms()
             self._event("info", f"latency capture to {sent}: median "
-                        f"{r.latency_ms_median:.0f} ms; pipeline {r.compute_ms_median:.1f} ms "
-                        "a frame" + (f"; {advice}" if advice else ""),
+                        f"{r.latency_ms_median:.0f} ms" + (f" = {budget}" if budget else "")
+                        + f"; pipeline {r.compute_ms_median:.1f} ms a frame (wall)"
+                        + (f"; {advice}" if advice else ""),
                         latency_ms_median=round(r.latency_ms_median, 2),
-                        pipeline_ms_median=round(r.compute_ms_median, 2))
+                        pipeline_ms_median=round(r.compute_ms_median, 2),
+                        latency_budget_ms=r.latency_budget_ms)

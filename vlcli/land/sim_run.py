@@ -61,7 +61,7 @@ def land_sim(scenario: Scenario, sinks, *, speedup: float = math.inf, start_heig
         clock = LockstepClock(lockstep, link)
         # renders the scenario's camera; the truth-fed baseline never looks at the pixels
         cam = sim_camera_from_scenario(link, scenario, draw=not truth_fed)
-        source = polling(cam)
+        source = polling(cam, lockstep=True)
         if camera_faults.any:
             source = FaultyCamera(source, camera_faults)
         c = scenario.camera
@@ -106,6 +106,8 @@ def land_sim(scenario: Scenario, sinks, *, speedup: float = math.inf, start_heig
         else round(result.latency_ms_median, 2),
         "pipeline_ms_median": None if result.compute_ms_median is None
         else round(result.compute_ms_median, 2),
+        "latency_budget_ms": result.latency_budget_ms or None,
+        "outcome": result.outcome,
         "state": result.state, "fixes": result.fixes, "targets_sent": result.targets_sent,
         "landing_targets_received": truth["landing_targets"],
         "vision_sent": runner.vision_sent, "vision_received": truth["vision_estimates"],

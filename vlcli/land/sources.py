@@ -1,13 +1,17 @@
 """Frames without blocking the landing loop: ``poll()`` gives the newest frame or ``None``.
 
-A source with its own ``poll()`` (the ``sim`` camera) is used as it is; any other camera source
-(an iterable of Frames, as the hook says) is read in a thread that keeps only the newest frame,
-so a slow pipeline drops frames rather than falling behind.
+On the wall clock every camera source (an iterable of Frames, as the hook says; the ``sim``
+camera too, so that its renders never run on the loop's thread) is read in a thread that
+keeps only the newest frame, so a slow pipeline drops frames rather than falling behind, and
+``poll(timeout_s)`` returns the moment one arrives. In lockstep with the built-in simulator a
+source with its own ``poll()`` is polled directly: rendering there takes no simulated time.
+``arrival_host_s`` is when the frame ``poll()`` last returned reached vl (host monotonic).
 """
 
 from __future__ import annotations
 
 import threading
+import time
 from dataclasses import replace
 
 from vlcli.types import Frame
@@ -22,6 +26,8 @@ class ThreadedSource:
         self.to_vehicle_s = to_vehicle_s
         self._cv = threading.Condition()
         self._latest: Frame | None = None
+        self._latest_arrival_s = 0.0
+        self.arrival_host_s: float | None = None
         self.error: BaseException | None = None
         self.ended = False
         self._stop = threading.Event()
@@ -37,6 +43,7 @@ class ThreadedSource:
                     frame = replace(frame, t_capture_s=self.to_vehicle_s(frame.t_capture_s))
                 with self._cv:
                     self._latest = frame
+                    self._latest_arrival_s = time.monotonic()
                     self._cv.notify_all()
         except BaseException as exc:  # reported by poll(); the loop treats it as a stall
             self.error = exc
@@ -48,7 +55,13 @@ class ThreadedSource:
             if self._latest is None and timeout_s > 0:
                 self._cv.wait(timeout_s)
             frame, self._latest = self._latest, None
+            if frame is not None:
+                self.arrival_host_s = self._latest_arrival_s
             return frame
+
+    @property
+    def wrapped(self):
+        return self.source
 
     def close(self) -> None:
         self._stop.set()
@@ -64,17 +77,38 @@ class DirectSource:
         self.source = source
         self.error = None
         self.ended = False
+        self.arrival_host_s: float | None = None
 
     def poll(self, timeout_s: float = 0.0) -> Frame | None:
-        return self.source.poll()
+        frame = self.source.poll()
+        if frame is not None:
+            self.arrival_host_s = time.monotonic()
+        return frame
+
+    @property
+    def wrapped(self):
+        return self.source
 
     def close(self) -> None:
         self.source.close()
 
 
-def polling(source, to_vehicle_s=None):
-    return DirectSource(source) if hasattr(source, "poll") else ThreadedSource(source,
-                                                                               to_vehicle_s)
+def polling(source, to_vehicle_s=None, *, lockstep: bool = False):
+    """The polling wrapper for ``source``; a source whose frames carry the vehicle's clock
+    already (``stamps_vehicle_clock``) is not restamped."""
+    if lockstep and hasattr(source, "poll"):
+        return DirectSource(source)
+    if getattr(source, "stamps_vehicle_clock", False):
+        to_vehicle_s = None
+    return ThreadedSource(source, to_vehicle_s)
+
+
+def innermost(camera):
+    """The camera source under the polling and fault wrappers (each names what it wraps as
+    ``wrapped``), for what the source says of itself: ``notes``, ``why_no_frame()``."""
+    while getattr(camera, "wrapped", None) is not None:
+        camera = camera.wrapped
+    return camera
 
 
 def host_to_vehicle_clock(link):

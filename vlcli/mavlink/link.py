@@ -314,6 +314,11 @@ class Link:
         with self._lock:
             return self._last.get(kind)
 
+    def last_ack(self, command: int) -> Received | None:
+        """The newest COMMAND_ACK for ``command`` (its ``t_s`` says when it came)."""
+        with self._lock:
+            return self._acks.get(command)
+
     def subscribe(self, *kinds: str, maxlen: int = 200) -> Subscription:
         sub = Subscription(kinds, maxlen)
         with self._lock:

@@ -1,10 +1,12 @@
 """Camera source ``sim``: the pad as a body-fixed camera sees it, from a simulator's truth.
 
-Any simulator that reports its true pose as SIM_STATE (``vl sim``; ArduPilot SITL when asked
-with SET_MESSAGE_INTERVAL) drives it: the true quaternion and lat_int/lon_int/alt are turned
-into the local NED frame relative to GPS_GLOBAL_ORIGIN (:mod:`vlcli.frames`), composed
-with the camera mount and the pad's placement into the camera's pose in the pad frame, and
-rendered by :mod:`vlcli.synth`.
+A simulator that reports its true pose drives it: SIM_STATE (``vl sim``; ArduPilot SITL when
+asked with SET_MESSAGE_INTERVAL) or HIL_STATE_QUATERNION (PX4's SIH), placed in the local NED
+frame relative to GPS_GLOBAL_ORIGIN (:mod:`vlcli.frames`); without either, the vehicle's own
+estimate (ODOMETRY, LOCAL_POSITION_NED + ATTITUDE), which renders what the EKF believes, not
+the truth (:mod:`vlcli.sim.truth_messages` chooses, and :attr:`SimCamera.notes` says which).
+The pose is composed with the camera mount and the pad's placement into the camera's pose in
+the pad frame, and rendered by :mod:`vlcli.synth`.
 
 Frames are captured on the vehicle's clock at ``rate_hz`` and delivered ``latency_s`` later
 (or when the render is done, if later); a frame that cannot keep up is skipped, as a real
@@ -27,13 +29,14 @@ from vlcli.camera import CameraModel
 from vlcli.errors import VlError
 from vlcli.pad import Pad
 from vlcli.sim.dynamics import exp_so3
-from vlcli.frames import (CameraMount, Origin, PadPlacement, R_ned_body_from_quaternion,
-                              camera_pose_in_pad, global_to_ned)
+from vlcli.frames import CameraMount, Origin, PadPlacement, camera_pose_in_pad
+from vlcli.sim import truth_messages
 from vlcli.synth.capture import SyntheticCamera
 from vlcli.synth.effects import Effects
 from vlcli.types import Frame
 
 TRUTH_RATE_HZ = 50.0
+ESTIMATE_AFTER_S = 2.0  # without the simulator's truth this long, render the estimate
 BLUR_SAMPLES = 5
 
 
@@ -55,13 +58,8 @@ class TruePose:
 
 
 def true_pose(msg, origin: Origin, time_boot_s: float) -> TruePose:
-    """SIM_STATE -> :class:`TruePose`. lat_int/lon_int (1e-7 degree) when sent, else lat/lon."""
-    lat = msg.lat_int if getattr(msg, "lat_int", 0) else int(round(msg.lat * 1e7))
-    lon = msg.lon_int if getattr(msg, "lon_int", 0) else int(round(msg.lon * 1e7))
-    return TruePose(time_boot_s, global_to_ned(origin, lat, lon, msg.alt),
-                    R_ned_body_from_quaternion((msg.q1, msg.q2, msg.q3, msg.q4)),
-                    np.array([msg.vn, msg.ve, msg.vd], dtype=float),
-                    np.array([msg.xgyro, msg.ygyro, msg.zgyro], dtype=float))
+    """SIM_STATE -> :class:`TruePose` (:func:`vlcli.sim.truth_messages.from_sim_state`)."""
+    return truth_messages.from_sim_state(msg, origin, time_boot_s)
 
 
 def origin_from(msg) -> Origin:
@@ -110,8 +108,13 @@ class BodyCamera:
 
 
 class SimCamera:
-    """Camera source ``sim``: an iterable of :class:`Frame` from a link's SIM_STATE; ``close()``
-    it when done (it closes the link too if it owns it)."""
+    """Camera source ``sim``: an iterable of :class:`Frame` rendered from the pose a link
+    reports (:mod:`vlcli.sim.truth_messages`: SIM_STATE, HIL_STATE_QUATERNION, or the
+    vehicle's estimate, chosen from what arrives); ``close()`` it when done (it closes the link
+    too if it owns it). ``notes`` says which message it renders from, :meth:`why_no_frame`
+    what it is waiting for."""
+
+    stamps_vehicle_clock = True  # Frame.t_capture_s is on the vehicle's clock already
 
     def __init__(self, link, view: BodyCamera, *, rate_hz: float = 15.0,
                  latency_s: float = 0.05, origin: Origin | None = None,
@@ -126,15 +129,22 @@ class SimCamera:
         self.timeout_s = timeout_s
         self.owns_link = owns_link
         self.index = 0
+        self.pose_kind: str | None = None  # the message rendered from, once chosen
+        self.render_s: float | None = None  # the last frame's render, wall-clock seconds
+        self.notes: list[str] = []  # for the console and the log: what it renders from
+        self._seen: set[str] = set()
+        self._first_pose_s: float | None = None  # vehicle time of the first pose message
+        self._last_item_s = time.monotonic()
         self._next_capture_s: float | None = None
         self._pending: TruePose | None = None  # poll(): captured, not yet delivered
         self._origin_asked_s: float | None = None
-        self._sub = link.subscribe("SIM_STATE", maxlen=500)
+        self._sub = link.subscribe(*truth_messages.POSE_KINDS, maxlen=500)
         # SIM_STATE has no time field: ATTITUDE at the same rate dates each one.
         # ATTITUDE first: a simulator sending in the order asked dates each SIM_STATE by the
-        # ATTITUDE of the same tick
+        # ATTITUDE of the same tick. PX4 sends HIL_STATE_QUATERNION on any link when asked.
         link.request_message_interval("ATTITUDE", TRUTH_RATE_HZ)
         link.request_message_interval("SIM_STATE", TRUTH_RATE_HZ)
+        link.request_message_interval("HIL_STATE_QUATERNION", TRUTH_RATE_HZ)
 
     def __iter__(self):
         return self
@@ -147,37 +157,108 @@ class SimCamera:
         if self.owns_link:
             self.link.close()
 
-    def _origin(self) -> Origin:
-        deadline = time.monotonic() + self.timeout_s
-        next_ask = 0.0
-        while self.origin is None:
+    # --- which pose ---
+
+    def _accept(self, item) -> bool:
+        """Whether ``item`` is of the kind rendered from, choosing it: the simulator's truth as
+        soon as it comes; the vehicle's estimate only after ESTIMATE_AFTER_S without truth."""
+        msg = item.msg
+        if not truth_messages.usable(msg):
+            return False
+        kind = msg.get_type()
+        t = item.vehicle_time_s or 0.0
+        if self._first_pose_s is None:
+            self._first_pose_s = t
+        self._seen.add(kind)
+        best = next(k for k in truth_messages.POSE_KINDS if k in self._seen)
+        if best in truth_messages.ESTIMATE_KINDS and t - self._first_pose_s < ESTIMATE_AFTER_S:
+            return False
+        if best != self.pose_kind:
+            self.pose_kind = best
+            self.notes.append(f"sim camera: rendering from {truth_messages.DESCRIPTIONS[best]}")
+        return kind == best
+
+    def _origin_now(self) -> Origin | None:
+        """GPS_GLOBAL_ORIGIN, asked for once a second (vehicle time) until it comes."""
+        if self.origin is None:
             got = self.link.last("GPS_GLOBAL_ORIGIN")
             if got is not None:
                 self.origin = origin_from(got.msg)
-                break
-            if time.monotonic() > deadline:
-                raise VlError(f"sim camera: no GPS_GLOBAL_ORIGIN from {self.link.spec} within "
-                              f"{self.timeout_s:g} s (has the vehicle's EKF got a position?)")
-            if time.monotonic() >= next_ask:
-                self.link.request_message("GPS_GLOBAL_ORIGIN")
-                next_ask = time.monotonic() + 1.0
-            time.sleep(0.02)
+            else:
+                now = self.link.telemetry().vehicle_time_s or 0.0
+                if self._origin_asked_s is None or now >= self._origin_asked_s + 1.0:
+                    self._origin_asked_s = now
+                    self.link.request_message("GPS_GLOBAL_ORIGIN")
         return self.origin
 
-    def _next_truth(self, not_before_s: float) -> TruePose:
-        """The first SIM_STATE at or after vehicle time ``not_before_s``."""
-        origin = self._origin()
-        deadline = time.monotonic() + self.timeout_s
+    def _pose_of(self, item) -> TruePose | None:
+        msg, kind = item.msg, item.msg.get_type()
+        if kind in truth_messages.GLOBAL_KINDS:
+            origin = self._origin_now()
+            if origin is None:
+                return None
+            if kind == "SIM_STATE":
+                if item.vehicle_time_s is None:
+                    return None
+                return truth_messages.from_sim_state(msg, origin, item.vehicle_time_s)
+            return truth_messages.from_hil_state_quaternion(msg, origin)
+        if kind == "ODOMETRY":
+            return truth_messages.from_odometry(msg)
+        att = self.link.telemetry_store.attitude_at(msg.time_boot_ms * 1e-3, vehicle_clock=True,
+                                                    max_gap_s=0.1)
+        return None if att is None else truth_messages.from_local_position(msg, att)
+
+    def _take(self, item) -> TruePose | None:
+        """The pose in ``item`` if it is the next capture's (at or after the camera's next
+        capture time on its own grid), else ``None``."""
+        self._last_item_s = time.monotonic()
+        if not self._accept(item):
+            return None
+        pose = self._pose_of(item)
+        if pose is None:
+            return None
+        if self._next_capture_s is None:  # the first frame: the first pose from now on
+            self._next_capture_s = self.link.telemetry().vehicle_time_s
+        start = -math.inf if self._next_capture_s is None else self._next_capture_s
+        return pose if pose.time_boot_s + 1e-6 >= start else None
+
+    def why_no_frame(self) -> str:
+        """What the camera is waiting for, in words (for "no frame" errors and status lines)."""
+        spec = self.link.spec
+        if not self._seen:
+            return (f"no SIM_STATE, HIL_STATE_QUATERNION, ODOMETRY or LOCAL_POSITION_NED from "
+                    f"{spec}: the simulator sends no state to render from")
+        if self.pose_kind is None:
+            return (f"waiting {ESTIMATE_AFTER_S:g} s for SIM_STATE or HIL_STATE_QUATERNION "
+                    "before rendering from the vehicle's estimate")
+        if self.pose_kind in truth_messages.GLOBAL_KINDS and self.origin is None:
+            return (f"no EKF origin yet (GPS_GLOBAL_ORIGIN, to place {self.pose_kind}'s "
+                    "position): ArduPilot SITL sets it ~20 s after it boots")
+        silent = time.monotonic() - self._last_item_s
+        if silent > 1.0:
+            return f"no {self.pose_kind} from {spec} for {silent:.0f} s: the simulator is silent"
+        return "the camera is silent"
+
+    @property
+    def waiting_for_origin(self) -> bool:
+        return self.pose_kind in truth_messages.GLOBAL_KINDS and self.origin is None
+
+    # --- frames ---
+
+    def _next_pose(self) -> TruePose:
+        """Blocks for the next capture's pose; the EKF origin as long as it takes (the caller
+        times that: vl land's preflight), a silent simulator ``timeout_s``."""
         while True:
-            item = self._sub.get(timeout_s=max(0.0, deadline - time.monotonic()))
+            item = self._sub.get(timeout_s=0.1)
             if item is None:
                 if self._sub.closed:
                     raise StopIteration
-                raise VlError(f"sim camera: no SIM_STATE from {self.link.spec} within "
-                              f"{self.timeout_s:g} s (does the simulator send it?)")
-            t = item.vehicle_time_s
-            if t is not None and t + 1e-6 >= not_before_s:
-                return true_pose(item.msg, origin, t)
+                if time.monotonic() - self._last_item_s > self.timeout_s:
+                    raise VlError(f"sim camera: {self.why_no_frame()}")
+                continue
+            pose = self._take(item)
+            if pose is not None:
+                return pose
 
     def _wait_vehicle_time(self, t_s: float) -> None:
         deadline = time.monotonic() + self.timeout_s
@@ -186,45 +267,35 @@ class SimCamera:
                 return
             time.sleep(0.002)
 
+    def _render(self, truth: TruePose):
+        t0 = time.perf_counter()
+        out = self.view.render(truth)
+        self.render_s = time.perf_counter() - t0
+        return out
+
     def next_frame(self) -> Frame:
-        first = self._next_capture_s is None
-        start = self.link.telemetry().vehicle_time_s if first else self._next_capture_s
-        truth = self._next_truth(-math.inf if start is None else start)
-        t_capture = truth.time_boot_s
-        image, shown = self.view.render(truth)
-        self._wait_vehicle_time(t_capture + self.latency_s)
-        now = self.link.telemetry().vehicle_time_s or t_capture
+        """The next frame, rendered while the camera's latency passes (as a camera exposes and
+        reads out while time goes on): for a thread of its own on the wall clock."""
+        truth = self._next_pose()
+        image, shown = self._render(truth)
+        self._wait_vehicle_time(truth.time_boot_s + self.latency_s)
+        now = self.link.telemetry().vehicle_time_s or truth.time_boot_s
         return self._deliver(truth, image, shown, now)
 
     def poll(self) -> Frame | None:
         """The next frame if the vehicle clock has reached its delivery time, else ``None``;
-        never waits (for a loop that watches other things too, and for a lockstep)."""
-        if self._pending is None:
-            if self.origin is None:
-                got = self.link.last("GPS_GLOBAL_ORIGIN")
-                if got is None:
-                    now = self.link.telemetry().vehicle_time_s or 0.0
-                    if self._origin_asked_s is None or now >= self._origin_asked_s + 1.0:
-                        self._origin_asked_s = now
-                        self.link.request_message("GPS_GLOBAL_ORIGIN")
-                    return None
-                self.origin = origin_from(got.msg)
-            if self._next_capture_s is None:  # the first frame: the first truth from now on
-                self._next_capture_s = self.link.telemetry().vehicle_time_s
-            start = -math.inf if self._next_capture_s is None else self._next_capture_s
-            while self._pending is None:
-                item = self._sub.get(timeout_s=0)
-                if item is None:
-                    return None
-                t = item.vehicle_time_s
-                if t is not None and t + 1e-6 >= start:
-                    self._pending = true_pose(item.msg, self.origin, t)
+        never waits (for a lockstep, where rendering takes no simulated time)."""
+        while self._pending is None:
+            item = self._sub.get(timeout_s=0)
+            if item is None:
+                return None
+            self._pending = self._take(item)
         truth = self._pending
         now = self.link.telemetry().vehicle_time_s or 0.0
         if now + 1e-6 < truth.time_boot_s + self.latency_s:
             return None
         self._pending = None
-        image, shown = self.view.render(truth)
+        image, shown = self._render(truth)
         return self._deliver(truth, image, shown, now)
 
     def _deliver(self, truth: TruePose, image, shown, now: float) -> Frame:
@@ -240,6 +311,7 @@ class SimCamera:
             "omega_body_radps": truth.omega_body_radps,
             "pad_ned_m": self.view.placement.origin_ned_m,
             "pad_yaw_deg": self.view.placement.yaw_deg,
+            "pose_source": self.pose_kind, "render_s": self.render_s,
         })
         self.index += 1
         return frame

@@ -60,6 +60,11 @@ class VehicleSection:
     ekf_ready_s: float = _f(math.nan, 0, 120, optional=True,
                             doc="arming refused this long after boot (default: ArduPilot 3 s, "
                             "PX4 35 s, its estimator settling)")
+    origin_after_s: float = _f(math.nan, 0, 600, optional=True,
+                               doc="the EKF's origin (GPS_GLOBAL_ORIGIN, and with it the "
+                               "position and HOME_POSITION) held back this long after boot, as "
+                               "ArduPilot SITL has it ~19 s after its first client connects "
+                               "(default: with the EKF, ekf_ready_s)")
     land_speed_mps: float = _f(0.5, 0.1, 5, doc="LAND_SPEED")
     land_speed_high_mps: float = _f(0.0, 0, 5, doc="LAND_SPEED_HIGH above land_alt_low_m "
                                     "(0: WPNAV_SPEED_DN, 1.5 m/s)")

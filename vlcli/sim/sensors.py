@@ -205,7 +205,10 @@ class Sensors:
                                                      int(self.v.t_s * 1e6))
 
     def sim_state(self):
-        """The truth, as ArduPilot's SITL reports it (SIM_STATE, common message 108)."""
+        """The truth, as ArduPilot's SITL reports it (SIM_STATE, common message 108); PX4
+        sends none (its SIH: HIL_STATE_QUATERNION)."""
+        if self.flavour.is_px4:
+            return None
         s = self.v.state
         q = quaternion_from_R(s.R_ned_body)
         roll, pitch, yaw = rpy_from_matrix(s.R_ned_body)
@@ -214,6 +217,25 @@ class Sensors:
         return mav.MAVLink_sim_state_message(
             *q, roll, pitch, yaw, *specific_force, *s.omega_body_radps, lat * 1e-7, lon * 1e-7,
             alt, 0.0, 0.0, *s.v_ned_mps, lat, lon)
+
+    def hil_state_quaternion(self):
+        """The truth as PX4's SIH sends it (HIL_STATE_QUATERNION from the groundtruth topics:
+        boot time in us, degE7, AMSL mm, NED cm/s, body rates, specific force in mG), when
+        asked (PX4 streams it unasked only on SIH's display link, UDP 19410); ArduPilot sends
+        none."""
+        if not self.flavour.is_px4:
+            return None
+        s = self.v.state
+        lat, lon, alt = ned_to_global(self.origin, s.p_ned_m)
+        mg = s.R_ned_body.T @ (s.accel_ned_mps2 - G_MPS2 * E3) / G_MPS2 * 1000.0
+        air_cmps = int(min(65535, round(float(np.linalg.norm(s.v_ned_mps - self.v.wind_ned_mps))
+                                        * 100)))
+        vn, ve, vd = (int(round(float(x) * 100)) for x in s.v_ned_mps)
+        ax, ay, az = (int(max(-32768, min(32767, round(float(x))))) for x in mg)
+        return mav.MAVLink_hil_state_quaternion_message(
+            int(self.v.t_s * 1e6), [float(x) for x in quaternion_from_R(s.R_ned_body)],
+            *(float(w) for w in s.omega_body_radps), int(lat), int(lon), int(round(alt * 1000)),
+            vn, ve, vd, air_cmps, air_cmps, ax, ay, az)
 
     def vfr_hud(self):
         s = self.v.state
@@ -254,6 +276,7 @@ STREAMABLE = {
     "HOME_POSITION": Sensors.home_position,
     "GPS_GLOBAL_ORIGIN": Sensors.gps_global_origin,
     "SIM_STATE": Sensors.sim_state,
+    "HIL_STATE_QUATERNION": Sensors.hil_state_quaternion,
     "VFR_HUD": Sensors.vfr_hud,
     "SYSTEM_TIME": Sensors.system_time,
     "AUTOPILOT_VERSION": Sensors.autopilot_version,

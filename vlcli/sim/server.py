@@ -91,13 +91,16 @@ def build_vehicle(scenario: Scenario, rng: np.random.Generator) -> Vehicle:
     v, w, st = scenario.vehicle, scenario.wind, scenario.start
     flavour = flavour_mod.flavour_for(scenario)
     ready_s = flavour_mod.ekf_ready_s(scenario)
+    # PX4 has a position long before its estimator lets it arm
+    position_s = min(3.0, ready_s) if flavour.is_px4 else None
+    if not math.isnan(v.origin_after_s):  # no origin, no position, no arming before it
+        position_s, ready_s = v.origin_after_s, max(ready_s, v.origin_after_s)
     plnd = PrecLandParams(enabled=v.plnd_enabled, est_type=v.plnd_est_type, lag_s=v.plnd_lag_s,
                           xy_dist_max_m=v.plnd_xy_dist_max_m, strict=v.plnd_strict,
                           retry_max=v.plnd_ret_max, timeout_s=v.plnd_timeout_s,
                           alt_min_m=v.plnd_alt_min_m, alt_max_m=v.plnd_alt_max_m)
     params = Params(ekf_ready_s=ready_s, land_speed_mps=v.land_speed_mps,
-                    # PX4 has a position long before its estimator lets it arm
-                    position_ready_s=min(3.0, ready_s) if flavour.is_px4 else None,
+                    position_ready_s=position_s,
                     vision_delay_s=flavour_mod.vision_delay_s(scenario),
                     land_speed_high_mps=v.land_speed_high_mps, land_alt_low_m=v.land_alt_low_m,
                     rtl_alt_m=v.rtl_alt_m, disarm_delay_s=v.disarm_delay_s, plnd=plnd)

@@ -122,3 +122,19 @@ def test_search_does_not_climb_while_the_pad_is_seen_nor_when_the_pilot_lands():
     waits = Machine(search_mode=None, limits=Limits(search_climb_s=3.0))
     waits.start(0.0, LOITER, "go")
     assert waits.step(nothing) == ([], [])  # nowhere to steer a climb: the search waits
+
+
+def test_search_messages_say_what_happened_in_plain_words():
+    """Not "no target for 99 s" 3 s into a search: a target never seen is said so."""
+    m = Machine(hold_climbs=False, limits=Limits(search_climb_s=3.0, search_timeout_s=20.0))
+    m.start(0.0, LOITER, "go")
+    never = replace(FLYING, mode=LOITER, horizontal_error_m=None, target_age_s=float("inf"),
+                    locked=False, height_m=8.0)
+    events, _ = m.step(replace(never, t_s=3.0))
+    assert events[0].reason.startswith("no target seen yet (searching 3 s at 8.0 m): climbing")
+    seen = replace(never, t_s=7.0, mode=GUIDED, height_m=9.0, target_age_s=4.0)
+    events, _ = m.step(seen)
+    assert events[0].reason.startswith("target last seen 4 s ago (searching 7 s at 9.0 m)")
+    events, _ = m.step(replace(never, t_s=20.5, mode=GUIDED))
+    assert m.state == "released"
+    assert events[0].reason.startswith("no target seen in 20 s of searching")

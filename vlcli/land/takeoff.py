@@ -70,8 +70,8 @@ class Takeoff:
         px4 = r.flavour.is_px4
         r._event("info", f"arming in {'AUTO.LOITER' if px4 else 'GUIDED'} and taking off to "
                  f"{alt:g} m (asked to)")
-        self.wait_ready()
         r._set_mode_blocking(PX4_LOITER if px4 else GUIDED)
+        self.wait_ready()
         self.arm()
         tel = link.telemetry
         home_d = tel().local_position.z_m if tel().local_position else 0.0
@@ -114,6 +114,8 @@ class Takeoff:
         t0 = self.clock.now_s()
 
         def ready() -> bool:
+            if self.link.telemetry().armed:
+                return True
             state = prearm_ok(self.link)
             if state is None:
                 return self.link.last("SYS_STATUS") is not None or \
@@ -125,6 +127,8 @@ class Takeoff:
         self.r._event("info", f"waiting for the vehicle to be ready to arm (its pre-arm checks, "
                       f"SYS_STATUS), at most {self.timeout_s:g} s (--ready-timeout-s); its "
                       "messages follow", phase="ready_wait")
+        # one attempt now, for the vehicle's reason in words (PX4 says it only when asked)
+        self.link.arm(wait_s=None)
         if not self._wait(ready, self.timeout_s):
             raise VlError(f"the vehicle was not ready to arm within {self.timeout_s:g} s "
                           "(its pre-arm checks fail)" + self._why())

@@ -36,7 +36,12 @@ EKF_POS_HORIZ_REL, EKF_POS_HORIZ_ABS = 8, 16  # EKF_STATUS_REPORT flags: a horiz
 STREAMS_HZ = {"ATTITUDE": 50.0, "LOCAL_POSITION_NED": 20.0, "DISTANCE_SENSOR": 20.0,
               "EXTENDED_SYS_STATE": 5.0, "SYS_STATUS": 1.0, "GLOBAL_POSITION_INT": 5.0,
               "EKF_STATUS_REPORT": 2.0, "RC_CHANNELS": 5.0, "GPS_GLOBAL_ORIGIN": 0.2}
-RC_OVERRIDE_US = 100  # a stick this far from where it was at hand-over is the pilot flying
+RC_OVERRIDE_US = 100
+WAITS = {  # what the preflight says while the camera source cannot give a frame yet
+    "origin_wait": "waiting for the EKF origin (GPS_GLOBAL_ORIGIN): the sim camera places the "
+                   "simulator's position with it; ArduPilot SITL sets it ~20 s after it boots",
+    "camera_prepare": "the sim camera prepares its renderer (its lens table, once)",
+}  # a stick this far from where it was at hand-over is the pilot flying
 
 
 @dataclass(frozen=True)
@@ -215,35 +220,35 @@ class Runner:
             self._event("info", note)
 
     def _wait_first_frame(self) -> None:
-        """The first frame within ``camera_timeout_s``, or, while the source waits for the
-        vehicle (the sim camera for the EKF origin), within ``ready_timeout_s``, said in a
-        status line; the vehicle's messages shown meanwhile. A failure says why."""
+        """The first frame within ``camera_timeout_s`` of the source being able to give one:
+        while it waits for the vehicle (the sim camera for the EKF origin) or prepares (its
+        renderer's set-up), within ``ready_timeout_s``, each said once in a status line; the
+        vehicle's messages shown meanwhile. A failure says why."""
         source = innermost(self.camera)
         t0 = since = self.clock.now_s()
-        said = False
+        said: set[str] = set()
+        ready_timeout = self.opt.ready_timeout_s
         while not self._try_first_frame():
             self._relay_statustexts()
             now = self.clock.now_s()
-            if getattr(source, "waiting_for_origin", False):
+            phase = "camera_prepare" if getattr(source, "preparing", False) else \
+                "origin_wait" if getattr(source, "waiting_for_origin", False) else None
+            if phase is not None:
                 since = now
-                if not said:
-                    said = True
-                    self._event("info", "waiting for the EKF origin (GPS_GLOBAL_ORIGIN): the "
-                                "sim camera places the simulator's position with it; ArduPilot "
-                                "SITL sets it ~20 s after it boots (at most "
-                                f"{self.opt.ready_timeout_s:g} s, --ready-timeout-s)",
-                                phase="origin_wait")
-                if now - t0 >= self.opt.ready_timeout_s:
-                    raise InputError(f"no frame from the camera within "
-                                     f"{self.opt.ready_timeout_s:g} s (--ready-timeout-s): "
-                                     f"{self._why_no_frame(source)}",
+                if phase not in said:
+                    said.add(phase)
+                    self._event("info", WAITS[phase] + f" (at most {ready_timeout:g} s, "
+                                "--ready-timeout-s)", phase=phase)
+                if now - t0 >= ready_timeout:
+                    raise InputError(f"no frame from the camera within {ready_timeout:g} s "
+                                     f"(--ready-timeout-s): {self._why_no_frame(source)}",
                                      field=f"--source {self.source}")
             elif now - since >= self.opt.camera_timeout_s or getattr(self.camera, "ended", False):
                 raise InputError(f"no frame from the camera within "
                                  f"{self.opt.camera_timeout_s:g} s: "
                                  f"{self._why_no_frame(source)}", field=f"--source {self.source}")
             self.clock.sleep(0.01)
-        if said:
+        if "origin_wait" in said:
             self._event("info", "the EKF origin is known: the sim camera renders",
                         phase="origin_known")
 

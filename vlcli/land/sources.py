@@ -17,6 +17,9 @@ from dataclasses import replace
 from vlcli.types import Frame
 
 
+JOIN_S = 5.0  # close(): how long the camera thread may take to end
+
+
 class ThreadedSource:
     """``to_vehicle_s(t_host_s)``, when given, restamps each frame's capture time (a live
     camera's monotonic clock) onto the vehicle's clock."""
@@ -68,6 +71,10 @@ class ThreadedSource:
         close = getattr(self.source, "close", None)
         if close is not None:
             close()
+        # a thread still inside OpenCV (a render, a read) when the interpreter exits aborts
+        # the process ("terminate called without an active exception"): let it finish
+        if self._thread is not threading.current_thread():
+            self._thread.join(timeout=JOIN_S)
 
 
 class DirectSource:

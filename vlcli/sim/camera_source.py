@@ -138,6 +138,8 @@ class SimCamera:
         self._next_capture_s: float | None = None
         self._pending: TruePose | None = None  # poll(): captured, not yet delivered
         self._origin_asked_s: float | None = None
+        self._warm = False
+        self.preparing = False  # warm_up() is running
         self._sub = link.subscribe(*truth_messages.POSE_KINDS, maxlen=500)
         # SIM_STATE has no time field: ATTITUDE at the same rate dates each one.
         # ATTITUDE first: a simulator sending in the order asked dates each SIM_STATE by the
@@ -225,6 +227,8 @@ class SimCamera:
     def why_no_frame(self) -> str:
         """What the camera is waiting for, in words (for "no frame" errors and status lines)."""
         spec = self.link.spec
+        if self.preparing:
+            return "the sim camera is still preparing its renderer (its lens table, once)"
         if not self._seen:
             return (f"no SIM_STATE, HIL_STATE_QUATERNION, ODOMETRY or LOCAL_POSITION_NED from "
                     f"{spec}: the simulator sends no state to render from")
@@ -263,7 +267,7 @@ class SimCamera:
     def _wait_vehicle_time(self, t_s: float) -> None:
         deadline = time.monotonic() + self.timeout_s
         while (self.link.telemetry().vehicle_time_s or 0.0) + 1e-6 < t_s:
-            if time.monotonic() > deadline:
+            if time.monotonic() > deadline or self._sub.closed:
                 return
             time.sleep(0.002)
 
@@ -273,9 +277,23 @@ class SimCamera:
         self.render_s = time.perf_counter() - t0
         return out
 
+    def warm_up(self) -> None:
+        """One render before the first frame: the renderer's one-time set-up (its lens table:
+        seconds at full resolution on a busy machine) must not count as camera latency."""
+        if self._warm:
+            return
+        self.preparing = True
+        try:
+            p = self.view.placement
+            above = np.array([p.origin_ned_m[0], p.origin_ned_m[1], p.origin_ned_m[2] - 2.0])
+            self.view.render(TruePose(0.0, above, np.eye(3), np.zeros(3), np.zeros(3)))
+        finally:
+            self._warm, self.preparing = True, False
+
     def next_frame(self) -> Frame:
         """The next frame, rendered while the camera's latency passes (as a camera exposes and
         reads out while time goes on): for a thread of its own on the wall clock."""
+        self.warm_up()
         truth = self._next_pose()
         image, shown = self._render(truth)
         self._wait_vehicle_time(truth.time_boot_s + self.latency_s)

@@ -2,7 +2,8 @@ import io
 
 from rich.console import Console
 
-from vlcli.commands.land_display import LandDisplay, event_line, output_sink, status_panel
+from vlcli.commands.land_display import (LandDisplay, event_line, event_text, output_sink,
+                                         status_panel)
 from vlcli.land.events import Event, Status
 from vlcli.land.json_events import JsonEvents
 
@@ -90,3 +91,11 @@ def test_on_a_terminal_live_panel_with_events_above_it():
 def test_output_sink_picks_json_or_display():
     assert isinstance(output_sink(True), JsonEvents)
     assert isinstance(output_sink(False, Console(file=io.StringIO())), LandDisplay)
+
+
+def test_a_summary_with_the_latency_budget_reads_as_words():
+    text = event_text(Event(0.0, "summary", "landed", data={
+        "landed": True, "latency_budget_ms": {"camera": 60.0, "link_one_way": 0.5},
+        "outcome": "disarmed after landing"}))
+    assert text == ("summary: landed yes, latency budget (camera 60, link one way 0.5) ms, "
+                    "outcome disarmed after landing")

@@ -54,6 +54,9 @@ def _data_text(data: dict[str, Any]) -> str:
             value = _num(value, ".4g")
         elif value is None:
             value = "-"
+        elif isinstance(value, dict):  # e.g. latency_budget_ms: stage -> ms
+            value = "(" + ", ".join(f"{k.replace('_', ' ')} {_num(v, '.4g')}"
+                                    for k, v in value.items()) + ")"
         parts.append(f"{name} {value}" + (f" {'Hz' if unit == 'hz' else unit}" if unit else ""))
     return ", ".join(parts)
 

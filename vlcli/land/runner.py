@@ -1,11 +1,14 @@
 """The landing run against one Link: preflight, hand-over, the loop, the result.
 
 Preflight (before anything flies; each failure is one InputError line, exit 2): the
-autopilot's precision-landing parameters, a first camera frame of the camera model's size, the
-EKF's absolute position. Then either the pilot hands over (armed and airborne), or, only when
-told (``arm``/``takeoff_m``), vl arms in GUIDED and takes off. The loop runs every frame through
-the pipeline and the controller, sends what the controller asks while the state machine says
-vl is in control, and reports everything through the sinks.
+autopilot's precision-landing parameters, a first camera frame of the camera model's size (a
+source waiting for the vehicle, the sim camera for the EKF origin, is waited for within
+``ready_timeout_s``), the EKF's absolute position. Then either the pilot hands over (armed and
+airborne), or, only when told (``arm``/``takeoff_m``), vl arms and takes off
+(:mod:`vlcli.land.takeoff`). The vehicle's STATUSTEXTs are events while vl waits. The loop runs
+every frame through the pipeline and the controller, sends what the controller asks while the
+state machine says vl is in control, times each frame's stages (:mod:`vlcli.land.latency`),
+and reports everything through the sinks.
 """
 
 from __future__ import annotations
@@ -36,12 +39,12 @@ EKF_POS_HORIZ_REL, EKF_POS_HORIZ_ABS = 8, 16  # EKF_STATUS_REPORT flags: a horiz
 STREAMS_HZ = {"ATTITUDE": 50.0, "LOCAL_POSITION_NED": 20.0, "DISTANCE_SENSOR": 20.0,
               "EXTENDED_SYS_STATE": 5.0, "SYS_STATUS": 1.0, "GLOBAL_POSITION_INT": 5.0,
               "EKF_STATUS_REPORT": 2.0, "RC_CHANNELS": 5.0, "GPS_GLOBAL_ORIGIN": 0.2}
-RC_OVERRIDE_US = 100
+RC_OVERRIDE_US = 100  # a stick this far from where it was at hand-over is the pilot flying
 WAITS = {  # what the preflight says while the camera source cannot give a frame yet
     "origin_wait": "waiting for the EKF origin (GPS_GLOBAL_ORIGIN): the sim camera places the "
                    "simulator's position with it; ArduPilot SITL sets it ~20 s after it boots",
     "camera_prepare": "the sim camera prepares its renderer (its lens table, once)",
-}  # a stick this far from where it was at hand-over is the pilot flying
+}
 
 
 @dataclass(frozen=True)

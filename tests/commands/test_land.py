@@ -76,3 +76,10 @@ def test_world_options_are_checked_in_the_unit_typed_before_anything_is_recorded
     assert result.exit_code == 2
     assert message in _one_error_line(result)
     assert not (tmp_path / "runs").exists()  # refused before the log directory is made
+
+
+@pytest.mark.parametrize("value", ["nan", "0", "inf", "-3"])
+def test_the_ready_timeout_is_checked_before_anything_flies(value):
+    result = _run("--sim", "--ready-timeout-s", value)
+    assert result.exit_code == 2
+    assert "--ready-timeout-s" in _one_error_line(result) and "1..3600 s" in result.output

@@ -72,11 +72,11 @@ class Takeoff:
                  f"{alt:g} m (asked to)")
         r._set_mode_blocking(PX4_LOITER if px4 else GUIDED)
         self.wait_ready()
+        amsl = self._ground_amsl_m() if px4 else None  # before arming: the take-off follows it
         self.arm()
         tel = link.telemetry
         home_d = tel().local_position.z_m if tel().local_position else 0.0
         if px4:
-            amsl = self._ground_amsl_m()
             param7 = math.nan if amsl is None else amsl + alt
             if amsl is None:
                 r._event("info", "no HOME_POSITION or GLOBAL_POSITION_INT from PX4: it climbs "
@@ -160,8 +160,9 @@ class Takeoff:
                           + self._why(first[0]))
 
     def _ground_amsl_m(self) -> float | None:
-        """The home's AMSL altitude (HOME_POSITION, asked for if none came), else where the
-        vehicle is now (GLOBAL_POSITION_INT), else None."""
+        """The ground's AMSL altitude: the home's (HOME_POSITION, asked for if none came; PX4
+        sets it once it has a global position, again at arming, on the ground either way),
+        else where the vehicle is now (GLOBAL_POSITION_INT), else None."""
         link = self.link
         if link.last("HOME_POSITION") is None:
             link.request_message("HOME_POSITION")

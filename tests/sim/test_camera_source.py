@@ -176,3 +176,20 @@ def test_the_plugin_opens_its_own_link_to_a_second_endpoint(start_sim):
         cam.close()
     time.sleep(0.05)
     assert cam.link._stop.is_set()
+
+
+def test_a_simulator_that_sends_no_state_is_named_as_the_reason(start_sim, monkeypatch):
+    from vlcli.errors import VlError
+    from vlcli.sim.sensors import STREAMABLE
+
+    monkeypatch.setitem(STREAMABLE, "SIM_STATE", lambda sensors: None)
+    server = start_sim({"camera.width_px": 160, "camera.height_px": 90})
+    with Link.open(server.endpoints[0].address) as link:
+        cam = plugins.registry().get("camera_sources", "sim").factory(
+            None, None, link=link, scenario=server.scenario, timeout_s=1.0)
+        with pytest.raises(VlError) as err:
+            next(cam)
+        cam.close()
+    assert str(err.value) == (f"sim camera: no SIM_STATE, HIL_STATE_QUATERNION, ODOMETRY or "
+                              f"LOCAL_POSITION_NED from {link.spec}: the simulator sends no "
+                              "state to render from")

@@ -36,10 +36,12 @@ def result_name(result: int) -> str:
     return entry.name if entry is not None else str(result)
 
 
-def prearm_ok(link) -> bool | None:
-    """SYS_STATUS's pre-arm check bit: True passing, False failing, None not reported."""
+def prearm_ok(link, px4: bool) -> bool | None:
+    """SYS_STATUS's pre-arm check bit: True passing, False failing, None not reported. PX4 sets
+    only its health bit (streams/SYS_STATUS.hpp: can_arm), ArduPilot present, enabled and
+    health."""
     got = link.last("SYS_STATUS")
-    if got is None or not got.msg.onboard_control_sensors_present & PREARM:
+    if got is None or not (px4 or got.msg.onboard_control_sensors_present & PREARM):
         return None
     return bool(got.msg.onboard_control_sensors_health & PREARM)
 
@@ -116,7 +118,7 @@ class Takeoff:
         def ready() -> bool:
             if self.link.telemetry().armed:
                 return True
-            state = prearm_ok(self.link)
+            state = prearm_ok(self.link, self.r.flavour.is_px4)
             if state is None:
                 return self.link.last("SYS_STATUS") is not None or \
                     self.clock.now_s() - t0 >= NO_SYS_STATUS_S

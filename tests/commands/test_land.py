@@ -148,3 +148,12 @@ def test_a_camera_matrix_whose_last_entry_is_0_is_refused(tmp_path):
     assert _one_error_line(result) == (f"error: --camera: {bad}: camera_matrix: the last row "
                                        "must be [0, 0, 1], got [0, 0, 0]")
     assert not (tmp_path / "runs").exists()
+
+
+@pytest.mark.parametrize("value", ["nan", "0", "inf", "-3"])
+def test_the_ready_timeout_is_checked_before_anything_flies(value):
+    result = _run("--sim", "--ready-timeout-s", value)
+    assert result.exit_code == 2
+    line = _one_error_line(result)
+    assert line.startswith("error: --ready-timeout-s: ")
+    assert ("not a finite number" in line) or ("out of range [1, 3600]" in line), line

@@ -44,6 +44,7 @@ class LandRequest:
     device: str | None = None
     baud: int = _number(115200, 1, 10_000_000)
     heartbeat_timeout_s: float = _number(10.0, 0, 3600, above=True)
+    ready_timeout_s: float = _number(60.0, 1, 3600)
     signing_key: Path | None = None
     source: str = "sim"
     camera: str | None = None
@@ -142,7 +143,7 @@ def _land(request: LandRequest, output: Callable[[Recorder], Sink]) -> dict:
     sinks = Sinks(output(recorder), recorder)
     options = LandOptions(engage=r.engage, arm=r.arm, takeoff_m=r.takeoff,
                           vision_position=r.vision_position, hold_s=r.hold_s,
-                          autopilot=r.autopilot)
+                          autopilot=r.autopilot, ready_timeout_s=r.ready_timeout_s)
     try:
         if r.sim:
             from vlcli.land.sim_run import land_sim

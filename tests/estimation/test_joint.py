@@ -35,16 +35,18 @@ def test_exact_corners_give_the_exact_pose(pad, camera, scenes, camera_kind):
 
 
 def test_covariance_follows_the_noise_model(pad, camera, scenes):
-    """Corners noised exactly as the noise model's prior says: the reported covariance matches
-    the scatter (mean normalised squared error ~ 1)."""
+    """Corners noised exactly as the noise model says (the detector's size prior, the camera
+    model's default error, the pad's default tolerance at the marker's depth): the reported
+    covariance matches the scatter (mean normalised squared error ~ 1)."""
     joint = scenes.estimator("joint", pad, camera)
+    model = noise.NoiseModel(camera, pad)
     nees, traces, sq = [], [], []
     for seed in range(200):
         dets = scenes.projected(pad, camera, HIGH)
         rng = np.random.default_rng(seed)
         noisy = []
         for d in dets:
-            sigma = float(noise.prior_sigma_px(noise.side_px(d.corners_px)))
+            sigma = model.allowance(d).total_px
             noisy.append(type(d)(d.marker_id, d.corners_px + rng.normal(0, sigma, (4, 2)),
                                  d.points_pad_m, d.size_m, d.kind, d.dictionary))
         est = joint.estimate(noisy)

@@ -41,7 +41,8 @@ class Fit:
         return math.sqrt(max(float(np.trace(self.covariance[3:, 3:])) / 3.0, 0.0))
 
 
-def _evaluate(cand: Candidate, corners: np.ndarray, counts: list[int], sides: list[float]):
+def _evaluate(cand: Candidate, corners: np.ndarray, counts: list[int], sides: list[float],
+              model_px: list[float] | None = None):
     """Per-marker noise and the sandwich covariance at one refined candidate.
 
     This runs every frame right after the detector has flushed the caches, where each NumPy
@@ -54,8 +55,9 @@ def _evaluate(cand: Candidate, corners: np.ndarray, counts: list[int], sides: li
     n = len(sq)
     share = (2 * n - 6) / n  # residual degrees of freedom per point
     sigma, row_sd, i = [], [], 0
-    for count, side in zip(counts, sides):
-        s = noise.corner_sigma_px(side, sum(sq[i:i + count]), count * share)
+    for k, (count, side) in enumerate(zip(counts, sides)):
+        s = noise.corner_sigma_px(side, sum(sq[i:i + count]), count * share,
+                                  model_px[k] if model_px else 0.0)
         sigma.append(s)
         row_sd += [s] * (2 * count)
         i += count
@@ -91,8 +93,12 @@ def _same(a: Candidate, b: Candidate, cov: np.ndarray) -> bool:
 
 
 def solve(camera: CameraModel, detections: list[Detection], attitude: Attitude | None = None,
-          references: tuple[ambiguity.Reference, ...] = ()) -> Fit | None:
-    """The pose from the corners of ``detections`` (all coplanar on the pad, >= 4 points)."""
+          references: tuple[ambiguity.Reference, ...] = (),
+          model_px: list[float] | None = None) -> Fit | None:
+    """The pose from the corners of ``detections`` (all coplanar on the pad, >= 4 points).
+    ``model_px`` (per detection, px per axis): the camera model's and the pad's parts of the
+    noise (:meth:`vlcli.estimation.noise.NoiseModel.model_px`), added to the corner noise of
+    the covariance; None: the detector's alone."""
     points, corners = stack(detections)
     if len(points) < 4:
         return None
@@ -102,7 +108,7 @@ def solve(camera: CameraModel, detections: list[Detection], attitude: Attitude |
     if not found:
         return None
     best = refine_lm(camera, points, corners, found[0])
-    cov, sigma, rms = _evaluate(best, corners, counts, sides)
+    cov, sigma, rms = _evaluate(best, corners, counts, sides, model_px)
     pooled = math.sqrt(sum(s * s * c for s, c in zip(sigma, counts)) / len(points))
     candidates = [best]
     if len(found) > 1:
@@ -127,7 +133,7 @@ def solve(camera: CameraModel, detections: list[Detection], attitude: Attitude |
             choice = replace(choice, best=refine_lm(camera, points, corners, choice.best))
         if not np.all(np.isfinite(choice.best.projected_px)):
             return None
-        cov, sigma, rms = _evaluate(choice.best, corners, counts, sides)
+        cov, sigma, rms = _evaluate(choice.best, corners, counts, sides, model_px)
     if choice.resolved_by == "unresolved":
         cov = cov + _spread(choice.best.pose, choice.other.pose)
     return Fit(choice.best.pose, cov, rms, sigma, sides, choice, len(points),

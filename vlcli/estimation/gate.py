@@ -24,11 +24,11 @@ call the gate, never an estimator alone. Per frame:
 No consistent set (no two markers agree, two disjoint sets as large as each other, the test
 failed): no pose, and a reason naming the markers and the error.
 
-``sigma`` is the detector's corner noise (:func:`vlcli.estimation.noise.prior_sigma_px`, from
-the marker's size in the image) combined with the camera model's own error: :data:`MODEL_PX`
-with a camera file (a calibration leaves some tenths of a pixel: 0.25-0.6 px per axis on
-OpenCV's own ChArUco photos), :data:`UNCALIBRATED_MODEL_FRACTION` of the image diagonal
-without (that path ignores lens distortion).
+``sigma`` is the allowance of :class:`vlcli.estimation.noise.NoiseModel`: the detector's
+corner noise (from the marker's size in the image), the camera model's own error (the camera
+file's calibration RMS and projection uncertainty, or their defaults; a fraction of the image
+diagonal without a camera file) and the pad's as-built tolerance (``tolerance_mm`` in the pad
+file, as pixels at the marker's depth), added in quadrature. A refusal names each part.
 """
 
 from __future__ import annotations
@@ -49,8 +49,8 @@ from vlcli.estimation.refine import stack
 from vlcli.types import Detection, PoseEstimate
 
 ALPHA = 1e-6  # how often a test may refuse a good frame under the noise model
-MODEL_PX = 0.3  # a calibrated camera model's own error, px per axis
-UNCALIBRATED_MODEL_FRACTION = 0.001  # of the image diagonal: lens distortion left in
+MODEL_PX = noise.DEFAULT_PROJECTION_PX  # a camera file that states no error of its own
+UNCALIBRATED_MODEL_FRACTION = noise.UNCALIBRATED_MODEL_FRACTION
 
 
 @dataclass(frozen=True)
@@ -200,12 +200,16 @@ class PoseGate:
 
     ``estimator`` is any object with the estimator contract (vlcli/hookspecs.py,
     ``register_estimators``); ``camera`` the same :class:`CameraModel` (or ``None``) it was
-    built with."""
+    built with; ``pad`` the pad whose ``tolerance_mm`` the allowance takes (default: the
+    estimator's ``pad`` attribute, if any; without one the default tolerance)."""
 
-    def __init__(self, estimator, camera: CameraModel | None, name: str | None = None) -> None:
+    def __init__(self, estimator, camera: CameraModel | None, name: str | None = None,
+                 pad=None) -> None:
         self.estimator, self.camera = estimator, camera
         self.name = name or getattr(estimator, "name", type(estimator).__name__)
         self._model = _PoseModel(camera) if camera is not None else _HomographyModel()
+        self.noise = noise.NoiseModel(camera, pad if pad is not None
+                                      else getattr(estimator, "pad", None))
 
     @classmethod
     def from_registry(cls, estimator_name: str, pad, camera: CameraModel | None,
@@ -216,7 +220,7 @@ class PoseGate:
 
         registry = registry or plugins.registry()
         factory = registry.get("estimators", estimator_name).factory
-        return cls(factory(pad, camera, **options), camera, estimator_name)
+        return cls(factory(pad, camera, **options), camera, estimator_name, pad)
 
     # --- per frame ---------------------------------------------------------------------------
 
@@ -228,6 +232,7 @@ class PoseGate:
         if not dets:
             return GateResult(None, (), (), "no pad marker found")
         attitude = as_attitude(attitude)
+        self._size = image_size_px
         sigmas = self._sigmas(dets, image_size_px)
         first = self._run(dets, attitude, image_size_px)
         if first is not None and self._passes_as_is(first, dets, sigmas):
@@ -271,14 +276,8 @@ class PoseGate:
             return None
 
     def _sigmas(self, dets, image_size_px) -> list[float]:
-        if self.camera is not None:
-            floor = MODEL_PX
-        elif image_size_px is not None:
-            floor = UNCALIBRATED_MODEL_FRACTION * math.hypot(*image_size_px)
-        else:
-            floor = MODEL_PX
-        return [math.hypot(noise.prior_sigma_px(noise.side_px(
-            np.asarray(d.corners_px).reshape(-1, 2)[:4])), floor) for d in dets]
+        self._allowances = [self.noise.allowance(d, image_size_px) for d in dets]
+        return [a.total_px for a in self._allowances]
 
     def _residuals(self, params, dets):
         """Per detection: corner offsets (n, 2) from the prediction, its Jacobian (2n, k),
@@ -386,16 +385,27 @@ class PoseGate:
     def _refusal(self, dets, sigmas, attitude, what: str, members=None) -> str:
         members = tuple(range(len(dets))) if members is None else members
         subset = [dets[i] for i in members]
-        allowed = math.sqrt(np.mean([sigmas[i] ** 2 for i in members]))
         text = f"no consistent pose: markers {_ids(dets, members)}: {what}"
         hyps = self._model.fit(subset, [sigmas[i] for i in members], attitude) \
             if sum(len(d.points_pad_m) for d in subset) >= 4 else []
         if hyps:
             total, _ = self._chi2(hyps[0].params, subset, [1.0] * len(subset))
             n = sum(len(d.points_pad_m) for d in subset)
-            text += (f" (fitted together they leave {math.sqrt(total / n):.3g} px RMS; the "
-                     f"corner noise allows about {allowed:.2g} px)")
+            rms = math.sqrt(total / (2 * n))
+            text += f" (fitted together they leave {rms:.3g} px RMS per axis; " \
+                    + self._allowed(rms, [self._allowances[i] for i in members]) + ")"
         return text
+
+    def _allowed(self, rms_px: float, allowances) -> str:
+        """The allowance, by part, and what it would take to explain ``rms_px``."""
+        text = self.noise.describe(allowances, self._size)
+        excess = self.noise.excess(rms_px, allowances, self._size) \
+            if rms_px > self.noise_rms(allowances) else ""
+        return text + ("; " + excess if excess else "")
+
+    @staticmethod
+    def noise_rms(allowances) -> float:
+        return math.sqrt(sum(a.total_px**2 for a in allowances) / max(len(allowances), 1))
 
     def _rejection_notes(self, dets, sigmas, members, attitude) -> tuple[str, ...]:
         hyps = self._model.fit([dets[i] for i in members], [sigmas[i] for i in members],
@@ -407,9 +417,9 @@ class PoseGate:
             text = f"marker {d.marker_id} rejected: it disagrees with markers {_ids(dets, members)}"
             if hyps:
                 ((r, _, front),) = self._residuals(hyps[0].params, [d])
-                rms = math.sqrt(float(np.vdot(r, r)) / len(r))
-                text += (f" (its corners lie {rms:.3g} px RMS from where they put them; the "
-                         f"corner noise allows about {sigmas[j]:.2g} px)" if front else
+                rms = math.sqrt(float(np.vdot(r, r)) / (2 * len(r)))
+                text += (f" (its corners lie {rms:.3g} px RMS per axis from where they put "
+                         f"them; {self._allowed(rms, [self._allowances[j]])})" if front else
                          " (they put it behind the camera)")
             notes.append(text)
         return tuple(notes)

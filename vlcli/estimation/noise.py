@@ -20,6 +20,8 @@ its size alone would give it; a marker that fits well cannot claim much better t
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
+from pathlib import Path
 
 
 FLOOR_PX = 0.07
@@ -44,8 +46,194 @@ def prior_sigma_px(side: float) -> float:
     return math.hypot(FLOOR_PX, SMALL_PX3 / side**2)
 
 
-def corner_sigma_px(side: float, rss_px2: float, dof: float) -> float:
+def corner_sigma_px(side: float, rss_px2: float, dof: float, model_px: float = 0.0) -> float:
     """The corner noise std for a marker ``side`` px across whose corners left ``rss_px2``
-    (sum of squared residuals, px^2) over ``dof`` residual degrees of freedom."""
-    prior = prior_sigma_px(side)
+    (sum of squared residuals, px^2) over ``dof`` residual degrees of freedom; ``model_px``
+    (the camera model's and the pad's parts of :class:`NoiseModel`) joins the size prior."""
+    prior = math.hypot(prior_sigma_px(side), model_px)
     return math.sqrt((PRIOR_DOF * prior**2 + max(rss_px2, 0.0)) / (PRIOR_DOF + max(dof, 0.0)))
+
+
+# --- the whole allowance: detector, camera model, pad as built --------------------------------
+
+# The camera model's own error when the camera file does not state its projection uncertainty
+# (OpenCV's sample files, vl calibrate before issue 20): px per image axis. A calibration leaves
+# some tenths of a pixel: 0.25-0.6 px per axis on OpenCV's own ChArUco photos.
+DEFAULT_PROJECTION_PX = 0.3
+# Without a camera file (the homography path ignores lens distortion): this fraction of the
+# image diagonal, px per axis.
+UNCALIBRATED_MODEL_FRACTION = 0.001
+# The camera file's field (under ``vl:``, or ``vl_projection_sigma_px`` in OpenCV files) that
+# states the projection uncertainty: px per image axis, the standard deviation of where the
+# calibrated model puts a point owing to the calibration's own parameter uncertainty, RMS over
+# the image (issue 20's vl calibrate writes it).
+PROJECTION_FIELD = "projection_sigma_px"
+# Calibration RMS reprojection errors (px, over both axes of each point, as OpenCV reports
+# them): vl calibrate's, then OpenCV's calibration samples'.
+RMS_FIELDS = ("rms_px", "avg_reprojection_error")
+# A pad that states no ``tolerance_mm``: one printed sheet's accuracy (docs/pads.md).
+DEFAULT_TOLERANCE_MM = 0.3
+
+
+@dataclass(frozen=True)
+class CameraError:
+    """The camera model's own error, px per image axis, and where the figure comes from."""
+
+    px: float
+    source: str  # e.g. "camera.yaml rms_px 0.52"
+
+
+def camera_error(camera, image_size_px=None) -> CameraError:
+    """The camera model's error from what its file states: the calibration RMS (per axis: the
+    RMS over both axes / sqrt 2) and the projection uncertainty (``DEFAULT_PROJECTION_PX``
+    when not stated), added in quadrature. ``camera`` None: a fraction of the diagonal."""
+    if camera is None:
+        if image_size_px is None:
+            return CameraError(DEFAULT_PROJECTION_PX, "no camera file, no image size")
+        px = UNCALIBRATED_MODEL_FRACTION * math.hypot(*image_size_px)
+        return CameraError(px, "no camera file: lens distortion ignored, "
+                               f"{100 * UNCALIBRATED_MODEL_FRACTION:g} % of the image diagonal")
+    meta = getattr(camera, "metadata", None) or {}
+    name = getattr(camera, "name", "camera")
+    parts, variance = [], 0.0
+    for key in RMS_FIELDS:
+        rms = _number(meta.get(key))
+        if rms is not None:
+            variance += rms**2 / 2
+            parts.append(f"{key} {rms:.3g}")
+            break
+    projection = _number(meta.get(PROJECTION_FIELD))
+    if projection is not None:
+        parts.append(f"{PROJECTION_FIELD} {projection:.3g}")
+    elif parts:
+        projection = DEFAULT_PROJECTION_PX
+        parts.append(f"default projection {DEFAULT_PROJECTION_PX:g}")
+    else:
+        projection = DEFAULT_PROJECTION_PX
+        return CameraError(projection, f"{name} states no error: default {projection:g}")
+    variance += projection**2
+    return CameraError(math.sqrt(variance), f"{name} {' and '.join(parts)}")
+
+
+def _number(value) -> float | None:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return None
+    value = float(value)
+    return value if math.isfinite(value) and value >= 0 else None
+
+
+@dataclass(frozen=True)
+class Allowance:
+    """How far (px per image axis) one detection's corners may lie from where a good pose puts
+    them, by cause; the parts add in quadrature."""
+
+    detector_px: float  # the detector's corner noise (size prior)
+    camera_px: float  # the camera model's own error
+    pad_px: float  # the pad's as-built tolerance at the marker's depth
+    tolerance_mm: float  # that tolerance on the pad
+    px_per_mm: float  # the marker's scale in the image (~ f / z)
+
+    @property
+    def total_px(self) -> float:
+        return math.sqrt(self.detector_px**2 + self.camera_px**2 + self.pad_px**2)
+
+
+class NoiseModel:
+    """The corner-noise allowance of every detection: ``NoiseModel(camera, pad)``, then
+    ``allowance(detection, image_size_px)``. ``camera`` None: the uncalibrated path; ``pad``
+    None (or a marker it does not state a tolerance for): ``DEFAULT_TOLERANCE_MM``.
+
+    The pad's tolerance becomes pixels at the marker's depth, ``tolerance * f / z``, measured
+    from the marker itself: its size in the image over its size on the pad (no pose needed)."""
+
+    def __init__(self, camera=None, pad=None) -> None:
+        self.camera, self.pad = camera, pad
+        self._camera_error = {}
+        self.pad_source = _pad_source(pad)
+
+    def camera_error(self, image_size_px=None) -> CameraError:
+        key = None if self.camera is not None else image_size_px
+        if key not in self._camera_error:
+            self._camera_error[key] = camera_error(self.camera, image_size_px)
+        return self._camera_error[key]
+
+    def tolerance_mm(self, detection) -> float:
+        pad = self.pad
+        if pad is not None:
+            if getattr(detection, "kind", "aruco") == "aruco":
+                marker = pad.marker(detection.marker_id, detection.dictionary)
+                if marker is not None and getattr(marker, "tolerance_m", None) is not None:
+                    return 1000 * marker.tolerance_m
+            if getattr(pad, "tolerance_m", None) is not None:
+                return 1000 * pad.tolerance_m
+        return DEFAULT_TOLERANCE_MM
+
+    def allowance(self, detection, image_size_px=None) -> Allowance:
+        corners = detection.corners_px
+        side = side_px(corners[:4] if len(corners) > 4 else corners)
+        tolerance = self.tolerance_mm(detection)
+        size_mm = 1000 * float(detection.size_m) if detection.size_m else 0.0
+        scale = side / size_mm if size_mm > 0 else 0.0
+        return Allowance(prior_sigma_px(side), self.camera_error(image_size_px).px,
+                         tolerance * scale, tolerance, scale)
+
+    def sigmas_px(self, detections, image_size_px=None) -> list[float]:
+        """The total allowance of each detection, px per axis."""
+        return [self.allowance(d, image_size_px).total_px for d in detections]
+
+    def model_px(self, detections, image_size_px=None) -> list[float]:
+        """Per detection: the camera model's and the pad's parts together (what a residual
+        test cannot learn from the detector), px per axis."""
+        out = []
+        for d in detections:
+            a = self.allowance(d, image_size_px)
+            out.append(math.hypot(a.camera_px, a.pad_px))
+        return out
+
+    def describe(self, allowances: list[Allowance], image_size_px=None) -> str:
+        """``allowed 1.03 px = corner noise 0.30 + camera model 0.90 (...) + pad tolerance
+        0.40 (...)``: each part the RMS over ``allowances``, added in quadrature."""
+        def rms(values) -> float:
+            values = list(values)
+            return math.sqrt(sum(v * v for v in values) / max(len(values), 1))
+
+        total = rms(a.total_px for a in allowances)
+        det = rms(a.detector_px for a in allowances)
+        cam = rms(a.camera_px for a in allowances)
+        pad = rms(a.pad_px for a in allowances)
+        tolerances = sorted({round(a.tolerance_mm, 3) for a in allowances})
+        tol = f"{tolerances[0]:g}" if len(tolerances) == 1 \
+            else f"{tolerances[0]:g}-{tolerances[-1]:g}"
+        return (f"allowed {_px(total)} px = corner noise {_px(det)} + camera model {_px(cam)} "
+                f"({self.camera_error(image_size_px).source}) + pad tolerance {_px(pad)} "
+                f"({self.pad_source} {tol} mm), in quadrature")
+
+    def excess(self, rms_px: float, allowances: list[Allowance], image_size_px=None) -> str:
+        """What it would take to explain residuals of ``rms_px`` (px per axis): the pad off by
+        so many mm, or the camera model by so many px, the other parts as they are."""
+        n = max(len(allowances), 1)
+        det2 = sum(a.detector_px**2 for a in allowances) / n
+        cam2 = sum(a.camera_px**2 for a in allowances) / n
+        pad2 = sum(a.pad_px**2 for a in allowances) / n
+        scale = math.sqrt(sum(a.px_per_mm**2 for a in allowances) / n)
+        need = rms_px**2
+        bits = []
+        if need > det2 + cam2 and scale > 0:
+            bits.append(f"a pad off by {_px(math.sqrt(need - det2 - cam2) / scale)} mm")
+        if need > det2 + pad2:
+            bits.append(f"a camera model off by {_px(math.sqrt(need - det2 - pad2))} px")
+        return ("to explain them it would take " + " or ".join(bits)) if bits else ""
+
+
+def _px(value: float) -> str:
+    """Two significant figures, never an exponent."""
+    return f"{value:.0f}" if value >= 9.95 else f"{value:.2g}"
+
+
+def _pad_source(pad) -> str:
+    if pad is None:
+        return "no pad tolerance stated: default"
+    where = Path(pad.source).name if getattr(pad, "source", None) else pad.name
+    stated = getattr(pad, "tolerance_m", None) is not None or any(
+        getattr(m, "tolerance_m", None) is not None for m in getattr(pad, "markers", ()))
+    return f"{where} tolerance_mm" if stated else f"{where} states no tolerance_mm: default"

@@ -1,5 +1,6 @@
 """make_pad's core: what it writes beside the PDF, the PNG, and all-or-nothing writing."""
 
+import dataclasses
 import io
 import os
 
@@ -30,7 +31,9 @@ def test_pad_pdf_and_the_yaml_beside_it(tmp_path):
     assert made.yaml_path == tmp_path / "pad.yaml" and made.yaml_written
     assert sorted(os.listdir(tmp_path)) == ["pad.pdf", "pad.yaml"]
     printed, shipped = load_pad_file(made.yaml_path), resolve_pad("aruco-8")
-    assert printed.markers == shipped.markers and printed.rings == shipped.rings
+    as_printed = tuple(dataclasses.replace(m, tolerance_m=None) for m in printed.markers)
+    assert as_printed == shipped.markers and printed.rings == shipped.rings
+    assert all(m.tolerance_m is not None for m in printed.markers)  # how it was tiled
     assert printed.bounds_m == pytest.approx(shipped.bounds_m)
     summary = made.to_dict()
     counts = summary["columns"], summary["rows"], summary["sheets"], summary["pages"]

@@ -26,6 +26,8 @@ class Marker:
     rotation_rad: float = 0.0  # counter-clockwise about +z, seen from above
     quiet_zone_m: float = 0.0  # white margin kept clear around the marker
     nested_in: int | None = None  # id of the marker this one is printed inside
+    tolerance_m: float | None = None  # as built: how far its corners may lie from center_m's
+    #                                   (None: the pad's tolerance_m)
 
     @property
     def cells(self) -> int:
@@ -119,6 +121,9 @@ class Pad:
     bounds_m: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)  # xmin, ymin, xmax, ymax
     description: str = ""
     source: str | None = None  # the file it was read from, if any
+    # as built: how far (m, per axis, 1 sigma) a marker's corners may lie from where the file
+    # puts them (print accuracy, sheets taped by hand); None: not stated (docs/pads.md)
+    tolerance_m: float | None = None
 
     @property
     def size_m(self) -> tuple[float, float]:

@@ -24,9 +24,10 @@ DEFAULT_MARGIN_MM = 10.0
 NEST_SLACK_CELLS = 0.12
 
 _TOP_KEYS = {"vl_pad", "name", "description", "dictionary", "extent_mm", "markers", "rings",
-             "nested_squares"}
+             "nested_squares", "tolerance_mm"}
 _MARKER_KEYS = {"id", "size_mm", "center_mm", "rotation_deg", "dictionary", "quiet_zone_mm",
-                "nested_in"}
+                "nested_in", "tolerance_mm"}
+MAX_TOLERANCE_MM = 50.0  # a pad built more loosely than this cannot be checked against a pose
 _RING_KEYS = {"center_mm", "radius_mm", "width_mm"}
 _SQUARES_KEYS = {"center_mm", "sizes_mm", "rotation_deg", "cue"}
 _CUE_KEYS = {"center_mm", "size_mm"}
@@ -134,9 +135,24 @@ def _read_marker(check: _Checker, raw: Any, field: str, default_dict: str | None
                                        f"so at least {MIN_CELL_MM * cells:g} mm for {dictionary})")
         return None
     quiet = check.number(raw, "quiet_zone_mm", field, default=size / cells, minimum=0.0)
+    tolerance = _tolerance(check, raw, field)
     return Marker(id=marker_id, size_m=size / 1000, center_m=(center[0] / 1000, center[1] / 1000),
                   dictionary=dictionary, rotation_rad=math.radians(rotation),
-                  quiet_zone_m=quiet / 1000, nested_in=nested_in)
+                  quiet_zone_m=quiet / 1000, nested_in=nested_in,
+                  tolerance_m=None if tolerance is None else tolerance / 1000)
+
+
+def _tolerance(check: _Checker, data: dict, field: str) -> float | None:
+    """``tolerance_mm`` (the pad as built, docs/pads.md), or None when not given."""
+    if "tolerance_mm" not in data:
+        return None
+    value = check.number(data, "tolerance_mm", field, default=math.nan, minimum=0.0)
+    if value is not None and value > MAX_TOLERANCE_MM:
+        check.fail(f"{field}.tolerance_mm" if field else "tolerance_mm",
+                   f"{value:g} is more than {MAX_TOLERANCE_MM:g} mm: a pad built that loosely "
+                   "cannot be checked against a pose")
+        return None
+    return None if value is None or math.isnan(value) else value
 
 
 def _read_ring(check: _Checker, raw: Any, field: str) -> Ring | None:
@@ -351,6 +367,7 @@ def pad_from_dict(data: Any, source: str | None = None) -> Pad:
     if not isinstance(name, str) or not name:
         check.fail("name", f"{name!r} must be a non-empty string")
         name = "pad"
+    tolerance = _tolerance(check, data, "")
     base_dir = Path(source).parent if source else None
     default_dict = (_dictionary(check, data["dictionary"], "dictionary", base_dir)
                     if "dictionary" in data else None)
@@ -397,7 +414,8 @@ def pad_from_dict(data: Any, source: str | None = None) -> Pad:
     description = data.get("description", "")
     return Pad(name=name, markers=tuple(m for _, m in markers), rings=tuple(r for _, r in rings),
                nested_squares=tuple(s for _, s in squares), bounds_m=bounds,
-               description=str(description or ""), source=source)
+               description=str(description or ""), source=source,
+               tolerance_m=None if tolerance is None else tolerance / 1000)
 
 
 def load_pad_file(path: str | Path) -> Pad:
@@ -436,6 +454,8 @@ def pad_to_dict(pad: Pad) -> dict:
     xmin, ymin, xmax, ymax = pad.bounds_m
     if abs(xmin + xmax) < 1e-9 and abs(ymin + ymax) < 1e-9:
         out["extent_mm"] = [mm(xmax - xmin), mm(ymax - ymin)]
+    if pad.tolerance_m is not None:
+        out["tolerance_mm"] = mm(pad.tolerance_m)
     if pad.markers:
         out["markers"] = []
         for m in pad.markers:
@@ -444,6 +464,8 @@ def pad_to_dict(pad: Pad) -> dict:
                      "rotation_deg": deg(m.rotation_rad), "quiet_zone_mm": mm(m.quiet_zone_m)}
             if m.nested_in is not None:
                 entry["nested_in"] = m.nested_in
+            if m.tolerance_m is not None:
+                entry["tolerance_mm"] = mm(m.tolerance_m)
             out["markers"].append(entry)
     if pad.rings:
         out["rings"] = [{"center_mm": [mm(r.center_m[0]), mm(r.center_m[1])],

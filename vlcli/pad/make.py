@@ -59,8 +59,10 @@ class MadePad:
                 "name": self.pad.name, "size_mm": [round(w * 1000, 3), round(h * 1000, 3)],
                 "markers": [{"id": m.id, "dictionary": m.dictionary,
                              "size_mm": round(m.size_m * 1000, 6),
-                             "center_mm": [round(c * 1000, 6) for c in m.center_m]}
+                             "center_mm": [round(c * 1000, 6) for c in m.center_m],
+                             "tolerance_mm": _mm(m.tolerance_m)}
                             for m in self.pad.markers],
+                "tolerance_mm": _mm(self.pad.tolerance_m),
             }
         if self.board is not None:
             b = self.board
@@ -71,6 +73,10 @@ class MadePad:
                             "dictionary": b.dictionary if b.kind == "charuco" else None,
                             "description": b.describe()}
         return out
+
+
+def _mm(value_m: float | None) -> float | None:
+    return None if value_m is None else round(value_m * 1000, 6)
 
 
 def make_pad(output: str | Path | None = None, *, pad: str | None = None, board: str | None = None,
@@ -92,14 +98,18 @@ def make_pad(output: str | Path | None = None, *, pad: str | None = None, board:
         sx, sy = the_board.squares_x, the_board.squares_y
         default_name = f"{the_board.kind}-{sx}x{sy}.pdf"
     else:
-        from vlcli.pad.file import dump_pad
-
-        artwork, yaml_text = pad_pdf.pad_artwork(the_pad), dump_pad(the_pad)
+        artwork, yaml_text = pad_pdf.pad_artwork(the_pad), None
         default_name = f"{the_pad.name}.pdf"
     layout = pad_pdf.plan_layout(
         artwork, pad_pdf.parse_page(page),
         pad_pdf.DEFAULT_MARGIN_MM if margin_mm is None else margin_mm,
         pad_pdf.DEFAULT_OVERLAP_MM if overlap_mm is None else overlap_mm)
+    if the_pad is not None:  # the pad file says how closely this tiling can be assembled
+        from vlcli.pad import tolerance
+        from vlcli.pad.file import dump_pad
+
+        the_pad = tolerance.tiled(the_pad, layout)
+        yaml_text = dump_pad(the_pad)
 
     png = png or dpi is not None
     dpi = DEFAULT_DPI if dpi is None else dpi

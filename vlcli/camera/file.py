@@ -103,9 +103,32 @@ def _build(data: dict, source: str, model: str, K: np.ndarray, dist: np.ndarray,
     if model == PINHOLE and dist.size not in (0, 4, 5, 8, 12, 14):
         raise InputError(f"{dist.size} coefficients is not an OpenCV distortion model "
                          "(4, 5, 8, 12 or 14)", source=source, field="distortion_coefficients")
-    metadata = data.get("vl") if isinstance(data.get("vl"), dict) else {}
+    metadata = dict(data.get("vl")) if isinstance(data.get("vl"), dict) else {}
+    metadata.update(_model_error(data, metadata, source))
     return CameraModel(width, height, float(fx), float(fy), float(cx), float(cy),
-                       tuple(float(v) for v in dist), model, name, dict(metadata))
+                       tuple(float(v) for v in dist), model, name, metadata)
+
+
+MAX_MODEL_ERROR_PX = 50.0  # a calibration error beyond this is not a calibration
+
+
+def _model_error(data: dict, metadata: dict, source: str) -> dict:
+    """The camera model's own error the file states (the gate's allowance reads it,
+    vlcli/estimation/noise.py): vl's ``rms_px`` and ``projection_sigma_px`` (under ``vl``),
+    OpenCV's ``avg_reprojection_error``; each a finite number of pixels, 0 or more."""
+    out = {}
+    given = [(f"vl.{key}", key, metadata[key]) for key in ("rms_px", "projection_sigma_px")
+             if key in metadata]
+    if data.get("avg_reprojection_error") is not None:
+        given.append(("avg_reprojection_error", "avg_reprojection_error",
+                      data["avg_reprojection_error"]))
+    for field, key, value in given:
+        if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                or not math.isfinite(value) or not 0 <= value <= MAX_MODEL_ERROR_PX:
+            raise InputError(f"{value!r} is not a number of pixels from 0 to "
+                             f"{MAX_MODEL_ERROR_PX:g}", source=source, field=field)
+        out[key] = float(value)
+    return out
 
 
 def _load_ros(path: Path, text: str) -> CameraModel:
@@ -150,6 +173,10 @@ def _load_opencv(path: Path) -> CameraModel:
         for key in ("image_width", "image_height"):
             node = fs.getNode(key)
             data[key] = None if node.empty() else node.real()
+        node = fs.getNode("avg_reprojection_error")  # OpenCV's calibration samples write it
+        if not node.empty():
+            data["avg_reprojection_error"] = node.real() if node.isReal() or node.isInt() \
+                else node.string()
         for key in ("camera_matrix", "distortion_coefficients"):
             node = fs.getNode(key)
             if not node.empty():

@@ -35,9 +35,10 @@ def test_exact_corners_give_the_exact_pose(pad, camera, scenes, camera_kind):
 
 
 def test_covariance_follows_the_noise_model(pad, camera, scenes):
-    """Corners noised exactly as the noise model says (the detector's size prior, the camera
-    model's default error, the pad's default tolerance at the marker's depth): the reported
-    covariance matches the scatter (mean normalised squared error ~ 1)."""
+    """Corners noised exactly as the noise model says (the detector's size prior per corner;
+    the camera model's default error and the pad's default tolerance at the marker's depth,
+    most of it an offset the marker's corners share): the reported covariance matches the
+    scatter (mean normalised squared error ~ 1)."""
     joint = scenes.estimator("joint", pad, camera)
     model = noise.NoiseModel(camera, pad)
     nees, traces, sq = [], [], []
@@ -46,9 +47,11 @@ def test_covariance_follows_the_noise_model(pad, camera, scenes):
         rng = np.random.default_rng(seed)
         noisy = []
         for d in dets:
-            sigma = model.allowance(d).total_px
-            noisy.append(type(d)(d.marker_id, d.corners_px + rng.normal(0, sigma, (4, 2)),
-                                 d.points_pad_m, d.size_m, d.kind, d.dictionary))
+            a = model.allowance(d)
+            offset = rng.normal(0, math.sqrt(a.shared_px2), 2)
+            corners = d.corners_px + offset + rng.normal(0, math.sqrt(a.independent_px2), (4, 2))
+            noisy.append(type(d)(d.marker_id, corners, d.points_pad_m, d.size_m, d.kind,
+                                 d.dictionary))
         est = joint.estimate(noisy)
         err = est.t_pad_cam_m - HIGH.t_pad_cam_m
         nees.append(err @ np.linalg.solve(est.covariance[:3, :3], err) / 3)

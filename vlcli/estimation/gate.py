@@ -11,12 +11,13 @@ call the gate, never an estimator alone. Per frame:
    branches of the planar ambiguity when its corners fit both), without one its homography.
    Marker ``j`` agrees with a hypothesis when its corners lie where the hypothesis puts them
    within what the corner noise allows, the hypothesis's own uncertainty included:
-   ``r' S^-1 r <= chi2_{2n}(1 - ALPHA)`` with ``S = J C J' + sigma_j^2 I``.
+   ``r' S^-1 r <= chi2_{2n}(1 - ALPHA)`` with ``S = J C J' + N_j``, ``N_j`` the marker's
+   corner noise (below).
 3. The largest agreeing set is fitted together (least squares over its corners) and every
    marker is checked again against that fit, until the set no longer changes. The others are
    rejected and named.
-4. **The test.** The set's fit must leave residuals the corner noise explains, ``sum |r|^2 /
-   sigma^2 <= chi2_{2N-k}(1 - ALPHA)`` (``k`` = 6 pose or 8 homography parameters), and the
+4. **The test.** The set's fit must leave residuals the corner noise explains, ``sum_j r_j'
+   N_j^-1 r_j <= chi2_{2N-k}(1 - ALPHA)`` (``k`` = 6 pose or 8 homography parameters), and the
    camera must be in front of the pad: every point of the set in front of the lens, the
    camera above the pad (positive height).
 5. The estimator runs on the set; its pose must put the camera above the pad too.
@@ -24,11 +25,14 @@ call the gate, never an estimator alone. Per frame:
 No consistent set (no two markers agree, two disjoint sets as large as each other, the test
 failed): no pose, and a reason naming the markers and the error.
 
-``sigma`` is the allowance of :class:`vlcli.estimation.noise.NoiseModel`: the detector's
-corner noise (from the marker's size in the image), the camera model's own error (the camera
-file's calibration RMS and projection uncertainty, or their defaults; a fraction of the image
+``N_j`` is the allowance of :class:`vlcli.estimation.noise.NoiseModel`: the detector's corner
+noise (from the marker's size in the image), the camera model's own error (the camera file's
+calibration RMS and projection uncertainty, or their defaults; a fraction of the image
 diagonal without a camera file) and the pad's as-built tolerance (``tolerance_mm`` in the pad
-file, as pixels at the marker's depth), added in quadrature. A refusal names each part.
+file, as pixels at the marker's depth), added in quadrature; most of the camera model's and
+the pad's part is an offset the marker's corners share (:func:`vlcli.estimation.noise.
+whiten`), so a marker may sit off where the file puts it, but not change its shape. A refusal
+names each part.
 """
 
 from __future__ import annotations
@@ -101,7 +105,7 @@ class _PoseModel:
     def __init__(self, camera: CameraModel) -> None:
         self.camera = camera
 
-    def hypotheses(self, det: Detection, sigma: float, attitude) -> list[_Hypothesis]:
+    def hypotheses(self, det: Detection, allowance, attitude) -> list[_Hypothesis]:
         f = fit.solve(self.camera, [det], attitude)
         if f is None:
             return []
@@ -109,8 +113,8 @@ class _PoseModel:
         for cand in (f.choice.best, f.choice.other):
             if cand is None or cand.J is None:
                 continue
-            info = cand.J.T @ cand.J / sigma**2
-            out.append(_Hypothesis(cand.pose, np.linalg.pinv(info)))
+            Jw = noise.whiten(cand.J, allowance.independent_px2, allowance.shared_px2)
+            out.append(_Hypothesis(cand.pose, np.linalg.pinv(Jw.T @ Jw)))
         return out
 
     def predict(self, params, points_pad: np.ndarray):
@@ -119,21 +123,22 @@ class _PoseModel:
         px, J = pixel_jacobian(self.camera, params, points_pad)
         return px, J, in_front
 
-    def fit(self, dets: list[Detection], sigmas: list[float], attitude) -> list[_Hypothesis]:
+    def fit(self, dets: list[Detection], allowances, attitude) -> list[_Hypothesis]:
         f = fit.solve(self.camera, dets, attitude)
         if f is None:
             return []
-        w = np.repeat([1.0 / s**2 for s in sigmas], [2 * len(d.points_pad_m) for d in dets])
         points = np.concatenate([np.asarray(d.points_pad_m, dtype=float) for d in dets])
         corners = np.concatenate([np.asarray(d.corners_px, dtype=float).reshape(-1, 2)
                                   for d in dets])
+        blocks = _blocks(dets, allowances)
         branches = (f.choice.best,) if f.choice.resolved_by != "unresolved" \
             else (f.choice.best, f.choice.other)
-        return [self._weighted(c.pose, points, corners, w) for c in branches if c is not None]
+        return [self._weighted(c.pose, points, corners, blocks) for c in branches
+                if c is not None]
 
-    def _weighted(self, pose, points, corners, w, steps: int = 5) -> _Hypothesis:
-        """Gauss-Newton from ``pose`` on the corner-noise-weighted reprojection error: the
-        chi-square test needs the weighted minimum (the estimators' own fits weigh every
+    def _weighted(self, pose, points, corners, blocks, steps: int = 5) -> _Hypothesis:
+        """Gauss-Newton from ``pose`` on the reprojection error weighed by the corner noise:
+        the chi-square test needs the weighted minimum (the estimators' own fits weigh every
         corner alike, which a small, noisy marker can pull)."""
         import cv2
 
@@ -141,10 +146,9 @@ class _PoseModel:
 
         for _ in range(steps):
             px, J = pixel_jacobian(self.camera, pose, points)
-            r = (corners - px).ravel()
-            info = (J * w[:, None]).T @ J
+            Jw, rw = _whitened(J, (corners - px).ravel(), blocks)
             try:
-                step = np.linalg.solve(info, (J * w[:, None]).T @ r)
+                step = np.linalg.solve(Jw.T @ Jw, Jw.T @ rw)
             except np.linalg.LinAlgError:
                 break
             R = cv2.Rodrigues(step[3:].reshape(3, 1))[0] @ pose.R_pad_cam
@@ -152,7 +156,8 @@ class _PoseModel:
             if np.abs(step).max() < 1e-10:
                 break
         _, J = pixel_jacobian(self.camera, pose, points)
-        return _Hypothesis(pose, np.linalg.pinv((J * w[:, None]).T @ J))
+        Jw, _ = _whitened(J, None, blocks)
+        return _Hypothesis(pose, np.linalg.pinv(Jw.T @ Jw))
 
     @staticmethod
     def above(params) -> bool:
@@ -164,8 +169,8 @@ class _HomographyModel:
 
     k = 8
 
-    def hypotheses(self, det: Detection, sigma: float, attitude) -> list[_Hypothesis]:
-        return self.fit([det], [sigma], attitude)
+    def hypotheses(self, det: Detection, allowance, attitude) -> list[_Hypothesis]:
+        return self.fit([det], [allowance], attitude)
 
     def predict(self, params, points_pad: np.ndarray):
         world = points_pad[:, :2]
@@ -174,7 +179,7 @@ class _HomographyModel:
         px, J = homography_jacobian(params, world)
         return px, J, w > 0
 
-    def fit(self, dets: list[Detection], sigmas: list[float], attitude) -> list[_Hypothesis]:
+    def fit(self, dets: list[Detection], allowances, attitude) -> list[_Hypothesis]:
         world = np.concatenate([np.asarray(d.points_pad_m, dtype=float)[:, :2] for d in dets])
         image = np.concatenate([np.asarray(d.corners_px, dtype=float).reshape(-1, 2)
                                 for d in dets])
@@ -186,12 +191,33 @@ class _HomographyModel:
             return []
         H = H / H[2, 2]
         _, J = homography_jacobian(H, world)
-        w = np.repeat([1.0 / s**2 for s in sigmas], [2 * len(d.points_pad_m) for d in dets])
-        return [_Hypothesis(H, np.linalg.pinv((J * w[:, None]).T @ J))]
+        Jw, _ = _whitened(J, None, _blocks(dets, allowances))
+        return [_Hypothesis(H, np.linalg.pinv(Jw.T @ Jw))]
 
     @staticmethod
     def above(params) -> bool:
         return True  # the estimator's pose is checked
+
+
+def _blocks(dets, allowances) -> list[tuple[int, int, float, float]]:
+    """Per detection: its first row, its rows (2 per point) and its noise ``a``, ``b``."""
+    out, i = [], 0
+    for d, a in zip(dets, allowances):
+        n = 2 * len(d.points_pad_m)
+        out.append((i, n, a.independent_px2, a.shared_px2))
+        i += n
+    return out
+
+
+def _whitened(J, r, blocks):
+    """``J`` (and ``r`` unless None) whitened marker by marker (:func:`noise.whiten`)."""
+    Jw = np.empty_like(J)
+    rw = None if r is None else np.empty_like(r)
+    for i, n, a, b in blocks:
+        Jw[i:i + n] = noise.whiten(J[i:i + n], a, b)
+        if r is not None:
+            rw[i:i + n] = noise.whiten(r[i:i + n], a, b)
+    return Jw, rw
 
 
 class PoseGate:
@@ -275,9 +301,10 @@ class PoseGate:
             self._last_error = str(exc)
             return None
 
-    def _sigmas(self, dets, image_size_px) -> list[float]:
+    def _sigmas(self, dets, image_size_px) -> list:
+        """Each detection's :class:`noise.Allowance`."""
         self._allowances = [self.noise.allowance(d, image_size_px) for d in dets]
-        return [a.total_px for a in self._allowances]
+        return self._allowances
 
     def _residuals(self, params, dets):
         """Per detection: corner offsets (n, 2) from the prediction, its Jacobian (2n, k),
@@ -293,10 +320,12 @@ class PoseGate:
         return out
 
     def _chi2(self, params, dets, sigmas) -> tuple[float, bool]:
-        """sum |r|^2 / sigma^2 over ``dets`` at ``params``, and whether all are in front."""
+        """sum r' N^-1 r over ``dets`` at ``params``, and whether all are in front; ``sigmas``
+        None: the plain sum of squared offsets."""
         total, front = 0.0, True
-        for (r, _, ok), s in zip(self._residuals(params, dets), sigmas):
-            total += float(np.vdot(r, r)) / s**2
+        for j, (r, _, ok) in enumerate(self._residuals(params, dets)):
+            total += float(np.vdot(r, r)) if sigmas is None else noise.chi2_of(
+                r, sigmas[j].independent_px2, sigmas[j].shared_px2)
             front &= ok
         return total, front
 
@@ -321,19 +350,21 @@ class PoseGate:
         if res is None or len(res) != len(points):  # the estimator did not say: project
             corners = np.concatenate([det.corners_px for det in dets]).reshape(-1, 2)
             res = self.camera.project((points - pose.t_pad_cam_m) @ pose.R_pad_cam) - corners
-        sq = np.einsum("ij,ij->i", res, res).tolist()
+        pts = res.tolist()
         total, i = 0.0, 0
-        for det, s in zip(dets, sigmas):
+        for det, a in zip(dets, sigmas):
             n = len(det.points_pad_m)
-            total += sum(sq[i:i + n]) / (s * s)
+            total += noise.chi2_of(pts[i:i + n], a.independent_px2, a.shared_px2)
             i += n
-        return total <= chi2_limit(2 * len(sq) - self._model.k)
+        return total <= chi2_limit(2 * len(pts) - self._model.k)
 
     def _vote(self, hyp: _Hypothesis, dets, sigmas) -> _Vote:
         members, stats = [], []
-        for j, ((r, J, front), s) in enumerate(zip(self._residuals(hyp.params, dets), sigmas)):
+        for j, ((r, J, front), a) in enumerate(zip(self._residuals(hyp.params, dets), sigmas)):
+            n = len(r)
             r = r.ravel()
-            S = J @ hyp.cov @ J.T + s**2 * np.eye(len(r))
+            S = J @ hyp.cov @ J.T + a.independent_px2 * np.eye(2 * n) \
+                + a.shared_px2 * np.kron(np.ones((n, n)), np.eye(2))
             try:
                 m = float(r @ np.linalg.solve(S, r))
             except np.linalg.LinAlgError:
@@ -389,7 +420,7 @@ class PoseGate:
         hyps = self._model.fit(subset, [sigmas[i] for i in members], attitude) \
             if sum(len(d.points_pad_m) for d in subset) >= 4 else []
         if hyps:
-            total, _ = self._chi2(hyps[0].params, subset, [1.0] * len(subset))
+            total, _ = self._chi2(hyps[0].params, subset, None)
             n = sum(len(d.points_pad_m) for d in subset)
             rms = math.sqrt(total / (2 * n))
             text += f" (fitted together they leave {rms:.3g} px RMS per axis; " \

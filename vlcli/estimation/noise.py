@@ -73,6 +73,11 @@ PROJECTION_FIELD = "projection_sigma_px"
 RMS_FIELDS = ("rms_px", "avg_reprojection_error")
 # A pad that states no ``tolerance_mm``: one printed sheet's accuracy (docs/pads.md).
 DEFAULT_TOLERANCE_MM = 0.3
+# The share of the camera model's and the pad's variance that a marker's corners have in
+# common (a displaced marker, or a lens error over a patch of the image, moves all its corners
+# alike; the rest, e.g. a marker cut by a joint, the lens error changing across a large
+# marker, is independent per corner).
+SHARED_FRACTION = 0.75
 
 
 @dataclass(frozen=True)
@@ -136,6 +141,47 @@ class Allowance:
     @property
     def total_px(self) -> float:
         return math.sqrt(self.detector_px**2 + self.camera_px**2 + self.pad_px**2)
+
+    @property
+    def model_px2(self) -> float:
+        return self.camera_px**2 + self.pad_px**2
+
+    @property
+    def independent_px2(self) -> float:
+        """Each corner's own variance, px^2 per axis."""
+        return self.detector_px**2 + (1 - SHARED_FRACTION) * self.model_px2
+
+    @property
+    def shared_px2(self) -> float:
+        """The variance of the offset all of a marker's corners share, px^2 per axis."""
+        return SHARED_FRACTION * self.model_px2
+
+
+def whiten(m, a_px2: float, b_px2: float):
+    """``S^-1/2 m`` for one marker's residuals or Jacobian ``m`` (2n,) or (2n, k), rows x0, y0,
+    x1, y1, ..., where ``S = a I + b (1 1' (x) I2)``: independent variance ``a`` per corner and
+    per axis plus an offset of variance ``b`` shared by the ``n`` corners. The common offset
+    (the corners' mean) is weighed with ``a + n b``, the rest with ``a``; ``|whiten(r)|^2`` is
+    the marker's chi-square, ``whiten(J)' whiten(J)`` its information."""
+    import numpy as np
+
+    m = np.asarray(m, dtype=float)
+    n = m.shape[0] // 2
+    shaped = m.reshape((n, 2) + m.shape[1:])
+    mean = shaped.mean(axis=0, keepdims=True)
+    out = (shaped - mean) / math.sqrt(a_px2) + mean / math.sqrt(a_px2 + n * b_px2)
+    return out.reshape(m.shape)
+
+
+def chi2_of(residuals_px, a_px2: float, b_px2: float) -> float:
+    """One marker's ``r' S^-1 r`` for its corner offsets (n, 2) (see :func:`whiten`), in plain
+    Python (it runs on every frame)."""
+    pts = residuals_px.tolist() if hasattr(residuals_px, "tolist") else list(residuals_px)
+    n = len(pts)
+    mx = sum(p[0] for p in pts) / n
+    my = sum(p[1] for p in pts) / n
+    spread = sum((p[0] - mx) ** 2 + (p[1] - my) ** 2 for p in pts)
+    return spread / a_px2 + n * (mx * mx + my * my) / (a_px2 + n * b_px2)
 
 
 class NoiseModel:

@@ -43,6 +43,10 @@ def _seen_as(pad, camera, pose, printed_markers) -> list[Detection]:
         if px.min() < 0 or px[:, 0].max() > camera.width_px - 1 \
                 or px[:, 1].max() > camera.height_px - 1:
             continue
+        cam = pose.pad_to_cam(m.corners_pad_m())
+        if (cam[:, 2] <= 0).any() or not np.allclose(  # behind, or folded back by distortion
+                camera.undistort_points(px), cam[:, :2] / cam[:, 2:3], atol=1e-6):
+            continue
         on_file = pad.marker(m.id)
         out.append(Detection(m.id, px, on_file.corners_pad_m(), on_file.size_m, "aruco",
                              on_file.dictionary))
@@ -248,3 +252,190 @@ def test_a_quarter_turn_the_detector_could_not_resolve_reaches_the_pose(pad, cam
     assert result.found and not result.pose.yaw_resolved
     assert any("quarter turn" in n for n in result.pose.notes)
     np.testing.assert_allclose(result.pose.t_pad_cam_m, resolved.pose.t_pad_cam_m)
+
+
+# --- the noise model: the camera model's error and the pad as built (issue 17) -------------
+
+HEIGHTS_M = (0.3, 0.5, 1.0, 2.0, 3.0, 5.0, 8.0)  # bench/locate.py's target heights
+
+
+def _as_built(pad, tolerance_m, seed):
+    """``pad``'s markers as assembled by hand: each moved and turned by a seeded error, its
+    corners ``tolerance_m`` (1 sigma per axis) from where the file puts them: 0.8 of it the
+    move, 0.6 the turn."""
+    import dataclasses
+
+    rng = np.random.default_rng(seed)
+    return tuple(dataclasses.replace(
+        m, center_m=tuple(np.asarray(m.center_m) + rng.normal(0, 0.8 * tolerance_m, 2)),
+        rotation_rad=m.rotation_rad + rng.normal(0, 0.6 * tolerance_m / (m.size_m / 2)))
+        for m in pad.markers)
+
+
+def _calibration_of(camera, off_px, rms_px=None):
+    """The estimator's camera: a calibration of ``camera`` off by about ``off_px`` (focal
+    lengths, principal point, k1), stating ``rms_px`` as vl calibrate writes it."""
+    import dataclasses
+
+    k = off_px
+    return dataclasses.replace(camera, fx=camera.fx * (1 + 0.002 * k),
+                               fy=camera.fy * (1 - 0.002 * k), cx=camera.cx + k,
+                               cy=camera.cy - k,
+                               distortion=(camera.distortion[0] + 0.004 * k,)
+                               + camera.distortion[1:],
+                               metadata={} if rms_px is None else {"rms_px": rms_px})
+
+
+def _detector_noise(dets, seed):
+    rng = np.random.default_rng(seed)
+    return [Detection(d.marker_id, d.corners_px + rng.normal(
+        0, noise.prior_sigma_px(noise.side_px(d.corners_px)), d.corners_px.shape),
+        d.points_pad_m, d.size_m, d.kind, d.dictionary) for d in dets]
+
+
+def _imperfect_frames(pad, camera, built, height_m, n=40, seed=0):
+    """Detections of the pad as ``built``, seen by the true ``camera`` from the bench's
+    poses at ``height_m``, with the detector's noise: markers 12 px and up."""
+    rng = np.random.default_rng(int(height_m * 10) + seed)
+    for k in range(n):
+        pose = _bench_pose(rng, pad, height_m, 20.0)
+        dets = [d for d in _seen_as(pad, camera, pose, built)
+                if noise.side_px(d.corners_px) >= 12.0]
+        if dets:
+            yield pose, _detector_noise(dets, k)
+
+
+@pytest.mark.parametrize("height_m", HEIGHTS_M)
+def test_a_pad_built_within_its_tolerance_and_a_calibrated_camera_pass(pad, camera, height_m):
+    """Markers 1 mm (1 sigma) from where the file puts them, a calibration 1 px off the true
+    camera: with the file's tolerance_mm 1 and the camera file's rms_px 0.8 nothing is refused
+    or rejected at any height. Without them (tolerance 0, no rms) the same frames are refused
+    low down, where 1 mm is several pixels."""
+    import dataclasses
+
+    from vlcli.estimation.gate import PoseGate
+
+    built = _as_built(pad, 0.001, seed=int(height_m * 10))
+    stated = PoseGate.from_registry("joint", dataclasses.replace(pad, tolerance_m=0.001),
+                                    _calibration_of(camera, 1.0, rms_px=0.8))
+    unstated = PoseGate.from_registry("joint", dataclasses.replace(pad, tolerance_m=0.0),
+                                      _calibration_of(camera, 1.0))
+    frames = list(_imperfect_frames(pad, camera, built, height_m))
+    assert len(frames) >= 30
+    refused_unstated = 0
+    for pose, dets in frames:
+        result = stated.estimate(dets)
+        assert result.found and result.rejected_ids == (), result.reason or result.pose.notes
+        refused_unstated += not unstated.estimate(dets).found
+    if height_m <= 1.0:
+        assert refused_unstated >= 0.1 * len(frames)
+
+
+def test_a_refusal_names_each_part_of_the_allowance(pad, camera, tmp_path):
+    """Two markers that disagree: the reason gives the residual and the allowance part by
+    part, with the file and field each part comes from, and what would explain it."""
+    import dataclasses
+
+    from vlcli.estimation.gate import PoseGate
+
+    printed = [m if m.id != 2 else type(m)(m.id, 0.06, m.center_m, m.dictionary)
+               for m in pad.markers if m.id in (1, 2)]
+    file_pad = dataclasses.replace(pad, tolerance_m=0.001, source=str(tmp_path / "pad.yaml"))
+    cam = dataclasses.replace(camera, name="camera", metadata={"rms_px": 1.27})
+    dets = _noisy(_seen_as(pad, camera, POSE, printed), seed=4)
+    result = PoseGate.from_registry("joint", file_pad, cam).estimate(dets)
+    assert not result.found
+    reason = result.reason
+    assert "markers 1 and 2: no two of them agree on a pose" in reason
+    assert "px RMS per axis; allowed" in reason
+    camera_px = math.hypot(1.27 / math.sqrt(2), noise.DEFAULT_PROJECTION_PX)
+    assert f"camera model {camera_px:.2g} (camera rms_px 1.27 and default projection 0.3)" \
+        in reason
+    assert "(pad.yaml tolerance_mm 1 mm)" in reason and "corner noise " in reason
+    assert "to explain them it would take a pad off by " in reason
+    allowances = [noise.NoiseModel(cam, file_pad).allowance(d) for d in dets]
+    pad_px = math.sqrt(np.mean([a.pad_px**2 for a in allowances]))
+    assert f"pad tolerance {pad_px:.2g} " in reason
+    # tolerance * f / z: the markers' size in the image over their size on the pad
+    for d, a in zip(dets, allowances):
+        assert a.pad_px == pytest.approx(1.0 * noise.side_px(d.corners_px) / (d.size_m * 1000))
+
+
+def test_a_rejected_marker_names_each_part_of_the_allowance(pad, camera):
+    """Marker 2 printed 90 mm instead of 110 mm, read with a camera file that states nothing
+    and a pad that states no tolerance: the note names the defaults."""
+    from vlcli.estimation.gate import PoseGate
+
+    printed = [m if m.id != 2 else type(m)(m.id, 0.09, m.center_m, m.dictionary)
+               for m in pad.markers]
+    dets = _noisy(_seen_as(pad, camera, POSE, printed), seed=1)
+    result = PoseGate.from_registry("joint", pad, camera).estimate(dets)
+    assert result.found and result.rejected_ids == (2,)
+    (note,) = [n for n in result.pose.notes if n.startswith("marker 2 rejected")]
+    assert "px RMS per axis from where they put them; allowed " in note
+    assert "camera model 0.3 (seed-002 states no error: default 0.3)" in note
+    assert f"states no tolerance_mm: default {noise.DEFAULT_TOLERANCE_MM:g} mm" in note
+    assert "a camera model off by " in note
+
+
+def test_without_a_camera_file_the_allowance_says_so(pad, scenes):
+    """The uncalibrated path: the camera part is a fraction of the image diagonal."""
+    from vlcli.camera import CameraModel
+
+    ideal = CameraModel(1280, 720, 900.0, 900.0, 639.5, 359.5)
+    pose = look_down_pose(0.0, -0.5, 1.3, yaw_deg=20.0, tilt_x_deg=30.0)
+    printed = [m if m.id != 2 else type(m)(m.id, 0.05, m.center_m, m.dictionary)
+               for m in pad.markers if m.id in (1, 2)]
+    gate = PoseGate(scenes.estimator("planar", pad, None), None, "planar")
+    result = gate.estimate(_noisy(_seen_as(pad, ideal, pose, printed), seed=5),
+                           image_size_px=(1280, 720))
+    assert not result.found
+    diagonal = noise.UNCALIBRATED_MODEL_FRACTION * math.hypot(1280, 720)
+    assert f"camera model {diagonal:.2g} (no camera file" in result.reason
+
+
+def _caught_frames(pad, camera, wrong, height_m, n=40):
+    """How many of the frames that can show ``wrong`` the gate catches, and how many there
+    are: the world as loose as the gate allows (detector noise, a 0.5 px calibration, the
+    pad as make-pad's A4 tiling says)."""
+    import dataclasses
+
+    from vlcli.estimation.gate import PoseGate
+    from vlcli.pad import pdf, tolerance
+
+    layout = pdf.plan_layout(pdf.pad_artwork(pad), pdf.parse_page("a4"))
+    file_pad = tolerance.tiled(wrong.pad_file, layout) if wrong.kind != "charuco" \
+        else dataclasses.replace(wrong.pad_file, tolerance_m=0.001)
+    cam = dataclasses.replace(camera, metadata={"rms_px": 0.5})
+    gate = PoseGate.from_registry("joint", file_pad, cam)
+    model = noise.NoiseModel(cam, file_pad)
+    rng = np.random.default_rng(int(height_m * 10))
+    caught = testable = 0
+    for k in range(n):
+        pose = _bench_pose(rng, wrong.printed, height_m, 20.0)
+        seen = [m for m in wrong.printed.markers if file_pad.marker(m.id)]
+        dets = [d for d in _seen_as(file_pad, camera, pose, seen)
+                if noise.side_px(d.corners_px) >= 12.0]
+        draw = np.random.default_rng(k)
+        dets = [dataclasses.replace(d, corners_px=d.corners_px + draw.normal(
+            0, model.allowance(d).total_px, (4, 2))) for d in dets]
+        if wrong.testable(d.marker_id for d in dets):
+            testable += 1
+            caught += wrong.caught(gate.estimate(dets))
+    return caught, testable
+
+
+@pytest.mark.parametrize("kind, height_m", [(k, h) for k in ("layout", "size", "swapped")
+                                            for h in HEIGHTS_M if (k, h) != ("layout", 8.0)]
+                         + [("charuco", h) for h in (0.3, 0.5, 1.0)])
+def test_wrong_pad_files_are_refused_at_every_height(pad, camera, kind, height_m):
+    """vlcli/synth/wrong_pads.py's wrong files, with the allowance a real setup states: every
+    frame that shows a wrong marker beside a right one is refused or the wrong markers are
+    dropped. (A ChArUco board's 20 mm markers are under 12 px beyond 1.5 m: the detector finds
+    none. At 8 m a wrong layout seen on two or three 12-16 px markers is not always caught,
+    with or without the new allowance: bench/locate.py measures it.)"""
+    from vlcli.synth.wrong_pads import wrong_pad
+
+    caught, testable = _caught_frames(pad, camera, wrong_pad(pad, kind), height_m)
+    assert testable >= 3
+    assert caught == testable

@@ -15,7 +15,8 @@ call the gate, never an estimator alone. Per frame:
    corner noise (below).
 3. The largest agreeing set is fitted together (least squares over its corners) and every
    marker is checked again against that fit, until the set no longer changes. The others are
-   rejected and named.
+   rejected and named; when they are as many as the set or more, no pose (a pad file wrong
+   for most of what is in view must not be flown on what little agrees).
 4. **The test.** The set's fit must leave residuals the corner noise explains, ``sum_j r_j'
    N_j^-1 r_j <= chi2_{2N-k}(1 - ALPHA)`` (``k`` = 6 pose or 8 homography parameters), and the
    camera must be in front of the pad: every point of the set in front of the lens, the
@@ -406,6 +407,11 @@ class PoseGate:
         if rivals:
             return None, (f"markers {_ids(dets, members)} and markers "
                           f"{_ids(dets, rivals[0].members)} give two different poses")
+        others = [i for i in range(len(dets)) if i not in members]
+        if len(others) >= len(members):
+            return None, (f"no consistent pose: markers {_ids(dets, members)} agree, but "
+                          f"markers {_ids(dets, others)} disagree with them, as many or more: "
+                          "the pad file is wrong for most of what is in view")
         fitted = [dets[i] for i in members]
         if not hyps or not any(self._passes(h.params, fitted, [sigmas[i] for i in members])
                                for h in hyps):

@@ -14,9 +14,10 @@ and names the markers whose file entry is wrong:
 - ``charuco``: a ChArUco board (5x7 squares of 40 mm, 20 mm DICT_6X6_250 markers, ids 0-16)
   is what is printed; the file is the pad, whose ids it shares.
 
-A frame can show a wrong file only where it shows a wrong marker together with one that is
-right (a rigid error of everything in view is no error the image can show; the board has no
-right marker, so two of its markers suffice): :meth:`WrongPad.testable`.
+A frame can show a wrong file only where it shows a wrong marker together with another one
+(one marker alone always fits some pose); for ``layout``, with one that is right: markers all
+on the wrong circle can agree on a wrong pose, as a rigid error of everything in view is no
+error the image can show (:meth:`WrongPad.testable`).
 """
 
 from __future__ import annotations
@@ -42,9 +43,9 @@ class WrongPad:
         """Can these detections show that the file is wrong?"""
         ids = list(detected_ids)
         wrong = [i for i in ids if i in self.wrong_ids]
-        if self.kind == "charuco":
-            return len(wrong) >= 2
-        return bool(wrong) and len(wrong) < len(ids)
+        if self.kind == "layout":
+            return bool(wrong) and len(wrong) < len(ids)
+        return bool(wrong) and len(ids) >= 2
 
     def caught(self, result) -> bool:
         """The gate refused the frame or rests its pose on right markers only."""

@@ -177,3 +177,39 @@ def test_a_folder_or_a_file_that_is_no_camera_file_is_one_clean_line(tmp_path):
             load_camera(path)
         text = str(info.value)
         assert text.startswith(f"{path}: {message}") and "\n" not in text, text
+
+
+def test_the_calibration_error_a_camera_file_states(tmp_path):
+    """vl's rms_px and projection_sigma_px (under vl, or vl_* in OpenCV files) and OpenCV's
+    avg_reprojection_error are read for the gate's allowance, and survive a round trip."""
+    import cv2
+
+    path = tmp_path / "cam.yml"
+    fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_WRITE)
+    fs.write("image_width", 640)
+    fs.write("image_height", 480)
+    fs.write("camera_matrix", np.array([[450.0, 0, 320], [0, 450, 240], [0, 0, 1]]))
+    fs.write("distortion_coefficients", np.zeros((1, 5)))
+    fs.write("avg_reprojection_error", 0.182)
+    fs.write("vl_projection_sigma_px", 0.12)
+    fs.release()
+    cam = load_camera(path)
+    assert cam.metadata["avg_reprojection_error"] == pytest.approx(0.182)
+    assert cam.metadata["projection_sigma_px"] == pytest.approx(0.12)
+    for fmt in ("ros", "opencv"):
+        save_camera(cam, tmp_path / f"again-{fmt}.yaml", fmt)
+        again = load_camera(tmp_path / f"again-{fmt}.yaml")
+        assert again.metadata["projection_sigma_px"] == pytest.approx(0.12)
+        assert again.metadata["avg_reprojection_error"] == pytest.approx(0.182)
+
+
+@pytest.mark.parametrize("field, value", [("rms_px", ".nan"), ("projection_sigma_px", "-0.1"),
+                                          ("rms_px", "1e9"), ("projection_sigma_px", "'x'")])
+def test_a_bad_calibration_error_names_the_field(tmp_path, field, value):
+    path = tmp_path / "bad.yaml"
+    path.write_text("image_width: 640\nimage_height: 480\ncamera_matrix: [450,0,320,0,450,240,0,0,1]\n"
+                    f"vl:\n  {field}: {value}\n")
+    with pytest.raises(InputError) as info:
+        load_camera(path)
+    assert f"bad.yaml: vl.{field}: " in str(info.value)
+    assert "is not a number of pixels from 0 to 50" in str(info.value)

@@ -369,3 +369,41 @@ def test_a_folder_is_its_images_as_calibrate_takes_it(frames):
     assert names == [str(frames / n) for n in ("big.png", "blank.png", "corrupt.png",
                                                "far.png", "near.png")]
     assert result.exit_code == 2  # corrupt.png and big.png are bad input
+
+
+def test_the_real_photos_are_located(realdata, tmp_path):
+    """Every real photo in ../shared/realdata, with the pad file of what it shows and its
+    camera file, is located, none refused (exit 0): OpenCV's four ChArUco views (17 markers
+    each, the published calibration, which states avg_reprojection_error 0.18 px) and the
+    three NASA photos of tag36h11 id 0 (160 mm; PROVENANCE.md's fx = fy = 600 px, principal
+    point at the centre: no real calibration)."""
+    from vlcli.pad import Marker, Pad
+    from vlcli.pad.board import CHARUCO, Board
+    from vlcli.pad.file import dump_pad
+
+    charuco = realdata / "opencv_charuco_calib"
+    board = PlanarTarget.from_board(Board(CHARUCO, 5, 7, 0.04, 0.02, "DICT_6X6_250"))
+    board_pad = tmp_path / "board.yaml"
+    board_pad.write_text(dump_pad(Pad("board", markers=board.markers, bounds_m=board.bounds_m)))
+    photos = sorted(str(p) for p in charuco.glob("img_*.jpg"))
+    result = CliRunner().invoke(app, ["locate", *photos, "--pad", str(board_pad), "--camera",
+                                      str(charuco / "tutorial_camera_charuco.yml"), "--json"])
+    assert result.exit_code == 0, result.output
+    rows = [json.loads(line) for line in result.output.splitlines() if line.startswith("{")]
+    assert len(rows) == 4 and all(r["found"] and len(r["marker_ids"]) == 17 for r in rows)
+    assert all(r["rejected_ids"] == [] and 0.2 < r["position_m"][2] < 0.4 for r in rows)
+
+    nasa = realdata / "apriltag_nasa"
+    tag_pad = tmp_path / "tag.yaml"
+    tag_pad.write_text(dump_pad(Pad("tag", markers=(Marker(0, 0.16, (0.0, 0.0),
+                                                           "DICT_APRILTAG_36H11"),),
+                                    bounds_m=(-0.1, -0.1, 0.1, 0.1))))
+    camera = tmp_path / "nasa.yaml"
+    camera.write_text("image_width: 799\nimage_height: 533\n"
+                      "camera_matrix: [600, 0, 399, 0, 600, 266, 0, 0, 1]\n")
+    photos = sorted(str(p) for p in nasa.glob("*.jpg"))
+    result = CliRunner().invoke(app, ["locate", *photos, "--pad", str(tag_pad), "--camera",
+                                      str(camera), "--json"])
+    assert result.exit_code == 0, result.output
+    rows = [json.loads(line) for line in result.output.splitlines() if line.startswith("{")]
+    assert len(rows) == 3 and all(r["found"] and r["marker_ids"] == [0] for r in rows)

@@ -31,3 +31,85 @@ def test_residuals_pull_the_prior_by_their_degrees_of_freedom():
     # as many dof as the prior: halfway in variance
     half = math.sqrt((prior**2 + 1.0) / 2)
     assert noise.corner_sigma_px(80.0, noise.PRIOR_DOF, noise.PRIOR_DOF) == pytest.approx(half)
+
+
+# --- the whole allowance (issue 17) ---------------------------------------------------------
+
+
+def _camera(**metadata):
+    from vlcli.camera import CameraModel
+
+    return CameraModel(1280, 720, 900.0, 900.0, 639.5, 359.5, name="cam",
+                       metadata=dict(metadata))
+
+
+def test_the_camera_error_a_camera_file_states():
+    """The calibration RMS (over both axes, as OpenCV reports it) per axis, and the projection
+    uncertainty, in quadrature; the default for what is not stated."""
+    vl = noise.camera_error(_camera(rms_px=0.8, projection_sigma_px=0.2))
+    assert vl.px == pytest.approx(math.hypot(0.8 / math.sqrt(2), 0.2))
+    assert vl.source == "cam rms_px 0.8 and projection_sigma_px 0.2"
+    opencv = noise.camera_error(_camera(avg_reprojection_error=0.18))
+    assert opencv.px == pytest.approx(math.hypot(0.18 / math.sqrt(2), noise.DEFAULT_PROJECTION_PX))
+    assert "avg_reprojection_error 0.18 and default projection" in opencv.source
+    neither = noise.camera_error(_camera())
+    assert neither.px == noise.DEFAULT_PROJECTION_PX and "states no error" in neither.source
+    blind = noise.camera_error(None, (1280, 720))
+    assert blind.px == pytest.approx(noise.UNCALIBRATED_MODEL_FRACTION * math.hypot(1280, 720))
+
+
+def test_a_markers_tolerance_then_the_pads_then_the_default():
+    import dataclasses
+
+    from vlcli.pad import Marker, Pad
+    from vlcli.types import Detection
+
+    m1 = Marker(1, 0.1, (0.0, 0.0), "DICT_6X6_250", tolerance_m=0.002)
+    m2 = Marker(2, 0.1, (0.3, 0.0), "DICT_6X6_250")
+    pad = Pad("p", markers=(m1, m2), tolerance_m=0.0007)
+    corners = np.array([[0.0, 0.0], [90.0, 0.0], [90.0, 90.0], [0.0, 90.0]])
+
+    def det(i):
+        return Detection(i, corners, np.zeros((4, 3)), 0.1, "aruco", "DICT_6X6_250")
+
+    model = noise.NoiseModel(_camera(), pad)
+    assert model.tolerance_mm(det(1)) == pytest.approx(2.0)
+    assert model.tolerance_mm(det(2)) == pytest.approx(0.7)
+    unstated = noise.NoiseModel(_camera(), dataclasses.replace(pad, tolerance_m=None))
+    assert unstated.tolerance_mm(det(2)) == noise.DEFAULT_TOLERANCE_MM
+    assert noise.NoiseModel(_camera(), None).tolerance_mm(det(1)) == noise.DEFAULT_TOLERANCE_MM
+
+
+def test_the_pads_tolerance_is_pixels_at_the_markers_depth():
+    """tolerance * f / z exactly, for a marker square to the optical axis at depth z."""
+    from vlcli.geometry import look_down_pose
+    from vlcli.pad import Marker, Pad
+    from vlcli.synth.render import project
+    from vlcli.types import Detection
+
+    camera = _camera()
+    marker = Marker(3, 0.12, (0.0, 0.0), "DICT_6X6_250")
+    pad = Pad("p", markers=(marker,), tolerance_m=0.001)
+    for z in (0.3, 1.0, 4.0):
+        px = project(marker.corners_pad_m(), camera, look_down_pose(0.0, 0.0, z))
+        a = noise.NoiseModel(camera, pad).allowance(
+            Detection(3, px, marker.corners_pad_m(), 0.12, "aruco", "DICT_6X6_250"))
+        assert a.pad_px == pytest.approx(1.0 * 900.0 / (z * 1000), rel=1e-9)
+        assert a.total_px == pytest.approx(math.sqrt(a.detector_px**2 + a.camera_px**2
+                                                     + a.pad_px**2))
+        assert a.independent_px2 + a.shared_px2 == pytest.approx(a.total_px**2)
+
+
+def test_whiten_is_the_inverse_square_root_of_the_corner_covariance():
+    """A shared offset of variance b over the n corners plus a per corner: |whiten(r)|^2 and
+    chi2_of are r' S^-1 r, whiten(J)' whiten(J) is J' S^-1 J."""
+    rng = np.random.default_rng(3)
+    a, b, n = 0.4, 2.5, 4
+    S = a * np.eye(2 * n) + b * np.kron(np.ones((n, n)), np.eye(2))
+    r = rng.normal(size=2 * n)
+    J = rng.normal(size=(2 * n, 6))
+    expected = r @ np.linalg.solve(S, r)
+    assert float(noise.whiten(r, a, b) @ noise.whiten(r, a, b)) == pytest.approx(expected)
+    assert noise.chi2_of(r.reshape(n, 2), a, b) == pytest.approx(expected)
+    Jw = noise.whiten(J, a, b)
+    np.testing.assert_allclose(Jw.T @ Jw, J.T @ np.linalg.solve(S, J), rtol=1e-10)

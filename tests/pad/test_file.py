@@ -188,3 +188,31 @@ def test_cue_must_sit_in_one_band(tmp_path):
     message = problems_of(tmp_path, {"nested_squares": [
         {"sizes_mm": [400, 200, 100], "cue": {"center_mm": [100, 100], "size_mm": 60}}]})
     assert "nested_squares[0].cue" in message and "wholly inside one band" in message
+
+
+def test_tolerance_mm_for_the_pad_and_per_marker_round_trips(tmp_path):
+    """The pad as built (docs/pads.md): pad-wide and per marker, read into metres and written
+    back as given."""
+    pad = load_pad_file(write(tmp_path, {
+        "dictionary": "6x6_250", "tolerance_mm": 0.8,
+        "markers": [{"id": 1, "size_mm": 100, "center_mm": [0, 0], "tolerance_mm": 1.5},
+                    {"id": 2, "size_mm": 100, "center_mm": [200, 0]}]}))
+    assert pad.tolerance_m == pytest.approx(0.0008)
+    assert pad.marker(1).tolerance_m == pytest.approx(0.0015) and pad.marker(2).tolerance_m is None
+    again = pad_from_dict(yaml.safe_load(dump_pad(pad)))
+    assert again.tolerance_m == pad.tolerance_m and again.markers == pad.markers
+    assert resolve_pad("aruco-8").tolerance_m is None  # states none: the default applies
+
+
+@pytest.mark.parametrize("value, message", [
+    (-1, "tolerance_mm: -1 must be at least 0"),
+    (".nan", "tolerance_mm: nan is not a number"),
+    ("'one'", "tolerance_mm: 'one' is not a number"),
+    (80, "tolerance_mm: 80 is more than 50 mm"),
+])
+def test_a_bad_tolerance_names_the_field_and_the_value(tmp_path, value, message):
+    text = ("dictionary: 6x6_250\n"
+            f"markers:\n  - {{id: 1, size_mm: 100, center_mm: [0, 0], tolerance_mm: {value}}}\n")
+    assert f"markers[0].{message}" in problems_of(tmp_path, text)
+    assert message in problems_of(tmp_path, f"tolerance_mm: {value}\n" + text.replace(
+        f", tolerance_mm: {value}", ""))

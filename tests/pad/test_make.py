@@ -132,3 +132,35 @@ def test_bad_requests_are_input_errors(tmp_path, kwargs, words):
     with pytest.raises(InputError, match=words):
         core.make_pad(tmp_path / "x.pdf", **kwargs)
     assert os.listdir(tmp_path) == []
+
+
+def test_the_pad_file_states_how_closely_the_tiling_can_be_assembled(tmp_path):
+    """One sheet: the print's accuracy for every marker. Taped sheets: more the more joints
+    lie between a marker and the central sheet, the largest for the whole pad. A tolerance the
+    pad file states already is kept."""
+    from vlcli.pad import tolerance
+
+    (tmp_path / "small.yaml").write_text(SMALL_PAD)
+    one = load_pad_file(core.make_pad(tmp_path / "one.pdf", pad=str(tmp_path / "small.yaml"))
+                        .yaml_path)
+    assert [m.tolerance_m * 1000 for m in one.markers] == [tolerance.PRINT_TOLERANCE_MM] * 2
+    assert one.tolerance_m * 1000 == tolerance.PRINT_TOLERANCE_MM
+    made = core.make_pad(tmp_path / "a4.pdf", pad="aruco-8")
+    tiled = load_pad_file(made.yaml_path)
+    by_id = {m.id: m.tolerance_m * 1000 for m in tiled.markers}
+    # 9 x 6 sheets: the centre pair straddles the middle joint; every marker is some whole
+    # number of joints from the central sheet, the outer ones at least as many as the centre
+    assert by_id[246] == by_id[164] == pytest.approx(tolerance.joint_tolerance_mm(1), abs=1e-3)
+    joint2 = tolerance.JOINT_TOLERANCE_MM**2
+    joints = {i: round((t**2 - tolerance.PRINT_TOLERANCE_MM**2) / joint2)
+              for i, t in by_id.items()}
+    for i, t in by_id.items():
+        assert t == pytest.approx(tolerance.joint_tolerance_mm(joints[i]), abs=1e-3)
+        assert joints[i] >= joints[246]
+    assert max(joints.values()) >= 3
+    assert tiled.tolerance_m * 1000 == pytest.approx(max(by_id.values()))
+    assert made.to_dict()["pad"]["tolerance_mm"] == pytest.approx(max(by_id.values()))
+    (tmp_path / "stated.yaml").write_text("tolerance_mm: 2.5\n" + SMALL_PAD)
+    kept = load_pad_file(core.make_pad(tmp_path / "kept.pdf", pad=str(tmp_path / "stated.yaml"))
+                         .yaml_path)
+    assert kept.tolerance_m == pytest.approx(0.0025) and kept.marker(3).tolerance_m is None

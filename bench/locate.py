@@ -5,6 +5,13 @@ ground truth (seed 002's camera, the aruco-8 pad).
     python bench/locate.py            # the default sweep, a few minutes on 2 cores
     python bench/locate.py --quick    # a smoke run
     python bench/locate.py --full     # the whole sweep (several times the default)
+    python bench/locate.py --gate-only --frames-per-height 40   # the validity gate alone
+
+The estimators' pad file states the tolerance ``vl make-pad --page PAGE`` writes for the pad
+(``--page``, default a4). The validity gate's figures: on good frames, how often it refuses
+(false refusals) and drops a marker; on wrong pad files (vlcli/synth/wrong_pads.py: the frames
+of the height sweep read with a wrong layout, wrong marker sizes or swapped ids, and a ChArUco
+board rendered and read as the pad), how often it catches them, per height.
 
 Every frame: a random pose (height, tilt up to a maximum in a random direction, any yaw, the
 optical axis aimed near a random marker), rendered exactly, blurred (Gaussian, sigma in px)
@@ -45,6 +52,7 @@ class Shot:
     tilt_min_deg: float | None = None  # oblique views aimed near the centre (uncalibrated)
     lens: str = "seed-002"  # or "pinhole": its K without distortion; "centred": and the
     #                          principal point at the image centre
+    target: str = "pad"  # or "charuco": the board the wrong-pad sweep reads as the pad
 
     def pose(self, pad):
         return _random_pose(np.random.default_rng(self.seed), pad, self.height_m,
@@ -88,11 +96,15 @@ def _setup(oversample: int):
     from vlcli.camera.file import load_camera
     from vlcli.pad.resolve import resolve_pad
     from vlcli.synth.target import PlanarTarget
+    from vlcli.synth.wrong_pads import wrong_pad
 
     pad = resolve_pad("aruco-8")
     camera = load_camera("seed-002")
-    _CONTEXT.update(pad=pad, camera=camera, target=PlanarTarget.from_pad(pad),
-                    oversample=oversample, lenses=_lenses(camera))
+    board = wrong_pad(pad, "charuco").printed
+    _CONTEXT.update(pad=pad, camera=camera, oversample=oversample, lenses=_lenses(camera),
+                    targets={"pad": PlanarTarget.from_pad(pad),
+                             "charuco": PlanarTarget.from_pad(board)},
+                    printed={"pad": pad, "charuco": board})
 
 
 def _lenses(camera):
@@ -111,7 +123,8 @@ def _render(shot: Shot) -> np.ndarray:
 
     c = _CONTEXT
     camera = c["lenses"][shot.lens]
-    ideal = render(c["target"], camera, shot.pose(c["pad"]), oversample=c["oversample"])
+    ideal = render(c["targets"][shot.target], camera, shot.pose(c["printed"][shot.target]),
+                   oversample=c["oversample"])
     return _effects(ideal, shot.noise_sigma, shot.blur_px, shot.seed)
 
 
@@ -172,14 +185,107 @@ def make_detector(pad, camera):
     return plugins.registry().get("detectors", "aruco").factory(pad, camera), "registered aruco"
 
 
-def make_estimators(pad, camera):
+def make_estimators(pad, camera, names=ESTIMATORS):
     """Each registered estimator behind the validity gate, as the pipeline runs it."""
     from vlcli import plugins
     from vlcli.estimation.gate import PoseGate
 
     registry = plugins.registry()
     return {name: PoseGate.from_registry(name, pad, camera, registry)
-            for name in ESTIMATORS if name in registry.names("estimators")}
+            for name in names if name in registry.names("estimators")}
+
+
+def as_printed_on(pad, page: str):
+    """``pad`` with the tolerance ``vl make-pad --page page`` writes into its pad file."""
+    from vlcli.pad import pdf, tolerance
+
+    return tolerance.tiled(pad, pdf.plan_layout(pdf.pad_artwork(pad), pdf.parse_page(page)))
+
+
+def _attitude(shot, pose):
+    """The autopilot's roll and pitch: the truth plus seeded noise."""
+    from vlcli.estimation.attitude import Attitude, attitude_of
+
+    true_att = attitude_of(pose.R_pad_cam)
+    rng = np.random.default_rng(shot.seed + 104729)
+    return Attitude(true_att.roll_rad + math.radians(rng.normal(0, ATTITUDE_SIGMA_DEG)),
+                    true_att.pitch_rad + math.radians(rng.normal(0, ATTITUDE_SIGMA_DEG)),
+                    sigma_rad=math.radians(ATTITUDE_SIGMA_DEG))
+
+
+def gate_on_good_frames(shots, images, pad, camera, detector, gate) -> list[str]:
+    """Per height: frames with a marker found, how many the gate refused (false refusals:
+    every frame is good) and in how many it dropped a marker."""
+    rows = {}
+    for shot, image in zip(shots, images):
+        dets = detector.detect(image)
+        if not dets:
+            continue
+        result = gate.estimate(dets, attitude=_attitude(shot, shot.pose(pad)),
+                               image_size_px=(camera.width_px, camera.height_px))
+        n, refused, dropped = rows.get(shot.height_m, (0, 0, 0))
+        rows[shot.height_m] = (n + 1, refused + (not result.found),
+                               dropped + bool(result.rejected_ids))
+    lines = ["| height m | frames with markers | refused | false refusals % | "
+             "frames with a marker dropped % |", "|---|---|---|---|---|"]
+    for h, (n, refused, dropped) in sorted(rows.items()):
+        lines.append(f"| {h:g} | {n} | {refused} | {100 * refused / n:.2f} | "
+                     f"{100 * dropped / n:.2f} |")
+    total = sum(r[0] for r in rows.values())
+    refused = sum(r[1] for r in rows.values())
+    lines.append(f"\nfalse refusals over all heights: {refused}/{total} = "
+                 f"{100 * refused / max(total, 1):.2f} % (target <= 0.5 % at every height)")
+    return lines
+
+
+def gate_on_wrong_pads(pad, camera, page, frames) -> list[str]:
+    """Per kind and height: of the frames that can show the file is wrong
+    (:meth:`WrongPad.testable`), how many the gate caught (refused, or the pose rests on
+    right markers only). ``frames``: kind -> [(shot, image)]."""
+    from vlcli.synth.wrong_pads import KINDS, wrong_pad
+
+    lines = ["| wrong pad file | " + " | ".join(f"{h:g} m" for h in REPORT_HEIGHTS_M)
+             + " |", "|---|" + "---|" * len(REPORT_HEIGHTS_M)]
+    for kind in KINDS:
+        wrong = wrong_pad(pad, kind)
+        file_pad = as_printed_on(wrong.pad_file, page)
+        detector, _ = make_detector(file_pad, camera)
+        (gate,) = make_estimators(file_pad, camera, ("joint",)).values()
+        cells = {}
+        for shot, image in frames[kind]:
+            dets = detector.detect(image)
+            if not wrong.testable(d.marker_id for d in dets):
+                continue
+            result = gate.estimate(dets, attitude=_attitude(shot, shot.pose(wrong.printed)),
+                                   image_size_px=(camera.width_px, camera.height_px))
+            n, caught = cells.get(shot.height_m, (0, 0))
+            cells[shot.height_m] = (n + 1, caught + wrong.caught(result))
+        row = [f"{cells[h][1]}/{cells[h][0]} = {100 * cells[h][1] / cells[h][0]:.0f} %"
+               if cells.get(h, (0,))[0] else "-" for h in REPORT_HEIGHTS_M]
+        lines.append(f"| {kind} | " + " | ".join(row) + " |")
+    return lines
+
+
+def report_gate(shots, images, pad, camera, detector, page, rms_px=None) -> list[str]:
+    """The validity gate's two figures: false refusals and wrong pad files caught; ``rms_px``:
+    the calibration RMS the estimators' camera file states (None: none)."""
+    if rms_px is not None:
+        camera = dataclasses.replace(camera, metadata={**camera.metadata, "rms_px": rms_px})
+    height = [(s, im) for s, im in zip(shots, images) if s.group == "height"]
+    (gate,) = make_estimators(pad, camera, ("joint",)).values()
+    tolerances = sorted({round(m.tolerance_m * 1000, 3) for m in pad.markers})
+    out = [f"## The validity gate (joint; the pad file as make-pad --page {page} writes it: "
+           f"tolerance_mm {tolerances[0]:g}-{tolerances[-1]:g}; camera model "
+           f"{gate.noise.camera_error().px:.2g} px: {gate.noise.camera_error().source})\n",
+           "### Good frames (the height sweep)\n"]
+    out += gate_on_good_frames([s for s, _ in height], [im for _, im in height], pad, camera,
+                               detector, gate)
+    frames = {kind: height for kind in ("layout", "size", "swapped")}
+    frames["charuco"] = [(s, im) for s, im in zip(shots, images) if s.group == "charuco"]
+    out += ["\n### Wrong pad files caught (of the frames that show a wrong marker beside "
+            "another; layout: beside a right one)\n"]
+    out += gate_on_wrong_pads(_CONTEXT["pad"], camera, page, frames)
+    return out
 
 
 def _rms_mm(errors) -> float:
@@ -219,7 +325,6 @@ def evaluate_uncalibrated(shots, images, pad, camera, detector) -> list[str]:
 
 
 def evaluate(shots, images, pad, camera, detector, estimators) -> list[Record]:
-    from vlcli.estimation.attitude import Attitude, attitude_of
     from vlcli.estimation.jacobian import cramer_rao_position
     from vlcli.estimation.noise import side_px
     from vlcli.synth.render import project
@@ -238,11 +343,7 @@ def evaluate(shots, images, pad, camera, detector, estimators) -> list[Record]:
         if detections:
             points = np.concatenate([d.points_pad_m for d in detections])
             rec.crb_unit_trace_m2 = float(np.trace(cramer_rao_position(camera, pose, points, 1.0)))
-        true_att = attitude_of(pose.R_pad_cam)
-        rng = np.random.default_rng(shot.seed + 104729)
-        att = Attitude(true_att.roll_rad + math.radians(rng.normal(0, ATTITUDE_SIGMA_DEG)),
-                       true_att.pitch_rad + math.radians(rng.normal(0, ATTITUDE_SIGMA_DEG)),
-                       sigma_rad=math.radians(ATTITUDE_SIGMA_DEG))
+        att = _attitude(shot, pose)
         size = (camera.width_px, camera.height_px)
         for name, gate in estimators.items():
             if not detections:
@@ -427,18 +528,23 @@ def time_pipeline(images, pad, camera, detector, joint, repeats: int) -> dict:
 # --- The run -------------------------------------------------------------------------------
 
 
-def build_shots(per_cell: int, hover_frames: int, sweep_frames: int, seed: int) -> list[Shot]:
+def build_shots(per_cell: int, hover_frames: int, sweep_frames: int, seed: int,
+                gate_only: bool = False) -> list[Shot]:
     shots: list[Shot] = []
     k = seed * 1_000_000
 
-    def add(group, h, tilt, noise, blur, n, hover=False):
+    def add(group, h, tilt, noise, blur, n, hover=False, target="pad"):
         nonlocal k
         for _ in range(n):
-            shots.append(Shot(group, h, tilt, noise, blur, k, hover))
+            shots.append(Shot(group, h, tilt, noise, blur, k, hover, target=target))
             k += 1
 
     for h in REPORT_HEIGHTS_M:
         add("height", h, 20.0, 3.0, 1.0, per_cell)
+    for h in REPORT_HEIGHTS_M:  # a ChArUco board read as the pad
+        add("charuco", h, 20.0, 3.0, 1.0, max(per_cell // 2, 1), target="charuco")
+    if gate_only:
+        return shots
     add("hover", 1.0, 5.0, 3.0, 1.0, hover_frames, hover=True)
     for tilt in (0.0, 10.0, 25.0):
         add("tilt", 2.0, tilt, 3.0, 1.0, sweep_frames)
@@ -465,22 +571,42 @@ def main(argv=None) -> int:
                         help="processes rendering frames (timing always runs single-threaded)")
     parser.add_argument("--oversample", type=int, default=3, help="renderer rays per pixel side")
     parser.add_argument("--repeats", type=int, default=3, help="timing repeats per frame")
+    parser.add_argument("--page", default="a4",
+                        help="the pad file's tolerance as make-pad writes it for this page")
+    parser.add_argument("--gate-only", action="store_true",
+                        help="only the validity gate's figures (height sweep, wrong pads)")
+    parser.add_argument("--camera-rms-px", type=float, nargs="+", default=[None],
+                        help="the calibration RMS the camera file states, px (one gate "
+                             "report per value; default: none stated)")
+    parser.add_argument("--frames-per-height", type=int, default=None,
+                        help="frames per height of the height sweep (default 40; quick 4)")
     args = parser.parse_args(argv)
     per_cell, hover, sweep = (4, 6, 3) if args.quick else (100, 100, 30) if args.full \
         else (40, 30, 10)
+    per_cell = args.frames_per_height or per_cell
 
     import cv2
 
     _setup(args.oversample)
-    pad, camera = _CONTEXT["pad"], _CONTEXT["camera"]
-    shots = build_shots(per_cell, hover, sweep, args.seed)
+    camera = _CONTEXT["camera"]
+    pad = as_printed_on(_CONTEXT["pad"], args.page)  # what the estimators are told
+    shots = build_shots(per_cell, hover, sweep, args.seed, args.gate_only)
     t0 = time.perf_counter()
     images = render_all(shots, args.workers, args.oversample)
     t_render = time.perf_counter() - t0
     cv2.setNumThreads(1)
     detector, detector_name = make_detector(pad, camera)
+    if args.gate_only:
+        print(f"# vl locate benchmark, the validity gate: pad {pad.name}, camera {camera.name}"
+              f"; {len(shots)} frames rendered in {t_render:.0f} s (oversample "
+              f"{args.oversample}, {args.workers} workers); seed {args.seed}\n")
+        for rms in args.camera_rms_px:
+            print("\n".join(report_gate(shots, images, pad, camera, detector, args.page, rms)))
+            print()
+        return 0
     estimators = make_estimators(pad, camera)
-    main_shots = [(s, im) for s, im in zip(shots, images) if s.group != "uncalibrated"]
+    main_shots = [(s, im) for s, im in zip(shots, images)
+                  if s.group not in ("uncalibrated", "charuco")]
     records = evaluate([s for s, _ in main_shots], [im for _, im in main_shots], pad, camera,
                        detector, estimators)
     uncalibrated = ["| lens | height m | frames | focal error % (RMS) | uncalibrated mm | "
@@ -557,6 +683,10 @@ def main(argv=None) -> int:
         if any("unresolved" in n for n in r.notes.get("joint", ())):
             counts[r.shot.height_m] = counts.get(r.shot.height_m, 0) + 1
     print(", ".join(f"{h:g} m: {n}" for h, n in sorted(counts.items())) or "none")
+    print()
+    for rms in args.camera_rms_px:
+        print("\n".join(report_gate(shots, images, pad, camera, detector, args.page, rms)))
+        print()
 
     if "joint" in estimators:
         timed = [im for s, im in zip(shots, images)

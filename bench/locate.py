@@ -226,8 +226,8 @@ def gate_on_good_frames(shots, images, pad, camera, detector, gate) -> list[str]
         n, refused, dropped = rows.get(shot.height_m, (0, 0, 0))
         rows[shot.height_m] = (n + 1, refused + (not result.found),
                                dropped + bool(result.rejected_ids))
-    lines = ["| height m | frames with markers | refused | false refusals % | "
-             "frames with a marker dropped % |", "|---|---|---|---|---|"]
+    lines = [("| height m | frames with markers | refused | false refusals % | "
+              "frames with a marker dropped % |"), "|---|---|---|---|---|"]
     for h, (n, refused, dropped) in sorted(rows.items()):
         lines.append(f"| {h:g} | {n} | {refused} | {100 * refused / n:.2f} | "
                      f"{100 * dropped / n:.2f} |")
@@ -274,16 +274,17 @@ def report_gate(shots, images, pad, camera, detector, page, rms_px=None) -> list
     height = [(s, im) for s, im in zip(shots, images) if s.group == "height"]
     (gate,) = make_estimators(pad, camera, ("joint",)).values()
     tolerances = sorted({round(m.tolerance_m * 1000, 3) for m in pad.markers})
-    out = [f"## The validity gate (joint; the pad file as make-pad --page {page} writes it: "
-           f"tolerance_mm {tolerances[0]:g}-{tolerances[-1]:g}; camera model "
-           f"{gate.noise.camera_error().px:.2g} px: {gate.noise.camera_error().source})\n",
+    error = gate.noise.camera_error()
+    out = [(f"## The validity gate (joint; the pad file as make-pad --page {page} writes it: "
+            f"tolerance_mm {tolerances[0]:g}-{tolerances[-1]:g}; camera model "
+            f"{error.px:.2g} px: {error.source})\n"),
            "### Good frames (the height sweep)\n"]
     out += gate_on_good_frames([s for s, _ in height], [im for _, im in height], pad, camera,
                                detector, gate)
     frames = {kind: height for kind in ("layout", "size", "swapped")}
     frames["charuco"] = [(s, im) for s, im in zip(shots, images) if s.group == "charuco"]
-    out += ["\n### Wrong pad files caught (of the frames that show a wrong marker beside "
-            "another; layout: beside a right one)\n"]
+    out.append("\n### Wrong pad files caught (of the frames that show a wrong marker beside "
+               "another; layout: beside a right one)\n")
     out += gate_on_wrong_pads(_CONTEXT["pad"], camera, page, frames)
     return out
 

@@ -8,11 +8,11 @@ import math
 import numpy as np
 import pytest
 
-from vlcli.pad.board import CHARUCO, Board
 from vlcli.estimation import noise
 from vlcli.estimation.attitude import attitude_of
 from vlcli.estimation.gate import PoseGate, chi2_limit
 from vlcli.geometry import look_down_pose
+from vlcli.pad.board import CHARUCO, Board
 from vlcli.synth.render import project
 from vlcli.synth.target import PlanarTarget
 from vlcli.types import Detection

@@ -23,7 +23,6 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-
 FLOOR_PX = 0.07
 SMALL_PX3 = 100.0
 PRIOR_DOF = 8.0

@@ -68,14 +68,14 @@ def wrong_pad(pad: Pad, kind: str) -> WrongPad:
     changes: dict[int, dict] = {}
     if kind == "layout":
         for m in outers:
-            changes[m.id] = dict(center_m=tuple(LAYOUT_SCALE * v for v in m.center_m))
+            changes[m.id] = {"center_m": tuple(LAYOUT_SCALE * v for v in m.center_m)}
         for m in nested[:1]:
-            changes[m.id] = dict(rotation_rad=m.rotation_rad + math.pi / 2)
+            changes[m.id] = {"rotation_rad": m.rotation_rad + math.pi / 2}
     elif kind == "size":
         big = max(outers, key=lambda m: m.size_m)
-        changes[big.id] = dict(size_m=round(0.6 * big.size_m, 6))
+        changes[big.id] = {"size_m": round(0.6 * big.size_m, 6)}
         for m in nested[:1]:
-            changes[m.id] = dict(size_m=round(0.5 * m.size_m, 6))
+            changes[m.id] = {"size_m": round(0.5 * m.size_m, 6)}
     elif kind == "swapped":
         pairs = [(centre[0], nested[0])] if centre and nested else []
         if len(outers) >= 5:

@@ -54,15 +54,15 @@ def _evaluate(cand: Candidate, corners: np.ndarray, counts: list[int], sides: li
     sq = np.einsum("ij,ij->i", d, d).tolist()
     n = len(sq)
     share = (2 * n - 6) / n  # residual degrees of freedom per point
-    sigma, row_sd, shared, i = [], [], [], 0
+    sigma, row_sd, starts, shared, i = [], [], [], [], 0
     for k, (count, side) in enumerate(zip(counts, sides)):
         model2 = model_px[k] ** 2 if model_px else 0.0
         s = noise.corner_sigma_px(side, sum(sq[i:i + count]), count * share,
                                   math.sqrt((1 - noise.SHARED_FRACTION) * model2))
         sigma.append(s)
         row_sd += [s] * (2 * count)
-        if model2 > 0:  # the offset the marker's corners share (noise.whiten)
-            shared.append((i, count, noise.SHARED_FRACTION * model2))
+        starts.append(i)
+        shared.append(noise.SHARED_FRACTION * model2)  # the offset its corners share
         i += count
     J = cand.J
     # Unweighted least squares under per-marker noise: (J'J)^-1 J' S J (J'J)^-1.
@@ -70,9 +70,9 @@ def _evaluate(cand: Candidate, corners: np.ndarray, counts: list[int], sides: li
     if not ok:
         _, inv = cv2.invert(cv2.mulTransposed(J, True), flags=cv2.DECOMP_SVD)
     middle = cv2.mulTransposed(J * np.array(row_sd)[:, None], True)
-    for i, count, b in shared:
-        G = J[2 * i:2 * (i + count)].reshape(count, 2, -1).sum(axis=0)  # (2, 6)
-        middle = middle + b * (G.T @ G)
+    if model_px:  # + sum_j b_j G_j' G_j, G_j (2, 6) the sum of marker j's corner rows
+        G = np.add.reduceat(J.reshape(n, 2, -1), starts, axis=0)
+        middle = middle + np.einsum("m,mai,maj->ij", shared, G, G)
     return inv @ middle @ inv, sigma, math.sqrt(sum(sq) / n)
 
 

@@ -235,8 +235,13 @@ class PoseGate:
         self.estimator, self.camera = estimator, camera
         self.name = name or getattr(estimator, "name", type(estimator).__name__)
         self._model = _PoseModel(camera) if camera is not None else _HomographyModel()
-        self.noise = noise.NoiseModel(camera, pad if pad is not None
-                                      else getattr(estimator, "pad", None))
+        own = getattr(estimator, "noise", None)  # joint's: the same allowances, computed once
+        if isinstance(own, noise.NoiseModel) and own.camera is camera \
+                and (pad is None or own.pad is pad):
+            self.noise = own
+        else:
+            self.noise = noise.NoiseModel(camera, pad if pad is not None
+                                          else getattr(estimator, "pad", None))
 
     @classmethod
     def from_registry(cls, estimator_name: str, pad, camera: CameraModel | None,
@@ -304,7 +309,7 @@ class PoseGate:
 
     def _sigmas(self, dets, image_size_px) -> list:
         """Each detection's :class:`noise.Allowance`."""
-        self._allowances = [self.noise.allowance(d, image_size_px) for d in dets]
+        self._allowances = self.noise.allowances(dets, image_size_px)
         return self._allowances
 
     def _residuals(self, params, dets):

@@ -194,6 +194,7 @@ class NoiseModel:
     def __init__(self, camera=None, pad=None) -> None:
         self.camera, self.pad = camera, pad
         self._camera_error = {}
+        self._last = None
         self.pad_source = _pad_source(pad)
 
     def camera_error(self, image_size_px=None) -> CameraError:
@@ -222,18 +223,26 @@ class NoiseModel:
         return Allowance(prior_sigma_px(side), self.camera_error(image_size_px).px,
                          tolerance * scale, tolerance, scale)
 
+    def allowances(self, detections, image_size_px=None) -> list[Allowance]:
+        """:meth:`allowance` of each detection. The last frame's are kept: the gate and the
+        estimator behind it ask for the same detections."""
+        dets = tuple(detections)
+        last = self._last
+        if last is not None and last[1] == image_size_px and len(last[0]) == len(dets) \
+                and all(a is b for a, b in zip(last[0], dets)):
+            return last[2]
+        out = [self.allowance(d, image_size_px) for d in dets]
+        self._last = (dets, image_size_px, out)
+        return out
+
     def sigmas_px(self, detections, image_size_px=None) -> list[float]:
         """The total allowance of each detection, px per axis."""
-        return [self.allowance(d, image_size_px).total_px for d in detections]
+        return [a.total_px for a in self.allowances(detections, image_size_px)]
 
     def model_px(self, detections, image_size_px=None) -> list[float]:
         """Per detection: the camera model's and the pad's parts together (what a residual
         test cannot learn from the detector), px per axis."""
-        out = []
-        for d in detections:
-            a = self.allowance(d, image_size_px)
-            out.append(math.hypot(a.camera_px, a.pad_px))
-        return out
+        return [math.sqrt(a.model_px2) for a in self.allowances(detections, image_size_px)]
 
     def describe(self, allowances: list[Allowance], image_size_px=None) -> str:
         """``allowed 1.03 px = corner noise 0.30 + camera model 0.90 (...) + pad tolerance

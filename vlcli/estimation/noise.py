@@ -15,6 +15,11 @@ They are pooled as a scaled-inverse-chi-square update: ``sigma^2 = (PRIOR_DOF * 
 RSS) / (PRIOR_DOF + dof)``, ``dof`` being the residual degrees of freedom the marker's corners
 carry. A marker that fits badly (blur, a corner hit by a glint) thus gets a larger variance than
 its size alone would give it; a marker that fits well cannot claim much better than the prior.
+
+The detector is not the only source of error (issue 17): :class:`NoiseModel` adds the camera
+model's own error (from the camera file) and the pad's as-built tolerance (from the pad file,
+in pixels at the marker's depth), most of both as an offset a marker's corners share
+(:func:`whiten`). The validity gate allows for all of it, and ``joint``'s covariance carries it.
 """
 
 from __future__ import annotations

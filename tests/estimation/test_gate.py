@@ -439,3 +439,21 @@ def test_wrong_pad_files_are_refused_at_every_height(pad, camera, kind, height_m
     caught, testable = _caught_frames(pad, camera, wrong_pad(pad, kind), height_m)
     assert testable >= 3
     assert caught == testable
+
+
+def test_no_pose_when_as_many_markers_disagree_as_agree(pad, camera, scenes):
+    """Markers 1, 2, 3 and 4 printed at sizes the file does not give, each its own: the four
+    that are right (246, 164, 6, 7) agree, but a pose that drops as many markers as it keeps
+    is not flown. With one marker wrong, it is dropped and the pose kept."""
+    wrong = {1: 0.07, 2: 0.06, 3: 0.05, 4: 0.035}
+    printed = [type(m)(m.id, wrong[m.id], m.center_m, m.dictionary) if m.id in wrong else m
+               for m in pad.markers]
+    dets = _noisy(_seen_as(pad, camera, POSE, printed), seed=6)
+    assert sorted(d.marker_id for d in dets) == [1, 2, 3, 4, 6, 7, 164, 246]
+    result = _gate(scenes, pad, camera).estimate(dets)
+    assert not result.found
+    assert "agree, but markers " in result.reason and "as many or more" in result.reason
+    assert sorted(result.rejected_ids) == sorted(d.marker_id for d in dets)
+    one = [m if m.id != 1 else printed[[p.id for p in printed].index(1)] for m in pad.markers]
+    kept = _gate(scenes, pad, camera).estimate(_noisy(_seen_as(pad, camera, POSE, one), seed=6))
+    assert kept.found and kept.rejected_ids == (1,)

@@ -60,3 +60,12 @@ def check_number(value: float, *, field: str, lo: float | None = None, hi: float
     tail = f" ({hint})" if hint and hi is not None and value > hi else ""
     raise InputError(f"{value:g} is out of range {left}{low:g}, {high:g}]{tail}", source=source,
                      field=field)
+
+
+class PluginError(VlError):
+    """A plugin failed at use time: it raised, or returned what its hook does not allow. The
+    message names the plugin and what it returned (vlcli.plugin_calls)."""
+
+
+class InternalError(VlError):
+    """An unexpected exception ended a run; the message names it (and where it came from)."""

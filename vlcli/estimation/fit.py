@@ -41,7 +41,8 @@ class Fit:
         return math.sqrt(max(float(np.trace(self.covariance[3:, 3:])) / 3.0, 0.0))
 
 
-def _evaluate(cand: Candidate, corners: np.ndarray, counts: list[int], sides: list[float]):
+def _evaluate(cand: Candidate, corners: np.ndarray, counts: list[int], sides: list[float],
+              model_px: list[float] | None = None):
     """Per-marker noise and the sandwich covariance at one refined candidate.
 
     This runs every frame right after the detector has flushed the caches, where each NumPy
@@ -53,11 +54,15 @@ def _evaluate(cand: Candidate, corners: np.ndarray, counts: list[int], sides: li
     sq = np.einsum("ij,ij->i", d, d).tolist()
     n = len(sq)
     share = (2 * n - 6) / n  # residual degrees of freedom per point
-    sigma, row_sd, i = [], [], 0
-    for count, side in zip(counts, sides):
-        s = noise.corner_sigma_px(side, sum(sq[i:i + count]), count * share)
+    sigma, row_sd, starts, shared, i = [], [], [], [], 0
+    for k, (count, side) in enumerate(zip(counts, sides)):
+        model2 = model_px[k] ** 2 if model_px else 0.0
+        s = noise.corner_sigma_px(side, sum(sq[i:i + count]), count * share,
+                                  math.sqrt((1 - noise.SHARED_FRACTION) * model2))
         sigma.append(s)
         row_sd += [s] * (2 * count)
+        starts.append(i)
+        shared.append(noise.SHARED_FRACTION * model2)  # the offset its corners share
         i += count
     J = cand.J
     # Unweighted least squares under per-marker noise: (J'J)^-1 J' S J (J'J)^-1.
@@ -65,6 +70,9 @@ def _evaluate(cand: Candidate, corners: np.ndarray, counts: list[int], sides: li
     if not ok:
         _, inv = cv2.invert(cv2.mulTransposed(J, True), flags=cv2.DECOMP_SVD)
     middle = cv2.mulTransposed(J * np.array(row_sd)[:, None], True)
+    if model_px:  # + sum_j b_j G_j' G_j, G_j (2, 6) the sum of marker j's corner rows
+        G = np.add.reduceat(J.reshape(n, 2, -1), starts, axis=0)
+        middle = middle + np.einsum("m,mai,maj->ij", shared, G, G)
     return inv @ middle @ inv, sigma, math.sqrt(sum(sq) / n)
 
 
@@ -91,8 +99,12 @@ def _same(a: Candidate, b: Candidate, cov: np.ndarray) -> bool:
 
 
 def solve(camera: CameraModel, detections: list[Detection], attitude: Attitude | None = None,
-          references: tuple[ambiguity.Reference, ...] = ()) -> Fit | None:
-    """The pose from the corners of ``detections`` (all coplanar on the pad, >= 4 points)."""
+          references: tuple[ambiguity.Reference, ...] = (),
+          model_px: list[float] | None = None) -> Fit | None:
+    """The pose from the corners of ``detections`` (all coplanar on the pad, >= 4 points).
+    ``model_px`` (per detection, px per axis): the camera model's and the pad's parts of the
+    noise (:meth:`vlcli.estimation.noise.NoiseModel.model_px`), added to the corner noise of
+    the covariance; None: the detector's alone."""
     points, corners = stack(detections)
     if len(points) < 4:
         return None
@@ -102,7 +114,7 @@ def solve(camera: CameraModel, detections: list[Detection], attitude: Attitude |
     if not found:
         return None
     best = refine_lm(camera, points, corners, found[0])
-    cov, sigma, rms = _evaluate(best, corners, counts, sides)
+    cov, sigma, rms = _evaluate(best, corners, counts, sides, model_px)
     pooled = math.sqrt(sum(s * s * c for s, c in zip(sigma, counts)) / len(points))
     candidates = [best]
     if len(found) > 1:
@@ -127,7 +139,7 @@ def solve(camera: CameraModel, detections: list[Detection], attitude: Attitude |
             choice = replace(choice, best=refine_lm(camera, points, corners, choice.best))
         if not np.all(np.isfinite(choice.best.projected_px)):
             return None
-        cov, sigma, rms = _evaluate(choice.best, corners, counts, sides)
+        cov, sigma, rms = _evaluate(choice.best, corners, counts, sides, model_px)
     if choice.resolved_by == "unresolved":
         cov = cov + _spread(choice.best.pose, choice.other.pose)
     return Fit(choice.best.pose, cov, rms, sigma, sides, choice, len(points),

@@ -11,12 +11,14 @@ call the gate, never an estimator alone. Per frame:
    branches of the planar ambiguity when its corners fit both), without one its homography.
    Marker ``j`` agrees with a hypothesis when its corners lie where the hypothesis puts them
    within what the corner noise allows, the hypothesis's own uncertainty included:
-   ``r' S^-1 r <= chi2_{2n}(1 - ALPHA)`` with ``S = J C J' + sigma_j^2 I``.
+   ``r' S^-1 r <= chi2_{2n}(1 - ALPHA)`` with ``S = J C J' + N_j``, ``N_j`` the marker's
+   corner noise (below).
 3. The largest agreeing set is fitted together (least squares over its corners) and every
    marker is checked again against that fit, until the set no longer changes. The others are
-   rejected and named.
-4. **The test.** The set's fit must leave residuals the corner noise explains, ``sum |r|^2 /
-   sigma^2 <= chi2_{2N-k}(1 - ALPHA)`` (``k`` = 6 pose or 8 homography parameters), and the
+   rejected and named; when they are as many as the set or more, no pose (a pad file wrong
+   for most of what is in view must not be flown on what little agrees).
+4. **The test.** The set's fit must leave residuals the corner noise explains, ``sum_j r_j'
+   N_j^-1 r_j <= chi2_{2N-k}(1 - ALPHA)`` (``k`` = 6 pose or 8 homography parameters), and the
    camera must be in front of the pad: every point of the set in front of the lens, the
    camera above the pad (positive height).
 5. The estimator runs on the set; its pose must put the camera above the pad too.
@@ -24,11 +26,14 @@ call the gate, never an estimator alone. Per frame:
 No consistent set (no two markers agree, two disjoint sets as large as each other, the test
 failed): no pose, and a reason naming the markers and the error.
 
-``sigma`` is the detector's corner noise (:func:`vlcli.estimation.noise.prior_sigma_px`, from
-the marker's size in the image) combined with the camera model's own error: :data:`MODEL_PX`
-with a camera file (a calibration leaves some tenths of a pixel: 0.25-0.6 px per axis on
-OpenCV's own ChArUco photos), :data:`UNCALIBRATED_MODEL_FRACTION` of the image diagonal
-without (that path ignores lens distortion).
+``N_j`` is the allowance of :class:`vlcli.estimation.noise.NoiseModel`: the detector's corner
+noise (from the marker's size in the image), the camera model's own error (the camera file's
+calibration RMS and projection uncertainty, or their defaults; a fraction of the image
+diagonal without a camera file) and the pad's as-built tolerance (``tolerance_mm`` in the pad
+file, as pixels at the marker's depth), added in quadrature; most of the camera model's and
+the pad's part is an offset the marker's corners share (:func:`vlcli.estimation.noise.
+whiten`), so a marker may sit off where the file puts it, but not change its shape. A refusal
+names each part.
 """
 
 from __future__ import annotations
@@ -50,8 +55,8 @@ from vlcli.types import Detection, PoseEstimate
 from vlcli.plugin_calls import call, wrong
 
 ALPHA = 1e-6  # how often a test may refuse a good frame under the noise model
-MODEL_PX = 0.3  # a calibrated camera model's own error, px per axis
-UNCALIBRATED_MODEL_FRACTION = 0.001  # of the image diagonal: lens distortion left in
+MODEL_PX = noise.DEFAULT_PROJECTION_PX  # a camera file that states no error of its own
+UNCALIBRATED_MODEL_FRACTION = noise.UNCALIBRATED_MODEL_FRACTION
 
 
 @dataclass(frozen=True)
@@ -102,7 +107,7 @@ class _PoseModel:
     def __init__(self, camera: CameraModel) -> None:
         self.camera = camera
 
-    def hypotheses(self, det: Detection, sigma: float, attitude) -> list[_Hypothesis]:
+    def hypotheses(self, det: Detection, allowance, attitude) -> list[_Hypothesis]:
         f = fit.solve(self.camera, [det], attitude)
         if f is None:
             return []
@@ -110,8 +115,8 @@ class _PoseModel:
         for cand in (f.choice.best, f.choice.other):
             if cand is None or cand.J is None:
                 continue
-            info = cand.J.T @ cand.J / sigma**2
-            out.append(_Hypothesis(cand.pose, np.linalg.pinv(info)))
+            Jw = noise.whiten(cand.J, allowance.independent_px2, allowance.shared_px2)
+            out.append(_Hypothesis(cand.pose, np.linalg.pinv(Jw.T @ Jw)))
         return out
 
     def predict(self, params, points_pad: np.ndarray):
@@ -120,21 +125,22 @@ class _PoseModel:
         px, J = pixel_jacobian(self.camera, params, points_pad)
         return px, J, in_front
 
-    def fit(self, dets: list[Detection], sigmas: list[float], attitude) -> list[_Hypothesis]:
+    def fit(self, dets: list[Detection], allowances, attitude) -> list[_Hypothesis]:
         f = fit.solve(self.camera, dets, attitude)
         if f is None:
             return []
-        w = np.repeat([1.0 / s**2 for s in sigmas], [2 * len(d.points_pad_m) for d in dets])
         points = np.concatenate([np.asarray(d.points_pad_m, dtype=float) for d in dets])
         corners = np.concatenate([np.asarray(d.corners_px, dtype=float).reshape(-1, 2)
                                   for d in dets])
+        blocks = _blocks(dets, allowances)
         branches = (f.choice.best,) if f.choice.resolved_by != "unresolved" \
             else (f.choice.best, f.choice.other)
-        return [self._weighted(c.pose, points, corners, w) for c in branches if c is not None]
+        return [self._weighted(c.pose, points, corners, blocks) for c in branches
+                if c is not None]
 
-    def _weighted(self, pose, points, corners, w, steps: int = 5) -> _Hypothesis:
-        """Gauss-Newton from ``pose`` on the corner-noise-weighted reprojection error: the
-        chi-square test needs the weighted minimum (the estimators' own fits weigh every
+    def _weighted(self, pose, points, corners, blocks, steps: int = 5) -> _Hypothesis:
+        """Gauss-Newton from ``pose`` on the reprojection error weighed by the corner noise:
+        the chi-square test needs the weighted minimum (the estimators' own fits weigh every
         corner alike, which a small, noisy marker can pull)."""
         import cv2
 
@@ -142,10 +148,9 @@ class _PoseModel:
 
         for _ in range(steps):
             px, J = pixel_jacobian(self.camera, pose, points)
-            r = (corners - px).ravel()
-            info = (J * w[:, None]).T @ J
+            Jw, rw = _whitened(J, (corners - px).ravel(), blocks)
             try:
-                step = np.linalg.solve(info, (J * w[:, None]).T @ r)
+                step = np.linalg.solve(Jw.T @ Jw, Jw.T @ rw)
             except np.linalg.LinAlgError:
                 break
             R = cv2.Rodrigues(step[3:].reshape(3, 1))[0] @ pose.R_pad_cam
@@ -153,7 +158,8 @@ class _PoseModel:
             if np.abs(step).max() < 1e-10:
                 break
         _, J = pixel_jacobian(self.camera, pose, points)
-        return _Hypothesis(pose, np.linalg.pinv((J * w[:, None]).T @ J))
+        Jw, _ = _whitened(J, None, blocks)
+        return _Hypothesis(pose, np.linalg.pinv(Jw.T @ Jw))
 
     @staticmethod
     def above(params) -> bool:
@@ -165,8 +171,8 @@ class _HomographyModel:
 
     k = 8
 
-    def hypotheses(self, det: Detection, sigma: float, attitude) -> list[_Hypothesis]:
-        return self.fit([det], [sigma], attitude)
+    def hypotheses(self, det: Detection, allowance, attitude) -> list[_Hypothesis]:
+        return self.fit([det], [allowance], attitude)
 
     def predict(self, params, points_pad: np.ndarray):
         world = points_pad[:, :2]
@@ -175,7 +181,7 @@ class _HomographyModel:
         px, J = homography_jacobian(params, world)
         return px, J, w > 0
 
-    def fit(self, dets: list[Detection], sigmas: list[float], attitude) -> list[_Hypothesis]:
+    def fit(self, dets: list[Detection], allowances, attitude) -> list[_Hypothesis]:
         world = np.concatenate([np.asarray(d.points_pad_m, dtype=float)[:, :2] for d in dets])
         image = np.concatenate([np.asarray(d.corners_px, dtype=float).reshape(-1, 2)
                                 for d in dets])
@@ -187,12 +193,33 @@ class _HomographyModel:
             return []
         H = H / H[2, 2]
         _, J = homography_jacobian(H, world)
-        w = np.repeat([1.0 / s**2 for s in sigmas], [2 * len(d.points_pad_m) for d in dets])
-        return [_Hypothesis(H, np.linalg.pinv((J * w[:, None]).T @ J))]
+        Jw, _ = _whitened(J, None, _blocks(dets, allowances))
+        return [_Hypothesis(H, np.linalg.pinv(Jw.T @ Jw))]
 
     @staticmethod
     def above(params) -> bool:
         return True  # the estimator's pose is checked
+
+
+def _blocks(dets, allowances) -> list[tuple[int, int, float, float]]:
+    """Per detection: its first row, its rows (2 per point) and its noise ``a``, ``b``."""
+    out, i = [], 0
+    for d, a in zip(dets, allowances):
+        n = 2 * len(d.points_pad_m)
+        out.append((i, n, a.independent_px2, a.shared_px2))
+        i += n
+    return out
+
+
+def _whitened(J, r, blocks):
+    """``J`` (and ``r`` unless None) whitened marker by marker (:func:`noise.whiten`)."""
+    Jw = np.empty_like(J)
+    rw = None if r is None else np.empty_like(r)
+    for i, n, a, b in blocks:
+        Jw[i:i + n] = noise.whiten(J[i:i + n], a, b)
+        if r is not None:
+            rw[i:i + n] = noise.whiten(r[i:i + n], a, b)
+    return Jw, rw
 
 
 class PoseGate:
@@ -201,12 +228,21 @@ class PoseGate:
 
     ``estimator`` is any object with the estimator contract (vlcli/hookspecs.py,
     ``register_estimators``); ``camera`` the same :class:`CameraModel` (or ``None``) it was
-    built with."""
+    built with; ``pad`` the pad whose ``tolerance_mm`` the allowance takes (default: the
+    estimator's ``pad`` attribute, if any; without one the default tolerance)."""
 
-    def __init__(self, estimator, camera: CameraModel | None, name: str | None = None) -> None:
+    def __init__(self, estimator, camera: CameraModel | None, name: str | None = None,
+                 pad=None) -> None:
         self.estimator, self.camera = estimator, camera
         self.name = name or getattr(estimator, "name", type(estimator).__name__)
         self._model = _PoseModel(camera) if camera is not None else _HomographyModel()
+        own = getattr(estimator, "noise", None)  # joint's: the same allowances, computed once
+        if isinstance(own, noise.NoiseModel) and own.camera is camera \
+                and (pad is None or own.pad is pad):
+            self.noise = own
+        else:
+            self.noise = noise.NoiseModel(camera, pad if pad is not None
+                                          else getattr(estimator, "pad", None))
 
     @classmethod
     def from_registry(cls, estimator_name: str, pad, camera: CameraModel | None,
@@ -217,7 +253,7 @@ class PoseGate:
 
         registry = registry or plugins.registry()
         factory = registry.get("estimators", estimator_name).factory
-        return cls(factory(pad, camera, **options), camera, estimator_name)
+        return cls(factory(pad, camera, **options), camera, estimator_name, pad)
 
     # --- per frame ---------------------------------------------------------------------------
 
@@ -229,6 +265,7 @@ class PoseGate:
         if not dets:
             return GateResult(None, (), (), "no pad marker found")
         attitude = as_attitude(attitude)
+        self._size = image_size_px
         sigmas = self._sigmas(dets, image_size_px)
         first = self._run(dets, attitude, image_size_px)
         if first is not None and self._passes_as_is(first, dets, sigmas):
@@ -275,15 +312,10 @@ class PoseGate:
             raise wrong("estimator", self.name, "estimate", pose, "a PoseEstimate or None")
         return pose
 
-    def _sigmas(self, dets, image_size_px) -> list[float]:
-        if self.camera is not None:
-            floor = MODEL_PX
-        elif image_size_px is not None:
-            floor = UNCALIBRATED_MODEL_FRACTION * math.hypot(*image_size_px)
-        else:
-            floor = MODEL_PX
-        return [math.hypot(noise.prior_sigma_px(noise.side_px(
-            np.asarray(d.corners_px).reshape(-1, 2)[:4])), floor) for d in dets]
+    def _sigmas(self, dets, image_size_px) -> list:
+        """Each detection's :class:`noise.Allowance`."""
+        self._allowances = self.noise.allowances(dets, image_size_px)
+        return self._allowances
 
     def _residuals(self, params, dets):
         """Per detection: corner offsets (n, 2) from the prediction, its Jacobian (2n, k),
@@ -299,10 +331,12 @@ class PoseGate:
         return out
 
     def _chi2(self, params, dets, sigmas) -> tuple[float, bool]:
-        """sum |r|^2 / sigma^2 over ``dets`` at ``params``, and whether all are in front."""
+        """sum r' N^-1 r over ``dets`` at ``params``, and whether all are in front; ``sigmas``
+        None: the plain sum of squared offsets."""
         total, front = 0.0, True
-        for (r, _, ok), s in zip(self._residuals(params, dets), sigmas):
-            total += float(np.vdot(r, r)) / s**2
+        for j, (r, _, ok) in enumerate(self._residuals(params, dets)):
+            total += float(np.vdot(r, r)) if sigmas is None else noise.chi2_of(
+                r, sigmas[j].independent_px2, sigmas[j].shared_px2)
             front &= ok
         return total, front
 
@@ -327,19 +361,21 @@ class PoseGate:
         if res is None or len(res) != len(points):  # the estimator did not say: project
             corners = np.concatenate([det.corners_px for det in dets]).reshape(-1, 2)
             res = self.camera.project((points - pose.t_pad_cam_m) @ pose.R_pad_cam) - corners
-        sq = np.einsum("ij,ij->i", res, res).tolist()
+        pts = res.tolist()
         total, i = 0.0, 0
-        for det, s in zip(dets, sigmas):
+        for det, a in zip(dets, sigmas):
             n = len(det.points_pad_m)
-            total += sum(sq[i:i + n]) / (s * s)
+            total += noise.chi2_of(pts[i:i + n], a.independent_px2, a.shared_px2)
             i += n
-        return total <= chi2_limit(2 * len(sq) - self._model.k)
+        return total <= chi2_limit(2 * len(pts) - self._model.k)
 
     def _vote(self, hyp: _Hypothesis, dets, sigmas) -> _Vote:
         members, stats = [], []
-        for j, ((r, J, front), s) in enumerate(zip(self._residuals(hyp.params, dets), sigmas)):
+        for j, ((r, J, front), a) in enumerate(zip(self._residuals(hyp.params, dets), sigmas)):
+            n = len(r)
             r = r.ravel()
-            S = J @ hyp.cov @ J.T + s**2 * np.eye(len(r))
+            S = J @ hyp.cov @ J.T + a.independent_px2 * np.eye(2 * n) \
+                + a.shared_px2 * np.kron(np.ones((n, n)), np.eye(2))
             try:
                 m = float(r @ np.linalg.solve(S, r))
             except np.linalg.LinAlgError:
@@ -381,6 +417,11 @@ class PoseGate:
         if rivals:
             return None, (f"markers {_ids(dets, members)} and markers "
                           f"{_ids(dets, rivals[0].members)} give two different poses")
+        others = [i for i in range(len(dets)) if i not in members]
+        if len(others) >= len(members):
+            return None, (f"no consistent pose: markers {_ids(dets, members)} agree, but "
+                          f"markers {_ids(dets, others)} disagree with them, as many or more: "
+                          "the pad file is wrong for most of what is in view")
         fitted = [dets[i] for i in members]
         if not hyps or not any(self._passes(h.params, fitted, [sigmas[i] for i in members])
                                for h in hyps):
@@ -391,16 +432,27 @@ class PoseGate:
     def _refusal(self, dets, sigmas, attitude, what: str, members=None) -> str:
         members = tuple(range(len(dets))) if members is None else members
         subset = [dets[i] for i in members]
-        allowed = math.sqrt(np.mean([sigmas[i] ** 2 for i in members]))
         text = f"no consistent pose: markers {_ids(dets, members)}: {what}"
         hyps = self._model.fit(subset, [sigmas[i] for i in members], attitude) \
             if sum(len(d.points_pad_m) for d in subset) >= 4 else []
         if hyps:
-            total, _ = self._chi2(hyps[0].params, subset, [1.0] * len(subset))
+            total, _ = self._chi2(hyps[0].params, subset, None)
             n = sum(len(d.points_pad_m) for d in subset)
-            text += (f" (fitted together they leave {math.sqrt(total / n):.3g} px RMS; the "
-                     f"corner noise allows about {allowed:.2g} px)")
+            rms = math.sqrt(total / (2 * n))
+            text += f" (fitted together they leave {rms:.3g} px RMS per axis; " \
+                    + self._allowed(rms, [self._allowances[i] for i in members]) + ")"
         return text
+
+    def _allowed(self, rms_px: float, allowances) -> str:
+        """The allowance, by part, and what it would take to explain ``rms_px``."""
+        text = self.noise.describe(allowances, self._size)
+        excess = self.noise.excess(rms_px, allowances, self._size) \
+            if rms_px > self.noise_rms(allowances) else ""
+        return text + ("; " + excess if excess else "")
+
+    @staticmethod
+    def noise_rms(allowances) -> float:
+        return math.sqrt(sum(a.total_px**2 for a in allowances) / max(len(allowances), 1))
 
     def _rejection_notes(self, dets, sigmas, members, attitude) -> tuple[str, ...]:
         hyps = self._model.fit([dets[i] for i in members], [sigmas[i] for i in members],
@@ -412,9 +464,9 @@ class PoseGate:
             text = f"marker {d.marker_id} rejected: it disagrees with markers {_ids(dets, members)}"
             if hyps:
                 ((r, _, front),) = self._residuals(hyps[0].params, [d])
-                rms = math.sqrt(float(np.vdot(r, r)) / len(r))
-                text += (f" (its corners lie {rms:.3g} px RMS from where they put them; the "
-                         f"corner noise allows about {sigmas[j]:.2g} px)" if front else
+                rms = math.sqrt(float(np.vdot(r, r)) / (2 * len(r)))
+                text += (f" (its corners lie {rms:.3g} px RMS per axis from where they put "
+                         f"them; {self._allowed(rms, [self._allowances[j]])})" if front else
                          " (they put it behind the camera)")
             notes.append(text)
         return tuple(notes)

@@ -21,16 +21,15 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
 
 import numpy as np
 
 from vlcli.camera import CameraModel
 from vlcli.errors import VlError
 from vlcli.pad import Pad
-from vlcli.sim.dynamics import exp_so3
 from vlcli.frames import CameraMount, Origin, PadPlacement, camera_pose_in_pad
 from vlcli.sim import truth_messages
+from vlcli.sim.truth_messages import TruePose
 from vlcli.synth.capture import SyntheticCamera
 from vlcli.synth.effects import Effects
 from vlcli.types import Frame
@@ -38,23 +37,6 @@ from vlcli.types import Frame
 TRUTH_RATE_HZ = 50.0
 ESTIMATE_AFTER_S = 2.0  # without the simulator's truth this long, render the estimate
 BLUR_SAMPLES = 5
-
-
-@dataclass(frozen=True)
-class TruePose:
-    """One SIM_STATE in the local frame."""
-
-    time_boot_s: float
-    p_ned_m: np.ndarray
-    R_ned_body: np.ndarray
-    v_ned_mps: np.ndarray
-    omega_body_radps: np.ndarray
-
-    def at(self, dt_s: float) -> "TruePose":
-        """Extrapolated ``dt_s`` later at constant velocity and body rates."""
-        return TruePose(self.time_boot_s + dt_s, self.p_ned_m + self.v_ned_mps * dt_s,
-                        self.R_ned_body @ exp_so3(self.omega_body_radps * dt_s),
-                        self.v_ned_mps, self.omega_body_radps)
 
 
 def true_pose(msg, origin: Origin, time_boot_s: float) -> TruePose:

@@ -1,5 +1,5 @@
 """Where the ``sim`` camera's pose comes from: the MAVLink message a simulator (or the vehicle)
-sends, turned into a :class:`vlcli.sim.camera_source.TruePose` in the local NED frame.
+sends, turned into a :class:`TruePose` in the local NED frame.
 
 In order of preference, chosen from what arrives:
 
@@ -13,9 +13,12 @@ In order of preference, chosen from what arrives:
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from vlcli.frames import Origin, R_ned_body_from_quaternion, global_to_ned
+from vlcli.sim.dynamics import exp_so3
 
 TRUTH_KINDS = ("SIM_STATE", "HIL_STATE_QUATERNION")  # the simulator's truth, best first
 ESTIMATE_KINDS = ("ODOMETRY", "LOCAL_POSITION_NED")  # the vehicle's estimate, best first
@@ -33,9 +36,24 @@ DESCRIPTIONS = {
 }
 
 
-def _pose(time_boot_s, p_ned_m, R_ned_body, v_ned_mps, omega_body_radps):
-    from vlcli.sim.camera_source import TruePose
+@dataclass(frozen=True)
+class TruePose:
+    """The vehicle's pose at one instant, in the local NED frame."""
 
+    time_boot_s: float
+    p_ned_m: np.ndarray
+    R_ned_body: np.ndarray
+    v_ned_mps: np.ndarray
+    omega_body_radps: np.ndarray
+
+    def at(self, dt_s: float) -> "TruePose":
+        """Extrapolated ``dt_s`` later at constant velocity and body rates."""
+        return TruePose(self.time_boot_s + dt_s, self.p_ned_m + self.v_ned_mps * dt_s,
+                        self.R_ned_body @ exp_so3(self.omega_body_radps * dt_s),
+                        self.v_ned_mps, self.omega_body_radps)
+
+
+def _pose(time_boot_s, p_ned_m, R_ned_body, v_ned_mps, omega_body_radps):
     return TruePose(time_boot_s, np.asarray(p_ned_m, dtype=float), R_ned_body,
                     np.asarray(v_ned_mps, dtype=float),
                     np.asarray(omega_body_radps, dtype=float))

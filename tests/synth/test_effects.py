@@ -141,3 +141,35 @@ def test_effects_none_changes_nothing_but_quantisation():
 def test_random_effects_need_a_generator():
     with pytest.raises(ValueError, match="rng"):
         fx.Effects().apply(np.zeros((10, 10), np.float32))
+
+
+def test_low_light_keeps_the_brightness_and_grows_the_noise_as_the_sensor_does():
+    flat = np.full((400, 400), 100.0, np.float32)
+    sigma, shot = 1.5, 0.02
+    for light in (1.0, 0.1, 0.02):
+        out = fx.low_light(flat, np.random.default_rng(3), light, 1.0, sigma, shot)
+        want = math.sqrt(sigma ** 2 / light ** 2 + shot * 100.0 / light)
+        assert out.mean() == pytest.approx(100.0, abs=4 * want / 400)
+        assert out.std() == pytest.approx(want, rel=0.02)
+
+
+def test_low_light_through_effects_apply_is_noisier_at_the_same_brightness():
+    flat = np.full((300, 300), 120.0, np.float32)
+    day = fx.Effects.none().with_(noise_sigma=1.5, shot_noise=0.02)
+    dusk = day.with_(light_level=0.05)
+    a = day.apply(flat, np.random.default_rng(1)).astype(float)
+    b = dusk.apply(flat, np.random.default_rng(1)).astype(float)
+    assert abs(a.mean() - b.mean()) < 0.5
+    assert b.std() > 10 * a.std()
+
+
+def test_auto_exposure_steps_a_third_of_a_stop_a_frame_toward_its_target():
+    ae = fx.AutoExposure(target_level=110.0, step_ev=1 / 3)
+    scene = np.full((10, 10), 220.0)  # a stop too bright
+    gains = [ae.meter(np.minimum(scene * ae.exposure, 255)) for _ in range(5)]
+    np.testing.assert_allclose(gains[:3], [2 ** (-1 / 3), 2 ** (-2 / 3), 0.5], rtol=1e-12)
+    assert gains[3] == gains[4] == pytest.approx(0.5)  # within half a step: it stays
+    # The image after a step is the scene times exactly the new exposure.
+    flat = np.full((20, 20), 90.0, np.float32)
+    out = fx.Effects.none().with_(exposure=gains[0]).apply(flat)
+    assert np.all(out == np.rint(90.0 * 2 ** (-1 / 3)))

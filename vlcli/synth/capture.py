@@ -18,6 +18,8 @@ from vlcli.synth.raster import paint
 from vlcli.synth.render import project, render
 from vlcli.synth.target import PlanarTarget
 from vlcli.synth.texture import Floor, floor_image
+from vlcli.synth.world import (Motion, Surface, glare, project_scene, scene_to_camera,
+                               shadow_factor, sun_direction)
 
 
 @dataclass(frozen=True)
@@ -61,46 +63,78 @@ class SyntheticCamera:
     """
 
     def __init__(self, camera: CameraModel, target: PlanarTarget | Pad | Board, *,
-                 mode: str = "fast", oversample: int = 3):
+                 mode: str = "fast", oversample: int = 3, surface: Surface | None = None):
+        """``surface``: the height (N,) above the pad plane of pad points (N, 2), for a pad
+        that does not lie flat (``vlcli.synth.as_built.AsBuilt.height_m``: paper curl);
+        rendered in mode "fast"."""
         if isinstance(target, Pad):
             target = PlanarTarget.from_pad(target)
         elif isinstance(target, Board):
             target = PlanarTarget.from_board(target)
         self.camera, self.target = camera, target
         self.mode, self.oversample = mode, oversample
+        self.surface = surface
 
-    def scene(self, pose: CameraPose, effects: Effects) -> np.ndarray:
-        """The ideal image (float32) of the target on the floor, before any effect."""
+    def scene(self, pose: CameraPose, effects: Effects, motion: Motion | None = None
+              ) -> np.ndarray:
+        """The ideal image (float32) of the target on the floor, before the camera's own
+        effects: through a rolling shutter if ``motion`` and ``effects.rolling_shutter_s``
+        say so, in the vehicle's shadow and the sun's glare if ``effects`` asks for them."""
+        cam = self.camera
         background = effects.background
         if isinstance(background, str):
-            background = floor_image(Floor(background, effects.background_seed), self.camera, pose)
-        return render(self.target, self.camera, pose, oversample=self.oversample,
-                      background=background, mode=self.mode)
+            background = floor_image(Floor(background, effects.background_seed), cam, pose)
+        warp = scene_to_camera(cam, pose, surface=self.surface, motion=motion,
+                               readout_s=effects.rolling_shutter_s)
+        image = render(self.target, cam, pose, oversample=self.oversample,
+                       background=background, mode="fast" if warp is not None else self.mode,
+                       to_camera=warp)
+        if effects.shadow_depth > 0 or effects.glare_level > 0:
+            sun = sun_direction(effects.sun_elevation_deg, effects.sun_azimuth_deg)
+            if effects.shadow_depth > 0:
+                image *= shadow_factor(cam, pose, sun, effects.shadow_depth,
+                                       effects.vehicle_span_m)
+            if effects.glare_level > 0:
+                image += glare(cam, pose, sun, effects.glare_level, effects.glare_width_deg,
+                               self.target.bounds_m)
+        return image
 
     def capture(self, pose: CameraPose | Sequence[CameraPose], effects: Effects | None = None,
-                rng: np.random.Generator | None = None) -> tuple[np.ndarray, Truth]:
+                rng: np.random.Generator | None = None, *, motion: Motion | None = None
+                ) -> tuple[np.ndarray, Truth]:
         """The uint8 image and its truth. Several poses: one exposure spanning them all
-        (motion blur), their renders averaged; the truth is of the middle one."""
+        (motion blur), their renders averaged; the truth is of the middle one. ``motion``
+        (the camera's velocity and rates) drives the rolling shutter
+        (``effects.rolling_shutter_s``): each row is seen at its own time, the middle row at
+        the pose's."""
         effects = Effects() if effects is None else effects
         poses = [pose] if isinstance(pose, CameraPose) else list(pose)
         if not poses:
             raise ValueError("capture needs at least one pose")
-        image = self.scene(poses[0], effects)
+        image = self.scene(poses[0], effects, motion)
         for p in poses[1:]:
-            image += self.scene(p, effects)
+            image += self.scene(p, effects, motion)
         image /= len(poses)
         cam = self.camera
         occluders = effects.occluder_polygons(rng, cam.width_px, cam.height_px)
         out = effects.apply(image, rng, occluders, center_px=(cam.cx, cam.cy))
-        return out, self.truth(poses[len(poses) // 2], occluders)
+        readout = effects.rolling_shutter_s if motion is not None else 0.0
+        return out, self.truth(poses[len(poses) // 2], occluders, motion=motion,
+                               readout_s=readout)
 
-    def truth(self, pose: CameraPose, occluders: list[np.ndarray] = ()) -> Truth:
+    def truth(self, pose: CameraPose, occluders: list[np.ndarray] = (), *,
+              motion: Motion | None = None, readout_s: float = 0.0) -> Truth:
         cam = self.camera
         covered = None
         if len(occluders):
             covered = occluded_mask((cam.height_px, cam.width_px), occluders)
         markers = []
+        warped = self.surface is not None or (motion is not None and readout_s > 0)
         for marker, corners in visible_markers(self.target, cam, pose):
+            if warped:
+                corners = project_scene(marker.corners_pad_m()[:, :2], cam, pose,
+                                        surface=self.surface, motion=motion,
+                                        readout_s=readout_s)
             markers.append(MarkerTruth(marker, corners, _covered_fraction(covered, corners)))
         ids = np.zeros(0, np.int64)
         corners_px = np.zeros((0, 2))

@@ -117,6 +117,18 @@ def expose(image: np.ndarray, gain: float) -> np.ndarray:
     return np.minimum(np.asarray(image, np.float32) * np.float32(gain), 255)
 
 
+def low_light(image: np.ndarray, rng: np.random.Generator, light: float, exposure: float,
+              sigma: float, shot: float) -> np.ndarray:
+    """Dim light: the sensor collects ``light`` times the daylight signal, adds its read and
+    shot noise to that, and the camera's gain (1 / ``light``) brings it back up, noise and all:
+    the read noise grows as 1 / light, the shot noise as 1 / sqrt(light). Saturates at 255
+    after the gain."""
+    signal = np.asarray(image, np.float32) * np.float32(exposure * light)
+    if sigma > 0 or shot > 0:
+        signal = add_noise(signal, rng, sigma, shot)
+    return np.minimum(signal / np.float32(light), 255)
+
+
 def apply_gamma(image: np.ndarray, gamma: float) -> np.ndarray:
     """The camera's tone curve: 255 * (I / 255) ** (1 / gamma); gamma 1 leaves it linear."""
     if gamma == 1:
@@ -191,6 +203,15 @@ class Effects:
     random_occluders: int = 0  # blobs placed at random each frame
     occluder_size_px: float = 80.0
     occluder_level: float = 35.0
+    # The imperfect world (vlcli.synth.world; off unless set):
+    light_level: float = 1.0  # light relative to daylight; the camera's gain makes up for it
+    rolling_shutter_s: float = 0.0  # readout, first row to last (capture's ``motion``)
+    shadow_depth: float = 0.0  # share of the light the vehicle's shadow takes
+    vehicle_span_m: float = 0.45  # its motor-to-motor diagonal
+    glare_level: float = 0.0  # grey levels the sun's reflection adds at its mirror point
+    glare_width_deg: float = 4.0  # the pad's gloss: the reflection's angular spread (sigma)
+    sun_elevation_deg: float = 55.0
+    sun_azimuth_deg: float = 30.0  # in the pad frame, counter-clockwise from +x
 
     @classmethod
     def none(cls) -> Effects:
@@ -220,10 +241,35 @@ class Effects:
         out = defocus(out, self.defocus_px)
         out = gaussian_blur(out, self.blur_sigma_px)
         out = vignette(out, self.vignetting, center_px)
+        if self.light_level != 1:
+            out = low_light(out, _rng(rng), self.light_level, self.exposure, self.noise_sigma,
+                            self.shot_noise)
+            return quantize(apply_gamma(out, self.gamma))
         out = expose(out, self.exposure)
         if self.noise_sigma > 0 or self.shot_noise > 0:
             out = add_noise(out, _rng(rng), self.noise_sigma, self.shot_noise)
         return quantize(apply_gamma(out, self.gamma))
+
+
+class AutoExposure:
+    """A camera's auto-exposure: meters each frame's mean grey level and, when it is off its
+    target by more than half a step, moves the exposure one step (``step_ev`` stops) toward
+    it, effective from the next frame: the brightness of a scene that changes (the white pad
+    filling the view) comes in visible steps, a frame late."""
+
+    def __init__(self, target_level: float = 110.0, step_ev: float = 1 / 3,
+                 exposure: float = 1.0, lo: float = 1 / 16, hi: float = 16.0):
+        self.target_level, self.step_ev = target_level, step_ev
+        self.exposure, self.lo, self.hi = exposure, lo, hi
+
+    def meter(self, image: np.ndarray) -> float:
+        """Update from a delivered frame; returns the exposure for the next one."""
+        mean = float(np.mean(image))
+        error_ev = math.log2(self.target_level / max(mean, 0.5))
+        if abs(error_ev) > self.step_ev / 2:
+            step = 2 ** math.copysign(self.step_ev, error_ev)
+            self.exposure = min(self.hi, max(self.lo, self.exposure * step))
+        return self.exposure
 
 
 def _rng(rng: np.random.Generator | None) -> np.random.Generator:

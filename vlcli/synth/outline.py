@@ -12,6 +12,7 @@ Discs become polygons within ``TOL_PX`` of the circle.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -24,6 +25,9 @@ from vlcli.synth.target import PlanarTarget
 STEP_PX = 1.0  # longest projected piece of a distorted edge
 TOL_PX = 0.0005  # how far a disc's polygon may stray from the circle, in pixels
 MAX_DISC_VERTICES = 8192
+WARP_STEP_M = 0.005  # longest pad-plane piece of an edge drawn through a warp
+
+ToCamera = Callable[[np.ndarray], np.ndarray]  # pad-plane points (N, 2) -> camera frame (N, 3)
 
 
 def plane_to_camera(pose: CameraPose) -> np.ndarray:
@@ -102,15 +106,25 @@ def visible_polygons(polygons: list[np.ndarray], camera: CameraModel, pose: Came
     return keep, out
 
 
-def to_pixels(polygons: list[np.ndarray], camera: CameraModel, pose: CameraPose
-              ) -> list[np.ndarray]:
-    """Visible pad-plane polygons as closed outlines (N, 2) in distorted pixels."""
+def to_pixels(polygons: list[np.ndarray], camera: CameraModel, pose: CameraPose,
+              to_camera: ToCamera | None = None) -> list[np.ndarray]:
+    """Visible pad-plane polygons as closed outlines (N, 2) in distorted pixels.
+
+    ``to_camera`` maps pad-plane points (N, 2) to camera-frame points (N, 3) when the scene is
+    not the flat plane seen from one pose (a curled pad, a rolling shutter:
+    :mod:`vlcli.synth.world`); the edges are then first cut into pieces of at most
+    :data:`WARP_STEP_M` so that a bent edge stays close to its true curve."""
     if not polygons:
         return []
     info = lens(camera)
+    if to_camera is not None:
+        polygons = [_subdivide(p, WARP_STEP_M) for p in polygons]
     sizes = np.array([len(p) for p in polygons])
     q = np.concatenate(polygons)
-    cam = q @ plane_to_camera(pose)[:, :2].T + plane_to_camera(pose)[:, 2]
+    if to_camera is None:
+        cam = q @ plane_to_camera(pose)[:, :2].T + plane_to_camera(pose)[:, 2]
+    else:
+        cam = to_camera(q)
     n = cam[:, :2] / cam[:, 2:3]
     if info.distorted:
         starts = np.cumsum(sizes) - sizes
@@ -133,9 +147,21 @@ def layer_polygons(target: PlanarTarget, camera: CameraModel, pose: CameraPose) 
             for s, _ in target.layers]
 
 
-def project_layers(target: PlanarTarget, camera: CameraModel, pose: CameraPose
-                   ) -> tuple[list[int], list[np.ndarray]]:
-    """The target's layers in view: their indices in ``target.layers`` and pixel outlines."""
+def project_layers(target: PlanarTarget, camera: CameraModel, pose: CameraPose,
+                   to_camera: ToCamera | None = None) -> tuple[list[int], list[np.ndarray]]:
+    """The target's layers in view: their indices in ``target.layers`` and pixel outlines
+    (``to_camera``: see :func:`to_pixels`)."""
     keep, pieces = visible_polygons(layer_polygons(target, camera, pose), camera, pose)
-    return keep, to_pixels(pieces, camera, pose)
+    return keep, to_pixels(pieces, camera, pose, to_camera)
+
+
+def _subdivide(poly: np.ndarray, step_m: float) -> np.ndarray:
+    """``poly`` with every edge longer than ``step_m`` cut into equal pieces."""
+    nxt = np.roll(poly, -1, axis=0)
+    pieces = np.maximum(1, np.ceil(np.hypot(*(nxt - poly).T) / step_m)).astype(np.int64)
+    if (pieces == 1).all():
+        return poly
+    edge = np.repeat(np.arange(len(poly)), pieces)
+    t = (np.arange(pieces.sum()) - np.repeat(np.cumsum(pieces) - pieces, pieces)) / pieces[edge]
+    return poly[edge] + t[:, None] * (nxt[edge] - poly[edge])
 

@@ -36,16 +36,21 @@ _LEVELS = 257  # fast mode keeps grey levels in uint16 as value * 257 (255 -> 65
 
 
 def render(target: PlanarTarget, camera: CameraModel, pose: CameraPose, *, oversample: int = 3,
-           background: float | np.ndarray = 96.0, mode: str = "exact") -> np.ndarray:
+           background: float | np.ndarray = 96.0, mode: str = "exact",
+           to_camera=None) -> np.ndarray:
     """The ideal image (float32, 0-255 scale, no noise) of ``target`` seen from ``pose``.
 
     ``background`` is the grey level off the printed sheet: a number, or an image of the
-    output size (a textured floor, see :mod:`vlcli.synth.texture`).
+    output size (a textured floor, see :mod:`vlcli.synth.texture`). ``to_camera`` (pad-plane
+    points (N, 2) to camera-frame points (N, 3); :mod:`vlcli.synth.world`) draws a scene that
+    is not the flat plane seen from one pose: fast mode only, each vertex put where it maps.
     """
     if mode not in MODES:
         raise ValueError(f"mode must be one of {MODES}, not {mode!r}")
+    if to_camera is not None and mode != "fast":
+        raise ValueError("a warped scene (curl, rolling shutter) renders in mode 'fast' only")
     k = max(1, int(oversample))
-    keep, outlines = project_layers(target, camera, pose)
+    keep, outlines = project_layers(target, camera, pose, to_camera)
     colours = [target.layers[i][1] for i in keep]
     sheet = outlines[:1] if keep[:1] == [0] else []
     h, w = camera.height_px, camera.width_px

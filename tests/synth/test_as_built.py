@@ -7,7 +7,7 @@ import pytest
 
 from vlcli.pad import pdf
 from vlcli.pad.resolve import resolve_pad
-from vlcli.synth.as_built import build, pad_as_built, sheet_regions
+from vlcli.synth.as_built import build, joints_from_centre, pad_as_built, sheet_regions
 
 
 @pytest.fixture(scope="module")
@@ -62,16 +62,38 @@ def test_each_marker_moves_exactly_with_its_sheet(pad):
 
 
 def test_shifts_rotations_and_scale_have_the_seeded_spread(pad):
+    """Each joint adds N(0, sigma): a sheet k joints from the centre is off by sigma sqrt(k)."""
     shifts, rotations, scales = [], [], []
     for seed in range(60):
         built = build(pad, seed=seed, sheet_sigma_mm=1.5, sheet_sigma_deg=0.2, scale_sigma=0.003)
-        shifts += [s.shift_m for s in built.sheets]
-        rotations += [s.rotation_rad for s in built.sheets]
+        for sheet in built.sheets:
+            k = joints_from_centre(built.sheets, sheet)
+            if k:
+                shifts.append(np.array(sheet.shift_m) / math.sqrt(k))
+                rotations.append(sheet.rotation_rad / math.sqrt(k))
+            else:
+                assert sheet.shift_m == (0.0, 0.0) and sheet.rotation_rad == 0.0
         scales.append(built.scale)
     n = len(rotations)
-    assert np.std(np.array(shifts) * 1000) == pytest.approx(1.5, rel=3 / math.sqrt(2 * n))
-    assert np.degrees(np.std(rotations)) == pytest.approx(0.2, rel=3 / math.sqrt(n))
+    assert np.std(np.array(shifts) * 1000) == pytest.approx(1.5, rel=0.1)
+    assert np.degrees(np.std(rotations)) == pytest.approx(0.2, rel=0.1)
     assert np.std(scales) == pytest.approx(0.003, rel=0.35)
+    assert n > 500
+
+
+def test_neighbours_differ_by_one_joint(pad):
+    """Along the path from the centre each sheet adds its own joint to its predecessor's."""
+    built = build(pad, seed=11, sheet_sigma_mm=1.0, scale_sigma=0)
+    sheets = {(s.row, s.col): s for s in built.sheets}
+    centre = next(s for s in built.sheets if joints_from_centre(built.sheets, s) == 0)
+    steps = [np.subtract(sheets[(centre.row, c + 1)].shift_m, sheets[(centre.row, c)].shift_m)
+             for c in range(centre.col, max(col for _, col in sheets))]
+    assert steps and all(np.hypot(*d) > 0 for d in steps)
+    # A sheet off the centre row carries its column's centre-row sheet's error plus its own.
+    below = sheets.get((centre.row + 1, centre.col))
+    two_below = sheets.get((centre.row + 2, centre.col))
+    assert below is not None and two_below is not None
+    assert np.hypot(*np.subtract(two_below.shift_m, below.shift_m)) > 0
 
 
 def test_same_seed_same_pad_other_seed_other_pad(pad):

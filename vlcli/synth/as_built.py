@@ -7,16 +7,19 @@ assembled pad shows the sheet whose *visible region* holds it: its window less h
 on every side that has a neighbour. A hand-assembled pad differs from its file by
 
 - a print scale error common to every sheet (printers print 0.1-0.5 % off 100 %),
-- a rigid displacement of each sheet (shift and rotation about its visible centre) where the
-  crosshairs were not met exactly,
+- a rigid displacement of each sheet (shift and rotation about its visible centre): each sheet
+  is laid over its neighbour with the crosshairs met by hand, so each taped joint adds its own
+  small error and a sheet ``k`` joints from the one at the pad centre is off by the sum of
+  ``k`` of them (the random walk ``vlcli.pad.tolerance`` allows for in the pad's
+  ``tolerance_mm``),
 - paper curl: each sheet's surface lifted off the ground, most at its edges.
 
 :func:`pad_as_built` gives the true marker positions as a :class:`~vlcli.pad.Pad` (render it
 with :class:`vlcli.synth.SyntheticCamera` to photograph the displaced pad); :func:`build`
 gives the same with the seeded errors themselves (:class:`AsBuilt`), sheet by sheet, and the
 curl as a height field. The errors are drawn from ``numpy.random.default_rng(seed)`` in a fixed
-order (scale, then per sheet in the layout's order: shift x, shift y, rotation, curl), so a
-seed always builds the same pad.
+order (scale, then per sheet in the layout's order: its joint's shift x, shift y, rotation,
+then its curl), so a seed always builds the same pad.
 """
 
 from __future__ import annotations
@@ -28,8 +31,8 @@ import numpy as np
 
 from vlcli.pad import Marker, NestedSquares, Pad, Ring, Square
 
-DEFAULT_SHEET_SIGMA_MM = 1.0  # per axis: crosshairs met by hand, taped (docs/synth.md)
-DEFAULT_SHEET_SIGMA_DEG = 0.1
+DEFAULT_SHEET_SIGMA_MM = 0.5  # per axis and taped joint: crosshairs met by hand (docs/synth.md)
+DEFAULT_SHEET_SIGMA_DEG = 0.05  # per taped joint
 DEFAULT_SCALE_SIGMA = 0.002  # 0.2 % print scale error (1 sigma)
 DEFAULT_CURL_MM = 2.0  # mean edge lift of a curled sheet
 
@@ -144,11 +147,13 @@ def build(pad: Pad, *, seed: int, page: str = "a4", margin_mm: float | None = No
           scale_sigma: float = DEFAULT_SCALE_SIGMA, curl_mm: float = DEFAULT_CURL_MM) -> AsBuilt:
     """``pad`` printed on ``page`` sheets as ``vl make-pad`` tiles it and assembled by hand.
 
-    Seeded errors: a print scale ``1 + N(0, scale_sigma)`` about the pad origin; per sheet a
-    shift ``N(0, sheet_sigma_mm)`` on each axis and a rotation ``N(0, sheet_sigma_deg)`` about
-    its visible centre, and a curl lifting its edges ``curl_mm`` on average (exponentially
-    distributed) along a random axis. A pad on one sheet has no shift or rotation (the sheet
-    is the pad frame). Each marker (and nested-squares pattern) lies on the sheet holding its
+    Seeded errors: a print scale ``1 + N(0, scale_sigma)`` about the pad origin; per taped
+    joint a shift ``N(0, sheet_sigma_mm)`` on each axis and a rotation ``N(0,
+    sheet_sigma_deg)``, summed over the joints from the sheet at the pad centre (which does not
+    move: it is the pad frame) along the centre's row, then the sheet's column; the rotation
+    turns a sheet about its own visible centre. Per sheet a curl lifting its edges ``curl_mm``
+    on average (exponentially distributed) along a random axis. A pad on one sheet has no
+    shift or rotation. Each marker (and nested-squares pattern) lies on the sheet holding its
     centre, rings stay where the scale puts them. A marker a cut line crosses is really in two
     pieces: :meth:`AsBuilt.place` moves every point with its own sheet, ``pad`` keeps each
     marker whole on the sheet of its centre.
@@ -161,16 +166,21 @@ def build(pad: Pad, *, seed: int, page: str = "a4", margin_mm: float | None = No
     scale = 1.0 + scale_sigma * float(rng.standard_normal())
     regions = sheet_regions(pad, page, margin_mm, overlap_mm)
     tiled = len(regions) > 1
-    sheets = []
-    for region in regions:
+    steps, curls = [], []
+    for _ in regions:
         dx, dy, rot = rng.standard_normal(3)
+        steps.append((float(dx) * sheet_sigma_mm / 1000 * tiled,
+                      float(dy) * sheet_sigma_mm / 1000 * tiled,
+                      math.radians(float(rot) * sheet_sigma_deg) * tiled))
         curl = float(rng.exponential(curl_mm / 1000)) if curl_mm > 0 else 0.0
-        axis = "x" if rng.uniform() < 0.5 else "y"
+        curls.append((curl, "x" if rng.uniform() < 0.5 else "y"))
+    centre = regions[int(_sheet_index(regions, np.zeros((1, 2)))[0])]
+    sheets = []
+    for region, (curl, axis) in zip(regions, curls):
+        path = _joint_path(regions, centre, region)
         sheets.append(replace(
-            region, shift_m=(float(dx) * sheet_sigma_mm / 1000 * tiled,
-                             float(dy) * sheet_sigma_mm / 1000 * tiled),
-            rotation_rad=math.radians(float(rot) * sheet_sigma_deg) * tiled,
-            curl_m=curl, curl_axis=axis))
+            region, shift_m=(sum(steps[k][0] for k in path), sum(steps[k][1] for k in path)),
+            rotation_rad=sum(steps[k][2] for k in path), curl_m=curl, curl_axis=axis))
     sheets = tuple(sheets)
     marker_sheets = tuple(int(k) for k in _sheet_index(
         sheets, np.array([m.center_m for m in pad.markers], float).reshape(-1, 2)))
@@ -203,6 +213,26 @@ def pad_as_built(pad: Pad, *, seed: int, page: str = "a4", margin_mm: float | No
     return build(pad, seed=seed, page=page, margin_mm=margin_mm, overlap_mm=overlap_mm,
                  sheet_sigma_mm=sheet_sigma_mm, sheet_sigma_deg=sheet_sigma_deg,
                  scale_sigma=scale_sigma, curl_mm=0.0).pad
+
+
+def joints_from_centre(sheets: tuple[SheetError, ...], sheet: SheetError) -> int:
+    """Taped joints between ``sheet`` and the sheet at the pad centre (rows plus columns)."""
+    centre = sheets[int(_sheet_index(sheets, np.zeros((1, 2)))[0])]
+    return abs(sheet.row - centre.row) + abs(sheet.col - centre.col)
+
+
+def _joint_path(sheets, centre: SheetError, sheet: SheetError) -> list[int]:
+    """Indices of the sheets laid one after another from the centre sheet to ``sheet``: along
+    the centre's row to its column, then along its column (the centre itself not counted)."""
+    where = {(s.row, s.col): k for k, s in enumerate(sheets)}
+    path, row, col = [], centre.row, centre.col
+    while col != sheet.col:
+        col += 1 if sheet.col > col else -1
+        path.append(where[(row, col)])
+    while row != sheet.row:
+        row += 1 if sheet.row > row else -1
+        path.append(where[(row, col)])
+    return path
 
 
 def _sheet_index(sheets: tuple[SheetError, ...], xy: np.ndarray) -> np.ndarray:

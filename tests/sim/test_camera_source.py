@@ -176,3 +176,46 @@ def test_the_plugin_opens_its_own_link_to_a_second_endpoint(start_sim):
         cam.close()
     time.sleep(0.05)
     assert cam.link._stop.is_set()
+
+
+def test_real_world_renders_the_pad_as_built_and_tells_the_pipeline_the_files():
+    from vlcli.sim.camera_source import real_world
+    from vlcli.sim.scenario import load_scenario
+    from vlcli.synth.as_built import build
+    from vlcli.synth.calibration_error import calibration_of
+
+    scenario = load_scenario(None, {"seed": 9, "real_world.enabled": True,
+                                    "real_world.pad_curl_mm": 0.0, "pad.yaw_deg": 30.0})
+    camera = load_camera("seed-002").scaled(320, 180)
+    pad = resolve_pad("aruco-8")
+    world = real_world(scenario, camera, pad)
+    assert world["camera_file"] == calibration_of(camera, 9)
+    assert world["pad_file"] is pad
+    built = build(pad, seed=9)
+    assert [m.center_m for m in world["pad"].markers] == [m.center_m for m in built.pad.markers]
+    # The sun's compass bearing in the pad frame: the pad's top edge faces 30 degrees.
+    assert world["effects"]["sun_azimuth_deg"] == pytest.approx(90.0 - (200.0 - 30.0))
+    effects = world.pop("effects")
+    assert effects["rolling_shutter_s"] == pytest.approx(0.025)
+    view = BodyCamera(camera, world.pop("pad"), PadPlacement(0.0, 0.0, 0.1, 30.0), **world)
+    assert view.camera_file != view.camera and view.pad_file is pad
+    still = TruePose(0.0, np.array([0.0, 0.0, -1.4]), np.eye(3), np.zeros(3), np.zeros(3))
+    _, truth = view.render(still)
+    for m in truth.markers:  # the truth is the pad as built, not the file
+        true = next(t for t in built.pad.markers if t.id == m.marker.id)
+        assert m.marker.center_m == true.center_m
+
+
+def test_auto_exposure_steps_from_frame_to_frame():
+    from vlcli.synth.effects import AutoExposure, Effects
+
+    camera = load_camera("seed-002").scaled(320, 180)
+    view = BodyCamera(camera, resolve_pad("aruco-8"), PadPlacement(0.0, 0.0, 0.1, 0.0),
+                      effects=Effects.none().with_(background=20.0),
+                      auto_exposure=AutoExposure(target_level=110.0))
+    low = TruePose(0.0, np.array([0.0, 0.0, -0.5]), np.eye(3), np.zeros(3), np.zeros(3))
+    first, _ = view.render(low)
+    assert view.auto_exposure.exposure == pytest.approx(2 ** (-1 / 3))  # mostly white pad
+    second, _ = view.render(low)
+    ratio = second.astype(float)[first > 30] / first.astype(float)[first > 30]
+    assert np.median(ratio) == pytest.approx(2 ** (-1 / 3), abs=0.02)

@@ -140,3 +140,9 @@ def test_curl_lifts_sheet_edges_not_centres(pad):
 def test_bad_sigmas_are_refused(pad):
     with pytest.raises(ValueError, match="sheet_sigma_mm"):
         build(pad, seed=0, sheet_sigma_mm=float("nan"))
+
+
+def test_the_curl_does_not_change_where_the_markers_are(pad):
+    flat = pad_as_built(pad, seed=5)
+    curled = build(pad, seed=5, curl_mm=4.0).pad
+    assert [m.center_m for m in flat.markers] == [m.center_m for m in curled.markers]

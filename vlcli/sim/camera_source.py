@@ -30,7 +30,8 @@ from vlcli.sim.dynamics import exp_so3
 from vlcli.frames import (CameraMount, Origin, PadPlacement, R_ned_body_from_quaternion,
                               camera_pose_in_pad, global_to_ned)
 from vlcli.synth.capture import SyntheticCamera
-from vlcli.synth.effects import Effects
+from vlcli.synth.effects import AutoExposure, Effects
+from vlcli.synth.world import Motion
 from vlcli.types import Frame
 
 TRUTH_RATE_HZ = 50.0
@@ -76,17 +77,32 @@ class BodyCamera:
     def __init__(self, camera: CameraModel, pad: Pad, placement: PadPlacement,
                  mount: CameraMount = CameraMount(), *, exposure_s: float = 0.0,
                  oversample: int = 2, effects: Effects | None = None, seed: int = 0,
-                 draw: bool = True):
+                 draw: bool = True, surface=None, auto_exposure: AutoExposure | None = None,
+                 camera_file: CameraModel | None = None, pad_file: Pad | None = None):
+        """``camera`` and ``pad`` are the truth rendered (a pad as built, its ``surface``
+        curl); ``camera_file`` and ``pad_file`` what the estimator is told (default: the
+        truth). ``auto_exposure`` sets each frame's exposure from the last one."""
         self.camera = camera
         self.pad = pad
+        self.camera_file = camera if camera_file is None else camera_file
+        self.pad_file = pad if pad_file is None else pad_file
         self.placement = placement
         self.mount = mount
         self.exposure_s = exposure_s
         self.effects = Effects.none() if effects is None else effects
-        self.synth = SyntheticCamera(camera, pad, oversample=oversample)
+        self.synth = SyntheticCamera(camera, pad, oversample=oversample, surface=surface)
         self.rng = np.random.default_rng(seed)
         self.draw = draw
+        self.auto_exposure = auto_exposure
         self._blank: np.ndarray | None = None
+
+    def motion_of(self, truth: TruePose, dt_s: float = 1e-3) -> Motion:
+        """The camera's velocity (pad frame) and rates (camera frame) at ``truth``."""
+        import cv2
+
+        a, b = self.pose_of(truth), self.pose_of(truth.at(dt_s))
+        rvec, _ = cv2.Rodrigues(a.R_pad_cam.T @ b.R_pad_cam)
+        return Motion(tuple((b.t_pad_cam_m - a.t_pad_cam_m) / dt_s), tuple(rvec.ravel() / dt_s))
 
     def pose_of(self, truth: TruePose):
         """The camera's pose in the pad frame."""
@@ -106,7 +122,14 @@ class BodyCamera:
         if self.exposure_s > 0:
             offsets = (np.arange(BLUR_SAMPLES) / (BLUR_SAMPLES - 1) - 0.5) * self.exposure_s
         poses = [self.pose_of(truth.at(float(dt))) for dt in offsets]
-        return self.synth.capture(poses, self.effects, self.rng)
+        effects = self.effects
+        if self.auto_exposure is not None:
+            effects = effects.with_(exposure=self.auto_exposure.exposure)
+        motion = self.motion_of(truth) if effects.rolling_shutter_s > 0 else None
+        image, shown = self.synth.capture(poses, effects, self.rng, motion=motion)
+        if self.auto_exposure is not None:
+            self.auto_exposure.meter(image)
+        return image, shown
 
 
 class SimCamera:
@@ -118,8 +141,8 @@ class SimCamera:
                  timeout_s: float = 10.0, owns_link: bool = False):
         self.link = link
         self.view = view
-        self.camera = view.camera
-        self.pad = view.pad
+        self.camera = view.camera_file  # what the pipeline is told
+        self.pad = view.pad_file
         self.period_s = 1.0 / rate_hz
         self.latency_s = latency_s
         self.origin = origin
@@ -259,12 +282,43 @@ def sim_camera_from_scenario(link, scenario, *, camera: CameraModel | None = Non
     mount = CameraMount(c.roll_deg, c.pitch_deg, c.yaw_deg, c.forward_m, c.right_m, c.down_m)
     effects = (Effects() if c.effects else Effects.none()).with_(
         background=c.floor or c.background, background_seed=scenario.seed)
-    view = BodyCamera(camera, resolve_pad(p.name), placement, mount, exposure_s=c.exposure_s,
+    pad = resolve_pad(p.name)
+    world = {}
+    if scenario.real_world.enabled:
+        world = real_world(scenario, camera, pad)
+        effects = effects.with_(**world.pop("effects"))
+    view = BodyCamera(camera, world.pop("pad", pad), placement, mount, exposure_s=c.exposure_s,
                       oversample=c.oversample, effects=effects,
                       seed=np.random.SeedSequence([scenario.seed, 1]).generate_state(1)[0],
-                      draw=draw)
+                      draw=draw, **world)
     return SimCamera(link, view, rate_hz=c.rate_hz, latency_s=c.latency_s, owns_link=owns_link,
                      timeout_s=timeout_s)
+
+
+def real_world(scenario, camera: CameraModel, pad: Pad) -> dict:
+    """A scenario's ``real_world`` section as :class:`BodyCamera`'s arguments (and the effects
+    under ``"effects"``): the pad as built from the pad file and the scenario's seed, the
+    estimator's camera a calibration of ``camera`` from the same seed, the sun's bearing
+    turned into the pad frame."""
+    from vlcli.synth.as_built import build
+    from vlcli.synth.calibration_error import calibration_of
+
+    w = scenario.real_world
+    built = build(pad, seed=scenario.seed, page=w.pad_page, sheet_sigma_mm=w.pad_joint_mm,
+                  sheet_sigma_deg=w.pad_joint_deg, scale_sigma=w.pad_scale,
+                  curl_mm=w.pad_curl_mm)
+    calibrated = calibration_of(camera, scenario.seed, centre_sigma_px=w.calibration_centre_px,
+                                focal_sigma=w.calibration_focal,
+                                radial_sigma_px=w.calibration_radial_px)
+    # The pad's top edge (+y) faces compass pad.yaw_deg, +x faces 90 degrees clockwise of it.
+    sun_pad_deg = 90.0 - (w.sun_azimuth_deg - scenario.pad.yaw_deg)
+    effects = {"rolling_shutter_s": w.rolling_shutter_ms / 1000, "light_level": w.light_level,
+               "shadow_depth": w.shadow_depth, "glare_level": w.glare_level,
+               "glare_width_deg": w.glare_width_deg, "sun_elevation_deg": w.sun_elevation_deg,
+               "sun_azimuth_deg": sun_pad_deg}
+    return {"pad": built.pad, "surface": built.height_m if w.pad_curl_mm > 0 else None,
+            "auto_exposure": AutoExposure() if w.auto_exposure else None,
+            "camera_file": calibrated, "pad_file": pad, "effects": effects}
 
 
 def scenario_camera(scenario) -> CameraModel:

@@ -8,6 +8,7 @@ value out of range is refused with one line naming the file, the field and the v
     pad: {name: aruco-8, north_m: 3, east_m: -2, yaw_deg: 30}
     wind: {speed_mps: 3, from_deg: 270, gust_mps: 1}
     camera: {model: seed-002, width_px: 640, height_px: 360, rate_hz: 15, latency_s: 0.05}
+    real_world: {enabled: true, pad_joint_mm: 0.5, rolling_shutter_ms: 25, light_level: 1}
     faults: {latency_s: 0.1, packet_loss: 0.05, dropout_at_s: 20, dropout_s: 3,
              garbage_hz: 2, mode_change_at_s: 30, mode_change_to: LOITER}
 """
@@ -115,6 +116,33 @@ class CameraSection:
 
 
 @dataclass(frozen=True)
+class RealWorldSection:
+    """The imperfect world (docs/synth.md): off by default, so that ``vl sim`` renders exactly
+    what the pad and camera files say unless asked."""
+
+    enabled: bool = _f(False, doc="the pad as built, a calibrated (not true) camera, rolling "
+                       "shutter, auto-exposure, shadow, glare, low light, as below")
+    pad_page: str = _f("a4", doc="the paper the pad was printed on (vl make-pad --page)")
+    pad_joint_mm: float = _f(0.5, 0, 20, doc="each taped joint's misplacement, per axis")
+    pad_joint_deg: float = _f(0.05, 0, 5, doc="each taped joint's rotation")
+    pad_scale: float = _f(0.002, 0, 0.05, doc="print scale error (0.002: 0.2 %)")
+    pad_curl_mm: float = _f(2.0, 0, 50, doc="paper curl: the mean lift of a sheet's edges")
+    calibration_centre_px: float = _f(0.3, 0, 10, doc="the estimator's camera: principal "
+                                      "point error per axis")
+    calibration_focal: float = _f(0.001, 0, 0.05, doc="its focal length error (0.001: 0.1 %)")
+    calibration_radial_px: float = _f(0.3, 0, 10, doc="its k1, k2 error at the image corner")
+    rolling_shutter_ms: float = _f(25.0, 0, 100, doc="sensor readout, first row to last")
+    auto_exposure: bool = _f(True, doc="exposure stepped 1/3 stop a frame toward mid-grey")
+    light_level: float = _f(1.0, 0.005, 1, doc="light relative to daylight (0.05: dusk); "
+                            "the gain makes up for it, noise grows")
+    shadow_depth: float = _f(0.6, 0, 1, doc="share of the light the vehicle's shadow takes")
+    glare_level: float = _f(60.0, 0, 255, doc="grey levels the sun's reflection on the pad adds")
+    glare_width_deg: float = _f(4.0, 0.5, 45, doc="the pad's gloss: the reflection's spread")
+    sun_elevation_deg: float = _f(55.0, 1, 90)
+    sun_azimuth_deg: float = _f(200.0, -360, 360, doc="compass bearing of the sun")
+
+
+@dataclass(frozen=True)
 class FaultsSection:
     latency_s: float = _f(0.0, 0, 10, doc="added to every packet, both ways")
     packet_loss: float = _f(0.0, 0, 1, doc="fraction of packets dropped, both ways")
@@ -161,6 +189,7 @@ class Scenario:
     noise: NoiseSection = field(default_factory=NoiseSection)
     rangefinder: RangefinderSection = field(default_factory=RangefinderSection)
     camera: CameraSection = field(default_factory=CameraSection)
+    real_world: RealWorldSection = field(default_factory=RealWorldSection)
     faults: FaultsSection = field(default_factory=FaultsSection)
     telemetry: TelemetrySection = field(default_factory=TelemetrySection)
     vision: VisionSection = field(default_factory=VisionSection)
@@ -280,6 +309,13 @@ def _cross_checks(s: Scenario) -> list[str]:
 
     if s.camera.floor and s.camera.floor not in KINDS:
         problems.append(f"camera.floor: {s.camera.floor!r} is not one of {', '.join(KINDS)}")
+    from vlcli.pad.pdf import parse_page
+
+    try:
+        parse_page(s.real_world.pad_page)
+    except InputError:
+        problems.append(f"real_world.pad_page: {s.real_world.pad_page!r} is not a page size "
+                        "(a4, letter, a3, a0, WxHmm such as 300x200mm, or fit)")
     if (s.camera.width_px == 0) != (s.camera.height_px == 0):
         problems.append("camera.width_px: give both width_px and height_px, or neither")
     problems.extend(_resolvable(s))

@@ -172,7 +172,7 @@ def build(pad: Pad, *, seed: int, page: str = "a4", margin_mm: float | None = No
         steps.append((float(dx) * sheet_sigma_mm / 1000 * tiled,
                       float(dy) * sheet_sigma_mm / 1000 * tiled,
                       math.radians(float(rot) * sheet_sigma_deg) * tiled))
-        curl = float(rng.exponential(curl_mm / 1000)) if curl_mm > 0 else 0.0
+        curl = float(rng.standard_exponential()) * curl_mm / 1000  # drawn even when 0
         curls.append((curl, "x" if rng.uniform() < 0.5 else "y"))
     centre = regions[int(_sheet_index(regions, np.zeros((1, 2)))[0])]
     sheets = []

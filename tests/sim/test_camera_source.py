@@ -190,7 +190,8 @@ def test_real_world_renders_the_pad_as_built_and_tells_the_pipeline_the_files():
     pad = resolve_pad("aruco-8")
     world = real_world(scenario, camera, pad)
     assert world["camera_file"] == calibration_of(camera, 9)
-    assert world["pad_file"] is pad
+    assert [m.center_m for m in world["pad_file"].markers] == [m.center_m for m in pad.markers]
+    assert world["pad_file"].tolerance_m > 0.0003  # make-pad's, from the A4 tiling
     built = build(pad, seed=9)
     assert [m.center_m for m in world["pad"].markers] == [m.center_m for m in built.pad.markers]
     # The sun's compass bearing in the pad frame: the pad's top edge faces 30 degrees.
@@ -198,7 +199,7 @@ def test_real_world_renders_the_pad_as_built_and_tells_the_pipeline_the_files():
     effects = world.pop("effects")
     assert effects["rolling_shutter_s"] == pytest.approx(0.025)
     view = BodyCamera(camera, world.pop("pad"), PadPlacement(0.0, 0.0, 0.1, 30.0), **world)
-    assert view.camera_file != view.camera and view.pad_file is pad
+    assert view.camera_file != view.camera and view.pad_file is world["pad_file"]
     still = TruePose(0.0, np.array([0.0, 0.0, -1.4]), np.eye(3), np.zeros(3), np.zeros(3))
     _, truth = view.render(still)
     for m in truth.markers:  # the truth is the pad as built, not the file

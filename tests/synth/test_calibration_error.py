@@ -27,6 +27,13 @@ def test_projection_error_is_tenths_of_a_pixel_at_the_centre_more_at_the_corners
     assert 0.2 <= rms_centre <= 0.5  # 0.3 px per axis
     assert rms_corners > 1.5 * rms_centre
     assert rms_corners < 2.0
+    # What the calibration states as its projection uncertainty is what it has, per axis.
+    w_grid = np.array(np.meshgrid(np.linspace(0, w, 9), np.linspace(0, h, 5))).reshape(2, -1).T
+    per_axis = np.sqrt(np.mean([np.mean(projection_error_px(camera, calibration_of(camera, s),
+                                                            w_grid) ** 2) / 2
+                                for s in range(200)]))
+    stated = calibration_of(camera, 0).metadata["projection_sigma_px"]
+    assert stated == pytest.approx(per_axis, rel=0.15)
 
 
 def test_it_is_not_the_truth_and_the_same_seed_gives_the_same_calibration(camera):

@@ -298,9 +298,10 @@ def sim_camera_from_scenario(link, scenario, *, camera: CameraModel | None = Non
 def real_world(scenario, camera: CameraModel, pad: Pad) -> dict:
     """A scenario's ``real_world`` section as :class:`BodyCamera`'s arguments (and the effects
     under ``"effects"``): the pad as built from the pad file and the scenario's seed, the
-    estimator's camera a calibration of ``camera`` from the same seed, the sun's bearing
+    pipeline told the pad file ``vl make-pad`` writes for that print (its ``tolerance_mm``
+    from the tiling) and a calibration of ``camera`` from the same seed, the sun's bearing
     turned into the pad frame."""
-    from vlcli.synth.as_built import build
+    from vlcli.synth.as_built import build, printed_pad_file
     from vlcli.synth.calibration_error import calibration_of
 
     w = scenario.real_world
@@ -318,7 +319,8 @@ def real_world(scenario, camera: CameraModel, pad: Pad) -> dict:
                "sun_azimuth_deg": sun_pad_deg}
     return {"pad": built.pad, "surface": built.height_m if w.pad_curl_mm > 0 else None,
             "auto_exposure": AutoExposure() if w.auto_exposure else None,
-            "camera_file": calibrated, "pad_file": pad, "effects": effects}
+            "camera_file": calibrated, "pad_file": printed_pad_file(pad, w.pad_page),
+            "effects": effects}
 
 
 def scenario_camera(scenario) -> CameraModel:

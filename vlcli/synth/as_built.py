@@ -121,6 +121,19 @@ class AsBuilt:
         return np.column_stack([sheet.place(xy, self.scale), sheet.lift(xy)])
 
 
+def printed_pad_file(pad: Pad, page: str = "a4", margin_mm: float | None = None,
+                     overlap_mm: float | None = None) -> Pad:
+    """The pad file ``vl make-pad`` writes beside the PDF of ``pad`` on ``page``: the same pad
+    with the ``tolerance_mm`` its tiling warrants (unchanged if it states one)."""
+    from vlcli.pad import pdf, tolerance
+
+    layout = pdf.plan_layout(
+        pdf.pad_artwork(pad), pdf.parse_page(page),
+        pdf.DEFAULT_MARGIN_MM if margin_mm is None else margin_mm,
+        pdf.DEFAULT_OVERLAP_MM if overlap_mm is None else overlap_mm)
+    return tolerance.tiled(pad, layout)
+
+
 def sheet_regions(pad: Pad, page: str = "a4", margin_mm: float | None = None,
                   overlap_mm: float | None = None) -> tuple[SheetError, ...]:
     """The sheets ``vl make-pad`` prints ``pad`` on (same page, margin and overlap), each with

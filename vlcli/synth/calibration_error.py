@@ -11,6 +11,7 @@ the corners (:func:`projection_error_px` measures it).
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import numpy as np
 
@@ -30,10 +31,22 @@ def calibration_of(camera: CameraModel, seed: int, *,
                    radial_sigma_px: float = DEFAULT_RADIAL_SIGMA_PX,
                    rms_px: float = DEFAULT_RMS_PX) -> CameraModel:
     """``camera`` as a calibration measured it (seeded): intrinsics and the first two radial
-    coefficients perturbed by independent Gaussians of the sigmas given; the calibration's
-    reprojection ``rms_px`` is recorded in its metadata as ``vl calibrate`` records it.
-    All sigmas 0: the true camera."""
-    rng = np.random.default_rng([seed, 0xCA1])
+    coefficients perturbed by independent Gaussians of the sigmas given; its metadata records
+    the calibration's reprojection ``rms_px`` as ``vl calibrate`` does, and the projection
+    uncertainty these sigmas give (``projection_sigma_px``, px per axis, RMS over the image),
+    which the validity gate allows for. All sigmas 0: the true camera."""
+    sigmas = (centre_sigma_px, focal_sigma, aspect_sigma, radial_sigma_px)
+    out = _draw(camera, np.random.default_rng([seed, 0xCA1]), sigmas)
+    metadata = dict(camera.metadata)
+    metadata["rms_px"] = rms_px
+    if camera.size_known:
+        metadata["projection_sigma_px"] = round(_projection_sigma_px(camera, sigmas), 4)
+    return dataclasses.replace(out, name=f"{camera.name} (calibrated, seed {seed})",
+                               metadata=metadata)
+
+
+def _draw(camera: CameraModel, rng: np.random.Generator, sigmas) -> CameraModel:
+    centre_sigma_px, focal_sigma, aspect_sigma, radial_sigma_px = sigmas
     d_cx, d_cy, d_f, d_aspect, d_k1, d_k2 = rng.standard_normal(6)
     f = camera.fx * (1 + focal_sigma * d_f)
     fy = camera.fy * (1 + focal_sigma * d_f) * (1 + aspect_sigma * d_aspect)
@@ -48,12 +61,23 @@ def calibration_of(camera: CameraModel, seed: int, *,
         per_k1, per_k2 = camera.fx * r ** 3, camera.fx * r ** 5
         distortion[0] += radial_sigma_px / np.sqrt(2) * d_k1 / per_k1
         distortion[1] += radial_sigma_px / np.sqrt(2) * d_k2 / per_k2
-    metadata = dict(camera.metadata)
-    metadata["rms_px"] = rms_px
     return dataclasses.replace(
         camera, fx=f, fy=fy, cx=camera.cx + centre_sigma_px * d_cx,
-        cy=camera.cy + centre_sigma_px * d_cy, distortion=tuple(float(v) for v in distortion),
-        name=f"{camera.name} (calibrated, seed {seed})", metadata=metadata)
+        cy=camera.cy + centre_sigma_px * d_cy, distortion=tuple(float(v) for v in distortion))
+
+
+@functools.lru_cache(maxsize=16)
+def _projection_sigma_px(camera: CameraModel, sigmas, draws: int = 64) -> float:
+    """The projection uncertainty such a calibration states (``projection_sigma_px``, as the
+    gate reads it): px per image axis, RMS over the image, of where calibrations drawn with
+    these sigmas put the true camera's rays."""
+    u = np.linspace(0, camera.width_px - 1, 9)
+    v = np.linspace(0, camera.height_px - 1, 5)
+    grid = np.array(np.meshgrid(u, v)).reshape(2, -1).T
+    rng = np.random.default_rng([0xCA1, 1])
+    squares = [np.mean(projection_error_px(camera, _draw(camera, rng, sigmas), grid) ** 2) / 2
+               for _ in range(draws)]
+    return float(np.sqrt(np.mean(squares)))
 
 
 def projection_error_px(true: CameraModel, calibrated: CameraModel,

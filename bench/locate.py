@@ -2,9 +2,10 @@
 time per 1280x720 frame against OpenCV's bare detectMarkers, on rendered frames with exact
 ground truth (seed 002's camera, the aruco-8 pad).
 
-    python bench/locate.py            # the default sweep, a few minutes on 2 cores
-    python bench/locate.py --quick    # a smoke run
-    python bench/locate.py --full     # the whole sweep (several times the default)
+    python bench/locate.py                # the imperfect world (bench/locate_world.py)
+    python bench/locate.py --world ideal  # the default sweep in the exact world, a few minutes
+    python bench/locate.py --quick        # a smoke run
+    python bench/locate.py --full         # the whole sweep (several times the default)
 
 Every frame: a random pose (height, tilt up to a maximum in a random direction, any yaw, the
 optical axis aimed near a random marker), rendered exactly, blurred (Gaussian, sigma in px)
@@ -465,9 +466,23 @@ def main(argv=None) -> int:
                         help="processes rendering frames (timing always runs single-threaded)")
     parser.add_argument("--oversample", type=int, default=3, help="renderer rays per pixel side")
     parser.add_argument("--repeats", type=int, default=3, help="timing repeats per frame")
+    parser.add_argument("--world", choices=("real", "ideal"), default="real",
+                        help="real: the pad as built, a calibrated camera, rolling shutter, "
+                        "auto-exposure, shadow, glare, low light (bench/locate_world.py); "
+                        "ideal: the pad and camera exactly as their files say")
+    parser.add_argument("--per-height", type=int, default=None,
+                        help="frames per height (default 40; quick 4, full 100)")
     args = parser.parse_args(argv)
     per_cell, hover, sweep = (4, 6, 3) if args.quick else (100, 100, 30) if args.full \
         else (40, 30, 10)
+    if args.per_height is not None:
+        per_cell = args.per_height
+    if args.world == "real":
+        import locate_world
+
+        return locate_world.main(
+            args, lambda: [s for s in build_shots(per_cell, hover, 0, args.seed)
+                           if s.group in ("height", "hover")], ESTIMATORS)
 
     import cv2
 

@@ -157,7 +157,7 @@ def shadow_polygons(pose: CameraPose, sun: np.ndarray, span_m: float
 
 
 def shadow_factor(camera: CameraModel, pose: CameraPose, sun: np.ndarray, depth: float,
-                  span_m: float, oversample: int = 4) -> np.ndarray:
+                  span_m: float, oversample: int = 2) -> np.ndarray:
     """(H, W) light left on the ground: 1 in the sun, ``1 - depth`` in the vehicle's full
     shadow, softened by the sun's penumbra."""
     import cv2
@@ -174,11 +174,14 @@ def shadow_factor(camera: CameraModel, pose: CameraPose, sun: np.ndarray, depth:
     if not keep:
         return out
     k = oversample
+    outlines = to_pixels(visible, camera, pose)
     shade = np.zeros((h, w), np.float32)
-    for i, outline in zip(keep, to_pixels(visible, camera, pose)):
-        mask = paint(np.zeros((h * k, w * k), np.uint8), [outline], [255], scale=k)
+    # One paint per opacity, the see-through rotors first, the solid parts over them.
+    for opacity in sorted({pieces[i][1] for i in keep}):
+        group = [o for i, o in zip(keep, outlines) if pieces[i][1] == opacity]
+        mask = paint(np.zeros((h * k, w * k), np.uint8), group, [255] * len(group), scale=k)
         alpha = cv2.resize(mask, (w, h), interpolation=cv2.INTER_AREA).astype(np.float32) / 255
-        shade = np.maximum(shade, alpha * pieces[i][1])
+        shade = np.maximum(shade, alpha * opacity)
     height = float(pose.t_pad_cam_m[2])
     penumbra_m = SUN_DIAMETER_RAD * height / sun[2]
     sigma_px = 0.5 * penumbra_m * camera.fx / max(height, 1e-6)

@@ -1,0 +1,281 @@
+"""The locate bench in the imperfect world (issue 17; ``python bench/locate.py``, its default):
+false refusals of the validity gate and position RMSE against the Cramer-Rao bound computed
+with the gate's own noise model, at every height.
+
+Every frame is one of ``WORLDS`` seeded worlds: the pad as built (aruco-8 printed on A4 and
+taped, each joint 0.5 mm / 0.05 deg off, 0.2 % print scale, 2 mm mean curl;
+vlcli/synth/as_built.py) told to the pipeline as the pad file ``vl make-pad`` writes (its
+tolerance_mm from the tiling), and the estimator's camera a seeded calibration of the true one
+(vlcli/synth/calibration_error.py: 0.3 px principal point, 0.1 % focal, 0.3 px radial at the
+corners). Each frame adds a 25 ms rolling shutter under a random hover motion (0.5 m/s, 0.2
+rad/s per axis), an auto-exposure one third of a stop either side of right, and either sun (the
+vehicle's shadow 0.6 deep, glare on the pad) or dusk (light 3-30 % of daylight, the gain making
+up for it). Docs: docs/synth.md, figures: docs/performance.md.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+WORLDS = 10
+READOUT_S = 0.025
+SPEED_SIGMA_MPS, RATE_SIGMA_RADPS = 0.5, 0.2
+AE_TARGET, AE_STEP_EV = 110.0, 1 / 3
+
+_CONTEXT: dict = {}
+
+
+def _world(w: int):
+    """(synthetic camera of the pad as built, pad file, calibrated camera) of world ``w``."""
+    c = _CONTEXT
+    if w not in c["worlds"]:
+        from vlcli.synth import SyntheticCamera
+        from vlcli.synth.as_built import build, printed_pad_file
+        from vlcli.synth.calibration_error import calibration_of
+
+        built = build(c["pad"], seed=w)
+        synth = SyntheticCamera(c["camera"], built.pad, surface=built.height_m,
+                                oversample=c["oversample"])
+        c["worlds"][w] = (synth, printed_pad_file(c["pad"]), calibration_of(c["camera"], w))
+    return c["worlds"][w]
+
+
+def setup(oversample: int) -> None:
+    from vlcli.camera.file import load_camera
+    from vlcli.pad.resolve import resolve_pad
+
+    _CONTEXT.update(pad=resolve_pad("aruco-8"), camera=load_camera("seed-002"),
+                    oversample=oversample, worlds={})
+
+
+@dataclass(frozen=True)
+class Conditions:
+    """What one frame suffers beyond the pad and the calibration."""
+
+    v_pad_mps: tuple
+    omega_cam_radps: tuple
+    ae_lag_steps: int  # the auto-exposure this many steps off the right exposure
+    sunny: bool
+    light_level: float
+    sun_elevation_deg: float
+    sun_azimuth_deg: float
+    glare_level: float
+
+
+def conditions(seed: int) -> Conditions:
+    rng = np.random.default_rng([seed, 17])
+    v = rng.normal(0.0, SPEED_SIGMA_MPS, 3)
+    omega = rng.normal(0.0, RATE_SIGMA_RADPS, 3)
+    sunny = bool(rng.uniform() < 2 / 3)
+    return Conditions(tuple(v), tuple(omega), int(rng.integers(-1, 2)), sunny,
+                      1.0 if sunny else float(rng.uniform(0.03, 0.3)),
+                      float(rng.uniform(35, 80)), float(rng.uniform(0, 360)),
+                      float(rng.uniform(30, 90)) if sunny else 0.0)
+
+
+def effects_of(shot, cond: Conditions):
+    from vlcli.synth import Effects
+
+    return Effects.none().with_(
+        background=96.0, blur_sigma_px=shot.blur_px, noise_sigma=shot.noise_sigma,
+        shot_noise=0.02, vignetting=0.15, rolling_shutter_s=READOUT_S,
+        light_level=cond.light_level, shadow_depth=0.6 if cond.sunny else 0.0,
+        glare_level=cond.glare_level, sun_elevation_deg=cond.sun_elevation_deg,
+        sun_azimuth_deg=cond.sun_azimuth_deg)
+
+
+def render(shot):
+    """(uint8 image, {marker id: true corners (4, 2)}) of one shot in its world."""
+    import cv2
+
+    cv2.setNumThreads(1)
+    from vlcli.synth.world import Motion
+
+    synth, _, _ = _world(shot.seed % WORLDS)
+    cond = conditions(shot.seed)
+    fx = effects_of(shot, cond)
+    pose = shot.pose(_CONTEXT["pad"])
+    motion = Motion(cond.v_pad_mps, cond.omega_cam_radps)
+    scene = synth.scene(pose, fx, motion)
+    # Auto-exposure: the right exposure for this scene, give or take the steps it lags.
+    k = round(math.log2(AE_TARGET / max(float(scene.mean()), 1.0)) / AE_STEP_EV)
+    fx = fx.with_(exposure=2 ** ((k + cond.ae_lag_steps) * AE_STEP_EV))
+    cam = synth.camera
+    image = fx.apply(scene, np.random.default_rng(shot.seed + 7919), [],
+                     center_px=(cam.cx, cam.cy))
+    truth = synth.truth(pose, motion=motion, readout_s=READOUT_S)
+    return image, {m.marker.id: m.corners_px for m in truth.markers}
+
+
+def render_all(shots, workers: int, oversample: int):
+    if workers <= 1:
+        setup(oversample)
+        return [render(s) for s in shots]
+    import multiprocessing
+
+    ctx = multiprocessing.get_context("fork")
+    with ctx.Pool(workers, initializer=setup, initargs=(oversample,)) as pool:
+        return pool.map(render, shots, chunksize=2)
+
+
+@dataclass
+class Record:
+    shot: object
+    sunny: bool
+    in_view: bool
+    detected: bool
+    corner_errors_px: np.ndarray
+    crb_detector_m2: float | None = None  # trace, for sigma = 1 px
+    crb_model_m2: float | None = None  # trace, with the gate's noise model's sigmas
+    errors_m: dict = field(default_factory=dict)
+    nees: dict = field(default_factory=dict)
+    refused: dict = field(default_factory=dict)
+    rejected: dict = field(default_factory=dict)
+
+
+def evaluate(shots, rendered, estimator_names) -> list[Record]:
+    from vlcli import plugins
+    from vlcli.estimation.attitude import Attitude, attitude_of
+    from vlcli.estimation.gate import PoseGate
+    from vlcli.estimation.jacobian import cramer_rao_position
+    from vlcli.estimation.noise import NoiseModel
+    from locate import ATTITUDE_SIGMA_DEG, whole_marker_in_view
+
+    c = _CONTEXT
+    registry = plugins.registry()
+    pipelines = {}
+    records = []
+    size = (c["camera"].width_px, c["camera"].height_px)
+    for shot, (image, true_corners) in zip(shots, rendered):
+        w = shot.seed % WORLDS
+        synth, pad_file, cam_file = _world(w)
+        if w not in pipelines:
+            detector = registry.get("detectors", "aruco").factory(pad_file, cam_file)
+            gates = {n: PoseGate.from_registry(n, pad_file, cam_file, registry)
+                     for n in estimator_names if n in registry.names("estimators")}
+            pipelines[w] = (detector, gates, NoiseModel(cam_file, pad_file))
+        detector, gates, noise = pipelines[w]
+        pose = shot.pose(c["pad"])
+        detections = detector.detect(image)
+        errors = [np.asarray(d.corners_px) - true_corners[d.marker_id]
+                  for d in detections if d.marker_id in true_corners]
+        rec = Record(shot, conditions(shot.seed).sunny,
+                     whole_marker_in_view(synth.target, c["camera"], pose), bool(detections),
+                     np.concatenate(errors) if errors else np.zeros((0, 2)))
+        if detections:
+            points = np.concatenate([d.points_pad_m for d in detections])
+            sigmas = np.repeat(noise.sigmas_px(detections, size),
+                               [len(d.points_pad_m) for d in detections])
+            rec.crb_detector_m2 = float(np.trace(cramer_rao_position(cam_file, pose, points,
+                                                                     1.0)))
+            rec.crb_model_m2 = float(np.trace(cramer_rao_position(cam_file, pose, points,
+                                                                  sigmas)))
+        true_att = attitude_of(pose.R_pad_cam)
+        rng = np.random.default_rng(shot.seed + 104729)
+        att = Attitude(true_att.roll_rad + math.radians(rng.normal(0, ATTITUDE_SIGMA_DEG)),
+                       true_att.pitch_rad + math.radians(rng.normal(0, ATTITUDE_SIGMA_DEG)),
+                       sigma_rad=math.radians(ATTITUDE_SIGMA_DEG))
+        for name, gate in gates.items():
+            if not detections:
+                continue
+            result = gate.estimate(detections, attitude=att, image_size_px=size)
+            if result.rejected_ids:
+                rec.rejected[name] = result.rejected_ids
+            if result.pose is None:
+                rec.refused[name] = result.reason
+                continue
+            err = result.pose.t_pad_cam_m - pose.t_pad_cam_m
+            rec.errors_m[name] = err
+            try:
+                rec.nees[name] = float(err @ np.linalg.solve(result.pose.covariance[:3, :3],
+                                                             err)) / 3
+            except np.linalg.LinAlgError:
+                pass
+        records.append(rec)
+    return records
+
+
+def _fmt(x, digits=1):
+    return "-" if x is None or not np.isfinite(x) else f"{x:.{digits}f}"
+
+
+def _rms_mm(records, name):
+    e = [r.errors_m[name] for r in records if name in r.errors_m]
+    return 1000 * math.sqrt(np.mean(np.sum(np.square(e), axis=1))) if e else math.nan
+
+
+def _crb_mm(records, name, key, sigma=1.0):
+    t = [getattr(r, key) for r in records if name in r.errors_m and getattr(r, key)]
+    return 1000 * sigma * math.sqrt(np.mean(t)) if t else math.nan
+
+
+def report(records, estimator_names) -> list[str]:
+    lines = []
+    head = ["height m", "frames", "detected", "joint refused", "refused %", "markers dropped",
+            "corner sigma px", "CRB detector mm", "CRB noise model mm", "joint mm",
+            "joint / CRB model", "joint NEES"]
+    lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    worst = 0.0
+    for h in sorted({r.shot.height_m for r in records}):
+        rs = [r for r in records if r.shot.height_m == h]
+        det = [r for r in rs if r.detected]
+        refused = sum("joint" in r.refused for r in det)
+        dropped = sum("joint" in r.rejected for r in det)
+        e = np.concatenate([r.corner_errors_px for r in rs])
+        sigma = float(np.sqrt(np.mean(e ** 2))) if len(e) else math.nan
+        model = _crb_mm(rs, "joint", "crb_model_m2")
+        joint = _rms_mm(rs, "joint")
+        nees = [r.nees["joint"] for r in rs if "joint" in r.nees]
+        pct = 100 * refused / len(det) if det else math.nan
+        if h <= 8.0:
+            worst = max(worst, pct if np.isfinite(pct) else 0.0)
+        lines.append("| " + " | ".join([
+            f"{h:g}", str(len(rs)), str(len(det)), str(refused), _fmt(pct, 2), str(dropped),
+            _fmt(sigma, 3), _fmt(_crb_mm(rs, "joint", "crb_detector_m2", sigma), 2),
+            _fmt(model, 2), _fmt(joint, 2), _fmt(joint / model if model else None, 2),
+            _fmt(np.mean(nees) if nees else None, 2)]) + " |")
+    lines.append(f"\nworst false-refusal rate of joint's gate over 0.3-8 m: {worst:.2f} % "
+                 "(target <= 0.5 %)")
+    names = [n for n in estimator_names if any(n in r.errors_m or n in r.refused
+                                                for r in records)]
+    lines += ["\nRefused frames by estimator (of frames with a marker detected):\n",
+              "| height m | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
+    for h in sorted({r.shot.height_m for r in records}):
+        det = [r for r in records if r.shot.height_m == h and r.detected]
+        lines.append(f"| {h:g} | " + " | ".join(
+            f"{sum(n in r.refused for r in det)} ({_fmt(100 * sum(n in r.refused for r in det) / max(len(det), 1), 2)} %)"
+            for n in names) + " |")
+    for light, label in ((True, "sun (shadow, glare)"), (False, "dusk (low light)")):
+        rs = [r for r in records if r.sunny == light and r.detected]
+        refused = sum("joint" in r.refused for r in rs)
+        lines.append(f"\n{label}: {len(rs)} frames with a marker, joint refused {refused}, "
+                     f"joint RMSE {_fmt(_rms_mm(rs, 'joint'), 2)} mm")
+    shown = 0
+    for r in records:
+        if "joint" in r.refused and shown < 8:
+            lines.append(f"  refused: {r.shot.height_m:g} m seed {r.shot.seed}: "
+                         f"{r.refused['joint']}")
+            shown += 1
+    return lines
+
+
+def main(args, build_shots_fn, estimator_names) -> int:
+    setup(args.oversample)
+    shots = build_shots_fn()
+    t0 = time.perf_counter()
+    rendered = render_all(shots, args.workers, args.oversample)
+    t_render = time.perf_counter() - t0
+    import cv2
+
+    cv2.setNumThreads(1)
+    records = evaluate(shots, rendered, estimator_names)
+    print(f"# vl locate benchmark, the imperfect world: pad aruco-8 as built on A4 "
+          f"({WORLDS} seeded pads and calibrations), camera seed-002 (1280x720)")
+    print(f"# {len(shots)} frames rendered in {t_render:.0f} s (oversample {args.oversample}, "
+          f"{args.workers} workers); seed {args.seed}; tilt up to 20 deg, noise 3, blur 1 px\n")
+    print("\n".join(report(records, estimator_names)))
+    return 0

@@ -23,7 +23,10 @@ import numpy as np
 
 WORLDS = 10
 READOUT_S = 0.025
-SPEED_SIGMA_MPS, RATE_SIGMA_RADPS = 0.5, 0.2
+# A vehicle hovering and descending over the pad (per axis, 1 sigma): ArduPilot's LAND_SPEED
+# is 0.5 m/s down; position-hold corrections a few tenths of a m/s; body rates in calm air.
+SPEED_SIGMA_MPS = (0.2, 0.2, 0.3)
+RATE_SIGMA_RADPS = 0.05
 AE_TARGET, AE_STEP_EV = 110.0, 1 / 3
 
 _CONTEXT: dict = {}
@@ -68,7 +71,7 @@ class Conditions:
 
 def conditions(seed: int) -> Conditions:
     rng = np.random.default_rng([seed, 17])
-    v = rng.normal(0.0, SPEED_SIGMA_MPS, 3)
+    v = rng.normal(0.0, SPEED_SIGMA_MPS)
     omega = rng.normal(0.0, RATE_SIGMA_RADPS, 3)
     sunny = bool(rng.uniform() < 2 / 3)
     return Conditions(tuple(v), tuple(omega), int(rng.integers(-1, 2)), sunny,

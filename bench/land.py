@@ -11,6 +11,13 @@ vehicle takes off from the pad, holds 60 s in 5 m/s wind on vl's vision position
 its true horizontal distance from the pad centre), then lands. PX4's estimator settle time is
 cut to 5 s (``vehicle.ekf_ready_s``) to keep the run short; nothing else changes.
 The truth-fed flights do not draw the camera's images (they never look at them).
+
+By default every flight is in the imperfect world (the scenario's ``real_world`` section,
+docs/synth.md): the pad as built from the trial's seed and told to vl as the pad file
+``vl make-pad`` writes, vl given a seeded calibration of the rendered camera, a 25 ms rolling
+shutter driven by the vehicle's motion, auto-exposure, and either sun (the vehicle's shadow,
+glare on the pad, the sun 35-80 degrees high at a random bearing) or, one trial in three, dusk
+(3-30 % of daylight). ``--world ideal`` flies the world exactly as the files say.
 Run: ``python bench/land.py --trials 10`` (``--jobs 2`` flies two at once).
 """
 
@@ -33,6 +40,9 @@ STRATEGIES = ("precland", "servo")
 FLAVOURS = ("ardupilot", "px4")
 
 
+WORLD = "real"  # or "ideal" (--world)
+
+
 def trial(seed: int) -> tuple[dict, float]:
     rng = np.random.default_rng([seed, 2026])
     r, a = 2.0 * math.sqrt(rng.random()), rng.uniform(0, 2 * math.pi)
@@ -40,7 +50,31 @@ def trial(seed: int) -> tuple[dict, float]:
                  "wind.speed_mps": float(rng.uniform(0, 5)),
                  "wind.from_deg": float(rng.uniform(0, 360)),
                  "wind.gust_mps": float(rng.uniform(0, 1.5))}
-    return overrides, float(rng.uniform(3, 8))
+    height = float(rng.uniform(3, 8))
+    if WORLD == "real":
+        overrides.update(real_world(seed))
+    return overrides, height
+
+
+def real_world(seed: int) -> dict:
+    """The imperfect world of one trial: sun (shadow, glare) or, one trial in three, dusk."""
+    rng = np.random.default_rng([seed, 17])
+    world = {"real_world.enabled": True,
+             "real_world.sun_elevation_deg": float(rng.uniform(35, 80)),
+             "real_world.sun_azimuth_deg": float(rng.uniform(0, 360))}
+    if rng.uniform() < 1 / 3:
+        world.update({"real_world.light_level": float(rng.uniform(0.03, 0.3)),
+                      "real_world.shadow_depth": 0.0, "real_world.glare_level": 0.0})
+    else:
+        world["real_world.glare_level"] = float(rng.uniform(30, 90))
+    return world
+
+
+def world_label(overrides: dict) -> str:
+    if not overrides.get("real_world.enabled"):
+        return "ideal"
+    light = overrides.get("real_world.light_level")
+    return f"dusk {light:.2f}" if light is not None else "sun"
 
 
 def stats(errors: list[float]) -> str:
@@ -78,6 +112,8 @@ def gps_denied(args) -> None:
                 world = {"seed": seed, "vehicle.gps": False, "vehicle.autopilot": flavour,
                          "vehicle.ekf_ready_s": 5.0, "wind.speed_mps": args.hold_wind_mps,
                          "wind.from_deg": float(37 * seed % 360), "wind.gust_mps": 1.0}
+                if WORLD == "real":
+                    world.update(real_world(seed))
                 sink = HoldTruth()
                 s = land_sim(load_scenario(None, world), Sinks(sink), start_height_m=3.0,
                              strategy=strategy,
@@ -91,9 +127,10 @@ def gps_denied(args) -> None:
                       f"{'-' if err is None else f'{err * 100:.1f} cm'}", flush=True)
 
 
-def fly(job: tuple[str, str, int, bool]) -> tuple[float, bool, float | None]:
+def fly(job: tuple[str, str, int, bool, str]) -> tuple[float, bool, float | None]:
     """One flight: (touchdown error or inf, landed, pipeline median ms)."""
-    strategy, flavour, seed, truth_fed = job
+    global WORLD
+    strategy, flavour, seed, truth_fed, WORLD = job
     overrides, height = trial(seed)
     overrides["vehicle.autopilot"] = flavour
     overrides["vehicle.ekf_ready_s"] = 5.0
@@ -117,7 +154,8 @@ def trials(args) -> None:
     try:
         for strategy in args.strategies.split(","):
             for flavour in args.flavours.split(","):
-                jobs = [(strategy, flavour, seed, tf) for seed in seeds for tf in (True, False)]
+                jobs = [(strategy, flavour, seed, tf, WORLD) for seed in seeds
+                        for tf in (True, False)]
                 flown = pool.imap(fly, jobs) if pool is not None else map(fly, jobs)
                 truth_err, vl_err, landed = [], [], [0, 0]
                 row_start = time.perf_counter()
@@ -132,7 +170,8 @@ def trials(args) -> None:
                     overrides, height = trial(seed)
                     print(f"{strategy} {flavour} seed {seed}: start {height:.1f} m, pad "
                           f"{math.hypot(overrides['pad.north_m'], overrides['pad.east_m']):.2f} "
-                          f"m off, wind {overrides['wind.speed_mps']:.1f} m/s: truth-fed "
+                          f"m off, wind {overrides['wind.speed_mps']:.1f} m/s, "
+                          f"{world_label(overrides)}: truth-fed "
                           f"{t_err * 100:6.1f} cm, vl {v_err * 100:6.1f} cm", flush=True)
                 n = args.trials
                 within = sum(e <= 0.10 for e in vl_err)
@@ -165,7 +204,12 @@ def main() -> None:
     ap.add_argument("--hold-wind-mps", type=float, default=5.0)
     ap.add_argument("--hold-trials", type=int, default=1)
     ap.add_argument("--skip-trials", action="store_true")
+    ap.add_argument("--world", choices=("real", "ideal"), default="real",
+                    help="real: the imperfect world (default); ideal: exactly as the files say")
     args = ap.parse_args()
+    global WORLD
+    WORLD = args.world
+    print(f"world: {WORLD}", flush=True)
     wall = time.perf_counter()
     if not args.skip_trials:
         trials(args)

@@ -129,12 +129,13 @@ class SyntheticCamera:
         if len(occluders):
             covered = occluded_mask((cam.height_px, cam.width_px), occluders)
         markers = []
-        warped = self.surface is not None or (motion is not None and readout_s > 0)
-        for marker, corners in visible_markers(self.target, cam, pose):
-            if warped:
-                corners = project_scene(marker.corners_pad_m()[:, :2], cam, pose,
-                                        surface=self.surface, motion=motion,
-                                        readout_s=readout_s)
+        seen = visible_markers(self.target, cam, pose)
+        if seen and (self.surface is not None or (motion is not None and readout_s > 0)):
+            corners = project_scene(np.concatenate([m.corners_pad_m()[:, :2] for m, _ in seen]),
+                                    cam, pose, surface=self.surface, motion=motion,
+                                    readout_s=readout_s)
+            seen = [(m, corners[4 * i:4 * i + 4]) for i, (m, _) in enumerate(seen)]
+        for marker, corners in seen:
             markers.append(MarkerTruth(marker, corners, _covered_fraction(covered, corners)))
         ids = np.zeros(0, np.int64)
         corners_px = np.zeros((0, 2))

@@ -20,7 +20,8 @@ from vlcli.camera import CameraModel
 from vlcli.geometry import CameraPose
 
 SUN_DIAMETER_RAD = 0.0093  # the sun's angular size: a shadow's penumbra
-RS_ITERATIONS = 6  # fixed-point steps for each point's row time (converges in 2-3)
+RS_ITERATIONS = 3  # fixed-point steps for each point's row time: each shrinks the error by
+# the image's motion in rows per row time (~1e-2), so three leave ~1e-6 px
 
 Surface = Callable[[np.ndarray], np.ndarray]  # pad-plane points (N, 2) -> height above it (N,)
 

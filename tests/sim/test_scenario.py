@@ -73,3 +73,15 @@ def test_set_option():
     with pytest.raises(InputError, match="--set: 'wind' : expected SECTION.FIELD=VALUE"
                        .replace(" : ", ": ")):
         parse_set_option("wind")
+
+
+def test_real_world_is_off_by_default_and_its_fields_are_checked():
+    assert load_scenario(None).real_world.enabled is False
+    on = load_scenario(None, {"real_world.enabled": True, "real_world.light_level": 0.05})
+    assert on.real_world.enabled and on.real_world.light_level == 0.05
+    with pytest.raises(InputError, match=r"real_world.pad_page: 'b7'"):
+        load_scenario(None, {"real_world.pad_page": "b7"})
+    with pytest.raises(InputError, match=r"real_world.light_level: 0 is out of range"):
+        load_scenario(None, {"real_world.light_level": 0})
+    with pytest.raises(InputError, match=r"real_world.rolling_shutter_ms: .*finite"):
+        load_scenario(None, {"real_world.rolling_shutter_ms": float("nan")})

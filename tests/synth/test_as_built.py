@@ -22,7 +22,10 @@ def test_visible_regions_tile_the_pad_like_make_pad(pad):
     half = layout.overlap_mm / 2000
     for region, sheet in zip(regions, layout.sheets):
         x0, y0, x1, y1 = sheet.window_m
+        last_col, last_row = sheet.col == layout.columns, sheet.row == layout.rows
         assert region.visible_m[0] == pytest.approx(x0 + (half if sheet.col > 1 else 0))
+        assert region.visible_m[1] == pytest.approx(y0 + (0 if last_row else half))
+        assert region.visible_m[2] == pytest.approx(x1 - (0 if last_col else half))
         assert region.visible_m[3] == pytest.approx(y1 - (half if sheet.row > 1 else 0))
     # Neighbours meet on the cut line, the middle of their overlap: no gap, no overlap.
     cols = layout.columns
@@ -123,7 +126,7 @@ def test_curl_lifts_sheet_edges_not_centres(pad):
     sheet = max(built.sheets, key=lambda s: s.curl_m)
     assert sheet.curl_m > 0
     cx, cy = sheet.centre_m
-    x0, y0, x1, y1 = sheet.visible_m
+    _, _, x1, y1 = sheet.visible_m
     edge = (x1, cy) if sheet.curl_axis == "x" else (cx, y1)
     k = built.sheets.index(sheet)
     inside = built.sheet_of(np.array([[cx, cy]]))[0] == k

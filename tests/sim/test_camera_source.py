@@ -220,3 +220,29 @@ def test_auto_exposure_steps_from_frame_to_frame():
     second, _ = view.render(low)
     ratio = second.astype(float)[first > 30] / first.astype(float)[first > 30]
     assert np.median(ratio) == pytest.approx(2 ** (-1 / 3), abs=0.02)
+
+
+def test_the_rolling_shutter_follows_the_vehicles_motion():
+    from vlcli.synth.effects import Effects
+    from vlcli.synth.world import project_scene
+
+    camera = load_camera("seed-002").scaled(320, 180)
+    pad = resolve_pad("aruco-8")
+    placement = PadPlacement(0.0, 0.0, 0.1, 0.0)
+    view = BodyCamera(camera, pad, placement,
+                      effects=Effects.none().with_(rolling_shutter_s=0.03))
+    moving = TruePose(0.0, np.array([0.0, 0.0, -1.2]), np.eye(3), np.array([2.0, 0.0, 0.0]),
+                      np.array([0.0, 0.0, 0.5]))
+    motion = view.motion_of(moving)
+    # North is the pad's +y when the pad's top faces north; the body yaws at 0.5 rad/s,
+    # the camera (looking down, image top forward) about its optical axis, +z.
+    np.testing.assert_allclose(motion.v_pad_mps, [0.0, 2.0, 0.0], atol=1e-6)
+    np.testing.assert_allclose(motion.omega_cam_radps, [0.0, 0.0, 0.5], atol=1e-6)
+    _, truth = view.render(moving)
+    _, still = BodyCamera(camera, pad, placement).render(moving)
+    pose = view.pose_of(moving)
+    for m, s in zip(truth.markers, still.markers):
+        want = project_scene(m.marker.corners_pad_m()[:, :2], camera, pose, motion=motion,
+                             readout_s=0.03)
+        np.testing.assert_allclose(m.corners_px, want, atol=1e-9)
+        assert np.abs(m.corners_px - s.corners_px).max() > 0.5

@@ -470,6 +470,8 @@ def main(argv=None) -> int:
                         help="real: the pad as built, a calibrated camera, rolling shutter, "
                         "auto-exposure, shadow, glare, low light (bench/locate_world.py); "
                         "ideal: the pad and camera exactly as their files say")
+    parser.add_argument("--rolling-shutter-ms", type=float, default=25.0,
+                        help="the imperfect world's sensor readout (0: a global shutter)")
     parser.add_argument("--per-height", type=int, default=None,
                         help="frames per height (default 40; quick 4, full 100)")
     args = parser.parse_args(argv)

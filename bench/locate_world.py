@@ -259,7 +259,7 @@ def report(records, estimator_names) -> list[str]:
                      f"joint RMSE {_fmt(_rms_mm(rs, 'joint'), 2)} mm")
     shown = 0
     for r in records:
-        if "joint" in r.refused and shown < 8:
+        if "joint" in r.refused and shown < 40:
             lines.append(f"  refused: {r.shot.height_m:g} m seed {r.shot.seed}: "
                          f"{r.refused['joint']}")
             shown += 1
@@ -267,6 +267,8 @@ def report(records, estimator_names) -> list[str]:
 
 
 def main(args, build_shots_fn, estimator_names) -> int:
+    global READOUT_S
+    READOUT_S = args.rolling_shutter_ms / 1000
     setup(args.oversample)
     shots = build_shots_fn()
     t0 = time.perf_counter()
@@ -279,6 +281,7 @@ def main(args, build_shots_fn, estimator_names) -> int:
     print(f"# vl locate benchmark, the imperfect world: pad aruco-8 as built on A4 "
           f"({WORLDS} seeded pads and calibrations), camera seed-002 (1280x720)")
     print(f"# {len(shots)} frames rendered in {t_render:.0f} s (oversample {args.oversample}, "
-          f"{args.workers} workers); seed {args.seed}; tilt up to 20 deg, noise 3, blur 1 px\n")
+          f"{args.workers} workers); seed {args.seed}; tilt up to 20 deg, noise 3, blur 1 px; "
+          f"rolling shutter {1000 * READOUT_S:g} ms\n")
     print("\n".join(report(records, estimator_names)))
     return 0

@@ -7,7 +7,8 @@ import pytest
 
 from vlcli.pad import pdf
 from vlcli.pad.resolve import resolve_pad
-from vlcli.synth.as_built import build, joints_from_centre, pad_as_built, sheet_regions
+from vlcli.synth.as_built import (build, joints_from_centre, pad_as_built, printed_pad_file,
+                                  sheet_regions)
 
 
 @pytest.fixture(scope="module")
@@ -149,3 +150,16 @@ def test_the_curl_does_not_change_where_the_markers_are(pad):
     flat = pad_as_built(pad, seed=5)
     curled = build(pad, seed=5, curl_mm=4.0).pad
     assert [m.center_m for m in flat.markers] == [m.center_m for m in curled.markers]
+
+
+def test_the_printed_pad_file_is_make_pads(pad, tmp_path):
+    from vlcli.pad.file import load_pad_file
+    from vlcli.pad.make import make_pad
+
+    told = printed_pad_file(pad)
+    make_pad(tmp_path / "pad.pdf", pad="aruco-8")
+    written = load_pad_file(tmp_path / "pad.yaml")
+    assert told.tolerance_m == pytest.approx(written.tolerance_m)
+    assert [m.tolerance_m for m in told.markers] == pytest.approx(
+        [m.tolerance_m for m in written.markers])
+    assert [m.center_m for m in told.markers] == [m.center_m for m in pad.markers]

@@ -66,6 +66,16 @@ BAD_FILES = {
                             "overlaps"),
     "too small to print": (PAD_HEAD + "  - {id: 1, size_mm: 5, center_mm: [0, 0]}\n",
                            "too small to print"),
+    "NaN centre": (PAD_HEAD + "  - {id: 1, size_mm: 100, center_mm: [.nan, 0]}\n",
+                   "markers[0].center_mm: [nan, 0]: x nan is not a finite number"),
+    "infinite extent": (PAD_HEAD + "  - {id: 1, size_mm: 100, center_mm: [0, 0]}\n"
+                                   "extent_mm: [.inf, 300]\n",
+                        "extent_mm: [inf, 300]: x inf is not a finite number"),
+    "NaN ring": (PAD_HEAD + "  - {id: 1, size_mm: 100, center_mm: [0, 0]}\n"
+                            "rings: [{radius_mm: .nan, width_mm: 20}]\n",
+                 "rings[0].radius_mm: nan is not a finite number"),
+    "infinite nested squares": ("vl_pad: 1\nnested_squares: [{sizes_mm: [.inf, 50]}]\n",
+                                "nested_squares[0].sizes_mm[0]: inf is not a finite number"),
 }
 
 
@@ -108,6 +118,15 @@ def test_bad_pad_files(tmp_path, case):
     (["--board", "charuco", "--squares", "7x5", "--square-size", "30mm", "--marker-size", "35mm"],
      "smaller than the square"),
     (["--board", "chessboard", "--squares", "2x2", "--square-size", "30mm"], "at least 3x3"),
+    (["--board", "banana"], "--board: unknown board 'banana' (known: charuco, chessboard)"),
+    (["--board", "Banana", "--squares", "7x5"], "--board: unknown board 'Banana'"),
+    (["aruco-8", "-o", "p.pdf", "--page", "100000x100000mm"],
+     "--page: '100000x100000mm': a page side may be at most 5080 mm"),
+    (["aruco-8", "-o", "p.pdf", "--page", "5081x300mm"], "at most 5080 mm"),
+    (["--board", "chessboard", "--squares", "500x500", "--square-size", "10mm"],
+     "--squares: '500x500': at most 50 squares a side"),
+    (["--board", "charuco", "--squares", "7x51", "--square-size", "10mm", "--marker-size", "7mm"],
+     "at most 50 squares a side"),
     (["--board", "chessboard", "--squares", "7x5", "--square-size", "thirty"], "not a length"),
     (["--board", "charuco", "--squares", "40x40", "--square-size", "30mm", "--marker-size", "20mm",
       "--dict", "4x4_50"], "needs 800"),

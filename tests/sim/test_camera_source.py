@@ -246,3 +246,31 @@ def test_the_rolling_shutter_follows_the_vehicles_motion():
                              readout_s=0.03)
         np.testing.assert_allclose(m.corners_px, want, atol=1e-9)
         assert np.abs(m.corners_px - s.corners_px).max() > 0.5
+
+
+def test_a_real_world_scenario_renders_the_truth_and_tells_the_pipeline_the_files():
+    from vlcli.sim.camera_source import sim_camera_from_scenario
+    from vlcli.sim.scenario import load_scenario
+    from vlcli.synth.as_built import build
+
+    class StubLink:
+        spec = "stub"
+
+        def subscribe(self, *args, **kwargs):
+            return None
+
+        def request_message_interval(self, *args):
+            pass
+
+    ideal = sim_camera_from_scenario(StubLink(), load_scenario(None, {"seed": 4}))
+    assert ideal.camera == ideal.view.camera and ideal.pad is ideal.view.pad
+    real = sim_camera_from_scenario(StubLink(), load_scenario(
+        None, {"seed": 4, "real_world.enabled": True}))
+    assert real.camera != real.view.camera  # the pipeline gets the calibration
+    assert real.camera.metadata["projection_sigma_px"] > 0
+    assert real.pad.tolerance_m is not None  # and the pad file make-pad writes
+    built = build(resolve_pad("aruco-8"), seed=4)
+    assert [m.center_m for m in real.view.pad.markers] == [m.center_m for m in built.pad.markers]
+    assert real.view.synth.surface is not None and real.view.auto_exposure is not None
+    assert real.view.effects.rolling_shutter_s == pytest.approx(0.025)
+    assert real.view.effects.shadow_depth == pytest.approx(0.6)

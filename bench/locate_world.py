@@ -141,12 +141,13 @@ class Record:
 
 
 def evaluate(shots, rendered, estimator_names) -> list[Record]:
+    from locate import ATTITUDE_SIGMA_DEG, whole_marker_in_view
+
     from vlcli import plugins
     from vlcli.estimation.attitude import Attitude, attitude_of
     from vlcli.estimation.gate import PoseGate
     from vlcli.estimation.jacobian import cramer_rao_position
     from vlcli.estimation.noise import NoiseModel
-    from locate import ATTITUDE_SIGMA_DEG, whole_marker_in_view
 
     c = _CONTEXT
     registry = plugins.registry()

@@ -7,8 +7,13 @@ import pytest
 
 from vlcli.pad import pdf
 from vlcli.pad.resolve import resolve_pad
-from vlcli.synth.as_built import (build, joints_from_centre, pad_as_built, printed_pad_file,
-                                  sheet_regions)
+from vlcli.synth.as_built import (
+    build,
+    joints_from_centre,
+    pad_as_built,
+    printed_pad_file,
+    sheet_regions,
+)
 
 
 @pytest.fixture(scope="module")

@@ -11,8 +11,15 @@ from vlcli.geometry import look_down_pose
 from vlcli.pad.resolve import resolve_pad
 from vlcli.synth import Effects, SyntheticCamera
 from vlcli.synth.as_built import build
-from vlcli.synth.world import (Motion, camera_points, mirror_point, project_scene, row_time_s,
-                               shadow_polygons, sun_direction)
+from vlcli.synth.world import (
+    Motion,
+    camera_points,
+    mirror_point,
+    project_scene,
+    row_time_s,
+    shadow_polygons,
+    sun_direction,
+)
 
 
 @pytest.fixture(scope="module")

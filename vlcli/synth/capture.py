@@ -8,18 +8,25 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vlcli.pad.board import Board
 from vlcli.camera import CameraModel
 from vlcli.geometry import CameraPose
 from vlcli.pad import Marker, Pad
+from vlcli.pad.board import Board
 from vlcli.synth.effects import Effects, occluded_mask
 from vlcli.synth.poses import visible_markers
 from vlcli.synth.raster import paint
 from vlcli.synth.render import project, render
 from vlcli.synth.target import PlanarTarget
 from vlcli.synth.texture import Floor, floor_image
-from vlcli.synth.world import (Motion, Surface, glare, project_scene, scene_to_camera,
-                               shadow_factor, sun_direction)
+from vlcli.synth.world import (
+    Motion,
+    Surface,
+    glare,
+    project_scene,
+    scene_to_camera,
+    shadow_factor,
+    sun_direction,
+)
 
 
 @dataclass(frozen=True)

@@ -2,10 +2,11 @@
 time per 1280x720 frame against OpenCV's bare detectMarkers, on rendered frames with exact
 ground truth (seed 002's camera, the aruco-8 pad).
 
-    python bench/locate.py            # the default sweep, a few minutes on 2 cores
-    python bench/locate.py --quick    # a smoke run
-    python bench/locate.py --full     # the whole sweep (several times the default)
-    python bench/locate.py --gate-only --frames-per-height 40   # the validity gate alone
+    python bench/locate.py                # the imperfect world (bench/locate_world.py)
+    python bench/locate.py --world ideal  # the default sweep in the exact world, a few minutes
+    python bench/locate.py --quick        # a smoke run
+    python bench/locate.py --full         # the whole sweep (several times the default)
+    python bench/locate.py --world ideal --gate-only --frames-per-height 40   # the gate alone
 
 The estimators' pad file states the tolerance ``vl make-pad --page PAGE`` writes for the pad
 (``--page``, default a4). The validity gate's figures: on good frames, how often it refuses
@@ -572,6 +573,12 @@ def main(argv=None) -> int:
                         help="processes rendering frames (timing always runs single-threaded)")
     parser.add_argument("--oversample", type=int, default=3, help="renderer rays per pixel side")
     parser.add_argument("--repeats", type=int, default=3, help="timing repeats per frame")
+    parser.add_argument("--world", choices=("real", "ideal"), default="real",
+                        help="real: the pad as built, a calibrated camera, rolling shutter, "
+                        "auto-exposure, shadow, glare, low light (bench/locate_world.py); "
+                        "ideal: the pad and camera exactly as their files say")
+    parser.add_argument("--rolling-shutter-ms", type=float, default=25.0,
+                        help="the imperfect world's sensor readout (0: a global shutter)")
     parser.add_argument("--page", default="a4",
                         help="the pad file's tolerance as make-pad writes it for this page")
     parser.add_argument("--gate-only", action="store_true",
@@ -579,12 +586,18 @@ def main(argv=None) -> int:
     parser.add_argument("--camera-rms-px", type=float, nargs="+", default=[None],
                         help="the calibration RMS the camera file states, px (one gate "
                              "report per value; default: none stated)")
-    parser.add_argument("--frames-per-height", type=int, default=None,
+    parser.add_argument("--frames-per-height", "--per-height", type=int, default=None,
                         help="frames per height of the height sweep (default 40; quick 4)")
     args = parser.parse_args(argv)
     per_cell, hover, sweep = (4, 6, 3) if args.quick else (100, 100, 30) if args.full \
         else (40, 30, 10)
     per_cell = args.frames_per_height or per_cell
+    if args.world == "real":
+        import locate_world
+
+        return locate_world.main(
+            args, lambda: [s for s in build_shots(per_cell, hover, 0, args.seed)
+                           if s.group in ("height", "hover")], ESTIMATORS)
 
     import cv2
 

@@ -193,3 +193,101 @@ def test_a_simulator_that_sends_no_state_is_named_as_the_reason(start_sim, monke
     assert str(err.value) == (f"sim camera: no SIM_STATE, HIL_STATE_QUATERNION, ODOMETRY or "
                               f"LOCAL_POSITION_NED from {link.spec}: the simulator sends no "
                               "state to render from")
+
+
+def test_real_world_renders_the_pad_as_built_and_tells_the_pipeline_the_files():
+    from vlcli.sim.camera_source import real_world
+    from vlcli.sim.scenario import load_scenario
+    from vlcli.synth.as_built import build
+    from vlcli.synth.calibration_error import calibration_of
+
+    scenario = load_scenario(None, {"seed": 9, "real_world.enabled": True,
+                                    "real_world.pad_curl_mm": 0.0, "pad.yaw_deg": 30.0})
+    camera = load_camera("seed-002").scaled(320, 180)
+    pad = resolve_pad("aruco-8")
+    world = real_world(scenario, camera, pad)
+    assert world["camera_file"] == calibration_of(camera, 9)
+    assert [m.center_m for m in world["pad_file"].markers] == [m.center_m for m in pad.markers]
+    assert world["pad_file"].tolerance_m > 0.0003  # make-pad's, from the A4 tiling
+    built = build(pad, seed=9)
+    assert [m.center_m for m in world["pad"].markers] == [m.center_m for m in built.pad.markers]
+    # The sun's compass bearing in the pad frame: the pad's top edge faces 30 degrees.
+    assert world["effects"]["sun_azimuth_deg"] == pytest.approx(90.0 - (200.0 - 30.0))
+    effects = world.pop("effects")
+    assert effects["rolling_shutter_s"] == pytest.approx(0.025)
+    view = BodyCamera(camera, world.pop("pad"), PadPlacement(0.0, 0.0, 0.1, 30.0), **world)
+    assert view.camera_file != view.camera and view.pad_file is world["pad_file"]
+    still = TruePose(0.0, np.array([0.0, 0.0, -1.4]), np.eye(3), np.zeros(3), np.zeros(3))
+    _, truth = view.render(still)
+    for m in truth.markers:  # the truth is the pad as built, not the file
+        true = next(t for t in built.pad.markers if t.id == m.marker.id)
+        assert m.marker.center_m == true.center_m
+
+
+def test_auto_exposure_steps_from_frame_to_frame():
+    from vlcli.synth.effects import AutoExposure, Effects
+
+    camera = load_camera("seed-002").scaled(320, 180)
+    view = BodyCamera(camera, resolve_pad("aruco-8"), PadPlacement(0.0, 0.0, 0.1, 0.0),
+                      effects=Effects.none().with_(background=20.0),
+                      auto_exposure=AutoExposure(target_level=110.0))
+    low = TruePose(0.0, np.array([0.0, 0.0, -0.5]), np.eye(3), np.zeros(3), np.zeros(3))
+    first, _ = view.render(low)
+    assert view.auto_exposure.exposure == pytest.approx(2 ** (-1 / 3))  # mostly white pad
+    second, _ = view.render(low)
+    ratio = second.astype(float)[first > 30] / first.astype(float)[first > 30]
+    assert np.median(ratio) == pytest.approx(2 ** (-1 / 3), abs=0.02)
+
+
+def test_the_rolling_shutter_follows_the_vehicles_motion():
+    from vlcli.synth.effects import Effects
+    from vlcli.synth.world import project_scene
+
+    camera = load_camera("seed-002").scaled(320, 180)
+    pad = resolve_pad("aruco-8")
+    placement = PadPlacement(0.0, 0.0, 0.1, 0.0)
+    view = BodyCamera(camera, pad, placement,
+                      effects=Effects.none().with_(rolling_shutter_s=0.03))
+    moving = TruePose(0.0, np.array([0.0, 0.0, -1.2]), np.eye(3), np.array([2.0, 0.0, 0.0]),
+                      np.array([0.0, 0.0, 0.5]))
+    motion = view.motion_of(moving)
+    # North is the pad's +y when the pad's top faces north; the body yaws at 0.5 rad/s,
+    # the camera (looking down, image top forward) about its optical axis, +z.
+    np.testing.assert_allclose(motion.v_pad_mps, [0.0, 2.0, 0.0], atol=1e-6)
+    np.testing.assert_allclose(motion.omega_cam_radps, [0.0, 0.0, 0.5], atol=1e-6)
+    _, truth = view.render(moving)
+    _, still = BodyCamera(camera, pad, placement).render(moving)
+    pose = view.pose_of(moving)
+    for m, s in zip(truth.markers, still.markers):
+        want = project_scene(m.marker.corners_pad_m()[:, :2], camera, pose, motion=motion,
+                             readout_s=0.03)
+        np.testing.assert_allclose(m.corners_px, want, atol=1e-9)
+        assert np.abs(m.corners_px - s.corners_px).max() > 0.5
+
+
+def test_a_real_world_scenario_renders_the_truth_and_tells_the_pipeline_the_files():
+    from vlcli.sim.camera_source import sim_camera_from_scenario
+    from vlcli.sim.scenario import load_scenario
+    from vlcli.synth.as_built import build
+
+    class StubLink:
+        spec = "stub"
+
+        def subscribe(self, *args, **kwargs):
+            return None
+
+        def request_message_interval(self, *args):
+            pass
+
+    ideal = sim_camera_from_scenario(StubLink(), load_scenario(None, {"seed": 4}))
+    assert ideal.camera == ideal.view.camera and ideal.pad is ideal.view.pad
+    real = sim_camera_from_scenario(StubLink(), load_scenario(
+        None, {"seed": 4, "real_world.enabled": True}))
+    assert real.camera != real.view.camera  # the pipeline gets the calibration
+    assert real.camera.metadata["projection_sigma_px"] > 0
+    assert real.pad.tolerance_m is not None  # and the pad file make-pad writes
+    built = build(resolve_pad("aruco-8"), seed=4)
+    assert [m.center_m for m in real.view.pad.markers] == [m.center_m for m in built.pad.markers]
+    assert real.view.synth.surface is not None and real.view.auto_exposure is not None
+    assert real.view.effects.rolling_shutter_s == pytest.approx(0.025)
+    assert real.view.effects.shadow_depth == pytest.approx(0.6)

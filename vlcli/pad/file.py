@@ -24,7 +24,7 @@ DEFAULT_MARGIN_MM = 10.0
 NEST_SLACK_CELLS = 0.12
 
 _TOP_KEYS = {"vl_pad", "name", "description", "dictionary", "extent_mm", "markers", "rings",
-             "nested_squares"}
+             "nested_squares", "survey"}
 _MARKER_KEYS = {"id", "size_mm", "center_mm", "rotation_deg", "dictionary", "quiet_zone_mm",
                 "nested_in"}
 _RING_KEYS = {"center_mm", "radius_mm", "width_mm"}
@@ -351,6 +351,10 @@ def pad_from_dict(data: Any, source: str | None = None) -> Pad:
     if not isinstance(name, str) or not name:
         check.fail("name", f"{name!r} must be a non-empty string")
         name = "pad"
+    if "survey" in data and not isinstance(data["survey"], dict):
+        # vl survey-pad's record of how the markers were measured; it reads nothing from it
+        check.fail("survey", f"must be a mapping (as vl survey-pad writes it, "
+                             f"docs/survey-pad.md), got {data['survey']!r}")
     base_dir = Path(source).parent if source else None
     default_dict = (_dictionary(check, data["dictionary"], "dictionary", base_dir)
                     if "dictionary" in data else None)

@@ -48,7 +48,7 @@ def displaced_by_sheets(pad: Pad, seed: int, shift_mm=(1.0, 5.0), turn_deg: floa
                                                       size * math.sin(angle)]),
                                             math.radians(rng.uniform(-turn_deg, turn_deg)))
         move = moves[sheet.number]
-        centre = np.nan_to_num(np.array(sheet.center_m), posinf=0.0, neginf=0.0)
+        centre = np.array(sheet.center_m)
         c, s = math.cos(move.turn_rad), math.sin(move.turn_rad)
         R = np.array([[c, -s], [s, c]])
         for m in body.markers:
@@ -60,17 +60,19 @@ def displaced_by_sheets(pad: Pad, seed: int, shift_mm=(1.0, 5.0), turn_deg: floa
                                                   for m in pad.markers)), moves
 
 
-def expected(nominal: Pad, built: Pad, reference: int | None = None) -> dict[int, tuple]:
+def expected(nominal: Pad, built: Pad, reference: int | None = None,
+             scale: float = 1.0) -> dict[int, tuple]:
     """Marker id -> (displacement (2,) m, turn rad) that a survey of ``built`` against
     ``nominal`` finds, in its gauge: ``reference`` (a marker id) held, or the centroid one
-    (the outer markers' mean shift and mean turn zero)."""
+    (the outer markers' mean shift and mean turn zero). ``built`` printed ``scale`` times too
+    large is found at the file's scale."""
     roots = [b.markers[0] for b in bodies_of(nominal.markers)]
 
     def turn(m):
         return built.marker(m.id, m.dictionary).rotation_rad - m.rotation_rad
 
     def at(m):
-        return np.asarray(built.marker(m.id, m.dictionary).center_m, dtype=float)
+        return np.asarray(built.marker(m.id, m.dictionary).center_m, dtype=float) / scale
 
     if reference is not None:
         ref = nominal.marker(reference)

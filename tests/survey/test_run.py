@@ -76,6 +76,10 @@ def test_the_surveyed_file_is_a_pad_file_the_locator_fits_better(shoot, tmp_path
         got = surveyed.marker(m.marker.id)
         assert np.allclose(np.asarray(got.center_m) - m.marker.center_m, m.displacement_m,
                            atol=1e-8)
+        # what the gate is to allow for now: the printer's 0.3 mm and the survey's sigma
+        assert got.tolerance_m == pytest.approx(math.hypot(0.3e-3, m.corner_sigma_m), abs=1e-6)
+        assert 0 < m.corner_sigma_m < 0.3e-3
+    assert surveyed.tolerance_m == max(m.tolerance_m for m in surveyed.markers)
     section = yaml.safe_load(out.read_text())["survey"]
     assert section["photos"] == photos and section["gauge"] == "centroid"
     assert section["verdict"] == result.verdict.text
@@ -95,6 +99,24 @@ def test_the_surveyed_file_is_a_pad_file_the_locator_fits_better(shoot, tmp_path
     # the validity gate refuses some photos of the pad as built with the nominal file
     assert all(np.isfinite(rms["surveyed"])) and not all(np.isfinite(rms["nominal"]))
     assert all(s < n / 2 for s, n in zip(rms["surveyed"], rms["nominal"])), rms
+
+
+def test_the_pad_as_vl_sim_builds_it(tmp_path):
+    """vlcli.synth.as_built's pad (sheets off by a random walk of taped joints, a print scale
+    error): found within 0.3 mm. The print scale is beyond any photo (a bigger pad seen from
+    further away looks the same), so the survey gives the pad at the file's scale."""
+    from vlcli.synth.as_built import build
+
+    built = build(PAD, seed=3, sheet_sigma_mm=1.5, curl_mm=0.0)  # printed 0.4 % large
+    paths, _ = render_photos(built.pad, tmp_path, seed=30)
+    camera = tmp_path / "camera.yaml"
+    save_camera(SURVEY_CAMERA, camera)
+    result = survey_pad([str(p) for p in paths], pad="aruco-8", camera=str(camera),
+                        output=tmp_path / "s.yaml")
+    want = expected(PAD, built.pad, scale=built.scale)
+    assert abs(built.scale - 1) > 1e-4 and max(np.linalg.norm(v[0]) for v in want.values()) > 1e-3
+    for m in result.markers:
+        assert np.linalg.norm(m.displacement_m - want[m.marker.id][0]) < 0.3e-3
 
 
 def test_a_pad_taped_true_is_as_its_file_says(tmp_path):

@@ -36,8 +36,9 @@ def test_sheet_areas_are_the_pad_between_the_cut_lines():
     x = s22.area_m[2]
     y = (s22.area_m[1] + s22.area_m[3]) / 2
     assert list(t.sheet_at(np.array([[x - 1e-4, y], [x + 1e-4, y]]))) == [10, 11]
-    # the outer sheets reach to the pad's edge and beyond
-    assert t.sheets[0].area_m[0] == -np.inf and t.sheets[0].area_m[3] == np.inf
+    # the outer sheets reach to their window's edge
+    assert t.sheets[0].area_m[0] == t.layout.sheets[0].window_m[0]
+    assert t.sheets[0].area_m[3] == t.layout.sheets[0].window_m[3]
 
 
 def test_a_pad_on_one_sheet_is_not_tiled():

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from vlcli.pad import Marker, Pad
+from vlcli.pad.tolerance import PRINT_TOLERANCE_MM
 from vlcli.survey.adjust import Adjustment, Body
 from vlcli.survey.sheets import SheetArea, Tiling
 
@@ -29,6 +30,7 @@ class MarkerSurvey:
     turn_sigma_rad: float
     scale: float  # ds: its size is (1 + ds) times the file's
     scale_sigma: float
+    corner_sigma_m: float  # the largest per-axis sigma of its four corners as surveyed
     photos: int  # photos that saw it whole
     sheets: tuple[tuple[SheetArea, float], ...]  # the sheets holding it, share of its area
 
@@ -77,22 +79,33 @@ def marker_surveys(pad: Pad, bodies: list[Body], adjustment: Adjustment, seen: d
         centre = np.asarray(m.center_m, dtype=float)
         moved = adjustment.moved(b, centre[None])[0]
         turn, ds = float(adjustment.turn_rad[b]), float(adjustment.scale[b])
-        rel = centre - adjustment.anchors_m[b]
-        c, s = math.cos(turn), math.sin(turn)
-        A = np.zeros((2, k))  # d(centre as built) / d(dx, dy, dtheta[, ds])
-        A[:, :2] = np.eye(2)
-        A[:, 2] = (1 + ds) * np.array([-s * rel[0] - c * rel[1], c * rel[0] - s * rel[1]])
-        if k == 4:
-            A[:, 3] = np.array([c * rel[0] - s * rel[1], s * rel[0] + c * rel[1]])
         cov = adjustment.body_covariance(b)
-        surveyed = dataclasses.replace(m, center_m=(float(moved[0]), float(moved[1])),
-                                       rotation_rad=m.rotation_rad + turn,
-                                       size_m=m.size_m * (1 + ds))
+        A = _point_jacobian(centre - adjustment.anchors_m[b], turn, ds, k)
+        corner_var = [np.diag(J @ cov @ J.T).max() for J in (
+            _point_jacobian(p - adjustment.anchors_m[b], turn, ds, k)
+            for p in m.corners_pad_m()[:, :2])]
+        corner_sigma = math.sqrt(max(max(corner_var), 0.0))
+        surveyed = dataclasses.replace(
+            m, center_m=(float(moved[0]), float(moved[1])), rotation_rad=m.rotation_rad + turn,
+            size_m=m.size_m * (1 + ds),
+            tolerance_m=round(math.hypot(PRINT_TOLERANCE_MM / 1000, corner_sigma), 6))
         out.append(MarkerSurvey(
             m, surveyed, moved - centre, A @ cov @ A.T, turn, math.sqrt(max(cov[2, 2], 0.0)),
-            ds, math.sqrt(max(cov[3, 3], 0.0)) if k == 4 else 0.0,
+            ds, math.sqrt(max(cov[3, 3], 0.0)) if k == 4 else 0.0, corner_sigma,
             int(seen.get((m.dictionary, m.id), 0)), tuple(tiling.shares(m))))
     return out
+
+
+def _point_jacobian(rel: np.ndarray, turn: float, ds: float, k: int) -> np.ndarray:
+    """d(a nominal point as built) / d(dx, dy, dtheta[, ds]) of its body; ``rel`` is the
+    point's nominal offset from the body's anchor."""
+    c, s = math.cos(turn), math.sin(turn)
+    A = np.zeros((2, k))
+    A[:, :2] = np.eye(2)
+    A[:, 2] = (1 + ds) * np.array([-s * rel[0] - c * rel[1], c * rel[0] - s * rel[1]])
+    if k == 4:
+        A[:, 3] = np.array([c * rel[0] - s * rel[1], s * rel[0] + c * rel[1]])
+    return A
 
 
 def verdict(markers: list[MarkerSurvey], tiling: Tiling,
@@ -141,13 +154,15 @@ def _mm(m: MarkerSurvey) -> str:
 
 
 def surveyed_pad(pad: Pad, markers: list[MarkerSurvey]) -> Pad:
+    """The pad as built. Its ``tolerance_mm`` is what the survey cannot see: the printer's own
+    accuracy within a marker and the survey's sigma at the marker's corners, in quadrature."""
     moved = {(m.marker.dictionary, m.marker.id): m.surveyed for m in markers}
     description = pad.description or f"{pad.name} pad"
     if "(surveyed)" not in description:
         description += " (surveyed)"
-    return dataclasses.replace(pad, markers=tuple(moved[(m.dictionary, m.id)]
-                                                  for m in pad.markers),
-                               description=description, source=None)
+    built = tuple(moved[(m.dictionary, m.id)] for m in pad.markers)
+    return dataclasses.replace(pad, markers=built, description=description, source=None,
+                               tolerance_m=max(m.tolerance_m for m in built))
 
 
 def survey_section(markers: list[MarkerSurvey], adjustment: Adjustment, the_verdict: Verdict,

@@ -24,7 +24,7 @@ class SheetArea:
     number: int  # as printed in the sheet's footer: "sheet N of M"
     row: int
     col: int
-    area_m: tuple[float, float, float, float]  # xmin, ymin, xmax, ymax (open-ended at the edges)
+    area_m: tuple[float, float, float, float]  # xmin, ymin, xmax, ymax
 
     @property
     def label(self) -> str:
@@ -46,7 +46,8 @@ class Tiling:
         return self.layout.tiled
 
     def sheet_at(self, xy_m: np.ndarray) -> np.ndarray:
-        """Index into :attr:`sheets` of the sheet showing each pad point (N, 2)."""
+        """Index into :attr:`sheets` of the sheet showing each pad point (N, 2): by the cut
+        lines, so a point beyond the pad's edge counts for the sheet at that edge."""
         xy = np.asarray(xy_m, dtype=float).reshape(-1, 2)
         lay = self.layout
         col_cuts = [self.sheets[c].area_m[0] for c in range(1, lay.columns)]
@@ -69,19 +70,15 @@ class Tiling:
 
 def tiling(pad: Pad, page: str = "a4", margin_mm: float | None = None,
            overlap_mm: float | None = None) -> Tiling:
-    """How ``vl make-pad PAD --page PAGE`` (with these margins) tiles ``pad``."""
+    """How ``vl make-pad PAD --page PAGE`` (with these margins) tiles ``pad``: the visible
+    regions are :func:`vlcli.synth.as_built.sheet_regions`', the one model of the assembly."""
+    from vlcli.synth.as_built import sheet_regions
+
     layout = pad_pdf.plan_layout(
         pad_pdf.pad_artwork(pad), pad_pdf.parse_page(page),
         pad_pdf.DEFAULT_MARGIN_MM if margin_mm is None else margin_mm,
         pad_pdf.DEFAULT_OVERLAP_MM if overlap_mm is None else overlap_mm)
-    half = layout.overlap_mm / 2000
-    areas = []
-    for sheet in layout.sheets:
-        x0, y0, x1, y1 = sheet.window_m
-        area = (x0 + half if sheet.col > 1 else -np.inf, y0 + half if sheet.row < layout.rows
-                else -np.inf, x1 - half if sheet.col < layout.columns else np.inf,
-                y1 - half if sheet.row > 1 else np.inf)
-        number = (sheet.row - 1) * layout.columns + sheet.col  # = its page when tiled
-        areas.append(SheetArea(number, sheet.row, sheet.col,
-                               tuple(float(v) for v in area)))
-    return Tiling(layout, tuple(areas))
+    regions = sheet_regions(pad, page, margin_mm, overlap_mm)
+    return Tiling(layout, tuple(
+        SheetArea((r.row - 1) * layout.columns + r.col, r.row, r.col,  # = its page when tiled
+                  tuple(float(v) for v in r.visible_m)) for r in regions))

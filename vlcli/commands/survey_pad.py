@@ -89,7 +89,8 @@ def _deg(rad: float) -> float:
 
 
 class _Progress:
-    """A rich progress bar on stderr: the photos read and searched, then the adjustment."""
+    """A rich progress bar on stderr (a terminal's: not into a log): the photos read and
+    searched, then the adjustment."""
 
     def __init__(self, enabled: bool) -> None:
         self.enabled, self.progress, self.tasks = enabled, None, {}
@@ -105,7 +106,11 @@ class _Progress:
 
             from vlcli.commands.console import console
 
-            self.progress = Progress(console=console(stderr=True), transient=True)
+            err = console(stderr=True)
+            if not err.is_terminal:
+                self.enabled = False
+                return
+            self.progress = Progress(console=err, transient=True)
             self.progress.start()
         if what not in self.tasks:
             self.tasks[what] = self.progress.add_task(what, total=total)

@@ -93,14 +93,14 @@ def _rot(phi: float) -> np.ndarray:
 
 
 def render_photos(built: Pad, directory: Path, poses: tuple[CameraPose, ...] = SURVEY_POSES,
-                  camera: CameraModel = SURVEY_CAMERA, seed: int = 0):
-    """PNG photos of ``built`` (default effects: noise, blur, vignetting, an asphalt floor),
-    their paths and truths."""
+                  camera: CameraModel = SURVEY_CAMERA, seed: int = 0, surface=None):
+    """PNG photos of ``built`` (default effects: noise, blur, vignetting, an asphalt floor;
+    ``surface``: its curl, vlcli.synth.as_built.AsBuilt.height_m), their paths and truths."""
     import cv2
 
     from vlcli.synth import Effects, SyntheticCamera
 
-    synthetic = SyntheticCamera(camera, built)
+    synthetic = SyntheticCamera(camera, built, surface=surface)
     paths, truths = [], []
     for j, pose in enumerate(poses):
         image, truth = synthetic.capture(pose, Effects(), np.random.default_rng(seed + j))

@@ -44,10 +44,11 @@ def land_sim(scenario: Scenario, sinks, *, speedup: float = math.inf, start_heig
              options: LandOptions | None = None, camera_faults: CameraFaults = CameraFaults(),
              detector: str = "aruco", estimator: str = "joint", filter: str = "none",
              strategy: str = "precland", camera=None, truth_fed: bool = False,
-             controller_config: dict | None = None) -> dict:
+             controller_config: dict | None = None, pad=None) -> dict:
     """Fly one landing; returns the summary (``event: summary``) with the simulator's truth.
     ``truth_fed``: LANDING_TARGET from the simulator's true pose instead of the camera pipeline
-    (the benchmark's baseline)."""
+    (the benchmark's baseline). ``camera`` and ``pad`` replace the camera model and the pad
+    the pipeline is told (default: the scenario's; the simulator still renders its own)."""
     options = options or LandOptions()
     options = replace(options, arm=True, takeoff_m=start_height_m,
                       stream_after_release_s=min(options.stream_after_release_s, 2.0))
@@ -66,7 +67,8 @@ def land_sim(scenario: Scenario, sinks, *, speedup: float = math.inf, start_heig
             source = FaultyCamera(source, camera_faults)
         c = scenario.camera
         mount = CameraMount(c.roll_deg, c.pitch_deg, c.yaw_deg, c.forward_m, c.right_m, c.down_m)
-        pipeline = Pipeline.from_plugins(cam.pad, camera or cam.camera, mount, detector=detector,
+        pipeline = Pipeline.from_plugins(pad or cam.pad, camera or cam.camera, mount,
+                                         detector=detector,
                                          estimator=estimator, filter=filter)
         if truth_fed:
             from vlcli.land.truth import TruthPipeline

@@ -18,6 +18,7 @@ from vlcli.survey.sheets import SheetArea, Tiling
 DEFAULT_TOLERANCE_MM = 1.0  # a sheet this close to its place is left as it is
 SIGNIFICANT = 3.0  # a displacement counts once it is this many sigmas
 STRADDLE_SHARE = 0.98  # a marker with less than this on one sheet lies across a cut line
+SHOWN = 3  # further places off the verdict names (the table and the file list them all)
 
 
 @dataclass(frozen=True)
@@ -127,25 +128,27 @@ def verdict(markers: list[MarkerSurvey], tiling: Tiling,
         key = tuple(s.number for s, share in m.sheets if share >= 1 - STRADDLE_SHARE) \
             if m.straddles else (m.sheets[0][0].number,)
         places.setdefault(key, []).append(m)
-    parts = []
-    for key, ms in places.items():
-        ids = ", ".join(str(m.marker.id) for m in ms)
-        noun = "markers" if len(ms) > 1 else "marker"
-        if not tiling.tiled:
-            parts.append((f"{noun} {ids} {'are' if len(ms) > 1 else 'is'} {_mm(ms[0])} off",
-                          "the print is not what the pad file says"))
-        elif len(key) == 1:
-            sheet = tiling.sheets[key[0] - 1]
-            parts.append((f"{sheet.label} is {_mm(ms[0])} off ({noun} {ids})", "re-tape it"))
-        else:
-            labels = " and ".join(tiling.sheets[n - 1].label for n in key)
-            parts.append((f"{noun} {ids}, across {labels}, {'are' if len(ms) > 1 else 'is'} "
-                          f"{_mm(ms[0])} off", "re-tape them"))
-    (first, fix), rest = parts[0], parts[1:]
-    text = f"{first}: {fix}, or fly with the surveyed file"
+    (key, ms), rest = next(iter(places.items())), list(places.items())[1:]
+    ids = ", ".join(str(m.marker.id) for m in ms)
+    noun, verb = ("markers", "are") if len(ms) > 1 else ("marker", "is")
+    if not tiling.tiled:
+        text = (f"{noun} {ids} {verb} {_mm(ms[0])} off: the print is not what the pad file says"
+                f", fly with the surveyed file")
+    elif len(key) == 1:
+        text = (f"{tiling.sheets[key[0] - 1].label} is {_mm(ms[0])} off ({noun} {ids}): "
+                "re-tape it, or fly with the surveyed file")
+    else:
+        labels = " and ".join(tiling.sheets[n - 1].label for n in key)
+        text = (f"{noun} {ids}, across {labels}, {verb} {_mm(ms[0])} off: re-tape them, or "
+                "fly with the surveyed file")
     if rest:
-        text += "; also " + "; ".join(p for p, _ in rest)
-    sheets = tuple(n for key in places for n in key) if tiling.tiled else ()
+        named = [(" + ".join(f"sheet {n}" for n in k) if tiling.tiled else
+                  f"marker {v[0].marker.id}") + f" {v[0].offset_m * 1000:.1f} mm"
+                 for k, v in rest]
+        more = len(named) - SHOWN
+        text += "; also off: " + ", ".join(named[:SHOWN]) + (f" and {more} more" if more > 0
+                                                             else "")
+    sheets = tuple(n for k in places for n in k) if tiling.tiled else ()
     return Verdict(False, text + firm, sheets, tuple(m.marker.id for m in off))
 
 

@@ -158,14 +158,40 @@ def _mm(m: MarkerSurvey) -> str:
 
 def surveyed_pad(pad: Pad, markers: list[MarkerSurvey]) -> Pad:
     """The pad as built. Its ``tolerance_mm`` is what the survey cannot see: the printer's own
-    accuracy within a marker and the survey's sigma at the marker's corners, in quadrature."""
+    accuracy within a marker and the survey's sigma at the marker's corners, in quadrature.
+    Quiet zones shrink by what their marker moved where the pad would fail the pad file's
+    checks otherwise (markers printed with their quiet zones touching)."""
     moved = {(m.marker.dictionary, m.marker.id): m.surveyed for m in markers}
     description = pad.description or f"{pad.name} pad"
     if "(surveyed)" not in description:
         description += " (surveyed)"
     built = tuple(moved[(m.dictionary, m.id)] for m in pad.markers)
-    return dataclasses.replace(pad, markers=built, description=description, source=None,
-                               tolerance_m=max(m.tolerance_m for m in built))
+    out = dataclasses.replace(pad, markers=built, description=description, source=None,
+                              tolerance_m=max(m.tolerance_m for m in built))
+    if _passes_checks(out):
+        return out
+    # Markers printed with their quiet zones just touching may now overlap by a hair: the
+    # white around each is what it is on the ground, so each quiet zone gives up what its
+    # marker moved (its corners' largest move), and the pad passes the checks as built.
+    quiet = []
+    for m in markers:
+        moves = np.linalg.norm(m.surveyed.corners_pad_m() - m.marker.corners_pad_m(), axis=1)
+        quiet.append(dataclasses.replace(
+            m.surveyed, quiet_zone_m=max(0.0, m.marker.quiet_zone_m - float(moves.max()))))
+    by_key = {(m.dictionary, m.id): m for m in quiet}
+    return dataclasses.replace(out, markers=tuple(by_key[(m.dictionary, m.id)]
+                                                  for m in pad.markers))
+
+
+def _passes_checks(pad: Pad) -> bool:
+    from vlcli.errors import InputError
+    from vlcli.pad.file import pad_from_dict, pad_to_dict
+
+    try:
+        pad_from_dict(pad_to_dict(pad))
+    except InputError:
+        return False
+    return True
 
 
 def survey_section(markers: list[MarkerSurvey], adjustment: Adjustment, the_verdict: Verdict,

@@ -82,6 +82,17 @@ def test_json(work):
     assert data["verdict"] and result.stderr == ""
 
 
+def test_a_camera_file_without_an_image_size_takes_the_first_photos(work):
+    folder, photos, _ = work
+    text = (folder / "camera.yaml").read_text().splitlines()
+    (folder / "nosize.yaml").write_text("\n".join(
+        line for line in text if not line.startswith(("image_width", "image_height"))))
+    result = run([*photos, "--camera", "nosize.yaml", "-o", "s.yaml"], folder)
+    assert result.exit_code == 0, result.output
+    assert "note: the camera file nosize.yaml gives no image size: taking 1600x1200 px from " \
+           "photo0.png" in result.stderr
+
+
 def test_too_few_photos(work):
     folder, photos, _ = work
     line = one_error_line(run([*photos[:2], "--camera", "camera.yaml"], folder))

@@ -128,3 +128,18 @@ def test_a_pad_taped_true_is_as_its_file_says(tmp_path):
     assert result.verdict.ok and result.verdict.sheets == ()
     assert result.verdict.text.startswith("the pad is as its file says: every marker within 1 mm")
     assert max(m.offset_m for m in result.markers) < 0.2e-3
+
+
+def test_fitted_sizes_stay_the_files_on_average(shoot, tmp_path):
+    folder, built, moves, photos, camera = shoot
+    out = tmp_path / "s.yaml"
+    result = survey_pad(photos, pad="aruco-8", camera=camera, output=out, fit_scale=True)
+    want = expected(PAD, built)
+    scales = [m.scale for m in result.markers if m.marker.nested_in is None]
+    assert abs(np.mean(scales)) < 1e-12 and max(abs(s) for s in scales) < 2e-3
+    for m in result.markers:  # the sizes were printed right: still found within 0.3 mm
+        assert np.linalg.norm(m.displacement_m - want[m.marker.id][0]) < 0.3e-3
+        assert load_pad_file(out).marker(m.marker.id).size_m == pytest.approx(
+            m.marker.size_m * (1 + m.scale), abs=1e-9)
+    entry = yaml.safe_load(out.read_text())["survey"]["markers"][0]
+    assert "scale_change_ppm" in entry and entry["scale_sigma_ppm"] > 0

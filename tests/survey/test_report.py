@@ -32,6 +32,15 @@ def test_the_sheet_furthest_off_is_named_first():
                       "re-tape it, or fly with the surveyed file; also off: sheet 41 1.5 mm")
 
 
+def test_more_than_taping_explains_asks_for_the_right_pad_file():
+    ms = [survey_of(m, (40.0, 0.0) if m.id == 3 else (0.0, 0.0)) for m in AR8.markers]
+    v = verdict(ms, A4)
+    assert v.text.startswith("sheet 34 (row 4 / col 7) is 40.0 mm")
+    assert "more than taping explains: is it the pad file it was printed from?" in v.text
+    assert "more than taping" not in verdict([survey_of(m, (5.0, 0.0)) for m in AR8.markers],
+                                             A4).text
+
+
 def test_a_marker_across_a_cut_names_both_sheets():
     ms = [survey_of(m, (3.0, 0.0) if m.id in (246, 164) else (0.0, 0.0)) for m in AR8.markers]
     v = verdict(ms, A4)

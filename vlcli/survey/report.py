@@ -18,6 +18,7 @@ from vlcli.survey.sheets import SheetArea, Tiling
 DEFAULT_TOLERANCE_MM = 1.0  # a sheet this close to its place is left as it is
 SIGNIFICANT = 3.0  # a displacement counts once it is this many sigmas
 STRADDLE_SHARE = 0.98  # a marker with less than this on one sheet lies across a cut line
+TAPING_LIMIT_M = 0.015  # a sheet this far off was hardly taped so: a layout other than the file's
 SHOWN = 3  # further places off the verdict names (the table and the file list them all)
 
 
@@ -141,6 +142,9 @@ def verdict(markers: list[MarkerSurvey], tiling: Tiling,
         labels = " and ".join(tiling.sheets[n - 1].label for n in key)
         text = (f"{noun} {ids}, across {labels}, {verb} {_mm(ms[0])} off: re-tape them, or "
                 "fly with the surveyed file")
+    if ms[0].offset_m > TAPING_LIMIT_M:
+        text += (f" (more than {TAPING_LIMIT_M * 1000:g} mm, more than taping explains: is it "
+                 "the pad file it was printed from?)")
     if rest:
         named = [(" + ".join(f"sheet {n}" for n in k) if tiling.tiled else
                   f"marker {v[0].marker.id}") + f" {v[0].offset_m * 1000:.1f} mm"

@@ -190,7 +190,8 @@ def test_real_world_renders_the_pad_as_built_and_tells_the_pipeline_the_files():
     pad = resolve_pad("aruco-8")
     world = real_world(scenario, camera, pad)
     assert world["camera_file"] == calibration_of(camera, 9)
-    assert world["pad_file"] is pad
+    assert [m.center_m for m in world["pad_file"].markers] == [m.center_m for m in pad.markers]
+    assert world["pad_file"].tolerance_m > 0.0003  # make-pad's, from the A4 tiling
     built = build(pad, seed=9)
     assert [m.center_m for m in world["pad"].markers] == [m.center_m for m in built.pad.markers]
     # The sun's compass bearing in the pad frame: the pad's top edge faces 30 degrees.
@@ -198,7 +199,7 @@ def test_real_world_renders_the_pad_as_built_and_tells_the_pipeline_the_files():
     effects = world.pop("effects")
     assert effects["rolling_shutter_s"] == pytest.approx(0.025)
     view = BodyCamera(camera, world.pop("pad"), PadPlacement(0.0, 0.0, 0.1, 30.0), **world)
-    assert view.camera_file != view.camera and view.pad_file is pad
+    assert view.camera_file != view.camera and view.pad_file is world["pad_file"]
     still = TruePose(0.0, np.array([0.0, 0.0, -1.4]), np.eye(3), np.zeros(3), np.zeros(3))
     _, truth = view.render(still)
     for m in truth.markers:  # the truth is the pad as built, not the file
@@ -219,3 +220,29 @@ def test_auto_exposure_steps_from_frame_to_frame():
     second, _ = view.render(low)
     ratio = second.astype(float)[first > 30] / first.astype(float)[first > 30]
     assert np.median(ratio) == pytest.approx(2 ** (-1 / 3), abs=0.02)
+
+
+def test_the_rolling_shutter_follows_the_vehicles_motion():
+    from vlcli.synth.effects import Effects
+    from vlcli.synth.world import project_scene
+
+    camera = load_camera("seed-002").scaled(320, 180)
+    pad = resolve_pad("aruco-8")
+    placement = PadPlacement(0.0, 0.0, 0.1, 0.0)
+    view = BodyCamera(camera, pad, placement,
+                      effects=Effects.none().with_(rolling_shutter_s=0.03))
+    moving = TruePose(0.0, np.array([0.0, 0.0, -1.2]), np.eye(3), np.array([2.0, 0.0, 0.0]),
+                      np.array([0.0, 0.0, 0.5]))
+    motion = view.motion_of(moving)
+    # North is the pad's +y when the pad's top faces north; the body yaws at 0.5 rad/s,
+    # the camera (looking down, image top forward) about its optical axis, +z.
+    np.testing.assert_allclose(motion.v_pad_mps, [0.0, 2.0, 0.0], atol=1e-6)
+    np.testing.assert_allclose(motion.omega_cam_radps, [0.0, 0.0, 0.5], atol=1e-6)
+    _, truth = view.render(moving)
+    _, still = BodyCamera(camera, pad, placement).render(moving)
+    pose = view.pose_of(moving)
+    for m, s in zip(truth.markers, still.markers):
+        want = project_scene(m.marker.corners_pad_m()[:, :2], camera, pose, motion=motion,
+                             readout_s=0.03)
+        np.testing.assert_allclose(m.corners_px, want, atol=1e-9)
+        assert np.abs(m.corners_px - s.corners_px).max() > 0.5

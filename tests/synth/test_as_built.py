@@ -7,7 +7,8 @@ import pytest
 
 from vlcli.pad import pdf
 from vlcli.pad.resolve import resolve_pad
-from vlcli.synth.as_built import build, joints_from_centre, pad_as_built, sheet_regions
+from vlcli.synth.as_built import (build, joints_from_centre, pad_as_built, printed_pad_file,
+                                  sheet_regions)
 
 
 @pytest.fixture(scope="module")
@@ -22,7 +23,10 @@ def test_visible_regions_tile_the_pad_like_make_pad(pad):
     half = layout.overlap_mm / 2000
     for region, sheet in zip(regions, layout.sheets):
         x0, y0, x1, y1 = sheet.window_m
+        last_col, last_row = sheet.col == layout.columns, sheet.row == layout.rows
         assert region.visible_m[0] == pytest.approx(x0 + (half if sheet.col > 1 else 0))
+        assert region.visible_m[1] == pytest.approx(y0 + (0 if last_row else half))
+        assert region.visible_m[2] == pytest.approx(x1 - (0 if last_col else half))
         assert region.visible_m[3] == pytest.approx(y1 - (half if sheet.row > 1 else 0))
     # Neighbours meet on the cut line, the middle of their overlap: no gap, no overlap.
     cols = layout.columns
@@ -123,7 +127,7 @@ def test_curl_lifts_sheet_edges_not_centres(pad):
     sheet = max(built.sheets, key=lambda s: s.curl_m)
     assert sheet.curl_m > 0
     cx, cy = sheet.centre_m
-    x0, y0, x1, y1 = sheet.visible_m
+    _, _, x1, y1 = sheet.visible_m
     edge = (x1, cy) if sheet.curl_axis == "x" else (cx, y1)
     k = built.sheets.index(sheet)
     inside = built.sheet_of(np.array([[cx, cy]]))[0] == k
@@ -146,3 +150,16 @@ def test_the_curl_does_not_change_where_the_markers_are(pad):
     flat = pad_as_built(pad, seed=5)
     curled = build(pad, seed=5, curl_mm=4.0).pad
     assert [m.center_m for m in flat.markers] == [m.center_m for m in curled.markers]
+
+
+def test_the_printed_pad_file_is_make_pads(pad, tmp_path):
+    from vlcli.pad.file import load_pad_file
+    from vlcli.pad.make import make_pad
+
+    told = printed_pad_file(pad)
+    make_pad(tmp_path / "pad.pdf", pad="aruco-8")
+    written = load_pad_file(tmp_path / "pad.yaml")
+    assert told.tolerance_m == pytest.approx(written.tolerance_m)
+    assert [m.tolerance_m for m in told.markers] == pytest.approx(
+        [m.tolerance_m for m in written.markers])
+    assert [m.center_m for m in told.markers] == [m.center_m for m in pad.markers]

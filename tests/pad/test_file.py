@@ -216,3 +216,14 @@ def test_a_bad_tolerance_names_the_field_and_the_value(tmp_path, value, message)
     assert f"markers[0].{message}" in problems_of(tmp_path, text)
     assert message in problems_of(tmp_path, f"tolerance_mm: {value}\n" + text.replace(
         f", tolerance_mm: {value}", ""))
+
+
+def test_a_survey_section_is_read_past_and_must_be_a_mapping(tmp_path):
+    """vl survey-pad's record (docs/survey-pad.md): the loader takes it, vl reads nothing from it."""
+    data = {"name": "p", "dictionary": "6x6_250",
+            "markers": [{"id": 1, "size_mm": 100, "center_mm": [0, 0]}],
+            "survey": {"gauge": "centroid", "markers": [{"id": 1, "displacement_mm": [0.1, 0]}]}}
+    assert load_pad_file(write(tmp_path, data)).marker(1).center_m == (0.0, 0.0)
+    data["survey"] = [1, 2]
+    with pytest.raises(InputError, match=r"survey: must be a mapping \(as vl survey-pad writes"):
+        load_pad_file(write(tmp_path, data))

@@ -88,7 +88,7 @@ def survey_pad(images: list[str], *, pad: str, camera: str, output: str | Path |
     reference = _reference(bodies, the_pad, reference_marker)
     layout = tiling(the_pad, page, margin_mm, overlap_mm)
     inputs = expand(images)
-    if len(inputs) < MIN_PHOTOS:
+    if len(inputs) < MIN_PHOTOS and not any(i.video for i in inputs):  # a video: its frames
         raise InputError(f"{len(inputs)} photo(s) given: a survey needs at least {MIN_PHOTOS} "
                          "(6 or more, from different sides, make a firm one)")
     notes: list[str] = []

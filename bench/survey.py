@@ -34,9 +34,9 @@ import numpy as np
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "tests"))  # support: test-only helpers
 
-from vlcli.land.events import NullSink, Sinks  # noqa: E402
-from vlcli.land.sim_run import land_sim  # noqa: E402
-from vlcli.sim.scenario import load_scenario  # noqa: E402
+from vlcli.land.events import NullSink, Sinks
+from vlcli.land.sim_run import land_sim
+from vlcli.sim.scenario import load_scenario
 
 LOW_M = 1.5
 
@@ -68,6 +68,7 @@ class Errors(NullSink):
 def survey(scenario, folder: Path):
     """The pad the simulator renders for ``scenario`` and the file vl survey-pad makes of it."""
     from support.survey_photos import SURVEY_CAMERA, render_photos
+
     from vlcli.camera.file import save_camera
     from vlcli.pad.resolve import resolve_pad
     from vlcli.sim.camera_source import real_world, scenario_camera

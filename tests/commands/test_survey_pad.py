@@ -2,16 +2,15 @@
 (exit status 2, nothing written) for each kind of bad input."""
 
 import json
-import math
 import os
 import shutil
 
 import cv2
 import numpy as np
 import pytest
+from support.survey_photos import SURVEY_CAMERA, displaced_by_sheets, render_photos
 from typer.testing import CliRunner
 
-from support.survey_photos import SURVEY_CAMERA, displaced_by_sheets, render_photos
 from vlcli.camera.file import save_camera
 from vlcli.cli import app
 from vlcli.pad.file import dump_pad, load_pad_file

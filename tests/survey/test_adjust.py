@@ -6,8 +6,8 @@ import math
 
 import numpy as np
 import pytest
-
 from support.survey_photos import SURVEY_CAMERA, SURVEY_POSES, displaced_by_sheets, expected
+
 from vlcli.pad.resolve import resolve_pad
 from vlcli.survey.adjust import Observation, adjust, bodies_of
 

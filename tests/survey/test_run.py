@@ -7,12 +7,11 @@ import math
 import numpy as np
 import pytest
 import yaml
+from support.survey_photos import SURVEY_CAMERA, displaced_by_sheets, expected, render_photos
 
-from support.survey_photos import displaced_by_sheets, expected, render_photos, SURVEY_CAMERA
 from vlcli.camera.file import save_camera
 from vlcli.pad.file import load_pad_file
 from vlcli.pad.resolve import resolve_pad
-from vlcli.pipeline.inputs import read_all
 from vlcli.pipeline.locate import Locator
 from vlcli.survey.run import survey_pad
 
@@ -33,7 +32,7 @@ def shoot(tmp_path_factory):
 
 @pytest.mark.parametrize("reference", [None, 1])
 def test_recovers_seeded_sheet_displacements_within_0_3_mm(shoot, tmp_path, reference):
-    folder, built, moves, photos, camera = shoot
+    _, built, moves, photos, camera = shoot
     assert len(photos) == 6
     sizes = [np.linalg.norm(m.shift_m) * 1000 for m in moves.values()]
     assert min(sizes) >= 1.0 and max(sizes) <= 5.0 and len(moves) == 7
@@ -51,7 +50,7 @@ def test_recovers_seeded_sheet_displacements_within_0_3_mm(shoot, tmp_path, refe
 
 
 def test_the_verdict_names_the_sheet_furthest_off(shoot, tmp_path):
-    folder, built, moves, photos, camera = shoot
+    _, built, _, photos, camera = shoot
     result = survey_pad(photos, pad="aruco-8", camera=camera, output=tmp_path / "s.yaml")
     want = expected(PAD, built)
     worst = max(PAD.markers, key=lambda m: np.linalg.norm(want[m.id][0]))
@@ -66,7 +65,7 @@ def test_the_verdict_names_the_sheet_furthest_off(shoot, tmp_path):
 
 
 def test_the_surveyed_file_is_a_pad_file_the_locator_fits_better(shoot, tmp_path):
-    folder, built, moves, photos, camera = shoot
+    *_, photos, camera = shoot
     out = tmp_path / "surveyed.yaml"
     result = survey_pad(photos, pad="aruco-8", camera=camera, output=out)
     surveyed = load_pad_file(out)
@@ -131,7 +130,7 @@ def test_a_pad_taped_true_is_as_its_file_says(tmp_path):
 
 
 def test_fitted_sizes_stay_the_files_on_average(shoot, tmp_path):
-    folder, built, moves, photos, camera = shoot
+    _, built, _, photos, camera = shoot
     out = tmp_path / "s.yaml"
     result = survey_pad(photos, pad="aruco-8", camera=camera, output=out, fit_scale=True)
     want = expected(PAD, built)

@@ -19,8 +19,15 @@ from vlcli.pad import Pad
 from vlcli.pipeline.inputs import Item, expand, read
 from vlcli.survey.adjust import Adjustment, Observation, adjust, bodies_of
 from vlcli.survey.observe import Photo, observe
-from vlcli.survey.report import (DEFAULT_TOLERANCE_MM, MarkerSurvey, Verdict, marker_surveys,
-                                 survey_section, surveyed_pad, verdict)
+from vlcli.survey.report import (
+    DEFAULT_TOLERANCE_MM,
+    MarkerSurvey,
+    Verdict,
+    marker_surveys,
+    survey_section,
+    surveyed_pad,
+    verdict,
+)
 from vlcli.survey.sheets import Tiling, tiling
 
 MIN_PHOTOS = 3  # fewer leave no redundancy to check a camera pose against

@@ -51,7 +51,11 @@ def test_recovers_seeded_sheet_displacements_within_0_3_mm(shoot, tmp_path, refe
 
 def test_the_verdict_names_the_sheet_furthest_off(shoot, tmp_path):
     _, built, _, photos, camera = shoot
-    result = survey_pad(photos, pad="aruco-8", camera=camera, output=tmp_path / "s.yaml")
+    steps = []
+    result = survey_pad(photos, pad="aruco-8", camera=camera, output=tmp_path / "s.yaml",
+                        progress=lambda *step: steps.append(step))
+    assert steps == [("detecting", j, 6) for j in range(1, 7)] + [("adjusting", 0, 1),
+                                                                  ("adjusting", 1, 1)]
     want = expected(PAD, built)
     worst = max(PAD.markers, key=lambda m: np.linalg.norm(want[m.id][0]))
     assert not result.verdict.ok

@@ -251,3 +251,61 @@ def test_opencvs_own_sample_camera_file_checks_its_own_photos(realdata, tmp_path
     assert result.exit_code == 0, result.output
     assert "gives no image size: taking 640x480 px from" in result.stderr
     assert json.loads(result.stdout)["rms_px"] < 0.25
+
+
+def test_check_refuses_a_camera_file_with_a_plain_list(images, tmp_path):
+    bad = tmp_path / "cv.yaml"
+    bad.write_text("%YAML:1.0\n---\nimage_width: 640\nimage_height: 360\n"
+                   "camera_matrix: [500., 0., 320., 0., 500., 180., 0., 0., 1.]\n")
+    result = vl("calibrate", "check", bad, images, *BOARD_ARGS)
+    assert result.exit_code == 2 and "Traceback" not in result.output, result.output
+    lines = result.output.strip().splitlines()
+    assert len(lines) == 1, result.output
+    assert lines[0].startswith(f"error: {bad}: camera_matrix: a plain list: write it as an "
+                               "!!opencv-matrix")
+
+
+@pytest.mark.parametrize("case", ["report under a file", "report file is a folder",
+                                  "camera folder missing"])
+def test_nothing_is_written_until_everything_can_be(case, images, tmp_path):
+    out, report = tmp_path / "camera.yaml", tmp_path / "report"
+    out.write_text("the old calibration\n")
+    (tmp_path / "afile").write_text("")
+    if case == "report under a file":
+        report = tmp_path / "afile" / "report"
+    elif case == "report file is a folder":
+        (report / "view_errors.png").mkdir(parents=True)
+    else:
+        out = tmp_path / "gone" / "camera.yaml"
+    result = vl("calibrate", *sorted(images.glob("*.png"))[:6], *BOARD_ARGS, "-o", out,
+                "--report", report)
+    assert result.exit_code == 2, result.output
+    assert result.stderr.startswith("error: ") and result.stderr.count("\n") == 1, result.stderr
+    assert "Traceback" not in result.output
+    if case == "camera folder missing":
+        assert not out.parent.exists() and not report.exists()  # no report made for nothing
+    else:
+        assert (tmp_path / "camera.yaml").read_text() == "the old calibration\n"
+    left = sorted(p.relative_to(tmp_path).as_posix() for p in tmp_path.rglob("*"))
+    expected = {"report under a file": ["afile", "camera.yaml"],
+                "report file is a folder": ["afile", "camera.yaml", "report",
+                                            "report/view_errors.png"],
+                "camera folder missing": ["afile", "camera.yaml"]}[case]
+    assert left == expected  # no temporary file anywhere
+
+
+def test_calibrate_with_a_nan_board_file_is_one_line(tmp_path):
+    import cv2
+
+    board = tmp_path / "board.yaml"
+    board.write_text("board: charuco\nsquares: [7, 5]\nsquare_size_mm: .nan\n"
+                     "marker_size_mm: 22\n")
+    image = tmp_path / "view.png"
+    cv2.imwrite(str(image), np.full((480, 640), 255, np.uint8))
+    out = tmp_path / "camera.yaml"
+    result = CliRunner().invoke(app, ["calibrate", str(image), "--board", str(board),
+                                      "-o", str(out)])
+    assert result.exit_code == 2, result.output
+    assert result.output == f"error: {board}: square_size_mm: nan must be a number > 0 and " \
+                            "at most 1000\n"
+    assert not out.exists()

@@ -407,3 +407,25 @@ def test_the_real_photos_are_located(realdata, tmp_path):
     assert result.exit_code == 0, result.output
     rows = [json.loads(line) for line in result.output.splitlines() if line.startswith("{")]
     assert len(rows) == 3 and all(r["found"] and r["marker_ids"] == [0] for r in rows)
+
+
+def test_a_pad_file_with_nan_is_refused_with_the_field_named(frames, tmp_path):
+    bad = tmp_path / "nan.yaml"
+    bad.write_text("vl_pad: 1\ndictionary: 6x6_250\nmarkers:\n"
+                   "  - {id: 1, size_mm: 100, center_mm: [0, .nan]}\n")
+    result = runner().invoke(app, ["locate", str(frames / "near.png"), "--pad", str(bad)])
+    assert result.exit_code == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in result.output, result.output
+    assert lines[0] == f"error: {bad}: markers[0].center_mm: [0, nan]: y nan is not a finite number"
+
+
+def test_an_opencv_camera_file_with_too_few_numbers_is_refused(frames, tmp_path):
+    bad = tmp_path / "cv.yaml"
+    bad.write_text("%YAML:1.0\n---\nimage_width: 640\nimage_height: 360\n"
+                   "camera_matrix: !!opencv-matrix\n  rows: 3\n  cols: 3\n  dt: d\n"
+                   "  data: [500., 0., 320., 0., 500., 180., 0., 0.]\n")
+    result = runner().invoke(app, ["locate", str(frames / "near.png"), "--camera", str(bad)])
+    assert result.exit_code == 2 and "Traceback" not in result.output, result.output
+    assert result.stderr.strip() == (f"error: {bad}: camera_matrix: data has 8 numbers, "
+                                     "rows x cols is 3 x 3 = 9")

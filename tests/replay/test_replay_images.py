@@ -142,6 +142,10 @@ def test_images_without_times_are_skipped_by_name_and_the_rest_replayed(rendered
             "...): skipped") in result.output
     check_poses(csv_rows(tmp_path / "out" / "aruco_joint_none.csv"), rendered[1],
                 [round(t, 2) for t in kept])
+    wrote = next(line for line in result.output.splitlines() if line.startswith("wrote: "))
+    names = wrote.removeprefix("wrote: ").split(", ")
+    assert "aruco_joint_none.csv" in names and "aruco_joint_none.jsonl" in names, wrote
+    assert all((tmp_path / "out" / name).is_file() for name in names), wrote
 
 
 def test_an_unreadable_image_is_skipped_and_the_rest_replayed(rendered, tmp_path):
@@ -251,3 +255,12 @@ def test_a_mount_is_parsed_and_a_bad_one_refused(rendered, tmp_path):
                     "--mount", "0,0,0", "--out", tmp_path / "out")
     check_poses(csv_rows(tmp_path / "out" / "aruco_joint_none.csv"), rendered[1])
     assert s["frames"] == len(TIMES_S)
+
+
+def test_a_camera_file_with_a_huge_skew_is_refused(rendered, tmp_path):
+    bad = tmp_path / "cv.yaml"
+    bad.write_text("%YAML:1.0\n---\nimage_width: 640\nimage_height: 360\n"
+                   "camera_matrix: !!opencv-matrix\n  rows: 3\n  cols: 3\n  dt: d\n"
+                   "  data: [500., 2.0e+5, 320., 0., 500., 180., 0., 0., 1.]\n")
+    one_error(invoke(rendered[0], "--camera", bad, "--no-video"), str(bad),
+              "camera_matrix: skew K[0][1] = 200000 px: vl's camera model has none")

@@ -26,9 +26,9 @@ def test_every_package_directory_is_listed_in_pyproject():
 # The top level shows the house's rooms: capabilities are packages, only cross-cutting modules
 # stand beside them.
 TOP_LEVEL_MODULES = {"__init__", "__main__", "atomic", "cli", "errors", "frames", "geometry",
-                     "hookspecs", "plugins", "types", "yaml_file"}
+                     "hookspecs", "plugin_calls", "plugins", "types", "yaml_file"}
 CAPABILITIES = {"calibration", "camera", "commands", "detection", "estimation", "filtering", "land",
-                "mavlink", "pad", "pipeline", "sim", "synth"}
+                "mavlink", "pad", "pipeline", "sim", "survey", "synth"}
 
 
 def test_the_top_level_is_grouped_by_capability():

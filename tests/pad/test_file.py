@@ -266,3 +266,14 @@ def test_a_pad_of_100_m_is_still_read(tmp_path):
     pad = load_pad_file(write(tmp_path, {"vl_pad": 1, "dictionary": "6x6_250", "markers": [
         {**MARKER, "size_mm": 100_000}]}))
     assert pad.markers[0].size_m == 100.0
+
+
+def test_a_survey_section_is_read_past_and_must_be_a_mapping(tmp_path):
+    """vl survey-pad's record (docs/survey-pad.md): the loader takes it, vl reads nothing from it."""
+    data = {"name": "p", "dictionary": "6x6_250",
+            "markers": [{"id": 1, "size_mm": 100, "center_mm": [0, 0]}],
+            "survey": {"gauge": "centroid", "markers": [{"id": 1, "displacement_mm": [0.1, 0]}]}}
+    assert load_pad_file(write(tmp_path, data)).marker(1).center_m == (0.0, 0.0)
+    data["survey"] = [1, 2]
+    with pytest.raises(InputError, match=r"survey: must be a mapping \(as vl survey-pad writes"):
+        load_pad_file(write(tmp_path, data))

@@ -25,7 +25,7 @@ MAX_PAD_MM = 100_000.0  # no length or coordinate in a pad file beyond 100 m (do
 NEST_SLACK_CELLS = 0.12
 
 _TOP_KEYS = {"vl_pad", "name", "description", "dictionary", "extent_mm", "markers", "rings",
-             "nested_squares", "tolerance_mm"}
+             "nested_squares", "tolerance_mm", "survey"}
 _MARKER_KEYS = {"id", "size_mm", "center_mm", "rotation_deg", "dictionary", "quiet_zone_mm",
                 "nested_in", "tolerance_mm"}
 MAX_TOLERANCE_MM = 50.0  # a pad built more loosely than this cannot be checked against a pose
@@ -390,6 +390,10 @@ def pad_from_dict(data: Any, source: str | None = None) -> Pad:
         check.fail("name", f"{name!r} must be a non-empty string")
         name = "pad"
     tolerance = _tolerance(check, data, "")
+    if "survey" in data and not isinstance(data["survey"], dict):
+        # vl survey-pad's record of how the markers were measured; it reads nothing from it
+        check.fail("survey", f"must be a mapping (as vl survey-pad writes it, "
+                             f"docs/survey-pad.md), got {data['survey']!r}")
     base_dir = Path(source).parent if source else None
     default_dict = (_dictionary(check, data["dictionary"], "dictionary", base_dir)
                     if "dictionary" in data else None)

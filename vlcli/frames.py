@@ -24,8 +24,8 @@ from vlcli.geometry import CameraPose, rot_x, rot_y, rot_z
 
 LOCATION_SCALING_FACTOR_M = 0.011131884502145034  # metres per 1e-7 degree of latitude
 
-MAX_MOUNT_ANGLE_DEG = 360.0  # a mount's roll, pitch, yaw: at most one turn either way
-MAX_MOUNT_OFFSET_M = 10.0  # a camera further than this from the vehicle's centre is a typo
+MAX_MOUNT_ANGLE_DEG = 180.0  # a mount's roll, pitch, yaw: half a turn either way covers every angle
+MAX_MOUNT_OFFSET_M = 5.0  # a camera further than this from the vehicle's centre is a typo
 
 # Columns: the camera's x (image right), y (image down), z (optical axis) in body FRD.
 R_BODY_CAM_DOWN = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])

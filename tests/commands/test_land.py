@@ -106,8 +106,8 @@ def test_world_options_are_checked_in_the_unit_typed_before_anything_is_recorded
     (["--heartbeat-timeout-s", "-1"], "--heartbeat-timeout-s: -1 is out of range (0, 3600]"),
     (["--hold-s", "nan"], "--hold-s: nan is not a finite number"),
     (["--baud", "-5"], "--baud: -5 is out of range [1, 1e+07]"),
-    (["--mount", "nan,0,0"], "--mount roll_deg: nan is not a finite number"),
-    (["--mount", "0,0,0,0,0,1e9"], "--mount down_m: 1e+09 is out of range [-5, 5]"),
+    (["--mount", "nan,0,0"], "--mount: roll_deg nan is not a finite number"),
+    (["--mount", "0,0,0,0,0,1e9"], "--mount: down_m 1e+09 is beyond +-5 m"),
 ])
 def test_numeric_options_are_finite_and_in_range_before_anything_connects(args, message):
     # port 1 refuses connections: anything that got as far as connecting would say so instead

@@ -111,8 +111,8 @@ def _listing(path):
 @pytest.mark.parametrize("args, said", [
     (["--mount", "nan,0,0"], "error: --mount: roll_deg nan is not a finite number\n"),
     (["--mount", "0,0,0,0,inf,0"], "error: --mount: right_m inf is not a finite number\n"),
-    (["--mount", "720,0,0"], "error: --mount: roll_deg 720 is beyond +-360 deg\n"),
-    (["--mount", "0,0,0,0,0,1e6"], "error: --mount: down_m 1e+06 is beyond +-10 m\n"),
+    (["--mount", "720,0,0"], "error: --mount: roll_deg 720 is beyond +-180 deg\n"),
+    (["--mount", "0,0,0,0,0,1e6"], "error: --mount: down_m 1e+06 is beyond +-5 m\n"),
     (["--offset-s", "inf"], "error: --offset-s: inf s: the clock offset must be a finite "
                             "number of seconds within +-1e+10\n"),
     (["--offset-s", "nan"], "error: --offset-s: nan s: the clock offset must be a finite "

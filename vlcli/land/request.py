@@ -25,7 +25,6 @@ from vlcli.sim.options import scenario_from_options
 
 
 _HEIGHT = "max_height_m"  # a bound that is this option's value
-MAX_MOUNT_OFFSET_M = 5.0  # the camera's offset from the centre of mass, each axis
 
 
 def _number(default, lo: float | None = None, hi: float | str | None = None, *,
@@ -256,10 +255,11 @@ def parse_mount(text: str | None) -> CameraMount:
     if len(values) not in (3, 6):
         raise InputError(f"{text!r}: expected ROLL,PITCH,YAW degrees [,FORWARD,RIGHT,DOWN "
                          "metres]", field="--mount")
-    for f, value in zip(dataclasses.fields(CameraMount), values):
-        limit = 180 if f.name.endswith("_deg") else MAX_MOUNT_OFFSET_M
-        check_number(value, field=f"--mount {f.name}", lo=-limit, hi=limit)
-    return CameraMount(*values)
+    mount = CameraMount(*values)
+    problem = mount.problem()
+    if problem:
+        raise InputError(problem, field="--mount")
+    return mount
 
 
 def _camera(spec: str | None):

@@ -3,6 +3,7 @@ known vehicle pose over the aruco-8 pad (seed 002's camera), noised, estimated, 
 estimator's covariance convention and the filter's must agree for these errors to stay within
 the covariance the filter reports."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -33,7 +34,12 @@ def detections(pad, camera, cam_pose, rng, sigma_px):
 
 
 def test_joint_poses_through_the_filter_stay_within_its_covariance():
-    pad, camera = resolve_pad("aruco-8"), load_camera("seed-002")
+    # an exact world: the files say so (no calibration error, the pad exactly as its file), so
+    # the covariance is the corner noise's alone and must match the scatter it describes
+    pad = dataclasses.replace(resolve_pad("aruco-8"), tolerance_m=0.0)
+    camera = load_camera("seed-002")
+    camera = dataclasses.replace(camera, metadata={**(camera.metadata or {}),
+                                                   "projection_sigma_px": 0.0})
     estimator = plugins.registry().get("estimators", "joint").factory(pad, camera)
     placement = PadPlacement(2.0, 1.0, 0.0, -60.0)
     mount = CameraMount(pitch_deg=3.0, forward_m=0.1, down_m=0.05)

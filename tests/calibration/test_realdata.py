@@ -1,8 +1,6 @@
 """OpenCV's own four ChArUco photos (../shared/realdata/opencv_charuco_calib/)."""
 
-from pathlib import Path
 
-import pytest
 
 from vlcli.pad.board import make_board
 from vlcli.calibration.inputs import Frames, expand

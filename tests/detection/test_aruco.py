@@ -10,7 +10,6 @@ with blur, which merges that quiet zone with the marker around it (1.5 allowed).
 
 from __future__ import annotations
 
-from pathlib import Path
 
 import numpy as np
 import pytest

@@ -1,6 +1,5 @@
 """Each fault in flight has a safe, tested behaviour (docs/land.md, the safety table)."""
 
-import math
 
 from vlcli.land.camera_faults import CameraFaults
 

@@ -1,6 +1,5 @@
 """Small cameras and targets, and the brute-force renderer, to check the synthetic camera."""
 
-import numpy as np
 import pytest
 
 from vlcli.camera import FISHEYE, CameraModel

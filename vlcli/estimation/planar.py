@@ -68,7 +68,6 @@ def _check_general_position(pts: np.ndarray, what: str, names, source: str | Non
     extent = float(np.ptp(pts, axis=0).max())
     tol = 1e-6 * max(extent, 1e-12)
     dist, nearest = cKDTree(pts).query(pts, k=2)  # each point itself and its nearest other
-    other = np.where(nearest[:, 0] == np.arange(len(pts)), nearest[:, 1], nearest[:, 0])
     gap = np.where(nearest[:, 0] == np.arange(len(pts)), dist[:, 1], dist[:, 0])
     repeated = np.flatnonzero(gap <= tol)
     if len(repeated):

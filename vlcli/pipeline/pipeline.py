@@ -10,7 +10,6 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
-import numpy as np
 
 from vlcli import plugins
 from vlcli.camera import CameraModel

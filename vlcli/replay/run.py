@@ -168,7 +168,7 @@ def _overlap_note(rec: Recording, refs, inputs, info: dict | None) -> None:
         return
     without = sum(1 for i in inputs if i.attitude is None)
     if not without:
-        rec.used.append(f"attitude for every frame from the telemetry log")
+        rec.used.append("attitude for every frame from the telemetry log")
         return
     span = ""
     if info and "start_s" in info:

@@ -4,7 +4,6 @@ optionally a PNG raster; everything is written or nothing is.
 
 from __future__ import annotations
 
-import os
 import struct
 import zlib
 from dataclasses import dataclass
@@ -14,7 +13,7 @@ from typing import Callable
 import numpy as np
 
 from vlcli.pad import pdf as pad_pdf
-from vlcli.atomic import Staging
+from vlcli.atomic import Staging, same_file
 from vlcli.errors import InputError
 
 DEFAULT_DPI = 300
@@ -120,7 +119,7 @@ def make_pad(output: str | Path | None = None, *, pad: str | None = None, board:
                          source=str(pdf_path))
     yaml_path, png_path = pdf_path.with_suffix(".yaml"), pdf_path.with_suffix(".png")
     source = getattr(the_pad, "source", None)
-    yaml_written = not (source and _same_file(source, yaml_path))
+    yaml_written = not (source and same_file(source, yaml_path))
     targets = [pdf_path] + ([yaml_path] if yaml_written else []) + ([png_path] if png else [])
     _check_targets(targets)
 
@@ -182,13 +181,6 @@ def _png_size(bounds_m, dpi) -> tuple[int, int]:
         raise InputError(f"{dpi} dpi makes a {size[0]} x {size[1]} px image, more than "
                          f"{MAX_PNG_PIXELS // 1_000_000} megapixels: lower it", field="--dpi")
     return size
-
-
-def _same_file(a, b) -> bool:
-    try:
-        return os.path.samefile(a, b)
-    except OSError:
-        return False
 
 
 def _check_targets(targets: list[Path]) -> None:

@@ -5,7 +5,6 @@ work that depends on it, each problem named with its file and field."""
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -13,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from vlcli import plugins
+from vlcli.atomic import same_file
 from vlcli.camera import CameraModel, with_image_size
 from vlcli.errors import InputError, VlError
 from vlcli.pad import Pad
@@ -151,7 +151,7 @@ def _output_path(output, pad: Pad) -> Path:
     if path.suffix.lower() not in (".yaml", ".yml"):
         raise InputError("the surveyed pad file must be a .yaml file", source=str(path),
                          field="--output")
-    if pad.source is not None and _same_file(pad.source, path):
+    if pad.source is not None and same_file(pad.source, path):
         raise InputError("is the pad file being surveyed: write the surveyed pad beside it, "
                          "under another name (the nominal file is kept)", source=str(path),
                          field="--output")
@@ -161,13 +161,6 @@ def _output_path(output, pad: Pad) -> Path:
         raise InputError(f"no such directory {str(path.parent)!r}", source=str(path),
                          field="--output")
     return path
-
-
-def _same_file(a, b) -> bool:
-    try:
-        return os.path.samefile(a, b)
-    except OSError:
-        return False
 
 
 def _reference(bodies, pad: Pad, marker_id: int | None) -> int | None:

@@ -129,15 +129,21 @@ def _render(shot: Shot) -> np.ndarray:
     return _effects(ideal, shot.noise_sigma, shot.blur_px, shot.seed)
 
 
-def render_all(shots: list[Shot], workers: int, oversample: int) -> list[np.ndarray]:
+def pool_map(fn, items, workers: int, setup, initargs: tuple, chunksize: int = 1) -> list:
+    """``[fn(i) for i in items]`` after ``setup(*initargs)``, in ``workers`` forked processes
+    when more than one."""
     if workers <= 1:
-        _setup(oversample)
-        return [_render(s) for s in shots]
+        setup(*initargs)
+        return [fn(i) for i in items]
     import multiprocessing
 
     ctx = multiprocessing.get_context("fork")
-    with ctx.Pool(workers, initializer=_setup, initargs=(oversample,)) as pool:
-        return pool.map(_render, shots, chunksize=1)
+    with ctx.Pool(workers, initializer=setup, initargs=initargs) as pool:
+        return pool.map(fn, items, chunksize=chunksize)
+
+
+def render_all(shots: list[Shot], workers: int, oversample: int) -> list[np.ndarray]:
+    return pool_map(_render, shots, workers, _setup, (oversample,))
 
 
 def whole_marker_in_view(pad, camera, pose) -> bool:

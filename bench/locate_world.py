@@ -115,14 +115,9 @@ def render(shot):
 
 
 def render_all(shots, workers: int, oversample: int):
-    if workers <= 1:
-        setup(oversample)
-        return [render(s) for s in shots]
-    import multiprocessing
+    from locate import pool_map
 
-    ctx = multiprocessing.get_context("fork")
-    with ctx.Pool(workers, initializer=setup, initargs=(oversample,)) as pool:
-        return pool.map(render, shots, chunksize=2)
+    return pool_map(render, shots, workers, setup, (oversample,), chunksize=2)
 
 
 @dataclass

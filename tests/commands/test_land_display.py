@@ -99,3 +99,10 @@ def test_a_summary_with_the_latency_budget_reads_as_words():
         "outcome": "disarmed after landing"}))
     assert text == ("summary: landed yes, latency budget (camera 60, link one way 0.5) ms, "
                     "outcome disarmed after landing")
+
+
+def test_a_missing_figure_reads_as_a_dash_without_its_unit():
+    # a run stopped by a signal has no latency budget: "latency budget -", not "- ms"
+    text = event_text(Event(0.0, "summary", "stopped", data={
+        "latency_budget_ms": None, "touchdown_error_m": 0.02}))
+    assert text == "summary: latency budget -, touchdown error 0.02 m"

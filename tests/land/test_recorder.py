@@ -213,3 +213,16 @@ def test_models_known_later_are_written_later(tmp_path):
         rec.write_models(pad=pad, camera=camera)
     log = Log(tmp_path / "run")
     assert log.pad().markers == pad.markers and np.array_equal(log.camera().K, camera.K)
+
+
+def test_truth_is_written_once_per_frame_though_the_runner_also_records_it(tmp_path):
+    # the runner hands each frame to the sinks and records its truth as a stream too: the
+    # recorder keeps the frame's copy (it carries the frame index) and not a second one
+    log_dir = tmp_path / "run"
+    with Recorder(log_dir, config={}, sim=True) as rec:
+        for i in range(3):
+            truth = {"pad_yaw_deg": float(i)}
+            rec.frame(Frame(np.zeros((8, 8), np.uint8), 0.1 * i, i, truth=truth))
+            rec.record("truth", 0.1 * i, truth)
+    lines = (log_dir / "truth.jsonl").read_text().splitlines()
+    assert [json.loads(line)["value"]["frame"] for line in lines] == [0, 1, 2]

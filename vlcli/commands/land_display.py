@@ -57,7 +57,9 @@ def _data_text(data: dict[str, Any]) -> str:
         elif isinstance(value, dict):  # e.g. latency_budget_ms: stage -> ms
             value = "(" + ", ".join(f"{k.replace('_', ' ')} {_num(v, '.4g')}"
                                     for k, v in value.items()) + ")"
-        parts.append(f"{name} {value}" + (f" {'Hz' if unit == 'hz' else unit}" if unit else ""))
+        shown_unit = unit if unit and value != "-" else None  # "latency budget -", not "- ms"
+        parts.append(f"{name} {value}" + (f" {'Hz' if shown_unit == 'hz' else shown_unit}"
+                                          if shown_unit else ""))
     return ", ".join(parts)
 
 

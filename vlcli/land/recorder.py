@@ -111,6 +111,8 @@ class Recorder:
             self._warn(f"stream:{stream}", f"recorder: stream name {stream!r} refused "
                        "(lower-case letters, digits and _; not frames, events or status)")
             return
+        if stream == "truth":  # frame() has written it, with the frame's index
+            return
         self._line(stream, t_s, item)
 
     def frame(self, frame: Frame) -> None:

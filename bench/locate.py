@@ -204,9 +204,9 @@ def make_estimators(pad, camera, names=ESTIMATORS):
 
 def as_printed_on(pad, page: str):
     """``pad`` with the tolerance ``vl make-pad --page page`` writes into its pad file."""
-    from vlcli.pad import pdf, tolerance
+    from vlcli.synth.as_built import printed_pad_file
 
-    return tolerance.tiled(pad, pdf.plan_layout(pdf.pad_artwork(pad), pdf.parse_page(page)))
+    return printed_pad_file(pad, page)
 
 
 def _attitude(shot, pose):

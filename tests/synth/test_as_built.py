@@ -48,7 +48,8 @@ def test_each_marker_moves_exactly_with_its_sheet(pad):
     moved_sheets = set()
     for i, (nominal, true) in enumerate(zip(pad.markers, built.pad.markers)):
         sheet = built.sheets[built.marker_sheets[i]]
-        assert sheet.contains(np.array(nominal.center_m))[0]
+        x0, y0, x1, y1 = sheet.visible_m
+        assert x0 <= nominal.center_m[0] <= x1 and y0 <= nominal.center_m[1] <= y1
         c = built.scale * np.array(sheet.centre_m)
         th = sheet.rotation_rad
         rot = np.array([[math.cos(th), -math.sin(th)], [math.sin(th), math.cos(th)]])

@@ -24,26 +24,24 @@ def joint_tolerance_mm(joints: int) -> float:
     return math.hypot(PRINT_TOLERANCE_MM, JOINT_TOLERANCE_MM * math.sqrt(max(joints, 0)))
 
 
-def _nearest_sheet(sheets, x_m: float, y_m: float):
-    """The sheet whose window centre is nearest (in an overlap a point is on both)."""
-    def distance(sheet) -> float:
-        x0, y0, x1, y1 = sheet.window_m
-        return max(abs(x_m - (x0 + x1) / 2) / (x1 - x0), abs(y_m - (y0 + y1) / 2) / (y1 - y0))
-
-    return min(sheets, key=distance)
-
-
 def tiled(pad, layout):
     """``pad`` with the tolerance of ``layout`` (a :class:`vlcli.pad.pdf.Layout`): per marker,
     and pad-wide the largest. A pad that states a tolerance already is returned unchanged."""
+    from vlcli.pad.sheets import region_index, visible_m
+
     if pad.tolerance_m is not None or any(m.tolerance_m is not None for m in pad.markers):
         return pad
     sheets = layout.sheets
-    centre = _nearest_sheet(sheets, 0.0, 0.0)
+    regions = [visible_m(layout, s) for s in sheets]
+
+    def joints_at(xy_m) -> list[int]:  # joints from the centre sheet to each point's sheet
+        return [abs(sheets[k].row - centre.row) + abs(sheets[k].col - centre.col)
+                for k in region_index(regions, xy_m)]
+
+    centre = sheets[int(region_index(regions, [(0.0, 0.0)])[0])]
     markers, worst = [], PRINT_TOLERANCE_MM
     for m in pad.markers:
-        joints = max(abs(s.row - centre.row) + abs(s.col - centre.col)
-                     for s in (_nearest_sheet(sheets, x, y) for x, y, _ in m.corners_pad_m()))
+        joints = max(joints_at(m.corners_pad_m()[:, :2]))
         tolerance = joint_tolerance_mm(joints) if len(sheets) > 1 else PRINT_TOLERANCE_MM
         worst = max(worst, tolerance)
         markers.append(dataclasses.replace(m, tolerance_m=round(tolerance, 3) / 1000))

@@ -13,6 +13,7 @@ import numpy as np
 
 from vlcli.pad import Marker, Pad
 from vlcli.pad import pdf as pad_pdf
+from vlcli.pad.sheets import print_layout, region_index, visible_m
 
 _SAMPLES = 21  # per side of a marker, to measure how much of it each sheet holds
 
@@ -46,15 +47,9 @@ class Tiling:
         return self.layout.tiled
 
     def sheet_at(self, xy_m: np.ndarray) -> np.ndarray:
-        """Index into :attr:`sheets` of the sheet showing each pad point (N, 2): by the cut
-        lines, so a point beyond the pad's edge counts for the sheet at that edge."""
-        xy = np.asarray(xy_m, dtype=float).reshape(-1, 2)
-        lay = self.layout
-        col_cuts = [self.sheets[c].area_m[0] for c in range(1, lay.columns)]
-        row_cuts = [self.sheets[r * lay.columns].area_m[3] for r in range(1, lay.rows)]
-        col = np.searchsorted(np.asarray(col_cuts), xy[:, 0], side="right")
-        row = np.searchsorted(-np.asarray(row_cuts), -xy[:, 1], side="left")
-        return row * lay.columns + col
+        """Index into :attr:`sheets` of the sheet showing each pad point (N, 2); a point beyond
+        the pad's edge counts for the nearest sheet."""
+        return region_index([s.area_m for s in self.sheets], xy_m)
 
     def shares(self, marker: Marker) -> list[tuple[SheetArea, float]]:
         """The sheets holding ``marker`` and the share of its area each holds, largest first
@@ -71,14 +66,8 @@ class Tiling:
 def tiling(pad: Pad, page: str = "a4", margin_mm: float | None = None,
            overlap_mm: float | None = None) -> Tiling:
     """How ``vl make-pad PAD --page PAGE`` (with these margins) tiles ``pad``: the visible
-    regions are :func:`vlcli.synth.as_built.sheet_regions`', the one model of the assembly."""
-    from vlcli.synth.as_built import sheet_regions
-
-    layout = pad_pdf.plan_layout(
-        pad_pdf.pad_artwork(pad), pad_pdf.parse_page(page),
-        pad_pdf.DEFAULT_MARGIN_MM if margin_mm is None else margin_mm,
-        pad_pdf.DEFAULT_OVERLAP_MM if overlap_mm is None else overlap_mm)
-    regions = sheet_regions(pad, page, margin_mm, overlap_mm)
+    regions are :func:`vlcli.pad.sheets.visible_m`', the one model of the assembly."""
+    layout = print_layout(pad, page, margin_mm, overlap_mm)
     return Tiling(layout, tuple(
-        SheetArea((r.row - 1) * layout.columns + r.col, r.row, r.col,  # = its page when tiled
-                  tuple(float(v) for v in r.visible_m)) for r in regions))
+        SheetArea((s.row - 1) * layout.columns + s.col, s.row, s.col,  # = its page when tiled
+                  visible_m(layout, s)) for s in layout.sheets))

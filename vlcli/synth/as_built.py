@@ -1,10 +1,7 @@
 """The pad as built: where a pad's markers really are once its sheets are printed and taped.
 
-``vl make-pad`` tiles a pad larger than a page across sheets (:func:`vlcli.pad.pdf.plan_layout`)
-whose windows overlap; each sheet but those of the first row and column is cut along the middle
-of its overlap with the sheet above and to its left and laid over them. So every point of the
-assembled pad shows the sheet whose *visible region* holds it: its window less half the overlap
-on every side that has a neighbour. A hand-assembled pad differs from its file by
+Every point of the assembled pad shows the sheet whose visible region holds it
+(:mod:`vlcli.pad.sheets`, the one model of the assembly). A hand-assembled pad differs from its file by
 
 - a print scale error common to every sheet (printers print 0.1-0.5 % off 100 %),
 - a rigid displacement of each sheet (shift and rotation about its visible centre): each sheet
@@ -30,6 +27,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from vlcli.pad import Marker, NestedSquares, Pad, Ring, Square
+from vlcli.pad.sheets import print_layout, region_index, visible_m
 
 DEFAULT_SHEET_SIGMA_MM = 0.5  # per axis and taped joint: crosshairs met by hand (docs/synth.md)
 DEFAULT_SHEET_SIGMA_DEG = 0.05  # per taped joint
@@ -57,11 +55,6 @@ class SheetError:
     def centre_m(self) -> tuple[float, float]:
         x0, y0, x1, y1 = self.visible_m
         return (x0 + x1) / 2, (y0 + y1) / 2
-
-    def contains(self, xy_m: np.ndarray) -> np.ndarray:
-        x0, y0, x1, y1 = self.visible_m
-        p = np.atleast_2d(xy_m)
-        return (p[:, 0] >= x0) & (p[:, 0] <= x1) & (p[:, 1] >= y0) & (p[:, 1] <= y1)
 
     def place(self, xy_m: np.ndarray, scale: float) -> np.ndarray:
         """Nominal pad points (N, 2) on this sheet to where they are (N, 2)."""
@@ -125,33 +118,17 @@ def printed_pad_file(pad: Pad, page: str = "a4", margin_mm: float | None = None,
                      overlap_mm: float | None = None) -> Pad:
     """The pad file ``vl make-pad`` writes beside the PDF of ``pad`` on ``page``: the same pad
     with the ``tolerance_mm`` its tiling warrants (unchanged if it states one)."""
-    from vlcli.pad import pdf, tolerance
+    from vlcli.pad import tolerance
 
-    layout = pdf.plan_layout(
-        pdf.pad_artwork(pad), pdf.parse_page(page),
-        pdf.DEFAULT_MARGIN_MM if margin_mm is None else margin_mm,
-        pdf.DEFAULT_OVERLAP_MM if overlap_mm is None else overlap_mm)
-    return tolerance.tiled(pad, layout)
+    return tolerance.tiled(pad, print_layout(pad, page, margin_mm, overlap_mm))
 
 
 def sheet_regions(pad: Pad, page: str = "a4", margin_mm: float | None = None,
                   overlap_mm: float | None = None) -> tuple[SheetError, ...]:
     """The sheets ``vl make-pad`` prints ``pad`` on (same page, margin and overlap), each with
-    its visible region after assembly and no error."""
-    from vlcli.pad import pdf
-
-    layout = pdf.plan_layout(
-        pdf.pad_artwork(pad), pdf.parse_page(page),
-        pdf.DEFAULT_MARGIN_MM if margin_mm is None else margin_mm,
-        pdf.DEFAULT_OVERLAP_MM if overlap_mm is None else overlap_mm)
-    half = layout.overlap_mm / 2000
-    out = []
-    for s in layout.sheets:
-        x0, y0, x1, y1 = s.window_m
-        out.append(SheetError(s.row, s.col, (
-            x0 + (half if s.col > 1 else 0.0), y0 + (half if s.row < layout.rows else 0.0),
-            x1 - (half if s.col < layout.columns else 0.0), y1 - (half if s.row > 1 else 0.0))))
-    return tuple(out)
+    its visible region after assembly (:func:`vlcli.pad.sheets.visible_m`) and no error."""
+    layout = print_layout(pad, page, margin_mm, overlap_mm)
+    return tuple(SheetError(s.row, s.col, visible_m(layout, s)) for s in layout.sheets)
 
 
 def build(pad: Pad, *, seed: int, page: str = "a4", margin_mm: float | None = None,
@@ -249,16 +226,7 @@ def _joint_path(sheets, centre: SheetError, sheet: SheetError) -> list[int]:
 
 
 def _sheet_index(sheets: tuple[SheetError, ...], xy: np.ndarray) -> np.ndarray:
-    """The first sheet whose visible region holds each point; the nearest one for points off
-    every sheet."""
-    index = np.full(len(xy), -1, np.int64)
-    for k, sheet in enumerate(sheets):
-        index[(index < 0) & sheet.contains(xy)] = k
-    if (index < 0).any():
-        centres = np.array([s.centre_m for s in sheets])
-        off = np.nonzero(index < 0)[0]
-        index[off] = np.argmin(((xy[off, None, :] - centres[None]) ** 2).sum(axis=2), axis=1)
-    return index
+    return region_index([s.visible_m for s in sheets], xy)
 
 
 def _place_marker(marker: Marker, sheet: SheetError, scale: float) -> Marker:

@@ -56,3 +56,15 @@ def test_normalized_round_trip_is_converged():
     px = np.array([[0.0, 0.0], [319.0, 239.0], [10.5, 200.25]])
     n = normalized(camera, px)
     assert np.abs(camera.project(np.column_stack([n, np.ones(3)])) - px).max() < 1e-9
+
+
+@pytest.mark.parametrize("name", MODELS)
+def test_every_pixel_corner_ray_projects_back_onto_its_corner(name):
+    # the table is built from a coarse OpenCV inversion polished by Newton steps: every one of
+    # its rays must still be the exact inverse, to far below the renderer's needs
+    camera = MODELS[name]
+    grid = lens(camera).corners_xy
+    h, w = camera.height_px, camera.width_px
+    uu, vv = np.meshgrid(np.arange(w + 1) - 0.5, np.arange(h + 1) - 0.5)
+    back = camera.project(np.column_stack([grid.reshape(-1, 2), np.ones((h + 1) * (w + 1))]))
+    assert np.abs(back - np.column_stack([uu.ravel(), vv.ravel()])).max() < 1e-8

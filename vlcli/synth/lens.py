@@ -74,8 +74,7 @@ class Lens:
 @functools.lru_cache(maxsize=4)
 def lens(camera: CameraModel) -> Lens:
     w, h = camera.width_px, camera.height_px
-    uu, vv = np.meshgrid(np.arange(w + 1) - 0.5, np.arange(h + 1) - 0.5)
-    xy = normalized(camera, np.column_stack([uu.ravel(), vv.ravel()])).reshape(h + 1, w + 1, 2)
+    xy = _pixel_corner_rays(camera)
     xy.setflags(write=False)
 
     m = MARGIN_PX
@@ -93,6 +92,54 @@ def lens(camera: CameraModel) -> Lens:
     step = min(np.hypot(*np.diff(xy, axis=1).reshape(-1, 2).T).min(),
                np.hypot(*np.diff(xy, axis=0).reshape(-1, 2).T).min())
     return Lens(xy, box, float(1.0 / step), bool(any(camera.distortion)))
+
+
+_COARSE_PX = 16  # OpenCV inverts every 16th pixel corner; Newton polishes those in between
+_CONVERGED_PX = 1e-10
+
+
+def _pixel_corner_rays(camera: CameraModel) -> np.ndarray:
+    """Normalised coordinates (H+1, W+1, 2) of every pixel corner, the exact inverse of
+    ``camera.project``. Inverting a million points with OpenCV's iteration takes 10-20 s; a
+    coarse grid of them, interpolated and polished by Newton steps on :func:`distort`, gives
+    the same rays to 1e-10 px in a fraction of that, OpenCV taking any point Newton leaves."""
+    w, h = camera.width_px, camera.height_px
+    u = np.arange(w + 1) - 0.5
+    v = np.arange(h + 1) - 0.5
+    uu, vv = np.meshgrid(u, v)
+    target = np.column_stack([uu.ravel(), vv.ravel()])
+    if not any(camera.distortion):
+        return normalized(camera, target).reshape(h + 1, w + 1, 2)
+    cu = np.unique(np.append(u[::_COARSE_PX], u[-1]))
+    cv_ = np.unique(np.append(v[::_COARSE_PX], v[-1]))
+    cuu, cvv = np.meshgrid(cu, cv_)
+    coarse = normalized(camera, np.column_stack([cuu.ravel(), cvv.ravel()]))
+    coarse = coarse.reshape(len(cv_), len(cu), 2)
+    # bilinear between the coarse rays
+    i = np.minimum(np.searchsorted(cu, u, side="right") - 1, len(cu) - 2)
+    j = np.minimum(np.searchsorted(cv_, v, side="right") - 1, len(cv_) - 2)
+    fu = ((u - cu[i]) / (cu[i + 1] - cu[i]))[None, :, None]
+    fv = ((v - cv_[j]) / (cv_[j + 1] - cv_[j]))[:, None, None]
+    a, b = coarse[j][:, i], coarse[j][:, i + 1]
+    c, d = coarse[j + 1][:, i], coarse[j + 1][:, i + 1]
+    xy = ((a + (b - a) * fu) * (1 - fv) + (c + (d - c) * fu) * fv).reshape(-1, 2)
+    step = 1e-7
+    for _ in range(6):
+        p = distort(camera, xy)
+        err = target - p
+        if np.abs(err).max() < _CONVERGED_PX:
+            break
+        jx = (distort(camera, xy + [step, 0.0]) - p) / step  # d(pixel)/dx
+        jy = (distort(camera, xy + [0.0, step]) - p) / step  # d(pixel)/dy
+        det = jx[:, 0] * jy[:, 1] - jy[:, 0] * jx[:, 1]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            dx = (jy[:, 1] * err[:, 0] - jy[:, 0] * err[:, 1]) / det
+            dy = (jx[:, 0] * err[:, 1] - jx[:, 1] * err[:, 0]) / det
+        xy = xy + np.column_stack([dx, dy])
+    bad = ~(np.abs(target - distort(camera, xy)).max(axis=1) < _CONVERGED_PX)
+    if bad.any():
+        xy[bad] = normalized(camera, target[bad])
+    return xy.reshape(h + 1, w + 1, 2)
 
 
 def subpixel_normalized(camera: CameraModel, u: np.ndarray, v: np.ndarray) -> np.ndarray:

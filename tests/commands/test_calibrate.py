@@ -87,6 +87,22 @@ def test_json_lists_every_view_and_the_standard_deviations(images, tmp_path):
     assert set(summary["std"]) == {"fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3"}
     assert summary["camera"]["distortion_model"] == "plumb_bob"
     assert summary["verdict"] == "good"
+    # issue 20: the projection uncertainty at the landing range's ends and at infinity
+    unc = summary["projection_uncertainty_px"]
+    assert [u["at_m"] for u in unc] == [1.0, 10.0, None]
+    for u in unc:
+        assert 0 < u["center"] < u["p95"] <= u["worst_corner"] < 5, u
+    cam = load_camera(tmp_path / "c.yaml")
+    assert cam.metadata["projection_sigma_at_m"] == "1 10 inf"
+    assert 0 < cam.metadata["projection_sigma_px"] < max(u["worst_corner"] for u in unc)
+
+
+def test_uncertainty_at_a_chosen_distance_in_the_table(images, tmp_path):
+    result = vl("calibrate", images, *BOARD_ARGS, "-o", tmp_path / "c.yaml",
+                "--uncertainty-at-m", "2.5")
+    assert result.exit_code == 0, result.output
+    assert "projection uncertainty" in result.stdout
+    assert "2.5 m" in result.stdout and "infinity" in result.stdout
 
 
 def test_check_reads_the_board_from_the_camera_file(images, tmp_path):
@@ -162,7 +178,7 @@ def _blank(path, size=(800, 450)):
 
 @pytest.mark.parametrize("case", ["no board", "too few", "mixed sizes", "unreadable",
                                   "wrong squares", "missing file", "no output", "no squares",
-                                  "bad camera"])
+                                  "bad camera", "zero distance", "nan distance"])
 def test_bad_input_is_one_error_line_exit_2_and_nothing_written(case, images, tmp_path):
     out = tmp_path / "camera.yaml"
     out.write_text("the old calibration\n")
@@ -181,6 +197,10 @@ def test_bad_input_is_one_error_line_exit_2_and_nothing_written(case, images, tm
         "no output": ([*views[:5], *BOARD_ARGS, "-o", None], "-o: missing"),
         "no squares": ([*views[:5], "--square-size", "30mm"], "--squares"),
         "bad camera": (["--live", tmp_path / "nothing.mp4", *BOARD_ARGS], "--live "),
+        "zero distance": ([*views[:5], *BOARD_ARGS, "--uncertainty-at-m", "0"],
+                          "--uncertainty-at-m: 0 is not a distance"),
+        "nan distance": ([*views[:5], *BOARD_ARGS, "--uncertainty-at-m", "nan"],
+                         "--uncertainty-at-m: nan is not a distance"),
     }[case]
     (tmp_path / "notes.png").write_text("not a picture")
     if args[-2:] == ["-o", None]:

@@ -24,8 +24,25 @@ class GridSet:
     spacing_m: float
 
 
+    def board(self):
+        """The chessboard whose inner corners the grid is."""
+        from vlcli.pad.board import make_board
+
+        return make_board("chessboard", f"{self.nx + 1}x{self.ny + 1}",
+                          f"{self.spacing_m * 1000:g}mm")
+
+    def views(self) -> list:
+        from vlcli.calibration.views import BoardView
+
+        ids = np.arange(len(self.points_board_m))
+        return [BoardView(f"view{i:02d}.png", self.camera.size, ids, c, self.points_board_m)
+                for i, c in enumerate(self.corners_px)]
+
+
 def grid_points(nx: int, ny: int, spacing_m: float) -> np.ndarray:
-    return np.array([[i * spacing_m, j * spacing_m, 0.0] for j in range(ny) for i in range(nx)])
+    """A chessboard's inner corners as vl numbers them (Board.corners_board_m)."""
+    return np.array([[(i + 1) * spacing_m, (j + 1) * spacing_m, 0.0]
+                     for j in range(ny) for i in range(nx)])
 
 
 def grid_set(camera: CameraModel, views: int = 12, noise_px: float = 0.3, seed: int = 0,
@@ -35,7 +52,7 @@ def grid_set(camera: CameraModel, views: int = 12, noise_px: float = 0.3, seed: 
     whole grid is ``margin_px`` inside the image."""
     rng = np.random.default_rng(seed)
     pts = grid_points(nx, ny, spacing_m)
-    w, h = (nx - 1) * spacing_m, (ny - 1) * spacing_m
+    w, h = (nx + 1) * spacing_m, (ny + 1) * spacing_m  # the board's outline
     target = np.column_stack([pts[:, 0] - w / 2, h / 2 - pts[:, 1], -pts[:, 2]])
     corners, Rs, ts = [], [], []
     for spec in specs or standard_specs(views, distance_m, seed):

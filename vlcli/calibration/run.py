@@ -24,8 +24,16 @@ from vlcli.calibration.robust import (
     usable_views,
 )
 from vlcli.calibration.solve import MIN_VIEWS, CalibrationFailed
+from vlcli.calibration.uncertainty import (
+    DEFAULT_AT_M,
+    Summary,
+    landing_grid,
+    of_calibration,
+    summaries,
+)
 from vlcli.calibration.views import BoardView, detect_view, markers_of_any_dictionary
 from vlcli.camera import CameraModel
+from vlcli.camera.uncertainty import GRID_FIELD, MAX_SIGMA_PX, SCALAR_FIELD, format_grid
 from vlcli.errors import InputError
 
 
@@ -103,10 +111,12 @@ class Outcome:
     quality: Quality
     unusable: list[Rejected]
     detected: Detected
+    uncertainty: list[Summary] = field(default_factory=list)  # per distance, infinity last
 
 
 def calibrate_detected(detected: Detected, board: Board, model: str, *,
-                       keep_outliers: bool = False, name: str = "camera") -> Outcome:
+                       keep_outliers: bool = False, name: str = "camera",
+                       uncertainty_at_m: tuple[float, ...] = DEFAULT_AT_M) -> Outcome:
     require_board(detected, board)
     usable, unusable = usable_views(detected.views)
     needed = MIN_VIEWS[model]
@@ -125,12 +135,25 @@ def calibrate_detected(detected: Detected, board: Board, model: str, *,
     except CalibrationFailed as exc:
         raise InputError(f"the views do not determine a {model} camera ({exc}): show the "
                          "board tilted, at several places and distances") from None
+    bundle = of_calibration(calibration)
+    at = summaries(bundle, uncertainty_at_m)
     quality = assess(calibration)
     solved = calibration.solution.camera
+    meta = metadata(board, model, calibration, quality, len(detected.views))
+    meta.update(uncertainty_metadata(bundle, uncertainty_at_m))
     camera = CameraModel(solved.width_px, solved.height_px, solved.fx, solved.fy, solved.cx,
-                         solved.cy, solved.distortion, solved.model, name,
-                         metadata(board, model, calibration, quality, len(detected.views)))
-    return Outcome(camera, board, model, calibration, quality, unusable, detected)
+                         solved.cy, solved.distortion, solved.model, name, meta)
+    return Outcome(camera, board, model, calibration, quality, unusable, detected, at)
+
+
+def uncertainty_metadata(bundle, at_m: tuple[float, ...]) -> dict:
+    """The camera file's record of the projection uncertainty: the map the noise model
+    reads (vlcli.camera.uncertainty) and its RMS, the scalar older readers take."""
+    grid = landing_grid(bundle, at_m)
+    rms = min(float(np.sqrt(np.mean(grid**2))), MAX_SIGMA_PX)
+    return {SCALAR_FIELD: float(f"{rms:.4g}"), GRID_FIELD: format_grid(grid),
+            "projection_sigma_at_m": " ".join(f"{d:g}" for d in at_m) + " inf",
+            "observation_sigma_px": float(f"{bundle.sigma_px:.4g}")}
 
 
 def _summary(rejected: list[Rejected]) -> str:
@@ -236,6 +259,20 @@ def check_detected(camera: CameraModel, detected: Detected, board: Board,
     """How well ``camera`` fits the views found, or why no board was found in them."""
     require_board(detected, board)
     return check_views(camera, detected.views, source)
+
+
+MAX_AT_M = 1e6
+
+
+def uncertainty_distances(given: list[float] | None) -> tuple[float, ...]:
+    """``--uncertainty-at-m`` checked: positive finite metres (infinity is always added)."""
+    if not given:
+        return DEFAULT_AT_M
+    for value in given:
+        if not (0 < value <= MAX_AT_M):  # NaN fails too
+            raise InputError(f"{value:g} is not a distance: give metres above 0 (infinity is "
+                             "always reported)", field="--uncertainty-at-m")
+    return tuple(dict.fromkeys(float(v) for v in given))
 
 
 def default_name(output: Path) -> str:

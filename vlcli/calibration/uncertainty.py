@@ -177,3 +177,33 @@ def summarise(bundle: Bundle, distance_m: float | None = None,
     grid = sigma[5:].reshape(gy.shape)
     return Summary(distance_m, float(sigma[0]), float(sigma[1:5].max()),
                    float(np.percentile(grid, P95)), xs, ys, grid)
+
+
+DEFAULT_AT_M = (1.0, 10.0)  # the landing range; infinity is always added
+GRID_COLS, GRID_ROWS = 17, 13  # the camera file's map (vlcli.camera.uncertainty)
+
+
+def of_calibration(calibration) -> Bundle:
+    """The bundle of a :class:`vlcli.calibration.robust.Calibration`'s solution."""
+    solution = calibration.solution
+    views = calibration.views
+    return linearise(solution.camera, [v.points_board_m for v in views],
+                     [v.corners_px for v in views], solution.rvecs, solution.tvecs)
+
+
+def summaries(bundle: Bundle, at_m=DEFAULT_AT_M) -> list[Summary]:
+    """One :class:`Summary` per distance in ``at_m``, then at infinity."""
+    return [summarise(bundle, d) for d in (*at_m, None)]
+
+
+def landing_grid(bundle: Bundle, at_m=DEFAULT_AT_M, cols: int = GRID_COLS,
+                 rows: int = GRID_ROWS) -> np.ndarray:
+    """(rows, cols): the worst over ``at_m`` and infinity at the camera file's grid nodes."""
+    from vlcli.camera.uncertainty import grid_nodes
+
+    cam = bundle.camera
+    nodes = grid_nodes(cam.width_px, cam.height_px, cols, rows)
+    worst = np.zeros(len(nodes))
+    for d in (*at_m, None):
+        worst = np.maximum(worst, worst_direction_px(projection_covariance(bundle, nodes, d)))
+    return worst.reshape(rows, cols)

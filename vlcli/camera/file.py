@@ -15,6 +15,7 @@ import numpy as np
 
 from vlcli.atomic import atomic_write
 from vlcli.camera import FISHEYE, PINHOLE, ROS_MODELS, CameraModel
+from vlcli.camera.uncertainty import GRID_FIELD, MAX_SIGMA_PX, parse_grid
 from vlcli.errors import InputError
 
 
@@ -135,11 +136,16 @@ def _build(data: dict, source: str, model: str, K: np.ndarray, dist: np.ndarray,
                          "(4, 5, 8, 12 or 14)", source=source, field="distortion_coefficients")
     metadata = dict(data.get("vl")) if isinstance(data.get("vl"), dict) else {}
     metadata.update(_model_error(data, metadata, source))
+    if GRID_FIELD in metadata:
+        try:
+            parse_grid(metadata[GRID_FIELD], width, height)
+        except ValueError as exc:
+            raise InputError(str(exc), source=source, field=f"vl.{GRID_FIELD}") from None
     return CameraModel(width, height, float(fx), float(fy), float(cx), float(cy),
                        tuple(float(v) for v in dist), model, name, metadata)
 
 
-MAX_MODEL_ERROR_PX = 50.0  # a calibration error beyond this is not a calibration
+MAX_MODEL_ERROR_PX = MAX_SIGMA_PX  # a calibration error beyond this is not a calibration
 
 
 def _model_error(data: dict, metadata: dict, source: str) -> dict:

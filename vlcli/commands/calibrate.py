@@ -105,6 +105,11 @@ def calibrate(
     video_step: VideoStepOpt = 5,
     keep_outliers: Annotated[bool, typer.Option(
         "--keep-outliers", help="Use every view; do not reject views that fit badly.")] = False,
+    uncertainty_at_m: Annotated[Optional[list[float]], typer.Option(
+        "--uncertainty-at-m", help="Distance (m) of the world points whose projection "
+                                   "uncertainty is reported; repeat for several. Infinity is "
+                                   "always added. Default: the landing range, 1 and 10 m.",
+        show_default=False)] = None,
     as_json: JsonOpt = False,
 ) -> None:
     """Calibrate a camera from views of a board: vl calibrate frames/*.jpg --squares 7x5
@@ -121,6 +126,7 @@ def calibrate(
         raise InputError("give images or --live, not both", field="--live")
     if live is None and not inputs:
         raise InputError("give images, a video or --live CAMERA", field="INPUT")
+    at_m = core.uncertainty_distances(uncertainty_at_m)
     the_board = core.resolve_board(board, squares, square_size, marker_size, dictionary)
     if live is not None:
         detected = _live(live, the_board, views, live_seconds)
@@ -128,7 +134,7 @@ def calibrate(
         detected = _read(inputs, the_board, video_step)
     outcome = core.calibrate_detected(detected, the_board, model.value,
                                       keep_outliers=keep_outliers,
-                                      name=core.default_name(output))
+                                      name=core.default_name(output), uncertainty_at_m=at_m)
     from vlcli.calibration.report import save_outcome
 
     written = save_outcome(outcome, output, fmt.value, report_dir=report)[1:]
@@ -252,6 +258,7 @@ def _outcome_json(outcome, output: Path, written: list[Path]) -> dict:
                    "distortion": list(cam.distortion), "distortion_model":
                    cam.ros_distortion_model},
         "rms_px": cal.solution.rms_px, "std": cal.solution.std,
+        "projection_uncertainty_px": [u.as_json() for u in outcome.uncertainty],
         "verdict": q.verdict, "advice": list(q.advice),
         "views": [{"source": v.source, "corners": v.count, "rms_px": float(e)}
                   for v, e in zip(cal.views, cal.solution.per_view_rms_px)],
@@ -291,6 +298,13 @@ def _print_outcome(outcome, output: Path, fmt: str, written: list[Path]) -> None
     for name, value in zip(names, cam.distortion):
         params.add_row(name, f"{value:.6f}", f"{std[name]:.6f}")
     print_table(params)
+    unc = table("projection uncertainty (px, worst direction)")
+    for column in ("world point at", "centre", "worst corner", "95 %"):
+        unc.add_column(column, justify="right")
+    for u in outcome.uncertainty:
+        unc.add_row("infinity" if u.at_m is None else f"{u.at_m:g} m", f"{u.center_px:.3f}",
+                    f"{u.worst_corner_px:.3f}", f"{u.p95_px:.3f}")
+    print_table(unc)
     say(f"RMS reprojection error {cal.solution.rms_px:.3f} px over {len(cal.views)} "
         f"views ({len(cal.rejected)} rejected, {len(outcome.unusable)} unusable)")
     say("verdict: ", (q.verdict, "bold"))

@@ -28,6 +28,8 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+from vlcli.camera.uncertainty import grid_of as projection_grid, local_camera_px
+
 FLOOR_PX = 0.07
 SMALL_PX3 = 100.0
 PRIOR_DOF = 8.0
@@ -199,6 +201,7 @@ class NoiseModel:
     def __init__(self, camera=None, pad=None) -> None:
         self.camera, self.pad = camera, pad
         self._camera_error = {}
+        self._grid = projection_grid(camera)  # issue 20: the calibration's map, if stated
         self._last = None
         self.pad_source = _pad_source(pad)
 
@@ -225,7 +228,9 @@ class NoiseModel:
         tolerance = self.tolerance_mm(detection)
         size_mm = 1000 * float(detection.size_m) if detection.size_m else 0.0
         scale = side / size_mm if size_mm > 0 else 0.0
-        return Allowance(prior_sigma_px(side), self.camera_error(image_size_px).px,
+        camera_px = local_camera_px(self.camera, self._grid,
+                                    self.camera_error(image_size_px).px, corners)
+        return Allowance(prior_sigma_px(side), camera_px,
                          tolerance * scale, tolerance, scale)
 
     def allowances(self, detections, image_size_px=None) -> list[Allowance]:

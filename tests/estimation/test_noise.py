@@ -113,3 +113,73 @@ def test_whiten_is_the_inverse_square_root_of_the_corner_covariance():
     assert noise.chi2_of(r.reshape(n, 2), a, b) == pytest.approx(expected)
     Jw = noise.whiten(J, a, b)
     np.testing.assert_allclose(Jw.T @ Jw, J.T @ np.linalg.solve(S, J), rtol=1e-10)
+
+
+# --- the calibration's projection uncertainty at the pad's pixels (issue 20) -----------------
+
+
+def _poorly_covered_camera(tmp_path):
+    """Seed 002's camera calibrated from views of a board in the middle of the image only,
+    written by vl calibrate's own code and read back."""
+    import dataclasses
+
+    from support.calibration_views import ViewSpec
+    from support.uncertainty_truth import grid_set
+    from vlcli.calibration.robust import calibrate_views
+    from vlcli.calibration.run import uncertainty_metadata
+    from vlcli.calibration.uncertainty import of_calibration
+    from vlcli.camera.file import load_camera, save_camera
+
+    truth = load_camera("seed-002")
+    specs = [ViewSpec(0.5 + 0.25 * np.cos(k), 0.5 + 0.25 * np.sin(k), 0.6, 25 * (-1) ** k,
+                      15 * np.cos(2 * k), 10 * k) for k in range(10)]
+    views = grid_set(truth, specs=specs, noise_px=0.2, nx=6, ny=5).views()
+    calibration = calibrate_views(views, "pinhole")
+    solved = calibration.solution.camera
+    meta = {"rms_px": calibration.solution.rms_px,
+            **uncertainty_metadata(of_calibration(calibration), (1.0, 10.0))}
+    save_camera(dataclasses.replace(solved, name="poor", metadata=meta), tmp_path / "poor.yaml")
+    return load_camera(tmp_path / "poor.yaml")
+
+
+def test_a_pad_at_the_image_corner_of_a_poorly_covered_calibration_gets_a_larger_sigma(
+        tmp_path):
+    import dataclasses
+
+    from vlcli.camera.file import load_camera
+    from vlcli.estimation.joint import JointEstimator
+    from vlcli.geometry import look_down_pose
+    from vlcli.pad import Marker, Pad
+    from vlcli.synth.render import project
+    from vlcli.types import Detection
+
+    camera = _poorly_covered_camera(tmp_path)
+    marker = Marker(5, 0.2, (0.0, 0.0), "DICT_6X6_250")
+    pad = Pad("one", markers=(marker,), tolerance_m=0.0002)
+    without_map = dataclasses.replace(camera, metadata={
+        k: v for k, v in camera.metadata.items() if k != "projection_sigma_grid"})
+
+    truth = load_camera("seed-002")  # what the lens really does
+
+    def seen_from(pose):
+        px = project(marker.corners_pad_m(), truth, pose)
+        return Detection(5, px, marker.corners_pad_m(), 0.2, "aruco", "DICT_6X6_250"), px
+
+    centre, centre_px = seen_from(look_down_pose(0.0, 0.0, 3.0))
+    corner, corner_px = seen_from(look_down_pose(1.9, -0.9, 3.0))  # the pad near the top-left
+    assert corner_px.min() > 0 and corner_px[:, 0].max() < 0.12 * camera.width_px
+    assert corner_px[:, 1].max() < 0.15 * camera.height_px
+
+    model = noise.NoiseModel(camera, pad)
+    a_centre, a_corner = model.allowance(centre), model.allowance(corner)
+    assert a_corner.camera_px > 5 * a_centre.camera_px
+
+    def sigma_xy_m(cam, det):
+        est = JointEstimator(pad, cam).estimate([det])
+        return float(np.sqrt(est.covariance[0, 0] + est.covariance[1, 1]))
+
+    assert sigma_xy_m(camera, corner) > 3 * sigma_xy_m(camera, centre)
+    # the map's doing, not geometry's: without it the corner is not much worse than the centre
+    grown_corner = sigma_xy_m(camera, corner) / sigma_xy_m(without_map, corner)
+    grown_centre = sigma_xy_m(camera, centre) / sigma_xy_m(without_map, centre)
+    assert grown_corner > 3 * grown_centre

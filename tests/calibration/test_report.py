@@ -5,6 +5,7 @@ import numpy as np
 from vlcli.calibration.report import (
     COVERAGE,
     UNDISTORTED,
+    UNCERTAINTY,
     VIEW_ERRORS,
     undistort,
     write_report,
@@ -33,7 +34,8 @@ def test_the_report_draws_used_corners_rejected_views_and_errors(tmp_path):
     _sc, outcome = outcome_with_an_outlier()
     assert [r.source for r in outcome.calibration.rejected] == ["bent.png"]
     written = write_report(tmp_path / "report", outcome)
-    assert sorted(p.name for p in written) == sorted([COVERAGE, UNDISTORTED, VIEW_ERRORS])
+    assert sorted(p.name for p in written) == sorted([COVERAGE, UNDISTORTED, VIEW_ERRORS,
+                                                      UNCERTAINTY])
 
     coverage = cv2.imread(str(tmp_path / "report" / COVERAGE))
     assert coverage.shape == (450, 800, 3)
@@ -55,6 +57,17 @@ def test_the_report_draws_used_corners_rejected_views_and_errors(tmp_path):
 
     both = cv2.imread(str(tmp_path / "report" / UNDISTORTED), cv2.IMREAD_GRAYSCALE)
     assert both.shape == (450, 1600)
+
+    # the uncertainty map: viridis, dark where the model is sure, bright where it is not
+    heat = cv2.imread(str(tmp_path / "report" / UNCERTAINTY)).astype(int)
+    assert heat.shape == (450, 800, 3)
+    unc = outcome.uncertainty[0]
+    near = {name: unc.map_px[iy, ix] for name, (iy, ix) in
+            {"centre": (len(unc.ys) // 2, len(unc.xs) // 2), "corner": (-1, -1)}.items()}
+    assert near["corner"] > 3 * near["centre"]
+    centre = heat[220:230, 395:405, 1]  # viridis' green rises with the value
+    corner = heat[436:440, 786:790, 1]
+    assert np.median(corner) > np.median(centre) + 40
 
 
 def test_undistorting_puts_corners_where_a_pinhole_camera_would():

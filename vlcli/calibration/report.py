@@ -16,6 +16,8 @@ from vlcli.errors import InputError
 COVERAGE = "coverage.png"
 UNDISTORTED = "undistorted.png"
 VIEW_ERRORS = "view_errors.png"
+UNCERTAINTY = "uncertainty.png"
+CONTOURS_PX = (0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0)
 
 
 def _colour(i: int, n: int) -> tuple[int, int, int]:
@@ -48,6 +50,9 @@ def coverage_image(outcome: Outcome) -> np.ndarray:
             for x, y in view.corners_px:
                 cv2.drawMarker(canvas, (int(round(x)), int(round(y))), (0, 0, 255),
                                cv2.MARKER_TILTED_CROSS, 6, 1)
+    for d in outcome.calibration.dropped:
+        cv2.drawMarker(canvas, (int(round(d.corner_px[0])), int(round(d.corner_px[1]))),
+                       (0, 140, 255), cv2.MARKER_SQUARE, 9, 1)
     q = outcome.quality
     _text(canvas, f"{len(views)} views, {q.coverage:.0%} of the grid covered, "
                   f"verdict: {q.verdict}", (8, 20))
@@ -128,6 +133,43 @@ def view_errors_image(outcome: Outcome, width: int = 900, height: int = 360) -> 
     return canvas
 
 
+def uncertainty_image(outcome: Outcome) -> np.ndarray:
+    """The projection uncertainty over the image (the worst of the distances evaluated, px,
+    log colour scale) with contours at CONTOURS_PX, and the corners used as dots."""
+    import cv2
+
+    cam = outcome.camera
+    w, h = cam.width_px, cam.height_px
+    maps = [u.map_px for u in outcome.uncertainty]
+    if not maps:
+        return np.zeros((h, w, 3), np.uint8)
+    xs, ys = outcome.uncertainty[0].xs, outcome.uncertainty[0].ys
+    worst = np.maximum.reduce(maps).astype(np.float32)
+    # the map over every pixel: its nodes span xs[0]..xs[-1], ys[0]..ys[-1]
+    gx = np.clip((np.arange(w) - xs[0]) / (xs[-1] - xs[0]) * (len(xs) - 1), 0, len(xs) - 1)
+    gy = np.clip((np.arange(h) - ys[0]) / (ys[-1] - ys[0]) * (len(ys) - 1), 0, len(ys) - 1)
+    mx, my = np.meshgrid(gx.astype(np.float32), gy.astype(np.float32))
+    full = cv2.remap(worst, mx, my, cv2.INTER_LINEAR)
+    lo, hi = np.log10(0.05), np.log10(20.0)
+    level = np.clip((np.log10(np.maximum(full, 1e-6)) - lo) / (hi - lo), 0, 1)
+    canvas = cv2.applyColorMap((level * 255).astype(np.uint8), cv2.COLORMAP_VIRIDIS)
+    for contour_px in CONTOURS_PX:
+        mask = (full >= contour_px).astype(np.uint8)
+        found, _ = cv2.findContours(mask, cv2.RETR_LIST, cv2.CHAIN_APPROX_SIMPLE)
+        if not found:
+            continue
+        cv2.drawContours(canvas, found, -1, (255, 255, 255), 1, cv2.LINE_AA)
+        longest = max(found, key=len)
+        x, y = longest[len(longest) // 2][0]
+        _text(canvas, f"{contour_px:g}", (int(min(max(x, 4), w - 40)), int(min(max(y, 14), h - 4))))
+    for view in outcome.calibration.views:
+        for x, y in view.corners_px:
+            cv2.circle(canvas, (int(round(x)), int(round(y))), 1, (40, 40, 40), -1)
+    at = ", ".join("infinity" if u.at_m is None else f"{u.at_m:g} m" for u in outcome.uncertainty)
+    _text(canvas, f"projection uncertainty, px (worst of {at})", (8, 20))
+    return canvas
+
+
 def _text(canvas: np.ndarray, text: str, origin: tuple[int, int]) -> None:
     import cv2
 
@@ -145,16 +187,16 @@ def check_report_dir(directory: str | Path) -> None:
 
 
 def report_pngs(outcome: Outcome) -> dict[str, bytes]:
-    """The three PNGs, encoded, by file name."""
+    """The report's PNGs, encoded, by file name."""
     import cv2
 
     images = {COVERAGE: coverage_image(outcome), UNDISTORTED: undistorted_image(outcome),
-              VIEW_ERRORS: view_errors_image(outcome)}
+              VIEW_ERRORS: view_errors_image(outcome), UNCERTAINTY: uncertainty_image(outcome)}
     return {name: cv2.imencode(".png", image)[1].tobytes() for name, image in images.items()}
 
 
 def write_report(directory: str | Path, outcome: Outcome) -> list[Path]:
-    """Write the three PNGs into ``directory`` (made if missing); returns their paths."""
+    """Write the report's PNGs into ``directory`` (made if missing); returns their paths."""
     return save_outcome(outcome, None, report_dir=directory)
 
 

@@ -221,6 +221,7 @@ def metadata(board: Board, model: str, calibration: Calibration, quality: Qualit
         out["board_dictionary"] = board.dictionary
     out.update({"model": model, "rms_px": round(solution.rms_px, 5),
                 "views": len(calibration.views), "views_rejected": len(calibration.rejected),
+                "corners_dropped": len(calibration.dropped),
                 "images": images, "verdict": quality.verdict})
     for name, value in solution.std.items():
         out[f"std_{name}" + ("_px" if name in ("fx", "fy", "cx", "cy") else "")] = float(

@@ -88,7 +88,8 @@ def calibrate(
     fmt: Annotated[Format, typer.Option(
         "--format", help="ROS camera_info YAML or OpenCV FileStorage YAML.")] = Format.ros,
     report: Annotated[Optional[Path], typer.Option(
-        "--report", help="Folder for coverage.png, undistorted.png and view_errors.png.",
+        "--report", help="Folder for coverage.png, undistorted.png, view_errors.png and "
+                         "uncertainty.png.",
         show_default=False)] = None,
     live: Annotated[Optional[str], typer.Option(
         "--live", help="Capture from a camera source: an OpenCV index (0), /dev/video0, a URL, "
@@ -264,6 +265,9 @@ def _outcome_json(outcome, output: Path, written: list[Path]) -> dict:
                   for v, e in zip(cal.views, cal.solution.per_view_rms_px)],
         "rejected": [{"source": r.source, "kind": r.kind, "reason": r.reason,
                       "rms_px": r.rms_px} for r in outcome.unusable + cal.rejected],
+        "dropped_corners": [{"source": d.source, "corner_id": d.corner_id,
+                             "residual_px": d.residual_px, "limit_px": d.limit_px}
+                            for d in cal.dropped],
     }
 
 
@@ -276,11 +280,16 @@ def _print_outcome(outcome, output: Path, fmt: str, written: list[Path]) -> None
     for column in ("corners", "error px"):
         views.add_column(column, justify="right")
     views.add_column("status")
+    dropped: dict[str, list] = {}
+    for d in cal.dropped:
+        dropped.setdefault(d.source, []).append(d)
     for v, e in zip(cal.views, cal.solution.per_view_rms_px):
-        views.add_row(display_name(v.source), str(v.count), f"{e:.3f}", "used")
+        views.add_row(display_name(v.source), str(v.count), f"{e:.3f}",
+                      "used" + _dropped_text(dropped.get(v.source, [])))
     counts = {v.source: str(v.count) for v in outcome.detected.views}
     for r in cal.rejected:
-        views.add_row(display_name(r.source), counts.get(r.source, ""), f"{r.rms_px:.3f}",
+        views.add_row(display_name(r.source), counts.get(r.source, ""),
+                      "" if r.rms_px is None else f"{r.rms_px:.3f}",
                       styled(("rejected", "red"), f": {r.reason}"))
     for r in outcome.unusable:
         views.add_row(display_name(r.source), counts.get(r.source, ""), "",
@@ -305,8 +314,9 @@ def _print_outcome(outcome, output: Path, fmt: str, written: list[Path]) -> None
         unc.add_row("infinity" if u.at_m is None else f"{u.at_m:g} m", f"{u.center_px:.3f}",
                     f"{u.worst_corner_px:.3f}", f"{u.p95_px:.3f}")
     print_table(unc)
+    corners = f", {len(cal.dropped)} corners dropped" if cal.dropped else ""
     say(f"RMS reprojection error {cal.solution.rms_px:.3f} px over {len(cal.views)} "
-        f"views ({len(cal.rejected)} rejected, {len(outcome.unusable)} unusable)")
+        f"views ({len(cal.rejected)} rejected, {len(outcome.unusable)} unusable{corners})")
     say("verdict: ", (q.verdict, "bold"))
     for line in q.advice:
         say(f"  - {line}")
@@ -314,6 +324,15 @@ def _print_outcome(outcome, output: Path, fmt: str, written: list[Path]) -> None
         f"({'ROS camera_info' if fmt == 'ros' else 'OpenCV'} YAML)")
     for path in written:
         say(f"wrote {display_name(path)}")
+
+
+def _dropped_text(dropped: list) -> str:
+    """``, corners 7 (3.1 px), 30 (2.2 px) dropped: beyond 0.43 px`` for a view's table row."""
+    if not dropped:
+        return ""
+    listed = ", ".join(f"{d.corner_id} ({d.residual_px:.2f} px)" for d in dropped)
+    noun = "corner" if len(dropped) == 1 else "corners"
+    return f", {noun} {listed} dropped: beyond the corner noise's {dropped[-1].limit_px:.2f} px"
 
 
 def register(app: typer.Typer) -> None:

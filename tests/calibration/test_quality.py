@@ -59,3 +59,38 @@ def test_board_tilt_is_the_angle_between_board_and_image(tilt):
     pose = board_pose(SC.camera, ViewSpec(0.5, 0.5, 0.3, tilt, 0.0, 25.0))
     rvec, _ = cv2.Rodrigues(pose.R_pad_cam.T)
     assert board_tilt_deg(rvec.ravel()) == pytest.approx(tilt, abs=1e-6)
+
+
+# --- issue 20: rich models that run wild, and the projection uncertainty ---------------------
+
+
+def test_a_rational_model_the_views_do_not_determine_is_poor_never_usable():
+    """Seed 002's mild lens in 13 views: the pinhole model is fine; the rational one fits as
+    well by RMS but its terms trade off (k2 = 12.9 +- 18): not determined, so poor."""
+    from support.uncertainty_truth import grid_set
+    from vlcli.calibration.uncertainty import of_calibration, summaries
+
+    views = grid_set(SC.camera, 13, 0.3, 0, distance_m=0.45).views()
+    verdicts = {}
+    for model in ("pinhole", "rational"):
+        cal = calibrate_views(views, model)
+        verdicts[model] = assess(cal, summaries(of_calibration(cal)))
+    lean, rich = verdicts["pinhole"], verdicts["rational"]
+    assert lean.undetermined == () and lean.verdict != "poor"
+    assert "k2" in rich.undetermined and rich.verdict == "poor"
+    assert any("not determined by these views: " in a and "k2 = " in a for a in rich.advice)
+
+
+def test_the_uncertainty_decides_the_verdict_when_the_rms_cannot():
+    from dataclasses import replace
+
+    from vlcli.calibration.uncertainty import of_calibration, summaries
+
+    cal = calibrate_views(views_for(standard_specs(16, 0.3)), "pinhole")
+    at = summaries(of_calibration(cal))
+    assert assess(cal, at).verdict == GOOD
+    shaky = [replace(u, p95_px=3.0, corners_px=(4.0, 0.1, 0.1, 0.1)) for u in at]
+    quality = assess(cal, shaky)
+    assert quality.verdict == "poor"
+    assert any("top-left 4 px" in a for a in quality.advice)
+    assert any("3 px over 5 % of the image" in a for a in quality.advice)

@@ -13,6 +13,15 @@ GOOD, USABLE, POOR = "good", "usable", "poor"
 RECOMMENDED_VIEWS = 10
 TILTED_DEG = 20.0  # a view counts as tilted beyond this angle between board and image plane
 CORNER_CELL = 0.25  # the image corners: this fraction of width and height from each corner
+# Projection uncertainty (px, worst direction, 95th percentile over the image, the worst of the
+# distances evaluated) a good and a usable calibration stay within.
+GOOD_P95_PX, USABLE_P95_PX = 0.5, 2.0
+CORNER_ADVICE_PX = 1.0  # advise more views at an image corner less certain than this
+# A distortion term is not determined when its standard deviation is over half its value and
+# over this much (unitless): the views cannot tell it from the other terms (issue 20: a
+# rational model's k2 = 20.6 +- 17). Beyond WILD it has run wild whatever its sigma (a rational
+# model's numerator and denominator cancelling).
+UNDETERMINED_STD, WILD = 0.5, 100.0
 
 
 @dataclass(frozen=True)
@@ -22,6 +31,7 @@ class Quality:
     tilts_deg: tuple[float, ...]  # per used view: angle between board and image plane
     corner_cells_seen: tuple[str, ...]  # which image corners have board corners in them
     coverage: float  # fraction of a 10x10 grid over the image with any corner in it
+    undetermined: tuple[str, ...] = ()  # distortion terms the views do not determine
 
 
 def board_tilt_deg(rvec: np.ndarray) -> float:
@@ -32,7 +42,19 @@ def board_tilt_deg(rvec: np.ndarray) -> float:
     return math.degrees(math.acos(min(1.0, abs(float(R[2, 2])))))
 
 
-def assess(calibration: Calibration) -> Quality:
+def undetermined_terms(values: dict[str, float], std: dict[str, float]) -> list[str]:
+    """The distortion terms (by name) the solve did not pin down or that ran wild."""
+    out = []
+    for name, value in values.items():
+        sigma = std.get(name, 0.0)
+        if abs(value) > WILD or (sigma > 0.5 * abs(value) and sigma > UNDETERMINED_STD):
+            out.append(name)
+    return out
+
+
+def assess(calibration: Calibration, uncertainty=()) -> Quality:
+    """The verdict from the RMS, the parameters' sigmas, the views taken and (given the
+    :class:`vlcli.calibration.uncertainty.Summary` list) the projection uncertainty."""
     solution = calibration.solution
     camera = solution.camera
     w, h = camera.width_px, camera.height_px
@@ -71,16 +93,39 @@ def assess(calibration: Calibration) -> Quality:
     if c_rel > 0.01:
         advice.append(f"the image centre is uncertain (±{c_rel:.1%} of the image): show the "
                       "board tilted in all parts of the image")
+    distortion_names = [n for n in solution.std if n not in ("fx", "fy", "cx", "cy")]
+    values = dict(zip(distortion_names, camera.distortion))
+    undetermined = undetermined_terms(values, solution.std)
+    if undetermined:
+        shown = ", ".join(f"{n} = {values[n]:.3g} ± {solution.std[n]:.2g}" for n in undetermined)
+        advice.append(f"not determined by these views: {shown}; use a leaner --model "
+                      "(pinhole) or add tilted views reaching the image edges")
+    p95 = max((u.p95_px for u in uncertainty), default=0.0)
+    if uncertainty:
+        from vlcli.calibration.uncertainty import CORNER_NAMES
+
+        corners = np.max([u.corners_px for u in uncertainty], axis=0)
+        weak = [(name, float(v)) for name, v in zip(CORNER_NAMES, corners)
+                if v > CORNER_ADVICE_PX]
+        if weak:
+            shown = ", ".join(f"{name} {v:.2g} px" for name, v in weak)
+            advice.append(f"the model is uncertain at the image corners ({shown}): add views "
+                          "with the board there")
+        if p95 > GOOD_P95_PX:
+            advice.append(f"the projection uncertainty is {p95:.2g} px over 5 % of the image: "
+                          "more views, tilted, at several distances")
     rms = solution.rms_px
     if rms > 1.0:
         advice.append(f"corners are found {rms:.2f} px from where the model puts them: blurred "
                       "or moving shots, a board that is not flat, or the wrong --model")
 
-    if rms <= 0.5 and f_rel <= 0.005 and c_rel <= 0.01 and n >= RECOMMENDED_VIEWS \
-            and not missing:
+    if undetermined:
+        verdict = POOR
+    elif rms <= 0.5 and f_rel <= 0.005 and c_rel <= 0.01 and n >= RECOMMENDED_VIEWS \
+            and not missing and p95 <= GOOD_P95_PX:
         verdict = GOOD
-    elif rms <= 1.0 and f_rel <= 0.02 and c_rel <= 0.03:
+    elif rms <= 1.0 and f_rel <= 0.02 and c_rel <= 0.03 and p95 <= USABLE_P95_PX:
         verdict = USABLE
     else:
         verdict = POOR
-    return Quality(verdict, tuple(advice), tilts, seen, coverage)
+    return Quality(verdict, tuple(advice), tilts, seen, coverage, tuple(undetermined))

@@ -137,7 +137,7 @@ def calibrate_detected(detected: Detected, board: Board, model: str, *,
                          "board tilted, at several places and distances") from None
     bundle = of_calibration(calibration)
     at = summaries(bundle, uncertainty_at_m)
-    quality = assess(calibration)
+    quality = assess(calibration, at)
     solved = calibration.solution.camera
     meta = metadata(board, model, calibration, quality, len(detected.views))
     meta.update(uncertainty_metadata(bundle, uncertainty_at_m))

@@ -25,6 +25,7 @@ from vlcli.camera import FISHEYE, CameraModel
 CORNER_INSET_PX = 10  # the image corners are evaluated this far in from both edges
 GRID_STEP_PX = 20.0  # the evaluation grid's spacing, at most
 P95 = 95.0
+CORNER_NAMES = ("top-left", "top-right", "bottom-left", "bottom-right")
 
 
 @dataclass(frozen=True)
@@ -156,6 +157,7 @@ class Summary:
     xs: np.ndarray  # the map's grid
     ys: np.ndarray
     map_px: np.ndarray  # (len(ys), len(xs))
+    corners_px: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)  # as CORNER_NAMES
 
     def as_json(self) -> dict:
         return {"at_m": self.at_m, "center": round(self.center_px, 6),
@@ -176,7 +178,8 @@ def summarise(bundle: Bundle, distance_m: float | None = None,
     sigma = worst_direction_px(projection_covariance(bundle, pixels, distance_m))
     grid = sigma[5:].reshape(gy.shape)
     return Summary(distance_m, float(sigma[0]), float(sigma[1:5].max()),
-                   float(np.percentile(grid, P95)), xs, ys, grid)
+                   float(np.percentile(grid, P95)), xs, ys, grid,
+                   tuple(float(v) for v in sigma[1:5]))
 
 
 DEFAULT_AT_M = (1.0, 10.0)  # the landing range; infinity is always added

@@ -260,7 +260,7 @@ def _outcome_json(outcome, output: Path, written: list[Path]) -> dict:
                    cam.ros_distortion_model},
         "rms_px": cal.solution.rms_px, "std": cal.solution.std,
         "projection_uncertainty_px": [u.as_json() for u in outcome.uncertainty],
-        "verdict": q.verdict, "advice": list(q.advice),
+        "verdict": q.verdict, "advice": list(q.advice), "undetermined": list(q.undetermined),
         "views": [{"source": v.source, "corners": v.count, "rms_px": float(e)}
                   for v, e in zip(cal.views, cal.solution.per_view_rms_px)],
         "rejected": [{"source": r.source, "kind": r.kind, "reason": r.reason,
@@ -305,7 +305,9 @@ def _print_outcome(outcome, output: Path, fmt: str, written: list[Path]) -> None
         params.add_row(f"{name} (px)", f"{getattr(cam, name):.3f}", f"{std[name]:.3f}")
     names = [n for n in std if n not in ("fx", "fy", "cx", "cy")]
     for name, value in zip(names, cam.distortion):
-        params.add_row(name, f"{value:.6f}", f"{std[name]:.6f}")
+        sigma = f"{std[name]:.6f}"
+        params.add_row(name, f"{value:.6f}", styled(sigma, (" not determined", "red"))
+                       if name in q.undetermined else sigma)
     print_table(params)
     unc = table("projection uncertainty (px, worst direction)")
     for column in ("world point at", "centre", "worst corner", "95 %"):

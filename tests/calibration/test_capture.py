@@ -5,6 +5,7 @@ import pytest
 
 from vlcli.calibration.capture import (
     AutoCapture,
+    coverage_note,
     live_frames,
     open_live,
     outline_distance_px,
@@ -91,9 +92,13 @@ def test_live_capture_keeps_each_still_place_once_and_stops_when_it_has_enough()
     frames = [stills[0]] * 4 + [stills[1]] * 4 + [stills[0]] * 4
     kept_events = []
     kept = live_frames(FakeCamera(frames), views_wanted=5, board=SC.board,
-                       on_keep=lambda n, source: kept_events.append((n, source)))
+                       on_keep=lambda n, source, note: kept_events.append((n, source, note)))
     assert [source for source, _, _ in kept] == ["live#2", "live#6"]
-    assert kept_events == [(1, "live#2"), (2, "live#6")]
+    assert [e[:2] for e in kept_events] == [(1, "live#2"), (2, "live#6")]
+    # the coverage so far: what the views kept leave out, as the report will say it
+    first, second = kept_events[0][2], kept_events[1][2]
+    assert first == coverage_note([kept[0][2]]) and second == coverage_note([v for _, _, v in kept])
+    assert first == "no corner yet within 15% of the right, top, bottom edge"
     assert all(view.count >= 6 for _, _, view in kept)
 
     enough = live_frames(FakeCamera(frames), views_wanted=1, board=SC.board)
@@ -118,3 +123,18 @@ def test_ctrl_c_ends_live_capture_with_the_views_kept_so_far():
 
     kept = live_frames(Interrupted([still] * 4), views_wanted=5, board=SC.board)
     assert [source for source, _, _ in kept] == ["live#2"]
+
+
+def test_the_coverage_note_names_the_edges_no_kept_view_reached():
+    from vlcli.calibration.views import BoardView
+
+    def view(points):
+        pts = np.array(points, dtype=float)
+        return BoardView("v", (1000, 500), np.arange(len(pts)), pts, np.zeros((len(pts), 3)))
+
+    assert coverage_note([]) == ""
+    assert coverage_note([view([[500, 250]])]) == \
+        "no corner yet within 15% of the left, right, top, bottom edge"
+    assert coverage_note([view([[100, 50], [500, 480]])]) == \
+        "no corner yet within 15% of the right edge"
+    assert coverage_note([view([[100, 50], [900, 480]])]) == ""

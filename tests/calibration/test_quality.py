@@ -94,3 +94,17 @@ def test_the_uncertainty_decides_the_verdict_when_the_rms_cannot():
     assert quality.verdict == "poor"
     assert any("top-left 4 px" in a for a in quality.advice)
     assert any("3 px over 5 % of the image" in a for a in quality.advice)
+
+
+def test_an_edge_no_corner_reached_is_named_and_the_density_map_counts_every_corner():
+    specs = [ViewSpec(u, v, 0.3, 25 * (-1) ** k, 15, 10 * k)
+             for k, (u, v) in enumerate([(0.6, 0.3), (0.75, 0.5), (0.6, 0.7), (0.8, 0.25),
+                                         (0.8, 0.75), (0.65, 0.5)] * 2)]
+    views = views_for(specs)
+    quality = assess(calibrate_views(views, "pinhole"))
+    assert quality.edges_missing == ("left",)
+    assert "no corner within 15% of the left edge: add views with the board there" in \
+        quality.advice
+    assert quality.density.sum() == sum(v.count for v in views)
+    assert quality.density.shape == (12, 16)
+    assert quality.density[:, :2].sum() == 0 and quality.density[:, -3:].sum() > 0

@@ -4,6 +4,7 @@ import numpy as np
 
 from vlcli.calibration.report import (
     COVERAGE,
+    DENSITY,
     UNDISTORTED,
     UNCERTAINTY,
     VIEW_ERRORS,
@@ -35,7 +36,7 @@ def test_the_report_draws_used_corners_rejected_views_and_errors(tmp_path):
     assert [r.source for r in outcome.calibration.rejected] == ["bent.png"]
     written = write_report(tmp_path / "report", outcome)
     assert sorted(p.name for p in written) == sorted([COVERAGE, UNDISTORTED, VIEW_ERRORS,
-                                                      UNCERTAINTY])
+                                                      UNCERTAINTY, DENSITY])
 
     coverage = cv2.imread(str(tmp_path / "report" / COVERAGE))
     assert coverage.shape == (450, 800, 3)
@@ -85,3 +86,24 @@ def test_undistorting_puts_corners_where_a_pinhole_camera_would():
     if np.abs(corners[::-1] - ideal).mean() < np.abs(corners - ideal).mean():
         corners = corners[::-1]
     assert np.abs(corners - ideal).max() < 1.0
+
+
+def test_the_density_map_marks_empty_cells_and_a_missing_edge(tmp_path):
+    import cv2
+    from dataclasses import replace
+
+    _sc, outcome = outcome_with_an_outlier()
+    quality = outcome.quality
+    density = quality.density.copy()
+    density[:, 0] = 0  # pretend nothing reached the first column
+    outcome = replace(outcome, quality=replace(quality, density=density,
+                                               edges_missing=("left",)))
+    write_report(tmp_path, outcome)
+    image = cv2.imread(str(tmp_path / DENSITY))
+    assert image.shape == (450, 800, 3)
+    assert tuple(image[225, 1]) == (0, 0, 255)  # the left band's red frame
+    assert tuple(image[200, 25]) == (40, 40, 160)  # an empty cell
+    filled = np.unravel_index(np.argmax(density), density.shape)
+    y = int((filled[0] + 0.5) * 450 / density.shape[0])
+    x = int(filled[1] * 800 / density.shape[1]) + 40
+    assert image[y, x].min() > 200  # the fullest cell is the brightest

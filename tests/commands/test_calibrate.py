@@ -62,7 +62,8 @@ def test_calibrate_images_writes_a_ros_camera_file_with_its_record(images, tmp_p
     assert "RMS reprojection error" in result.stdout and "verdict: good" in result.stdout
     assert "fx (px)" in result.stdout and f"wrote {out}" in result.stdout
     assert sorted(p.name for p in (tmp_path / "r").iterdir()) == [
-        "coverage.png", "uncertainty.png", "undistorted.png", "view_errors.png"]
+        "coverage.png", "density.png", "uncertainty.png", "undistorted.png",
+        "view_errors.png"]
 
 
 def test_opencv_format_and_a_board_file_from_make_pad(images, tmp_path):

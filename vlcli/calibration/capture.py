@@ -102,7 +102,7 @@ def has_display() -> bool:
 
 
 def live_frames(source, *, views_wanted: int, board: Board, max_seconds: float | None = None,
-                on_keep: Callable[[int, str], None] | None = None, display: bool = False
+                on_keep: Callable[[int, str, str], None] | None = None, display: bool = False
                 ) -> list[tuple[str, np.ndarray, BoardView]]:
     """Views kept from a live camera source (an iterable of :class:`vlcli.types.Frame`),
     automatically (still, new place) and, with a display, on a key press (space keeps the
@@ -126,13 +126,14 @@ def live_frames(source, *, views_wanted: int, board: Board, max_seconds: float |
             view = detect_view(gray, board, name)
             auto = auto or AutoCapture(board, view.image_size)
             keep = auto.offer(view)
-            key = _preview(gray, view, len(kept), views_wanted) if display else 0xFF
+            note = coverage_note([v for _, _, v in kept])
+            key = _preview(gray, view, len(kept), views_wanted, kept, note) if display else 0xFF
             if key == ord(" ") and not keep:
                 keep = auto.force(view)
             if keep:
                 kept.append((name, gray, view))
                 if on_keep:
-                    on_keep(len(kept), name)
+                    on_keep(len(kept), name, coverage_note([v for _, _, v in kept]))
             if key in (ord("q"), 27):
                 break
     except KeyboardInterrupt:
@@ -143,11 +144,32 @@ def live_frames(source, *, views_wanted: int, board: Board, max_seconds: float |
     return kept
 
 
-def _preview(gray: np.ndarray, view: BoardView, kept: int, wanted: int) -> int:
-    """Show the frame with the corners found; the key pressed (0xFF for none)."""
+def coverage_note(views: list[BoardView]) -> str:
+    """What the views kept so far leave out: ``no corner yet within 15% of the left, top
+    edge`` (empty when every edge band has corners, or nothing was kept)."""
+    from vlcli.calibration.quality import EDGE_BAND, edge_gaps
+
+    views = [v for v in views if v.count]
+    if not views:
+        return ""
+    w, h = views[0].image_size
+    corners = np.concatenate([v.corners_px for v in views])
+    gaps = edge_gaps(corners[:, 0] / w, corners[:, 1] / h)
+    return f"no corner yet within {EDGE_BAND:.0%} of the {', '.join(gaps)} edge" if gaps else ""
+
+
+def _preview(gray: np.ndarray, view: BoardView, kept: int, wanted: int,
+             kept_views=(), note: str = "") -> int:
+    """Show the frame with the corners found, those of the views kept so far (the coverage)
+    and what they leave out; the key pressed (0xFF for none)."""
     import cv2
 
     preview = cv2.cvtColor(gray, cv2.COLOR_GRAY2BGR)
+    for _, _, old in kept_views:
+        for x, y in old.corners_px:
+            cv2.circle(preview, (int(round(x)), int(round(y))), 2, (200, 120, 0), -1)
+    if note:
+        cv2.putText(preview, note, (10, 48), cv2.FONT_HERSHEY_SIMPLEX, 0.6, (0, 0, 255), 2)
     for x, y in view.corners_px:
         cv2.circle(preview, (int(round(x)), int(round(y))), 3, (0, 200, 0), -1)
     cv2.putText(preview, f"{kept}/{wanted} views  space: keep  q: done", (10, 24),

@@ -22,6 +22,8 @@ CORNER_ADVICE_PX = 1.0  # advise more views at an image corner less certain than
 # rational model's k2 = 20.6 +- 17). Beyond WILD it has run wild whatever its sigma (a rational
 # model's numerator and denominator cancelling).
 UNDETERMINED_STD, WILD = 0.5, 100.0
+EDGE_BAND = 0.15  # a band this fraction of the image wide along each edge should have corners
+DENSITY_CELLS = (16, 12)  # the density map's cells across and down
 
 
 @dataclass(frozen=True)
@@ -32,6 +34,24 @@ class Quality:
     corner_cells_seen: tuple[str, ...]  # which image corners have board corners in them
     coverage: float  # fraction of a 10x10 grid over the image with any corner in it
     undetermined: tuple[str, ...] = ()  # distortion terms the views do not determine
+    edges_missing: tuple[str, ...] = ()  # image edges with no corner within EDGE_BAND
+    density: np.ndarray | None = None  # corners per cell, DENSITY_CELLS, rows down the image
+
+
+def edge_gaps(u: np.ndarray, v: np.ndarray) -> list[str]:
+    """The image edges (left, right, top, bottom) no corner came within ``EDGE_BAND`` of;
+    ``u``, ``v`` the corners as fractions of the width and height."""
+    near = {"left": u < EDGE_BAND, "right": u > 1 - EDGE_BAND, "top": v < EDGE_BAND,
+            "bottom": v > 1 - EDGE_BAND}
+    return [edge for edge, inside in near.items() if not inside.any()]
+
+
+def density_map(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    cols, rows = DENSITY_CELLS
+    out = np.zeros((rows, cols), dtype=int)
+    np.add.at(out, (np.clip((v * rows).astype(int), 0, rows - 1),
+                    np.clip((u * cols).astype(int), 0, cols - 1)), 1)
+    return out
 
 
 def board_tilt_deg(rvec: np.ndarray) -> float:
@@ -74,6 +94,10 @@ def assess(calibration: Calibration, uncertainty=()) -> Quality:
     n = len(calibration.views)
     if n < RECOMMENDED_VIEWS:
         advice.append(f"only {n} views were used: take {RECOMMENDED_VIEWS}-20")
+    gaps = edge_gaps(u, v)
+    for edge in gaps:
+        advice.append(f"no corner within {EDGE_BAND:.0%} of the {edge} edge: add views with "
+                      "the board there")
     missing = [name for name in cells if name not in seen]
     if missing:
         advice.append(f"few views near the image corners ({', '.join(missing)} not covered): "
@@ -128,4 +152,5 @@ def assess(calibration: Calibration, uncertainty=()) -> Quality:
         verdict = USABLE
     else:
         verdict = POOR
-    return Quality(verdict, tuple(advice), tilts, seen, coverage, tuple(undetermined))
+    return Quality(verdict, tuple(advice), tilts, seen, coverage, tuple(undetermined),
+                   tuple(gaps), density_map(u, v))

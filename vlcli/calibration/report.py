@@ -17,6 +17,7 @@ COVERAGE = "coverage.png"
 UNDISTORTED = "undistorted.png"
 VIEW_ERRORS = "view_errors.png"
 UNCERTAINTY = "uncertainty.png"
+DENSITY = "density.png"
 CONTOURS_PX = (0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0)
 
 
@@ -170,6 +171,43 @@ def uncertainty_image(outcome: Outcome) -> np.ndarray:
     return canvas
 
 
+def density_image(outcome: Outcome) -> np.ndarray:
+    """Corners used per cell of the image (darker: fewer; red: none), the count in each cell,
+    and the edges no corner came near, named."""
+    import cv2
+
+    from vlcli.calibration.quality import EDGE_BAND
+
+    cam = outcome.camera
+    w, h = cam.width_px, cam.height_px
+    q = outcome.quality
+    counts = q.density
+    rows, cols = counts.shape
+    canvas = np.zeros((h, w, 3), np.uint8)
+    top = max(int(counts.max()), 1)
+    for r in range(rows):
+        for c in range(cols):
+            x0, x1 = c * w // cols, (c + 1) * w // cols
+            y0, y1 = r * h // rows, (r + 1) * h // rows
+            n = int(counts[r, c])
+            level = int(60 + 195 * np.log1p(n) / np.log1p(top))
+            colour = (40, 40, 160) if n == 0 else (level, level, level)
+            cv2.rectangle(canvas, (x0, y0), (x1 - 1, y1 - 1), colour, -1)
+            cv2.rectangle(canvas, (x0, y0), (x1 - 1, y1 - 1), (90, 90, 90), 1)
+            cv2.putText(canvas, str(n), (x0 + 3, y1 - 5), cv2.FONT_HERSHEY_SIMPLEX, 0.35,
+                        (0, 0, 0) if n else (255, 255, 255), 1, cv2.LINE_AA)
+    band_x, band_y = int(EDGE_BAND * w), int(EDGE_BAND * h)
+    bands = {"left": (0, 0, band_x, h), "right": (w - band_x, 0, w, h),
+             "top": (0, 0, w, band_y), "bottom": (0, h - band_y, w, h)}
+    for edge in q.edges_missing:
+        x0, y0, x1, y1 = bands[edge]
+        cv2.rectangle(canvas, (x0, y0), (x1 - 1, y1 - 1), (0, 0, 255), 3)
+    missing = ", ".join(q.edges_missing) or "none"
+    _text(canvas, f"corners per cell; edges with no corner within {EDGE_BAND:.0%}: {missing}",
+          (8, 20))
+    return canvas
+
+
 def _text(canvas: np.ndarray, text: str, origin: tuple[int, int]) -> None:
     import cv2
 
@@ -191,7 +229,8 @@ def report_pngs(outcome: Outcome) -> dict[str, bytes]:
     import cv2
 
     images = {COVERAGE: coverage_image(outcome), UNDISTORTED: undistorted_image(outcome),
-              VIEW_ERRORS: view_errors_image(outcome), UNCERTAINTY: uncertainty_image(outcome)}
+              VIEW_ERRORS: view_errors_image(outcome), UNCERTAINTY: uncertainty_image(outcome),
+              DENSITY: density_image(outcome)}
     return {name: cv2.imencode(".png", image)[1].tobytes() for name, image in images.items()}
 
 

@@ -88,8 +88,8 @@ def calibrate(
     fmt: Annotated[Format, typer.Option(
         "--format", help="ROS camera_info YAML or OpenCV FileStorage YAML.")] = Format.ros,
     report: Annotated[Optional[Path], typer.Option(
-        "--report", help="Folder for coverage.png, undistorted.png, view_errors.png and "
-                         "uncertainty.png.",
+        "--report", help="Folder for coverage.png, density.png, uncertainty.png, "
+                         "undistorted.png and view_errors.png.",
         show_default=False)] = None,
     live: Annotated[Optional[str], typer.Option(
         "--live", help="Capture from a camera source: an OpenCV index (0), /dev/video0, a URL, "
@@ -242,8 +242,9 @@ def _live(spec: str, board, views: int, seconds: float | None):
     try:
         kept = live_frames(source, views_wanted=views, board=board, max_seconds=seconds,
                            display=display,
-                           on_keep=lambda n, source: typer.echo(f"kept view {n}/{views}",
-                                                                err=True))
+                           on_keep=lambda n, source, note: typer.echo(
+                               f"kept view {n}/{views}" + (f": {note}" if note else ""),
+                               err=True))
     finally:
         source.close()
     return core.detected_from_live(kept)

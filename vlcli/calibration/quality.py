@@ -72,9 +72,11 @@ def undetermined_terms(values: dict[str, float], std: dict[str, float]) -> list[
     return out
 
 
-def assess(calibration: Calibration, uncertainty=()) -> Quality:
+def assess(calibration: Calibration, uncertainty=(), crossval=None) -> Quality:
     """The verdict from the RMS, the parameters' sigmas, the views taken and (given the
-    :class:`vlcli.calibration.uncertainty.Summary` list) the projection uncertainty."""
+    :class:`vlcli.calibration.uncertainty.Summary` list and the
+    :class:`vlcli.calibration.crossval.CrossValidation`) the projection uncertainty and how
+    well two halves of the views agree."""
     solution = calibration.solution
     camera = solution.camera
     w, h = camera.width_px, camera.height_px
@@ -138,12 +140,15 @@ def assess(calibration: Calibration, uncertainty=()) -> Quality:
         if p95 > GOOD_P95_PX:
             advice.append(f"the projection uncertainty is {p95:.2g} px over 5 % of the image: "
                           "more views, tilted, at several distances")
+    too_lean = crossval is not None and crossval.too_lean
+    if too_lean:
+        advice.append(crossval.advice())
     rms = solution.rms_px
     if rms > 1.0:
         advice.append(f"corners are found {rms:.2f} px from where the model puts them: blurred "
                       "or moving shots, a board that is not flat, or the wrong --model")
 
-    if undetermined:
+    if undetermined or too_lean:
         verdict = POOR
     elif rms <= 0.5 and f_rel <= 0.005 and c_rel <= 0.01 and n >= RECOMMENDED_VIEWS \
             and not missing and p95 <= GOOD_P95_PX:

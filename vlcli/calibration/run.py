@@ -23,7 +23,8 @@ from vlcli.calibration.robust import (
     calibrate_views,
     usable_views,
 )
-from vlcli.calibration.solve import MIN_VIEWS, CalibrationFailed
+from vlcli.calibration.crossval import CrossValidation, cross_validate
+from vlcli.calibration.solve import MIN_VIEWS, CalibrationFailed, solve
 from vlcli.calibration.uncertainty import (
     DEFAULT_AT_M,
     Summary,
@@ -112,6 +113,7 @@ class Outcome:
     unusable: list[Rejected]
     detected: Detected
     uncertainty: list[Summary] = field(default_factory=list)  # per distance, infinity last
+    crossval: CrossValidation | None = None  # None: too few views to halve
 
 
 def calibrate_detected(detected: Detected, board: Board, model: str, *,
@@ -137,13 +139,19 @@ def calibrate_detected(detected: Detected, board: Board, model: str, *,
                          "board tilted, at several places and distances") from None
     bundle = of_calibration(calibration)
     at = summaries(bundle, uncertainty_at_m)
-    quality = assess(calibration, at)
+    crossval = cross_validate(calibration.views, model, _solve_views)
+    quality = assess(calibration, at, crossval)
     solved = calibration.solution.camera
     meta = metadata(board, model, calibration, quality, len(detected.views))
     meta.update(uncertainty_metadata(bundle, uncertainty_at_m))
     camera = CameraModel(solved.width_px, solved.height_px, solved.fx, solved.fy, solved.cx,
                          solved.cy, solved.distortion, solved.model, name, meta)
-    return Outcome(camera, board, model, calibration, quality, unusable, detected, at)
+    return Outcome(camera, board, model, calibration, quality, unusable, detected, at, crossval)
+
+
+def _solve_views(views: list[BoardView], model: str):
+    return solve([v.points_board_m for v in views], [v.corners_px for v in views],
+                 views[0].image_size, model)
 
 
 def uncertainty_metadata(bundle, at_m: tuple[float, ...]) -> dict:

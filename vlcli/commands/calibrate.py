@@ -261,6 +261,7 @@ def _outcome_json(outcome, output: Path, written: list[Path]) -> dict:
                    cam.ros_distortion_model},
         "rms_px": cal.solution.rms_px, "std": cal.solution.std,
         "projection_uncertainty_px": [u.as_json() for u in outcome.uncertainty],
+        "cross_validation": None if outcome.crossval is None else outcome.crossval.as_json(),
         "verdict": q.verdict, "advice": list(q.advice), "undetermined": list(q.undetermined),
         "views": [{"source": v.source, "corners": v.count, "rms_px": float(e)}
                   for v, e in zip(cal.views, cal.solution.per_view_rms_px)],
@@ -317,6 +318,11 @@ def _print_outcome(outcome, output: Path, fmt: str, written: list[Path]) -> None
         unc.add_row("infinity" if u.at_m is None else f"{u.at_m:g} m", f"{u.center_px:.3f}",
                     f"{u.worst_corner_px:.3f}", f"{u.p95_px:.3f}")
     print_table(unc)
+    xv = outcome.crossval
+    if xv is not None:
+        say(f"cross-validation: two halves ({xv.views[0]} and {xv.views[1]} views) project "
+            f"{xv.diff_rms_px:.3f} px apart (RMS where corners were seen), their uncertainty "
+            f"explains {xv.predicted_rms_px:.3f} px")
     corners = f", {len(cal.dropped)} corners dropped" if cal.dropped else ""
     say(f"RMS reprojection error {cal.solution.rms_px:.3f} px over {len(cal.views)} "
         f"views ({len(cal.rejected)} rejected, {len(outcome.unusable)} unusable{corners})")

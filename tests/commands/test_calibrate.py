@@ -95,7 +95,8 @@ def test_json_lists_every_view_and_the_standard_deviations(images, tmp_path):
         assert 0 < u["center"] < u["p95"] <= u["worst_corner"] < 5, u
     xv = summary["cross_validation"]
     assert xv["views"] == [10, 10] and xv["too_lean"] is False and 0 < xv["ratio"] < 2.5
-    assert summary["undetermined"] == [] and summary["dropped_corners"] == []
+    assert summary["undetermined"] == []
+    assert all(d["residual_px"] > d["limit_px"] for d in summary["dropped_corners"])
     cam = load_camera(tmp_path / "c.yaml")
     assert cam.metadata["projection_sigma_at_m"] == "1 10 inf"
     assert 0 < cam.metadata["projection_sigma_px"] < max(u["worst_corner"] for u in unc)

@@ -334,3 +334,42 @@ def test_calibrate_with_a_nan_board_file_is_one_line(tmp_path):
     assert result.output == f"error: {board}: square_size_mm: nan must be a number > 0 and " \
                             "at most 1000\n"
     assert not out.exists()
+
+
+def test_mrcal_files_out_and_a_corners_file_back_in(images, tmp_path):
+    """--export-corners and --cameramodel beside the camera file; --corners calibrates from
+    the corners file to the same camera."""
+    out = tmp_path / "camera.yaml"
+    result = vl("calibrate", images, *BOARD_ARGS, "-o", out, "--export-corners",
+                tmp_path / "corners.vnl", "--cameramodel", tmp_path / "camera.cameramodel")
+    assert result.exit_code == 0, result.output
+    assert "mrcal-calibrate-cameras --corners-cache corners.vnl --lensmodel LENSMODEL_OPENCV5" \
+        in result.stdout and "--object-width-n 6 --object-height-n 4" in result.stdout
+    model = (tmp_path / "camera.cameramodel").read_text()
+    assert "'lensmodel': 'LENSMODEL_OPENCV5'" in model and "'imagersize': [ 800, 450 ]" in model
+    again = tmp_path / "again.yaml"
+    result = vl("calibrate", "--corners", tmp_path / "corners.vnl", "--image-size", "800x450",
+                *BOARD_ARGS, "-o", again, "--json")
+    assert result.exit_code == 0, result.output
+    a, b = load_camera(out), load_camera(again)
+    for name in ("fx", "fy", "cx", "cy"):
+        assert getattr(b, name) == pytest.approx(getattr(a, name), abs=1e-4)  # 1e-6 px rows
+
+
+@pytest.mark.parametrize("args, expected", [
+    (["--image-size", "800x450"], "--corners: cannot read: no such file"),
+    ([], "--image-size: --corners needs --image-size WxH"),
+    (["--image-size", "big"], "'big' is not an image size"),
+    (["--image-size", "400x300"], "has corners outside a 400x300 image"),
+])
+def test_bad_corners_input_is_one_error_line(args, expected, images, tmp_path):
+    corners = tmp_path / "corners.vnl"
+    assert vl("calibrate", images, *BOARD_ARGS, "-o", tmp_path / "c.yaml", "--export-corners",
+              corners).exit_code == 0
+    if "no such file" in expected:
+        corners = tmp_path / "missing.vnl"
+    result = vl("calibrate", "--corners", corners, *args, *BOARD_ARGS, "-o", tmp_path / "d.yaml")
+    assert result.exit_code == 2, result.output
+    assert result.stderr.startswith("error: ") and result.stderr.count("\n") == 1, result.stderr
+    assert expected.split(": ", 1)[-1] in result.stderr
+    assert not (tmp_path / "d.yaml").exists()

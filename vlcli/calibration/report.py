@@ -240,16 +240,25 @@ def write_report(directory: str | Path, outcome: Outcome) -> list[Path]:
 
 
 def save_outcome(outcome: Outcome, camera_path: str | Path | None, fmt: str = "ros", *,
-                 report_dir: str | Path | None = None) -> list[Path]:
-    """The camera file (unless ``camera_path`` is None) and the report's PNGs in
-    ``report_dir`` (made if missing), all or none: each is staged beside its target first, so
-    a folder that cannot be written leaves an existing camera file as it was. Returns the
-    paths written, the camera file first."""
+                 report_dir: str | Path | None = None, corners_path: str | Path | None = None,
+                 cameramodel_path: str | Path | None = None) -> list[Path]:
+    """The camera file (unless ``camera_path`` is None), the report's PNGs in ``report_dir``
+    (made if missing), the corners used as an mrcal corners file and the camera as an mrcal
+    .cameramodel, all or none: each is staged beside its target first, so a folder that cannot
+    be written leaves an existing camera file as it was. Returns the paths written, the camera
+    file first."""
+    from vlcli.calibration.mrcal_io import cameramodel_text, corners_text
     from vlcli.camera.file import camera_writer
 
     files: dict[Path, object] = {}
     if camera_path is not None:
         files[Path(camera_path)] = camera_writer(outcome.camera, fmt)
+    if cameramodel_path is not None:
+        text = cameramodel_text(outcome.camera)
+        files[Path(cameramodel_path)] = lambda p, text=text: p.write_text(text)
+    if corners_path is not None:
+        text = corners_text(outcome.detected.views, outcome.board)
+        files[Path(corners_path)] = lambda p, text=text: p.write_text(text)
     made: list[Path] = []  # folders made here, innermost first
     if report_dir is not None:
         directory = Path(report_dir)

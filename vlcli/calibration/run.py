@@ -273,6 +273,36 @@ def check_detected(camera: CameraModel, detected: Detected, board: Board,
 MAX_AT_M = 1e6
 
 
+def detected_from_corners(path: Path, board: Board, image_size: str | None) -> Detected:
+    """The views of an mrcal corners file (``--corners``), the image size given as WxH."""
+    from vlcli.calibration.mrcal_io import read_corners
+
+    if image_size is None:
+        raise InputError("--corners needs --image-size WxH (e.g. 1280x720): a corners file "
+                         "does not say how big the images were", field="--image-size")
+    try:
+        w, h = (int(n) for n in image_size.lower().split("x"))
+    except ValueError:
+        w = h = 0
+    if not (0 < w <= 100_000 and 0 < h <= 100_000):
+        raise InputError(f"{image_size!r} is not an image size: give WxH, e.g. 1280x720",
+                         field="--image-size")
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        reason = exc.strerror if isinstance(exc, OSError) else "not a text file"
+        raise InputError(f"cannot read: {(reason or str(exc)).lower()}", source=str(path)) from None
+    views = read_corners(text, board, (w, h), str(path))
+    outside = [v.source for v in views if v.count and (
+        v.corners_px.min() < -0.5 or v.corners_px[:, 0].max() > w - 0.5
+        or v.corners_px[:, 1].max() > h - 0.5)]
+    if outside:
+        raise InputError(f"{outside[0]} has corners outside a {w}x{h} image: check "
+                         "--image-size", source=str(path), field="--image-size")
+    out = Detected(views=views, frames_read=len(views))
+    return out
+
+
 def uncertainty_distances(given: list[float] | None) -> tuple[float, ...]:
     """``--uncertainty-at-m`` checked: positive finite metres (infinity is always added)."""
     if not given:

@@ -111,6 +111,19 @@ def calibrate(
                                    "uncertainty is reported; repeat for several. Infinity is "
                                    "always added. Default: the landing range, 1 and 10 m.",
         show_default=False)] = None,
+    corners_out: Annotated[Optional[Path], typer.Option(
+        "--export-corners", help="Also write the corners found as an mrcal corners file "
+                                 "(mrcal-calibrate-cameras --corners-cache).",
+        rich_help_panel="mrcal", show_default=False)] = None,
+    cameramodel: Annotated[Optional[Path], typer.Option(
+        "--cameramodel", help="Also write the camera as an mrcal .cameramodel.",
+        rich_help_panel="mrcal", show_default=False)] = None,
+    corners_in: Annotated[Optional[Path], typer.Option(
+        "--corners", help="Calibrate from an mrcal corners file instead of images (with "
+                          "--image-size).", rich_help_panel="mrcal", show_default=False)] = None,
+    image_size: Annotated[Optional[str], typer.Option(
+        "--image-size", help="With --corners: the images' size, e.g. 1280x720.",
+        rich_help_panel="mrcal", show_default=False)] = None,
     as_json: JsonOpt = False,
 ) -> None:
     """Calibrate a camera from views of a board: vl calibrate frames/*.jpg --squares 7x5
@@ -123,14 +136,19 @@ def calibrate(
 
     if output is None:
         raise InputError("missing: the camera file to write, e.g. -o camera.yaml", field="-o")
-    if live is not None and inputs:
-        raise InputError("give images or --live, not both", field="--live")
-    if live is None and not inputs:
-        raise InputError("give images, a video or --live CAMERA", field="INPUT")
+    sources = [name for name, given in (("INPUT", bool(inputs)), ("--live", live is not None),
+                                        ("--corners", corners_in is not None)) if given]
+    if len(sources) > 1:
+        raise InputError(f"give one of images, --live or --corners, not {' and '.join(sources)}",
+                         field=sources[1])
+    if not sources:
+        raise InputError("give images, a video, --live CAMERA or --corners FILE", field="INPUT")
     at_m = core.uncertainty_distances(uncertainty_at_m)
     the_board = core.resolve_board(board, squares, square_size, marker_size, dictionary)
     if live is not None:
         detected = _live(live, the_board, views, live_seconds)
+    elif corners_in is not None:
+        detected = core.detected_from_corners(corners_in, the_board, image_size)
     else:
         detected = _read(inputs, the_board, video_step)
     outcome = core.calibrate_detected(detected, the_board, model.value,
@@ -138,7 +156,8 @@ def calibrate(
                                       name=core.default_name(output), uncertainty_at_m=at_m)
     from vlcli.calibration.report import save_outcome
 
-    written = save_outcome(outcome, output, fmt.value, report_dir=report)[1:]
+    written = save_outcome(outcome, output, fmt.value, report_dir=report,
+                           corners_path=corners_out, cameramodel_path=cameramodel)[1:]
     if as_json:
         typer.echo(json.dumps(_outcome_json(outcome, output, written), indent=2))
     else:
@@ -333,6 +352,10 @@ def _print_outcome(outcome, output: Path, fmt: str, written: list[Path]) -> None
         f"({'ROS camera_info' if fmt == 'ros' else 'OpenCV'} YAML)")
     for path in written:
         say(f"wrote {display_name(path)}")
+        if path.suffix == ".vnl":
+            from vlcli.calibration.mrcal_io import mrcal_command
+
+            say(f"  check vl against mrcal: {mrcal_command(outcome.board, cam, path.name)}")
 
 
 def _dropped_text(dropped: list) -> str:

@@ -32,15 +32,16 @@ def grid_pixels(camera, step_px):
     return np.column_stack([gx.ravel(), gy.ravel()])
 
 
-@pytest.mark.parametrize("camera, model, distance", [(WIDE_CAMERA, "pinhole", None),
-                                                     (WIDE_CAMERA, "pinhole", 1.0),
-                                                     (FISHEYE_CAMERA, "fisheye", None)])
-def test_the_true_projection_error_matches_the_predicted_one(camera, model, distance):
+@pytest.mark.parametrize("camera, model, distance, views", [
+    (WIDE_CAMERA, "pinhole", None, 12), (WIDE_CAMERA, "pinhole", 1.0, 12),
+    (WIDE_CAMERA, "rational", 1.0, 20), (FISHEYE_CAMERA, "fisheye", None, 12)])
+def test_the_true_projection_error_matches_the_predicted_one(camera, model, distance, views):
     """As NEES checks a filter: the true error whitened by the predicted covariance has an RMS
     of 1 per axis, over the image and over independent view sets."""
     nees = []
     for seed in range(6):
-        truth = grid_set(camera, 12, 0.3, seed, distance_m=0.25 if model == "fisheye" else 0.35)
+        truth = grid_set(camera, views, 0.3, seed,
+                         distance_m=0.25 if model == "fisheye" else 0.35)
         sol, bundle = solved(truth, model)
         q = grid_pixels(camera, 100)
         C = projection_covariance(bundle, q, distance)
@@ -78,8 +79,8 @@ def test_at_infinity_the_board_positions_do_not_matter_only_their_rotations():
 
 @pytest.mark.skipif(mrcal_reference.missing() is not None,
                     reason=str(mrcal_reference.missing()))
-@pytest.mark.parametrize("seed", [0, 1])
-def test_within_a_factor_1_5_of_mrcal_on_the_same_corners(seed, tmp_path):
+def test_within_a_factor_1_5_of_mrcal_on_the_same_corners(tmp_path, seed=0):
+    """(bench/calibrate_uncertainty.py compares more view sets.)"""
     truth = grid_set(WIDE_CAMERA, 12, 0.3, seed, distance_m=0.35)
     _, bundle = solved(truth, "pinhole")
     corners = tmp_path / "corners.vnl"

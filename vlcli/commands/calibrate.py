@@ -342,7 +342,9 @@ def _print_outcome(outcome, output: Path, fmt: str, written: list[Path]) -> None
         say(f"cross-validation: two halves ({xv.views[0]} and {xv.views[1]} views) project "
             f"{xv.diff_rms_px:.3f} px apart (RMS where corners were seen), their uncertainty "
             f"explains {xv.predicted_rms_px:.3f} px")
-    corners = f", {len(cal.dropped)} corners dropped" if cal.dropped else ""
+    n_dropped = len(cal.dropped)
+    corners = (f", {n_dropped} corner{'s' if n_dropped > 1 else ''} dropped" if n_dropped
+               else "")
     say(f"RMS reprojection error {cal.solution.rms_px:.3f} px over {len(cal.views)} "
         f"views ({len(cal.rejected)} rejected, {len(outcome.unusable)} unusable{corners})")
     say("verdict: ", (q.verdict, "bold"))

@@ -65,3 +65,9 @@ def test_a_bad_map_is_refused_naming_the_field(text, message, tmp_path):
     with pytest.raises(InputError) as err:
         load_camera(path)
     assert message in str(err.value) and "vl.projection_sigma_grid" in str(err.value)
+
+
+def test_an_unbounded_value_is_written_as_the_most_a_file_states():
+    values = np.array([[0.1, np.nan], [np.inf, 80.0]])
+    grid = parse_grid(format_grid(values), 640, 480)
+    np.testing.assert_allclose(grid.values_px, [[0.1, 50.0], [50.0, 50.0]])

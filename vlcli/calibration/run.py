@@ -157,8 +157,8 @@ def _solve_views(views: list[BoardView], model: str):
 def uncertainty_metadata(bundle, at_m: tuple[float, ...]) -> dict:
     """The camera file's record of the projection uncertainty: the map the noise model
     reads (vlcli.camera.uncertainty) and its RMS, the scalar older readers take."""
-    grid = landing_grid(bundle, at_m)
-    rms = min(float(np.sqrt(np.mean(grid**2))), MAX_SIGMA_PX)
+    grid = np.nan_to_num(landing_grid(bundle, at_m), nan=MAX_SIGMA_PX, posinf=MAX_SIGMA_PX)
+    rms = min(float(np.sqrt(np.mean(np.minimum(grid, MAX_SIGMA_PX) ** 2))), MAX_SIGMA_PX)
     return {SCALAR_FIELD: float(f"{rms:.4g}"), GRID_FIELD: format_grid(grid),
             "projection_sigma_at_m": " ".join(f"{d:g}" for d in at_m) + " inf",
             "observation_sigma_px": float(f"{bundle.sigma_px:.4g}")}

@@ -89,7 +89,16 @@ def linearise(camera: CameraModel, points_board_m: list[np.ndarray],
     if sigma_px is None:
         total = np.concatenate(residuals)
         sigma_px = float(np.sqrt(total @ total / max(1, total.size - P)))
-    covariance = sigma_px**2 * np.linalg.pinv(JtJ, rcond=1e-15, hermitian=True)
+    # scaled to a unit diagonal (fx's column and k3's differ by orders of magnitude) and
+    # inverted; a singular problem (a direction no view constrains) falls back to the
+    # pseudo-inverse, which leaves that direction out
+    scale = 1.0 / np.sqrt(np.maximum(np.diag(JtJ), 1e-300))
+    normal = JtJ * np.outer(scale, scale)
+    try:
+        inverse = np.linalg.inv(normal)
+    except np.linalg.LinAlgError:
+        inverse = np.linalg.pinv(normal, rcond=1e-15, hermitian=True)
+    covariance = sigma_px**2 * inverse * np.outer(scale, scale)
     return Bundle(camera, tuple(np.ravel(r).astype(float) for r in rvecs),
                   tuple(np.ravel(t).astype(float) for t in tvecs), covariance, sigma_px, p)
 
@@ -160,8 +169,11 @@ class Summary:
     corners_px: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)  # as CORNER_NAMES
 
     def as_json(self) -> dict:
-        return {"at_m": self.at_m, "center": round(self.center_px, 6),
-                "worst_corner": round(self.worst_corner_px, 6), "p95": round(self.p95_px, 6)}
+        def px(value: float) -> float | None:  # JSON has no NaN: an unbounded value is null
+            return round(value, 6) if np.isfinite(value) else None
+
+        return {"at_m": self.at_m, "center": px(self.center_px),
+                "worst_corner": px(self.worst_corner_px), "p95": px(self.p95_px)}
 
 
 def summarise(bundle: Bundle, distance_m: float | None = None,

@@ -51,7 +51,10 @@ def grid_nodes(width_px: int, height_px: int, cols: int, rows: int) -> np.ndarra
 
 def format_grid(values_px: np.ndarray) -> str:
     rows, cols = values_px.shape
-    clipped = np.clip(values_px, 0, MAX_SIGMA_PX)
+    # an undetermined model's uncertainty can be unbounded (or not a number where it cannot
+    # unproject): the most a camera file states
+    clipped = np.clip(np.nan_to_num(values_px, nan=MAX_SIGMA_PX, posinf=MAX_SIGMA_PX), 0,
+                      MAX_SIGMA_PX)
     return f"{cols}x{rows} " + " ".join(f"{v:.4g}" for v in clipped.ravel())
 
 

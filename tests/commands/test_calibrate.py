@@ -373,3 +373,14 @@ def test_bad_corners_input_is_one_error_line(args, expected, images, tmp_path):
     assert result.stderr.startswith("error: ") and result.stderr.count("\n") == 1, result.stderr
     assert expected.split(": ", 1)[-1] in result.stderr
     assert not (tmp_path / "d.yaml").exists()
+
+
+def test_board_warp_is_solved_and_reported_in_mm(images, tmp_path):
+    out = tmp_path / "c.yaml"
+    result = vl("calibrate", images, *BOARD_ARGS, "-o", out, "--board-warp", "--json")
+    assert result.exit_code == 0, result.output
+    warp = json.loads(result.stdout)["board_warp_mm"]
+    assert abs(warp["centre"]) < 0.2 and warp["std_x"] > 0  # the renders' board is flat
+    assert load_camera(out).metadata["board_warp_mm"] == pytest.approx(warp["centre"], abs=1e-3)
+    text = vl("calibrate", images, *BOARD_ARGS, "-o", out, "--board-warp")
+    assert "board warp: " in text.stdout and "mm at the centre" in text.stdout

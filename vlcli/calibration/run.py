@@ -3,6 +3,7 @@ or one clear error saying what was wrong with the input."""
 
 from __future__ import annotations
 
+import dataclasses
 import datetime
 from collections import Counter
 from collections.abc import Iterable
@@ -33,6 +34,7 @@ from vlcli.calibration.uncertainty import (
     summaries,
 )
 from vlcli.calibration.views import BoardView, detect_view, markers_of_any_dictionary
+from vlcli.calibration.warp import Warp, refine_with_warp
 from vlcli.camera import CameraModel
 from vlcli.camera.uncertainty import GRID_FIELD, MAX_SIGMA_PX, SCALAR_FIELD, format_grid
 from vlcli.errors import InputError
@@ -114,11 +116,13 @@ class Outcome:
     detected: Detected
     uncertainty: list[Summary] = field(default_factory=list)  # per distance, infinity last
     crossval: CrossValidation | None = None  # None: too few views to halve
+    warp: Warp | None = None  # with --board-warp
 
 
 def calibrate_detected(detected: Detected, board: Board, model: str, *,
                        keep_outliers: bool = False, name: str = "camera",
-                       uncertainty_at_m: tuple[float, ...] = DEFAULT_AT_M) -> Outcome:
+                       uncertainty_at_m: tuple[float, ...] = DEFAULT_AT_M,
+                       board_warp: bool = False) -> Outcome:
     require_board(detected, board)
     usable, unusable = usable_views(detected.views)
     needed = MIN_VIEWS[model]
@@ -137,16 +141,25 @@ def calibrate_detected(detected: Detected, board: Board, model: str, *,
     except CalibrationFailed as exc:
         raise InputError(f"the views do not determine a {model} camera ({exc}): show the "
                          "board tilted, at several places and distances") from None
-    bundle = of_calibration(calibration)
+    warp = None
+    if board_warp:
+        refined, warp = refine_with_warp(calibration.solution, calibration.views)
+        calibration = dataclasses.replace(calibration, solution=refined)
+    bundle = of_calibration(calibration, warp)
     at = summaries(bundle, uncertainty_at_m)
     crossval = cross_validate(calibration.views, model, _solve_views)
     quality = assess(calibration, at, crossval)
     solved = calibration.solution.camera
     meta = metadata(board, model, calibration, quality, len(detected.views))
     meta.update(uncertainty_metadata(bundle, uncertainty_at_m))
+    if warp is not None:
+        meta.update({"board_warp_mm": round(warp.centre_mm, 4),
+                     "board_warp_x_mm": round(1000 * warp.w_m[0], 4),
+                     "board_warp_y_mm": round(1000 * warp.w_m[1], 4)})
     camera = CameraModel(solved.width_px, solved.height_px, solved.fx, solved.fy, solved.cx,
                          solved.cy, solved.distortion, solved.model, name, meta)
-    return Outcome(camera, board, model, calibration, quality, unusable, detected, at, crossval)
+    return Outcome(camera, board, model, calibration, quality, unusable, detected, at, crossval,
+                   warp)
 
 
 def _solve_views(views: list[BoardView], model: str):

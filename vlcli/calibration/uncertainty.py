@@ -68,9 +68,12 @@ def project_with_jacobians(camera: CameraModel, points: np.ndarray, rvec, tvec,
 
 def linearise(camera: CameraModel, points_board_m: list[np.ndarray],
               corners_px: list[np.ndarray], rvecs, tvecs,
-              sigma_px: float | None = None) -> Bundle:
+              sigma_px: float | None = None, extra: list[np.ndarray] | None = None) -> Bundle:
     """The full covariance of a solve's intrinsics and view poses. ``sigma_px`` None: the
-    per-axis corner noise from the residuals, ``sqrt(RSS / (2N - P))``."""
+    per-axis corner noise from the residuals, ``sqrt(RSS / (2N - P))``. ``extra``: per view,
+    the (2n, k) Jacobian of parameters the views share besides the camera (a board's warp);
+    they join the covariance last, and the projection's uncertainty is then marginal over
+    them."""
     n_views = len(points_board_m)
     blocks, residuals = [], []
     for obj, img, r, t in zip(points_board_m, corners_px, rvecs, tvecs):
@@ -78,7 +81,8 @@ def linearise(camera: CameraModel, points_board_m: list[np.ndarray],
         blocks.append((Ji, Je))
         residuals.append((px - np.asarray(img, dtype=float).reshape(-1, 2)).ravel())
     p = blocks[0][0].shape[1]
-    P = p + 6 * n_views
+    k = 0 if extra is None else extra[0].shape[1]
+    P = p + 6 * n_views + k
     JtJ = np.zeros((P, P))
     for i, (Ji, Je) in enumerate(blocks):
         e = slice(p + 6 * i, p + 6 * i + 6)
@@ -86,6 +90,13 @@ def linearise(camera: CameraModel, points_board_m: list[np.ndarray],
         JtJ[:p, e] = Ji.T @ Je
         JtJ[e, :p] = Je.T @ Ji
         JtJ[e, e] = Je.T @ Je
+        if k:
+            Jx, w = extra[i], slice(P - k, P)
+            JtJ[w, w] += Jx.T @ Jx
+            JtJ[w, :p] += Jx.T @ Ji
+            JtJ[:p, w] += Ji.T @ Jx
+            JtJ[w, e] = Jx.T @ Je
+            JtJ[e, w] = Je.T @ Jx
     if sigma_px is None:
         total = np.concatenate(residuals)
         sigma_px = float(np.sqrt(total @ total / max(1, total.size - P)))
@@ -135,7 +146,8 @@ def projection_covariance(bundle: Bundle, pixels: np.ndarray,
         dq_db[:, :, col:col + 3] = dq_dp @ dp_dr
         if distance_m is not None:
             dq_db[:, :, col + 3:col + 6] = dq_dp / n_views
-    return np.einsum("gip,pq,gjq->gij", dq_db, bundle.covariance, dq_db, optimize=True)
+    P = dq_db.shape[2]  # any shared board parameters (last) are marginalised out
+    return np.einsum("gip,pq,gjq->gij", dq_db, bundle.covariance[:P, :P], dq_db, optimize=True)
 
 
 def worst_direction_px(covariance: np.ndarray) -> np.ndarray:
@@ -198,12 +210,19 @@ DEFAULT_AT_M = (1.0, 10.0)  # the landing range; infinity is always added
 GRID_COLS, GRID_ROWS = 17, 13  # the camera file's map (vlcli.camera.uncertainty)
 
 
-def of_calibration(calibration) -> Bundle:
-    """The bundle of a :class:`vlcli.calibration.robust.Calibration`'s solution."""
+def of_calibration(calibration, warp=None) -> Bundle:
+    """The bundle of a :class:`vlcli.calibration.robust.Calibration`'s solution (with the
+    board's :class:`vlcli.calibration.warp.Warp` when it was solved for)."""
     solution = calibration.solution
     views = calibration.views
-    return linearise(solution.camera, [v.points_board_m for v in views],
-                     [v.corners_px for v in views], solution.rvecs, solution.tvecs)
+    if warp is None:
+        return linearise(solution.camera, [v.points_board_m for v in views],
+                         [v.corners_px for v in views], solution.rvecs, solution.tvecs)
+    from vlcli.calibration.warp import warp_columns
+
+    points, extra = warp_columns(solution, views, warp)
+    return linearise(solution.camera, points, [v.corners_px for v in views], solution.rvecs,
+                     solution.tvecs, extra=extra)
 
 
 def summaries(bundle: Bundle, at_m=DEFAULT_AT_M) -> list[Summary]:

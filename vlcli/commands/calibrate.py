@@ -111,6 +111,10 @@ def calibrate(
                                    "uncertainty is reported; repeat for several. Infinity is "
                                    "always added. Default: the landing range, 1 and 10 m.",
         show_default=False)] = None,
+    board_warp: Annotated[bool, typer.Option(
+        "--board-warp", help="Solve for the board's bow out of its plane too (two parabolas, "
+                             "as mrcal models it) and report it in mm.",
+        rich_help_panel="Board")] = False,
     corners_out: Annotated[Optional[Path], typer.Option(
         "--export-corners", help="Also write the corners found as an mrcal corners file "
                                  "(mrcal-calibrate-cameras --corners-cache).",
@@ -153,7 +157,8 @@ def calibrate(
         detected = _read(inputs, the_board, video_step)
     outcome = core.calibrate_detected(detected, the_board, model.value,
                                       keep_outliers=keep_outliers,
-                                      name=core.default_name(output), uncertainty_at_m=at_m)
+                                      name=core.default_name(output), uncertainty_at_m=at_m,
+                                      board_warp=board_warp)
     from vlcli.calibration.report import save_outcome
 
     written = save_outcome(outcome, output, fmt.value, report_dir=report,
@@ -281,6 +286,10 @@ def _outcome_json(outcome, output: Path, written: list[Path]) -> dict:
         "rms_px": cal.solution.rms_px, "std": cal.solution.std,
         "projection_uncertainty_px": [u.as_json() for u in outcome.uncertainty],
         "cross_validation": None if outcome.crossval is None else outcome.crossval.as_json(),
+        "board_warp_mm": None if outcome.warp is None else {
+            "centre": outcome.warp.centre_mm, "x": 1000 * outcome.warp.w_m[0],
+            "y": 1000 * outcome.warp.w_m[1], "std_x": 1000 * outcome.warp.std_m[0],
+            "std_y": 1000 * outcome.warp.std_m[1]},
         "verdict": q.verdict, "advice": list(q.advice), "undetermined": list(q.undetermined),
         "views": [{"source": v.source, "corners": v.count, "rms_px": float(e)}
                   for v, e in zip(cal.views, cal.solution.per_view_rms_px)],
@@ -337,6 +346,10 @@ def _print_outcome(outcome, output: Path, fmt: str, written: list[Path]) -> None
         unc.add_row("infinity" if u.at_m is None else f"{u.at_m:g} m", f"{u.center_px:.3f}",
                     f"{u.worst_corner_px:.3f}", f"{u.p95_px:.3f}")
     print_table(unc)
+    if outcome.warp is not None:
+        w = outcome.warp
+        say(f"board warp: {w.centre_mm:.3f} mm at the centre (x {1000 * w.w_m[0]:.3f} ± "
+            f"{1000 * w.std_m[0]:.3f} mm, y {1000 * w.w_m[1]:.3f} ± {1000 * w.std_m[1]:.3f} mm)")
     xv = outcome.crossval
     if xv is not None:
         say(f"cross-validation: two halves ({xv.views[0]} and {xv.views[1]} views) project "

@@ -8,7 +8,13 @@ from support.calibration_views import WIDE_CAMERA
 from support.uncertainty_truth import GridSet, grid_set
 from vlcli.calibration.robust import calibrate_views
 from vlcli.calibration.uncertainty import of_calibration, summarise
-from vlcli.calibration.warp import board_extent, refine_with_warp, warp_basis, warped
+from vlcli.calibration.warp import (
+    board_extent,
+    refine_with_warp,
+    warp_basis,
+    warp_columns,
+    warped,
+)
 
 BENT_M = (0.002, 0.001)  # 2 mm along x, 1 mm along y: 3 mm at the centre
 
@@ -48,7 +54,8 @@ def test_a_bent_board_is_measured_and_the_camera_comes_back():
 
     from vlcli.calibration.uncertainty import linearise
 
-    with_warp = summarise(of_calibration(dataclasses.replace(flat, solution=refined), warp))
+    cal = dataclasses.replace(flat, solution=refined)
+    with_warp = summarise(of_calibration(cal, *warp_columns(refined, flat.views, warp)))
     points = [warped(v.points_board_m, warp.extent_m, warp.w_m) for v in flat.views]
     known = summarise(linearise(refined.camera, points, [v.corners_px for v in flat.views],
                                 refined.rvecs, refined.tvecs))

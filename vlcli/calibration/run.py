@@ -34,7 +34,7 @@ from vlcli.calibration.uncertainty import (
     summaries,
 )
 from vlcli.calibration.views import BoardView, detect_view, markers_of_any_dictionary
-from vlcli.calibration.warp import Warp, refine_with_warp
+from vlcli.calibration.warp import Warp, refine_with_warp, warp_columns
 from vlcli.camera import CameraModel
 from vlcli.camera.uncertainty import GRID_FIELD, MAX_SIGMA_PX, SCALAR_FIELD, format_grid
 from vlcli.errors import InputError
@@ -145,7 +145,8 @@ def calibrate_detected(detected: Detected, board: Board, model: str, *,
     if board_warp:
         refined, warp = refine_with_warp(calibration.solution, calibration.views)
         calibration = dataclasses.replace(calibration, solution=refined)
-    bundle = of_calibration(calibration, warp)
+    bundle = of_calibration(calibration, *(
+        () if warp is None else warp_columns(calibration.solution, calibration.views, warp)))
     at = summaries(bundle, uncertainty_at_m)
     crossval = cross_validate(calibration.views, model, _solve_views)
     quality = assess(calibration, at, crossval)

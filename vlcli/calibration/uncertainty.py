@@ -210,17 +210,12 @@ DEFAULT_AT_M = (1.0, 10.0)  # the landing range; infinity is always added
 GRID_COLS, GRID_ROWS = 17, 13  # the camera file's map (vlcli.camera.uncertainty)
 
 
-def of_calibration(calibration, warp=None) -> Bundle:
-    """The bundle of a :class:`vlcli.calibration.robust.Calibration`'s solution (with the
-    board's :class:`vlcli.calibration.warp.Warp` when it was solved for)."""
+def of_calibration(calibration, points_board_m=None, extra=None) -> Bundle:
+    """The bundle of a :class:`vlcli.calibration.robust.Calibration`'s solution; with a board
+    warp, its warped points and Jacobian (:func:`vlcli.calibration.warp.warp_columns`)."""
     solution = calibration.solution
     views = calibration.views
-    if warp is None:
-        return linearise(solution.camera, [v.points_board_m for v in views],
-                         [v.corners_px for v in views], solution.rvecs, solution.tvecs)
-    from vlcli.calibration.warp import warp_columns
-
-    points, extra = warp_columns(solution, views, warp)
+    points = points_board_m or [v.points_board_m for v in views]
     return linearise(solution.camera, points, [v.corners_px for v in views], solution.rvecs,
                      solution.tvecs, extra=extra)
 

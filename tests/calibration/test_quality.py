@@ -108,3 +108,25 @@ def test_an_edge_no_corner_reached_is_named_and_the_density_map_counts_every_cor
     assert quality.density.sum() == sum(v.count for v in views)
     assert quality.density.shape == (12, 16)
     assert quality.density[:, :2].sum() == 0 and quality.density[:, -3:].sum() > 0
+
+
+def test_vl_calibrate_holds_a_wild_rational_models_denominator_at_0_and_solves_again():
+    """The same 13 views through vl calibrate's own path: k4-k6 held at 0, the rest solved
+    again, so the model no longer runs wild (0.8 px in the worst corner, not 730) and k1, k2
+    come out as the lens's."""
+    from support.uncertainty_truth import grid_set
+    from vlcli.calibration.run import Detected, calibrate_detected
+
+    views = grid_set(SC.camera, 13, 0.3, 0, distance_m=0.45).views()
+    outcome = calibrate_detected(Detected(views=views, frames_read=13), SC.board, "rational")
+    solution = outcome.calibration.solution
+    assert solution.fixed == ("k4", "k5", "k6")
+    assert solution.camera.distortion[5:] == (0.0, 0.0, 0.0)
+    assert solution.std["k5"] == 0.0
+    assert outcome.quality.undetermined == () and outcome.quality.verdict != "poor"
+    assert outcome.quality.advice[0].startswith("not determined by these views: k1 = 1.2 ± 15")
+    assert "k4, k5, k6 held at 0 and the rest solved again" in outcome.quality.advice[0]
+    assert max(u.worst_corner_px for u in outcome.uncertainty) < 2.0
+    k1, k2 = solution.camera.distortion[:2]
+    assert k1 == pytest.approx(0.0486, abs=0.01) and k2 == pytest.approx(-0.0907, abs=0.03)
+    assert outcome.camera.metadata["distortion_held_at_0"] == "k4 k5 k6"

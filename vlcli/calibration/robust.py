@@ -82,8 +82,8 @@ def _collinear(points_board_m: np.ndarray) -> bool:
     return singular[1] < 1e-6 * max(singular[0], 1e-12)
 
 
-def calibrate_views(views: list[BoardView], model: str, *, rule: RejectionRule | None = None
-                    ) -> Calibration:
+def calibrate_views(views: list[BoardView], model: str, *, rule: RejectionRule | None = None,
+                    fixed: tuple[str, ...] = ()) -> Calibration:
     """Calibrate from usable ``views`` (at least ``MIN_VIEWS[model]``), rejecting outlier views
     and then outlier corners under ``rule`` (``None``: keep every view and corner)."""
     image_size = views[0].image_size
@@ -94,7 +94,7 @@ def calibrate_views(views: list[BoardView], model: str, *, rule: RejectionRule |
     passes = 0
     while True:
         solution = solve([v.points_board_m for v in current], [v.corners_px for v in current],
-                         image_size, model)
+                         image_size, model, fixed)
         if rule is None:
             return Calibration(solution, current, rejected)
         errors = solution.per_view_rms_px

@@ -16,7 +16,7 @@ from vlcli import __version__
 from vlcli.pad.board import CHARUCO, CHESSBOARD, KINDS, Board, load_board_file, make_board
 from vlcli.calibration.capture import AutoCapture
 from vlcli.calibration.check import CheckResult, check_views
-from vlcli.calibration.quality import Quality, assess
+from vlcli.calibration.quality import Quality, assess, undetermined_terms
 from vlcli.calibration.robust import (
     Calibration,
     Rejected,
@@ -25,7 +25,7 @@ from vlcli.calibration.robust import (
     usable_views,
 )
 from vlcli.calibration.crossval import CrossValidation, cross_validate
-from vlcli.calibration.solve import MIN_VIEWS, CalibrationFailed, solve
+from vlcli.calibration.solve import FIXABLE, MIN_VIEWS, RATIONAL, CalibrationFailed, solve
 from vlcli.calibration.uncertainty import (
     DEFAULT_AT_M,
     Summary,
@@ -135,9 +135,10 @@ def calibrate_detected(detected: Detected, board: Board, model: str, *,
         raise InputError(f"only {len(usable)} usable {noun} of {len(detected.views)} "
                          f"({reasons}); a {model} calibration needs at least {needed}, "
                          "and 10-20 give a good one")
+    rule = None if keep_outliers else RejectionRule()
     try:
-        calibration = calibrate_views(usable, model,
-                                      rule=None if keep_outliers else RejectionRule())
+        calibration = calibrate_views(usable, model, rule=rule)
+        calibration, held = _hold_undetermined(calibration, usable, model, rule)
     except CalibrationFailed as exc:
         raise InputError(f"the views do not determine a {model} camera ({exc}): show the "
                          "board tilted, at several places and distances") from None
@@ -148,8 +149,11 @@ def calibrate_detected(detected: Detected, board: Board, model: str, *,
     bundle = of_calibration(calibration, *(
         () if warp is None else warp_columns(calibration.solution, calibration.views, warp)))
     at = summaries(bundle, uncertainty_at_m)
-    crossval = cross_validate(calibration.views, model, _solve_views)
+    crossval = cross_validate(calibration.views, model, lambda views, m: _solve_views(
+        views, m, calibration.solution.fixed))
     quality = assess(calibration, at, crossval)
+    if held:
+        quality = dataclasses.replace(quality, advice=(held, *quality.advice))
     solved = calibration.solution.camera
     meta = metadata(board, model, calibration, quality, len(detected.views))
     meta.update(uncertainty_metadata(bundle, uncertainty_at_m))
@@ -163,9 +167,39 @@ def calibrate_detected(detected: Detected, board: Board, model: str, *,
                    warp)
 
 
-def _solve_views(views: list[BoardView], model: str):
+# The order in which a rational model's terms are held at 0 while the views do not determine
+# it: the denominator first (its trade-off with the numerator is what runs wild), then k3, k2.
+HOLD_ORDER = (("k4", "k5", "k6"), ("k3",), ("k2",))
+
+
+def _hold_undetermined(calibration: Calibration, usable: list[BoardView], model: str, rule):
+    """A rational model the views do not determine, solved again with its higher terms held
+    at 0 (in HOLD_ORDER, as few as it takes) so it cannot run wild, and a line saying what was
+    held; the calibration as it is otherwise."""
+    if model != RATIONAL:
+        return calibration, ""
+    first = calibration.solution
+    names = [n for n in first.std if n not in ("fx", "fy", "cx", "cy")]
+    first_values = dict(zip(names, first.camera.distortion))
+    held: tuple[str, ...] = ()
+    for group in HOLD_ORDER:
+        solution = calibration.solution
+        values = dict(zip(names, solution.camera.distortion))
+        if not [n for n in undetermined_terms(values, solution.std) if n in FIXABLE]:
+            break
+        held += group
+        calibration = calibrate_views(usable, model, rule=rule, fixed=held)
+    if not held:
+        return calibration, ""
+    loose = [n for n in undetermined_terms(first_values, first.std)]
+    shown = ", ".join(f"{n} = {first_values[n]:.3g} ± {first.std[n]:.2g}" for n in loose)
+    return calibration, (f"not determined by these views: {shown}; {', '.join(held)} held at "
+                         "0 and the rest solved again")
+
+
+def _solve_views(views: list[BoardView], model: str, fixed: tuple[str, ...] = ()):
     return solve([v.points_board_m for v in views], [v.corners_px for v in views],
-                 views[0].image_size, model)
+                 views[0].image_size, model, fixed)
 
 
 def uncertainty_metadata(bundle, at_m: tuple[float, ...]) -> dict:
@@ -245,6 +279,8 @@ def metadata(board: Board, model: str, calibration: Calibration, quality: Qualit
                 "views": len(calibration.views), "views_rejected": len(calibration.rejected),
                 "corners_dropped": len(calibration.dropped),
                 "images": images, "verdict": quality.verdict})
+    if solution.fixed:
+        out["distortion_held_at_0"] = " ".join(solution.fixed)
     for name, value in solution.std.items():
         out[f"std_{name}" + ("_px" if name in ("fx", "fy", "cx", "cy") else "")] = float(
             f"{value:.6g}")

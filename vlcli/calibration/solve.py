@@ -38,13 +38,21 @@ class Solution:
     std: dict[str, float]  # standard deviation of every intrinsic, by name (px or unitless)
     rvecs: list[np.ndarray]  # board-to-camera, as OpenCV returns them
     tvecs: list[np.ndarray]
+    fixed: tuple[str, ...] = ()  # distortion terms held at 0, not solved
+
+
+FIXABLE = ("k1", "k2", "k3", "k4", "k5", "k6")  # the pinhole models' terms OpenCV can fix
 
 
 def solve(points_board_m: list[np.ndarray], corners_px: list[np.ndarray],
-          image_size: tuple[int, int], model: str = PLUMB_BOB) -> Solution:
-    """Calibrate ``model`` from per-view (N, 3) board points and (N, 2) image points."""
+          image_size: tuple[int, int], model: str = PLUMB_BOB,
+          fixed: tuple[str, ...] = ()) -> Solution:
+    """Calibrate ``model`` from per-view (N, 3) board points and (N, 2) image points;
+    ``fixed``: radial terms (of the pinhole models) held at 0."""
     if model not in MODELS:
         raise ValueError(f"unknown model {model!r}")
+    if fixed and (model == FISHEYE_MODEL or not set(fixed) <= set(FIXABLE)):
+        raise ValueError(f"cannot fix {fixed!r} in a {model} model")
     import cv2
 
     obj = [np.asarray(p, dtype=np.float64).reshape(-1, 1, 3) for p in points_board_m]
@@ -52,15 +60,17 @@ def solve(points_board_m: list[np.ndarray], corners_px: list[np.ndarray],
     try:
         if model == FISHEYE_MODEL:
             return _solve_fisheye(obj, img, image_size)
-        return _solve_pinhole(obj, img, image_size, model)
+        return _solve_pinhole(obj, img, image_size, model, fixed)
     except cv2.error as exc:
         raise CalibrationFailed(exc.err) from None
 
 
-def _solve_pinhole(obj, img, image_size, model) -> Solution:
+def _solve_pinhole(obj, img, image_size, model, fixed=()) -> Solution:
     import cv2
 
     flags = cv2.CALIB_RATIONAL_MODEL if model == RATIONAL else 0
+    for name in fixed:
+        flags |= getattr(cv2, f"CALIB_FIX_{name.upper()}")
     criteria = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 200, 1e-12)
     rms, K, D, rvecs, tvecs, std_intr, _std_extr, per_view = cv2.calibrateCameraExtended(
         obj, img, image_size, None, None, flags=flags, criteria=criteria)
@@ -70,7 +80,7 @@ def _solve_pinhole(obj, img, image_size, model) -> Solution:
     camera = CameraModel(image_size[0], image_size[1], float(K[0, 0]), float(K[1, 1]),
                          float(K[0, 2]), float(K[1, 2]), tuple(float(v) for v in D), PINHOLE)
     return Solution(camera, float(rms), np.asarray(per_view, dtype=float).ravel(), std,
-                    [np.ravel(r) for r in rvecs], [np.ravel(t) for t in tvecs])
+                    [np.ravel(r) for r in rvecs], [np.ravel(t) for t in tvecs], tuple(fixed))
 
 
 def _solve_fisheye(obj, img, image_size) -> Solution:

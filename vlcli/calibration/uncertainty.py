@@ -68,12 +68,13 @@ def project_with_jacobians(camera: CameraModel, points: np.ndarray, rvec, tvec,
 
 def linearise(camera: CameraModel, points_board_m: list[np.ndarray],
               corners_px: list[np.ndarray], rvecs, tvecs,
-              sigma_px: float | None = None, extra: list[np.ndarray] | None = None) -> Bundle:
+              sigma_px: float | None = None, extra: list[np.ndarray] | None = None,
+              fixed: tuple[int, ...] = ()) -> Bundle:
     """The full covariance of a solve's intrinsics and view poses. ``sigma_px`` None: the
     per-axis corner noise from the residuals, ``sqrt(RSS / (2N - P))``. ``extra``: per view,
     the (2n, k) Jacobian of parameters the views share besides the camera (a board's warp);
     they join the covariance last, and the projection's uncertainty is then marginal over
-    them."""
+    them. ``fixed``: indices of intrinsics held fixed in the solve (no variance)."""
     n_views = len(points_board_m)
     blocks, residuals = [], []
     for obj, img, r, t in zip(points_board_m, corners_px, rvecs, tvecs):
@@ -97,9 +98,12 @@ def linearise(camera: CameraModel, points_board_m: list[np.ndarray],
             JtJ[:p, w] += Ji.T @ Jx
             JtJ[w, e] = Jx.T @ Je
             JtJ[e, w] = Je.T @ Jx
+    free = np.ones(P, dtype=bool)
+    free[list(fixed)] = False  # terms held at 0 are no part of the covariance
     if sigma_px is None:
         total = np.concatenate(residuals)
-        sigma_px = float(np.sqrt(total @ total / max(1, total.size - P)))
+        sigma_px = float(np.sqrt(total @ total / max(1, total.size - int(free.sum()))))
+    JtJ = JtJ[np.ix_(free, free)]
     # scaled to a unit diagonal (fx's column and k3's differ by orders of magnitude) and
     # inverted; a singular problem (a direction no view constrains) falls back to the
     # pseudo-inverse, which leaves that direction out
@@ -109,7 +113,8 @@ def linearise(camera: CameraModel, points_board_m: list[np.ndarray],
         inverse = np.linalg.inv(normal)
     except np.linalg.LinAlgError:
         inverse = np.linalg.pinv(normal, rcond=1e-15, hermitian=True)
-    covariance = sigma_px**2 * inverse * np.outer(scale, scale)
+    covariance = np.zeros((P, P))
+    covariance[np.ix_(free, free)] = sigma_px**2 * inverse * np.outer(scale, scale)
     return Bundle(camera, tuple(np.ravel(r).astype(float) for r in rvecs),
                   tuple(np.ravel(t).astype(float) for t in tvecs), covariance, sigma_px, p)
 
@@ -216,8 +221,10 @@ def of_calibration(calibration, points_board_m=None, extra=None) -> Bundle:
     solution = calibration.solution
     views = calibration.views
     points = points_board_m or [v.points_board_m for v in views]
+    names = list(solution.std)
+    fixed = tuple(names.index(n) for n in solution.fixed if n in names)
     return linearise(solution.camera, points, [v.corners_px for v in views], solution.rvecs,
-                     solution.tvecs, extra=extra)
+                     solution.tvecs, extra=extra, fixed=fixed)
 
 
 def summaries(bundle: Bundle, at_m=DEFAULT_AT_M) -> list[Summary]:

@@ -291,6 +291,7 @@ def _outcome_json(outcome, output: Path, written: list[Path]) -> dict:
             "y": 1000 * outcome.warp.w_m[1], "std_x": 1000 * outcome.warp.std_m[0],
             "std_y": 1000 * outcome.warp.std_m[1]},
         "verdict": q.verdict, "advice": list(q.advice), "undetermined": list(q.undetermined),
+        "held_at_0": list(cal.solution.fixed),
         "views": [{"source": v.source, "corners": v.count, "rms_px": float(e)}
                   for v, e in zip(cal.views, cal.solution.per_view_rms_px)],
         "rejected": [{"source": r.source, "kind": r.kind, "reason": r.reason,
@@ -335,7 +336,7 @@ def _print_outcome(outcome, output: Path, fmt: str, written: list[Path]) -> None
         params.add_row(f"{name} (px)", f"{getattr(cam, name):.3f}", f"{std[name]:.3f}")
     names = [n for n in std if n not in ("fx", "fy", "cx", "cy")]
     for name, value in zip(names, cam.distortion):
-        sigma = f"{std[name]:.6f}"
+        sigma = "held at 0" if name in cal.solution.fixed else f"{std[name]:.6f}"
         params.add_row(name, f"{value:.6f}", styled(sigma, (" not determined", "red"))
                        if name in q.undetermined else sigma)
     print_table(params)

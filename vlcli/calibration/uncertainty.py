@@ -39,11 +39,6 @@ class Bundle:
     sigma_px: float  # the corner noise per axis, from the residuals
     n_intrinsics: int
 
-    @property
-    def intrinsics_covariance(self) -> np.ndarray:
-        p = self.n_intrinsics
-        return self.covariance[:p, :p]
-
 
 def project_with_jacobians(camera: CameraModel, points: np.ndarray, rvec, tvec,
                            distortion: np.ndarray | None = None

@@ -62,7 +62,8 @@ def test_calibrate_images_writes_a_ros_camera_file_with_its_record(images, tmp_p
     assert "RMS reprojection error" in result.stdout and "verdict: good" in result.stdout
     assert "fx (px)" in result.stdout and f"wrote {out}" in result.stdout
     assert sorted(p.name for p in (tmp_path / "r").iterdir()) == [
-        "coverage.png", "undistorted.png", "view_errors.png"]
+        "coverage.png", "density.png", "uncertainty.png", "undistorted.png",
+        "view_errors.png"]
 
 
 def test_opencv_format_and_a_board_file_from_make_pad(images, tmp_path):
@@ -87,6 +88,26 @@ def test_json_lists_every_view_and_the_standard_deviations(images, tmp_path):
     assert set(summary["std"]) == {"fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3"}
     assert summary["camera"]["distortion_model"] == "plumb_bob"
     assert summary["verdict"] == "good"
+    # issue 20: the projection uncertainty at the landing range's ends and at infinity
+    unc = summary["projection_uncertainty_px"]
+    assert [u["at_m"] for u in unc] == [1.0, 10.0, None]
+    for u in unc:
+        assert 0 < u["center"] < u["p95"] <= u["worst_corner"] < 5, u
+    xv = summary["cross_validation"]
+    assert xv["views"] == [10, 10] and xv["too_lean"] is False and 0 < xv["ratio"] < 2.5
+    assert summary["undetermined"] == []
+    assert all(d["residual_px"] > d["limit_px"] for d in summary["dropped_corners"])
+    cam = load_camera(tmp_path / "c.yaml")
+    assert cam.metadata["projection_sigma_at_m"] == "1 10 inf"
+    assert 0 < cam.metadata["projection_sigma_px"] < max(u["worst_corner"] for u in unc)
+
+
+def test_uncertainty_at_a_chosen_distance_in_the_table(images, tmp_path):
+    result = vl("calibrate", images, *BOARD_ARGS, "-o", tmp_path / "c.yaml",
+                "--uncertainty-at-m", "2.5")
+    assert result.exit_code == 0, result.output
+    assert "projection uncertainty" in result.stdout
+    assert "2.5 m" in result.stdout and "infinity" in result.stdout
 
 
 def test_check_reads_the_board_from_the_camera_file(images, tmp_path):
@@ -162,7 +183,7 @@ def _blank(path, size=(800, 450)):
 
 @pytest.mark.parametrize("case", ["no board", "too few", "mixed sizes", "unreadable",
                                   "wrong squares", "missing file", "no output", "no squares",
-                                  "bad camera"])
+                                  "bad camera", "zero distance", "nan distance"])
 def test_bad_input_is_one_error_line_exit_2_and_nothing_written(case, images, tmp_path):
     out = tmp_path / "camera.yaml"
     out.write_text("the old calibration\n")
@@ -181,6 +202,10 @@ def test_bad_input_is_one_error_line_exit_2_and_nothing_written(case, images, tm
         "no output": ([*views[:5], *BOARD_ARGS, "-o", None], "-o: missing"),
         "no squares": ([*views[:5], "--square-size", "30mm"], "--squares"),
         "bad camera": (["--live", tmp_path / "nothing.mp4", *BOARD_ARGS], "--live "),
+        "zero distance": ([*views[:5], *BOARD_ARGS, "--uncertainty-at-m", "0"],
+                          "--uncertainty-at-m: 0 is not a distance"),
+        "nan distance": ([*views[:5], *BOARD_ARGS, "--uncertainty-at-m", "nan"],
+                         "--uncertainty-at-m: nan is not a distance"),
     }[case]
     (tmp_path / "notes.png").write_text("not a picture")
     if args[-2:] == ["-o", None]:
@@ -309,3 +334,53 @@ def test_calibrate_with_a_nan_board_file_is_one_line(tmp_path):
     assert result.output == f"error: {board}: square_size_mm: nan must be a number > 0 and " \
                             "at most 1000\n"
     assert not out.exists()
+
+
+def test_mrcal_files_out_and_a_corners_file_back_in(images, tmp_path):
+    """--export-corners and --cameramodel beside the camera file; --corners calibrates from
+    the corners file to the same camera."""
+    out = tmp_path / "camera.yaml"
+    result = vl("calibrate", images, *BOARD_ARGS, "-o", out, "--export-corners",
+                tmp_path / "corners.vnl", "--cameramodel", tmp_path / "camera.cameramodel")
+    assert result.exit_code == 0, result.output
+    assert "mrcal-calibrate-cameras --corners-cache corners.vnl --lensmodel LENSMODEL_OPENCV5" \
+        in result.stdout and "--object-width-n 6 --object-height-n 4" in result.stdout
+    model = (tmp_path / "camera.cameramodel").read_text()
+    assert "'lensmodel': 'LENSMODEL_OPENCV5'" in model and "'imagersize': [ 800, 450 ]" in model
+    again = tmp_path / "again.yaml"
+    result = vl("calibrate", "--corners", tmp_path / "corners.vnl", "--image-size", "800x450",
+                *BOARD_ARGS, "-o", again, "--json")
+    assert result.exit_code == 0, result.output
+    a, b = load_camera(out), load_camera(again)
+    for name in ("fx", "fy", "cx", "cy"):
+        assert getattr(b, name) == pytest.approx(getattr(a, name), abs=1e-4)  # 1e-6 px rows
+
+
+@pytest.mark.parametrize("args, expected", [
+    (["--image-size", "800x450"], "--corners: cannot read: no such file"),
+    ([], "--image-size: --corners needs --image-size WxH"),
+    (["--image-size", "big"], "'big' is not an image size"),
+    (["--image-size", "400x300"], "has corners outside a 400x300 image"),
+])
+def test_bad_corners_input_is_one_error_line(args, expected, images, tmp_path):
+    corners = tmp_path / "corners.vnl"
+    assert vl("calibrate", images, *BOARD_ARGS, "-o", tmp_path / "c.yaml", "--export-corners",
+              corners).exit_code == 0
+    if "no such file" in expected:
+        corners = tmp_path / "missing.vnl"
+    result = vl("calibrate", "--corners", corners, *args, *BOARD_ARGS, "-o", tmp_path / "d.yaml")
+    assert result.exit_code == 2, result.output
+    assert result.stderr.startswith("error: ") and result.stderr.count("\n") == 1, result.stderr
+    assert expected.split(": ", 1)[-1] in result.stderr
+    assert not (tmp_path / "d.yaml").exists()
+
+
+def test_board_warp_is_solved_and_reported_in_mm(images, tmp_path):
+    out = tmp_path / "c.yaml"
+    result = vl("calibrate", images, *BOARD_ARGS, "-o", out, "--board-warp", "--json")
+    assert result.exit_code == 0, result.output
+    warp = json.loads(result.stdout)["board_warp_mm"]
+    assert abs(warp["centre"]) < 0.2 and warp["std_x"] > 0  # the renders' board is flat
+    assert load_camera(out).metadata["board_warp_mm"] == pytest.approx(warp["centre"], abs=1e-3)
+    text = vl("calibrate", images, *BOARD_ARGS, "-o", out, "--board-warp")
+    assert "board warp: " in text.stdout and "mm at the centre" in text.stdout

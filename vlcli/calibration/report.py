@@ -16,6 +16,9 @@ from vlcli.errors import InputError
 COVERAGE = "coverage.png"
 UNDISTORTED = "undistorted.png"
 VIEW_ERRORS = "view_errors.png"
+UNCERTAINTY = "uncertainty.png"
+DENSITY = "density.png"
+CONTOURS_PX = (0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0)
 
 
 def _colour(i: int, n: int) -> tuple[int, int, int]:
@@ -48,6 +51,9 @@ def coverage_image(outcome: Outcome) -> np.ndarray:
             for x, y in view.corners_px:
                 cv2.drawMarker(canvas, (int(round(x)), int(round(y))), (0, 0, 255),
                                cv2.MARKER_TILTED_CROSS, 6, 1)
+    for d in outcome.calibration.dropped:
+        cv2.drawMarker(canvas, (int(round(d.corner_px[0])), int(round(d.corner_px[1]))),
+                       (0, 140, 255), cv2.MARKER_SQUARE, 9, 1)
     q = outcome.quality
     _text(canvas, f"{len(views)} views, {q.coverage:.0%} of the grid covered, "
                   f"verdict: {q.verdict}", (8, 20))
@@ -128,6 +134,80 @@ def view_errors_image(outcome: Outcome, width: int = 900, height: int = 360) -> 
     return canvas
 
 
+def uncertainty_image(outcome: Outcome) -> np.ndarray:
+    """The projection uncertainty over the image (the worst of the distances evaluated, px,
+    log colour scale) with contours at CONTOURS_PX, and the corners used as dots."""
+    import cv2
+
+    cam = outcome.camera
+    w, h = cam.width_px, cam.height_px
+    maps = [u.map_px for u in outcome.uncertainty]
+    if not maps:
+        return np.zeros((h, w, 3), np.uint8)
+    xs, ys = outcome.uncertainty[0].xs, outcome.uncertainty[0].ys
+    worst = np.maximum.reduce(maps).astype(np.float32)
+    # the map over every pixel: its nodes span xs[0]..xs[-1], ys[0]..ys[-1]
+    gx = np.clip((np.arange(w) - xs[0]) / (xs[-1] - xs[0]) * (len(xs) - 1), 0, len(xs) - 1)
+    gy = np.clip((np.arange(h) - ys[0]) / (ys[-1] - ys[0]) * (len(ys) - 1), 0, len(ys) - 1)
+    mx, my = np.meshgrid(gx.astype(np.float32), gy.astype(np.float32))
+    full = cv2.remap(worst, mx, my, cv2.INTER_LINEAR)
+    lo, hi = np.log10(0.05), np.log10(20.0)
+    level = np.clip((np.log10(np.maximum(full, 1e-6)) - lo) / (hi - lo), 0, 1)
+    canvas = cv2.applyColorMap((level * 255).astype(np.uint8), cv2.COLORMAP_VIRIDIS)
+    for contour_px in CONTOURS_PX:
+        mask = (full >= contour_px).astype(np.uint8)
+        found, _ = cv2.findContours(mask, cv2.RETR_LIST, cv2.CHAIN_APPROX_SIMPLE)
+        if not found:
+            continue
+        cv2.drawContours(canvas, found, -1, (255, 255, 255), 1, cv2.LINE_AA)
+        longest = max(found, key=len)
+        x, y = longest[len(longest) // 2][0]
+        _text(canvas, f"{contour_px:g}", (int(min(max(x, 4), w - 40)), int(min(max(y, 14), h - 4))))
+    for view in outcome.calibration.views:
+        for x, y in view.corners_px:
+            cv2.circle(canvas, (int(round(x)), int(round(y))), 1, (40, 40, 40), -1)
+    at = ", ".join("infinity" if u.at_m is None else f"{u.at_m:g} m" for u in outcome.uncertainty)
+    _text(canvas, f"projection uncertainty, px (worst of {at})", (8, 20))
+    return canvas
+
+
+def density_image(outcome: Outcome) -> np.ndarray:
+    """Corners used per cell of the image (darker: fewer; red: none), the count in each cell,
+    and the edges no corner came near, named."""
+    import cv2
+
+    from vlcli.calibration.quality import EDGE_BAND
+
+    cam = outcome.camera
+    w, h = cam.width_px, cam.height_px
+    q = outcome.quality
+    counts = q.density
+    rows, cols = counts.shape
+    canvas = np.zeros((h, w, 3), np.uint8)
+    top = max(int(counts.max()), 1)
+    for r in range(rows):
+        for c in range(cols):
+            x0, x1 = c * w // cols, (c + 1) * w // cols
+            y0, y1 = r * h // rows, (r + 1) * h // rows
+            n = int(counts[r, c])
+            level = int(60 + 195 * np.log1p(n) / np.log1p(top))
+            colour = (40, 40, 160) if n == 0 else (level, level, level)
+            cv2.rectangle(canvas, (x0, y0), (x1 - 1, y1 - 1), colour, -1)
+            cv2.rectangle(canvas, (x0, y0), (x1 - 1, y1 - 1), (90, 90, 90), 1)
+            cv2.putText(canvas, str(n), (x0 + 3, y1 - 5), cv2.FONT_HERSHEY_SIMPLEX, 0.35,
+                        (0, 0, 0) if n else (255, 255, 255), 1, cv2.LINE_AA)
+    band_x, band_y = int(EDGE_BAND * w), int(EDGE_BAND * h)
+    bands = {"left": (0, 0, band_x, h), "right": (w - band_x, 0, w, h),
+             "top": (0, 0, w, band_y), "bottom": (0, h - band_y, w, h)}
+    for edge in q.edges_missing:
+        x0, y0, x1, y1 = bands[edge]
+        cv2.rectangle(canvas, (x0, y0), (x1 - 1, y1 - 1), (0, 0, 255), 3)
+    missing = ", ".join(q.edges_missing) or "none"
+    _text(canvas, f"corners per cell; edges with no corner within {EDGE_BAND:.0%}: {missing}",
+          (8, 20))
+    return canvas
+
+
 def _text(canvas: np.ndarray, text: str, origin: tuple[int, int]) -> None:
     import cv2
 
@@ -145,30 +225,40 @@ def check_report_dir(directory: str | Path) -> None:
 
 
 def report_pngs(outcome: Outcome) -> dict[str, bytes]:
-    """The three PNGs, encoded, by file name."""
+    """The report's PNGs, encoded, by file name."""
     import cv2
 
     images = {COVERAGE: coverage_image(outcome), UNDISTORTED: undistorted_image(outcome),
-              VIEW_ERRORS: view_errors_image(outcome)}
+              VIEW_ERRORS: view_errors_image(outcome), UNCERTAINTY: uncertainty_image(outcome),
+              DENSITY: density_image(outcome)}
     return {name: cv2.imencode(".png", image)[1].tobytes() for name, image in images.items()}
 
 
 def write_report(directory: str | Path, outcome: Outcome) -> list[Path]:
-    """Write the three PNGs into ``directory`` (made if missing); returns their paths."""
+    """Write the report's PNGs into ``directory`` (made if missing); returns their paths."""
     return save_outcome(outcome, None, report_dir=directory)
 
 
 def save_outcome(outcome: Outcome, camera_path: str | Path | None, fmt: str = "ros", *,
-                 report_dir: str | Path | None = None) -> list[Path]:
-    """The camera file (unless ``camera_path`` is None) and the report's PNGs in
-    ``report_dir`` (made if missing), all or none: each is staged beside its target first, so
-    a folder that cannot be written leaves an existing camera file as it was. Returns the
-    paths written, the camera file first."""
+                 report_dir: str | Path | None = None, corners_path: str | Path | None = None,
+                 cameramodel_path: str | Path | None = None) -> list[Path]:
+    """The camera file (unless ``camera_path`` is None), the report's PNGs in ``report_dir``
+    (made if missing), the corners used as an mrcal corners file and the camera as an mrcal
+    .cameramodel, all or none: each is staged beside its target first, so a folder that cannot
+    be written leaves an existing camera file as it was. Returns the paths written, the camera
+    file first."""
+    from vlcli.calibration.mrcal_io import cameramodel_text, corners_text
     from vlcli.camera.file import camera_writer
 
     files: dict[Path, object] = {}
     if camera_path is not None:
         files[Path(camera_path)] = camera_writer(outcome.camera, fmt)
+    if cameramodel_path is not None:
+        text = cameramodel_text(outcome.camera)
+        files[Path(cameramodel_path)] = lambda p, text=text: p.write_text(text)
+    if corners_path is not None:
+        text = corners_text(outcome.detected.views, outcome.board)
+        files[Path(corners_path)] = lambda p, text=text: p.write_text(text)
     made: list[Path] = []  # folders made here, innermost first
     if report_dir is not None:
         directory = Path(report_dir)

@@ -3,6 +3,7 @@ or one clear error saying what was wrong with the input."""
 
 from __future__ import annotations
 
+import dataclasses
 import datetime
 from collections import Counter
 from collections.abc import Iterable
@@ -15,7 +16,7 @@ from vlcli import __version__
 from vlcli.pad.board import CHARUCO, CHESSBOARD, KINDS, Board, load_board_file, make_board
 from vlcli.calibration.capture import AutoCapture
 from vlcli.calibration.check import CheckResult, check_views
-from vlcli.calibration.quality import Quality, assess
+from vlcli.calibration.quality import Quality, assess, undetermined_terms
 from vlcli.calibration.robust import (
     Calibration,
     Rejected,
@@ -23,9 +24,19 @@ from vlcli.calibration.robust import (
     calibrate_views,
     usable_views,
 )
-from vlcli.calibration.solve import MIN_VIEWS, CalibrationFailed
+from vlcli.calibration.crossval import CrossValidation, cross_validate
+from vlcli.calibration.solve import FIXABLE, MIN_VIEWS, RATIONAL, CalibrationFailed, solve
+from vlcli.calibration.uncertainty import (
+    DEFAULT_AT_M,
+    Summary,
+    landing_grid,
+    of_calibration,
+    summaries,
+)
 from vlcli.calibration.views import BoardView, detect_view, markers_of_any_dictionary
+from vlcli.calibration.warp import Warp, refine_with_warp, warp_columns
 from vlcli.camera import CameraModel
+from vlcli.camera.uncertainty import GRID_FIELD, MAX_SIGMA_PX, SCALAR_FIELD, format_grid
 from vlcli.errors import InputError
 
 
@@ -103,10 +114,15 @@ class Outcome:
     quality: Quality
     unusable: list[Rejected]
     detected: Detected
+    uncertainty: list[Summary] = field(default_factory=list)  # per distance, infinity last
+    crossval: CrossValidation | None = None  # None: too few views to halve
+    warp: Warp | None = None  # with --board-warp
 
 
 def calibrate_detected(detected: Detected, board: Board, model: str, *,
-                       keep_outliers: bool = False, name: str = "camera") -> Outcome:
+                       keep_outliers: bool = False, name: str = "camera",
+                       uncertainty_at_m: tuple[float, ...] = DEFAULT_AT_M,
+                       board_warp: bool = False) -> Outcome:
     require_board(detected, board)
     usable, unusable = usable_views(detected.views)
     needed = MIN_VIEWS[model]
@@ -119,18 +135,81 @@ def calibrate_detected(detected: Detected, board: Board, model: str, *,
         raise InputError(f"only {len(usable)} usable {noun} of {len(detected.views)} "
                          f"({reasons}); a {model} calibration needs at least {needed}, "
                          "and 10-20 give a good one")
+    rule = None if keep_outliers else RejectionRule()
     try:
-        calibration = calibrate_views(usable, model,
-                                      rule=None if keep_outliers else RejectionRule())
+        calibration = calibrate_views(usable, model, rule=rule)
+        calibration, held = _hold_undetermined(calibration, usable, model, rule)
     except CalibrationFailed as exc:
         raise InputError(f"the views do not determine a {model} camera ({exc}): show the "
                          "board tilted, at several places and distances") from None
-    quality = assess(calibration)
+    warp = None
+    if board_warp:
+        refined, warp = refine_with_warp(calibration.solution, calibration.views)
+        calibration = dataclasses.replace(calibration, solution=refined)
+    bundle = of_calibration(calibration, *(
+        () if warp is None else warp_columns(calibration.solution, calibration.views, warp)))
+    at = summaries(bundle, uncertainty_at_m)
+    crossval = cross_validate(calibration.views, model, lambda views, m: _solve_views(
+        views, m, calibration.solution.fixed))
+    quality = assess(calibration, at, crossval)
+    if held:
+        quality = dataclasses.replace(quality, advice=(held, *quality.advice))
     solved = calibration.solution.camera
+    meta = metadata(board, model, calibration, quality, len(detected.views))
+    meta.update(uncertainty_metadata(bundle, uncertainty_at_m))
+    if warp is not None:
+        meta.update({"board_warp_mm": round(warp.centre_mm, 4),
+                     "board_warp_x_mm": round(1000 * warp.w_m[0], 4),
+                     "board_warp_y_mm": round(1000 * warp.w_m[1], 4)})
     camera = CameraModel(solved.width_px, solved.height_px, solved.fx, solved.fy, solved.cx,
-                         solved.cy, solved.distortion, solved.model, name,
-                         metadata(board, model, calibration, quality, len(detected.views)))
-    return Outcome(camera, board, model, calibration, quality, unusable, detected)
+                         solved.cy, solved.distortion, solved.model, name, meta)
+    return Outcome(camera, board, model, calibration, quality, unusable, detected, at, crossval,
+                   warp)
+
+
+# The order in which a rational model's terms are held at 0 while the views do not determine
+# it: the denominator first (its trade-off with the numerator is what runs wild), then k3, k2.
+HOLD_ORDER = (("k4", "k5", "k6"), ("k3",), ("k2",))
+
+
+def _hold_undetermined(calibration: Calibration, usable: list[BoardView], model: str, rule):
+    """A rational model the views do not determine, solved again with its higher terms held
+    at 0 (in HOLD_ORDER, as few as it takes) so it cannot run wild, and a line saying what was
+    held; the calibration as it is otherwise."""
+    if model != RATIONAL:
+        return calibration, ""
+    first = calibration.solution
+    names = [n for n in first.std if n not in ("fx", "fy", "cx", "cy")]
+    first_values = dict(zip(names, first.camera.distortion))
+    held: tuple[str, ...] = ()
+    for group in HOLD_ORDER:
+        solution = calibration.solution
+        values = dict(zip(names, solution.camera.distortion))
+        if not [n for n in undetermined_terms(values, solution.std) if n in FIXABLE]:
+            break
+        held += group
+        calibration = calibrate_views(usable, model, rule=rule, fixed=held)
+    if not held:
+        return calibration, ""
+    loose = [n for n in undetermined_terms(first_values, first.std)]
+    shown = ", ".join(f"{n} = {first_values[n]:.3g} ± {first.std[n]:.2g}" for n in loose)
+    return calibration, (f"not determined by these views: {shown}; {', '.join(held)} held at "
+                         "0 and the rest solved again")
+
+
+def _solve_views(views: list[BoardView], model: str, fixed: tuple[str, ...] = ()):
+    return solve([v.points_board_m for v in views], [v.corners_px for v in views],
+                 views[0].image_size, model, fixed)
+
+
+def uncertainty_metadata(bundle, at_m: tuple[float, ...]) -> dict:
+    """The camera file's record of the projection uncertainty: the map the noise model
+    reads (vlcli.camera.uncertainty) and its RMS, the scalar older readers take."""
+    grid = np.nan_to_num(landing_grid(bundle, at_m), nan=MAX_SIGMA_PX, posinf=MAX_SIGMA_PX)
+    rms = min(float(np.sqrt(np.mean(np.minimum(grid, MAX_SIGMA_PX) ** 2))), MAX_SIGMA_PX)
+    return {SCALAR_FIELD: float(f"{rms:.4g}"), GRID_FIELD: format_grid(grid),
+            "projection_sigma_at_m": " ".join(f"{d:g}" for d in at_m) + " inf",
+            "observation_sigma_px": float(f"{bundle.sigma_px:.4g}")}
 
 
 def _summary(rejected: list[Rejected]) -> str:
@@ -198,7 +277,10 @@ def metadata(board: Board, model: str, calibration: Calibration, quality: Qualit
         out["board_dictionary"] = board.dictionary
     out.update({"model": model, "rms_px": round(solution.rms_px, 5),
                 "views": len(calibration.views), "views_rejected": len(calibration.rejected),
+                "corners_dropped": len(calibration.dropped),
                 "images": images, "verdict": quality.verdict})
+    if solution.fixed:
+        out["distortion_held_at_0"] = " ".join(solution.fixed)
     for name, value in solution.std.items():
         out[f"std_{name}" + ("_px" if name in ("fx", "fy", "cx", "cy") else "")] = float(
             f"{value:.6g}")
@@ -236,6 +318,50 @@ def check_detected(camera: CameraModel, detected: Detected, board: Board,
     """How well ``camera`` fits the views found, or why no board was found in them."""
     require_board(detected, board)
     return check_views(camera, detected.views, source)
+
+
+MAX_AT_M = 1e6
+
+
+def detected_from_corners(path: Path, board: Board, image_size: str | None) -> Detected:
+    """The views of an mrcal corners file (``--corners``), the image size given as WxH."""
+    from vlcli.calibration.mrcal_io import read_corners
+
+    if image_size is None:
+        raise InputError("--corners needs --image-size WxH (e.g. 1280x720): a corners file "
+                         "does not say how big the images were", field="--image-size")
+    try:
+        w, h = (int(n) for n in image_size.lower().split("x"))
+    except ValueError:
+        w = h = 0
+    if not (0 < w <= 100_000 and 0 < h <= 100_000):
+        raise InputError(f"{image_size!r} is not an image size: give WxH, e.g. 1280x720",
+                         field="--image-size")
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        reason = exc.strerror if isinstance(exc, OSError) else "not a text file"
+        raise InputError(f"cannot read: {(reason or str(exc)).lower()}", source=str(path)) from None
+    views = read_corners(text, board, (w, h), str(path))
+    outside = [v.source for v in views if v.count and (
+        v.corners_px.min() < -0.5 or v.corners_px[:, 0].max() > w - 0.5
+        or v.corners_px[:, 1].max() > h - 0.5)]
+    if outside:
+        raise InputError(f"{outside[0]} has corners outside a {w}x{h} image: check "
+                         "--image-size", source=str(path), field="--image-size")
+    out = Detected(views=views, frames_read=len(views))
+    return out
+
+
+def uncertainty_distances(given: list[float] | None) -> tuple[float, ...]:
+    """``--uncertainty-at-m`` checked: positive finite metres (infinity is always added)."""
+    if not given:
+        return DEFAULT_AT_M
+    for value in given:
+        if not (0 < value <= MAX_AT_M):  # NaN fails too
+            raise InputError(f"{value:g} is not a distance: give metres above 0 (infinity is "
+                             "always reported)", field="--uncertainty-at-m")
+    return tuple(dict.fromkeys(float(v) for v in given))
 
 
 def default_name(output: Path) -> str:

@@ -88,7 +88,8 @@ def calibrate(
     fmt: Annotated[Format, typer.Option(
         "--format", help="ROS camera_info YAML or OpenCV FileStorage YAML.")] = Format.ros,
     report: Annotated[Optional[Path], typer.Option(
-        "--report", help="Folder for coverage.png, undistorted.png and view_errors.png.",
+        "--report", help="Folder for coverage.png, density.png, uncertainty.png, "
+                         "undistorted.png and view_errors.png.",
         show_default=False)] = None,
     live: Annotated[Optional[str], typer.Option(
         "--live", help="Capture from a camera source: an OpenCV index (0), /dev/video0, a URL, "
@@ -105,6 +106,28 @@ def calibrate(
     video_step: VideoStepOpt = 5,
     keep_outliers: Annotated[bool, typer.Option(
         "--keep-outliers", help="Use every view; do not reject views that fit badly.")] = False,
+    uncertainty_at_m: Annotated[Optional[list[float]], typer.Option(
+        "--uncertainty-at-m", help="Distance (m) of the world points whose projection "
+                                   "uncertainty is reported; repeat for several. Infinity is "
+                                   "always added. Default: the landing range, 1 and 10 m.",
+        show_default=False)] = None,
+    board_warp: Annotated[bool, typer.Option(
+        "--board-warp", help="Solve for the board's bow out of its plane too (two parabolas, "
+                             "as mrcal models it) and report it in mm.",
+        rich_help_panel="Board")] = False,
+    corners_out: Annotated[Optional[Path], typer.Option(
+        "--export-corners", help="Also write the corners found as an mrcal corners file "
+                                 "(mrcal-calibrate-cameras --corners-cache).",
+        rich_help_panel="mrcal", show_default=False)] = None,
+    cameramodel: Annotated[Optional[Path], typer.Option(
+        "--cameramodel", help="Also write the camera as an mrcal .cameramodel.",
+        rich_help_panel="mrcal", show_default=False)] = None,
+    corners_in: Annotated[Optional[Path], typer.Option(
+        "--corners", help="Calibrate from an mrcal corners file instead of images (with "
+                          "--image-size).", rich_help_panel="mrcal", show_default=False)] = None,
+    image_size: Annotated[Optional[str], typer.Option(
+        "--image-size", help="With --corners: the images' size, e.g. 1280x720.",
+        rich_help_panel="mrcal", show_default=False)] = None,
     as_json: JsonOpt = False,
 ) -> None:
     """Calibrate a camera from views of a board: vl calibrate frames/*.jpg --squares 7x5
@@ -117,21 +140,29 @@ def calibrate(
 
     if output is None:
         raise InputError("missing: the camera file to write, e.g. -o camera.yaml", field="-o")
-    if live is not None and inputs:
-        raise InputError("give images or --live, not both", field="--live")
-    if live is None and not inputs:
-        raise InputError("give images, a video or --live CAMERA", field="INPUT")
+    sources = [name for name, given in (("INPUT", bool(inputs)), ("--live", live is not None),
+                                        ("--corners", corners_in is not None)) if given]
+    if len(sources) > 1:
+        raise InputError(f"give one of images, --live or --corners, not {' and '.join(sources)}",
+                         field=sources[1])
+    if not sources:
+        raise InputError("give images, a video, --live CAMERA or --corners FILE", field="INPUT")
+    at_m = core.uncertainty_distances(uncertainty_at_m)
     the_board = core.resolve_board(board, squares, square_size, marker_size, dictionary)
     if live is not None:
         detected = _live(live, the_board, views, live_seconds)
+    elif corners_in is not None:
+        detected = core.detected_from_corners(corners_in, the_board, image_size)
     else:
         detected = _read(inputs, the_board, video_step)
     outcome = core.calibrate_detected(detected, the_board, model.value,
                                       keep_outliers=keep_outliers,
-                                      name=core.default_name(output))
+                                      name=core.default_name(output), uncertainty_at_m=at_m,
+                                      board_warp=board_warp)
     from vlcli.calibration.report import save_outcome
 
-    written = save_outcome(outcome, output, fmt.value, report_dir=report)[1:]
+    written = save_outcome(outcome, output, fmt.value, report_dir=report,
+                           corners_path=corners_out, cameramodel_path=cameramodel)[1:]
     if as_json:
         typer.echo(json.dumps(_outcome_json(outcome, output, written), indent=2))
     else:
@@ -235,8 +266,9 @@ def _live(spec: str, board, views: int, seconds: float | None):
     try:
         kept = live_frames(source, views_wanted=views, board=board, max_seconds=seconds,
                            display=display,
-                           on_keep=lambda n, source: typer.echo(f"kept view {n}/{views}",
-                                                                err=True))
+                           on_keep=lambda n, source, note: typer.echo(
+                               f"kept view {n}/{views}" + (f": {note}" if note else ""),
+                               err=True))
     finally:
         source.close()
     return core.detected_from_live(kept)
@@ -252,11 +284,21 @@ def _outcome_json(outcome, output: Path, written: list[Path]) -> dict:
                    "distortion": list(cam.distortion), "distortion_model":
                    cam.ros_distortion_model},
         "rms_px": cal.solution.rms_px, "std": cal.solution.std,
-        "verdict": q.verdict, "advice": list(q.advice),
+        "projection_uncertainty_px": [u.as_json() for u in outcome.uncertainty],
+        "cross_validation": None if outcome.crossval is None else outcome.crossval.as_json(),
+        "board_warp_mm": None if outcome.warp is None else {
+            "centre": outcome.warp.centre_mm, "x": 1000 * outcome.warp.w_m[0],
+            "y": 1000 * outcome.warp.w_m[1], "std_x": 1000 * outcome.warp.std_m[0],
+            "std_y": 1000 * outcome.warp.std_m[1]},
+        "verdict": q.verdict, "advice": list(q.advice), "undetermined": list(q.undetermined),
+        "held_at_0": list(cal.solution.fixed),
         "views": [{"source": v.source, "corners": v.count, "rms_px": float(e)}
                   for v, e in zip(cal.views, cal.solution.per_view_rms_px)],
         "rejected": [{"source": r.source, "kind": r.kind, "reason": r.reason,
                       "rms_px": r.rms_px} for r in outcome.unusable + cal.rejected],
+        "dropped_corners": [{"source": d.source, "corner_id": d.corner_id,
+                             "residual_px": d.residual_px, "limit_px": d.limit_px}
+                            for d in cal.dropped],
     }
 
 
@@ -269,11 +311,16 @@ def _print_outcome(outcome, output: Path, fmt: str, written: list[Path]) -> None
     for column in ("corners", "error px"):
         views.add_column(column, justify="right")
     views.add_column("status")
+    dropped: dict[str, list] = {}
+    for d in cal.dropped:
+        dropped.setdefault(d.source, []).append(d)
     for v, e in zip(cal.views, cal.solution.per_view_rms_px):
-        views.add_row(display_name(v.source), str(v.count), f"{e:.3f}", "used")
+        views.add_row(display_name(v.source), str(v.count), f"{e:.3f}",
+                      "used" + _dropped_text(dropped.get(v.source, [])))
     counts = {v.source: str(v.count) for v in outcome.detected.views}
     for r in cal.rejected:
-        views.add_row(display_name(r.source), counts.get(r.source, ""), f"{r.rms_px:.3f}",
+        views.add_row(display_name(r.source), counts.get(r.source, ""),
+                      "" if r.rms_px is None else f"{r.rms_px:.3f}",
                       styled(("rejected", "red"), f": {r.reason}"))
     for r in outcome.unusable:
         views.add_row(display_name(r.source), counts.get(r.source, ""), "",
@@ -289,10 +336,31 @@ def _print_outcome(outcome, output: Path, fmt: str, written: list[Path]) -> None
         params.add_row(f"{name} (px)", f"{getattr(cam, name):.3f}", f"{std[name]:.3f}")
     names = [n for n in std if n not in ("fx", "fy", "cx", "cy")]
     for name, value in zip(names, cam.distortion):
-        params.add_row(name, f"{value:.6f}", f"{std[name]:.6f}")
+        sigma = "held at 0" if name in cal.solution.fixed else f"{std[name]:.6f}"
+        params.add_row(name, f"{value:.6f}", styled(sigma, (" not determined", "red"))
+                       if name in q.undetermined else sigma)
     print_table(params)
+    unc = table("projection uncertainty (px, worst direction)")
+    for column in ("world point at", "centre", "worst corner", "95 %"):
+        unc.add_column(column, justify="right")
+    for u in outcome.uncertainty:
+        unc.add_row("infinity" if u.at_m is None else f"{u.at_m:g} m", f"{u.center_px:.3f}",
+                    f"{u.worst_corner_px:.3f}", f"{u.p95_px:.3f}")
+    print_table(unc)
+    if outcome.warp is not None:
+        w = outcome.warp
+        say(f"board warp: {w.centre_mm:.3f} mm at the centre (x {1000 * w.w_m[0]:.3f} ± "
+            f"{1000 * w.std_m[0]:.3f} mm, y {1000 * w.w_m[1]:.3f} ± {1000 * w.std_m[1]:.3f} mm)")
+    xv = outcome.crossval
+    if xv is not None:
+        say(f"cross-validation: two halves ({xv.views[0]} and {xv.views[1]} views) project "
+            f"{xv.diff_rms_px:.3f} px apart (RMS where corners were seen), their uncertainty "
+            f"explains {xv.predicted_rms_px:.3f} px")
+    n_dropped = len(cal.dropped)
+    corners = (f", {n_dropped} corner{'s' if n_dropped > 1 else ''} dropped" if n_dropped
+               else "")
     say(f"RMS reprojection error {cal.solution.rms_px:.3f} px over {len(cal.views)} "
-        f"views ({len(cal.rejected)} rejected, {len(outcome.unusable)} unusable)")
+        f"views ({len(cal.rejected)} rejected, {len(outcome.unusable)} unusable{corners})")
     say("verdict: ", (q.verdict, "bold"))
     for line in q.advice:
         say(f"  - {line}")
@@ -300,6 +368,19 @@ def _print_outcome(outcome, output: Path, fmt: str, written: list[Path]) -> None
         f"({'ROS camera_info' if fmt == 'ros' else 'OpenCV'} YAML)")
     for path in written:
         say(f"wrote {display_name(path)}")
+        if path.suffix == ".vnl":
+            from vlcli.calibration.mrcal_io import mrcal_command
+
+            say(f"  check vl against mrcal: {mrcal_command(outcome.board, cam, path.name)}")
+
+
+def _dropped_text(dropped: list) -> str:
+    """``, corners 7 (3.1 px), 30 (2.2 px) dropped: beyond 0.43 px`` for a view's table row."""
+    if not dropped:
+        return ""
+    listed = ", ".join(f"{d.corner_id} ({d.residual_px:.2f} px)" for d in dropped)
+    noun = "corner" if len(dropped) == 1 else "corners"
+    return f", {noun} {listed} dropped: beyond the corner noise's {dropped[-1].limit_px:.2f} px"
 
 
 def register(app: typer.Typer) -> None:

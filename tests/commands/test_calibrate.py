@@ -89,8 +89,9 @@ def test_json_lists_every_view_and_the_standard_deviations(images, tmp_path):
     assert summary["camera"]["distortion_model"] == "plumb_bob"
     assert summary["verdict"] == "good"
     # issue 20: the projection uncertainty at the landing range's ends and at infinity
-    unc = summary["projection_uncertainty_px"]
+    unc = summary["projection_uncertainty_by_distance_px"]
     assert [u["at_m"] for u in unc] == [1.0, 10.0, None]
+    assert summary["projection_uncertainty_px"] == max(unc, key=lambda u: u["p95"])
     for u in unc:
         assert 0 < u["center"] < u["p95"] <= u["worst_corner"] < 5, u
     xv = summary["cross_validation"]

@@ -284,7 +284,11 @@ def _outcome_json(outcome, output: Path, written: list[Path]) -> dict:
                    "distortion": list(cam.distortion), "distortion_model":
                    cam.ros_distortion_model},
         "rms_px": cal.solution.rms_px, "std": cal.solution.std,
-        "projection_uncertainty_px": [u.as_json() for u in outcome.uncertainty],
+        # the one object: the distance where the model is least sure (largest p95);
+        # every distance asked for in the list beside it
+        "projection_uncertainty_px": max((u.as_json() for u in outcome.uncertainty),
+                                         key=lambda u: u["p95"], default=None),
+        "projection_uncertainty_by_distance_px": [u.as_json() for u in outcome.uncertainty],
         "cross_validation": None if outcome.crossval is None else outcome.crossval.as_json(),
         "board_warp_mm": None if outcome.warp is None else {
             "centre": outcome.warp.centre_mm, "x": 1000 * outcome.warp.w_m[0],

@@ -107,12 +107,16 @@ def _summary(scenario: Scenario, result, runner, truth: dict, sinks) -> dict:
     simulator's own events."""
     pad = np.array([scenario.pad.north_m, scenario.pad.east_m])
     touchdowns = truth["touchdowns"]
-    error = None
+    error = offset = None
     if touchdowns:  # the last contact: a gust during take-off may have touched down first
-        error = float(np.hypot(*(np.array(touchdowns[-1]["position_ned_m"][:2]) - pad)))
+        offset = np.array(touchdowns[-1]["position_ned_m"][:2]) - pad
+        error = float(np.hypot(*offset))
     summary = {
         "event": "summary", "landed": bool(result.landed and truth["landed"]),
         "touchdown_error_m": None if error is None else round(error, 4),
+        # where it touched down from the pad centre, local north and east (campaign maps)
+        "touchdown_north_m": None if offset is None else round(float(offset[0]), 4),
+        "touchdown_east_m": None if offset is None else round(float(offset[1]), 4),
         "duration_s": round(result.end_t_s - result.start_t_s, 3),
         "frames": result.frames,
         "latency_ms_median": None if result.latency_ms_median is None

@@ -353,7 +353,11 @@ def sim_camera_from_scenario(link, scenario, *, camera: CameraModel | None = Non
     placement = PadPlacement(p.north_m, p.east_m, scenario.vehicle.gear_height_m, p.yaw_deg)
     mount = CameraMount(c.roll_deg, c.pitch_deg, c.yaw_deg, c.forward_m, c.right_m, c.down_m)
     effects = (Effects() if c.effects else Effects.none()).with_(
-        background=c.floor or c.background, background_seed=scenario.seed)
+        background=c.floor or c.background, background_seed=scenario.seed,
+        exposure=c.exposure_gain,
+        **{name: value for name, value in (("noise_sigma", c.noise_sigma),
+                                           ("blur_sigma_px", c.blur_sigma_px))
+           if not math.isnan(value)})
     pad = resolve_pad(p.name)
     world = {}
     if scenario.real_world.enabled:

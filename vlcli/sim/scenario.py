@@ -117,6 +117,11 @@ class CameraSection:
     background: float = _f(96.0, 0, 255, doc="grey level of the floor around the pad")
     floor: str = _f("", doc="a floor texture instead: asphalt, grass or concrete")
     effects: bool = _f(True, doc="a real camera's noise, softness, vignetting (vlcli.synth)")
+    noise_sigma: float = _f(math.nan, 0, 50, optional=True,
+                            doc="read noise, grey levels (unset: the effects' own, 1.5)")
+    blur_sigma_px: float = _f(math.nan, 0, 20, optional=True,
+                              doc="lens softness, Gaussian sigma (unset: the effects' own, 0.5)")
+    exposure_gain: float = _f(1.0, 0.05, 20, doc="gain on the light (0.5: a stop under)")
 
 
 @dataclass(frozen=True)

@@ -120,7 +120,7 @@ def _register_commands() -> None:
     from vlcli.commands import plugins_cmd
 
     plugins_cmd.register(app)
-    for name in ("make_pad", "locate", "calibrate", "sim", "land", "replay", "survey_pad"):
+    for name in ("make_pad", "locate", "calibrate", "sim", "land", "replay", "survey_pad", "campaign"):
         try:
             module = __import__(f"vlcli.commands.{name}", fromlist=["register"])
         except ModuleNotFoundError as exc:

@@ -12,7 +12,7 @@ COMPONENTS = (("north_m", "north (m)"), ("east_m", "east (m)"), ("down_m", "down
               ("yaw_deg", "yaw (deg)"))
 
 
-def _plt():
+def pyplot():
     import matplotlib
 
     matplotlib.use("Agg", force=True)
@@ -38,7 +38,7 @@ def _mark_events(ax, events, dropouts):
                        ls="--", lw=0.8)
 
 
-def _save(plt, fig, path: Path) -> None:
+def save(plt, fig, path: Path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=80)
     plt.close(fig)
@@ -46,7 +46,7 @@ def _save(plt, fig, path: Path) -> None:
 
 def trajectory(path: Path, tables: dict[str, list[dict]], events: list[dict]) -> None:
     """x (north), y (east), z (down) and yaw of the pad relative to the vehicle."""
-    plt = _plt()
+    plt = pyplot()
     fig, axes = plt.subplots(4, 1, figsize=(10, 10), sharex=True)
     first = next(iter(tables.values()))
     dropouts = [r["t_s"] for r in first if not r["detections"]]
@@ -68,14 +68,14 @@ def trajectory(path: Path, tables: dict[str, list[dict]], events: list[dict]) ->
     axes[0].set_title("pad relative to the vehicle (grey: frames without a marker; dashed: "
                       "state changes)", fontsize=9)
     axes[-1].set_xlabel("time (s, vehicle clock)")
-    _save(plt, fig, path)
+    save(plt, fig, path)
 
 
 def error_vs_height(path: Path, tables: dict[str, list[dict]]) -> bool:
     """False (nothing written) without truth."""
     if not any("error_m" in r for t in tables.values() for r in t):
         return False
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(8, 5))
     for label, table in tables.items():
         pts = [(r["truth_down_m"], r["error_m"]) for r in table if "error_m" in r]
@@ -85,12 +85,12 @@ def error_vs_height(path: Path, tables: dict[str, list[dict]]) -> bool:
     ax.set_ylabel("3D error (cm)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    _save(plt, fig, path)
+    save(plt, fig, path)
     return True
 
 
 def latency(path: Path, tables: dict[str, list[dict]], flight_latency) -> None:
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(10, 4))
     for label, table in tables.items():
         ax.plot([r["t_s"] for r in table], [r["compute_ms"] for r in table], ".", ms=2,
@@ -102,4 +102,4 @@ def latency(path: Path, tables: dict[str, list[dict]], flight_latency) -> None:
     ax.set_ylabel("ms")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    _save(plt, fig, path)
+    save(plt, fig, path)

@@ -22,7 +22,20 @@ th{background:#eee}td:first-child{text-align:left}img{max-width:100%;display:blo
 .muted{color:#666}"""
 
 
-def _cell(value) -> str:
+# marks each image with its decoded size (data-decoded="WxH"), for a browser test to read
+DECODED_SCRIPT = ("<script>for(const i of document.images){const m=()=>i.dataset."
+                  "decoded=i.naturalWidth+'x'+i.naturalHeight;i.complete?m():i.onload=m}"
+                  "</script>")
+
+
+def image_html(title: str, png: Path) -> str:
+    """A heading and the PNG inline (a data URI: the page stays one file)."""
+    data = base64.b64encode(png.read_bytes()).decode("ascii")
+    return (f"<h3>{html.escape(title)}</h3><img alt='{html.escape(title)}' "
+            f"src='data:image/png;base64,{data}'>")
+
+
+def cell(value) -> str:
     if value is None:
         return "-"
     if isinstance(value, float):
@@ -31,7 +44,7 @@ def _cell(value) -> str:
 
 
 def summary_rows(summary: dict) -> list[tuple[str, list[str]]]:
-    return [(label, [_cell(p.get(key)) for key, _ in COLUMNS])
+    return [(label, [cell(p.get(key)) for key, _ in COLUMNS])
             for label, p in summary["pipelines"].items()]
 
 
@@ -40,9 +53,9 @@ def write_report(path: Path, summary: dict, plots: list[tuple[str, Path]]) -> No
     parts = [f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>vl replay: "
              f"{e(summary['source'])}</title><style>{STYLE}</style></head><body>",
              f"<h1>vl replay</h1><p>{e(summary['source'])} ({e(summary['kind'])}): "
-             f"{summary['frames']} frames over {_cell(summary['duration_s'])} s, replayed in "
-             f"{_cell(summary['wall_s'])} s; in-flight latency median "
-             f"{_cell(summary['latency_ms_median'])} ms.</p>",
+             f"{summary['frames']} frames over {cell(summary['duration_s'])} s, replayed in "
+             f"{cell(summary['wall_s'])} s; in-flight latency median "
+             f"{cell(summary['latency_ms_median'])} ms.</p>",
              "<h2>Summary</h2><table id='summary'><tr><th>pipeline</th>"
              + "".join(f"<th>{e(name)}</th>" for _, name in COLUMNS) + "</tr>"]
     for label, cells in summary_rows(summary):
@@ -50,10 +63,7 @@ def write_report(path: Path, summary: dict, plots: list[tuple[str, Path]]) -> No
                      + "</tr>")
     parts.append("</table>")
     parts.append("<h2>Plots</h2>")
-    for title, png in plots:
-        data = base64.b64encode(png.read_bytes()).decode("ascii")
-        parts.append(f"<h3>{e(title)}</h3><img alt='{e(title)}' "
-                     f"src='data:image/png;base64,{data}'>")
+    parts.extend(image_html(title, png) for title, png in plots)
     parts.append("<h2>Input</h2><ul>" + "".join(f"<li>{e(u)}</li>" for u in summary["used"])
                  + "".join(f"<li class='muted'>skipped: {e(s)}</li>" for s in summary["skipped"])
                  + "</ul>")
@@ -63,8 +73,6 @@ def write_report(path: Path, summary: dict, plots: list[tuple[str, Path]]) -> No
         parts.append(f"<tr><td>{ev['t_s']:.2f}</td><td>{e(ev['kind'])}</td>"
                      f"<td>{e(ev['state'] or '')}</td><td style='text-align:left'>"
                      f"{e(ev['reason'])}</td></tr>")
-    parts.append("</table><script>for(const i of document.images){const m=()=>i.dataset."
-                 "decoded=i.naturalWidth+'x'+i.naturalHeight;i.complete?m():i.onload=m}"
-                 "</script></body></html>\n")
+    parts.append("</table>" + DECODED_SCRIPT + "</body></html>\n")
     text = "".join(parts)
     atomic_write(path, lambda p: p.write_text(text, encoding="utf-8"))

@@ -18,6 +18,8 @@ docs/synth.md): the pad as built from the trial's seed and told to vl as the pad
 shutter driven by the vehicle's motion, auto-exposure, and either sun (the vehicle's shadow,
 glare on the pad, the sun 35-80 degrees high at a random bearing) or, one trial in three, dusk
 (3-30 % of daylight). ``--world ideal`` flies the world exactly as the files say.
+The trials are ``vl campaign``'s (vlcli.campaign: its default conditions, ``--baseline
+truth``), flown on its local process pool; ``--out DIR`` keeps each campaign's directory.
 Run: ``python bench/land.py --trials 10`` (``--jobs 2`` flies two at once).
 """
 
@@ -25,12 +27,17 @@ from __future__ import annotations
 
 import argparse
 import math
-import multiprocessing
 import statistics
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
+from vlcli.campaign.draw import real_world
+from vlcli.campaign.engines import LocalPool
+from vlcli.campaign.run import run_campaign
+from vlcli.campaign.spec import CampaignSpec
 from vlcli.land.events import NullSink, Sinks
 from vlcli.land.runner import LandOptions
 from vlcli.land.sim_run import land_sim
@@ -41,40 +48,6 @@ FLAVOURS = ("ardupilot", "px4")
 
 
 WORLD = "real"  # or "ideal" (--world)
-
-
-def trial(seed: int) -> tuple[dict, float]:
-    rng = np.random.default_rng([seed, 2026])
-    r, a = 2.0 * math.sqrt(rng.random()), rng.uniform(0, 2 * math.pi)
-    overrides = {"seed": seed, "pad.north_m": r * math.cos(a), "pad.east_m": r * math.sin(a),
-                 "wind.speed_mps": float(rng.uniform(0, 5)),
-                 "wind.from_deg": float(rng.uniform(0, 360)),
-                 "wind.gust_mps": float(rng.uniform(0, 1.5))}
-    height = float(rng.uniform(3, 8))
-    if WORLD == "real":
-        overrides.update(real_world(seed))
-    return overrides, height
-
-
-def real_world(seed: int) -> dict:
-    """The imperfect world of one trial: sun (shadow, glare) or, one trial in three, dusk."""
-    rng = np.random.default_rng([seed, 17])
-    world = {"real_world.enabled": True,
-             "real_world.sun_elevation_deg": float(rng.uniform(35, 80)),
-             "real_world.sun_azimuth_deg": float(rng.uniform(0, 360))}
-    if rng.uniform() < 1 / 3:
-        world.update({"real_world.light_level": float(rng.uniform(0.03, 0.3)),
-                      "real_world.shadow_depth": 0.0, "real_world.glare_level": 0.0})
-    else:
-        world["real_world.glare_level"] = float(rng.uniform(30, 90))
-    return world
-
-
-def world_label(overrides: dict) -> str:
-    if not overrides.get("real_world.enabled"):
-        return "ideal"
-    light = overrides.get("real_world.light_level")
-    return f"dusk {light:.2f}" if light is not None else "sun"
 
 
 def stats(errors: list[float]) -> str:
@@ -127,65 +100,57 @@ def gps_denied(args) -> None:
                       f"{'-' if err is None else f'{err * 100:.1f} cm'}", flush=True)
 
 
-def fly(job: tuple[str, str, int, bool, str]) -> tuple[float, bool, float | None]:
-    """One flight: (touchdown error or inf, landed, pipeline median ms)."""
-    global WORLD
-    strategy, flavour, seed, truth_fed, WORLD = job
-    overrides, height = trial(seed)
-    overrides["vehicle.autopilot"] = flavour
-    overrides["vehicle.ekf_ready_s"] = 5.0
-    s = land_sim(load_scenario(None, overrides), Sinks(), start_height_m=height,
-                 truth_fed=truth_fed, strategy=strategy)
-    err = s["touchdown_error_m"]
-    return (math.inf if err is None else err), bool(s["landed"]), s["pipeline_ms_median"]
-
-
 def _worker_init() -> None:
     import cv2
 
     cv2.setNumThreads(1)  # the pipeline's figures are for one core
 
 
+def campaign(args, strategy: str, flavour: str, out: Path) -> list[dict]:
+    """One strategy on one flavour: ``vl campaign``'s default conditions (3-8 m high, 0-2 m
+    off the pad, 0-5 m/s wind with gusts), each trial truth-fed too; the rows by trial."""
+    spec = CampaignSpec(trials=args.trials, seed=args.first_seed, baseline="truth",
+                        world=WORLD, strategy=strategy, autopilot=flavour,
+                        sets=("vehicle.ekf_ready_s=5.0",), keep_worst=0)
+    run_campaign(spec, out, lambda: LocalPool(args.jobs), logs=False)
+    from vlcli.campaign.store import read_rows
+
+    return sorted(read_rows(out / "rows.csv"), key=lambda r: r["trial"])
+
+
+def _error(row: dict, prefix: str) -> float:
+    err = row[prefix + "touchdown_error_m"]
+    return math.inf if err is None else err
+
+
 def trials(args) -> None:
-    seeds = range(args.first_seed, args.first_seed + args.trials)
     compute_ms: list[float] = []
-    pool = multiprocessing.get_context("spawn").Pool(args.jobs, _worker_init) \
-        if args.jobs > 1 else None
-    try:
+    with tempfile.TemporaryDirectory(prefix="vl-bench-land-") as tmp:
         for strategy in args.strategies.split(","):
             for flavour in args.flavours.split(","):
-                jobs = [(strategy, flavour, seed, tf, WORLD) for seed in seeds
-                        for tf in (True, False)]
-                flown = pool.imap(fly, jobs) if pool is not None else map(fly, jobs)
-                truth_err, vl_err, landed = [], [], [0, 0]
                 row_start = time.perf_counter()
-                for seed in seeds:
-                    (t_err, t_landed, _), (v_err, v_landed, ms) = next(flown), next(flown)
-                    truth_err.append(t_err)
-                    vl_err.append(v_err)
-                    landed[0] += t_landed
-                    landed[1] += v_landed
-                    if ms is not None:
-                        compute_ms.append(ms)
-                    overrides, height = trial(seed)
-                    print(f"{strategy} {flavour} seed {seed}: start {height:.1f} m, pad "
-                          f"{math.hypot(overrides['pad.north_m'], overrides['pad.east_m']):.2f} "
-                          f"m off, wind {overrides['wind.speed_mps']:.1f} m/s, "
-                          f"{world_label(overrides)}: truth-fed "
+                out = Path(args.out or tmp) / f"{strategy}-{flavour}"
+                rows = campaign(args, strategy, flavour, out)
+                truth_err = [_error(r, "baseline_") for r in rows]
+                vl_err = [_error(r, "") for r in rows]
+                landed = [sum(bool(r["baseline_landed"]) for r in rows),
+                          sum(bool(r["landed"]) for r in rows)]
+                compute_ms += [r["pipeline_ms_median"] for r in rows
+                               if r["pipeline_ms_median"] is not None]
+                for r, t_err, v_err in zip(rows, truth_err, vl_err):
+                    print(f"{strategy} {flavour} seed {r['seed']}: start "
+                          f"{r['start_height_m']:.1f} m, pad {r['offset_m']:.2f} m off, wind "
+                          f"{r['wind_mps']:.1f} m/s, {r['world']}: truth-fed "
                           f"{t_err * 100:6.1f} cm, vl {v_err * 100:6.1f} cm", flush=True)
-                n = args.trials
+                n = len(rows)
                 within = sum(e <= 0.10 for e in vl_err)
                 print(f"\n== {strategy} on {flavour}: {n} trials "
-                      f"({time.perf_counter() - row_start:.0f} s)")
+                      f"({time.perf_counter() - row_start:.0f} s; rows in {out})")
                 print(f"truth-fed: landed {landed[0]}/{n}; {stats(truth_err)}")
                 print(f"vl camera: landed {landed[1]}/{n}; {stats(vl_err)}; within 10 cm "
                       f"{within}/{n} ({100 * within / n:.0f} %)")
                 print(f"ratio of means vl / truth-fed: "
                       f"{np.mean(vl_err) / max(1e-9, np.mean(truth_err)):.2f}\n", flush=True)
-    finally:
-        if pool is not None:
-            pool.close()
-            pool.join()
     med = statistics.median(compute_ms)
     print(f"pipeline at 1280x720 (detect + estimate + filter, one thread): median "
           f"{med:.1f} ms a frame, {1000 / med:.0f} Hz")
@@ -204,6 +169,8 @@ def main() -> None:
     ap.add_argument("--hold-wind-mps", type=float, default=5.0)
     ap.add_argument("--hold-trials", type=int, default=1)
     ap.add_argument("--skip-trials", action="store_true")
+    ap.add_argument("--out", help="keep each strategy and flavour's campaign directory here "
+                    "(rows, report.html); default: a temporary one")
     ap.add_argument("--world", choices=("real", "ideal"), default="real",
                     help="real: the imperfect world (default); ideal: exactly as the files say")
     args = ap.parse_args()

@@ -1,0 +1,81 @@
+"""The same trials on a real Dask cluster (``dask scheduler`` and two ``dask worker``
+processes on 127.0.0.1) give the same rows as on the local pool; a worker killed mid-campaign
+has its trial flown elsewhere, every trial once; bad schedulers are one error line."""
+
+import csv
+import os
+import signal
+
+import pytest
+
+from campaign.conftest import campaign, free_port, rows_without_timing
+from vlcli.campaign.engines import parse_scheduler
+from vlcli.errors import InputError
+
+
+def test_a_dask_cluster_gives_the_local_pool_s_rows(local_campaign, dask_cluster, tmp_path):
+    cluster = dask_cluster(2)
+    out = tmp_path / "dask"
+    result = campaign("--trials", "2", "--baseline", "truth", "--miss-m", "0.2", "--no-logs",
+                      "--scheduler", cluster.address, "--out", str(out), "--json")
+    assert result.exit_code == 0, result.output
+    assert f"Dask cluster at {cluster.address}" in result.output
+    local, _ = local_campaign
+    mine = rows_without_timing(out)
+    assert sorted(mine) == [0, 1]
+    assert mine == {t: r for t, r in rows_without_timing(local).items() if t in mine}
+    workers = {r["worker"] for r in csv.DictReader(open(out / "rows.csv"))}
+    assert all(w.split(":")[1].isdigit() for w in workers)
+
+
+def test_a_worker_killed_mid_campaign_loses_no_trial_and_counts_none_twice(
+        local_campaign, dask_cluster, tmp_path):
+    from vlcli.campaign.run import read_spec, run_campaign
+
+    cluster = dask_cluster(2)
+    local, _ = local_campaign
+    spec = read_spec(local)  # the same four trials
+    killed = []
+
+    def progress(p):
+        if p.phase == "trials" and p.done >= 1 and not killed:
+            victim = cluster.workers[0]
+            os.kill(victim.pid, signal.SIGKILL)  # busy with its next trial by now
+            victim.wait(10)
+            killed.append(victim.pid)
+
+    summary = run_campaign(spec, tmp_path / "k", parse_scheduler(cluster.address, None),
+                           logs=False, progress=progress)
+    assert killed
+    assert summary["flown"] == 4 and summary["errors"] == 0
+    with open(tmp_path / "k" / "rows.csv", newline="") as f:
+        trials = [row["trial"] for row in csv.DictReader(f)]
+    assert sorted(trials) == ["0", "1", "2", "3"]  # each once
+    assert rows_without_timing(tmp_path / "k") == rows_without_timing(local)
+
+
+def test_an_unreachable_scheduler_is_one_error_line(tmp_path):
+    address = f"tcp://127.0.0.1:{free_port()}"  # nothing listens there
+    result = campaign("--trials", "1", "--scheduler", address, "--out", str(tmp_path / "x"))
+    assert result.exit_code == 2
+    lines = result.output.strip().splitlines()
+    assert lines[-1].startswith(f"error: --scheduler: cannot reach the Dask scheduler at "
+                                f"{address}")
+    assert not (tmp_path / "x").exists()  # nothing written
+
+
+@pytest.mark.parametrize("text, message", [
+    ("local:0", "'local:0': N is out of range"),
+    ("localhost:8786", "is not local:N or tcp://HOST:PORT"),
+    ("tcp://nohost", "is not local:N or tcp://HOST:PORT"),
+])
+def test_bad_scheduler_text(text, message):
+    with pytest.raises(InputError, match=message):
+        parse_scheduler(text, None)
+
+
+def test_workers_is_for_the_local_pool():
+    with pytest.raises(InputError, match="--workers sizes the local pool"):
+        parse_scheduler("local:2", 2)
+    with pytest.raises(InputError, match=r"--workers: 0 is out of range"):
+        parse_scheduler(None, 0)

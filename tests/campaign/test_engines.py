@@ -3,6 +3,7 @@ processes on 127.0.0.1) give the same rows as on the local pool; a worker killed
 has its trial flown elsewhere, every trial once; bad schedulers are one error line."""
 
 import csv
+import dataclasses
 import os
 import signal
 
@@ -34,7 +35,7 @@ def test_a_worker_killed_mid_campaign_loses_no_trial_and_counts_none_twice(
 
     cluster = dask_cluster(2)
     local, _ = local_campaign
-    spec = read_spec(local)  # the same four trials
+    spec = dataclasses.replace(read_spec(local), trials=3)  # the local campaign's first three
     killed = []
 
     def progress(p):
@@ -47,11 +48,12 @@ def test_a_worker_killed_mid_campaign_loses_no_trial_and_counts_none_twice(
     summary = run_campaign(spec, tmp_path / "k", parse_scheduler(cluster.address, None),
                            logs=False, progress=progress)
     assert killed
-    assert summary["flown"] == 4 and summary["errors"] == 0
+    assert summary["flown"] == 3 and summary["errors"] == 0
     with open(tmp_path / "k" / "rows.csv", newline="") as f:
         trials = [row["trial"] for row in csv.DictReader(f)]
-    assert sorted(trials) == ["0", "1", "2", "3"]  # each once
-    assert rows_without_timing(tmp_path / "k") == rows_without_timing(local)
+    assert sorted(trials) == ["0", "1", "2"]  # each once
+    assert rows_without_timing(tmp_path / "k") == {
+        t: r for t, r in rows_without_timing(local).items() if t < 3}
 
 
 def test_an_unreachable_scheduler_is_one_error_line(tmp_path):

@@ -1,27 +1,15 @@
 """report.html in a real headless browser (Debian's chromium): the plots decode and the
 summary table renders."""
 
-import os
 import re
-import shutil
-import subprocess
 
 import numpy as np
-import pytest
 from typer.testing import CliRunner
 
+from support.browser import chromium, needs_chromium
 from vlcli.cli import app
 
-CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
-# Outside CI a machine without chromium skips; CI (.ci/run installs it) must run these.
-pytestmark = pytest.mark.skipif(CHROMIUM is None and not os.environ.get("CI"),
-                                reason="chromium is not installed (apt-get install chromium)")
-
-
-def chromium(*args, cwd):
-    return subprocess.run([CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu",
-                           "--disable-dev-shm-usage", "--virtual-time-budget=5000", *args],
-                          capture_output=True, text=True, timeout=120, cwd=cwd)
+pytestmark = needs_chromium
 
 
 def test_report_renders_its_plots_and_table(flight_log, tmp_path):

@@ -19,7 +19,7 @@ from vlcli.atomic import atomic_write
 from vlcli.campaign import plots, report
 from vlcli.campaign.draw import scenario_overrides, trial_conditions
 from vlcli.campaign.engines import Engine
-from vlcli.campaign.spec import CampaignSpec, load_campaign_file, spec_from
+from vlcli.campaign.spec import CONDITIONS, CampaignSpec, load_campaign_file, spec_from
 from vlcli.campaign.store import RowStore
 from vlcli.campaign.summary import failed, failure_bins, summarize, worst
 from vlcli.campaign.trial import Task, fly_logged, run_trial
@@ -67,6 +67,13 @@ def prepare(spec: CampaignSpec) -> Prepared:
             raise InputError(str(exc), field=flag) from None
     config = controller_config(spec.strategy)
     overrides = dict(parse_set_option(text) for text in spec.sets)
+    drawn = {c.key: c.option for name, c in CONDITIONS.items()
+             if c.key is not None and spec.condition(name).kind != "unset"}
+    drawn.update({"pad.north_m": "--offset-m", "pad.east_m": "--offset-m", "seed": "--seed"})
+    for key in overrides:
+        if key in drawn:
+            raise InputError(f"{key} is a condition each trial draws: give {drawn[key]} "
+                             "(a number fixes it)", field="--set")
     overrides["pad.name"] = spec.pad
     overrides["vehicle.autopilot"] = spec.autopilot
     if spec.camera is not None:

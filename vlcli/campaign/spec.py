@@ -179,12 +179,17 @@ def spec_from(given: dict[str, Any], *, source: str | None = None) -> CampaignSp
         raise InputError(f"unknown keys {', '.join(sorted(unknown))} (known: "
                          f"{', '.join(sorted(FIELDS | set(CONDITIONS)))})", source=source)
     values = {k: v for k, v in given.items() if k in FIELDS and v is not None}
-    conditions = {}
+    conditions = {}  # every condition, its default when not given (the unset left out)
     for name, spec in CONDITIONS.items():
         if given.get(name) is None:
+            if spec.default.kind != "unset":
+                conditions[name] = spec.default
             continue
         where = spec.option if source is None else name
-        cond = parse_condition(given[name], where)
+        try:
+            cond = parse_condition(given[name], where)
+        except InputError as exc:
+            raise InputError(str(exc), source=source) from None
         _check_bounds(name, cond, where, source)
         conditions[name] = cond
     spec = CampaignSpec(conditions=conditions, **_typed(values, source))

@@ -43,15 +43,23 @@ def free_port() -> int:
 
 
 class Cluster:
-    def __init__(self, workers: int):
+    """``site``: a folder of packages the workers import from instead of this environment's
+    (``python -S``: none of its site-packages), run from ``cwd``."""
+
+    def __init__(self, workers: int, site: Path | None = None, cwd: Path | None = None):
         port = free_port()
         self.address = f"tcp://127.0.0.1:{port}"
         self.scheduler = subprocess.Popen(
             [str(BIN / "dask"), "scheduler", "--host", "127.0.0.1", "--port", str(port),
              "--no-dashboard"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        worker = [str(BIN / "dask"), "worker"]
+        env = None
+        if site is not None:
+            worker = [sys.executable, "-S", "-m", "distributed.cli.dask_worker"]
+            env = {**os.environ, "PYTHONPATH": str(site)}
         self.workers = [subprocess.Popen(
-            [str(BIN / "dask"), "worker", self.address, "--nthreads", "1", "--no-nanny",
-             "--host", "127.0.0.1", "--no-dashboard", "--name", f"w{i}"],
+            [*worker, self.address, "--nthreads", "1", "--no-nanny",
+             "--host", "127.0.0.1", "--no-dashboard", "--name", f"w{i}"], env=env, cwd=cwd,
             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL) for i in range(workers)]
         self.wait(workers)
 
@@ -79,8 +87,8 @@ def dask_cluster():
         pytest.fail("the dask command is not installed (pip install distributed)")
     made = []
 
-    def start(workers: int = 2) -> Cluster:
-        made.append(Cluster(workers))
+    def start(workers: int = 2, **options) -> Cluster:
+        made.append(Cluster(workers, **options))
         return made[-1]
 
     yield start

@@ -81,3 +81,37 @@ def test_workers_is_for_the_local_pool():
         parse_scheduler("local:2", 2)
     with pytest.raises(InputError, match=r"--workers: 0 is out of range"):
         parse_scheduler(None, 0)
+
+
+def _site_without_vl(folder):
+    """This environment's packages, vl's left out (as on a machine it was never installed on)."""
+    import sysconfig
+    from pathlib import Path
+
+    folder.mkdir()
+    for entry in Path(sysconfig.get_paths()["purelib"]).iterdir():
+        if not (entry.name.startswith(("vl-", "vl.", "__editable__")) or entry.name in (
+                "vlcli", "vl_plugins", "vl_pads")):
+            (folder / entry.name).symlink_to(entry)
+    return folder
+
+
+@pytest.mark.parametrize("version, message", [
+    (None, "cannot import vl (PackageNotFoundError"),
+    ("0.0.1", "has vl 0.0.1, this is vl 0.1.0: install the same vl on every worker"),
+])
+def test_a_worker_without_vl_or_with_another_is_refused_by_name(dask_cluster, tmp_path,
+                                                                version, message):
+    site = _site_without_vl(tmp_path / "site")
+    if version is not None:  # another vl installed there
+        info = site / f"vl-{version}.dist-info"
+        info.mkdir()
+        (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: vl\nVersion: {version}\n")
+    cluster = dask_cluster(1, site=site, cwd=tmp_path)
+    result = campaign("--trials", "1", "--scheduler", cluster.address,
+                      "--out", str(tmp_path / "x"))
+    assert result.exit_code == 2, result.output
+    line = result.output.strip()
+    assert "\n" not in line and line.startswith("error: --scheduler: worker tcp://127.0.0.1:")
+    assert message in line, line
+    assert not (tmp_path / "x").exists()

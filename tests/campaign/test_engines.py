@@ -29,6 +29,16 @@ def test_a_dask_cluster_gives_the_local_pool_s_rows(local_campaign, dask_cluster
     assert all(w.split(":")[1].isdigit() for w in workers)
 
 
+def test_a_dask_localcluster_gives_the_same_rows(local_campaign, tmp_path):
+    out = tmp_path / "lc"
+    result = campaign("--trials", "1", "--baseline", "truth", "--miss-m", "0.2", "--no-logs",
+                      "--scheduler", "local:1", "--out", str(out))
+    assert result.exit_code == 0, result.output
+    assert "Dask LocalCluster (1 worker)" in result.output
+    local, _ = local_campaign
+    assert rows_without_timing(out) == {0: rows_without_timing(local)[0]}
+
+
 def test_a_worker_killed_mid_campaign_loses_no_trial_and_counts_none_twice(
         local_campaign, dask_cluster, tmp_path):
     from vlcli.campaign.run import read_spec, run_campaign

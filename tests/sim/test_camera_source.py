@@ -291,3 +291,21 @@ def test_a_real_world_scenario_renders_the_truth_and_tells_the_pipeline_the_file
     assert real.view.synth.surface is not None and real.view.auto_exposure is not None
     assert real.view.effects.rolling_shutter_s == pytest.approx(0.025)
     assert real.view.effects.shadow_depth == pytest.approx(0.6)
+
+
+def test_the_camera_section_sets_noise_softness_and_exposure():
+    from vlcli.sim.camera_source import scenario_effects
+    from vlcli.sim.scenario import load_scenario
+    from vlcli.synth.effects import Effects
+
+    default = scenario_effects(load_scenario(None, {}))
+    assert (default.noise_sigma, default.blur_sigma_px, default.exposure) == (
+        Effects().noise_sigma, Effects().blur_sigma_px, 1.0)
+    set_ = scenario_effects(load_scenario(None, {"camera.noise_sigma": 6.0,
+                                                 "camera.blur_sigma_px": 1.5,
+                                                 "camera.exposure_gain": 0.5}))
+    assert (set_.noise_sigma, set_.blur_sigma_px, set_.exposure) == (6.0, 1.5, 0.5)
+    # without the effects, a noise asked for is still there
+    bare = scenario_effects(load_scenario(None, {"camera.effects": False,
+                                                 "camera.noise_sigma": 4.0}))
+    assert bare.noise_sigma == 4.0 and bare.blur_sigma_px == 0.0

@@ -94,10 +94,14 @@ class DaskEngine(Engine):
         self.cluster = None
         try:
             if address is None:
+                # on this machine only; its HTTP server (and a dashboard, when bokeh is
+                # installed) on a free port rather than 8787, which another cluster may hold
                 self.cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1,
-                                            processes=True, dashboard_address=None,
+                                            processes=True, host="127.0.0.1",
+                                            dashboard_address=":0",
                                             silence_logs=logging.ERROR)
-                self.name = f"Dask LocalCluster ({n_workers} workers)"
+                plural = "s" if n_workers != 1 else ""
+                self.name = f"Dask LocalCluster ({n_workers} worker{plural})"
                 self.client = Client(self.cluster)
             else:
                 self.name = f"Dask cluster at {address}"

@@ -26,15 +26,6 @@ def summary_rows(summary: dict) -> list[tuple[str, list[str]]]:
     return rows
 
 
-def table_text(summary: dict) -> list[str]:
-    """The summary table as text lines (the command prints it)."""
-    head = ["", *(name for _, name in COLUMNS)]
-    body = [[label, *cells] for label, cells in summary_rows(summary)]
-    widths = [max(len(str(row[i])) for row in [head, *body]) for i in range(len(head))]
-    return ["  ".join(str(c).rjust(w) if i else str(c).ljust(w)
-                      for i, (c, w) in enumerate(zip(row, widths))) for row in [head, *body]]
-
-
 def write_report(path: Path, spec: CampaignSpec, summary: dict, bins: dict,
                  plots: list[tuple[str, Path]], logs: list[dict]) -> None:
     e = html.escape

@@ -352,12 +352,7 @@ def sim_camera_from_scenario(link, scenario, *, camera: CameraModel | None = Non
     p = scenario.pad
     placement = PadPlacement(p.north_m, p.east_m, scenario.vehicle.gear_height_m, p.yaw_deg)
     mount = CameraMount(c.roll_deg, c.pitch_deg, c.yaw_deg, c.forward_m, c.right_m, c.down_m)
-    effects = (Effects() if c.effects else Effects.none()).with_(
-        background=c.floor or c.background, background_seed=scenario.seed,
-        exposure=c.exposure_gain,
-        **{name: value for name, value in (("noise_sigma", c.noise_sigma),
-                                           ("blur_sigma_px", c.blur_sigma_px))
-           if not math.isnan(value)})
+    effects = scenario_effects(scenario)
     pad = resolve_pad(p.name)
     world = {}
     if scenario.real_world.enabled:
@@ -369,6 +364,17 @@ def sim_camera_from_scenario(link, scenario, *, camera: CameraModel | None = Non
                       draw=draw, **world)
     return SimCamera(link, view, rate_hz=c.rate_hz, latency_s=c.latency_s, owns_link=owns_link,
                      timeout_s=timeout_s)
+
+
+def scenario_effects(scenario) -> Effects:
+    """The camera section's imperfections (before the real world's, when it is on)."""
+    c = scenario.camera
+    return (Effects() if c.effects else Effects.none()).with_(
+        background=c.floor or c.background, background_seed=scenario.seed,
+        exposure=c.exposure_gain,
+        **{name: value for name, value in (("noise_sigma", c.noise_sigma),
+                                           ("blur_sigma_px", c.blur_sigma_px))
+           if not math.isnan(value)})
 
 
 def real_world(scenario, camera: CameraModel, pad: Pad) -> dict:

@@ -24,7 +24,7 @@ def _opt(help: str):
 def campaign(
     file: Annotated[Optional[Path], typer.Argument(
         help="A campaign YAML (docs/campaign.md); options given here override it.",
-        show_default=False)] = None,
+        metavar="CAMPAIGN.yaml", show_default=False)] = None,
     trials: Annotated[Optional[int], _opt("Trials to fly (default 20); trial i flies on "
                                           "seed --seed + i.")] = None,
     seed: Annotated[Optional[int], _opt("The first trial's seed (default 1).")] = None,

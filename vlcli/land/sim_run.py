@@ -52,7 +52,10 @@ def land_sim(scenario: Scenario, sinks, *, speedup: float = math.inf, start_heig
     options = options or LandOptions()
     options = replace(options, arm=True, takeoff_m=start_height_m,
                       stream_after_release_s=min(options.stream_after_release_s, 2.0))
-    lockstep = Lockstep()
+    # The client waits (wall time) for every byte the paused simulator wrote: on a loaded
+    # machine 0.2 s was not always enough, and a frame then met older telemetry (a campaign's
+    # rows differed between runs). Only garbage bytes (a fault) may never complete a packet.
+    lockstep = Lockstep(settle_timeout_s=0.2 if scenario.faults.garbage_hz > 0 else 10.0)
     server = SimServer(scenario, ["tcpin:127.0.0.1:0"], speedup=speedup, lockstep=lockstep)
     link = None
     source = None

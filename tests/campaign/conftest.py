@@ -102,6 +102,3 @@ def rows_without_timing(directory: Path) -> dict[int, dict]:
 
     return {r["trial"]: {k: v for k, v in r.items() if k not in TIMING}
             for r in read_rows(directory / "rows.csv")}
-
-
-os.environ.setdefault("DASK_DISTRIBUTED__ADMIN__TICK__LIMIT", "60s")  # a loaded CI machine

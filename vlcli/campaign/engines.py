@@ -23,7 +23,7 @@ def parse_scheduler(text: str | None, workers: int | None) -> Callable[[], "Engi
     if workers is not None and not 1 <= workers <= 4096:
         raise InputError(f"{workers} is out of range [1, 4096]", field="--workers")
     if text is None:
-        return lambda: LocalPool(workers or os.cpu_count() or 1)
+        return lambda: LocalPool(workers or cores())
     if workers is not None:
         raise InputError("--workers sizes the local pool; with --scheduler local:N give N "
                          "there (a cluster has the workers it has)", field="--workers")
@@ -37,6 +37,14 @@ def parse_scheduler(text: str | None, workers: int | None) -> Callable[[], "Engi
         return lambda: DaskEngine(address=text.strip())
     raise InputError(f"{text!r} is not local:N or tcp://HOST:PORT (a Dask scheduler)",
                      field="--scheduler")
+
+
+def cores() -> int:
+    """The cores this process may run on (a container's or taskset's share, not the host's)."""
+    try:
+        return len(os.sched_getaffinity(0)) or 1
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
 
 
 class Engine:

@@ -4,7 +4,6 @@ a real Dask cluster: ``dask scheduler`` and ``dask worker`` processes on 127.0.0
 import json
 import os
 import shutil
-import signal
 import socket
 import subprocess
 import sys
@@ -70,15 +69,10 @@ class Cluster:
             client.wait_for_workers(n, timeout=timeout_s)
 
     def close(self) -> None:
-        for p in [*self.workers, self.scheduler]:
+        for p in [*self.workers, self.scheduler]:  # nothing of theirs to keep: no graceful end
             if p.poll() is None:
-                p.send_signal(signal.SIGTERM)
-        for p in [*self.workers, self.scheduler]:
-            try:
-                p.wait(15)
-            except subprocess.TimeoutExpired:
                 p.kill()
-                p.wait()
+            p.wait()
 
 
 @pytest.fixture

@@ -52,7 +52,10 @@ def land_sim(scenario: Scenario, sinks, *, speedup: float = math.inf, start_heig
     options = options or LandOptions()
     options = replace(options, arm=True, takeoff_m=start_height_m,
                       stream_after_release_s=min(options.stream_after_release_s, 2.0))
-    lockstep = Lockstep()
+    # The client waits (wall time) for every byte the paused simulator wrote: on a loaded
+    # machine 0.2 s was not always enough, and a frame then met older telemetry (a campaign's
+    # rows differed between runs). Only garbage bytes (a fault) may never complete a packet.
+    lockstep = Lockstep(settle_timeout_s=0.2 if scenario.faults.garbage_hz > 0 else 10.0)
     server = SimServer(scenario, ["tcpin:127.0.0.1:0"], speedup=speedup, lockstep=lockstep)
     link = None
     source = None
@@ -107,12 +110,16 @@ def _summary(scenario: Scenario, result, runner, truth: dict, sinks) -> dict:
     simulator's own events."""
     pad = np.array([scenario.pad.north_m, scenario.pad.east_m])
     touchdowns = truth["touchdowns"]
-    error = None
+    error = offset = None
     if touchdowns:  # the last contact: a gust during take-off may have touched down first
-        error = float(np.hypot(*(np.array(touchdowns[-1]["position_ned_m"][:2]) - pad)))
+        offset = np.array(touchdowns[-1]["position_ned_m"][:2]) - pad
+        error = float(np.hypot(*offset))
     summary = {
         "event": "summary", "landed": bool(result.landed and truth["landed"]),
         "touchdown_error_m": None if error is None else round(error, 4),
+        # where it touched down from the pad centre, local north and east (campaign maps)
+        "touchdown_north_m": None if offset is None else round(float(offset[0]), 4),
+        "touchdown_east_m": None if offset is None else round(float(offset[1]), 4),
         "duration_s": round(result.end_t_s - result.start_t_s, 3),
         "frames": result.frames,
         "latency_ms_median": None if result.latency_ms_median is None

@@ -114,7 +114,7 @@ def test_a_trial_that_raises_is_a_row_and_resume_flies_it_again(tmp_path):
 
 def test_ctrl_c_keeps_what_finished_and_resume_flies_the_rest(local_campaign, tmp_path):
     out = tmp_path / "c"
-    args = [str(BIN / "vl"), "campaign", *TINY, "--trials", "2", "--baseline", "truth",
+    args = [str(BIN / "vl"), "campaign", *TINY, "--trials", "4", "--baseline", "truth",
             "--workers", "1", "--no-logs", "--out", str(out)]
     proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
@@ -129,7 +129,7 @@ def test_ctrl_c_keeps_what_finished_and_resume_flies_the_rest(local_campaign, tm
     assert stderr.strip().splitlines()[-1].startswith("error: stopped (SIGINT) with ")
     assert "--resume" in stderr and "Traceback" not in stderr
     finished = read_rows(out / "rows.csv")
-    assert len(finished) == 1
+    assert 1 <= len(finished) < 4  # tiny trials: one more may finish before the signal lands
     assert (out / "report.html").exists() and (out / "summary.json").exists()
     assert json.loads((out / "summary.json").read_text())["flown"] == len(finished)
     result = campaign("--resume", str(out), "--json")
@@ -140,11 +140,10 @@ def test_ctrl_c_keeps_what_finished_and_resume_flies_the_rest(local_campaign, tm
 
     result = CliRunner().invoke(app, ["campaign", "--resume", str(out), "--no-logs", "--json"])
     assert result.exit_code == 0, result.output
-    assert json.loads(result.output.strip().splitlines()[-1])["flown"] == 2
+    assert json.loads(result.output.strip().splitlines()[-1])["flown"] == 4
     with open(out / "rows.csv", newline="") as f:
         lines = list(csv.reader(f))
-    assert lines[0] == COLUMNS and len(lines) == 3  # each trial once
-    # the same rows as the campaign flown in one go (its first two trials)
+    assert lines[0] == COLUMNS and len(lines) == 5  # each trial once
+    # the same rows as the campaign flown in one go
     local, _ = local_campaign
-    assert rows_without_timing(out) == {t: r for t, r in rows_without_timing(local).items()
-                                        if t < 2}
+    assert rows_without_timing(out) == rows_without_timing(local)

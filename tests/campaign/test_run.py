@@ -7,6 +7,7 @@ import os
 import signal
 import subprocess
 import time
+from pathlib import Path
 
 import numpy as np
 import pyarrow.parquet as pq
@@ -114,7 +115,11 @@ def test_a_trial_that_raises_is_a_row_and_resume_flies_it_again(tmp_path):
 
 def test_ctrl_c_keeps_what_finished_and_resume_flies_the_rest(local_campaign, tmp_path):
     out = tmp_path / "c"
-    args = [str(BIN / "vl"), "campaign", *TINY, "--trials", "4", "--baseline", "truth",
+    # env --default-signal: Ctrl-C as a terminal delivers it, whatever this process ignores
+    # (a library's system() call in another thread ignores SIGINT process-wide while it runs,
+    # and a child started meanwhile inherits that)
+    args = ["env", "--default-signal=INT", str(BIN / "vl"), "campaign", *TINY, "--trials", "4",
+            "--baseline", "truth",
             "--workers", "1", "--no-logs", "--out", str(out)]
     proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
@@ -123,9 +128,14 @@ def test_ctrl_c_keeps_what_finished_and_resume_flies_the_rest(local_campaign, tm
         if (out / "rows.csv").exists() and len(read_rows(out / "rows.csv")) >= 1:
             break
         time.sleep(0.2)
+    # what the process does with SIGINT, said if it goes wrong (a blocked or ignored signal
+    # is inherited from whatever started it)
+    status = Path(f"/proc/{proc.pid}/status")
+    sig = [ln for ln in status.read_text().splitlines() if ln.startswith(("SigBlk", "SigIgn"))] \
+        if status.exists() else []
     os.killpg(proc.pid, signal.SIGINT)  # as the terminal's Ctrl-C: the whole group
     stdout, stderr = proc.communicate(timeout=60)
-    assert proc.returncode == 130, stderr
+    assert proc.returncode == 130, (stderr, sig, len(read_rows(out / "rows.csv")))
     assert stderr.strip().splitlines()[-1].startswith("error: stopped (SIGINT) with ")
     assert "--resume" in stderr and "Traceback" not in stderr
     finished = read_rows(out / "rows.csv")

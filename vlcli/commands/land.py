@@ -107,6 +107,13 @@ def land(
         help="--sim fault: the camera delivers nothing from this time...", **OPT)] = None,
     camera_freeze_s: Annotated[float, typer.Option(help="...for this long, s.")] = 3.0,
     set_: opts.Set = None,
+    web: Annotated[Optional[str], typer.Option(
+        help="Serve a live view of the flight at [HOST:]PORT (a port alone: 127.0.0.1; "
+        "0.0.0.0:8080 for every network): the annotated camera, the state, the path over "
+        "the pad (docs/land.md).", **OPT)] = None,
+    web_control: Annotated[bool, typer.Option(
+        "--web-control", help="The live view gets an ABORT button (vl stops commanding and "
+        "the vehicle holds), taken only with the token printed at start-up.")] = False,
 ) -> None:
     """Land on the pad: vl finds it in the camera and tells the autopilot where it is
     (ArduPilot precision landing: LANDING_TARGET), from hand-over to disarm."""
@@ -114,7 +121,8 @@ def land(
     from vlcli.land.request import LandRequest, land as fly
 
     request = LandRequest.of(locals(), world=opts.scenario_given(locals()))
-    summary = fly(request, lambda recorder: output_sink(as_json, recorder=recorder))
+    summary = fly(request, lambda recorder: output_sink(as_json, recorder=recorder),
+                  notice=lambda line: typer.echo(line, err=True))
     if not summary["landed"]:
         raise typer.Exit(1)
 

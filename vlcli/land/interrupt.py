@@ -6,6 +6,9 @@ never lands in the middle of a MAVLink write or a lock. The runner then stops co
 the vehicle in a hold (vlcli.land.stop), says so, records it and raises :class:`Interrupted`
 (exit 128 + the signal: 130 for SIGINT, 143 for SIGTERM). Outside a flight (connecting, before
 anything is commanded) the first signal raises at once. A second signal exits at once.
+
+An abort asked for from another thread (the web view's ABORT, :func:`request_abort`) is taken
+the same way at the loop's next tick, as :class:`Aborted` (exit 1): the same hold.
 """
 
 from __future__ import annotations
@@ -29,6 +32,12 @@ class Interrupted(VlError):
         super().__init__(message or f"stopped by {signal_name(signum)}")
 
 
+class Aborted(VlError):
+    """The run was aborted on request (the web view's ABORT): the pilot's abort, a hold."""
+
+    exit_code = 1
+
+
 def signal_name(signum: int) -> str:
     try:
         return signal.Signals(signum).name
@@ -41,6 +50,8 @@ class _State:
     deferring = False  # inside a flight: note the first signal, the loop acts on it
     pending: int | None = None
     taken = False  # the pending signal was handed to the loop (a second one exits at once)
+    abort: str | None = None  # an abort asked for from another thread, with its reason
+    abort_taken = False
 
 
 _state = _State()
@@ -81,11 +92,15 @@ def handlers():
 def flight():
     """While vl may command the vehicle: a signal is noted, not raised (see :func:`check`)."""
     before = _state.deferring
+    if not before:
+        _state.abort, _state.abort_taken = None, False
     _state.deferring = True
     try:
         yield
     finally:
         _state.deferring = before
+        if not before:
+            _state.abort, _state.abort_taken = None, False
 
 
 def check() -> None:
@@ -94,3 +109,18 @@ def check() -> None:
     if s.pending is not None and not s.taken:
         s.taken = True
         raise Interrupted(s.pending)
+    if s.abort is not None and not s.abort_taken:
+        s.abort_taken = True
+        raise Aborted(s.abort)
+
+
+def request_abort(reason: str) -> str | None:
+    """Asks the flight to stop as a pilot's abort does, at the loop's next tick (from any
+    thread). Returns None when taken, else why not (nothing is flying, or it is stopping)."""
+    s = _state
+    if not s.deferring:
+        return "vl is not flying: nothing to abort"
+    if s.abort is not None or s.taken:
+        return "vl is already stopping"
+    s.abort = reason
+    return None

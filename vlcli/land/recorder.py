@@ -100,7 +100,7 @@ class Recorder:
         if cause is not None and self.stopped_by is None:
             # what ended the run early: end.json says so (docs/logs.md)
             self.stopped_by = {"cause": cause, "reason": event.reason}
-            if cause != "signal":
+            if cause not in ("signal", "abort"):  # asked for: not an error
                 self.errors.append(event.reason)
 
     def status(self, status: Status) -> None:

@@ -74,6 +74,8 @@ class LandRequest:
     target_lost_s: float = _number(5.0, 0, 1e6)
     camera_freeze_at_s: float | None = _number(None, 0, 1e6)
     camera_freeze_s: float = _number(3.0, 0, 1e6)
+    web: str | None = None  # [HOST:]PORT of the live view (vlcli.web)
+    web_control: bool = False  # the live view's ABORT, with the token said at start-up
 
     @classmethod
     def of(cls, values: dict[str, Any], world: dict[str, Any]) -> "LandRequest":
@@ -82,17 +84,29 @@ class LandRequest:
         return cls(**{k: v for k, v in values.items() if k in names}, world=world)
 
 
-def land(request: LandRequest, output: Callable[[Recorder], Sink]) -> dict:
+def land(request: LandRequest, output: Callable[[Recorder], Sink],
+         notice: Callable[[str], None] | None = None) -> dict:
     """Checks ``request``, records the run (``output(recorder)`` is the display beside the
     recorder) and flies it; returns the summary (``landed`` among it). SIGINT and SIGTERM stop
-    it safely (vlcli.land.interrupt)."""
+    it safely (vlcli.land.interrupt). ``notice(line)`` is told what is for the person at the
+    console only: the web view's address and ABORT token, its clients and refusals (from the
+    web server's thread)."""
     with interrupt.handlers():
-        return _land(request, output)
+        return _land(request, output, notice or _stderr)
 
 
-def _land(request: LandRequest, output: Callable[[Recorder], Sink]) -> dict:
+def _stderr(line: str) -> None:
+    import sys
+
+    print(line, file=sys.stderr, flush=True)
+
+
+def _land(request: LandRequest, output: Callable[[Recorder], Sink],
+          notice: Callable[[str], None]) -> dict:
     r = request
     check_request_numbers(r)
+    if r.web_control and r.web is None:
+        raise InputError("--web-control needs --web [HOST:]PORT", field="--web-control")
     if r.engage not in ("land", "auto"):
         raise InputError(f"{r.engage!r} is not land or auto", field="--engage")
     if r.sim == (r.device is not None):
@@ -128,22 +142,25 @@ def _land(request: LandRequest, output: Callable[[Recorder], Sink]) -> dict:
         from vlcli.sim.camera_source import scenario_camera
 
         recorded_camera = scenario_camera(world)  # the camera the simulator renders
-    recorder = Recorder(r.log_dir if r.log_dir is not None else default_log_dir(), sim=r.sim,
-                        pad=pad, camera=recorded_camera, config={
-                            "sim": r.sim, "device": r.device,
-                            "source": "sim" if r.sim else r.source, "camera": r.camera,
-                            "pad": r.pad, "mount": r.mount, "detector": r.detector,
-                            "estimator": r.estimator, "filter": r.filter_,
-                            "strategy": r.strategy, "law": r.law, "servo": r.servo,
-                            "autopilot": r.autopilot, "vision_position": r.vision_position,
-                            "hold_s": r.hold_s, "engage": r.engage, "arm": r.arm,
-                            "takeoff_m": r.takeoff, "max_height_m": r.max_height_m,
-                            "scenario": dataclasses.asdict(world) if r.sim else None})
-    sinks = Sinks(output(recorder), recorder)
+    web = None
+    if r.web is not None:  # bound before anything is written: a port in use is one line
+        from vlcli.web.serve import live_view
+
+        web = live_view(r.web, pad, recorded_camera, control=r.web_control, notice=notice)
+    try:
+        recorder = _recorder(r, pad, recorded_camera, world)
+    except BaseException:
+        if web is not None:
+            web.close()
+        raise
+    sinks = Sinks(output(recorder), recorder, *(() if web is None else (web.view,)))
     options = LandOptions(engage=r.engage, arm=r.arm, takeoff_m=r.takeoff,
                           vision_position=r.vision_position, hold_s=r.hold_s,
                           autopilot=r.autopilot, ready_timeout_s=r.ready_timeout_s)
     try:
+        if web is not None:
+            web.log_to(recorder)
+            sinks.event(Event(0.0, "info", web.said()))
         if r.sim:
             from vlcli.land.sim_run import land_sim
 
@@ -171,6 +188,24 @@ def _land(request: LandRequest, output: Callable[[Recorder], Sink]) -> dict:
         raise
     finally:
         sinks.close()
+        if web is not None:
+            web.close()
+
+
+def _recorder(r: LandRequest, pad, camera, world) -> Recorder:
+    """The run's recorder, its configuration written first."""
+    return Recorder(r.log_dir if r.log_dir is not None else default_log_dir(), sim=r.sim,
+                    pad=pad, camera=camera, config={
+                        "sim": r.sim, "device": r.device,
+                        "source": "sim" if r.sim else r.source, "camera": r.camera,
+                        "pad": r.pad, "mount": r.mount, "detector": r.detector,
+                        "estimator": r.estimator, "filter": r.filter_,
+                        "strategy": r.strategy, "law": r.law, "servo": r.servo,
+                        "autopilot": r.autopilot, "vision_position": r.vision_position,
+                        "hold_s": r.hold_s, "engage": r.engage, "arm": r.arm,
+                        "takeoff_m": r.takeoff, "max_height_m": r.max_height_m,
+                        "scenario": dataclasses.asdict(world) if r.sim else None,
+                        "web": r.web, "web_control": r.web_control})
 
 
 def check_request_numbers(request: LandRequest) -> None:
@@ -196,6 +231,7 @@ def check_request_numbers(request: LandRequest) -> None:
 def _refusal(exc: VlError) -> Event:
     """The log's last event for a run refused or ended before vl commanded anything."""
     cause = "signal" if isinstance(exc, interrupt.Interrupted) else \
+        "abort" if isinstance(exc, interrupt.Aborted) else \
         "refused" if isinstance(exc, InputError) else "error"
     return Event(0.0, "abort", str(exc), data={"cause": cause, "error": str(exc)})
 

@@ -462,6 +462,8 @@ class Runner:
             why = interrupt.signal_name(signum) + (" (Ctrl-C)" if signum ==
                                                     signal.SIGINT else "")
             cause, data = "signal", {"signal": interrupt.signal_name(signum)}
+        elif isinstance(exc, interrupt.Aborted):
+            why, cause, data = str(exc), "abort", {}
         elif isinstance(exc, VlError):
             why, cause = str(exc), "internal_error" if isinstance(exc, PluginError) else "error"
             data = {"error": why, **_traceback(exc.__cause__)}
@@ -477,8 +479,8 @@ class Runner:
             airborne = True
         if not airborne:  # nothing was commanded: an ordinary refusal or error
             return exc if isinstance(exc, VlError) else InternalError(why)
-        says = self._stop(stop.SIGNAL if signum is not None else stop.INTERNAL_ERROR,
-                          why, cause, data)
+        says = self._stop(stop.SIGNAL if signum is not None else stop.ABORT if cause == "abort"
+                          else stop.INTERNAL_ERROR, why, cause, data)
         if signum is not None:
             ended = interrupt.Interrupted(signum, f"stopped by {why}: {says}")
         elif cause == "internal_error":

@@ -20,6 +20,7 @@ from vlcli.land import machine as sm
 from vlcli.mavlink.modes import GUIDED, LOITER, PX4_LOITER, PX4_OFFBOARD
 
 INTERNAL_ERROR, SIGNAL = "internal_error", "signal"
+ABORT = "abort"  # asked for (the web view's ABORT): a signal's stop, the pilot's abort
 
 
 @dataclass(frozen=True)
@@ -31,7 +32,8 @@ class StopPlan:
 
 def plan(cause: str, state: str, *, mode: int | None, vl_has_mode: bool, armed: bool,
          flavour, vision_position: bool = False) -> StopPlan:
-    """The stop for ``cause`` (:data:`INTERNAL_ERROR` or :data:`SIGNAL`) in machine ``state``;
+    """The stop for ``cause`` (:data:`INTERNAL_ERROR`, :data:`SIGNAL` or :data:`ABORT`) in
+    machine ``state``;
     ``mode`` is the vehicle's mode now, ``vl_has_mode`` whether vl put it there."""
     name = flavour.mode_name(mode)
     if state in sm.TERMINAL:

@@ -173,7 +173,7 @@ class LiveView:
                 "notes": list(self.notes),
                 "pad": self._pad,
             }
-            if out["state"] == "connecting" and self._history:
+            if self._history:  # the newest transition (the status comes a few times a second)
                 out["state"] = self._history[-1].state
         return to_json(out)
 

@@ -4,6 +4,8 @@ the request is refused, logged, and the flight lands; without --web-control ther
 endpoint at all."""
 
 import json
+import socket
+import struct
 
 from support.web_flight import fly_with_web, get, wait_state
 from vlcli.land.interrupt import Aborted
@@ -64,15 +66,30 @@ def test_without_web_control_there_is_no_endpoint(tmp_path):
     def client(url, token):
         state = wait_state(url, ("descend",))
         page = get(url)[1].decode()
+        leave_mid_stream(url)
         return state, page, get(url + "abort", data=b"", headers={"X-VL-Token": "x"}), \
             get(url + "abort")
 
     ended, events, notices, (state, page, post, plain) = fly_with_web(tmp_path, client)
     assert token_free(notices)
+    # a client that left mid-stream is a note; the flight goes on (it lands, below)
+    assert any(n.startswith("web: 127.0.0.1 left the stream after") for n in notices), notices
     assert state["web"]["control"] is False and "const CONTROL = false;" in page
     assert post[0] == 404 and plain[0] == 404
     assert isinstance(ended, dict) and ended["landed"]
     assert not [e for e in events if e.kind == "abort"]
+
+
+def leave_mid_stream(url):
+    """Reads two images of the stream, then resets the connection."""
+    host, port = url.split("/")[2].split(":")
+    sock = socket.create_connection((host, int(port)))
+    sock.sendall(b"GET /stream.mjpg HTTP/1.1\r\nHost: x\r\n\r\n")
+    got = b""
+    while got.count(b"Content-Type: image/jpeg") < 2:
+        got += sock.recv(65536)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0))
+    sock.close()
 
 
 def token_free(notices):

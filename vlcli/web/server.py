@@ -29,6 +29,7 @@ from vlcli.web.view import LiveView
 
 BOUNDARY = "vlframe"
 MAX_BUFFERED_BYTES = 256 * 1024  # a client with this much unsent: it skips images
+SEND_BUFFER_BYTES = 64 * 1024  # the kernel's share: a slow client cannot queue seconds of video
 LOCAL_HOSTS = ("127.0.0.1", "::1", "localhost")
 
 
@@ -278,6 +279,7 @@ class WebServer:
         self.stream_clients += 1
         sent = 0
         try:
+            _small_send_buffer(request.transport)
             await resp.prepare(request)
             last = self._jpeg_seq - 1 if self._jpeg is not None else self._jpeg_seq
             while not self._closing:
@@ -340,3 +342,15 @@ class WebServer:
         self.refused += 1
         self._note(f"ABORT from {peer} refused: {why}; nothing was done")
         return web.json_response({"aborted": False, "reason": f"refused: {why}"}, status=403)
+
+
+def _small_send_buffer(transport) -> None:
+    """A small kernel send buffer for a stream: what a slow client cannot take waits in
+    the server's (bounded) buffer, and the client is sent the newest image when it can take
+    one, instead of seconds of old ones."""
+    sock = None if transport is None else transport.get_extra_info("socket")
+    if sock is not None:
+        try:
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, SEND_BUFFER_BYTES)
+        except OSError:
+            pass

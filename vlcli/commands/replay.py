@@ -49,9 +49,23 @@ def replay(
                                                "table.")] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print the summary as one JSON "
                                           "object.")] = False,
+    serve: Annotated[Optional[str], typer.Option(
+        help="Instead: play the recorded flight into the live web view at [HOST:]PORT (a "
+        "port alone: 127.0.0.1), as vl land --web shows it; Ctrl-C stops.", **OPT)] = None,
+    serve_speed: Annotated[float, typer.Option(
+        help="--serve: recorded seconds played per second.")] = 1.0,
 ) -> None:
     """Re-run a recorded flight through the landing pipeline with any plugins; plots, an
     annotated video and report.html in --out."""
+    if serve is not None:
+        from vlcli.web.playback import serve_log
+
+        try:
+            serve_log(log, serve, speed=serve_speed,
+                      notice=lambda line: typer.echo(line, err=True))
+        except KeyboardInterrupt:
+            typer.echo("web view: stopped", err=True)
+        return
     from vlcli.land.request import parse_mount
     from vlcli.replay.session import ReplayOptions, run_replay
 

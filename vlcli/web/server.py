@@ -20,6 +20,7 @@ import json
 import secrets
 import socket
 import threading
+import time
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from importlib import resources
@@ -30,6 +31,7 @@ from vlcli.web.view import LiveView
 BOUNDARY = "vlframe"
 MAX_BUFFERED_BYTES = 256 * 1024  # a client with this much unsent: it skips images
 SEND_BUFFER_BYTES = 64 * 1024  # the kernel's share: a slow client cannot queue seconds of video
+STATE_CACHE_S = 0.1  # clients polling /state together share one snapshot this long
 LOCAL_HOSTS = ("127.0.0.1", "::1", "localhost")
 
 
@@ -113,6 +115,7 @@ class WebServer:
         self.refused = 0
         self.notes: list[str] = []
         self._jpeg: bytes | None = None
+        self._state_text: tuple[float, str] | None = None
         self._jpeg_seq = 0
         self._closing = False
         self._loop: asyncio.AbstractEventLoop | None = None
@@ -224,7 +227,10 @@ class WebServer:
     async def _state(self, request):
         from aiohttp import web
 
-        return web.Response(text=json.dumps(self.snapshot(), allow_nan=False),
+        now = time.monotonic()
+        if self._state_text is None or now - self._state_text[0] >= STATE_CACHE_S:
+            self._state_text = (now, json.dumps(self.snapshot(), allow_nan=False))
+        return web.Response(text=self._state_text[1],
                             content_type="application/json",
                             headers={"Cache-Control": "no-cache"})
 

@@ -22,6 +22,7 @@ from vlcli.types import Frame
 
 PATH_STEP_S = 0.1  # one path point at most this often (vehicle clock)
 PATH_POINTS = 6000  # the path kept (10 minutes at PATH_STEP_S)
+PATH_SHOWN = 1500  # at most this many of them in /state (evenly thinned, the newest kept)
 HISTORY = 200  # state changes kept
 EVENTS = 30  # last events kept
 RATE_FRAMES = 15  # the camera rate over this many frames
@@ -126,7 +127,9 @@ class LiveView:
             self._frame = None
             if item.valid and (not self._path or t_s - self._path[-1][0] >= PATH_STEP_S):
                 p = item.position_ned_m  # the pad from the vehicle: the vehicle is at -p
-                self._path.append((float(t_s), -float(p[0]), -float(p[1]), -float(p[2])))
+                point = (float(t_s), -float(p[0]), -float(p[1]), -float(p[2]))
+                if all(map(math.isfinite, point)):
+                    self._path.append(point)
 
     def close(self) -> None:
         with self._lock:
@@ -164,7 +167,6 @@ class LiveView:
                 "last_event": status.last_event if status else None,
                 "history": [_event_json(e) for e in self._history],
                 "events": [_event_json(e) for e in self._events],
-                "path": [list(p) for p in self._path],
                 "touchdown": self._touchdown,
                 "summary": self._summary,
                 "frames": self._frames,
@@ -175,7 +177,12 @@ class LiveView:
             }
             if self._history:  # the newest transition (the status comes a few times a second)
                 out["state"] = self._history[-1].state
-        return to_json(out)
+            path = list(self._path)
+        out = to_json(out)
+        step = max(1, len(path) // PATH_SHOWN)  # plain floats already: no to_json
+        out["path"] = [list(p) for p in path[::step]] + ([list(path[-1])] if path and
+                                                           (len(path) - 1) % step else [])
+        return out
 
     @property
     def t_s(self) -> float:

@@ -1,0 +1,180 @@
+"""What `vl land --web` costs the landing loop: the loop's per-frame time (Runner's frame
+handling: the sinks, the pipeline, the controller, the MAVLink send, wall clock; without the
+simulated time the lockstep clock lets pass for the pipeline's modelled charge) in the same
+`vl land --sim` flight without --web (the baseline) and with --web and three clients
+watching (each reads the stream and polls /state as the page does; one reads its stream
+slowly, 2 KB every 20 ms), from one run. The clients run in a process of their own, as a
+laptop's browser would.
+
+    python bench/web.py [--rounds 1] [--speedup max] [--start-height-m 5]
+
+The flights alternate (without, with, without, with...) so that the machine's load falls on
+both alike.
+"""
+
+from __future__ import annotations
+
+import argparse
+import multiprocessing as mp
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+
+def clients(url: str, stop, out) -> None:
+    """Three page-like clients: the stream and /state at 4 Hz each; the third reads its
+    stream slowly. Puts {client: images received} on ``out`` when ``stop`` is set."""
+    import socket
+    import threading
+    import urllib.request
+
+    counts = {}
+
+    def one(name: str, slow: bool) -> None:
+        host, port = url.split("/")[2].split(":")
+        sock = socket.create_connection((host, int(port)))
+        if slow:
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+        sock.sendall(b"GET /stream.mjpg HTTP/1.1\r\nHost: x\r\n\r\n")
+        sock.settimeout(0.5)
+        images, tail, next_state = 0, b"", 0.0
+        while not stop.is_set():
+            try:
+                data = sock.recv(2048 if slow else 1 << 16)
+            except socket.timeout:
+                data = b""
+            chunk = tail + data
+            images += chunk.count(b"Content-Type: image/jpeg")
+            tail = chunk[-40:]
+            if time.monotonic() >= next_state:
+                next_state = time.monotonic() + 0.25
+                try:
+                    urllib.request.urlopen(url + "state", timeout=2).read()
+                except OSError:
+                    pass
+            if slow:
+                time.sleep(0.02)
+        sock.close()
+        counts[name] = images
+
+    threads = [threading.Thread(target=one, args=(f"client {i + 1}" + (" (slow)" if i == 2
+                                                                       else ""), i == 2))
+               for i in range(3)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    out.put(counts)
+
+
+def flight(web: bool, speedup: str, start_height_m: float) -> tuple[list[float], dict]:
+    """One flight: the loop's per-frame wall times (s), and the clients' image counts."""
+    from vlcli.land.clock import LockstepClock
+    from vlcli.land.events import NullSink
+    from vlcli.land.request import LandRequest, land
+    from vlcli.land.runner import Runner
+
+    times: list[float] = []
+    charged = [0.0]
+    original, charge = Runner._handle_frame, LockstepClock.charge
+
+    def timed(self, frame):
+        charged[0] = 0.0
+        t0 = time.perf_counter()
+        try:
+            return original(self, frame)
+        finally:
+            times.append(time.perf_counter() - t0 - charged[0])
+
+    def timed_charge(self, dt_s):  # the simulator's time passing: not the loop's work
+        t0 = time.perf_counter()
+        try:
+            return charge(self, dt_s)
+        finally:
+            charged[0] += time.perf_counter() - t0
+
+    ctx = mp.get_context("spawn")
+    stop, out, proc = ctx.Event(), ctx.Queue(), None
+
+    def notice(line: str) -> None:
+        nonlocal proc
+        if line.startswith("web view: http") and proc is None:
+            proc = ctx.Process(target=clients, args=(line.split()[2], stop, out), daemon=True)
+            proc.start()
+
+    from vlcli.web.view import LiveView
+
+    in_view = [0.0]
+    methods = {name: getattr(LiveView, name) for name in ("event", "status", "frame",
+                                                          "record")}
+
+    def timed_sink(method):
+        def call(self, *args):
+            t0 = time.perf_counter()
+            try:
+                return method(self, *args)
+            finally:
+                in_view[0] += time.perf_counter() - t0
+        return call
+
+    with tempfile.TemporaryDirectory() as tmp:
+        request = LandRequest(sim=True, speedup=speedup, start_height_m=start_height_m,
+                              log_dir=Path(tmp) / "run", web="127.0.0.1:0" if web else None)
+        Runner._handle_frame, LockstepClock.charge = timed, timed_charge
+        for name, method in methods.items():
+            setattr(LiveView, name, timed_sink(method))
+        try:
+            summary = land(request, lambda recorder: NullSink(), notice=notice)
+        finally:
+            Runner._handle_frame, LockstepClock.charge = original, charge
+            for name, method in methods.items():
+                setattr(LiveView, name, method)
+    counts = {"sink_s": in_view[0]}
+    if proc is not None:
+        stop.set()
+        counts.update(out.get(timeout=30))
+        proc.join(timeout=30)
+    if not summary["landed"]:
+        sys.exit(f"the flight did not land: {summary['outcome']}")
+    return times[1:], counts  # the first frame is handled before the loop
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--rounds", type=int, default=1)
+    ap.add_argument("--speedup", default="max", help="simulated seconds per second (or max)")
+    ap.add_argument("--start-height-m", type=float, default=5.0)
+    args = ap.parse_args()
+    runs = {False: [], True: []}
+    seen, sink_s = {}, 0.0
+    for _ in range(args.rounds):
+        for web in (False, True):
+            times, counts = flight(web, args.speedup, args.start_height_m)
+            runs[web] += times
+            if web:
+                sink_s += counts.pop("sink_s")
+            counts.pop("sink_s", None)
+            for k, v in counts.items():
+                seen[k] = seen.get(k, 0) + v
+    base = runs[False]
+    print(f"vl land --sim, seed 1, 1280x720, --speedup {args.speedup}, "
+          f"{args.rounds} round(s); the loop's time per frame (wall):")
+    print(f"{'':34} {'frames':>7} {'median ms':>10} {'mean ms':>8} {'p95 ms':>7}")
+    for web, label in ((False, "without --web (baseline)"),
+                       (True, "--web, 3 clients (1 slow)")):
+        t = sorted(runs[web])
+        print(f"{label:34} {len(t):7d} {1e3 * statistics.median(t):10.2f} "
+              f"{1e3 * statistics.fmean(t):8.2f} {1e3 * t[int(0.95 * (len(t) - 1))]:7.2f}")
+    rise = 1e3 * (statistics.median(runs[True]) - statistics.median(base))
+    rise_mean = 1e3 * (statistics.fmean(runs[True]) - statistics.fmean(base))
+    print(f"rise with --web: median {rise:+.2f} ms, mean {rise_mean:+.2f} ms a frame "
+          f"({statistics.median(runs[True]) / statistics.median(base):.3f}x the baseline)")
+    print(f"of which the loop spent in the web view's sink calls: "
+          f"{1e6 * sink_s / len(runs[True]):.1f} us a frame (mean)")
+    print("images each client received: " + ", ".join(f"{k} {v}" for k, v in seen.items()))
+
+
+if __name__ == "__main__":
+    main()

@@ -9,7 +9,9 @@ laptop's browser would.
     python bench/web.py [--rounds 1] [--speedup max] [--start-height-m 5]
 
 The flights alternate (without, with, without, with...) so that the machine's load falls on
-both alike.
+both alike. Each frame's time is given as wall time (what the loop waited, the server's threads
+competing for the cores and the GIL included) and as the loop thread's CPU time (its own work:
+steady on a loaded machine, where the wall time is mostly the other processes' turn).
 """
 
 from __future__ import annotations
@@ -76,24 +78,26 @@ def flight(web: bool, speedup: str, start_height_m: float) -> tuple[list[float],
     from vlcli.land.request import LandRequest, land
     from vlcli.land.runner import Runner
 
-    times: list[float] = []
-    charged = [0.0]
+    times: list[tuple[float, float]] = []  # (wall, the loop thread's CPU) per frame
+    charged = [0.0, 0.0]
     original, charge = Runner._handle_frame, LockstepClock.charge
 
     def timed(self, frame):
-        charged[0] = 0.0
-        t0 = time.perf_counter()
+        charged[:] = [0.0, 0.0]
+        t0, c0 = time.perf_counter(), time.thread_time()
         try:
             return original(self, frame)
         finally:
-            times.append(time.perf_counter() - t0 - charged[0])
+            times.append((time.perf_counter() - t0 - charged[0],
+                          time.thread_time() - c0 - charged[1]))
 
     def timed_charge(self, dt_s):  # the simulator's time passing: not the loop's work
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         try:
             return charge(self, dt_s)
         finally:
             charged[0] += time.perf_counter() - t0
+            charged[1] += time.thread_time() - c0
 
     ctx = mp.get_context("spawn")
     stop, out, proc = ctx.Event(), ctx.Queue(), None
@@ -112,11 +116,11 @@ def flight(web: bool, speedup: str, start_height_m: float) -> tuple[list[float],
 
     def timed_sink(method):
         def call(self, *args):
-            t0 = time.perf_counter()
+            t0 = time.thread_time()
             try:
                 return method(self, *args)
             finally:
-                in_view[0] += time.perf_counter() - t0
+                in_view[0] += time.thread_time() - t0
         return call
 
     with tempfile.TemporaryDirectory() as tmp:
@@ -158,21 +162,26 @@ def main() -> None:
             counts.pop("sink_s", None)
             for k, v in counts.items():
                 seen[k] = seen.get(k, 0) + v
-    base = runs[False]
     print(f"vl land --sim, seed 1, 1280x720, --speedup {args.speedup}, "
-          f"{args.rounds} round(s); the loop's time per frame (wall):")
-    print(f"{'':34} {'frames':>7} {'median ms':>10} {'mean ms':>8} {'p95 ms':>7}")
+          f"{args.rounds} round(s); the loop's time per frame, ms:")
+    print(f"{'':30} {'frames':>7} {'wall median':>12} {'mean':>7} {'p95':>7} "
+          f"{'CPU median':>11} {'mean':>7}")
     for web, label in ((False, "without --web (baseline)"),
                        (True, "--web, 3 clients (1 slow)")):
-        t = sorted(runs[web])
-        print(f"{label:34} {len(t):7d} {1e3 * statistics.median(t):10.2f} "
-              f"{1e3 * statistics.fmean(t):8.2f} {1e3 * t[int(0.95 * (len(t) - 1))]:7.2f}")
-    rise = 1e3 * (statistics.median(runs[True]) - statistics.median(base))
-    rise_mean = 1e3 * (statistics.fmean(runs[True]) - statistics.fmean(base))
-    print(f"rise with --web: median {rise:+.2f} ms, mean {rise_mean:+.2f} ms a frame "
-          f"({statistics.median(runs[True]) / statistics.median(base):.3f}x the baseline)")
+        wall = sorted(1e3 * w for w, _ in runs[web])
+        cpu = [1e3 * c for _, c in runs[web]]
+        print(f"{label:30} {len(wall):7d} {statistics.median(wall):12.2f} "
+              f"{statistics.fmean(wall):7.2f} {wall[int(0.95 * (len(wall) - 1))]:7.2f} "
+              f"{statistics.median(cpu):11.2f} {statistics.fmean(cpu):7.2f}")
+    for k, name in ((0, "wall"), (1, "CPU (the loop thread's)")):
+        base = [x[k] for x in runs[False]]
+        web = [x[k] for x in runs[True]]
+        rise = 1e3 * (statistics.median(web) - statistics.median(base))
+        rise_mean = 1e3 * (statistics.fmean(web) - statistics.fmean(base))
+        print(f"rise with --web, {name}: median {rise:+.2f} ms, mean {rise_mean:+.2f} ms a "
+              f"frame ({statistics.median(web) / statistics.median(base):.3f}x the baseline)")
     print(f"of which the loop spent in the web view's sink calls: "
-          f"{1e6 * sink_s / len(runs[True]):.1f} us a frame (mean)")
+          f"{1e6 * sink_s / len(runs[True]):.1f} us CPU a frame (mean)")
     print("images each client received: " + ", ".join(f"{k} {v}" for k, v in seen.items()))
 
 

@@ -28,7 +28,7 @@ def test_every_package_directory_is_listed_in_pyproject():
 TOP_LEVEL_MODULES = {"__init__", "__main__", "atomic", "cli", "errors", "frames", "geometry",
                      "hookspecs", "plugin_calls", "plugins", "types", "yaml_file"}
 CAPABILITIES = {"calibration", "camera", "commands", "detection", "estimation", "filtering", "land",
-                "mavlink", "pad", "pipeline", "sim", "survey", "synth"}
+                "mavlink", "pad", "pipeline", "sim", "survey", "synth", "web"}
 
 
 def test_the_top_level_is_grouped_by_capability():

@@ -6,6 +6,7 @@ import socket
 import struct
 import threading
 import time
+import urllib.error
 import urllib.request
 
 import numpy as np
@@ -154,3 +155,32 @@ def test_the_view_never_raises_into_the_loop():
     view.event(Event(1.0, "state", "landed", state="landed", previous="final"))
     assert view.errors == 1
     assert view.snapshot()["history"][0]["state"] == "landed"
+
+
+def test_a_failure_in_the_server_is_a_note_and_the_next_request_is_served(monkeypatch):
+    view, notes = LiveView(), []
+    server = WebServer(view, "127.0.0.1:0", notice=notes.append).start()
+    url = f"http://127.0.0.1:{server.port}/"
+    try:
+        snapshot = view.snapshot
+        monkeypatch.setattr(view, "snapshot", lambda: {"bad": float("nan")})  # not JSON
+        with pytest.raises(urllib.error.HTTPError) as failed:
+            urllib.request.urlopen(url + "state", timeout=5)
+        assert failed.value.code == 500
+        monkeypatch.setattr(view, "snapshot", snapshot)
+        time.sleep(0.15)  # past the shared snapshot's lifetime
+        state = json.loads(urllib.request.urlopen(url + "state", timeout=5).read())
+        # a frame the stream cannot draw: a note, once; the server goes on
+        view.frame(Frame(np.zeros(5, np.uint8), 1.0, 7))
+        view.record("filter", 1.0, _state(1.0))
+        with urllib.request.urlopen(url + "stream.mjpg", timeout=5) as r:
+            deadline = time.monotonic() + 5
+            while time.monotonic() < deadline and not any("cannot draw" in n for n in notes):
+                time.sleep(0.05)
+            r.close()
+        page = urllib.request.urlopen(url, timeout=5).read().decode()
+    finally:
+        server.close()
+    assert state["state"] == "connecting" and "const CONTROL = false;" in page
+    assert any(n.startswith("/state cannot be written: ValueError") for n in notes), notes
+    assert any(n.startswith("the stream cannot draw frame 7") for n in notes), notes

@@ -17,6 +17,7 @@ import asyncio
 import errno
 import hmac
 import json
+import logging
 import secrets
 import socket
 import threading
@@ -171,6 +172,10 @@ class WebServer:
 
         loop = asyncio.new_event_loop()
         self._loop = loop
+        loop.set_exception_handler(lambda _loop, context: self._note(
+            f"server: {context.get('message')}: {context.get('exception')!r}"))
+        said = _ServerLog(self._note)
+        logging.getLogger("aiohttp").addHandler(said)
         runner = None
         try:
             app = web.Application()
@@ -199,6 +204,7 @@ class WebServer:
             except Exception:  # noqa: BLE001
                 pass
             loop.close()
+            logging.getLogger("aiohttp").removeHandler(said)
 
     def _note(self, text: str) -> None:
         self.notes.append(text)
@@ -229,7 +235,11 @@ class WebServer:
 
         now = time.monotonic()
         if self._state_text is None or now - self._state_text[0] >= STATE_CACHE_S:
-            self._state_text = (now, json.dumps(self.snapshot(), allow_nan=False))
+            try:
+                self._state_text = (now, json.dumps(self.snapshot(), allow_nan=False))
+            except Exception as exc:  # noqa: BLE001 - a note and a 500, the flight goes on
+                self._note(f"/state cannot be written: {type(exc).__name__}: {exc}")
+                return web.json_response({"error": "the state cannot be written"}, status=500)
         return web.Response(text=self._state_text[1],
                             content_type="application/json",
                             headers={"Cache-Control": "no-cache"})
@@ -359,4 +369,20 @@ def _small_send_buffer(transport) -> None:
         try:
             sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, SEND_BUFFER_BYTES)
         except OSError:
+            pass
+
+
+class _ServerLog(logging.Handler):
+    """aiohttp's own warnings and errors (a request it could not handle) as one-line notes,
+    never a traceback on the console."""
+
+    def __init__(self, note: Callable[[str], None]):
+        super().__init__(logging.WARNING)
+        self.note = note
+
+    def emit(self, record: logging.LogRecord) -> None:
+        try:
+            why = f": {record.exc_info[1]!r}" if record.exc_info else ""
+            self.note(f"server: {record.getMessage()}{why}")
+        except Exception:  # noqa: BLE001 - logging must not raise
             pass

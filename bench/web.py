@@ -3,8 +3,8 @@ handling: the sinks, the pipeline, the controller, the MAVLink send, wall clock;
 simulated time the lockstep clock lets pass for the pipeline's modelled charge) in the same
 `vl land --sim` flight without --web (the baseline) and with --web and three clients
 watching (each reads the stream and polls /state as the page does; one reads its stream
-slowly, 2 KB every 20 ms), from one run. The clients run in a process of their own, as a
-laptop's browser would.
+slowly, 2 KB every 20 ms), from one run. The clients run in a process of their own at the
+lowest priority (nice 19): in the field they are a laptop's browser, not the companion's load.
 
     python bench/web.py [--rounds 1] [--speedup max] [--start-height-m 5]
 
@@ -28,10 +28,12 @@ from pathlib import Path
 def clients(url: str, stop, out) -> None:
     """Three page-like clients: the stream and /state at 4 Hz each; the third reads its
     stream slowly. Puts {client: images received} on ``out`` when ``stop`` is set."""
+    import os
     import socket
     import threading
     import urllib.request
 
+    os.nice(19)  # a laptop's browser in real life: not the companion's load
     counts = {}
 
     def one(name: str, slow: bool) -> None:
@@ -129,13 +131,16 @@ def flight(web: bool, speedup: str, start_height_m: float) -> tuple[list[float],
         Runner._handle_frame, LockstepClock.charge = timed, timed_charge
         for name, method in methods.items():
             setattr(LiveView, name, timed_sink(method))
+        p0, m0 = time.process_time(), time.thread_time()
         try:
             summary = land(request, lambda recorder: NullSink(), notice=notice)
+            # the other threads' CPU: the simulator's, the recorder's, the web view's
+            others_s = (time.process_time() - p0) - (time.thread_time() - m0)
         finally:
             Runner._handle_frame, LockstepClock.charge = original, charge
             for name, method in methods.items():
                 setattr(LiveView, name, method)
-    counts = {"sink_s": in_view[0]}
+    counts = {"sink_s": in_view[0], "others_s": others_s}
     if proc is not None:
         stop.set()
         counts.update(out.get(timeout=30))
@@ -152,13 +157,15 @@ def main() -> None:
     ap.add_argument("--start-height-m", type=float, default=5.0)
     args = ap.parse_args()
     runs = {False: [], True: []}
-    seen, sink_s = {}, 0.0
+    seen, sink_s, others, flights = {}, 0.0, {False: 0.0, True: 0.0}, []
     for _ in range(args.rounds):
         for web in (False, True):
             times, counts = flight(web, args.speedup, args.start_height_m)
             runs[web] += times
-            if web:
-                sink_s += counts.pop("sink_s")
+            flights.append((web, statistics.median(1e3 * w for w, _ in times),
+                            statistics.median(1e3 * c for _, c in times)))
+            others[web] += counts.pop("others_s")
+            sink_s += counts.pop("sink_s") if web else 0.0
             counts.pop("sink_s", None)
             for k, v in counts.items():
                 seen[k] = seen.get(k, 0) + v
@@ -182,6 +189,11 @@ def main() -> None:
               f"frame ({statistics.median(web) / statistics.median(base):.3f}x the baseline)")
     print(f"of which the loop spent in the web view's sink calls: "
           f"{1e6 * sink_s / len(runs[True]):.1f} us CPU a frame (mean)")
+    extra = 1e3 * (others[True] / len(runs[True]) - others[False] / len(runs[False]))
+    print(f"the process's other threads (simulator, recorder; the web view's server and "
+          f"encoder) used {extra:+.2f} ms CPU a frame more with --web")
+    print("each flight's median, wall / CPU ms: " + ", ".join(
+        f"{'web' if web else 'base'} {w:.1f} / {c:.2f}" for web, w, c in flights))
     print("images each client received: " + ", ".join(f"{k} {v}" for k, v in seen.items()))
 
 

@@ -168,7 +168,6 @@ def test_a_failure_in_the_server_is_a_note_and_the_next_request_is_served(monkey
             urllib.request.urlopen(url + "state", timeout=5)
         assert failed.value.code == 500
         monkeypatch.setattr(view, "snapshot", snapshot)
-        time.sleep(0.15)  # past the shared snapshot's lifetime
         state = json.loads(urllib.request.urlopen(url + "state", timeout=5).read())
         # a frame the stream cannot draw: a note, once; the server goes on
         view.frame(Frame(np.zeros(5, np.uint8), 1.0, 7))

@@ -32,7 +32,7 @@ from vlcli.web.view import LiveView
 BOUNDARY = "vlframe"
 MAX_BUFFERED_BYTES = 256 * 1024  # a client with this much unsent: it skips images
 SEND_BUFFER_BYTES = 64 * 1024  # the kernel's share: a slow client cannot queue seconds of video
-STATE_CACHE_S = 0.1  # clients polling /state together share one snapshot this long
+STATE_CACHE_S = 0.25  # clients polling /state share one snapshot this long (the page: 4 Hz)
 LOCAL_HOSTS = ("127.0.0.1", "::1", "localhost")
 
 
@@ -102,6 +102,7 @@ class WebServer:
                  notice: Callable[[str], None] | None = None, max_fps: float = 10.0,
                  max_width_px: int = 640):
         self.view = view
+        self.option = option
         self.host, port = parse_bind(bind, option)
         self._sock = bind_socket(self.host, port, option)
         self.port = self._sock.getsockname()[1]
@@ -145,7 +146,7 @@ class WebServer:
         if not self._ready.wait(timeout_s) or self._failed is not None:
             self.close()
             raise InputError(f"the web view did not start: {self._failed or 'timed out'}",
-                             field="--web")
+                             field=self.option)
         return self
 
     def close(self) -> None:
@@ -153,8 +154,8 @@ class WebServer:
         self._closing = True
         loop = self._loop
         try:
-            if loop is not None and loop.is_running():
-                loop.call_soon_threadsafe(loop.stop)
+            if loop is not None and not loop.is_closed():
+                loop.call_soon_threadsafe(loop.stop)  # queued: stops it even before it runs
             if self._thread is not None:
                 self._thread.join(timeout=5.0)
         except Exception:  # noqa: BLE001 - closing must not affect the run's end

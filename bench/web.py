@@ -110,9 +110,27 @@ def flight(web: bool, speedup: str, start_height_m: float) -> tuple[list[float],
             proc = ctx.Process(target=clients, args=(line.split()[2], stop, out), daemon=True)
             proc.start()
 
+    import vlcli.web.server as server_module
+    from vlcli.web import stream_image
     from vlcli.web.view import LiveView
 
     in_view = [0.0]
+    web_cpu = [0.0, 0.0]  # the server's thread, the encoder's (cv2's own workers aside)
+    serve, encode = server_module.WebServer._serve, stream_image.stream_jpeg
+
+    def timed_serve(self):
+        c0 = time.thread_time()
+        try:
+            return serve(self)
+        finally:
+            web_cpu[0] += time.thread_time() - c0
+
+    def timed_encode(*a, **k):
+        c0 = time.thread_time()
+        try:
+            return encode(*a, **k)
+        finally:
+            web_cpu[1] += time.thread_time() - c0
     methods = {name: getattr(LiveView, name) for name in ("event", "status", "frame",
                                                           "record")}
 
@@ -131,16 +149,20 @@ def flight(web: bool, speedup: str, start_height_m: float) -> tuple[list[float],
         Runner._handle_frame, LockstepClock.charge = timed, timed_charge
         for name, method in methods.items():
             setattr(LiveView, name, timed_sink(method))
-        p0, m0 = time.process_time(), time.thread_time()
+        server_module.WebServer._serve, stream_image.stream_jpeg = timed_serve, timed_encode
+        p0, m0, w0 = time.process_time(), time.thread_time(), time.perf_counter()
         try:
             summary = land(request, lambda recorder: NullSink(), notice=notice)
             # the other threads' CPU: the simulator's, the recorder's, the web view's
             others_s = (time.process_time() - p0) - (time.thread_time() - m0)
+            wall_s = time.perf_counter() - w0
         finally:
+            server_module.WebServer._serve, stream_image.stream_jpeg = serve, encode
             Runner._handle_frame, LockstepClock.charge = original, charge
             for name, method in methods.items():
                 setattr(LiveView, name, method)
-    counts = {"sink_s": in_view[0], "others_s": others_s}
+    counts = {"sink_s": in_view[0], "others_s": others_s, "web_cpu": tuple(web_cpu),
+              "wall_s": wall_s}
     if proc is not None:
         stop.set()
         counts.update(out.get(timeout=30))
@@ -158,6 +180,7 @@ def main() -> None:
     args = ap.parse_args()
     runs = {False: [], True: []}
     seen, sink_s, others, flights = {}, 0.0, {False: 0.0, True: 0.0}, []
+    web_cpu, web_wall = [0.0, 0.0], 0.0
     for _ in range(args.rounds):
         for web in (False, True):
             times, counts = flight(web, args.speedup, args.start_height_m)
@@ -165,6 +188,11 @@ def main() -> None:
             flights.append((web, statistics.median(1e3 * w for w, _ in times),
                             statistics.median(1e3 * c for _, c in times)))
             others[web] += counts.pop("others_s")
+            cpu, wall = counts.pop("web_cpu"), counts.pop("wall_s")
+            if web:
+                web_cpu[0] += cpu[0]
+                web_cpu[1] += cpu[1]
+                web_wall += wall
             sink_s += counts.pop("sink_s") if web else 0.0
             counts.pop("sink_s", None)
             for k, v in counts.items():
@@ -192,6 +220,8 @@ def main() -> None:
     extra = 1e3 * (others[True] / len(runs[True]) - others[False] / len(runs[False]))
     print(f"the process's other threads (simulator, recorder; the web view's server and "
           f"encoder) used {extra:+.2f} ms CPU a frame more with --web")
+    print(f"the web view's threads: the server {1e3 * web_cpu[0] / web_wall:.0f} ms and the "
+          f"encoder {1e3 * web_cpu[1] / web_wall:.0f} ms CPU a second of flight (wall)")
     print("each flight's median, wall / CPU ms: " + ", ".join(
         f"{'web' if web else 'base'} {w:.1f} / {c:.2f}" for web, w, c in flights))
     print("images each client received: " + ", ".join(f"{k} {v}" for k, v in seen.items()))

@@ -121,9 +121,10 @@ class LiveView:
                 return
             self._seq += 1
             status = self._status
+            state = self._history[-1].state if self._history else ""
             self._shown = Shown(self._seq, frame, tuple(self._found.get("detections", ())),
-                                self._found.get("estimates"), item,
-                                status.state if status else "", status.mode if status else None)
+                                self._found.get("estimates"), item, state,
+                                status.mode if status else None)
             self._frame = None
             if item.valid and (not self._path or t_s - self._path[-1][0] >= PATH_STEP_S):
                 p = item.position_ned_m  # the pad from the vehicle: the vehicle is at -p

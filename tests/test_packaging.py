@@ -27,8 +27,8 @@ def test_every_package_directory_is_listed_in_pyproject():
 # stand beside them.
 TOP_LEVEL_MODULES = {"__init__", "__main__", "atomic", "cli", "errors", "frames", "geometry",
                      "hookspecs", "plugin_calls", "plugins", "types", "yaml_file"}
-CAPABILITIES = {"calibration", "campaign", "camera", "commands", "detection", "estimation", "filtering", "land",
-                "mavlink", "pad", "pipeline", "sim", "survey", "synth"}
+CAPABILITIES = {"calibration", "campaign", "camera", "commands", "detection", "estimation",
+                "filtering", "land", "mavlink", "pad", "pipeline", "sim", "survey", "synth", "web"}
 
 
 def test_the_top_level_is_grouped_by_capability():

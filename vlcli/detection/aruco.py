@@ -18,10 +18,12 @@ import numpy as np
 
 from vlcli.pad import dictionaries
 from vlcli.detection.edges import refine_quads
-from vlcli.detection.small_markers import SmallMarkerReader, edge_px, worth_reading
+from vlcli.detection.tracking import downscale_for
+from vlcli.detection.small_markers import (MIN_EDGE_PX, SmallMarkerReader, edge_px,
+                                           worth_reading)
 from vlcli.errors import InputError
 from vlcli.pad import Marker, Pad
-from vlcli.types import Detection
+from vlcli.types import Detection, DetectionHint
 
 # The second pass looks this far (a fraction of the outer marker's predicted edge, plus a few
 # pixels) around the outer marker predicted from the inner one: the prediction extrapolates the
@@ -111,6 +113,7 @@ class ArucoPadDetector:
         self._readers = {d: SmallMarkerReader([m for m in pad.markers if m.dictionary == d])
                          for d in self._dictionaries} if read_small else {}
         self._candidate_cells = min(m.cells for m in pad.markers)
+        self._region_detector = None  # built at the first hint (tracking)
         # One single-dictionary detector per dictionary with nested markers, for the 2nd pass.
         self._nested_detectors = {}
         self._entries: dict[tuple[str, int], _Entry] = {}
@@ -123,9 +126,15 @@ class ArucoPadDetector:
                 self._nested_detectors[m.dictionary] = cv2.aruco.ArucoDetector(
                     dictionaries.get(m.dictionary), _crop_parameters(self.params))
 
-    def detect(self, image: np.ndarray) -> list[Detection]:
+    def detect(self, image: np.ndarray, hint: DetectionHint | None = None) -> list[Detection]:
+        """The pad's markers in ``image``; with a ``hint`` (tracking), only in its regions.
+        A marker found in a region gets the corners the whole-image search gives it when
+        OpenCV outlines it alike there (always at scale 1; docs/locate.md, "Tracking")."""
         gray = to_gray(image)
-        found, rejected = self._first_pass(gray)
+        if hint is None:
+            found, rejected = self._first_pass(gray)
+        else:
+            found, rejected = self._region_pass(gray, hint)
         candidates = self._worth_reading(rejected, found) if self._readers else rejected[:0]
         keys = list(found)
         quads = np.concatenate([np.array([found[k] for k in keys]).reshape(-1, 4, 2),
@@ -141,7 +150,7 @@ class ArucoPadDetector:
                 for marker, corners in reader.read(gray, quads[len(keys):]):
                     found.setdefault((name, marker.id), corners)
         if self._nested_detectors:
-            self._recover_outer_markers(gray, found)
+            self._recover_outer_markers(gray, found, downscale=hint is not None)
         out = []
         for key, corners in found.items():
             entry = self._entries[key]
@@ -163,13 +172,14 @@ class ArucoPadDetector:
             rejected = rejected[(d2 > radius2).all(axis=1)]
         return rejected
 
-    def _first_pass(self, gray: np.ndarray):
+    def _first_pass(self, gray: np.ndarray, detector=None):
         """Pad markers found, by (dictionary, id), and the candidates OpenCV could not read."""
+        detector = detector or self._detector
         if len(self._dictionaries) > 1:
-            corners, ids, rejected, which = self._detector.detectMarkersMultiDict(gray)
+            corners, ids, rejected, which = detector.detectMarkersMultiDict(gray)
             names = [self._dictionaries[int(i)] for i in np.asarray(which).ravel()]
         else:
-            corners, ids, rejected = self._detector.detectMarkers(gray)
+            corners, ids, rejected = detector.detectMarkers(gray)
             names = [self._dictionaries[0]] * (0 if ids is None else len(ids))
         found = {}
         for c, marker_id, name in zip(corners, () if ids is None else ids.ravel(), names):
@@ -182,8 +192,81 @@ class ArucoPadDetector:
         rejected = np.array(rejected, dtype=np.float64).reshape(-1, 4, 2)
         return found, rejected
 
-    def _recover_outer_markers(self, gray: np.ndarray, found: dict) -> None:
-        """Look again for each outer marker whose nested marker was found but it was not."""
+    def _region_pass(self, gray: np.ndarray, hint: DetectionHint):
+        """:meth:`_first_pass` over the hint's regions, each at its scale: OpenCV's size limits
+        are set so that they mean the same pixels as over the whole image, and a region
+        searched downscaled has its corners refined at that scale before they are scaled
+        back (the full-resolution refinement then starts within its reach)."""
+        import cv2
+
+        if self._region_detector is None:
+            self._region_params = _crop_parameters(self.params)
+            self._region_params.minDistanceToBorder = self.params.minDistanceToBorder
+            self._region_detector = cv2.aruco.ArucoDetector(
+                dictionaries.get(self._dictionaries[0]), self._region_params)
+            if len(self._dictionaries) > 1:
+                self._region_detector.setDictionaries(
+                    [dictionaries.get(d) for d in self._dictionaries])
+        h, w = gray.shape
+        full = max(h, w)
+        found: dict = {}
+        best_scale: dict = {}
+        rejected_all = [np.zeros((0, 4, 2))]
+        for (x0, y0, x1, y1), scale in zip(*merge_regions(hint, w, h)):
+            crop = gray[y0:y1, x0:x1]
+            if scale > 1:
+                crop = cv2.resize(crop, ((x1 - x0) // scale, (y1 - y0) // scale),
+                                  interpolation=cv2.INTER_AREA)
+            if min(crop.shape) < 8:
+                continue
+            side = max(crop.shape) * scale
+            self._region_params.minMarkerPerimeterRate = \
+                self.params.minMarkerPerimeterRate * full / side
+            self._region_params.maxMarkerPerimeterRate = \
+                self.params.maxMarkerPerimeterRate * full / side
+            self._region_detector.setDetectorParameters(self._region_params)
+            got, rejected = self._first_pass(crop, self._region_detector)
+            if scale > 1:
+                keys = list(got)
+                if self._readers and len(rejected):
+                    rejected = rejected[edge_px(rejected) * scale >= MIN_EDGE_PX]
+                quads = np.concatenate([np.array([got[k] for k in keys]).reshape(-1, 4, 2),
+                                        rejected])
+                quads = self._upscaled(crop, quads, [self._entries[k].marker.cells
+                                                     for k in keys]
+                                       + [self._candidate_cells] * len(rejected), scale,
+                                       gray, (x0, y0)) - np.array([x0, y0], dtype=np.float64)
+                got, rejected = dict(zip(keys, quads[:len(keys)])), quads[len(keys):]
+            offset = np.array([x0, y0], dtype=np.float64)
+            for key, corners in got.items():
+                corners = corners + offset
+                if key not in found or scale < best_scale[key] or (
+                        scale == best_scale[key]
+                        and edge_px(corners[None])[0] > edge_px(found[key][None])[0]):
+                    found[key], best_scale[key] = corners, scale
+            rejected_all.append(rejected + offset)
+        return found, np.concatenate(rejected_all)
+
+    def _upscaled(self, small: np.ndarray, quads: np.ndarray, cells: list, scale: int,
+                  gray: np.ndarray, offset) -> np.ndarray:
+        """Quadrilaterals found in ``small`` (the image's region at ``offset`` downscaled
+        ``scale`` times by area), refined there, put in full-resolution pixels and refined
+        once at full resolution: the refinement that follows (the same as for markers found
+        at full resolution) then starts on the edges, as it does from OpenCV's corners."""
+        if not len(quads):
+            return quads
+        reach = _REACH_CELLS * edge_px(quads) / np.array(cells)
+        quads = refine_quads(small, quads, np.ones(len(quads), dtype=bool), reach)
+        quads = (quads + 0.5) * scale - 0.5 + np.asarray(offset, dtype=np.float64)
+        if self.refine:
+            quads = refine_quads(gray, quads, np.ones(len(quads), dtype=bool), reach * scale,
+                                 self.camera)
+        return quads
+
+    def _recover_outer_markers(self, gray: np.ndarray, found: dict,
+                               downscale: bool = False) -> None:
+        """Look again for each outer marker whose nested marker was found but it was not
+        (``downscale``: a large one on a downscaled image, as tracking does)."""
         queue = list(found)
         while queue:
             entry = self._entries[queue.pop()]
@@ -191,12 +274,13 @@ class ArucoPadDetector:
             if outer is None or (outer.dictionary, outer.id) in found:
                 continue
             corners = self._find_outer(gray, entry, found[(entry.marker.dictionary,
-                                                           entry.marker.id)])
+                                                           entry.marker.id)], downscale)
             if corners is not None:
                 found[(outer.dictionary, outer.id)] = corners
                 queue.append((outer.dictionary, outer.id))
 
-    def _find_outer(self, gray: np.ndarray, inner: _Entry, inner_px: np.ndarray):
+    def _find_outer(self, gray: np.ndarray, inner: _Entry, inner_px: np.ndarray,
+                    downscale: bool = False):
         import cv2
 
         outer = inner.outer
@@ -219,16 +303,57 @@ class ArucoPadDetector:
             inner.marker.outline_pad_m(inner.marker.quiet_zone_m)[None].astype(np.float32), H)[0]
         hole -= np.array([x0, y0], dtype=np.float32)
         cv2.fillPoly(crop, [np.round(hole * 16).astype(np.int32)], 0, cv2.LINE_8, 4)
+        scale = downscale_for(side) if downscale else 1
+        if scale > 1:
+            crop = cv2.resize(crop, (crop.shape[1] // scale, crop.shape[0] // scale),
+                              interpolation=cv2.INTER_AREA)
         corners, ids, _ = self._nested_detectors[outer.dictionary].detectMarkers(crop)
         for c, marker_id in zip(corners, () if ids is None else ids.ravel()):
             if int(marker_id) == outer.id:
-                corners = c.reshape(1, 4, 2).astype(np.float64) + np.array([x0, y0], dtype=float)
+                corners = c.reshape(1, 4, 2).astype(np.float64)
+                if scale > 1:
+                    corners = self._upscaled(crop, corners, [outer.cells], scale, gray,
+                                             (x0, y0))
+                else:
+                    corners = corners + np.array([x0, y0], dtype=float)
                 if self.refine:
                     corners = refine_quads(gray, corners, np.ones(1, dtype=bool),
                                            _REACH_CELLS * edge_px(corners) / outer.cells,
                                            self.camera)
                 return corners[0]
         return None
+
+
+def merge_regions(hint: DetectionHint, width_px: int, height_px: int):
+    """The hint's regions clipped to the image, those of one scale that overlap merged into
+    their bounding box (a marker is then searched once, not cut by a region's edge), each
+    box's size made a multiple of its scale: ``(boxes, scales)``."""
+    boxes: list[list[int]] = []
+    scales: list[int] = []
+    for (x0, y0, x1, y1), scale in zip(hint.regions_px, hint.scales):
+        box = [max(0, int(x0)), max(0, int(y0)), min(width_px, int(x1)), min(height_px, int(y1))]
+        if box[2] > box[0] and box[3] > box[1]:
+            boxes.append(box)
+            scales.append(max(1, int(scale)))
+    merged = True
+    while merged:
+        merged = False
+        for i in range(len(boxes)):
+            for j in range(i + 1, len(boxes)):
+                a, b = boxes[i], boxes[j]
+                if scales[i] == scales[j] and a[0] < b[2] and b[0] < a[2] and a[1] < b[3] \
+                        and b[1] < a[3]:
+                    boxes[i] = [min(a[0], b[0]), min(a[1], b[1]), max(a[2], b[2]),
+                                max(a[3], b[3])]
+                    del boxes[j], scales[j]
+                    merged = True
+                    break
+            if merged:
+                break
+    for box, scale in zip(boxes, scales):
+        box[2] = box[0] + (box[2] - box[0]) // scale * scale
+        box[3] = box[1] + (box[3] - box[1]) // scale * scale
+    return [tuple(b) for b in boxes], scales
 
 
 @dataclass(frozen=True)

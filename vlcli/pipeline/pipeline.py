@@ -19,7 +19,8 @@ from vlcli.estimation.gate import GateResult, PoseGate
 from vlcli.frames import CameraMount
 from vlcli.pad import Pad
 from vlcli.plugin_calls import call, wrong
-from vlcli.types import Detection, Frame, Measurement, PoseEstimate, TargetState
+from vlcli.detection.tracking import Tracker, takes_hint
+from vlcli.types import Detection, DetectionHint, Frame, Measurement, PoseEstimate, TargetState
 
 
 @dataclass(frozen=True)
@@ -49,7 +50,8 @@ class Measured:
 
 class Pipeline:
     def __init__(self, pad: Pad, camera: CameraModel | None, mount: CameraMount, *, detector,
-                 estimator, filter, names: dict[str, str] | None = None):
+                 estimator, filter, names: dict[str, str] | None = None,
+                 tracking: bool = False):
         self.pad = pad
         self.camera = camera
         self.mount = mount
@@ -57,15 +59,20 @@ class Pipeline:
         self.estimator = estimator
         self.filter = filter
         self.names = names or {}
+        # tracking (image sequences: land, replay) needs a detector that takes a hint
+        self.tracker = Tracker(pad, camera) if tracking and takes_hint(detector) else None
 
     @classmethod
     def from_plugins(cls, pad: Pad, camera: CameraModel | None,
                      mount: CameraMount = CameraMount(), *, detector: str = "aruco",
                      estimator: str = "joint", filter: str | None = "none",
                      filter_config: dict | None = None, estimator_options: dict | None = None,
-                     registry: plugins.Registry | None = None) -> "Pipeline":
+                     registry: plugins.Registry | None = None,
+                     tracking: bool = False) -> "Pipeline":
         """The named plugins, built once. ``filter`` None: detection and estimation only
-        (``vl locate``, which has no vehicle); ``camera`` None: uncalibrated estimators."""
+        (``vl locate``, which has no vehicle); ``camera`` None: uncalibrated estimators;
+        ``tracking``: frames are a sequence, each searched where the ones before predict
+        (:mod:`vlcli.detection.tracking`)."""
         registry = registry or plugins.registry()
         found = {}
         for hook, name, flag in (("detectors", detector, "--detector"),
@@ -86,7 +93,8 @@ class Pipeline:
                    filter=None if filter is None else call("filter", filter, "factory",
                                                            found["filters"].factory,
                                                            filter_config),
-                   names={"detector": detector, "estimator": estimator, "filter": filter})
+                   names={"detector": detector, "estimator": estimator, "filter": filter},
+                   tracking=tracking)
 
     def check_frame_size(self, frame: Frame, source: str) -> None:
         h, w = frame.image.shape[:2]
@@ -106,11 +114,14 @@ class Pipeline:
         except VlError as exc:
             return GateResult(None, (), (), str(exc))
 
-    def detect(self, image) -> tuple[Detection, ...]:
+    def detect(self, image, hint: DetectionHint | None = None) -> tuple[Detection, ...]:
         """The detector's markers; a detector that raises or returns anything but a list of
         :class:`Detection` is named in a :class:`PluginError`."""
         name = self.names.get("detector")
-        got = call("detector", name, "detect", self.detector.detect, image)
+        if hint is None:
+            got = call("detector", name, "detect", self.detector.detect, image)
+        else:
+            got = call("detector", name, "detect", self.detector.detect, image, hint=hint)
         if not isinstance(got, (list, tuple)) or not all(isinstance(d, Detection) for d in got):
             raise wrong("detector", name, "detect", got, "a list of Detection")
         return tuple(got)
@@ -121,7 +132,8 @@ class Pipeline:
         runs this part in parallel). ``detections`` already found skip the detector."""
         start = time.perf_counter()
         if detections is None:
-            detections = self.detect(frame.image)
+            detections = self.detect(frame.image) if self.tracker is None \
+                else self._detect_tracked(frame, attitude)
         pose, reason, rejected = None, "", ()
         if detections:
             prior = None if attitude is None else Attitude(attitude.roll_rad, attitude.pitch_rad,
@@ -136,6 +148,28 @@ class Pipeline:
             reason = "no pad marker in view"
         return Measured(frame.index, frame.t_capture_s, tuple(detections), pose, reason,
                         time.perf_counter() - start, rejected)
+
+    def _detect_tracked(self, frame: Frame, attitude) -> tuple[Detection, ...]:
+        """Detection in the regions the tracker predicts, the whole image when it says so."""
+        R_body = getattr(attitude, "R_ned_body", None)
+        R_ned_cam = None if R_body is None else R_body @ self.mount.R_body_cam
+        h, w = frame.image.shape[:2]
+        hint = self.tracker.hint(frame.t_capture_s, (w, h), R_ned_cam)
+        detections = None
+        if hint is not None:
+            detections = self.detect(frame.image, hint)
+            if self.tracker.search_whole(detections):
+                detections = None
+        whole = detections is None
+        if whole:
+            detections = self.detect(frame.image)
+        self.tracker.update(detections, frame.t_capture_s, whole, R_ned_cam)
+        return detections
+
+    def reset_tracking(self) -> None:
+        """The next frame starts a new sequence (searched whole)."""
+        if self.tracker is not None:
+            self.tracker.reset()
 
     def fuse(self, measured: Measured, attitude=None,
              rangefinder_m: float | None = None) -> FrameResult:

@@ -102,3 +102,26 @@ def interpolate_poses(start: CameraPose, end: CameraPose, count: int) -> list[Ca
         out.append(CameraPose(start.R_pad_cam @ step,
                               start.t_pad_cam_m + f * (end.t_pad_cam_m - start.t_pad_cam_m)))
     return out
+
+
+def descent_poses(count: int, *, start_m: float = 20.0, end_m: float = 0.2, rate_hz: float = 30.0,
+                  seed: int = 0, sway: float = 0.12, tilt_deg: float = 8.0,
+                  yaw_rate_dps: float = 15.0) -> list[tuple[float, CameraPose]]:
+    """``(t_s, pose)`` of a downward camera descending from ``start_m`` to ``end_m`` over
+    ``count`` frames at ``rate_hz`` (height falling geometrically, as a landing slows), the
+    vehicle swaying about the pad (``sway`` of the height, so the pad stays in view), rolling
+    and pitching up to ``tilt_deg`` at ~0.4-0.9 Hz and turning at ``yaw_rate_dps``; seeded."""
+    rng = np.random.default_rng(seed)
+    f = rng.uniform(0.4, 0.9, 4)  # Hz: sway x, y, roll, pitch
+    phase = rng.uniform(0, 2 * math.pi, 4)
+    yaw0 = rng.uniform(0, 360)
+    out = []
+    for i in range(count):
+        t = i / rate_hz
+        u = i / max(count - 1, 1)
+        h = start_m * (end_m / start_m) ** u
+        s = np.sin(2 * math.pi * f * t + phase)
+        out.append((t, look_down_pose(sway * h * s[0], sway * h * s[1], h,
+                                      yaw0 + yaw_rate_dps * t, tilt_deg * s[2],
+                                      tilt_deg * s[3])))
+    return out

@@ -1,0 +1,229 @@
+"""Tracking: where to look for the pad in the next frame, from the frames before.
+
+Between two frames at camera rate the pad moves a few pixels, so searching the whole image
+every frame is mostly waste. :class:`Tracker` predicts each marker's corners in the next frame
+(where it was, turned by the camera's rotation between the frames when the vehicle's attitude
+is known, plus the image motion that rotation did not explain in the frame before), and every
+other marker of the pad through the homography of those it found (a nested marker coming into
+view, a marker entering the image). The detector searches boxes around them
+(:class:`vlcli.types.DetectionHint`), large markers on a downscaled image.
+
+The whole image is searched instead:
+
+- on the first frame, every ``full_every`` frames (a marker appearing where nothing was
+  predicted, a second pad, is found by then), after a gap in the frames, and when the last
+  prediction was unsure (a marker found farther from where it was predicted than a fraction of
+  the margin);
+- at once, in the same frame, when the regions gave nothing (a lost pad), or when a marker found
+  in the frame before and predicted wholly in view was not found.
+
+Pure: detections and attitudes in, hints out; the caller runs the detector
+(:meth:`vlcli.pipeline.pipeline.Pipeline.measure`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from vlcli.types import Detection, DetectionHint
+
+FULL_EVERY = 15  # frames: half a second at 30 Hz
+MAX_GAP_S = 0.25  # a longer gap between frames: the motion model no longer holds
+MARGIN_PX = 12.0  # around each predicted marker, plus MARGIN_EDGE of its edge
+MARGIN_EDGE = 0.25
+MARGIN_MOTION = 1.0  # plus this much of the predicted motion (it may change that much)
+UNSURE = 0.5  # a marker found farther than this part of its margin from its prediction
+BORDER_PX = 4.0  # a marker predicted this close to the image's edge may have left it
+DOWNSCALED_EDGE_PX = 48.0  # a region is searched at 1/2 or 1/4 while its markers stay this big
+MAX_SCALE = 4
+
+
+@dataclass
+class _Track:
+    corners_px: np.ndarray  # (4, 2) where it was last found
+    t_s: float
+    velocity_pxps: np.ndarray  # (4, 2) image motion not explained by the camera's rotation
+
+
+class Tracker:
+    """Hints for one image sequence. ``camera`` (optional) takes the lens out of the rotation
+    prediction; ``min_edge_px`` is the smallest marker the detector finds (smaller predicted
+    markers are not expected)."""
+
+    def __init__(self, pad, camera=None, *, full_every: int = FULL_EVERY,
+                 min_edge_px: float = 8.0) -> None:
+        self.pad = pad
+        self.camera = camera
+        self.full_every = max(1, int(full_every))
+        self.min_edge_px = float(min_edge_px)
+        self._points = {(m.dictionary, m.id): m.corners_pad_m()[:, :2] for m in pad.markers}
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the sequence: the next frame is searched whole."""
+        self._tracks: dict[tuple, _Track] = {}
+        self._since_full = 0
+        self._t_s: float | None = None
+        self._R_ned_cam: np.ndarray | None = None
+        self._unsure = True
+        self._expected: list[tuple] = []
+        self.full_searches = 0
+        self.reason = "first frame"
+
+    def hint(self, t_s: float, size_px: tuple[int, int],
+             R_ned_cam: np.ndarray | None = None) -> DetectionHint | None:
+        """Where to look in the frame captured at ``t_s`` (``size_px`` its (width, height),
+        ``R_ned_cam`` the camera's attitude then, if known); None: search the whole image
+        (:attr:`reason` says why)."""
+        self._expected = []
+        if not self._tracks:
+            return self._full("no marker in the frame before")
+        if self._since_full + 1 >= self.full_every:
+            return self._full(f"every {self.full_every} frames")
+        dt = t_s - self._t_s
+        if not 0 < dt <= MAX_GAP_S:
+            return self._full("a gap between frames")
+        if self._unsure:
+            return self._full("the last prediction was unsure")
+        self._predicted = predicted = {}
+        turn = self._turn(R_ned_cam)
+        w, h = size_px
+        regions, scales = [], []
+
+        def add(corners, edge, motion_px):
+            margin = MARGIN_PX + MARGIN_EDGE * edge + MARGIN_MOTION * motion_px
+            lo, hi = corners.min(axis=0) - margin, corners.max(axis=0) + margin
+            regions.append((int(np.floor(lo[0])), int(np.floor(lo[1])),
+                            int(np.ceil(hi[0])) + 1, int(np.ceil(hi[1])) + 1))
+            scales.append(downscale_for(edge))
+            return margin
+
+        for key, track in self._tracks.items():
+            corners = turn(track.corners_px) + track.velocity_pxps * dt
+            motion = float(np.abs(corners - track.corners_px).max())
+            edge = _edge(corners)
+            margin = add(corners, edge, motion)
+            predicted[key] = (corners, margin)
+            if _inside(corners, w, h, BORDER_PX) and edge >= 1.5 * self.min_edge_px:
+                self._expected.append(key)
+        H = self._homography(predicted)
+        if H is not None:
+            for key, pts in self._points.items():
+                if key in predicted:
+                    continue
+                corners = _apply(H, pts)
+                edge = _edge(corners)
+                if edge >= self.min_edge_px and _inside(corners, w, h, 0.0):
+                    add(corners, edge, 0.0)
+        self.reason = "tracking"
+        return DetectionHint(tuple(regions), tuple(scales))
+
+    def search_whole(self, detections: list[Detection]) -> bool:
+        """Whether what the regions gave calls for searching the whole image now: nothing (a
+        lost pad), or a marker found in the frame before and predicted wholly in view missing."""
+        got = {(d.dictionary, d.marker_id) for d in detections}
+        missing = [k for k in self._expected if k not in got]
+        if detections and not missing:
+            return False
+        self._full("expected markers not found" if missing else "nothing in the regions")
+        return True
+
+    def update(self, detections: list[Detection], t_s: float, full: bool,
+               R_ned_cam: np.ndarray | None = None) -> None:
+        """What the detector found in the frame at ``t_s`` (``full``: over the whole image)."""
+        if full:
+            self._since_full = 0
+        else:
+            self._since_full += 1
+        dt = None if self._t_s is None else t_s - self._t_s
+        turn = self._turn(R_ned_cam)
+        unsure = False
+        tracks = {}
+        for d in detections:
+            key = (d.dictionary, d.marker_id)
+            if key not in self._points:
+                continue
+            corners = np.asarray(d.corners_px[:4], dtype=np.float64)
+            old = self._tracks.get(key)
+            velocity = np.zeros((4, 2))
+            if old is not None and dt is not None and 0 < dt <= MAX_GAP_S:
+                velocity = (corners - turn(old.corners_px)) / dt
+                guess = getattr(self, "_predicted", {}).get(key)
+                if not full and guess is not None:
+                    unsure |= float(np.abs(corners - guess[0]).max()) > UNSURE * guess[1]
+            tracks[key] = _Track(corners, t_s, velocity)
+        self._tracks = tracks
+        self._t_s = t_s
+        self._R_ned_cam = None if R_ned_cam is None else np.asarray(R_ned_cam, dtype=float)
+        self._unsure = unsure
+        self._predicted = {}
+
+    def _full(self, reason: str) -> None:
+        self.reason = reason
+        self.full_searches += 1
+        return None
+
+    def _turn(self, R_ned_cam):
+        """Pixels (N, 2) of the frame before moved as the camera's rotation since moves them
+        (identity without both attitudes)."""
+        if R_ned_cam is None or self._R_ned_cam is None or self.camera is None:
+            return lambda px: px
+        R = np.asarray(R_ned_cam, dtype=float).T @ self._R_ned_cam  # old camera -> new camera
+        if np.allclose(R, np.eye(3), atol=1e-9):
+            return lambda px: px
+        camera = self.camera
+
+        def turn(px):
+            rays = np.column_stack([camera.undistort_points(px), np.ones(len(px))]) @ R.T
+            if np.any(rays[:, 2] <= 1e-6):
+                return px
+            return camera.project(rays)
+
+        return turn
+
+    def _homography(self, predicted: dict):
+        """Pad plane -> pixels, fitted to the predicted markers' corners (None without)."""
+        if not predicted:
+            return None
+        import cv2
+
+        pad = np.concatenate([self._points[k] for k in predicted]).astype(np.float64)
+        px = np.concatenate([c for c, _ in predicted.values()]).astype(np.float64)
+        H, _ = cv2.findHomography(pad, px, 0)
+        return H
+
+
+def downscale_for(edge_px: float) -> int:
+    """How many times (1, 2, 4) a region whose smallest marker is ``edge_px`` wide may be
+    downscaled: the marker stays DOWNSCALED_EDGE_PX wide or more."""
+    scale = 1
+    while scale < MAX_SCALE and edge_px / (2 * scale) >= DOWNSCALED_EDGE_PX:
+        scale *= 2
+    return scale
+
+
+def _edge(corners: np.ndarray) -> float:
+    d1, d2 = corners[2] - corners[0], corners[3] - corners[1]
+    return float(np.sqrt(abs(d1[0] * d2[1] - d1[1] * d2[0]) / 2))
+
+
+def _inside(corners: np.ndarray, w: int, h: int, border_px: float) -> bool:
+    return bool(corners.min() >= border_px and corners[:, 0].max() <= w - 1 - border_px
+                and corners[:, 1].max() <= h - 1 - border_px)
+
+
+def _apply(H: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    p = np.column_stack([pts, np.ones(len(pts))]) @ H.T
+    return p[:, :2] / p[:, 2:]
+
+
+def takes_hint(detector) -> bool:
+    """Whether ``detector.detect`` accepts a ``hint`` keyword (a :class:`DetectionHint`)."""
+    import inspect
+
+    try:
+        return "hint" in inspect.signature(detector.detect).parameters
+    except (AttributeError, TypeError, ValueError):
+        return False

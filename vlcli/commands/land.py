@@ -41,6 +41,10 @@ def land(
         help="Camera mount from straight down (image top forward): ROLL,PITCH,YAW degrees "
         "[,FORWARD,RIGHT,DOWN metres].", **OPT)] = None,
     detector: Annotated[str, typer.Option(help="Detector plugin.")] = "aruco",
+    tracking: Annotated[bool, typer.Option(
+        "--tracking/--no-tracking", help="Search each frame where the frames before put the "
+        "pad, the whole image every few frames and whenever it is lost (docs/land.md); "
+        "--no-tracking searches every frame whole.")] = True,
     estimator: Annotated[str, typer.Option(help="Estimator plugin.")] = "joint",
     filter_: Annotated[str, typer.Option("--filter", help="Filter plugin.")] = "none",
     strategy: Annotated[str, typer.Option(

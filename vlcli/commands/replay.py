@@ -35,6 +35,9 @@ def replay(
         "the log's; straight down).", **OPT)] = None,
     detector: Annotated[Optional[str], typer.Option(help="Detector plugin (default: the "
                                                     "flight's).", **OPT)] = None,
+    tracking: Annotated[bool, typer.Option(
+        "--tracking/--no-tracking", help="Search each frame where the frames before put the "
+        "pad (as vl land does); --no-tracking searches every frame whole.")] = True,
     estimator: Annotated[Optional[str], typer.Option(help="Estimator plugin.", **OPT)] = None,
     filter_: Annotated[Optional[str], typer.Option("--filter", help="Filter plugin.", **OPT)
                        ] = None,
@@ -60,7 +63,7 @@ def replay(
         mount=None if mount is None else parse_mount(mount), detector=detector,
         estimator=estimator, filter=filter_,
         compare=tuple(c for c in (compare or "").split(",") if c.strip()), jobs=jobs,
-        video=not no_video)
+        video=not no_video, tracking=tracking)
     progress = None if (as_json or summary_only) else _Progress()
     try:
         summary = run_replay(log, options, progress=progress)

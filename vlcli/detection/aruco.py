@@ -150,7 +150,9 @@ class ArucoPadDetector:
                 for marker, corners in reader.read(gray, quads[len(keys):]):
                     found.setdefault((name, marker.id), corners)
         if self._nested_detectors:
-            self._recover_outer_markers(gray, found, downscale=hint is not None)
+            # a hint that downscales lets a large outer marker be found downscaled too
+            self._recover_outer_markers(gray, found, downscale=hint is not None
+                                        and max(hint.scales, default=1) > 1)
         out = []
         for key, corners in found.items():
             entry = self._entries[key]

@@ -127,7 +127,7 @@ class Tracker:
         missing = [k for k in self._expected if k not in got]
         if detections and not missing:
             return False
-        self._full("expected markers not found" if missing else "nothing in the regions")
+        self._full("nothing in the regions" if not detections else "expected markers not found")
         return True
 
     def update(self, detections: list[Detection], t_s: float, full: bool,

@@ -26,7 +26,7 @@ def land_device(device: str, source: str, *, pad, camera, mount: CameraMount, si
                 options: LandOptions, baud: int = 115200, signing_key=None, scenario=None,
                 detector: str = "aruco", estimator: str = "joint", filter: str = "none",
                 strategy: str = "precland", heartbeat_timeout_s: float = 10.0,
-                controller_config: dict | None = None) -> dict:
+                controller_config: dict | None = None, tracking: bool = True) -> dict:
     controller = controller_from(strategy, config=controller_config)
     link = Link.open(device, baud=baud, signing_key=signing_key,
                      heartbeat_timeout_s=heartbeat_timeout_s)
@@ -38,7 +38,8 @@ def land_device(device: str, source: str, *, pad, camera, mount: CameraMount, si
         if camera_model is None:
             raise InputError("give the camera model (--camera FILE|PRESET)", field="--camera")
         pipeline = Pipeline.from_plugins(pad, camera_model, mount, detector=detector,
-                                         estimator=estimator, filter=filter)
+                                         estimator=estimator, filter=filter,
+                                         tracking=tracking)
         runner = Runner(link, cam, pipeline, controller, WallClock(), sinks, options,
                         device=device, source=source, strategy=strategy)
         result = runner.run()

@@ -50,6 +50,7 @@ class LandRequest:
     pad: str = "aruco-8"
     mount: str | None = None
     detector: str = "aruco"
+    tracking: bool = True
     estimator: str = "joint"
     filter_: str = "none"
     strategy: str = "precland"
@@ -133,6 +134,7 @@ def _land(request: LandRequest, output: Callable[[Recorder], Sink]) -> dict:
                             "sim": r.sim, "device": r.device,
                             "source": "sim" if r.sim else r.source, "camera": r.camera,
                             "pad": r.pad, "mount": r.mount, "detector": r.detector,
+                            "tracking": r.tracking,
                             "estimator": r.estimator, "filter": r.filter_,
                             "strategy": r.strategy, "law": r.law, "servo": r.servo,
                             "autopilot": r.autopilot, "vision_position": r.vision_position,
@@ -151,6 +153,7 @@ def _land(request: LandRequest, output: Callable[[Recorder], Sink]) -> dict:
                                   _nan(r.camera_freeze_at_s), r.camera_freeze_s)
             return land_sim(world, sinks, speedup=speedup, start_height_m=r.start_height_m,
                             options=options, camera_faults=faults, detector=r.detector,
+                            tracking=r.tracking,
                             estimator=r.estimator, filter=r.filter_, strategy=r.strategy,
                             camera=camera, controller_config=config)
         from vlcli.land.device_run import land_device
@@ -158,7 +161,8 @@ def _land(request: LandRequest, output: Callable[[Recorder], Sink]) -> dict:
         summary = land_device(r.device, r.source, pad=pad, camera=camera, mount=mount,
                               sinks=sinks, options=options, baud=r.baud,
                               signing_key=None if r.signing_key is None else str(r.signing_key),
-                              scenario=world, detector=r.detector, estimator=r.estimator,
+                              scenario=world, detector=r.detector, tracking=r.tracking,
+                              estimator=r.estimator,
                               filter=r.filter_, strategy=r.strategy,
                               heartbeat_timeout_s=r.heartbeat_timeout_s,
                               controller_config=config)

@@ -44,7 +44,8 @@ def land_sim(scenario: Scenario, sinks, *, speedup: float = math.inf, start_heig
              options: LandOptions | None = None, camera_faults: CameraFaults = CameraFaults(),
              detector: str = "aruco", estimator: str = "joint", filter: str = "none",
              strategy: str = "precland", camera=None, truth_fed: bool = False,
-             controller_config: dict | None = None, pad=None) -> dict:
+             controller_config: dict | None = None, pad=None,
+             tracking: bool = True) -> dict:
     """Fly one landing; returns the summary (``event: summary``) with the simulator's truth.
     ``truth_fed``: LANDING_TARGET from the simulator's true pose instead of the camera pipeline
     (the benchmark's baseline). ``camera`` and ``pad`` replace the camera model and the pad
@@ -68,8 +69,8 @@ def land_sim(scenario: Scenario, sinks, *, speedup: float = math.inf, start_heig
         c = scenario.camera
         mount = CameraMount(c.roll_deg, c.pitch_deg, c.yaw_deg, c.forward_m, c.right_m, c.down_m)
         pipeline = Pipeline.from_plugins(pad or cam.pad, camera or cam.camera, mount,
-                                         detector=detector,
-                                         estimator=estimator, filter=filter)
+                                         detector=detector, estimator=estimator,
+                                         filter=filter, tracking=tracking)
         if truth_fed:
             from vlcli.land.truth import TruthPipeline
 

@@ -73,8 +73,9 @@ class Measurer:
     """``measure(chunks, done)`` -> one list of :class:`Measured` per spec, frames in order.
     ``jobs`` > 1 runs that many worker processes."""
 
-    def __init__(self, pad, camera, mount, specs: list[Spec], jobs: int = 1):
-        self.args = (pad, camera, mount, specs)
+    def __init__(self, pad, camera, mount, specs: list[Spec], jobs: int = 1,
+                 tracking: bool = False):
+        self.args = (pad, camera, mount, specs, tracking)
         self.specs = specs
         self.jobs = max(1, int(jobs))
         self._pool = None
@@ -163,14 +164,15 @@ def _ping() -> bool:
     return True
 
 
-def _init(pad, camera, mount, specs) -> None:
+def _init(pad, camera, mount, specs, tracking: bool = False) -> None:
     import cv2
 
     if multiprocessing.parent_process() is not None:
         cv2.setNumThreads(1)  # the processes are the parallelism
     # no filter: measure() never uses it, and a filter's imports cost every worker its start
     _WORKER["pipelines"] = [Pipeline.from_plugins(pad, camera, mount, detector=s.detector,
-                                                  estimator=s.estimator, filter=None)
+                                                  estimator=s.estimator, filter=None,
+                                                  tracking=tracking)
                             for s in specs]
     _WORKER["detectors"] = [s.detector for s in specs]
     _WORKER["camera"] = camera
@@ -184,6 +186,8 @@ def _measure_chunk(part: list[Job], preview_args: tuple | None = None):
     file."""
     pipelines, detectors = _WORKER["pipelines"], _WORKER["detectors"]
     size = _WORKER["camera"].size
+    for p in pipelines:  # a chunk is a sequence of its own (the worker's last may be anywhere)
+        p.reset_tracking()
     out, images = [], []
     for job, image in zip(part, read_images([j.ref for j in part])):
         if image is None or (size is not None and image.shape[1::-1] != size):

@@ -48,7 +48,7 @@ class Replay:
 
 def replay(rec: Recording, specs: list[Spec], *, jobs: int = 1, offset_s: float | None = None,
            telemetry_info: dict | None = None, progress=None, on_frame=None,
-           video: tuple | None = None) -> Replay:
+           video: tuple | None = None, tracking: bool = False) -> Replay:
     """``progress(done, total)`` after each chunk of frames; ``on_frame(result, preview)`` for
     each replayed frame of the first pipeline, in order, with its video frame as the worker
     drew it when ``video`` (:attr:`vlcli.replay.video.AnnotatedVideo.preview`) is given
@@ -65,7 +65,7 @@ def replay(rec: Recording, specs: list[Spec], *, jobs: int = 1, offset_s: float 
             progress(done[0], total)
 
     out = Replay(rec, [PipelineRun(s) for s in specs])
-    with Measurer(rec.pad, rec.camera, rec.mount, specs, jobs) as measurer:
+    with Measurer(rec.pad, rec.camera, rec.mount, specs, jobs, tracking) as measurer:
         if progress is not None:
             progress(0, total)
         given = None

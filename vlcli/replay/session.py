@@ -31,6 +31,7 @@ class ReplayOptions:
     compare: tuple[str, ...] = ()
     jobs: int | None = None
     video: bool = True
+    tracking: bool = True  # detection in regions predicted from the frames before
 
 
 def check_options(opt: ReplayOptions) -> None:
@@ -166,7 +167,7 @@ def run_replay(path: str | Path, opt: ReplayOptions, progress=None) -> dict:
     try:
         result = replay(rec, specs, jobs=min(jobs, max(1, len(rec.frames) // 8)),
                         offset_s=opt.offset_s, telemetry_info=info, progress=progress,
-                        on_frame=video,
+                        on_frame=video, tracking=opt.tracking,
                         video=None if video is None else video.video.preview)
     except BaseException:
         if video is not None:

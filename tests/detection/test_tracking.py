@@ -1,0 +1,147 @@
+"""Tracking (vlcli.detection.tracking): regions predicted from the frames before, against the
+whole-image search on the same frames."""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+
+from tests.detection.conftest import camera
+from vlcli.detection.aruco import ArucoPadDetector
+from vlcli.detection.tracking import FULL_EVERY
+from vlcli.pad import dictionaries
+from vlcli.pad.resolve import resolve_pad
+from vlcli.pipeline.pipeline import Pipeline
+from vlcli.synth.effects import add_noise, gaussian_blur, quantize
+from vlcli.synth.poses import descent_poses
+from vlcli.synth.render import render
+from vlcli.synth.target import PlanarTarget
+from vlcli.types import DetectionHint, Frame
+
+N = 36  # frames of the descent, 20 m -> 0.2 m
+
+
+@functools.cache
+def _descent():
+    """A descent of aruco-nested (20 m -> 0.2 m, swaying, rolling and pitching), 640x360."""
+    pad, cam = resolve_pad("aruco-nested"), camera()
+    target = PlanarTarget.from_pad(pad)
+    frames = []
+    for i, (t_s, pose) in enumerate(descent_poses(N, seed=3, rate_hz=30.0)):
+        image = gaussian_blur(render(target, cam, pose, oversample=2, mode="fast"), 1.0)
+        frames.append(Frame(quantize(add_noise(image, np.random.default_rng(i), 3.0)), t_s, i))
+    return pad, cam, frames
+
+
+def _ids(detections):
+    return {d.marker_id for d in detections}
+
+
+def test_tracking_keeps_every_marker_through_a_descent():
+    pad, cam, frames = _descent()
+    full = Pipeline.from_plugins(pad, cam)
+    tracked = Pipeline.from_plugins(pad, cam, tracking=True)
+    regions = 0
+    for frame in frames:
+        want = _ids(full.measure(frame).detections)
+        got = _ids(tracked.measure(frame).detections)
+        assert want, f"frame {frame.index}: the whole-image search finds nothing"
+        assert got == want, f"frame {frame.index}"
+        regions += tracked.tracker.reason == "tracking"
+    # most frames were searched in regions only, not whole
+    assert regions >= N // 2
+    assert {5, 21, 55, 164} <= set().union(*(_ids(full.measure(f).detections) for f in frames))
+
+
+def test_results_equal_the_whole_image_search_where_both_find_a_marker():
+    """At scale 1 the corners are the same bits; a region searched downscaled gives corners
+    refined twice at full resolution, within 0.25 px of the whole-image search's (which itself
+    depends that much on where OpenCV's pixel-grid corners start the refinement) and no worse
+    against the truth (bench/tracking.py: median 0.06 px against 0.075 px)."""
+    pad, cam, frames = _descent()
+    detector = ArucoPadDetector(pad, cam)
+    tracked = Pipeline.from_plugins(pad, cam, tracking=True)
+    exact = downscaled = 0
+    worst = 0.0
+    for frame in frames:
+        hint = tracked.tracker.hint(frame.t_capture_s, cam.size)
+        whole = {d.marker_id: d.corners_px for d in detector.detect(frame.image)}
+        if hint is not None:
+            same_scale = DetectionHint(hint.regions_px, (1,) * len(hint.scales))
+            for d in detector.detect(frame.image, same_scale):
+                if d.marker_id in whole:
+                    np.testing.assert_array_equal(d.corners_px, whole[d.marker_id])
+                    exact += 1
+            if max(hint.scales) > 1:
+                for d in detector.detect(frame.image, hint):
+                    if d.marker_id in whole:
+                        worst = max(worst, float(np.abs(d.corners_px
+                                                        - whole[d.marker_id]).max()))
+                        downscaled += 1
+        found = detector.detect(frame.image, hint) if hint is not None else \
+            detector.detect(frame.image)
+        if hint is not None and tracked.tracker.search_whole(found):
+            found = detector.detect(frame.image)
+            hint = None
+        tracked.tracker.update(found, frame.t_capture_s, hint is None)
+    assert exact >= N and downscaled >= 5
+    assert worst <= 0.25
+
+
+def _marker(id_: int, side_px: int) -> np.ndarray:
+    import cv2
+
+    cells = cv2.aruco.generateImageMarker(dictionaries.get("6x6_250"), id_, 8 * 10)
+    white = np.full((100, 100), 255, np.uint8)
+    white[10:90, 10:90] = cells
+    return cv2.resize(white, (side_px, side_px), interpolation=cv2.INTER_AREA)
+
+
+def _scene(markers: list[tuple[int, int, int, int]]) -> np.ndarray:
+    """A grey 640x360 frame with ArUco markers (id, x, y, side px) pasted in, blurred."""
+    import cv2
+
+    image = np.full((360, 640), 110, np.uint8)
+    for id_, x, y, side in markers:
+        image[y:y + side, x:x + side] = _marker(id_, side)
+    return cv2.GaussianBlur(image, (0, 0), 0.8)
+
+
+def test_a_marker_appearing_outside_the_regions_is_found_within_n_frames():
+    """aruco-8's markers 1 and 2, marker 2 pasted far from where the layout puts it beside 1:
+    no region covers it, the next whole-image search (every FULL_EVERY frames) finds it."""
+    pad = resolve_pad("aruco-8")
+    pipeline = Pipeline.from_plugins(pad, camera(), tracking=True)
+    appear = 3
+    found_at = None
+    for i in range(appear + FULL_EVERY + 1):
+        scene = [(1, 300 + i, 150, 90)] + ([(2, 20, 20, 80)] if i >= appear else [])
+        ids = _ids(pipeline.measure(Frame(_scene(scene), i / 30, i)).detections)
+        assert 1 in ids
+        if 2 in ids:
+            found_at = i
+            break
+    assert found_at is not None, "marker 2 never found"
+    assert appear < found_at <= appear + FULL_EVERY, found_at  # not at once: outside the regions
+
+
+def test_a_lost_pad_is_searched_in_the_whole_image_at_once():
+    pad = resolve_pad("aruco-8")
+    pipeline = Pipeline.from_plugins(pad, camera(), tracking=True)
+    for i in range(4):
+        pipeline.measure(Frame(_scene([(1, 100 + 2 * i, 100, 90)]), i / 30, i))
+    assert pipeline.tracker.reason == "tracking"
+    before = pipeline.tracker.full_searches
+    jumped = pipeline.measure(Frame(_scene([(1, 500, 230, 90)]), 4 / 30, 4))
+    assert _ids(jumped.detections) == {1}  # found in the same frame
+    assert pipeline.tracker.full_searches == before + 1
+    assert pipeline.tracker.reason == "nothing in the regions"
+
+
+def test_tracking_is_off_for_a_detector_without_hints_and_for_locate():
+    pad, cam, frames = _descent()
+    assert Pipeline.from_plugins(pad, cam).tracker is None
+    squares = resolve_pad("nested-squares")
+    assert Pipeline.from_plugins(squares, cam, detector="squares", tracking=True).tracker is None
+    assert Pipeline.from_plugins(pad, cam, tracking=True).tracker is not None

@@ -44,7 +44,7 @@ class DetectionHint:
     """Where a detector may look in one frame (tracking, :mod:`vlcli.detection.tracking`).
 
     Each region is a pixel box ``(x0, y0, x1, y1)`` (x1, y1 exclusive) searched at ``1/scale``
-    of the full resolution (1, 2 or 4: large markers are found on a downscaled image); corners
+    of the full resolution (an integer: large markers are found on a downscaled image); corners
     are always refined at full resolution. A detector that takes no hint searches everywhere.
     """
 

@@ -134,7 +134,11 @@ class ArucoPadDetector:
         if hint is None:
             found, rejected = self._first_pass(gray)
         else:
-            found, rejected = self._region_pass(gray, hint)
+            found, rejected, coarse = self._region_pass(gray, hint)
+            if coarse and self.refine:  # found downscaled: brought within the edges' reach
+                found.update(zip(coarse, self._coarse_refined(
+                    gray, np.array([found[k] for k in coarse]),
+                    [self._entries[k].marker.cells for k in coarse])))
         candidates = self._worth_reading(rejected, found) if self._readers else rejected[:0]
         keys = list(found)
         quads = np.concatenate([np.array([found[k] for k in keys]).reshape(-1, 4, 2),
@@ -195,10 +199,10 @@ class ArucoPadDetector:
         return found, rejected
 
     def _region_pass(self, gray: np.ndarray, hint: DetectionHint):
-        """:meth:`_first_pass` over the hint's regions, each at its scale: OpenCV's size limits
-        are set so that they mean the same pixels as over the whole image, and a region
-        searched downscaled has its corners refined at that scale before they are scaled
-        back (the full-resolution refinement then starts within its reach)."""
+        """:meth:`_first_pass` over the hint's regions, each at its scale, OpenCV's size limits
+        set to mean the same pixels as over the whole image: the markers found, the candidates
+        not read (those of regions searched at full resolution) and the keys of the markers
+        found only downscaled (their corners scaled back, to be refined)."""
         import cv2
 
         if self._region_detector is None:
@@ -228,42 +232,24 @@ class ArucoPadDetector:
                 self.params.maxMarkerPerimeterRate * full / side
             self._region_detector.setDetectorParameters(self._region_params)
             got, rejected = self._first_pass(crop, self._region_detector)
-            if scale > 1:
-                keys = list(got)
-                if self._readers and len(rejected):
-                    rejected = rejected[edge_px(rejected) * scale >= MIN_EDGE_PX]
-                quads = np.concatenate([np.array([got[k] for k in keys]).reshape(-1, 4, 2),
-                                        rejected])
-                quads = self._upscaled(crop, quads, [self._entries[k].marker.cells
-                                                     for k in keys]
-                                       + [self._candidate_cells] * len(rejected), scale,
-                                       gray, (x0, y0)) - np.array([x0, y0], dtype=np.float64)
-                got, rejected = dict(zip(keys, quads[:len(keys)])), quads[len(keys):]
             offset = np.array([x0, y0], dtype=np.float64)
             for key, corners in got.items():
-                corners = corners + offset
+                corners = _upscaled(corners, scale) + offset
                 if key not in found or scale < best_scale[key] or (
                         scale == best_scale[key]
                         and edge_px(corners[None])[0] > edge_px(found[key][None])[0]):
                     found[key], best_scale[key] = corners, scale
-            rejected_all.append(rejected + offset)
-        return found, np.concatenate(rejected_all)
+            if scale == 1:
+                rejected_all.append(rejected + offset)
+        coarse = [k for k, scale in best_scale.items() if scale > 1]
+        return found, np.concatenate(rejected_all), coarse
 
-    def _upscaled(self, small: np.ndarray, quads: np.ndarray, cells: list, scale: int,
-                  gray: np.ndarray, offset) -> np.ndarray:
-        """Quadrilaterals found in ``small`` (the image's region at ``offset`` downscaled
-        ``scale`` times by area), refined there, put in full-resolution pixels and refined
-        once at full resolution: the refinement that follows (the same as for markers found
-        at full resolution) then starts on the edges, as it does from OpenCV's corners."""
-        if not len(quads):
-            return quads
-        reach = _REACH_CELLS * edge_px(quads) / np.array(cells)
-        quads = refine_quads(small, quads, np.ones(len(quads), dtype=bool), reach)
-        quads = (quads + 0.5) * scale - 0.5 + np.asarray(offset, dtype=np.float64)
-        if self.refine:
-            quads = refine_quads(gray, quads, np.ones(len(quads), dtype=bool), reach * scale,
-                                 self.camera)
-        return quads
+    def _coarse_refined(self, gray: np.ndarray, quads: np.ndarray, cells: list) -> np.ndarray:
+        """Corners found downscaled (a pixel or two off), refined once at full resolution:
+        the refinement every marker then gets starts on the edges, as from OpenCV's corners
+        found at full resolution."""
+        return refine_quads(gray, quads, np.ones(len(quads), dtype=bool),
+                            _REACH_CELLS * edge_px(quads) / np.array(cells))
 
     def _recover_outer_markers(self, gray: np.ndarray, found: dict,
                                downscale: bool = False) -> None:
@@ -312,18 +298,21 @@ class ArucoPadDetector:
         corners, ids, _ = self._nested_detectors[outer.dictionary].detectMarkers(crop)
         for c, marker_id in zip(corners, () if ids is None else ids.ravel()):
             if int(marker_id) == outer.id:
-                corners = c.reshape(1, 4, 2).astype(np.float64)
-                if scale > 1:
-                    corners = self._upscaled(crop, corners, [outer.cells], scale, gray,
-                                             (x0, y0))
-                else:
-                    corners = corners + np.array([x0, y0], dtype=float)
+                corners = _upscaled(c.reshape(1, 4, 2).astype(np.float64), scale) \
+                    + np.array([x0, y0], dtype=float)
+                if scale > 1 and self.refine:
+                    corners = self._coarse_refined(gray, corners, [outer.cells])
                 if self.refine:
                     corners = refine_quads(gray, corners, np.ones(1, dtype=bool),
                                            _REACH_CELLS * edge_px(corners) / outer.cells,
                                            self.camera)
                 return corners[0]
         return None
+
+
+def _upscaled(corners: np.ndarray, scale: int) -> np.ndarray:
+    """Pixels of an image downscaled ``scale`` times by area, in the full image's pixels."""
+    return corners if scale == 1 else (corners + 0.5) * scale - 0.5
 
 
 def merge_regions(hint: DetectionHint, width_px: int, height_px: int):

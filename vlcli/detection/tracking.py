@@ -37,7 +37,7 @@ MARGIN_MOTION = 1.0  # plus this much of the predicted motion (it may change tha
 UNSURE = 0.5  # a marker found farther than this part of its margin from its prediction
 BORDER_PX = 4.0  # a marker predicted this close to the image's edge may have left it
 DOWNSCALED_EDGE_PX = 48.0  # a region is searched at 1/2 or 1/4 while its markers stay this big
-MAX_SCALE = 4
+MAX_SCALE = 2  # at 1/4, OpenCV's corners may lie beyond the refinement's reach
 
 
 @dataclass
@@ -184,19 +184,18 @@ class Tracker:
         return turn
 
     def _homography(self, predicted: dict):
-        """Pad plane -> pixels, fitted to the predicted markers' corners (None without)."""
+        """Pad plane -> pixels, from the largest predicted marker's corners (None without)."""
         if not predicted:
             return None
         import cv2
 
-        pad = np.concatenate([self._points[k] for k in predicted]).astype(np.float64)
-        px = np.concatenate([c for c, _ in predicted.values()]).astype(np.float64)
-        H, _ = cv2.findHomography(pad, px, 0)
-        return H
+        key = max(predicted, key=lambda k: _edge(predicted[k][0]))
+        return cv2.getPerspectiveTransform(self._points[key].astype(np.float32),
+                                           predicted[key][0].astype(np.float32))
 
 
 def downscale_for(edge_px: float) -> int:
-    """How many times (1, 2, 4) a region whose smallest marker is ``edge_px`` wide may be
+    """How many times (1 or 2) a region whose smallest marker is ``edge_px`` wide may be
     downscaled: the marker stays DOWNSCALED_EDGE_PX wide or more."""
     scale = 1
     while scale < MAX_SCALE and edge_px / (2 * scale) >= DOWNSCALED_EDGE_PX:

@@ -50,6 +50,10 @@ class DetectionHint:
 
     regions_px: tuple[tuple[int, int, int, int], ...]
     scales: tuple[int, ...]
+    # per region, the (dictionary, id) of the marker found in the frame before that it is
+    # for, None for others; a detector may find such a marker another way (aruco: an outer
+    # marker from the marker nested in it)
+    tracked: tuple[tuple[str, int] | None, ...] = ()
 
 
 @dataclass(frozen=True)

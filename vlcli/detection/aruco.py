@@ -139,6 +139,12 @@ class ArucoPadDetector:
                 found.update(zip(coarse, self._coarse_refined(
                     gray, np.array([found[k] for k in coarse]),
                     [self._entries[k].marker.cells for k in coarse])))
+            if self._nested_detectors:
+                # before the refinement, so that one pass refines every marker: the crops
+                # are cut with a margin that dwarfs the inner markers' unrefined corners' error
+                self._recover_outer_markers(gray, found, downscale=max(hint.scales,
+                                                                       default=1) > 1,
+                                            refine=False)
         candidates = self._worth_reading(rejected, found) if self._readers else rejected[:0]
         keys = list(found)
         quads = np.concatenate([np.array([found[k] for k in keys]).reshape(-1, 4, 2),
@@ -153,10 +159,8 @@ class ArucoPadDetector:
             for name, reader in self._readers.items():
                 for marker, corners in reader.read(gray, quads[len(keys):]):
                     found.setdefault((name, marker.id), corners)
-        if self._nested_detectors:
-            # a hint that downscales lets a large outer marker be found downscaled too
-            self._recover_outer_markers(gray, found, downscale=hint is not None
-                                        and max(hint.scales, default=1) > 1)
+        if self._nested_detectors and hint is None:
+            self._recover_outer_markers(gray, found)
         out = []
         for key, corners in found.items():
             entry = self._entries[key]
@@ -218,7 +222,7 @@ class ArucoPadDetector:
         found: dict = {}
         best_scale: dict = {}
         rejected_all = [np.zeros((0, 4, 2))]
-        for (x0, y0, x1, y1), scale in zip(*merge_regions(hint, w, h)):
+        for (x0, y0, x1, y1), scale in zip(*merge_regions(self._searched(hint), w, h)):
             crop = gray[y0:y1, x0:x1]
             if scale > 1:
                 crop = cv2.resize(crop, ((x1 - x0) // scale, (y1 - y0) // scale),
@@ -244,6 +248,20 @@ class ArucoPadDetector:
         coarse = [k for k, scale in best_scale.items() if scale > 1]
         return found, np.concatenate(rejected_all), coarse
 
+    def _searched(self, hint: DetectionHint) -> DetectionHint:
+        """The hint without the regions of outer markers tracked with their nested marker:
+        OpenCV rarely reads an outer marker around a marker it reads, so such a marker is
+        looked for from its nested one (:meth:`_recover_outer_markers`) without a first try."""
+        tracked = set(hint.tracked) - {None}
+        skip = {(e.outer.dictionary, e.outer.id) for k, e in self._entries.items()
+                if k in tracked and e.outer is not None}
+        if not skip & tracked:
+            return hint
+        keep = [i for i in range(len(hint.regions_px))
+                if i >= len(hint.tracked) or hint.tracked[i] not in skip]
+        return DetectionHint(tuple(hint.regions_px[i] for i in keep),
+                             tuple(hint.scales[i] for i in keep))
+
     def _coarse_refined(self, gray: np.ndarray, quads: np.ndarray, cells: list) -> np.ndarray:
         """Corners found downscaled (a pixel or two off), refined once at full resolution:
         the refinement every marker then gets starts on the edges, as from OpenCV's corners
@@ -252,9 +270,10 @@ class ArucoPadDetector:
                             _REACH_CELLS * edge_px(quads) / np.array(cells))
 
     def _recover_outer_markers(self, gray: np.ndarray, found: dict,
-                               downscale: bool = False) -> None:
+                               downscale: bool = False, refine: bool = True) -> None:
         """Look again for each outer marker whose nested marker was found but it was not
-        (``downscale``: a large one on a downscaled image, as tracking does)."""
+        (``downscale``: a large one on a downscaled image, as tracking does; ``refine``
+        False: leave the refinement to the caller)."""
         queue = list(found)
         while queue:
             entry = self._entries[queue.pop()]
@@ -262,13 +281,14 @@ class ArucoPadDetector:
             if outer is None or (outer.dictionary, outer.id) in found:
                 continue
             corners = self._find_outer(gray, entry, found[(entry.marker.dictionary,
-                                                           entry.marker.id)], downscale)
+                                                           entry.marker.id)], downscale,
+                                       refine)
             if corners is not None:
                 found[(outer.dictionary, outer.id)] = corners
                 queue.append((outer.dictionary, outer.id))
 
     def _find_outer(self, gray: np.ndarray, inner: _Entry, inner_px: np.ndarray,
-                    downscale: bool = False):
+                    downscale: bool = False, refine: bool = True):
         import cv2
 
         outer = inner.outer
@@ -286,12 +306,14 @@ class ArucoPadDetector:
         x0, y0 = np.maximum(np.floor(predicted.min(axis=0) - margin), 0).astype(int)
         x1 = int(min(np.ceil(predicted[:, 0].max() + margin) + 1, w))
         y1 = int(min(np.ceil(predicted[:, 1].max() + margin) + 1, h))
+        scale = downscale_for(side) if downscale else 1
+        if scale > 1:  # whole blocks: cv2.resize's fast path (20x faster)
+            x1, y1 = x0 + (x1 - x0) // scale * scale, y0 + (y1 - y0) // scale * scale
         crop = gray[y0:y1, x0:x1].copy()
         hole = cv2.perspectiveTransform(
             inner.marker.outline_pad_m(inner.marker.quiet_zone_m)[None].astype(np.float32), H)[0]
         hole -= np.array([x0, y0], dtype=np.float32)
         cv2.fillPoly(crop, [np.round(hole * 16).astype(np.int32)], 0, cv2.LINE_8, 4)
-        scale = downscale_for(side) if downscale else 1
         if scale > 1:
             crop = cv2.resize(crop, (crop.shape[1] // scale, crop.shape[0] // scale),
                               interpolation=cv2.INTER_AREA)
@@ -302,7 +324,7 @@ class ArucoPadDetector:
                     + np.array([x0, y0], dtype=float)
                 if scale > 1 and self.refine:
                     corners = self._coarse_refined(gray, corners, [outer.cells])
-                if self.refine:
+                if self.refine and refine:
                     corners = refine_quads(gray, corners, np.ones(1, dtype=bool),
                                            _REACH_CELLS * edge_px(corners) / outer.cells,
                                            self.camera)

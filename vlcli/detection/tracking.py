@@ -90,21 +90,22 @@ class Tracker:
         self._predicted = predicted = {}
         turn = self._turn(R_ned_cam)
         w, h = size_px
-        regions, scales = [], []
+        regions, scales, tracked = [], [], []
 
-        def add(corners, edge, motion_px):
+        def add(corners, edge, motion_px, key=None):
             margin = MARGIN_PX + MARGIN_EDGE * edge + MARGIN_MOTION * motion_px
             lo, hi = corners.min(axis=0) - margin, corners.max(axis=0) + margin
             regions.append((int(np.floor(lo[0])), int(np.floor(lo[1])),
                             int(np.ceil(hi[0])) + 1, int(np.ceil(hi[1])) + 1))
             scales.append(downscale_for(edge))
+            tracked.append(key)
             return margin
 
         for key, track in self._tracks.items():
             corners = turn(track.corners_px) + track.velocity_pxps * dt
             motion = float(np.abs(corners - track.corners_px).max())
             edge = _edge(corners)
-            margin = add(corners, edge, motion)
+            margin = add(corners, edge, motion, key)
             predicted[key] = (corners, margin)
             if _inside(corners, w, h, BORDER_PX) and edge >= 1.5 * self.min_edge_px:
                 self._expected.append(key)
@@ -118,7 +119,7 @@ class Tracker:
                 if edge >= self.min_edge_px and _inside(corners, w, h, 0.0):
                     add(corners, edge, 0.0)
         self.reason = "tracking"
-        return DetectionHint(tuple(regions), tuple(scales))
+        return DetectionHint(tuple(regions), tuple(scales), tuple(tracked))
 
     def search_whole(self, detections: list[Detection]) -> bool:
         """Whether what the regions gave calls for searching the whole image now: nothing (a

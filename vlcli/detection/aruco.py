@@ -135,16 +135,16 @@ class ArucoPadDetector:
             found, rejected = self._first_pass(gray)
         else:
             found, rejected, coarse = self._region_pass(gray, hint)
-            if coarse and self.refine:  # found downscaled: brought within the edges' reach
-                found.update(zip(coarse, self._coarse_refined(
-                    gray, np.array([found[k] for k in coarse]),
-                    [self._entries[k].marker.cells for k in coarse])))
             if self._nested_detectors:
                 # before the refinement, so that one pass refines every marker: the crops
                 # are cut with a margin that dwarfs the inner markers' unrefined corners' error
                 self._recover_outer_markers(gray, found, downscale=max(hint.scales,
                                                                        default=1) > 1,
-                                            refine=False)
+                                            coarse=coarse)
+            if coarse and self.refine:  # found downscaled: brought within the edges' reach
+                found.update(zip(coarse, self._coarse_refined(
+                    gray, np.array([found[k] for k in coarse]),
+                    [self._entries[k].marker.cells for k in coarse])))
         candidates = self._worth_reading(rejected, found) if self._readers else rejected[:0]
         keys = list(found)
         quads = np.concatenate([np.array([found[k] for k in keys]).reshape(-1, 4, 2),
@@ -270,25 +270,29 @@ class ArucoPadDetector:
                             _REACH_CELLS * edge_px(quads) / np.array(cells))
 
     def _recover_outer_markers(self, gray: np.ndarray, found: dict,
-                               downscale: bool = False, refine: bool = True) -> None:
+                               downscale: bool = False, coarse: list | None = None) -> None:
         """Look again for each outer marker whose nested marker was found but it was not
-        (``downscale``: a large one on a downscaled image, as tracking does; ``refine``
-        False: leave the refinement to the caller)."""
+        (``downscale``: a large one on a downscaled image, as tracking does; with a list
+        ``coarse``, the refinement is left to the caller, the keys of markers found
+        downscaled appended to it)."""
         queue = list(found)
         while queue:
             entry = self._entries[queue.pop()]
             outer = entry.outer
             if outer is None or (outer.dictionary, outer.id) in found:
                 continue
-            corners = self._find_outer(gray, entry, found[(entry.marker.dictionary,
-                                                           entry.marker.id)], downscale,
-                                       refine)
+            corners, scale = self._find_outer(
+                gray, entry, found[(entry.marker.dictionary, entry.marker.id)], downscale,
+                refine=coarse is None)
             if corners is not None:
+                if scale > 1 and coarse is not None:
+                    coarse.append((outer.dictionary, outer.id))
                 found[(outer.dictionary, outer.id)] = corners
                 queue.append((outer.dictionary, outer.id))
 
     def _find_outer(self, gray: np.ndarray, inner: _Entry, inner_px: np.ndarray,
                     downscale: bool = False, refine: bool = True):
+        """The outer marker's corners and the scale they were found at, or (None, 1)."""
         import cv2
 
         outer = inner.outer
@@ -300,7 +304,7 @@ class ArucoPadDetector:
         border = self.params.minDistanceToBorder
         if predicted.min() < border or predicted[:, 0].max() > w - 1 - border \
                 or predicted[:, 1].max() > h - 1 - border:
-            return None  # not wholly in view: the detector would refuse it anyway
+            return None, 1  # not wholly in view: the detector would refuse it anyway
         side = float(np.linalg.norm(predicted - np.roll(predicted, 1, axis=0), axis=1).max())
         margin = _ROI_MARGIN * side + _ROI_MARGIN_PX
         x0, y0 = np.maximum(np.floor(predicted.min(axis=0) - margin), 0).astype(int)
@@ -322,14 +326,12 @@ class ArucoPadDetector:
             if int(marker_id) == outer.id:
                 corners = _upscaled(c.reshape(1, 4, 2).astype(np.float64), scale) \
                     + np.array([x0, y0], dtype=float)
-                if scale > 1 and self.refine:
-                    corners = self._coarse_refined(gray, corners, [outer.cells])
                 if self.refine and refine:
                     corners = refine_quads(gray, corners, np.ones(1, dtype=bool),
                                            _REACH_CELLS * edge_px(corners) / outer.cells,
                                            self.camera)
-                return corners[0]
-        return None
+                return corners[0], scale
+        return None, 1
 
 
 def _upscaled(corners: np.ndarray, scale: int) -> np.ndarray:

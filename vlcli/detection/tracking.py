@@ -36,7 +36,9 @@ MARGIN_EDGE = 0.25
 MARGIN_MOTION = 1.0  # plus this much of the predicted motion (it may change that much)
 UNSURE = 0.5  # a marker found farther than this part of its margin from its prediction
 BORDER_PX = 4.0  # a marker predicted this close to the image's edge may have left it
-DOWNSCALED_EDGE_PX = 48.0  # a region is searched at 1/2 or 1/4 while its markers stay this big
+# A region is searched at 1/2 while its markers stay this wide there: smaller ones are found
+# as well, but the corners found downscaled cost a refinement pass more (bench/tracking.py).
+DOWNSCALED_EDGE_PX = 120.0
 MAX_SCALE = 2  # at 1/4, OpenCV's corners may lie beyond the refinement's reach
 
 
@@ -195,11 +197,11 @@ class Tracker:
                                            predicted[key][0].astype(np.float32))
 
 
-def downscale_for(edge_px: float) -> int:
+def downscale_for(edge_px: float, min_edge_px: float = DOWNSCALED_EDGE_PX) -> int:
     """How many times (1 or 2) a region whose smallest marker is ``edge_px`` wide may be
-    downscaled: the marker stays DOWNSCALED_EDGE_PX wide or more."""
+    downscaled: the marker stays ``min_edge_px`` wide or more."""
     scale = 1
-    while scale < MAX_SCALE and edge_px / (2 * scale) >= DOWNSCALED_EDGE_PX:
+    while scale < MAX_SCALE and edge_px / (2 * scale) >= min_edge_px:
         scale *= 2
     return scale
 

@@ -15,7 +15,7 @@ from vlcli.pad.resolve import resolve_pad
 from vlcli.pipeline.pipeline import Pipeline
 from vlcli.synth.effects import add_noise, gaussian_blur, quantize
 from vlcli.synth.poses import descent_poses
-from vlcli.synth.render import render
+from vlcli.synth.render import project, render
 from vlcli.synth.target import PlanarTarget
 from vlcli.types import DetectionHint, Frame
 
@@ -28,10 +28,11 @@ def _descent():
     pad, cam = resolve_pad("aruco-nested"), camera()
     target = PlanarTarget.from_pad(pad)
     frames = []
-    for i, (t_s, pose) in enumerate(descent_poses(N, seed=3, rate_hz=30.0)):
+    poses = descent_poses(N, seed=3, rate_hz=30.0)
+    for i, (t_s, pose) in enumerate(poses):
         image = gaussian_blur(render(target, cam, pose, oversample=2, mode="fast"), 1.0)
         frames.append(Frame(quantize(add_noise(image, np.random.default_rng(i), 3.0)), t_s, i))
-    return pad, cam, frames
+    return pad, cam, frames, [p for _, p in poses]
 
 
 def _ids(detections):
@@ -39,7 +40,7 @@ def _ids(detections):
 
 
 def test_tracking_keeps_every_marker_through_a_descent():
-    pad, cam, frames = _descent()
+    pad, cam, frames, poses = _descent()
     full = Pipeline.from_plugins(pad, cam)
     tracked = Pipeline.from_plugins(pad, cam, tracking=True)
     regions = 0
@@ -55,38 +56,45 @@ def test_tracking_keeps_every_marker_through_a_descent():
 
 
 def test_results_equal_the_whole_image_search_where_both_find_a_marker():
-    """At scale 1 the corners are the same bits; a region searched downscaled gives corners
-    refined twice at full resolution, within 0.25 px of the whole-image search's (which itself
-    depends that much on where OpenCV's pixel-grid corners start the refinement) and no worse
-    against the truth (bench/tracking.py: median 0.06 px against 0.075 px)."""
-    pad, cam, frames = _descent()
+    """At scale 1 the corners are the same bits. A region searched at half size (here every
+    region, whatever its markers' size; tracking halves only those of markers 240 px wide)
+    gives corners refined twice at full resolution: they differ from the whole-image search's
+    by up to ~0.3 px, as much as the whole-image search's own corners are off the truth,
+    because the refinement's edge centroids depend on where OpenCV's pixel-grid corners start
+    it; against the truth they are no worse."""
+    pad, cam, frames, poses = _descent()
     detector = ArucoPadDetector(pad, cam)
     tracked = Pipeline.from_plugins(pad, cam, tracking=True)
     exact = downscaled = 0
     worst = 0.0
-    for frame in frames:
+    error = {"whole": [], "halved": []}
+    for frame, pose in zip(frames, poses):
         hint = tracked.tracker.hint(frame.t_capture_s, cam.size)
         whole = {d.marker_id: d.corners_px for d in detector.detect(frame.image)}
         if hint is not None:
-            same_scale = DetectionHint(hint.regions_px, (1,) * len(hint.scales))
+            same_scale = DetectionHint(hint.regions_px, (1,) * len(hint.scales), hint.tracked)
             for d in detector.detect(frame.image, same_scale):
                 if d.marker_id in whole:
                     np.testing.assert_array_equal(d.corners_px, whole[d.marker_id])
                     exact += 1
-            if max(hint.scales) > 1:
-                for d in detector.detect(frame.image, hint):
-                    if d.marker_id in whole:
-                        worst = max(worst, float(np.abs(d.corners_px
-                                                        - whole[d.marker_id]).max()))
-                        downscaled += 1
+            halved = DetectionHint(hint.regions_px, (2,) * len(hint.scales), hint.tracked)
+            for d in detector.detect(frame.image, halved):
+                if d.marker_id in whole:
+                    worst = max(worst, float(np.abs(d.corners_px - whole[d.marker_id]).max()))
+                    downscaled += 1
+                    truth = project(d.points_pad_m, cam, pose)
+                    error["halved"].append(np.abs(d.corners_px - truth).max())
+                    error["whole"].append(np.abs(whole[d.marker_id] - truth).max())
         found = detector.detect(frame.image, hint) if hint is not None else \
             detector.detect(frame.image)
         if hint is not None and tracked.tracker.search_whole(found):
             found = detector.detect(frame.image)
             hint = None
         tracked.tracker.update(found, frame.t_capture_s, hint is None)
-    assert exact >= N and downscaled >= 5
-    assert worst <= 0.25
+    assert exact >= N and downscaled >= N // 2
+    assert worst <= 0.35
+    assert np.median(error["halved"]) <= np.median(error["whole"]) * 1.05
+    assert max(error["halved"]) <= max(error["whole"]) + 0.1
 
 
 def _marker(id_: int, side_px: int) -> np.ndarray:
@@ -140,7 +148,7 @@ def test_a_lost_pad_is_searched_in_the_whole_image_at_once():
 
 
 def test_tracking_is_off_for_a_detector_without_hints_and_for_locate():
-    pad, cam, frames = _descent()
+    pad, cam, frames, poses = _descent()
     assert Pipeline.from_plugins(pad, cam).tracker is None
     squares = resolve_pad("nested-squares")
     assert Pipeline.from_plugins(squares, cam, detector="squares", tracking=True).tracker is None

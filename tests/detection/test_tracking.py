@@ -153,3 +153,33 @@ def test_tracking_is_off_for_a_detector_without_hints_and_for_locate():
     squares = resolve_pad("nested-squares")
     assert Pipeline.from_plugins(squares, cam, detector="squares", tracking=True).tracker is None
     assert Pipeline.from_plugins(pad, cam, tracking=True).tracker is not None
+
+
+def test_the_prediction_follows_the_camera_rotation_between_frames():
+    """The vehicle turns between two frames (no image motion before): each marker is predicted
+    where the turned camera sees it, exactly (a pure rotation moves pixels without depth)."""
+    from vlcli.detection.tracking import Tracker
+    from vlcli.geometry import CameraPose, look_down_pose, rot_x, rot_y
+    from vlcli.synth.render import project
+    from vlcli.types import Detection
+
+    pad, cam = resolve_pad("aruco-nested"), camera()
+    marker = pad.marker(5)
+    before = look_down_pose(0.3, -0.2, 6.0, 30.0, 2.0, -1.0)
+    after = CameraPose(before.R_pad_cam @ rot_x(np.radians(3.0)) @ rot_y(np.radians(-2.0)),
+                       before.t_pad_cam_m)
+    R_ned_pad = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
+    tracker = Tracker(pad, cam)
+    seen = Detection(5, project(marker.corners_pad_m(), cam, before), marker.corners_pad_m(),
+                     marker.size_m, dictionary=marker.dictionary)
+    tracker.update([seen], 0.0, True, R_ned_pad @ before.R_pad_cam)
+    assert tracker.hint(1 / 30, cam.size, R_ned_pad @ after.R_pad_cam) is not None
+    corners, _ = tracker.predicted[(marker.dictionary, 5)]
+    truth = project(marker.corners_pad_m(), cam, after)
+    assert np.abs(corners - truth).max() < 1e-6
+    assert np.abs(seen.corners_px - truth).max() > 10  # the turn moved it that much
+    # without the attitude it is predicted where it was
+    tracker = Tracker(pad, cam)
+    tracker.update([seen], 0.0, True)
+    tracker.hint(1 / 30, cam.size)
+    np.testing.assert_array_equal(tracker.predicted[(marker.dictionary, 5)][0], seen.corners_px)

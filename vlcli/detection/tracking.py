@@ -71,6 +71,8 @@ class Tracker:
         self._R_ned_cam: np.ndarray | None = None
         self._unsure = True
         self._expected: list[tuple] = []
+        # per marker found in the frame before: its predicted corners (4, 2) and margin (px)
+        self.predicted: dict[tuple, tuple[np.ndarray, float]] = {}
         self.full_searches = 0
         self.reason = "first frame"
 
@@ -89,7 +91,7 @@ class Tracker:
             return self._full("a gap between frames")
         if self._unsure:
             return self._full("the last prediction was unsure")
-        self._predicted = predicted = {}
+        self.predicted = predicted = {}
         turn = self._turn(R_ned_cam)
         w, h = size_px
         regions, scales, tracked = [], [], []
@@ -153,7 +155,7 @@ class Tracker:
             velocity = np.zeros((4, 2))
             if old is not None and dt is not None and 0 < dt <= MAX_GAP_S:
                 velocity = (corners - turn(old.corners_px)) / dt
-                guess = getattr(self, "_predicted", {}).get(key)
+                guess = self.predicted.get(key)
                 if not full and guess is not None:
                     unsure |= float(np.abs(corners - guess[0]).max()) > UNSURE * guess[1]
             tracks[key] = _Track(corners, t_s, velocity)
@@ -161,7 +163,7 @@ class Tracker:
         self._t_s = t_s
         self._R_ned_cam = None if R_ned_cam is None else np.asarray(R_ned_cam, dtype=float)
         self._unsure = unsure
-        self._predicted = {}
+        self.predicted = {}
 
     def _full(self, reason: str) -> None:
         self.reason = reason

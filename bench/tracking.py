@@ -155,6 +155,8 @@ def main(argv=None) -> int:
     parser.add_argument("--frames", type=int, default=300, help="frames a resolution")
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--workers", type=int, default=1, help="processes rendering frames")
+    parser.add_argument("--sizes", default=",".join(f"{w}x{h}" for w, h in RESOLUTIONS),
+                        help="WIDTHxHEIGHT,... (default: the three)")
     parser.add_argument("--core", type=int, default=None,
                         help="the core the timed process is pinned to (default: the last one "
                         "it may use; taskset pins the whole run instead)")
@@ -169,7 +171,11 @@ def main(argv=None) -> int:
           "CPU time\n")
     rows, out = [], {}
     t_start = time.perf_counter()
-    for w, h in RESOLUTIONS:
+    try:
+        sizes = [tuple(int(v) for v in s.lower().split("x")) for s in args.sizes.split(",")]
+    except ValueError:
+        parser.error(f"--sizes {args.sizes!r}: give WIDTHxHEIGHT,...")
+    for w, h in sizes:
         r = run_resolution(w, h, frames, args.seed, args.workers, core)
         rows.append(r)
         print(f"# {r['size']} done ({time.perf_counter() - t_start:.0f} s)", file=sys.stderr)

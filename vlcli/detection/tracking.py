@@ -70,6 +70,7 @@ class Tracker:
         self._t_s: float | None = None
         self._R_ned_cam: np.ndarray | None = None
         self._unsure = True
+        self._turn_cache = None
         self._expected: list[tuple] = []
         # per marker found in the frame before: its predicted corners (4, 2) and margin (px)
         self.predicted: dict[tuple, tuple[np.ndarray, float]] = {}
@@ -92,7 +93,7 @@ class Tracker:
         if self._unsure:
             return self._full("the last prediction was unsure")
         self.predicted = predicted = {}
-        turn = self._turn(R_ned_cam)
+        turned = self._turned(t_s, R_ned_cam)
         w, h = size_px
         regions, scales, tracked = [], [], []
 
@@ -106,7 +107,7 @@ class Tracker:
             return margin
 
         for key, track in self._tracks.items():
-            corners = turn(track.corners_px) + track.velocity_pxps * dt
+            corners = turned[key] + track.velocity_pxps * dt
             motion = float(np.abs(corners - track.corners_px).max())
             edge = _edge(corners)
             margin = add(corners, edge, motion, key)
@@ -143,7 +144,7 @@ class Tracker:
         else:
             self._since_full += 1
         dt = None if self._t_s is None else t_s - self._t_s
-        turn = self._turn(R_ned_cam)
+        turned = self._turned(t_s, R_ned_cam)
         unsure = False
         tracks = {}
         for d in detections:
@@ -154,7 +155,7 @@ class Tracker:
             old = self._tracks.get(key)
             velocity = np.zeros((4, 2))
             if old is not None and dt is not None and 0 < dt <= MAX_GAP_S:
-                velocity = (corners - turn(old.corners_px)) / dt
+                velocity = (corners - turned[key]) / dt
                 guess = self.predicted.get(key)
                 if not full and guess is not None:
                     unsure |= float(np.abs(corners - guess[0]).max()) > UNSURE * guess[1]
@@ -164,29 +165,31 @@ class Tracker:
         self._R_ned_cam = None if R_ned_cam is None else np.asarray(R_ned_cam, dtype=float)
         self._unsure = unsure
         self.predicted = {}
+        self._turn_cache = None
 
     def _full(self, reason: str) -> None:
         self.reason = reason
         self.full_searches += 1
         return None
 
-    def _turn(self, R_ned_cam):
-        """Pixels (N, 2) of the frame before moved as the camera's rotation since moves them
-        (identity without both attitudes)."""
-        if R_ned_cam is None or self._R_ned_cam is None or self.camera is None:
-            return lambda px: px
-        R = np.asarray(R_ned_cam, dtype=float).T @ self._R_ned_cam  # old camera -> new camera
-        if np.allclose(R, np.eye(3), atol=1e-9):
-            return lambda px: px
-        camera = self.camera
-
-        def turn(px):
-            rays = np.column_stack([camera.undistort_points(px), np.ones(len(px))]) @ R.T
-            if np.any(rays[:, 2] <= 1e-6):
-                return px
-            return camera.project(rays)
-
-        return turn
+    def _turned(self, t_s: float, R_ned_cam) -> dict:
+        """Each track's corners moved as the camera's rotation since the frame before moves
+        them (unmoved without both attitudes), all in one pass; kept for the frame's update."""
+        if self._turn_cache is not None and self._turn_cache[0] == t_s:
+            return self._turn_cache[1]
+        turned = {k: t.corners_px for k, t in self._tracks.items()}
+        if R_ned_cam is not None and self._R_ned_cam is not None and self.camera is not None \
+                and turned:
+            R = np.asarray(R_ned_cam, dtype=float).T @ self._R_ned_cam  # old -> new camera
+            if not np.allclose(R, np.eye(3), atol=1e-9):
+                px = np.concatenate(list(turned.values()))
+                rays = np.column_stack([self.camera.undistort_points(px),
+                                        np.ones(len(px))]) @ R.T
+                if np.all(rays[:, 2] > 1e-6):
+                    moved = self.camera.project(rays).reshape(-1, 4, 2)
+                    turned = dict(zip(turned, moved))
+        self._turn_cache = (t_s, turned)
+        return turned
 
     def _homography(self, predicted: dict):
         """Pad plane -> pixels, from the largest predicted marker's corners (None without)."""

@@ -34,6 +34,10 @@ def register_detectors(register: Register) -> None:
 
     ``factory(pad, camera)`` returns an object with ``detect(image) -> list[Detection]``; ``pad``
     is a :class:`vlcli.pad.Pad`, ``camera`` a :class:`vlcli.camera.CameraModel` or ``None``.
+    A detector whose ``detect`` also takes a ``hint`` keyword (a
+    :class:`vlcli.types.DetectionHint`: the regions the frames before predict) is tracked on
+    image sequences (``vl land``, ``vl replay``); it must then search only there, and is
+    called without a hint whenever the whole image is to be searched.
     """
 
 

@@ -183,3 +183,18 @@ def test_the_prediction_follows_the_camera_rotation_between_frames():
     tracker.update([seen], 0.0, True)
     tracker.hint(1 / 30, cam.size)
     np.testing.assert_array_equal(tracker.predicted[(marker.dictionary, 5)][0], seen.corners_px)
+
+
+def test_an_attitude_of_nan_predicts_nothing_wrong():
+    """Telemetry with NaN in it must not turn the prediction into NaN boxes."""
+    from vlcli.detection.tracking import Tracker
+    from vlcli.types import Detection
+
+    pad, cam = resolve_pad("aruco-8"), camera()
+    marker = pad.marker(1)
+    corners = np.array([[100.0, 100.0], [190.0, 100.0], [190.0, 190.0], [100.0, 190.0]])
+    tracker = Tracker(pad, cam)
+    tracker.update([Detection(1, corners, marker.corners_pad_m(), marker.size_m,
+                              dictionary=marker.dictionary)], 0.0, True, np.eye(3))
+    hint = tracker.hint(1 / 30, cam.size, np.full((3, 3), np.nan))
+    assert hint is not None and np.isfinite(np.array(hint.regions_px)).all()

@@ -19,8 +19,7 @@ import numpy as np
 from vlcli.pad import dictionaries
 from vlcli.detection.edges import refine_quads
 from vlcli.detection.tracking import downscale_for
-from vlcli.detection.small_markers import (MIN_EDGE_PX, SmallMarkerReader, edge_px,
-                                           worth_reading)
+from vlcli.detection.small_markers import SmallMarkerReader, edge_px, worth_reading
 from vlcli.errors import InputError
 from vlcli.pad import Marker, Pad
 from vlcli.types import Detection, DetectionHint

@@ -108,6 +108,8 @@ class Tracker:
 
         for key, track in self._tracks.items():
             corners = turned[key] + track.velocity_pxps * dt
+            if not np.isfinite(corners).all():
+                return self._full("no prediction")
             motion = float(np.abs(corners - track.corners_px).max())
             edge = _edge(corners)
             margin = add(corners, edge, motion, key)
@@ -181,7 +183,7 @@ class Tracker:
         if R_ned_cam is not None and self._R_ned_cam is not None and self.camera is not None \
                 and turned:
             R = np.asarray(R_ned_cam, dtype=float).T @ self._R_ned_cam  # old -> new camera
-            if not np.allclose(R, np.eye(3), atol=1e-9):
+            if np.isfinite(R).all() and not np.allclose(R, np.eye(3), atol=1e-9):
                 px = np.concatenate(list(turned.values()))
                 rays = np.column_stack([self.camera.undistort_points(px),
                                         np.ones(len(px))]) @ R.T

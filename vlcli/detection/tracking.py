@@ -4,8 +4,8 @@ Between two frames at camera rate the pad moves a few pixels, so searching the w
 every frame is mostly waste. :class:`Tracker` predicts each marker's corners in the next frame
 (where it was, turned by the camera's rotation between the frames when the vehicle's attitude
 is known, plus the image motion that rotation did not explain in the frame before), and every
-other marker of the pad through the homography of those it found (a nested marker coming into
-view, a marker entering the image). The detector searches boxes around them
+other marker of the pad through the homography of the largest one predicted (a nested marker
+coming into view, a marker entering the image). The detector searches boxes around them
 (:class:`vlcli.types.DetectionHint`), large markers on a downscaled image.
 
 The whole image is searched instead:
@@ -45,7 +45,6 @@ MAX_SCALE = 2  # at 1/4, OpenCV's corners may lie beyond the refinement's reach
 @dataclass
 class _Track:
     corners_px: np.ndarray  # (4, 2) where it was last found
-    t_s: float
     velocity_pxps: np.ndarray  # (4, 2) image motion not explained by the camera's rotation
 
 
@@ -161,7 +160,7 @@ class Tracker:
                 guess = self.predicted.get(key)
                 if not full and guess is not None:
                     unsure |= float(np.abs(corners - guess[0]).max()) > UNSURE * guess[1]
-            tracks[key] = _Track(corners, t_s, velocity)
+            tracks[key] = _Track(corners, velocity)
         self._tracks = tracks
         self._t_s = t_s
         self._R_ned_cam = None if R_ned_cam is None else np.asarray(R_ned_cam, dtype=float)

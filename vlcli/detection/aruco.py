@@ -18,7 +18,6 @@ import numpy as np
 
 from vlcli.pad import dictionaries
 from vlcli.detection.edges import refine_quads
-from vlcli.detection.tracking import downscale_for
 from vlcli.detection.small_markers import SmallMarkerReader, edge_px, worth_reading
 from vlcli.errors import InputError
 from vlcli.pad import Marker, Pad
@@ -30,6 +29,10 @@ from vlcli.types import Detection, DetectionHint
 _ROI_MARGIN = 0.2
 _ROI_MARGIN_PX = 6
 _REACH_CELLS = 0.9  # the edge search's reach, in cells of the marker (its border is one cell)
+_DARK = np.ones(1, dtype=bool)
+# Tracking tells OpenCV the outer marker's perimeter, predicted from its nested marker, to this
+# fraction either way (the prediction is a few per cent off at most).
+_SIZE_SLACK = 0.3
 
 
 def default_parameters():
@@ -113,6 +116,7 @@ class ArucoPadDetector:
                          for d in self._dictionaries} if read_small else {}
         self._candidate_cells = min(m.cells for m in pad.markers)
         self._region_detector = None  # built at the first hint (tracking)
+        self._sized: dict = {}  # (detector, its parameters) per dictionary (tracking)
         # One single-dictionary detector per dictionary with nested markers, for the 2nd pass.
         self._nested_detectors = {}
         self._entries: dict[tuple[str, int], _Entry] = {}
@@ -137,8 +141,8 @@ class ArucoPadDetector:
             if self._nested_detectors:
                 # before the refinement, so that one pass refines every marker: the crops
                 # are cut with a margin that dwarfs the inner markers' unrefined corners' error
-                self._recover_outer_markers(gray, found, downscale=max(hint.scales,
-                                                                       default=1) > 1,
+                self._recover_outer_markers(gray, found, scales=dict(zip(hint.tracked,
+                                                                         hint.scales)),
                                             coarse=coarse)
             if coarse and self.refine:  # found downscaled: brought within the edges' reach
                 found.update(zip(coarse, self._coarse_refined(
@@ -222,10 +226,8 @@ class ArucoPadDetector:
         best_scale: dict = {}
         rejected_all = [np.zeros((0, 4, 2))]
         for (x0, y0, x1, y1), scale in zip(*merge_regions(self._searched(hint), w, h)):
-            crop = gray[y0:y1, x0:x1]
-            if scale > 1:
-                crop = cv2.resize(crop, ((x1 - x0) // scale, (y1 - y0) // scale),
-                                  interpolation=cv2.INTER_AREA)
+            levels = _pyramid(gray[y0:y1, x0:x1], scale)
+            crop = levels[-1]
             if min(crop.shape) < 8:
                 continue
             side = max(crop.shape) * scale
@@ -237,7 +239,7 @@ class ArucoPadDetector:
             got, rejected = self._first_pass(crop, self._region_detector)
             offset = np.array([x0, y0], dtype=np.float64)
             for key, corners in got.items():
-                corners = _upscaled(corners, scale) + offset
+                corners = self._back_up(levels, corners, key) + offset
                 if key not in found or scale < best_scale[key] or (
                         scale == best_scale[key]
                         and edge_px(corners[None])[0] > edge_px(found[key][None])[0]):
@@ -268,29 +270,59 @@ class ArucoPadDetector:
         return refine_quads(gray, quads, np.ones(len(quads), dtype=bool),
                             _REACH_CELLS * edge_px(quads) / np.array(cells))
 
+    def _sized_detector(self, dictionary: str, perimeter_rate: float):
+        """The nested markers' detector for an outline of about ``perimeter_rate`` (perimeter
+        over the image's longer side): smaller and larger outlines (the outer marker's cells,
+        its nested markers) are dropped before OpenCV fits and reads them."""
+        import cv2
+
+        got = self._sized.get(dictionary)
+        if got is None:
+            params = _crop_parameters(self.params)
+            got = self._sized[dictionary] = (cv2.aruco.ArucoDetector(
+                dictionaries.get(dictionary), params), params)
+        detector, params = got
+        params.minMarkerPerimeterRate = (1 - _SIZE_SLACK) * perimeter_rate
+        params.maxMarkerPerimeterRate = (1 + _SIZE_SLACK) * perimeter_rate
+        detector.setDetectorParameters(params)
+        return detector
+
+    def _back_up(self, levels: list, corners: np.ndarray, key) -> np.ndarray:
+        """Corners (4, 2) found on the last of ``levels`` (:func:`_pyramid`) in the first's
+        pixels, refined on each level between (OpenCV's corners found at 1/4 may lie beyond
+        the edges' reach at full resolution; at 1/2 they are not, :meth:`_coarse_refined`)."""
+        cells = self._entries[key].marker.cells
+        for level in levels[-2:0:-1]:
+            corners = _upscaled(corners, 2)
+            if self.refine:
+                corners = refine_quads(level, corners[None], _DARK,
+                                       _REACH_CELLS * edge_px(corners[None]) / cells)[0]
+        return _upscaled(corners, 2) if len(levels) > 1 else corners
+
     def _recover_outer_markers(self, gray: np.ndarray, found: dict,
-                               downscale: bool = False, coarse: list | None = None) -> None:
+                               scales: dict | None = None, coarse: list | None = None) -> None:
         """Look again for each outer marker whose nested marker was found but it was not
-        (``downscale``: a large one on a downscaled image, as tracking does; with a list
-        ``coarse``, the refinement is left to the caller, the keys of markers found
-        downscaled appended to it)."""
+        (``scales``: the scale to look for each (dictionary, id) at, as tracking downscales
+        big ones, 1 for any other; with a list ``coarse``, the refinement is left to the
+        caller, the keys of markers found downscaled appended to it)."""
         queue = list(found)
         while queue:
             entry = self._entries[queue.pop()]
             outer = entry.outer
             if outer is None or (outer.dictionary, outer.id) in found:
                 continue
+            key = (outer.dictionary, outer.id)
             corners, scale = self._find_outer(
-                gray, entry, found[(entry.marker.dictionary, entry.marker.id)], downscale,
-                refine=coarse is None)
+                gray, entry, found[(entry.marker.dictionary, entry.marker.id)],
+                (scales or {}).get(key, 1), refine=coarse is None)
             if corners is not None:
                 if scale > 1 and coarse is not None:
-                    coarse.append((outer.dictionary, outer.id))
-                found[(outer.dictionary, outer.id)] = corners
-                queue.append((outer.dictionary, outer.id))
+                    coarse.append(key)
+                found[key] = corners
+                queue.append(key)
 
     def _find_outer(self, gray: np.ndarray, inner: _Entry, inner_px: np.ndarray,
-                    downscale: bool = False, refine: bool = True):
+                    scale: int = 1, refine: bool = True):
         """The outer marker's corners and the scale they were found at, or (None, 1)."""
         import cv2
 
@@ -309,7 +341,6 @@ class ArucoPadDetector:
         x0, y0 = np.maximum(np.floor(predicted.min(axis=0) - margin), 0).astype(int)
         x1 = int(min(np.ceil(predicted[:, 0].max() + margin) + 1, w))
         y1 = int(min(np.ceil(predicted[:, 1].max() + margin) + 1, h))
-        scale = downscale_for(side) if downscale else 1
         if scale > 1:  # whole blocks: cv2.resize's fast path (20x faster)
             x1, y1 = x0 + (x1 - x0) // scale * scale, y0 + (y1 - y0) // scale * scale
         crop = gray[y0:y1, x0:x1].copy()
@@ -317,13 +348,17 @@ class ArucoPadDetector:
             inner.marker.outline_pad_m(inner.marker.quiet_zone_m)[None].astype(np.float32), H)[0]
         hole -= np.array([x0, y0], dtype=np.float32)
         cv2.fillPoly(crop, [np.round(hole * 16).astype(np.int32)], 0, cv2.LINE_8, 4)
-        if scale > 1:
-            crop = cv2.resize(crop, (crop.shape[1] // scale, crop.shape[0] // scale),
-                              interpolation=cv2.INTER_AREA)
-        corners, ids, _ = self._nested_detectors[outer.dictionary].detectMarkers(crop)
+        levels = _pyramid(crop, scale)
+        detector = self._nested_detectors[outer.dictionary]
+        if not refine:  # tracking: OpenCV told the outline's size, within what it may be
+            perimeter = float(np.linalg.norm(predicted - np.roll(predicted, 1, axis=0),
+                                             axis=1).sum()) / scale
+            detector = self._sized_detector(outer.dictionary, perimeter / max(levels[-1].shape))
+        corners, ids, _ = detector.detectMarkers(levels[-1])
         for c, marker_id in zip(corners, () if ids is None else ids.ravel()):
             if int(marker_id) == outer.id:
-                corners = _upscaled(c.reshape(1, 4, 2).astype(np.float64), scale) \
+                corners = self._back_up(levels, c.reshape(4, 2).astype(np.float64),
+                                        (outer.dictionary, outer.id))[None] \
                     + np.array([x0, y0], dtype=float)
                 if self.refine and refine:
                     corners = refine_quads(gray, corners, np.ones(1, dtype=bool),
@@ -331,6 +366,18 @@ class ArucoPadDetector:
                                            self.camera)
                 return corners[0], scale
         return None, 1
+
+
+def _pyramid(image: np.ndarray, scale: int) -> list:
+    """``image`` and its halves by area down to 1/``scale`` (a power of 2; ``image``'s sides
+    multiples of it: cv2.resize's fast path)."""
+    import cv2
+
+    levels = [image]
+    while 2 ** (len(levels) - 1) < scale:
+        h, w = levels[-1].shape
+        levels.append(cv2.resize(levels[-1], (w // 2, h // 2), interpolation=cv2.INTER_AREA))
+    return levels
 
 
 def _upscaled(corners: np.ndarray, scale: int) -> np.ndarray:

@@ -23,6 +23,7 @@ Pure: detections and attitudes in, hints out; the caller runs the detector
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -39,8 +40,13 @@ BORDER_PX = 4.0  # a marker predicted this close to the image's edge may have le
 # A region is searched at 1/2 while its markers stay this wide there: smaller ones are found
 # as well, but the corners found downscaled cost a refinement pass more (bench/tracking.py).
 DOWNSCALED_EDGE_PX = 120.0
-MAX_SCALE = 2  # at 1/4, OpenCV's corners may lie beyond the refinement's reach
-
+MAX_SCALE = 2
+# An outer marker is looked for in a crop of its own around its nested marker's prediction of
+# it (vlcli.detection.aruco), down to 1/4, its corners refined at each scale on the way back:
+# OpenCV reads such a marker as surely at 60 px as at 240 (bench/tracking.py).
+OUTER_EDGE_PX = 60.0
+OUTER_MAX_SCALE = 4
+_EYE = np.eye(3)
 
 @dataclass
 class _Track:
@@ -60,6 +66,11 @@ class Tracker:
         self.full_every = max(1, int(full_every))
         self.min_edge_px = float(min_edge_px)
         self._points = {(m.dictionary, m.id): m.corners_pad_m()[:, :2] for m in pad.markers}
+        self._outer = {(m.dictionary, m.nested_in) for m in pad.markers if m.nested_in is not None}
+        # every marker's corners in one array, for one homography product a frame
+        self._keys = list(self._points)
+        self._all_points = np.column_stack([np.concatenate(list(self._points.values())),
+                                            np.ones(4 * len(self._keys))])
         self.reset()
 
     def reset(self) -> None:
@@ -101,7 +112,8 @@ class Tracker:
             lo, hi = corners.min(axis=0) - margin, corners.max(axis=0) + margin
             regions.append((int(np.floor(lo[0])), int(np.floor(lo[1])),
                             int(np.ceil(hi[0])) + 1, int(np.ceil(hi[1])) + 1))
-            scales.append(downscale_for(edge))
+            scales.append(downscale_for(edge, OUTER_EDGE_PX, OUTER_MAX_SCALE)
+                          if key in self._outer else downscale_for(edge))
             tracked.append(key)
             return margin
 
@@ -116,11 +128,13 @@ class Tracker:
             if _inside(corners, w, h, BORDER_PX) and edge >= 1.5 * self.min_edge_px:
                 self._expected.append(key)
         H = self._homography(predicted)
-        if H is not None:
-            for key, pts in self._points.items():
+        if H is not None and len(predicted) < len(self._keys):
+            p = self._all_points @ H.T
+            with np.errstate(divide="ignore", invalid="ignore"):
+                others = (p[:, :2] / p[:, 2:]).reshape(-1, 4, 2)
+            for key, corners in zip(self._keys, others):
                 if key in predicted:
                     continue
-                corners = _apply(H, pts)
                 edge = _edge(corners)
                 if edge >= self.min_edge_px and _inside(corners, w, h, 0.0):
                     add(corners, edge, 0.0)
@@ -182,7 +196,9 @@ class Tracker:
         if R_ned_cam is not None and self._R_ned_cam is not None and self.camera is not None \
                 and turned:
             R = np.asarray(R_ned_cam, dtype=float).T @ self._R_ned_cam  # old -> new camera
-            if np.isfinite(R).all() and not np.allclose(R, np.eye(3), atol=1e-9):
+            # (np.allclose costs more than the turn itself right after the detector ran)
+            turn = float(np.abs(R - _EYE).max())
+            if math.isfinite(turn) and turn > 1e-9:
                 px = np.concatenate(list(turned.values()))
                 rays = np.column_stack([self.camera.undistort_points(px),
                                         np.ones(len(px))]) @ R.T
@@ -203,11 +219,12 @@ class Tracker:
                                            predicted[key][0].astype(np.float32))
 
 
-def downscale_for(edge_px: float, min_edge_px: float = DOWNSCALED_EDGE_PX) -> int:
-    """How many times (1 or 2) a region whose smallest marker is ``edge_px`` wide may be
-    downscaled: the marker stays ``min_edge_px`` wide or more."""
+def downscale_for(edge_px: float, min_edge_px: float = DOWNSCALED_EDGE_PX,
+                  max_scale: int = MAX_SCALE) -> int:
+    """How many times (1, 2, 4, ..., ``max_scale`` at most) a region whose smallest marker is
+    ``edge_px`` wide may be downscaled: the marker stays ``min_edge_px`` wide or more."""
     scale = 1
-    while scale < MAX_SCALE and edge_px / (2 * scale) >= min_edge_px:
+    while scale < max_scale and edge_px / (2 * scale) >= min_edge_px:
         scale *= 2
     return scale
 
@@ -220,11 +237,6 @@ def _edge(corners: np.ndarray) -> float:
 def _inside(corners: np.ndarray, w: int, h: int, border_px: float) -> bool:
     return bool(corners.min() >= border_px and corners[:, 0].max() <= w - 1 - border_px
                 and corners[:, 1].max() <= h - 1 - border_px)
-
-
-def _apply(H: np.ndarray, pts: np.ndarray) -> np.ndarray:
-    p = np.column_stack([pts, np.ones(len(pts))]) @ H.T
-    return p[:, :2] / p[:, 2:]
 
 
 def takes_hint(detector) -> bool:

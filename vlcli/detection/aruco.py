@@ -30,6 +30,9 @@ _ROI_MARGIN = 0.2
 _ROI_MARGIN_PX = 6
 _REACH_CELLS = 0.9  # the edge search's reach, in cells of the marker (its border is one cell)
 _DARK = np.ones(1, dtype=bool)
+# A marker found downscaled is refined at half resolution from this edge there (its cells 4 px
+# wide and more), a smaller one at full resolution (_back_up).
+_HALF_REFINED_EDGE_PX = 30.0
 # Tracking tells OpenCV the outer marker's perimeter, predicted from its nested marker, to this
 # fraction either way (the prediction is a few per cent off at most).
 _SIZE_SLACK = 0.3
@@ -141,13 +144,10 @@ class ArucoPadDetector:
             if self._nested_detectors:
                 # before the refinement, so that one pass refines every marker: the crops
                 # are cut with a margin that dwarfs the inner markers' unrefined corners' error
-                self._recover_outer_markers(gray, found, scales=dict(zip(hint.tracked,
-                                                                         hint.scales)),
-                                            coarse=coarse)
-            if coarse and self.refine:  # found downscaled: brought within the edges' reach
-                found.update(zip(coarse, self._coarse_refined(
-                    gray, np.array([found[k] for k in coarse]),
-                    [self._entries[k].marker.cells for k in coarse])))
+                self._recover_outer_markers(gray, found, dict(zip(hint.tracked, hint.scales)),
+                                            coarse)
+            if coarse:
+                self._coarse_refined(gray, found, coarse)
         candidates = self._worth_reading(rejected, found) if self._readers else rejected[:0]
         keys = list(found)
         quads = np.concatenate([np.array([found[k] for k in keys]).reshape(-1, 4, 2),
@@ -209,7 +209,8 @@ class ArucoPadDetector:
         """:meth:`_first_pass` over the hint's regions, each at its scale, OpenCV's size limits
         set to mean the same pixels as over the whole image: the markers found, the candidates
         not read (those of regions searched at full resolution) and the keys of the markers
-        found only downscaled (their corners scaled back, to be refined)."""
+        found downscaled whose corners still need a refinement at full resolution to be
+        within the edges' reach (:meth:`_back_up`)."""
         import cv2
 
         if self._region_detector is None:
@@ -225,6 +226,7 @@ class ArucoPadDetector:
         found: dict = {}
         best_scale: dict = {}
         rejected_all = [np.zeros((0, 4, 2))]
+        near: dict = {}  # whether each marker's corners are within the edges' reach
         for (x0, y0, x1, y1), scale in zip(*merge_regions(self._searched(hint), w, h)):
             levels = _pyramid(gray[y0:y1, x0:x1], scale)
             crop = levels[-1]
@@ -239,15 +241,15 @@ class ArucoPadDetector:
             got, rejected = self._first_pass(crop, self._region_detector)
             offset = np.array([x0, y0], dtype=np.float64)
             for key, corners in got.items():
-                corners = self._back_up(levels, corners, key) + offset
+                corners, within = self._back_up(levels, corners, key)
+                corners = corners + offset
                 if key not in found or scale < best_scale[key] or (
                         scale == best_scale[key]
                         and edge_px(corners[None])[0] > edge_px(found[key][None])[0]):
-                    found[key], best_scale[key] = corners, scale
+                    found[key], best_scale[key], near[key] = corners, scale, within
             if scale == 1:
                 rejected_all.append(rejected + offset)
-        coarse = [k for k, scale in best_scale.items() if scale > 1]
-        return found, np.concatenate(rejected_all), coarse
+        return found, np.concatenate(rejected_all), [k for k in found if not near[k]]
 
     def _searched(self, hint: DetectionHint) -> DetectionHint:
         """The hint without the regions of outer markers tracked with their nested marker:
@@ -262,13 +264,6 @@ class ArucoPadDetector:
                 if i >= len(hint.tracked) or hint.tracked[i] not in skip]
         return DetectionHint(tuple(hint.regions_px[i] for i in keep),
                              tuple(hint.scales[i] for i in keep))
-
-    def _coarse_refined(self, gray: np.ndarray, quads: np.ndarray, cells: list) -> np.ndarray:
-        """Corners found downscaled (a pixel or two off), refined once at full resolution:
-        the refinement every marker then gets starts on the edges, as from OpenCV's corners
-        found at full resolution."""
-        return refine_quads(gray, quads, np.ones(len(quads), dtype=bool),
-                            _REACH_CELLS * edge_px(quads) / np.array(cells))
 
     def _sized_detector(self, dictionary: str, perimeter_rate: float):
         """The nested markers' detector for an outline of about ``perimeter_rate`` (perimeter
@@ -287,24 +282,40 @@ class ArucoPadDetector:
         detector.setDetectorParameters(params)
         return detector
 
-    def _back_up(self, levels: list, corners: np.ndarray, key) -> np.ndarray:
-        """Corners (4, 2) found on the last of ``levels`` (:func:`_pyramid`) in the first's
-        pixels, refined on each level between (OpenCV's corners found at 1/4 may lie beyond
-        the edges' reach at full resolution; at 1/2 they are not, :meth:`_coarse_refined`)."""
-        cells = self._entries[key].marker.cells
-        for level in levels[-2:0:-1]:
-            corners = _upscaled(corners, 2)
-            if self.refine:
-                corners = refine_quads(level, corners[None], _DARK,
-                                       _REACH_CELLS * edge_px(corners[None]) / cells)[0]
-        return _upscaled(corners, 2) if len(levels) > 1 else corners
+    def _back_up(self, levels: list, corners: np.ndarray, key):
+        """Corners (4, 2) found on the last of ``levels`` (:func:`_pyramid`), in the first's
+        pixels, and whether they are within the edges' reach there. Found downscaled, they
+        are a pixel or more off at full resolution: refined once at half resolution, they
+        start the full resolution's refinement as close to the edges as OpenCV's corners
+        found there would. A small marker is refined better at full resolution (its cells
+        are few pixels at half): it is left to :meth:`_coarse_refined` (after this from 1/4,
+        which OpenCV's corners at 1/4 may lie beyond the reach of)."""
+        if len(levels) == 1:
+            return corners, True
+        corners = _upscaled(corners, 2 ** (len(levels) - 2))
+        edge = edge_px(corners[None])
+        big = edge[0] >= _HALF_REFINED_EDGE_PX
+        if self.refine and (big or len(levels) > 2):
+            corners = refine_quads(levels[1], corners[None], _DARK, _REACH_CELLS * edge
+                                   / self._entries[key].marker.cells)[0]
+        return _upscaled(corners, 2), big or not self.refine
+
+    def _coarse_refined(self, gray: np.ndarray, found: dict, keys: list) -> None:
+        """Corners found downscaled (a pixel or two off) refined once at full resolution, in
+        ``found``: the refinement every marker then gets starts on the edges, as from
+        OpenCV's corners found at full resolution."""
+        quads = np.array([found[k] for k in keys])
+        cells = np.array([self._entries[k].marker.cells for k in keys])
+        found.update(zip(keys, refine_quads(gray, quads, np.ones(len(keys), dtype=bool),
+                                            _REACH_CELLS * edge_px(quads) / cells)))
 
     def _recover_outer_markers(self, gray: np.ndarray, found: dict,
                                scales: dict | None = None, coarse: list | None = None) -> None:
-        """Look again for each outer marker whose nested marker was found but it was not
-        (``scales``: the scale to look for each (dictionary, id) at, as tracking downscales
-        big ones, 1 for any other; with a list ``coarse``, the refinement is left to the
-        caller, the keys of markers found downscaled appended to it)."""
+        """Look again for each outer marker whose nested marker was found but it was not.
+        ``scales`` (tracking): the scale to look for each (dictionary, id) at (1 for any
+        other), the corners left to the caller's refinement, the keys of those still to be
+        brought within the edges' reach appended to ``coarse``; None: found at full
+        resolution, refined."""
         queue = list(found)
         while queue:
             entry = self._entries[queue.pop()]
@@ -312,18 +323,19 @@ class ArucoPadDetector:
             if outer is None or (outer.dictionary, outer.id) in found:
                 continue
             key = (outer.dictionary, outer.id)
-            corners, scale = self._find_outer(
-                gray, entry, found[(entry.marker.dictionary, entry.marker.id)],
-                (scales or {}).get(key, 1), refine=coarse is None)
-            if corners is not None:
-                if scale > 1 and coarse is not None:
+            got = self._find_outer(gray, entry, found[(entry.marker.dictionary, entry.marker.id)],
+                                   1 if scales is None else scales.get(key, 1),
+                                   refine=scales is None)
+            if got is not None:
+                found[key], within = got
+                if not within:
                     coarse.append(key)
-                found[key] = corners
                 queue.append(key)
 
     def _find_outer(self, gray: np.ndarray, inner: _Entry, inner_px: np.ndarray,
                     scale: int = 1, refine: bool = True):
-        """The outer marker's corners and the scale they were found at, or (None, 1)."""
+        """The outer marker's corners (4, 2), looked for at 1/``scale``, and whether they are
+        within the edges' reach (:meth:`_back_up`); None if not found."""
         import cv2
 
         outer = inner.outer
@@ -335,8 +347,9 @@ class ArucoPadDetector:
         border = self.params.minDistanceToBorder
         if predicted.min() < border or predicted[:, 0].max() > w - 1 - border \
                 or predicted[:, 1].max() > h - 1 - border:
-            return None, 1  # not wholly in view: the detector would refuse it anyway
-        side = float(np.linalg.norm(predicted - np.roll(predicted, 1, axis=0), axis=1).max())
+            return None  # not wholly in view: the detector would refuse it anyway
+        sides = np.linalg.norm(predicted - np.roll(predicted, 1, axis=0), axis=1)
+        side = float(sides.max())
         margin = _ROI_MARGIN * side + _ROI_MARGIN_PX
         x0, y0 = np.maximum(np.floor(predicted.min(axis=0) - margin), 0).astype(int)
         x1 = int(min(np.ceil(predicted[:, 0].max() + margin) + 1, w))
@@ -351,21 +364,20 @@ class ArucoPadDetector:
         levels = _pyramid(crop, scale)
         detector = self._nested_detectors[outer.dictionary]
         if not refine:  # tracking: OpenCV told the outline's size, within what it may be
-            perimeter = float(np.linalg.norm(predicted - np.roll(predicted, 1, axis=0),
-                                             axis=1).sum()) / scale
-            detector = self._sized_detector(outer.dictionary, perimeter / max(levels[-1].shape))
+            detector = self._sized_detector(outer.dictionary, float(sides.sum()) / scale
+                                            / max(levels[-1].shape))
         corners, ids, _ = detector.detectMarkers(levels[-1])
         for c, marker_id in zip(corners, () if ids is None else ids.ravel()):
             if int(marker_id) == outer.id:
-                corners = self._back_up(levels, c.reshape(4, 2).astype(np.float64),
-                                        (outer.dictionary, outer.id))[None] \
-                    + np.array([x0, y0], dtype=float)
+                corners, within = self._back_up(levels, c.reshape(4, 2).astype(np.float64),
+                                                (outer.dictionary, outer.id))
+                corners = corners[None] + np.array([x0, y0], dtype=float)
                 if self.refine and refine:
                     corners = refine_quads(gray, corners, np.ones(1, dtype=bool),
                                            _REACH_CELLS * edge_px(corners) / outer.cells,
                                            self.camera)
-                return corners[0], scale
-        return None, 1
+                return corners[0], within
+        return None
 
 
 def _pyramid(image: np.ndarray, scale: int) -> list:

@@ -102,42 +102,41 @@ class Tracker:
             return self._full("a gap between frames")
         if self._unsure:
             return self._full("the last prediction was unsure")
-        self.predicted = predicted = {}
         turned = self._turned(t_s, R_ned_cam)
         w, h = size_px
-        regions, scales, tracked = [], [], []
-
-        def add(corners, edge, motion_px, key=None):
-            margin = MARGIN_PX + MARGIN_EDGE * edge + MARGIN_MOTION * motion_px
-            lo, hi = corners.min(axis=0) - margin, corners.max(axis=0) + margin
-            regions.append((int(np.floor(lo[0])), int(np.floor(lo[1])),
-                            int(np.ceil(hi[0])) + 1, int(np.ceil(hi[1])) + 1))
-            scales.append(downscale_for(edge, OUTER_EDGE_PX, OUTER_MAX_SCALE)
-                          if key in self._outer else downscale_for(edge))
-            tracked.append(key)
-            return margin
-
-        for key, track in self._tracks.items():
-            corners = turned[key] + track.velocity_pxps * dt
-            if not np.isfinite(corners).all():
-                return self._full("no prediction")
-            motion = float(np.abs(corners - track.corners_px).max())
-            edge = _edge(corners)
-            margin = add(corners, edge, motion, key)
-            predicted[key] = (corners, margin)
-            if _inside(corners, w, h, BORDER_PX) and edge >= 1.5 * self.min_edge_px:
-                self._expected.append(key)
-        H = self._homography(predicted)
-        if H is not None and len(predicted) < len(self._keys):
+        # every marker at once: a NumPy call costs more than its few numbers right after the
+        # detector ran
+        keys = list(self._tracks)
+        tracks = [self._tracks[k] for k in keys]
+        corners = np.array([turned[k] for k in keys]) \
+            + np.array([t.velocity_pxps for t in tracks]) * dt
+        if not np.isfinite(corners).all():
+            return self._full("no prediction")
+        motion = np.abs(corners - np.array([t.corners_px for t in tracks])).max(axis=(1, 2))
+        edges = _edges(corners)
+        margins = MARGIN_PX + MARGIN_EDGE * edges + MARGIN_MOTION * motion
+        expected = _inside(corners, w, h, BORDER_PX) & (edges >= 1.5 * self.min_edge_px)
+        self._expected = [k for k, e in zip(keys, expected.tolist()) if e]
+        self.predicted = predicted = dict(zip(keys, zip(corners, margins.tolist())))
+        H = self._homography(keys, corners, edges)
+        tracked = list(keys)
+        if len(keys) < len(self._keys):
             p = self._all_points @ H.T
             with np.errstate(divide="ignore", invalid="ignore"):
                 others = (p[:, :2] / p[:, 2:]).reshape(-1, 4, 2)
-            for key, corners in zip(self._keys, others):
-                if key in predicted:
-                    continue
-                edge = _edge(corners)
-                if edge >= self.min_edge_px and _inside(corners, w, h, 0.0):
-                    add(corners, edge, 0.0)
+                other_edges = _edges(others)
+                new = np.array([k not in predicted for k in self._keys]) \
+                    & (other_edges >= self.min_edge_px) & _inside(others, w, h, 0.0)
+            if new.any():
+                corners = np.concatenate([corners, others[new]])
+                edges = np.concatenate([edges, other_edges[new]])
+                margins = np.concatenate([margins, MARGIN_PX + MARGIN_EDGE * other_edges[new]])
+                tracked += [None] * int(new.sum())
+        lo = np.floor(corners.min(axis=1) - margins[:, None]).astype(int)
+        hi = np.ceil(corners.max(axis=1) + margins[:, None]).astype(int) + 1
+        regions = [tuple(r) for r in np.column_stack([lo, hi]).tolist()]
+        scales = [downscale_for(e, OUTER_EDGE_PX, OUTER_MAX_SCALE) if k in self._outer
+                  else downscale_for(e) for k, e in zip(tracked, edges.tolist())]
         self.reason = "tracking"
         return DetectionHint(tuple(regions), tuple(scales), tuple(tracked))
 
@@ -208,15 +207,14 @@ class Tracker:
         self._turn_cache = (t_s, turned)
         return turned
 
-    def _homography(self, predicted: dict):
-        """Pad plane -> pixels, from the largest predicted marker's corners (None without)."""
-        if not predicted:
-            return None
+    def _homography(self, keys: list, corners: np.ndarray, edges: np.ndarray) -> np.ndarray:
+        """Pad plane -> pixels, from the largest of the predicted markers (``corners``
+        (N, 4, 2) of ``keys``, ``edges`` their sizes)."""
         import cv2
 
-        key = max(predicted, key=lambda k: _edge(predicted[k][0]))
-        return cv2.getPerspectiveTransform(self._points[key].astype(np.float32),
-                                           predicted[key][0].astype(np.float32))
+        i = int(np.argmax(edges))
+        return cv2.getPerspectiveTransform(self._points[keys[i]].astype(np.float32),
+                                           corners[i].astype(np.float32))
 
 
 def downscale_for(edge_px: float, min_edge_px: float = DOWNSCALED_EDGE_PX,
@@ -229,14 +227,17 @@ def downscale_for(edge_px: float, min_edge_px: float = DOWNSCALED_EDGE_PX,
     return scale
 
 
-def _edge(corners: np.ndarray) -> float:
-    d1, d2 = corners[2] - corners[0], corners[3] - corners[1]
-    return float(np.sqrt(abs(d1[0] * d2[1] - d1[1] * d2[0]) / 2))
+def _edges(corners: np.ndarray) -> np.ndarray:
+    """The sizes (N,) of quadrilaterals (N, 4, 2): the root of their areas."""
+    d1, d2 = corners[:, 2] - corners[:, 0], corners[:, 3] - corners[:, 1]
+    return np.sqrt(np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]) / 2)
 
 
-def _inside(corners: np.ndarray, w: int, h: int, border_px: float) -> bool:
-    return bool(corners.min() >= border_px and corners[:, 0].max() <= w - 1 - border_px
-                and corners[:, 1].max() <= h - 1 - border_px)
+def _inside(corners: np.ndarray, w: int, h: int, border_px: float) -> np.ndarray:
+    """Which quadrilaterals (N, 4, 2) lie wholly ``border_px`` or more inside the image."""
+    return (corners.min(axis=(1, 2)) >= border_px) \
+        & (corners[..., 0].max(axis=1) <= w - 1 - border_px) \
+        & (corners[..., 1].max(axis=1) <= h - 1 - border_px)
 
 
 def takes_hint(detector) -> bool:

@@ -265,10 +265,14 @@ class ArucoPadDetector:
         return DetectionHint(tuple(hint.regions_px[i] for i in keep),
                              tuple(hint.scales[i] for i in keep))
 
-    def _sized_detector(self, dictionary: str, perimeter_rate: float):
+    def _sized_detector(self, dictionary: str, perimeter_rate: float, subpixel: bool):
         """The nested markers' detector for an outline of about ``perimeter_rate`` (perimeter
         over the image's longer side): smaller and larger outlines (the outer marker's cells,
-        its nested markers) are dropped before OpenCV fits and reads them."""
+        its nested markers) are dropped before OpenCV fits and reads them. ``subpixel``: its
+        corners refined by OpenCV (cornerSubPix, its window a third of a cell), which on a
+        downscaled image brings them within the edges' reach at full resolution for less
+        than a refinement pass of vl's own costs (:meth:`_back_up`); without, OpenCV's
+        corners are those the whole image's search gives."""
         import cv2
 
         got = self._sized.get(dictionary)
@@ -277,25 +281,28 @@ class ArucoPadDetector:
             got = self._sized[dictionary] = (cv2.aruco.ArucoDetector(
                 dictionaries.get(dictionary), params), params)
         detector, params = got
+        params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX if subpixel \
+            else self.params.cornerRefinementMethod
         params.minMarkerPerimeterRate = (1 - _SIZE_SLACK) * perimeter_rate
         params.maxMarkerPerimeterRate = (1 + _SIZE_SLACK) * perimeter_rate
         detector.setDetectorParameters(params)
         return detector
 
-    def _back_up(self, levels: list, corners: np.ndarray, key):
+    def _back_up(self, levels: list, corners: np.ndarray, key, subpixel: bool = False):
         """Corners (4, 2) found on the last of ``levels`` (:func:`_pyramid`), in the first's
         pixels, and whether they are within the edges' reach there. Found downscaled, they
         are a pixel or more off at full resolution: refined once at half resolution, they
         start the full resolution's refinement as close to the edges as OpenCV's corners
-        found there would. A small marker is refined better at full resolution (its cells
-        are few pixels at half): it is left to :meth:`_coarse_refined` (after this from 1/4,
-        which OpenCV's corners at 1/4 may lie beyond the reach of)."""
+        found there would (``subpixel``: OpenCV refined them already). A small marker is
+        refined better at full resolution (its cells are few pixels at half): it is left to
+        :meth:`_coarse_refined` (after this from 1/4, which OpenCV's corners at 1/4 may lie
+        beyond the reach of)."""
         if len(levels) == 1:
             return corners, True
         corners = _upscaled(corners, 2 ** (len(levels) - 2))
         edge = edge_px(corners[None])
         big = edge[0] >= _HALF_REFINED_EDGE_PX
-        if self.refine and (big or len(levels) > 2):
+        if self.refine and not subpixel and (big or len(levels) > 2):
             corners = refine_quads(levels[1], corners[None], _DARK, _REACH_CELLS * edge
                                    / self._entries[key].marker.cells)[0]
         return _upscaled(corners, 2), big or not self.refine
@@ -365,12 +372,13 @@ class ArucoPadDetector:
         detector = self._nested_detectors[outer.dictionary]
         if not refine:  # tracking: OpenCV told the outline's size, within what it may be
             detector = self._sized_detector(outer.dictionary, float(sides.sum()) / scale
-                                            / max(levels[-1].shape))
+                                            / max(levels[-1].shape), scale > 1)
         corners, ids, _ = detector.detectMarkers(levels[-1])
         for c, marker_id in zip(corners, () if ids is None else ids.ravel()):
             if int(marker_id) == outer.id:
                 corners, within = self._back_up(levels, c.reshape(4, 2).astype(np.float64),
-                                                (outer.dictionary, outer.id))
+                                                (outer.dictionary, outer.id),
+                                                not refine and scale > 1)
                 corners = corners[None] + np.array([x0, y0], dtype=float)
                 if self.refine and refine:
                     corners = refine_quads(gray, corners, np.ones(1, dtype=bool),

@@ -81,6 +81,7 @@ def test_results_equal_the_whole_image_search_where_both_find_a_marker():
             for d in detector.detect(frame.image, halved):
                 if d.marker_id in whole:
                     worst = max(worst, float(np.abs(d.corners_px - whole[d.marker_id]).max()))
+                    print("DBG", d.marker_id, round(float(np.ptp(d.corners_px[:, 0])), 1), round(float(np.abs(d.corners_px - whole[d.marker_id]).max()), 3))
                     downscaled += 1
                     truth = project(d.points_pad_m, cam, pose)
                     error["halved"].append(np.abs(d.corners_px - truth).max())
@@ -198,3 +199,42 @@ def test_an_attitude_of_nan_predicts_nothing_wrong():
                               dictionary=marker.dictionary)], 0.0, True, np.eye(3))
     hint = tracker.hint(1 / 30, cam.size, np.full((3, 3), np.nan))
     assert hint is not None and np.isfinite(np.array(hint.regions_px)).all()
+
+
+
+def test_outer_markers_found_at_a_quarter_are_as_close_to_the_truth():
+    """At 1280x720 from 3.6 to 2.7 m, aruco-nested's 1 m marker is 240-350 px wide: tracking
+    looks for it from its nested marker at 1/4. OpenCV's sub-pixel corners there, then the one
+    refinement at full resolution, put its corners as close to the truth as the whole-image
+    search's, within a few tenths of a pixel of them."""
+    pad = resolve_pad("aruco-nested")
+    cam = camera().scaled(1280, 720)
+    target = PlanarTarget.from_pad(pad)
+    poses = descent_poses(90, seed=1)[31:40]  # bench/tracking.py's descent
+    detector = ArucoPadDetector(pad, cam)
+    tracked = Pipeline.from_plugins(pad, cam, tracking=True)
+    key = (pad.marker(5).dictionary, 5)
+    quartered, worst = 0, 0.0
+    error = {"whole": [], "tracked": []}
+    for i, (t_s, pose) in enumerate(poses):
+        image = gaussian_blur(render(target, cam, pose, oversample=2, mode="fast"), 1.0)
+        frame = Frame(quantize(add_noise(image, np.random.default_rng(i), 3.0)), t_s, i)
+        whole = {d.marker_id: d.corners_px for d in detector.detect(frame.image)}
+        hint = tracked.tracker.hint(t_s, cam.size)
+        got = detector.detect(frame.image, hint) if hint is not None else \
+            detector.detect(frame.image)
+        if hint is not None and tracked.tracker.search_whole(got):
+            got, hint = detector.detect(frame.image), None
+        tracked.tracker.update(got, t_s, hint is None)
+        assert _ids(got) == set(whole), f"frame {i}"
+        if hint is not None and dict(zip(hint.tracked, hint.scales)).get(key) == 4:
+            quartered += 1
+            d = next(d for d in got if d.marker_id == 5)
+            truth = project(d.points_pad_m, cam, pose)
+            worst = max(worst, float(np.abs(d.corners_px - whole[5]).max()))
+            error["tracked"].append(np.abs(d.corners_px - truth).max())
+            error["whole"].append(np.abs(whole[5] - truth).max())
+    assert quartered >= 5
+    assert worst <= 0.35
+    assert np.median(error["tracked"]) <= np.median(error["whole"]) * 1.05
+    assert max(error["tracked"]) <= max(error["whole"]) + 0.1

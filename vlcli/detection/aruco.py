@@ -18,6 +18,7 @@ import numpy as np
 
 from vlcli.pad import dictionaries
 from vlcli.detection.edges import refine_quads
+from vlcli.detection.tracking import OUTER_EDGE_PX
 from vlcli.detection.small_markers import SmallMarkerReader, edge_px, worth_reading
 from vlcli.errors import InputError
 from vlcli.pad import Marker, Pad
@@ -361,6 +362,8 @@ class ArucoPadDetector:
         x0, y0 = np.maximum(np.floor(predicted.min(axis=0) - margin), 0).astype(int)
         x1 = int(min(np.ceil(predicted[:, 0].max() + margin) + 1, w))
         y1 = int(min(np.ceil(predicted[:, 1].max() + margin) + 1, h))
+        while scale > 1 and side / scale < OUTER_EDGE_PX:  # OpenCV's corners too rough
+            scale //= 2
         if scale > 1:  # whole blocks: cv2.resize's fast path (20x faster)
             x1, y1 = x0 + (x1 - x0) // scale * scale, y0 + (y1 - y0) // scale * scale
         crop = gray[y0:y1, x0:x1].copy()

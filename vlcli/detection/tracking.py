@@ -40,13 +40,14 @@ BORDER_PX = 4.0  # a marker predicted this close to the image's edge may have le
 # A region is searched at 1/2 while its markers stay this wide there: smaller ones are found
 # as well, but the corners found downscaled cost a refinement pass more (bench/tracking.py).
 DOWNSCALED_EDGE_PX = 120.0
-MAX_SCALE = 2
+MAX_SCALE = 2  # at 1/4, OpenCV's corners may lie beyond the refinement's reach
 # An outer marker is looked for in a crop of its own around its nested marker's prediction of
-# it (vlcli.detection.aruco), down to 1/4, its corners refined at each scale on the way back:
-# OpenCV reads such a marker as surely at 60 px as at 240 (bench/tracking.py).
+# it (vlcli.detection.aruco), down to 1/4 while it stays this wide there (the detector never
+# goes below: OpenCV's sub-pixel corners of a smaller one may be pixels off at full resolution).
 OUTER_EDGE_PX = 60.0
 OUTER_MAX_SCALE = 4
 _EYE = np.eye(3)
+
 
 @dataclass
 class _Track:

@@ -81,7 +81,6 @@ def test_results_equal_the_whole_image_search_where_both_find_a_marker():
             for d in detector.detect(frame.image, halved):
                 if d.marker_id in whole:
                     worst = max(worst, float(np.abs(d.corners_px - whole[d.marker_id]).max()))
-                    print("DBG", d.marker_id, round(float(np.ptp(d.corners_px[:, 0])), 1), round(float(np.abs(d.corners_px - whole[d.marker_id]).max()), 3))
                     downscaled += 1
                     truth = project(d.points_pad_m, cam, pose)
                     error["halved"].append(np.abs(d.corners_px - truth).max())

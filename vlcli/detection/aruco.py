@@ -93,6 +93,10 @@ class _Entry:
     marker: Marker
     points_pad_m: np.ndarray  # (4, 3), read-only, shared by every Detection of this marker
     outer: Marker | None  # the marker this one is nested in, if it is on the pad
+    # with an outer marker: its corners and this marker's quiet zone's outline, (1, 4, 2)
+    # float32 on the pad (the second pass's crops)
+    outer_pad_m: np.ndarray | None = None
+    hole_pad_m: np.ndarray | None = None
 
 
 class ArucoPadDetector:
@@ -128,7 +132,10 @@ class ArucoPadDetector:
             points = m.corners_pad_m()
             points.setflags(write=False)
             outer = pad.marker(m.nested_in, m.dictionary) if m.nested_in is not None else None
-            self._entries[(m.dictionary, m.id)] = _Entry(m, points, outer)
+            self._entries[(m.dictionary, m.id)] = _Entry(m, points, outer) if outer is None \
+                else _Entry(m, points, outer,
+                            outer.corners_pad_m()[None, :, :2].astype(np.float32),
+                            m.outline_pad_m(m.quiet_zone_m)[None].astype(np.float32))
             if outer is not None and m.dictionary not in self._nested_detectors:
                 self._nested_detectors[m.dictionary] = cv2.aruco.ArucoDetector(
                     dictionaries.get(m.dictionary), _crop_parameters(self.params))
@@ -349,8 +356,7 @@ class ArucoPadDetector:
         outer = inner.outer
         H = cv2.getPerspectiveTransform(inner.points_pad_m[:, :2].astype(np.float32),
                                         inner_px.astype(np.float32))
-        predicted = cv2.perspectiveTransform(
-            outer.corners_pad_m()[None, :, :2].astype(np.float32), H)[0]
+        predicted = cv2.perspectiveTransform(inner.outer_pad_m, H)[0]
         h, w = gray.shape
         border = self.params.minDistanceToBorder
         if predicted.min() < border or predicted[:, 0].max() > w - 1 - border \
@@ -367,8 +373,7 @@ class ArucoPadDetector:
         if scale > 1:  # whole blocks: cv2.resize's fast path (20x faster)
             x1, y1 = x0 + (x1 - x0) // scale * scale, y0 + (y1 - y0) // scale * scale
         crop = gray[y0:y1, x0:x1].copy()
-        hole = cv2.perspectiveTransform(
-            inner.marker.outline_pad_m(inner.marker.quiet_zone_m)[None].astype(np.float32), H)[0]
+        hole = cv2.perspectiveTransform(inner.hole_pad_m, H)[0]
         hole -= np.array([x0, y0], dtype=np.float32)
         cv2.fillPoly(crop, [np.round(hole * 16).astype(np.int32)], 0, cv2.LINE_8, 4)
         levels = _pyramid(crop, scale)

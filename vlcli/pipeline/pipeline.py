@@ -55,6 +55,7 @@ class Pipeline:
         self.pad = pad
         self.camera = camera
         self.mount = mount
+        self._R_body_cam = mount.R_body_cam  # used thrice a frame; the mount is frozen
         self.detector = detector
         self.estimator = estimator
         self.filter = filter
@@ -137,7 +138,7 @@ class Pipeline:
         pose, reason, rejected = None, "", ()
         if detections:
             prior = None if attitude is None else Attitude(attitude.roll_rad, attitude.pitch_rad,
-                                                           self.mount.R_body_cam)
+                                                           self._R_body_cam)
             h, w = frame.image.shape[:2]
             result = self.estimate(list(detections), prior, image_size_px=(w, h))
             pose, rejected = result.pose, result.rejected_ids
@@ -152,7 +153,7 @@ class Pipeline:
     def _detect_tracked(self, frame: Frame, attitude) -> tuple[Detection, ...]:
         """Detection in the regions the tracker predicts, the whole image when it says so."""
         R_body = getattr(attitude, "R_ned_body", None)
-        R_ned_cam = None if R_body is None else R_body @ self.mount.R_body_cam
+        R_ned_cam = None if R_body is None else R_body @ self._R_body_cam
         h, w = frame.image.shape[:2]
         hint = self.tracker.hint(frame.t_capture_s, (w, h), R_ned_cam)
         detections = None
@@ -182,7 +183,7 @@ class Pipeline:
         accepted = False
         if pose is not None:
             accepted = bool(call("filter", name, "update", self.filter.update, Measurement(
-                t_s, pose, R_ned_body, self.mount.R_body_cam, self.mount.t_body_cam_m,
+                t_s, pose, R_ned_body, self._R_body_cam, self.mount.t_body_cam_m,
                 rangefinder_m)))
             if not accepted:
                 reason = "the filter refused the pose"

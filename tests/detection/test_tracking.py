@@ -203,9 +203,9 @@ def test_an_attitude_of_nan_predicts_nothing_wrong():
 
 def test_outer_markers_found_at_a_quarter_are_as_close_to_the_truth():
     """At 1280x720 from 3.6 to 2.7 m, aruco-nested's 1 m marker is 240-350 px wide: tracking
-    looks for it from its nested marker at 1/4. OpenCV's sub-pixel corners there, then the one
-    refinement at full resolution, put its corners as close to the truth as the whole-image
-    search's, within a few tenths of a pixel of them."""
+    looks for it from its nested marker at 1/4. Its corners refined at half size, then at full
+    resolution, are as close to the truth as the whole-image search's, within a few tenths of
+    a pixel of them."""
     pad = resolve_pad("aruco-nested")
     cam = camera().scaled(1280, 720)
     target = PlanarTarget.from_pad(pad)
@@ -237,3 +237,13 @@ def test_outer_markers_found_at_a_quarter_are_as_close_to_the_truth():
     assert worst <= 0.35
     assert np.median(error["tracked"]) <= np.median(error["whole"]) * 1.05
     assert max(error["tracked"]) <= max(error["whole"]) + 0.1
+
+
+def test_region_scales_are_powers_of_two():
+    """A hint's scale of 3 is searched at 1/2 (the pyramid halves), the box a multiple of 2."""
+    from vlcli.detection.aruco import merge_regions
+
+    boxes, scales = merge_regions(DetectionHint(((10, 10, 111, 60), (0, 0, 9, 9)), (3, 1)),
+                                  640, 360)
+    assert scales == [2, 1]
+    assert boxes[0] == (10, 10, 110, 60) and boxes[1] == (0, 0, 9, 9)

@@ -278,9 +278,10 @@ class ArucoPadDetector:
         over the image's longer side): smaller and larger outlines (the outer marker's cells,
         its nested markers) are dropped before OpenCV fits and reads them. ``subpixel``: its
         corners refined by OpenCV (cornerSubPix, its window a third of a cell), which on a
-        downscaled image brings them within the edges' reach at full resolution for less
-        than a refinement pass of vl's own costs (:meth:`_back_up`); without, OpenCV's
-        corners are those the whole image's search gives."""
+        half-size image brings them within the edges' reach at full resolution for less
+        than a refinement pass of vl's own costs (:meth:`_back_up`; at 1/4 it leaves some a
+        pixel off: bench/tracking.py at 1080p); without, OpenCV's corners are those the
+        whole image's search gives."""
         import cv2
 
         got = self._sized.get(dictionary)
@@ -339,7 +340,7 @@ class ArucoPadDetector:
                 continue
             key = (outer.dictionary, outer.id)
             got = self._find_outer(gray, entry, found[(entry.marker.dictionary, entry.marker.id)],
-                                   1 if scales is None else scales.get(key, 1),
+                                   1 if scales is None else _power_of_two(scales.get(key, 1)),
                                    refine=scales is None)
             if got is not None:
                 found[key], within = got
@@ -380,13 +381,13 @@ class ArucoPadDetector:
         detector = self._nested_detectors[outer.dictionary]
         if not refine:  # tracking: OpenCV told the outline's size, within what it may be
             detector = self._sized_detector(outer.dictionary, float(sides.sum()) / scale
-                                            / max(levels[-1].shape), scale > 1)
+                                            / max(levels[-1].shape), scale == 2)
         corners, ids, _ = detector.detectMarkers(levels[-1])
         for c, marker_id in zip(corners, () if ids is None else ids.ravel()):
             if int(marker_id) == outer.id:
                 corners, within = self._back_up(levels, c.reshape(4, 2).astype(np.float64),
                                                 (outer.dictionary, outer.id),
-                                                not refine and scale > 1)
+                                                not refine and scale == 2)
                 corners = corners[None] + np.array([x0, y0], dtype=float)
                 if self.refine and refine:
                     corners = refine_quads(gray, corners, np.ones(1, dtype=bool),
@@ -394,6 +395,11 @@ class ArucoPadDetector:
                                            self.camera)
                 return corners[0], within
         return None
+
+
+def _power_of_two(scale) -> int:
+    """The largest power of 2 not above ``scale`` (at least 1): the scales searched."""
+    return 1 << (max(1, int(scale)).bit_length() - 1)
 
 
 def _pyramid(image: np.ndarray, scale: int) -> list:
@@ -416,14 +422,15 @@ def _upscaled(corners: np.ndarray, scale: int) -> np.ndarray:
 def merge_regions(hint: DetectionHint, width_px: int, height_px: int):
     """The hint's regions clipped to the image, those of one scale that overlap merged into
     their bounding box (a marker is then searched once, not cut by a region's edge), each
-    box's size made a multiple of its scale: ``(boxes, scales)``."""
+    box's size made a multiple of its scale (a power of 2, below the hint's if it is not
+    one): ``(boxes, scales)``."""
     boxes: list[list[int]] = []
     scales: list[int] = []
     for (x0, y0, x1, y1), scale in zip(hint.regions_px, hint.scales):
         box = [max(0, int(x0)), max(0, int(y0)), min(width_px, int(x1)), min(height_px, int(y1))]
         if box[2] > box[0] and box[3] > box[1]:
             boxes.append(box)
-            scales.append(max(1, int(scale)))
+            scales.append(_power_of_two(scale))
     merged = True
     while merged:
         merged = False

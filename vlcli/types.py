@@ -44,8 +44,9 @@ class DetectionHint:
     """Where a detector may look in one frame (tracking, :mod:`vlcli.detection.tracking`).
 
     Each region is a pixel box ``(x0, y0, x1, y1)`` (x1, y1 exclusive) searched at ``1/scale``
-    of the full resolution (an integer: large markers are found on a downscaled image); corners
-    are always refined at full resolution. A detector that takes no hint searches everywhere.
+    of the full resolution (a power of 2, the one below for another integer: large markers are
+    found on a downscaled image); corners are always refined at full resolution. A detector
+    that takes no hint searches everywhere.
     """
 
     regions_px: tuple[tuple[int, int, int, int], ...]

@@ -67,7 +67,8 @@ class Tracker:
         self.full_every = max(1, int(full_every))
         self.min_edge_px = float(min_edge_px)
         self._points = {(m.dictionary, m.id): m.corners_pad_m()[:, :2] for m in pad.markers}
-        self._outer = {(m.dictionary, m.nested_in) for m in pad.markers if m.nested_in is not None}
+        self._outer = {(m.dictionary, m.nested_in) for m in pad.markers
+                       if m.nested_in is not None}
         # every marker's corners in one array, for one homography product a frame
         self._keys = list(self._points)
         self._all_points = np.column_stack([np.concatenate(list(self._points.values())),
@@ -119,10 +120,9 @@ class Tracker:
         expected = _inside(corners, w, h, BORDER_PX) & (edges >= 1.5 * self.min_edge_px)
         self._expected = [k for k, e in zip(keys, expected.tolist()) if e]
         self.predicted = predicted = dict(zip(keys, zip(corners, margins.tolist())))
-        H = self._homography(keys, corners, edges)
         tracked = list(keys)
         if len(keys) < len(self._keys):
-            p = self._all_points @ H.T
+            p = self._all_points @ self._homography(keys, corners, edges).T
             with np.errstate(divide="ignore", invalid="ignore"):
                 others = (p[:, :2] / p[:, 2:]).reshape(-1, 4, 2)
                 other_edges = _edges(others)

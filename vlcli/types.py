@@ -40,6 +40,24 @@ class Detection:
 
 
 @dataclass(frozen=True)
+class DetectionHint:
+    """Where a detector may look in one frame (tracking, :mod:`vlcli.detection.tracking`).
+
+    Each region is a pixel box ``(x0, y0, x1, y1)`` (x1, y1 exclusive) searched at ``1/scale``
+    of the full resolution (a power of 2, the one below for another integer: large markers are
+    found on a downscaled image); corners are always refined at full resolution. A detector
+    that takes no hint searches everywhere.
+    """
+
+    regions_px: tuple[tuple[int, int, int, int], ...]
+    scales: tuple[int, ...]
+    # per region, the (dictionary, id) of the marker found in the frame before that it is
+    # for, None for others; a detector may find such a marker another way (aruco: an outer
+    # marker from the marker nested in it)
+    tracked: tuple[tuple[str, int] | None, ...] = ()
+
+
+@dataclass(frozen=True)
 class PoseEstimate:
     """Where the camera is in the pad frame (see docs/frames.md)."""
 

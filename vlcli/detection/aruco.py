@@ -18,10 +18,11 @@ import numpy as np
 
 from vlcli.pad import dictionaries
 from vlcli.detection.edges import refine_quads
+from vlcli.detection.tracking import OUTER_EDGE_PX
 from vlcli.detection.small_markers import SmallMarkerReader, edge_px, worth_reading
 from vlcli.errors import InputError
 from vlcli.pad import Marker, Pad
-from vlcli.types import Detection
+from vlcli.types import Detection, DetectionHint
 
 # The second pass looks this far (a fraction of the outer marker's predicted edge, plus a few
 # pixels) around the outer marker predicted from the inner one: the prediction extrapolates the
@@ -29,6 +30,13 @@ from vlcli.types import Detection
 _ROI_MARGIN = 0.2
 _ROI_MARGIN_PX = 6
 _REACH_CELLS = 0.9  # the edge search's reach, in cells of the marker (its border is one cell)
+_DARK = np.ones(1, dtype=bool)
+# A marker found downscaled is refined at half resolution from this edge there (its cells 4 px
+# wide and more), a smaller one at full resolution (_back_up).
+_HALF_REFINED_EDGE_PX = 30.0
+# Tracking tells OpenCV the outer marker's perimeter, predicted from its nested marker, to this
+# fraction either way (the prediction is a few per cent off at most).
+_SIZE_SLACK = 0.3
 
 
 def default_parameters():
@@ -85,6 +93,10 @@ class _Entry:
     marker: Marker
     points_pad_m: np.ndarray  # (4, 3), read-only, shared by every Detection of this marker
     outer: Marker | None  # the marker this one is nested in, if it is on the pad
+    # with an outer marker: its corners and this marker's quiet zone's outline, (1, 4, 2)
+    # float32 on the pad (the second pass's crops)
+    outer_pad_m: np.ndarray | None = None
+    hole_pad_m: np.ndarray | None = None
 
 
 class ArucoPadDetector:
@@ -111,6 +123,8 @@ class ArucoPadDetector:
         self._readers = {d: SmallMarkerReader([m for m in pad.markers if m.dictionary == d])
                          for d in self._dictionaries} if read_small else {}
         self._candidate_cells = min(m.cells for m in pad.markers)
+        self._region_detector = None  # built at the first hint (tracking)
+        self._sized: dict = {}  # (detector, its parameters) per dictionary (tracking)
         # One single-dictionary detector per dictionary with nested markers, for the 2nd pass.
         self._nested_detectors = {}
         self._entries: dict[tuple[str, int], _Entry] = {}
@@ -118,14 +132,30 @@ class ArucoPadDetector:
             points = m.corners_pad_m()
             points.setflags(write=False)
             outer = pad.marker(m.nested_in, m.dictionary) if m.nested_in is not None else None
-            self._entries[(m.dictionary, m.id)] = _Entry(m, points, outer)
+            self._entries[(m.dictionary, m.id)] = _Entry(m, points, outer) if outer is None \
+                else _Entry(m, points, outer,
+                            outer.corners_pad_m()[None, :, :2].astype(np.float32),
+                            m.outline_pad_m(m.quiet_zone_m)[None].astype(np.float32))
             if outer is not None and m.dictionary not in self._nested_detectors:
                 self._nested_detectors[m.dictionary] = cv2.aruco.ArucoDetector(
                     dictionaries.get(m.dictionary), _crop_parameters(self.params))
 
-    def detect(self, image: np.ndarray) -> list[Detection]:
+    def detect(self, image: np.ndarray, hint: DetectionHint | None = None) -> list[Detection]:
+        """The pad's markers in ``image``; with a ``hint`` (tracking), only in its regions.
+        A marker found in a region gets the corners the whole-image search gives it when
+        OpenCV outlines it alike there (always at scale 1; docs/locate.md, "Tracking")."""
         gray = to_gray(image)
-        found, rejected = self._first_pass(gray)
+        if hint is None:
+            found, rejected = self._first_pass(gray)
+        else:
+            found, rejected, coarse = self._region_pass(gray, hint)
+            if self._nested_detectors:
+                # before the refinement, so that one pass refines every marker: the crops
+                # are cut with a margin that dwarfs the inner markers' unrefined corners' error
+                self._recover_outer_markers(gray, found, dict(zip(hint.tracked, hint.scales)),
+                                            coarse)
+            if coarse:
+                self._coarse_refined(gray, found, coarse)
         candidates = self._worth_reading(rejected, found) if self._readers else rejected[:0]
         keys = list(found)
         quads = np.concatenate([np.array([found[k] for k in keys]).reshape(-1, 4, 2),
@@ -140,7 +170,7 @@ class ArucoPadDetector:
             for name, reader in self._readers.items():
                 for marker, corners in reader.read(gray, quads[len(keys):]):
                     found.setdefault((name, marker.id), corners)
-        if self._nested_detectors:
+        if self._nested_detectors and hint is None:
             self._recover_outer_markers(gray, found)
         out = []
         for key, corners in found.items():
@@ -163,13 +193,14 @@ class ArucoPadDetector:
             rejected = rejected[(d2 > radius2).all(axis=1)]
         return rejected
 
-    def _first_pass(self, gray: np.ndarray):
+    def _first_pass(self, gray: np.ndarray, detector=None):
         """Pad markers found, by (dictionary, id), and the candidates OpenCV could not read."""
+        detector = detector or self._detector
         if len(self._dictionaries) > 1:
-            corners, ids, rejected, which = self._detector.detectMarkersMultiDict(gray)
+            corners, ids, rejected, which = detector.detectMarkersMultiDict(gray)
             names = [self._dictionaries[int(i)] for i in np.asarray(which).ravel()]
         else:
-            corners, ids, rejected = self._detector.detectMarkers(gray)
+            corners, ids, rejected = detector.detectMarkers(gray)
             names = [self._dictionaries[0]] * (0 if ids is None else len(ids))
         found = {}
         for c, marker_id, name in zip(corners, () if ids is None else ids.ravel(), names):
@@ -182,53 +213,243 @@ class ArucoPadDetector:
         rejected = np.array(rejected, dtype=np.float64).reshape(-1, 4, 2)
         return found, rejected
 
-    def _recover_outer_markers(self, gray: np.ndarray, found: dict) -> None:
-        """Look again for each outer marker whose nested marker was found but it was not."""
+    def _region_pass(self, gray: np.ndarray, hint: DetectionHint):
+        """:meth:`_first_pass` over the hint's regions, each at its scale, OpenCV's size limits
+        set to mean the same pixels as over the whole image: the markers found, the candidates
+        not read (those of regions searched at full resolution) and the keys of the markers
+        found downscaled whose corners still need a refinement at full resolution to be
+        within the edges' reach (:meth:`_back_up`)."""
+        import cv2
+
+        if self._region_detector is None:
+            self._region_params = _crop_parameters(self.params)
+            self._region_params.minDistanceToBorder = self.params.minDistanceToBorder
+            self._region_detector = cv2.aruco.ArucoDetector(
+                dictionaries.get(self._dictionaries[0]), self._region_params)
+            if len(self._dictionaries) > 1:
+                self._region_detector.setDictionaries(
+                    [dictionaries.get(d) for d in self._dictionaries])
+        h, w = gray.shape
+        full = max(h, w)
+        found: dict = {}
+        best_scale: dict = {}
+        rejected_all = [np.zeros((0, 4, 2))]
+        near: dict = {}  # whether each marker's corners are within the edges' reach
+        for (x0, y0, x1, y1), scale in zip(*merge_regions(self._searched(hint), w, h)):
+            levels = _pyramid(gray[y0:y1, x0:x1], scale)
+            crop = levels[-1]
+            if min(crop.shape) < 8:
+                continue
+            side = max(crop.shape) * scale
+            self._region_params.minMarkerPerimeterRate = \
+                self.params.minMarkerPerimeterRate * full / side
+            self._region_params.maxMarkerPerimeterRate = \
+                self.params.maxMarkerPerimeterRate * full / side
+            self._region_detector.setDetectorParameters(self._region_params)
+            got, rejected = self._first_pass(crop, self._region_detector)
+            offset = np.array([x0, y0], dtype=np.float64)
+            for key, corners in got.items():
+                corners, within = self._back_up(levels, corners, key)
+                corners = corners + offset
+                if key not in found or scale < best_scale[key] or (
+                        scale == best_scale[key]
+                        and edge_px(corners[None])[0] > edge_px(found[key][None])[0]):
+                    found[key], best_scale[key], near[key] = corners, scale, within
+            if scale == 1:
+                rejected_all.append(rejected + offset)
+        return found, np.concatenate(rejected_all), [k for k in found if not near[k]]
+
+    def _searched(self, hint: DetectionHint) -> DetectionHint:
+        """The hint without the regions of outer markers tracked with their nested marker:
+        OpenCV rarely reads an outer marker around a marker it reads, so such a marker is
+        looked for from its nested one (:meth:`_recover_outer_markers`) without a first try."""
+        tracked = set(hint.tracked) - {None}
+        skip = {(e.outer.dictionary, e.outer.id) for k, e in self._entries.items()
+                if k in tracked and e.outer is not None}
+        if not skip & tracked:
+            return hint
+        keep = [i for i in range(len(hint.regions_px))
+                if i >= len(hint.tracked) or hint.tracked[i] not in skip]
+        return DetectionHint(tuple(hint.regions_px[i] for i in keep),
+                             tuple(hint.scales[i] for i in keep))
+
+    def _sized_detector(self, dictionary: str, perimeter_rate: float, subpixel: bool):
+        """The nested markers' detector for an outline of about ``perimeter_rate`` (perimeter
+        over the image's longer side): smaller and larger outlines (the outer marker's cells,
+        its nested markers) are dropped before OpenCV fits and reads them. ``subpixel``: its
+        corners refined by OpenCV (cornerSubPix, its window a third of a cell), which on a
+        half-size image brings them within the edges' reach at full resolution for less
+        than a refinement pass of vl's own costs (:meth:`_back_up`; at 1/4 it leaves some a
+        pixel off: bench/tracking.py at 1080p); without, OpenCV's corners are those the
+        whole image's search gives."""
+        import cv2
+
+        got = self._sized.get(dictionary)
+        if got is None:
+            params = _crop_parameters(self.params)
+            got = self._sized[dictionary] = (cv2.aruco.ArucoDetector(
+                dictionaries.get(dictionary), params), params)
+        detector, params = got
+        params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX if subpixel \
+            else self.params.cornerRefinementMethod
+        params.minMarkerPerimeterRate = (1 - _SIZE_SLACK) * perimeter_rate
+        params.maxMarkerPerimeterRate = (1 + _SIZE_SLACK) * perimeter_rate
+        detector.setDetectorParameters(params)
+        return detector
+
+    def _back_up(self, levels: list, corners: np.ndarray, key, subpixel: bool = False):
+        """Corners (4, 2) found on the last of ``levels`` (:func:`_pyramid`), in the first's
+        pixels, and whether they are within the edges' reach there. Found downscaled, they
+        are a pixel or more off at full resolution: refined once at half resolution, they
+        start the full resolution's refinement as close to the edges as OpenCV's corners
+        found there would (``subpixel``: OpenCV refined them already). A small marker is
+        refined better at full resolution (its cells are few pixels at half): it is left to
+        :meth:`_coarse_refined` (after this from 1/4, which OpenCV's corners at 1/4 may lie
+        beyond the reach of)."""
+        if len(levels) == 1:
+            return corners, True
+        corners = _upscaled(corners, 2 ** (len(levels) - 2))
+        edge = edge_px(corners[None])
+        big = edge[0] >= _HALF_REFINED_EDGE_PX
+        if self.refine and not subpixel and (big or len(levels) > 2):
+            corners = refine_quads(levels[1], corners[None], _DARK, _REACH_CELLS * edge
+                                   / self._entries[key].marker.cells)[0]
+        return _upscaled(corners, 2), big or not self.refine
+
+    def _coarse_refined(self, gray: np.ndarray, found: dict, keys: list) -> None:
+        """Corners found downscaled (a pixel or two off) refined once at full resolution, in
+        ``found``: the refinement every marker then gets starts on the edges, as from
+        OpenCV's corners found at full resolution."""
+        quads = np.array([found[k] for k in keys])
+        cells = np.array([self._entries[k].marker.cells for k in keys])
+        found.update(zip(keys, refine_quads(gray, quads, np.ones(len(keys), dtype=bool),
+                                            _REACH_CELLS * edge_px(quads) / cells)))
+
+    def _recover_outer_markers(self, gray: np.ndarray, found: dict,
+                               scales: dict | None = None, coarse: list | None = None) -> None:
+        """Look again for each outer marker whose nested marker was found but it was not.
+        ``scales`` (tracking): the scale to look for each (dictionary, id) at (1 for any
+        other), the corners left to the caller's refinement, the keys of those still to be
+        brought within the edges' reach appended to ``coarse``; None: found at full
+        resolution, refined."""
         queue = list(found)
         while queue:
             entry = self._entries[queue.pop()]
             outer = entry.outer
             if outer is None or (outer.dictionary, outer.id) in found:
                 continue
-            corners = self._find_outer(gray, entry, found[(entry.marker.dictionary,
-                                                           entry.marker.id)])
-            if corners is not None:
-                found[(outer.dictionary, outer.id)] = corners
-                queue.append((outer.dictionary, outer.id))
+            key = (outer.dictionary, outer.id)
+            got = self._find_outer(gray, entry, found[(entry.marker.dictionary, entry.marker.id)],
+                                   1 if scales is None else _power_of_two(scales.get(key, 1)),
+                                   refine=scales is None)
+            if got is not None:
+                found[key], within = got
+                if not within:
+                    coarse.append(key)
+                queue.append(key)
 
-    def _find_outer(self, gray: np.ndarray, inner: _Entry, inner_px: np.ndarray):
+    def _find_outer(self, gray: np.ndarray, inner: _Entry, inner_px: np.ndarray,
+                    scale: int = 1, refine: bool = True):
+        """The outer marker's corners (4, 2), looked for at 1/``scale``, and whether they are
+        within the edges' reach (:meth:`_back_up`); None if not found."""
         import cv2
 
         outer = inner.outer
         H = cv2.getPerspectiveTransform(inner.points_pad_m[:, :2].astype(np.float32),
                                         inner_px.astype(np.float32))
-        predicted = cv2.perspectiveTransform(
-            outer.corners_pad_m()[None, :, :2].astype(np.float32), H)[0]
+        predicted = cv2.perspectiveTransform(inner.outer_pad_m, H)[0]
         h, w = gray.shape
         border = self.params.minDistanceToBorder
         if predicted.min() < border or predicted[:, 0].max() > w - 1 - border \
                 or predicted[:, 1].max() > h - 1 - border:
             return None  # not wholly in view: the detector would refuse it anyway
-        side = float(np.linalg.norm(predicted - np.roll(predicted, 1, axis=0), axis=1).max())
+        sides = np.linalg.norm(predicted - np.roll(predicted, 1, axis=0), axis=1)
+        side = float(sides.max())
         margin = _ROI_MARGIN * side + _ROI_MARGIN_PX
         x0, y0 = np.maximum(np.floor(predicted.min(axis=0) - margin), 0).astype(int)
         x1 = int(min(np.ceil(predicted[:, 0].max() + margin) + 1, w))
         y1 = int(min(np.ceil(predicted[:, 1].max() + margin) + 1, h))
+        while scale > 1 and side / scale < OUTER_EDGE_PX:  # OpenCV's corners too rough
+            scale //= 2
+        if scale > 1:  # whole blocks: cv2.resize's fast path (20x faster)
+            x1, y1 = x0 + (x1 - x0) // scale * scale, y0 + (y1 - y0) // scale * scale
         crop = gray[y0:y1, x0:x1].copy()
-        hole = cv2.perspectiveTransform(
-            inner.marker.outline_pad_m(inner.marker.quiet_zone_m)[None].astype(np.float32), H)[0]
+        hole = cv2.perspectiveTransform(inner.hole_pad_m, H)[0]
         hole -= np.array([x0, y0], dtype=np.float32)
         cv2.fillPoly(crop, [np.round(hole * 16).astype(np.int32)], 0, cv2.LINE_8, 4)
-        corners, ids, _ = self._nested_detectors[outer.dictionary].detectMarkers(crop)
+        levels = _pyramid(crop, scale)
+        detector = self._nested_detectors[outer.dictionary]
+        if not refine:  # tracking: OpenCV told the outline's size, within what it may be
+            detector = self._sized_detector(outer.dictionary, float(sides.sum()) / scale
+                                            / max(levels[-1].shape), scale == 2)
+        corners, ids, _ = detector.detectMarkers(levels[-1])
         for c, marker_id in zip(corners, () if ids is None else ids.ravel()):
             if int(marker_id) == outer.id:
-                corners = c.reshape(1, 4, 2).astype(np.float64) + np.array([x0, y0], dtype=float)
-                if self.refine:
+                corners, within = self._back_up(levels, c.reshape(4, 2).astype(np.float64),
+                                                (outer.dictionary, outer.id),
+                                                not refine and scale == 2)
+                corners = corners[None] + np.array([x0, y0], dtype=float)
+                if self.refine and refine:
                     corners = refine_quads(gray, corners, np.ones(1, dtype=bool),
                                            _REACH_CELLS * edge_px(corners) / outer.cells,
                                            self.camera)
-                return corners[0]
+                return corners[0], within
         return None
+
+
+def _power_of_two(scale) -> int:
+    """The largest power of 2 not above ``scale`` (at least 1): the scales searched."""
+    return 1 << (max(1, int(scale)).bit_length() - 1)
+
+
+def _pyramid(image: np.ndarray, scale: int) -> list:
+    """``image`` and its halves by area down to 1/``scale`` (a power of 2; ``image``'s sides
+    multiples of it: cv2.resize's fast path)."""
+    import cv2
+
+    levels = [image]
+    while 2 ** (len(levels) - 1) < scale:
+        h, w = levels[-1].shape
+        levels.append(cv2.resize(levels[-1], (w // 2, h // 2), interpolation=cv2.INTER_AREA))
+    return levels
+
+
+def _upscaled(corners: np.ndarray, scale: int) -> np.ndarray:
+    """Pixels of an image downscaled ``scale`` times by area, in the full image's pixels."""
+    return corners if scale == 1 else (corners + 0.5) * scale - 0.5
+
+
+def merge_regions(hint: DetectionHint, width_px: int, height_px: int):
+    """The hint's regions clipped to the image, those of one scale that overlap merged into
+    their bounding box (a marker is then searched once, not cut by a region's edge), each
+    box's size made a multiple of its scale (a power of 2, below the hint's if it is not
+    one): ``(boxes, scales)``."""
+    boxes: list[list[int]] = []
+    scales: list[int] = []
+    for (x0, y0, x1, y1), scale in zip(hint.regions_px, hint.scales):
+        box = [max(0, int(x0)), max(0, int(y0)), min(width_px, int(x1)), min(height_px, int(y1))]
+        if box[2] > box[0] and box[3] > box[1]:
+            boxes.append(box)
+            scales.append(_power_of_two(scale))
+    merged = True
+    while merged:
+        merged = False
+        for i in range(len(boxes)):
+            for j in range(i + 1, len(boxes)):
+                a, b = boxes[i], boxes[j]
+                if scales[i] == scales[j] and a[0] < b[2] and b[0] < a[2] and a[1] < b[3] \
+                        and b[1] < a[3]:
+                    boxes[i] = [min(a[0], b[0]), min(a[1], b[1]), max(a[2], b[2]),
+                                max(a[3], b[3])]
+                    del boxes[j], scales[j]
+                    merged = True
+                    break
+            if merged:
+                break
+    for box, scale in zip(boxes, scales):
+        box[2] = box[0] + (box[2] - box[0]) // scale * scale
+        box[3] = box[1] + (box[3] - box[1]) // scale * scale
+    return [tuple(b) for b in boxes], scales
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,251 @@
+"""Tracking: where to look for the pad in the next frame, from the frames before.
+
+Between two frames at camera rate the pad moves a few pixels, so searching the whole image
+every frame is mostly waste. :class:`Tracker` predicts each marker's corners in the next frame
+(where it was, turned by the camera's rotation between the frames when the vehicle's attitude
+is known, plus the image motion that rotation did not explain in the frame before), and every
+other marker of the pad through the homography of the largest one predicted (a nested marker
+coming into view, a marker entering the image). The detector searches boxes around them
+(:class:`vlcli.types.DetectionHint`), large markers on a downscaled image.
+
+The whole image is searched instead:
+
+- on the first frame, every ``full_every`` frames (a marker appearing where nothing was
+  predicted, a second pad, is found by then), after a gap in the frames, and when the last
+  prediction was unsure (a marker found farther from where it was predicted than a fraction of
+  the margin);
+- at once, in the same frame, when the regions gave nothing (a lost pad), or when a marker found
+  in the frame before and predicted wholly in view was not found.
+
+Pure: detections and attitudes in, hints out; the caller runs the detector
+(:meth:`vlcli.pipeline.pipeline.Pipeline.measure`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from vlcli.types import Detection, DetectionHint
+
+FULL_EVERY = 15  # frames: half a second at 30 Hz
+MAX_GAP_S = 0.25  # a longer gap between frames: the motion model no longer holds
+MARGIN_PX = 12.0  # around each predicted marker, plus MARGIN_EDGE of its edge
+MARGIN_EDGE = 0.25
+MARGIN_MOTION = 1.0  # plus this much of the predicted motion (it may change that much)
+UNSURE = 0.5  # a marker found farther than this part of its margin from its prediction
+BORDER_PX = 4.0  # a marker predicted this close to the image's edge may have left it
+# A region is searched at 1/2 while its markers stay this wide there: smaller ones are found
+# as well, but the corners found downscaled cost a refinement pass more (bench/tracking.py).
+DOWNSCALED_EDGE_PX = 120.0
+MAX_SCALE = 2  # at 1/4, OpenCV's corners may lie beyond the refinement's reach
+# An outer marker is looked for in a crop of its own around its nested marker's prediction of
+# it (vlcli.detection.aruco), down to 1/4 while it stays this wide there (the detector never
+# goes below: OpenCV's sub-pixel corners of a smaller one may be pixels off at full resolution).
+OUTER_EDGE_PX = 60.0
+OUTER_MAX_SCALE = 4
+_EYE = np.eye(3)
+
+
+@dataclass
+class _Track:
+    corners_px: np.ndarray  # (4, 2) where it was last found
+    velocity_pxps: np.ndarray  # (4, 2) image motion not explained by the camera's rotation
+
+
+class Tracker:
+    """Hints for one image sequence. ``camera`` (optional) takes the lens out of the rotation
+    prediction; ``min_edge_px`` is the smallest marker the detector finds (smaller predicted
+    markers are not expected)."""
+
+    def __init__(self, pad, camera=None, *, full_every: int = FULL_EVERY,
+                 min_edge_px: float = 8.0) -> None:
+        self.pad = pad
+        self.camera = camera
+        self.full_every = max(1, int(full_every))
+        self.min_edge_px = float(min_edge_px)
+        self._points = {(m.dictionary, m.id): m.corners_pad_m()[:, :2] for m in pad.markers}
+        self._outer = {(m.dictionary, m.nested_in) for m in pad.markers
+                       if m.nested_in is not None}
+        # every marker's corners in one array, for one homography product a frame
+        self._keys = list(self._points)
+        self._all_points = np.column_stack([np.concatenate(list(self._points.values())),
+                                            np.ones(4 * len(self._keys))])
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the sequence: the next frame is searched whole."""
+        self._tracks: dict[tuple, _Track] = {}
+        self._since_full = 0
+        self._t_s: float | None = None
+        self._R_ned_cam: np.ndarray | None = None
+        self._unsure = True
+        self._turn_cache = None
+        self._expected: list[tuple] = []
+        # per marker found in the frame before: its predicted corners (4, 2) and margin (px)
+        self.predicted: dict[tuple, tuple[np.ndarray, float]] = {}
+        self.full_searches = 0
+        self.reason = "first frame"
+
+    def hint(self, t_s: float, size_px: tuple[int, int],
+             R_ned_cam: np.ndarray | None = None) -> DetectionHint | None:
+        """Where to look in the frame captured at ``t_s`` (``size_px`` its (width, height),
+        ``R_ned_cam`` the camera's attitude then, if known); None: search the whole image
+        (:attr:`reason` says why)."""
+        self._expected = []
+        if not self._tracks:
+            return self._full("no marker in the frame before")
+        if self._since_full + 1 >= self.full_every:
+            return self._full(f"every {self.full_every} frames")
+        dt = t_s - self._t_s
+        if not 0 < dt <= MAX_GAP_S:
+            return self._full("a gap between frames")
+        if self._unsure:
+            return self._full("the last prediction was unsure")
+        turned = self._turned(t_s, R_ned_cam)
+        w, h = size_px
+        # every marker at once: a NumPy call costs more than its few numbers right after the
+        # detector ran
+        keys = list(self._tracks)
+        tracks = [self._tracks[k] for k in keys]
+        corners = np.array([turned[k] for k in keys]) \
+            + np.array([t.velocity_pxps for t in tracks]) * dt
+        if not np.isfinite(corners).all():
+            return self._full("no prediction")
+        motion = np.abs(corners - np.array([t.corners_px for t in tracks])).max(axis=(1, 2))
+        edges = _edges(corners)
+        margins = MARGIN_PX + MARGIN_EDGE * edges + MARGIN_MOTION * motion
+        expected = _inside(corners, w, h, BORDER_PX) & (edges >= 1.5 * self.min_edge_px)
+        self._expected = [k for k, e in zip(keys, expected.tolist()) if e]
+        self.predicted = predicted = dict(zip(keys, zip(corners, margins.tolist())))
+        tracked = list(keys)
+        if len(keys) < len(self._keys):
+            p = self._all_points @ self._homography(keys, corners, edges).T
+            with np.errstate(divide="ignore", invalid="ignore"):
+                others = (p[:, :2] / p[:, 2:]).reshape(-1, 4, 2)
+                other_edges = _edges(others)
+                new = np.array([k not in predicted for k in self._keys]) \
+                    & (other_edges >= self.min_edge_px) & _inside(others, w, h, 0.0)
+            if new.any():
+                corners = np.concatenate([corners, others[new]])
+                edges = np.concatenate([edges, other_edges[new]])
+                margins = np.concatenate([margins, MARGIN_PX + MARGIN_EDGE * other_edges[new]])
+                tracked += [None] * int(new.sum())
+        lo = np.floor(corners.min(axis=1) - margins[:, None]).astype(int)
+        hi = np.ceil(corners.max(axis=1) + margins[:, None]).astype(int) + 1
+        regions = [tuple(r) for r in np.column_stack([lo, hi]).tolist()]
+        scales = [downscale_for(e, OUTER_EDGE_PX, OUTER_MAX_SCALE) if k in self._outer
+                  else downscale_for(e) for k, e in zip(tracked, edges.tolist())]
+        self.reason = "tracking"
+        return DetectionHint(tuple(regions), tuple(scales), tuple(tracked))
+
+    def search_whole(self, detections: list[Detection]) -> bool:
+        """Whether what the regions gave calls for searching the whole image now: nothing (a
+        lost pad), or a marker found in the frame before and predicted wholly in view missing."""
+        got = {(d.dictionary, d.marker_id) for d in detections}
+        missing = [k for k in self._expected if k not in got]
+        if detections and not missing:
+            return False
+        self._full("nothing in the regions" if not detections else "expected markers not found")
+        return True
+
+    def update(self, detections: list[Detection], t_s: float, full: bool,
+               R_ned_cam: np.ndarray | None = None) -> None:
+        """What the detector found in the frame at ``t_s`` (``full``: over the whole image)."""
+        if full:
+            self._since_full = 0
+        else:
+            self._since_full += 1
+        dt = None if self._t_s is None else t_s - self._t_s
+        turned = self._turned(t_s, R_ned_cam)
+        unsure = False
+        tracks = {}
+        for d in detections:
+            key = (d.dictionary, d.marker_id)
+            if key not in self._points:
+                continue
+            corners = np.asarray(d.corners_px[:4], dtype=np.float64)
+            old = self._tracks.get(key)
+            velocity = np.zeros((4, 2))
+            if old is not None and dt is not None and 0 < dt <= MAX_GAP_S:
+                velocity = (corners - turned[key]) / dt
+                guess = self.predicted.get(key)
+                if not full and guess is not None:
+                    unsure |= float(np.abs(corners - guess[0]).max()) > UNSURE * guess[1]
+            tracks[key] = _Track(corners, velocity)
+        self._tracks = tracks
+        self._t_s = t_s
+        self._R_ned_cam = None if R_ned_cam is None else np.asarray(R_ned_cam, dtype=float)
+        self._unsure = unsure
+        self.predicted = {}
+        self._turn_cache = None
+
+    def _full(self, reason: str) -> None:
+        self.reason = reason
+        self.full_searches += 1
+        return None
+
+    def _turned(self, t_s: float, R_ned_cam) -> dict:
+        """Each track's corners moved as the camera's rotation since the frame before moves
+        them (unmoved without both attitudes), all in one pass; kept for the frame's update."""
+        if self._turn_cache is not None and self._turn_cache[0] == t_s:
+            return self._turn_cache[1]
+        turned = {k: t.corners_px for k, t in self._tracks.items()}
+        if R_ned_cam is not None and self._R_ned_cam is not None and self.camera is not None \
+                and turned:
+            R = np.asarray(R_ned_cam, dtype=float).T @ self._R_ned_cam  # old -> new camera
+            # (np.allclose costs more than the turn itself right after the detector ran)
+            turn = float(np.abs(R - _EYE).max())
+            if math.isfinite(turn) and turn > 1e-9:
+                px = np.concatenate(list(turned.values()))
+                rays = np.column_stack([self.camera.undistort_points(px),
+                                        np.ones(len(px))]) @ R.T
+                if np.all(rays[:, 2] > 1e-6):
+                    moved = self.camera.project(rays).reshape(-1, 4, 2)
+                    turned = dict(zip(turned, moved))
+        self._turn_cache = (t_s, turned)
+        return turned
+
+    def _homography(self, keys: list, corners: np.ndarray, edges: np.ndarray) -> np.ndarray:
+        """Pad plane -> pixels, from the largest of the predicted markers (``corners``
+        (N, 4, 2) of ``keys``, ``edges`` their sizes)."""
+        import cv2
+
+        i = int(np.argmax(edges))
+        return cv2.getPerspectiveTransform(self._points[keys[i]].astype(np.float32),
+                                           corners[i].astype(np.float32))
+
+
+def downscale_for(edge_px: float, min_edge_px: float = DOWNSCALED_EDGE_PX,
+                  max_scale: int = MAX_SCALE) -> int:
+    """How many times (1, 2, 4, ..., ``max_scale`` at most) a region whose smallest marker is
+    ``edge_px`` wide may be downscaled: the marker stays ``min_edge_px`` wide or more."""
+    scale = 1
+    while scale < max_scale and edge_px / (2 * scale) >= min_edge_px:
+        scale *= 2
+    return scale
+
+
+def _edges(corners: np.ndarray) -> np.ndarray:
+    """The sizes (N,) of quadrilaterals (N, 4, 2): the root of their areas."""
+    d1, d2 = corners[:, 2] - corners[:, 0], corners[:, 3] - corners[:, 1]
+    return np.sqrt(np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]) / 2)
+
+
+def _inside(corners: np.ndarray, w: int, h: int, border_px: float) -> np.ndarray:
+    """Which quadrilaterals (N, 4, 2) lie wholly ``border_px`` or more inside the image."""
+    return (corners.min(axis=(1, 2)) >= border_px) \
+        & (corners[..., 0].max(axis=1) <= w - 1 - border_px) \
+        & (corners[..., 1].max(axis=1) <= h - 1 - border_px)
+
+
+def takes_hint(detector) -> bool:
+    """Whether ``detector.detect`` accepts a ``hint`` keyword (a :class:`DetectionHint`)."""
+    import inspect
+
+    try:
+        return "hint" in inspect.signature(detector.detect).parameters
+    except (AttributeError, TypeError, ValueError):
+        return False

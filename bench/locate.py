@@ -585,6 +585,10 @@ def main(argv=None) -> int:
                         "ideal: the pad and camera exactly as their files say")
     parser.add_argument("--rolling-shutter-ms", type=float, default=25.0,
                         help="the imperfect world's sensor readout (0: a global shutter)")
+    parser.add_argument("--motion", choices=("known", "unknown"), default="known",
+                        help="the imperfect world: whether the pipeline is told the camera's "
+                        "motion (vl land: the autopilot's velocity and rates), which undoes "
+                        "the rolling shutter; unknown: the gate allows for it (a single photo)")
     parser.add_argument("--page", default="a4",
                         help="the pad file's tolerance as make-pad writes it for this page")
     parser.add_argument("--gate-only", action="store_true",
@@ -601,9 +605,10 @@ def main(argv=None) -> int:
     if args.world == "real":
         import locate_world
 
+        groups = ("height", "charuco") if args.gate_only else ("height", "hover")
         return locate_world.main(
-            args, lambda: [s for s in build_shots(per_cell, hover, 0, args.seed)
-                           if s.group in ("height", "hover")], ESTIMATORS)
+            args, lambda: [s for s in build_shots(per_cell, hover, 0, args.seed, args.gate_only)
+                           if s.group in groups], ESTIMATORS)
 
     import cv2
 

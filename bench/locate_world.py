@@ -15,6 +15,7 @@ up for it). Docs: docs/synth.md, figures: docs/performance.md.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -23,6 +24,7 @@ import numpy as np
 
 WORLDS = 10
 READOUT_S = 0.025
+MOTION_KNOWN = True  # the pipeline is told the camera's motion (as vl land is)
 # A vehicle hovering and descending over the pad (per axis, 1 sigma): ArduPilot's LAND_SPEED
 # is 0.5 m/s down; position-hold corrections a few tenths of a m/s; body rates in calm air.
 SPEED_SIGMA_MPS = (0.2, 0.2, 0.3)
@@ -43,16 +45,24 @@ def _world(w: int):
         built = build(c["pad"], seed=w)
         synth = SyntheticCamera(c["camera"], built.pad, surface=built.height_m,
                                 oversample=c["oversample"])
-        c["worlds"][w] = (synth, printed_pad_file(c["pad"]), calibration_of(c["camera"], w))
+        calibrated = calibration_of(c["camera"], w)
+        if READOUT_S > 0:  # the camera file states its sensor's readout, as a user's would
+            calibrated = dataclasses.replace(calibrated, metadata={
+                **calibrated.metadata, "rolling_shutter_ms": 1000 * READOUT_S})
+        c["worlds"][w] = (synth, printed_pad_file(c["pad"]), calibrated)
     return c["worlds"][w]
 
 
 def setup(oversample: int) -> None:
     from vlcli.camera.file import load_camera
     from vlcli.pad.resolve import resolve_pad
+    from vlcli.synth import SyntheticCamera
+    from vlcli.synth.wrong_pads import wrong_pad
 
-    _CONTEXT.update(pad=resolve_pad("aruco-8"), camera=load_camera("seed-002"),
-                    oversample=oversample, worlds={})
+    pad, camera = resolve_pad("aruco-8"), load_camera("seed-002")
+    board = wrong_pad(pad, "charuco").printed  # the ChArUco board read as the pad
+    _CONTEXT.update(pad=pad, camera=camera, oversample=oversample, worlds={}, board=board,
+                    board_synth=SyntheticCamera(camera, board, oversample=oversample))
 
 
 @dataclass(frozen=True)
@@ -80,6 +90,17 @@ def conditions(seed: int) -> Conditions:
                       float(rng.uniform(30, 90)) if sunny else 0.0)
 
 
+def camera_motion(shot, cond: Conditions, printed=None):
+    """The camera's motion over the frame as the pipeline is told it (``--motion known``: the
+    truth, in the camera frame), or None (``unknown``)."""
+    if not MOTION_KNOWN:
+        return None
+    from vlcli.estimation.rolling_shutter import CameraMotion
+
+    R = shot.pose(printed or _CONTEXT["pad"]).R_pad_cam
+    return CameraMotion(tuple(R.T @ np.asarray(cond.v_pad_mps)), cond.omega_cam_radps)
+
+
 def effects_of(shot, cond: Conditions):
     from vlcli.synth import Effects
 
@@ -98,10 +119,12 @@ def render(shot):
     cv2.setNumThreads(1)
     from vlcli.synth.world import Motion
 
-    synth, _, _ = _world(shot.seed % WORLDS)
+    if shot.target == "charuco":  # the board lies flat, in the same light and motion
+        synth, pose = _CONTEXT["board_synth"], shot.pose(_CONTEXT["board"])
+    else:
+        synth, pose = _world(shot.seed % WORLDS)[0], shot.pose(_CONTEXT["pad"])
     cond = conditions(shot.seed)
     fx = effects_of(shot, cond)
-    pose = shot.pose(_CONTEXT["pad"])
     motion = Motion(cond.v_pad_mps, cond.omega_cam_radps)
     scene = synth.scene(pose, fx, motion)
     # Auto-exposure: the right exposure for this scene, give or take the steps it lags.
@@ -158,6 +181,8 @@ def evaluate(shots, rendered, estimator_names) -> list[Record]:
                      for n in estimator_names if n in registry.names("estimators")}
             pipelines[w] = (detector, gates, NoiseModel(cam_file, pad_file))
         detector, gates, noise = pipelines[w]
+        motion = camera_motion(shot, conditions(shot.seed))
+        noise.motion_known = motion is not None and noise.readout_s > 0
         pose = shot.pose(c["pad"])
         detections = detector.detect(image)
         errors = [np.asarray(d.corners_px) - true_corners[d.marker_id]
@@ -181,7 +206,7 @@ def evaluate(shots, rendered, estimator_names) -> list[Record]:
         for name, gate in gates.items():
             if not detections:
                 continue
-            result = gate.estimate(detections, attitude=att, image_size_px=size)
+            result = gate.estimate(detections, attitude=att, image_size_px=size, motion=motion)
             if result.rejected_ids:
                 rec.rejected[name] = result.rejected_ids
             if result.pose is None:
@@ -262,9 +287,82 @@ def report(records, estimator_names) -> list[str]:
     return lines
 
 
+def gate_report(shots, rendered, page: str) -> list[str]:
+    """The validity gate alone (joint), in this world: on the good frames, how often it
+    refuses, per height, in sun and at dusk; and on the wrong pad files
+    (vlcli/synth/wrong_pads.py: the height sweep's frames read with a wrong layout, wrong
+    sizes or swapped ids, and a ChArUco board rendered in the same world read as the pad),
+    how often it catches them (refused, or a pose on right markers only), per height, in
+    sun and at dusk. Each file as make-pad writes it for ``page``, with the world's
+    calibrated camera; the camera's motion as ``--motion`` says."""
+    from locate import REPORT_HEIGHTS_M, _attitude, as_printed_on, make_detector, make_estimators
+
+    from vlcli.synth.wrong_pads import KINDS, wrong_pad
+
+    c = _CONTEXT
+    size = (c["camera"].width_px, c["camera"].height_px)
+    built: dict = {}
+
+    def gate_of(kind, w):
+        if (kind, w) not in built:
+            _, pad_file, cam_file = _world(w)
+            if kind is None:
+                wrong, file_pad = None, pad_file
+            else:
+                wrong = wrong_pad(c["pad"], kind)
+                file_pad = as_printed_on(wrong.pad_file, page)
+            (gate,) = make_estimators(file_pad, cam_file, ("joint",)).values()
+            built[(kind, w)] = (wrong, make_detector(file_pad, cam_file)[0], gate)
+        return built[(kind, w)]
+
+    def run(kind, shot, image):
+        wrong, detector, gate = gate_of(kind, shot.seed % WORLDS)
+        dets = detector.detect(image)
+        printed = c["board"] if shot.target == "charuco" else c["pad"]
+        if not dets or (wrong is not None and not wrong.testable(d.marker_id for d in dets)):
+            return None
+        gate.noise.motion_known = False
+        result = gate.estimate(dets, attitude=_attitude(shot, shot.pose(printed)),
+                               image_size_px=size,
+                               motion=camera_motion(shot, conditions(shot.seed), printed))
+        return result.found if wrong is None else wrong.caught(result)
+
+    cells: dict = {}  # (kind, sunny, height) -> (frames, refused or caught)
+    for kind in (None,) + KINDS:
+        group = "charuco" if kind == "charuco" else "height"
+        for shot, (image, _) in zip(shots, rendered):
+            if shot.group != group:
+                continue
+            got = run(kind, shot, image)
+            if got is None:
+                continue
+            key = (kind, conditions(shot.seed).sunny, shot.height_m)
+            n, k = cells.get(key, (0, 0))
+            cells[key] = (n + 1, k + (not got if kind is None else got))
+    lines = ["| frames | light | " + " | ".join(f"{h:g} m" for h in REPORT_HEIGHTS_M) + " |",
+             "|---|---|" + "---|" * len(REPORT_HEIGHTS_M)]
+    for kind in (None,) + KINDS:
+        for sunny, light in ((True, "sun"), (False, "dusk")):
+            row = [f"{cells[key][1]}/{cells[key][0]}" if key in cells else "-"
+                   for key in ((kind, sunny, h) for h in REPORT_HEIGHTS_M)]
+            what = "good: refused" if kind is None else f"{kind}: caught"
+            lines.append(f"| {what} | {light} | " + " | ".join(row) + " |")
+    worst = 0.0
+    for h in REPORT_HEIGHTS_M:
+        n = sum(cells.get((None, sunny, h), (0, 0))[0] for sunny in (True, False))
+        k = sum(cells.get((None, sunny, h), (0, 0))[1] for sunny in (True, False))
+        if n and h <= 8.0:
+            worst = max(worst, 100 * k / n)
+    missed = sum(n - k for (kind, _, _), (n, k) in cells.items() if kind is not None)
+    lines.append(f"\nfalse refusals, worst height over 0.3-8 m (sun and dusk together): "
+                 f"{worst:.2f} % (target <= 0.5 %); wrong pad frames not caught: {missed}")
+    return lines
+
+
 def main(args, build_shots_fn, estimator_names) -> int:
-    global READOUT_S
+    global READOUT_S, MOTION_KNOWN
     READOUT_S = args.rolling_shutter_ms / 1000
+    MOTION_KNOWN = args.motion == "known"
     setup(args.oversample)
     shots = build_shots_fn()
     t0 = time.perf_counter()
@@ -273,11 +371,21 @@ def main(args, build_shots_fn, estimator_names) -> int:
     import cv2
 
     cv2.setNumThreads(1)
+    if args.gate_only:
+        print(f"# vl locate benchmark, the validity gate in the imperfect world: pad aruco-8 "
+              f"as built on A4 ({WORLDS} seeded pads and calibrations), camera seed-002; "
+              f"{len(shots)} frames rendered in {t_render:.0f} s; seed {args.seed}; rolling "
+              f"shutter {1000 * READOUT_S:g} ms, the camera's motion {args.motion}\n")
+        print("Good frames refused, and wrong pad files caught, of the frames with markers "
+              "(wrong files: of those that can show it)\n")
+        print("\n".join(gate_report(shots, rendered, args.page)))
+        return 0
     records = evaluate(shots, rendered, estimator_names)
     print(f"# vl locate benchmark, the imperfect world: pad aruco-8 as built on A4 "
           f"({WORLDS} seeded pads and calibrations), camera seed-002 (1280x720)")
     print(f"# {len(shots)} frames rendered in {t_render:.0f} s (oversample {args.oversample}, "
           f"{args.workers} workers); seed {args.seed}; tilt up to 20 deg, noise 3, blur 1 px; "
-          f"rolling shutter {1000 * READOUT_S:g} ms\n")
+          f"rolling shutter {1000 * READOUT_S:g} ms (the camera file states it; the camera's "
+          f"motion {args.motion} to the pipeline)\n")
     print("\n".join(report(records, estimator_names)))
     return 0

@@ -37,6 +37,10 @@ class Detection:
     # the yaw they give may be off by 90, 180 or 270 deg (nested squares whose orientation cue is
     # out of view or absent); the pattern's centre and the tilt are right whichever turn it is.
     yaw_resolved: bool = True
+    # The detector's own measure of how far its corners scatter in this image, px per image
+    # axis (vl's: from its edge fits' residuals; it grows with the noise over the edges'
+    # contrast: a dim frame gained up, glare); None: the detector does not say.
+    corner_sigma_px: float | None = None
 
 
 @dataclass(frozen=True)

@@ -12,12 +12,13 @@ Everything per pad is built once (:class:`ArucoPadDetector`). docs/locate.md has
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from vlcli.pad import dictionaries
-from vlcli.detection.edges import refine_quads
+from vlcli.detection.edges import refine_quads, refine_quads_sigma
 from vlcli.detection.small_markers import SmallMarkerReader, edge_px, worth_reading
 from vlcli.errors import InputError
 from vlcli.pad import Marker, Pad
@@ -130,24 +131,33 @@ class ArucoPadDetector:
         keys = list(found)
         quads = np.concatenate([np.array([found[k] for k in keys]).reshape(-1, 4, 2),
                                 candidates])
+        sigmas = np.full(len(quads), np.nan)
         if self.refine and len(quads):  # one pass over markers and candidates alike
             cells = [self._entries[k].marker.cells for k in keys] \
                 + [self._candidate_cells] * len(candidates)
-            quads = refine_quads(gray, quads, np.ones(len(quads), dtype=bool),
-                                 _REACH_CELLS * edge_px(quads) / np.array(cells), self.camera)
+            quads, sigmas = refine_quads_sigma(gray, quads, np.ones(len(quads), dtype=bool),
+                                               _REACH_CELLS * edge_px(quads) / np.array(cells),
+                                               self.camera)
         found = dict(zip(keys, quads[:len(keys)]))
+        sigma = dict(zip(keys, sigmas[:len(keys)]))
         if len(candidates):
+            centres = quads[len(keys):].mean(axis=1)
             for name, reader in self._readers.items():
                 for marker, corners in reader.read(gray, quads[len(keys):]):
-                    found.setdefault((name, marker.id), corners)
+                    if (name, marker.id) not in found:
+                        found[(name, marker.id)] = corners
+                        k = int(np.argmin(((centres - corners.mean(axis=0)) ** 2).sum(axis=1)))
+                        sigma[(name, marker.id)] = sigmas[len(keys) + k]
         if self._nested_detectors:
             self._recover_outer_markers(gray, found)
         out = []
         for key, corners in found.items():
             entry = self._entries[key]
+            s = sigma.get(key, math.nan)
             out.append(Detection(marker_id=entry.marker.id, corners_px=corners,
                                  points_pad_m=entry.points_pad_m, size_m=entry.marker.size_m,
-                                 kind="aruco", dictionary=entry.marker.dictionary))
+                                 kind="aruco", dictionary=entry.marker.dictionary,
+                                 corner_sigma_px=float(s) if math.isfinite(s) else None))
         return out
 
     def _worth_reading(self, rejected: np.ndarray, found: dict) -> np.ndarray:

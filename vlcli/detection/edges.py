@@ -29,8 +29,18 @@ CURVED_EDGE_PX = 120.0  # edges this long are fitted with a curve: lens distorti
 
 def refine_quads(gray: np.ndarray, corners_px: np.ndarray, dark_inside: np.ndarray,
                  reach_px: np.ndarray, camera=None) -> np.ndarray:
+    """Refined corners (M, 4, 2) of quadrilaterals (M, 4, 2): :func:`refine_quads_sigma`'s
+    corners."""
+    return refine_quads_sigma(gray, corners_px, dark_inside, reach_px, camera)[0]
+
+
+def refine_quads_sigma(gray: np.ndarray, corners_px: np.ndarray, dark_inside: np.ndarray,
+                       reach_px: np.ndarray, camera=None) -> tuple[np.ndarray, np.ndarray]:
     """Refined corners (M, 4, 2) of quadrilaterals (M, 4, 2), clockwise on screen, in the
-    image's (distorted) pixels.
+    image's (distorted) pixels, and each quadrilateral's corner sigma (M,): px per axis, what
+    the scatter of its edge points about the fitted edges puts into the corners (NaN where
+    the corners were not refined). It grows with the image's noise over the edges' contrast
+    (a dim, gained-up frame; glare washing an edge out), which a marker's size cannot say.
 
     ``dark_inside`` (M,) says which side is dark; ``reach_px`` (M,) how far from each edge the
     image belongs to that edge alone (clipped to 1..MAX_REACH_PX); ``camera`` (a
@@ -41,7 +51,7 @@ def refine_quads(gray: np.ndarray, corners_px: np.ndarray, dark_inside: np.ndarr
     quads = np.asarray(corners_px, dtype=np.float64).reshape(-1, 4, 2)
     m = len(quads)
     if m == 0:
-        return quads.copy()
+        return quads.copy(), np.zeros(0)
     along = quads[:, _NEXT] - quads  # (M, 4, 2): edge i runs from corner i to corner i+1
     normal = along[..., ::-1] * _FLIP  # outward for a clockwise quadrilateral
     normal /= np.maximum(np.hypot(normal[..., 0], normal[..., 1]), 1e-9)[..., None]
@@ -61,11 +71,11 @@ def refine_quads(gray: np.ndarray, corners_px: np.ndarray, dark_inside: np.ndarr
     shift = ((weight @ _MIDS32) / np.maximum(total, 1e-6)).reshape(m, 4, -1)
     if camera is not None and any(camera.distortion):
         points = base + shift[..., None] * normal[:, :, None, :]
-        out = _undistorted_corners(camera, points, ok)
+        out, rss = _undistorted_corners(camera, points, ok)
         s0 = ok.sum(axis=2)
         good = (s0 >= _MIN_POINTS).all(axis=1) & np.isfinite(out).all(axis=(1, 2)) \
             & (np.abs(out - quads).max(axis=(1, 2)) <= reach[:, 0] + 1.5)
-        return np.where(good[:, None, None], out, quads)
+        return np.where(good[:, None, None], out, quads), _sigma(ok, rss, 2, good)
     # Each edge as shift = alpha + beta t (+ gamma t^2 on long edges, which lens distortion
     # bends) across its initial line, t running 0..1 from its first corner to the next.
     w = ok.astype(np.float64)
@@ -87,15 +97,37 @@ def refine_quads(gray: np.ndarray, corners_px: np.ndarray, dark_inside: np.ndarr
         end_d = (along + (beta + 2 * gamma)[..., None] * normal)[:, _PREV]
         u = _cross(start_p - end_p, start_d) / _cross(end_d, start_d)
         out = end_p + u[..., None] * end_d
+        fitted = alpha[..., None] + beta[..., None] * _ALONG + gamma[..., None] * _ALONG_SQ
+        rss = (w * (shift - fitted) ** 2).sum(axis=2)
     good = (s0 >= _MIN_POINTS).all(axis=1) & np.isfinite(out).all(axis=(1, 2)) \
         & (np.abs(out - quads).max(axis=(1, 2)) <= reach[:, 0] + 1.5)
-    return np.where(good[:, None, None], out, quads)
+    params = np.where(long, 3, 2)[:, None]
+    return np.where(good[:, None, None], out, quads), _sigma(ok, rss, params, good)
 
 
-def _undistorted_corners(camera, points_px: np.ndarray, ok: np.ndarray) -> np.ndarray:
+def _sigma(ok: np.ndarray, rss: np.ndarray, params, good: np.ndarray) -> np.ndarray:
+    """Per quadrilateral: the corner sigma, px per axis, from its edges' residuals ``rss``
+    (M, 4) over the points ``ok`` (M, 4, P), ``params`` per edge fitted. An edge line's
+    offset at its ends (where the corners are) varies as ``s^2 (1/n + (t - mean t)^2 /
+    S_tt)``; a corner's error along each image axis is (for a square seen square on) one of
+    its two edges' offsets, so its variance per axis is their mean."""
+    w = ok.astype(np.float64)
+    n = w.sum(axis=2)
+    dof = np.maximum(n.sum(axis=1) - 4 * np.broadcast_to(params, n.shape)[:, 0], 1.0)
+    s2 = np.nansum(rss, axis=1) / dof  # (M,) the edge points' scatter, pooled
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean_t = (w @ _ALONG) / n
+        stt = np.einsum("mep,mep->me", w, (_ALONG - mean_t[..., None]) ** 2)
+        ends = 1 / n + ((mean_t**2 + (1 - mean_t) ** 2) / 2) / stt  # (M, 4)
+        sigma = np.sqrt(s2 * ends.mean(axis=1))
+    return np.where(good & np.isfinite(sigma), sigma, np.nan)
+
+
+def _undistorted_corners(camera, points_px: np.ndarray, ok: np.ndarray):
     """Corners (M, 4, 2) in pixels where straight lines through the undistorted edge points
-    (M, 4, P, 2) meet; ``ok`` (M, 4, P) the points measured. Each line is the weighted total
-    least-squares fit: through the points' centroid along their principal direction."""
+    (M, 4, P, 2) meet, and each line's sum of squared residuals (M, 4), ~px^2; ``ok`` (M, 4,
+    P) the points measured. Each line is the weighted total least-squares fit: through the
+    points' centroid along their principal direction."""
     m = len(points_px)
     xy = (camera.undistort_points(points_px.reshape(-1, 2)) * camera.fx).reshape(points_px.shape)
     w = ok.astype(np.float64)
@@ -107,6 +139,8 @@ def _undistorted_corners(camera, points_px: np.ndarray, ok: np.ndarray) -> np.nd
     sxy = np.einsum("mep,mep->me", d[..., 0], d[..., 1])
     angle = 0.5 * np.arctan2(2 * sxy, sxx - syy)
     direction = np.stack([np.cos(angle), np.sin(angle)], axis=-1)  # (M, 4, 2)
+    # the smaller eigenvalue of the scatter: the squared distances from the line
+    rss = np.maximum((sxx + syy) / 2 - np.sqrt(((sxx - syy) / 2) ** 2 + sxy**2), 0.0)
     # corner i: where edge i-1 meets edge i
     p0, d0 = centre[:, _PREV], direction[:, _PREV]
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -114,12 +148,12 @@ def _undistorted_corners(camera, points_px: np.ndarray, ok: np.ndarray) -> np.nd
         corner = (p0 + u[..., None] * d0).reshape(-1, 2) / camera.fx
     finite = np.isfinite(corner).all(axis=1)
     if finite.all():
-        return camera.project(np.column_stack([corner, np.ones(len(corner))])).reshape(m, 4, 2)
+        return camera.project(np.column_stack([corner, np.ones(len(corner))])).reshape(m, 4, 2), rss
     out = np.full((m * 4, 2), np.nan)
     if finite.any():
         out[finite] = camera.project(np.column_stack([corner[finite],
                                                       np.ones(int(finite.sum()))]))
-    return out.reshape(m, 4, 2)
+    return out.reshape(m, 4, 2), rss
 
 
 def _quadratic(w: np.ndarray, ws: np.ndarray):

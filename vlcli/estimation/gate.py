@@ -46,7 +46,7 @@ import numpy as np
 
 from vlcli.camera import CameraModel
 from vlcli.errors import InputError, PluginError, VlError
-from vlcli.estimation import fit, noise
+from vlcli.estimation import fit, noise, rolling_shutter
 from vlcli.estimation.attitude import as_attitude
 from vlcli.estimation.homography import ground_to_image_homography, homography_jacobian
 from vlcli.estimation.jacobian import pixel_jacobian
@@ -257,13 +257,22 @@ class PoseGate:
 
     # --- per frame ---------------------------------------------------------------------------
 
-    def estimate(self, detections, attitude=None, image_size_px=None) -> GateResult:
+    def estimate(self, detections, attitude=None, image_size_px=None,
+                 motion=None) -> GateResult:
         """The estimator's pose from the markers that agree with one another, or a refusal.
-        ``image_size_px`` (width, height) is needed without a camera file."""
+        ``image_size_px`` (width, height) is needed without a camera file. ``motion`` (a
+        :class:`vlcli.estimation.rolling_shutter.CameraMotion`, the camera's over the frame):
+        with a camera file that states a rolling shutter, the corners are first moved to the
+        frame's time; without it the allowance takes in the skew an unknown motion may
+        leave."""
         dets = list(detections)
         self._last_error = None
         if not dets:
             return GateResult(None, (), (), "no pad marker found")
+        readout = self.noise.readout_s
+        self.noise.motion_known = readout > 0 and motion is not None and motion.finite
+        if self.noise.motion_known:
+            dets = rolling_shutter.undo(dets, self.camera, motion, readout)
         attitude = as_attitude(attitude)
         self._size = image_size_px
         sigmas = self._sigmas(dets, image_size_px)

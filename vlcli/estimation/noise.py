@@ -28,6 +28,8 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 FLOOR_PX = 0.07
 SMALL_PX3 = 100.0
 PRIOR_DOF = 8.0
@@ -48,6 +50,27 @@ def prior_sigma_px(side: float) -> float:
     """The size prior."""
     side = max(float(side), 1.0)
     return math.hypot(FLOOR_PX, SMALL_PX3 / side**2)
+
+
+# The detector's own measure of its corners' scatter (``Detection.corner_sigma_px``: vl's from
+# its edge fits' residuals) times this is the corner noise it implies: the edge points' scatter
+# says how noisy the image is over the marker's edges, but the corners err some 2x more than
+# the line fits alone predict (the blur rounding them, the inner cells beside the edges):
+# measured on the locate bench's imperfect world (actual / measured, median 1.9 at dusk, 2.3
+# in sun; 3 puts the RMS of actual / allowed at 0.8-0.9 in both).
+MEASURED_SCALE = 3.0
+
+
+def detector_sigma_px(side: float, measured_px: float | None = None) -> float:
+    """The detector's corner noise for a marker ``side`` px across: the size prior, or what
+    the detector measured in this image (``MEASURED_SCALE`` times its ``corner_sigma_px``)
+    when that is more. The prior was fitted at noise sigma 3; a dim frame, gained up (dusk:
+    the read noise times 1 / light), or an edge washed out by glare is noisier, and only the
+    image says so."""
+    prior = prior_sigma_px(side)
+    if measured_px is None or not math.isfinite(measured_px):
+        return prior
+    return max(prior, MEASURED_SCALE * float(measured_px))
 
 
 def corner_sigma_px(side: float, rss_px2: float, dof: float, model_px: float = 0.0) -> float:
@@ -82,6 +105,13 @@ DEFAULT_TOLERANCE_MM = 0.3
 # alike; the rest, e.g. a marker cut by a joint, the lens error changing across a large
 # marker, is independent per corner).
 SHARED_FRACTION = 0.75
+# A rolling shutter (the camera file's ``rolling_shutter_ms``, vlcli/estimation/
+# rolling_shutter.py): the camera's motion that may be left in the corners, per axis (1 sigma).
+# Motion known (vl land: the autopilot's velocity, good to ~0.1 m/s, and its gyros' rates,
+# the corners undone by them): what that leaves. Unknown (a single photo): a hovering vehicle
+# or a hand-held camera, the whole skew allowed for rather than refused.
+KNOWN_SPEED_MPS, KNOWN_RATE_RADPS = 0.1, 0.02
+UNKNOWN_SPEED_MPS, UNKNOWN_RATE_RADPS = 0.5, 0.1
 
 
 @dataclass(frozen=True)
@@ -136,15 +166,24 @@ class Allowance:
     """How far (px per image axis) one detection's corners may lie from where a good pose puts
     them, by cause; the parts add in quadrature."""
 
-    detector_px: float  # the detector's corner noise (size prior)
+    detector_px: float  # the detector's corner noise (size prior, or as measured in the image)
     camera_px: float  # the camera model's own error
     pad_px: float  # the pad's as-built tolerance at the marker's depth
     tolerance_mm: float  # that tolerance on the pad
     px_per_mm: float  # the marker's scale in the image (~ f / z)
+    # a rolling shutter's skew left in the corners: the offset the marker's corners share and
+    # their spread about it (0 with a global shutter)
+    shutter_shared_px: float = 0.0
+    shutter_px: float = 0.0
 
     @property
     def total_px(self) -> float:
-        return math.sqrt(self.detector_px**2 + self.camera_px**2 + self.pad_px**2)
+        return math.sqrt(self.detector_px**2 + self.camera_px**2 + self.pad_px**2
+                         + self.shutter_px2)
+
+    @property
+    def shutter_px2(self) -> float:
+        return self.shutter_px**2 + self.shutter_shared_px**2
 
     @property
     def model_px2(self) -> float:
@@ -153,12 +192,37 @@ class Allowance:
     @property
     def independent_px2(self) -> float:
         """Each corner's own variance, px^2 per axis."""
-        return self.detector_px**2 + (1 - SHARED_FRACTION) * self.model_px2
+        return self.detector_px**2 + (1 - SHARED_FRACTION) * self.model_px2 \
+            + self.shutter_px**2
 
     @property
     def shared_px2(self) -> float:
         """The variance of the offset all of a marker's corners share, px^2 per axis."""
-        return SHARED_FRACTION * self.model_px2
+        return SHARED_FRACTION * self.model_px2 + self.shutter_shared_px**2
+
+
+def shutter_px(corners_px, size_m: float, camera, readout: float,
+               motion_known: bool) -> tuple[float, float]:
+    """A rolling shutter's part of one marker's allowance, px per axis: the offset its
+    corners share and their spread about it. A corner read ``dt`` from the frame's time moves
+    ``u dt``, ``u = f (speed / depth + rate) (1 + r / f)`` px/s per axis for a speed and rate
+    (``KNOWN_*`` or ``UNKNOWN_*``), ``r`` the corner's distance from the principal point and
+    the depth the marker's (its size over its size in the image)."""
+    if readout <= 0 or camera is None or not camera.height_px or not size_m:
+        return 0.0, 0.0
+    from vlcli.estimation.rolling_shutter import row_time_s
+
+    pts = np.asarray(corners_px, float).reshape(-1, 2)
+    side = side_px(pts[:4])
+    f = float(camera.fx)
+    depth = f * float(size_m) / max(side, 1.0)
+    speed, rate = (KNOWN_SPEED_MPS, KNOWN_RATE_RADPS) if motion_known \
+        else (UNKNOWN_SPEED_MPS, UNKNOWN_RATE_RADPS)
+    reach = float(np.hypot(pts[:, 0] - camera.cx, pts[:, 1] - camera.cy).max()) / f
+    u = f * (speed / depth + rate) * (1 + reach)
+    dt = row_time_s(pts[:, 1], camera.height_px, readout)
+    mean = float(dt.mean())
+    return u * abs(mean), u * float(np.sqrt(np.mean((dt - mean) ** 2)))
 
 
 def whiten(m, a_px2: float, b_px2: float):
@@ -167,8 +231,6 @@ def whiten(m, a_px2: float, b_px2: float):
     per axis plus an offset of variance ``b`` shared by the ``n`` corners. The common offset
     (the corners' mean) is weighed with ``a + n b``, the rest with ``a``; ``|whiten(r)|^2`` is
     the marker's chi-square, ``whiten(J)' whiten(J)`` its information."""
-    import numpy as np
-
     m = np.asarray(m, dtype=float)
     n = m.shape[0] // 2
     shaped = m.reshape((n, 2) + m.shape[1:])
@@ -197,10 +259,15 @@ class NoiseModel:
     from the marker itself: its size in the image over its size on the pad (no pose needed)."""
 
     def __init__(self, camera=None, pad=None) -> None:
+        from vlcli.estimation.rolling_shutter import readout_s
+
         self.camera, self.pad = camera, pad
         self._camera_error = {}
         self._last = None
         self.pad_source = _pad_source(pad)
+        self.readout_s = readout_s(camera) if camera is not None else 0.0
+        # whether this frame's corners were undone by the camera's motion (the gate says)
+        self.motion_known = False
 
     def camera_error(self, image_size_px=None) -> CameraError:
         key = None if self.camera is not None else image_size_px
@@ -225,19 +292,23 @@ class NoiseModel:
         tolerance = self.tolerance_mm(detection)
         size_mm = 1000 * float(detection.size_m) if detection.size_m else 0.0
         scale = side / size_mm if size_mm > 0 else 0.0
-        return Allowance(prior_sigma_px(side), self.camera_error(image_size_px).px,
-                         tolerance * scale, tolerance, scale)
+        shared, spread = shutter_px(corners, detection.size_m, self.camera, self.readout_s,
+                                    self.motion_known)
+        return Allowance(detector_sigma_px(side, getattr(detection, "corner_sigma_px", None)),
+                         self.camera_error(image_size_px).px,
+                         tolerance * scale, tolerance, scale, shared, spread)
 
     def allowances(self, detections, image_size_px=None) -> list[Allowance]:
         """:meth:`allowance` of each detection. The last frame's are kept: the gate and the
         estimator behind it ask for the same detections."""
         dets = tuple(detections)
         last = self._last
-        if last is not None and last[1] == image_size_px and len(last[0]) == len(dets) \
+        key = (image_size_px, self.motion_known)
+        if last is not None and last[1] == key and len(last[0]) == len(dets) \
                 and all(a is b for a, b in zip(last[0], dets)):
             return last[2]
         out = [self.allowance(d, image_size_px) for d in dets]
-        self._last = (dets, image_size_px, out)
+        self._last = (dets, key, out)
         return out
 
     def sigmas_px(self, detections, image_size_px=None) -> list[float]:
@@ -245,9 +316,10 @@ class NoiseModel:
         return [a.total_px for a in self.allowances(detections, image_size_px)]
 
     def model_px(self, detections, image_size_px=None) -> list[float]:
-        """Per detection: the camera model's and the pad's parts together (what a residual
-        test cannot learn from the detector), px per axis."""
-        return [math.sqrt(a.model_px2) for a in self.allowances(detections, image_size_px)]
+        """Per detection: the camera model's, the pad's and the rolling shutter's parts
+        together (what a residual test cannot learn from the detector), px per axis."""
+        return [math.sqrt(a.model_px2 + a.shutter_px2)
+                for a in self.allowances(detections, image_size_px)]
 
     def describe(self, allowances: list[Allowance], image_size_px=None) -> str:
         """``allowed 1.03 px = corner noise 0.30 + camera model 0.90 (...) + pad tolerance
@@ -263,15 +335,21 @@ class NoiseModel:
         tolerances = sorted({round(a.tolerance_mm, 3) for a in allowances})
         tol = f"{tolerances[0]:g}" if len(tolerances) == 1 \
             else f"{tolerances[0]:g}-{tolerances[-1]:g}"
+        shutter = ""
+        if self.readout_s > 0:
+            how = "undone by the camera's motion" if self.motion_known \
+                else "the camera's motion unknown"
+            shutter = (f" + rolling shutter {_px(rms(math.sqrt(a.shutter_px2) for a in allowances))}"
+                       f" ({1000 * self.readout_s:g} ms readout, {how})")
         return (f"allowed {_px(total)} px = corner noise {_px(det)} + camera model {_px(cam)} "
                 f"({self.camera_error(image_size_px).source}) + pad tolerance {_px(pad)} "
-                f"({self.pad_source} {tol} mm), in quadrature")
+                f"({self.pad_source} {tol} mm){shutter}, in quadrature")
 
     def excess(self, rms_px: float, allowances: list[Allowance], image_size_px=None) -> str:
         """What it would take to explain residuals of ``rms_px`` (px per axis): the pad off by
         so many mm, or the camera model by so many px, the other parts as they are."""
         n = max(len(allowances), 1)
-        det2 = sum(a.detector_px**2 for a in allowances) / n
+        det2 = sum(a.detector_px**2 + a.shutter_px2 for a in allowances) / n
         cam2 = sum(a.camera_px**2 for a in allowances) / n
         pad2 = sum(a.pad_px**2 for a in allowances) / n
         scale = math.sqrt(sum(a.px_per_mm**2 for a in allowances) / n)

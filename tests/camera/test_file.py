@@ -215,6 +215,45 @@ def test_a_bad_calibration_error_names_the_field(tmp_path, field, value):
     assert "is not a number of pixels from 0 to 50" in str(info.value)
 
 
+def test_the_rolling_shutter_readout_a_camera_file_states(tmp_path):
+    """vl.rolling_shutter_ms is read (the gate undoes or allows for the skew) and survives a
+    round trip in either format."""
+    path = tmp_path / "cam.yaml"
+    path.write_text("image_width: 640\nimage_height: 480\n"
+                    "camera_matrix: [450,0,320,0,450,240,0,0,1]\nvl:\n  rolling_shutter_ms: 18\n")
+    cam = load_camera(path)
+    assert cam.metadata["rolling_shutter_ms"] == 18.0
+    for fmt in ("ros", "opencv"):
+        save_camera(cam, tmp_path / f"again-{fmt}.yaml", fmt)
+        assert load_camera(tmp_path / f"again-{fmt}.yaml").metadata["rolling_shutter_ms"] == 18.0
+
+
+@pytest.mark.parametrize("value", [".nan", "-1", "1e4", ".inf", "'fast'", "true"])
+def test_a_bad_rolling_shutter_readout_names_the_field(tmp_path, value):
+    path = tmp_path / "bad.yaml"
+    path.write_text("image_width: 640\nimage_height: 480\ncamera_matrix: [450,0,320,0,450,240,0,0,1]\n"
+                    f"vl:\n  rolling_shutter_ms: {value}\n")
+    with pytest.raises(InputError) as info:
+        load_camera(path)
+    assert "bad.yaml: vl.rolling_shutter_ms: " in str(info.value)
+    assert "is not a readout time in milliseconds from 0 to 500" in str(info.value)
+
+
+def test_a_bad_rolling_shutter_readout_is_one_error_line(tmp_path):
+    from typer.testing import CliRunner
+
+    from vlcli.cli import app
+
+    path = tmp_path / "bad.yaml"
+    path.write_text("image_width: 640\nimage_height: 480\ncamera_matrix: [450,0,320,0,450,240,0,0,1]\n"
+                    "vl:\n  rolling_shutter_ms: -3\n")
+    result = CliRunner().invoke(app, ["locate", str(tmp_path / "x.png"), "--pad", "aruco-8",
+                                      "--camera", str(path)])
+    assert result.exit_code == 2
+    assert "error: " in result.output and "vl.rolling_shutter_ms: -3" in result.output
+    assert "Traceback" not in result.output
+
+
 def opencv_file(path, K_data="[500., 0., 320., 0., 500., 180., 0., 0., 1.]", rows=3, cols=3,
                 plain=False):
     """An OpenCV FileStorage camera file as written by hand, its camera_matrix as given."""

@@ -62,3 +62,40 @@ def test_several_quadrilaterals_at_once():
 def test_no_quadrilaterals():
     assert refine_quads(np.zeros((10, 10), np.uint8), np.zeros((0, 4, 2)), np.zeros(0, bool),
                         np.zeros(0)).shape == (0, 4, 2)
+
+
+@pytest.mark.parametrize("camera", [None, "distorted"])
+def test_the_corner_sigma_follows_the_noise(camera):
+    """The refinement's own corner sigma (its edge fits' scatter carried into the corners)
+    grows with the image's noise as the corners' real error does: within 0.6-1.6x of the RMS
+    error over 60 noisy draws at noise 10 and 30 (where noise, not the drawing, dominates),
+    and about 3x from one to the other."""
+    from vlcli.camera import CameraModel
+    from vlcli.detection.edges import refine_quads_sigma
+
+    lens = None if camera is None else CameraModel(160, 120, 150.0, 150.0, 80.0, 60.0,
+                                                   (0.01, 0.0, 0.0, 0.0, 0.0))
+    base = _draw(QUAD, True, 1.0).astype(np.float32)
+    rng = np.random.default_rng(5)
+    measured = {}
+    for sigma in (10.0, 30.0):
+        errors, sigmas = [], []
+        for _ in range(60):
+            image = np.clip(np.rint(base + rng.normal(0, sigma, base.shape)), 0, 255)
+            start = QUAD + rng.uniform(-0.5, 0.5, QUAD.shape)
+            out, s = refine_quads_sigma(image.astype(np.uint8), start[None], np.array([True]),
+                                        np.array([3.0]), lens)
+            errors.append(out[0] - QUAD)
+            sigmas.append(s[0])
+        actual = float(np.sqrt(np.mean(np.square(errors))))
+        measured[sigma] = float(np.sqrt(np.mean(np.square(sigmas))))
+        assert 0.6 < measured[sigma] / actual < 1.6, (sigma, measured[sigma], actual)
+    assert 2.0 < measured[30.0] / measured[10.0] < 4.0
+
+
+def test_an_unrefined_quadrilateral_has_no_sigma():
+    from vlcli.detection.edges import refine_quads_sigma
+
+    out, s = refine_quads_sigma(np.full((120, 160), 128, np.uint8), QUAD[None],
+                                np.array([True]), np.array([3.0]))
+    assert np.array_equal(out[0], QUAD) and np.isnan(s[0])

@@ -113,3 +113,28 @@ def test_whiten_is_the_inverse_square_root_of_the_corner_covariance():
     assert noise.chi2_of(r.reshape(n, 2), a, b) == pytest.approx(expected)
     Jw = noise.whiten(J, a, b)
     np.testing.assert_allclose(Jw.T @ Jw, J.T @ np.linalg.solve(S, J), rtol=1e-10)
+
+
+def test_the_detectors_measured_scatter_raises_its_part():
+    """What the detector measured in the image (its edge fits' scatter) times MEASURED_SCALE
+    is the corner noise when it is more than the size prior; never less than the prior."""
+    prior = noise.prior_sigma_px(80.0)
+    assert noise.detector_sigma_px(80.0) == prior
+    assert noise.detector_sigma_px(80.0, float("nan")) == prior
+    assert noise.detector_sigma_px(80.0, 0.001) == prior
+    assert noise.detector_sigma_px(80.0, 0.4) == pytest.approx(noise.MEASURED_SCALE * 0.4)
+
+
+def test_an_allowance_takes_the_detections_measured_scatter():
+    from vlcli.types import Detection
+
+    square = np.array([[0.0, 0.0], [80.0, 0.0], [80.0, 80.0], [0.0, 80.0]]) + 300
+    points = np.zeros((4, 3))
+    model = noise.NoiseModel(_camera(), None)
+    quiet = model.allowance(Detection(1, square, points, 0.1))
+    dim = model.allowance(Detection(1, square, points, 0.1, corner_sigma_px=0.5))
+    assert quiet.detector_px == pytest.approx(noise.prior_sigma_px(80.0))
+    assert dim.detector_px == pytest.approx(noise.MEASURED_SCALE * 0.5)
+    assert dim.camera_px == quiet.camera_px and dim.pad_px == quiet.pad_px
+    assert dim.independent_px2 - quiet.independent_px2 == pytest.approx(
+        dim.detector_px**2 - quiet.detector_px**2)

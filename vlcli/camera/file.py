@@ -135,11 +135,14 @@ def _build(data: dict, source: str, model: str, K: np.ndarray, dist: np.ndarray,
                          "(4, 5, 8, 12 or 14)", source=source, field="distortion_coefficients")
     metadata = dict(data.get("vl")) if isinstance(data.get("vl"), dict) else {}
     metadata.update(_model_error(data, metadata, source))
+    metadata.update(_readout(metadata, source))
     return CameraModel(width, height, float(fx), float(fy), float(cx), float(cy),
                        tuple(float(v) for v in dist), model, name, metadata)
 
 
 MAX_MODEL_ERROR_PX = 50.0  # a calibration error beyond this is not a calibration
+READOUT_FIELD = "rolling_shutter_ms"  # under ``vl:``: the sensor's readout, first row to last
+MAX_READOUT_MS = 500.0  # a readout slower than this is not a video camera's
 
 
 def _model_error(data: dict, metadata: dict, source: str) -> dict:
@@ -159,6 +162,20 @@ def _model_error(data: dict, metadata: dict, source: str) -> dict:
                              f"{MAX_MODEL_ERROR_PX:g}", source=source, field=field)
         out[key] = float(value)
     return out
+
+
+def _readout(metadata: dict, source: str) -> dict:
+    """The sensor's rolling-shutter readout, first row to last (``vl.rolling_shutter_ms``;
+    vlcli/estimation/rolling_shutter.py): a finite number of milliseconds, 0 (a global
+    shutter) to ``MAX_READOUT_MS``."""
+    if READOUT_FIELD not in metadata:
+        return {}
+    value = metadata[READOUT_FIELD]
+    if isinstance(value, bool) or not isinstance(value, (int, float)) \
+            or not math.isfinite(value) or not 0 <= value <= MAX_READOUT_MS:
+        raise InputError(f"{value!r} is not a readout time in milliseconds from 0 to "
+                         f"{MAX_READOUT_MS:g}", source=source, field=f"vl.{READOUT_FIELD}")
+    return {READOUT_FIELD: float(value)}
 
 
 def _load_ros(path: Path, text: str) -> CameraModel:

@@ -21,8 +21,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-READOUT_FIELD = "rolling_shutter_ms"  # the camera file's field, under ``vl:``
-MAX_READOUT_MS = 500.0  # a readout slower than this is not a video camera's
+from vlcli.camera.file import READOUT_FIELD
+
 ITERATIONS = 3  # the plane from the corrected corners: each step cuts its error ~100x
 
 

@@ -614,10 +614,12 @@ class Runner:
         ranged = store.rangefinder_at(frame.t_capture_s, vehicle_clock=True, max_gap_s=0.1)
         rng = ranged.distance_m if ranged is not None and ranged.in_range else None
         tel = self.link.telemetry()
-        res = self.pipeline.process(frame, att, rng)
+        velocity = _velocity(tel.local_position, frame.t_capture_s)
+        res = self.pipeline.process(frame, att, rng, velocity)
         # what the pipeline was given, so that a replay gets the same numbers (docs/logs.md)
         self.sinks.record("inputs", frame.t_capture_s,
-                          {"frame": frame.index, "attitude": att, "rangefinder_m": rng})
+                          {"frame": frame.index, "attitude": att, "rangefinder_m": rng,
+                           "velocity_ned_mps": velocity})
         self.result.compute_s.append(res.compute_s)
         self.clock.charge(self.opt.pipeline_charge_s)
         self._timing = (t_arrival, t_loop, self._vehicle_now(), frame.truth.get("render_s"))
@@ -874,6 +876,19 @@ class Runner:
                         latency_ms_median=round(r.latency_ms_median, 2),
                         pipeline_ms_median=round(r.compute_ms_median, 2),
                         latency_budget_ms=r.latency_budget_ms)
+
+
+VELOCITY_MAX_AGE_S = 0.5  # LOCAL_POSITION_NED comes at 20 Hz: older, it no longer says
+
+
+def _velocity(lp, t_capture_s: float) -> tuple[float, float, float] | None:
+    """The vehicle's velocity (local NED, m/s) at a frame's capture for the rolling shutter's
+    correction, from the latest LOCAL_POSITION_NED; None when there is none near that time."""
+    if lp is None or lp.time_boot_s is None \
+            or abs(lp.time_boot_s - t_capture_s) > VELOCITY_MAX_AGE_S:
+        return None
+    v = (float(lp.vx_mps), float(lp.vy_mps), float(lp.vz_mps))
+    return v if all(math.isfinite(x) for x in v) else None
 
 
 def _where(exc: BaseException) -> str:

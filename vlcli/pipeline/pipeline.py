@@ -16,6 +16,7 @@ from vlcli.camera import CameraModel
 from vlcli.errors import InputError, PluginError, VlError
 from vlcli.estimation.attitude import Attitude
 from vlcli.estimation.gate import GateResult, PoseGate
+from vlcli.estimation.rolling_shutter import CameraMotion
 from vlcli.frames import CameraMount
 from vlcli.pad import Pad
 from vlcli.plugin_calls import call, wrong
@@ -96,11 +97,13 @@ class Pipeline:
                              f"{self.camera.height_px} px", field=f"--source {source}")
 
     def estimate(self, detections: list[Detection], attitude=None,
-                 image_size_px: tuple[int, int] | None = None) -> GateResult:
+                 image_size_px: tuple[int, int] | None = None, motion=None) -> GateResult:
         """The camera's pose from the detections, through the validity gate (land never flies
-        on a pose it refuses), with the markers it dropped and its reason when there is none."""
+        on a pose it refuses), with the markers it dropped and its reason when there is none;
+        ``motion`` (the camera's over the frame) undoes a rolling shutter."""
         try:
-            return self.estimator.estimate(detections, attitude, image_size_px=image_size_px)
+            return self.estimator.estimate(detections, attitude, image_size_px=image_size_px,
+                                           motion=motion)
         except PluginError:
             raise
         except VlError as exc:
@@ -115,10 +118,24 @@ class Pipeline:
             raise wrong("detector", name, "detect", got, "a list of Detection")
         return tuple(got)
 
+    def camera_motion(self, attitude, velocity_ned_mps) -> CameraMotion | None:
+        """The camera's motion from the vehicle's attitude and body rates (ATTITUDE) and
+        velocity (LOCAL_POSITION_NED, m/s), through the mount; None without either."""
+        if attitude is None or velocity_ned_mps is None \
+                or not hasattr(attitude, "rollspeed_radps"):
+            return None
+        return CameraMotion.of_vehicle(
+            attitude.R_ned_body, velocity_ned_mps,
+            (attitude.rollspeed_radps, attitude.pitchspeed_radps, attitude.yawspeed_radps),
+            self.mount.R_body_cam, self.mount.t_body_cam_m)
+
     def measure(self, frame: Frame, attitude=None,
-                detections: tuple[Detection, ...] | None = None) -> Measured:
+                detections: tuple[Detection, ...] | None = None,
+                velocity_ned_mps=None) -> Measured:
         """Detection and estimation: per frame and independent of every other frame (replay
-        runs this part in parallel). ``detections`` already found skip the detector."""
+        runs this part in parallel). ``detections`` already found skip the detector;
+        ``velocity_ned_mps`` (the vehicle's, with ``attitude``'s rates) undoes a rolling
+        shutter the camera file states."""
         start = time.perf_counter()
         if detections is None:
             detections = self.detect(frame.image)
@@ -127,7 +144,8 @@ class Pipeline:
             prior = None if attitude is None else Attitude(attitude.roll_rad, attitude.pitch_rad,
                                                            self.mount.R_body_cam)
             h, w = frame.image.shape[:2]
-            result = self.estimate(list(detections), prior, image_size_px=(w, h))
+            result = self.estimate(list(detections), prior, image_size_px=(w, h),
+                                   motion=self.camera_motion(attitude, velocity_ned_mps))
             pose, rejected = result.pose, result.rejected_ids
             if pose is None:
                 reason = result.reason or "no pose from markers " + ", ".join(
@@ -163,11 +181,13 @@ class Pipeline:
             raise wrong("filter", name, "state", state, "a TargetState")
         return state
 
-    def process(self, frame: Frame, attitude=None,
-                rangefinder_m: float | None = None) -> FrameResult:
-        """One frame; ``attitude`` (a :class:`vlcli.mavlink.telemetry.Attitude`) and
-        ``rangefinder_m`` at its capture time, ``None`` when unknown."""
-        return self.fuse(self.measure(frame, attitude), attitude, rangefinder_m)
+    def process(self, frame: Frame, attitude=None, rangefinder_m: float | None = None,
+                velocity_ned_mps=None) -> FrameResult:
+        """One frame; ``attitude`` (a :class:`vlcli.mavlink.telemetry.Attitude`),
+        ``rangefinder_m`` and ``velocity_ned_mps`` at its capture time, ``None`` when
+        unknown."""
+        return self.fuse(self.measure(frame, attitude, velocity_ned_mps=velocity_ned_mps),
+                         attitude, rangefinder_m)
 
     def predict(self, t_s: float) -> TargetState:
         call("filter", self.names.get("filter"), "predict", self.filter.predict, t_s)

@@ -34,7 +34,9 @@ def read_log(path: str | Path, *, pad=None, camera=None, mount: CameraMount | No
     for r in log.read("inputs", valid=_input):
         v = r.value
         rng = v.get("rangefinder_m")
-        rec.inputs[v["frame"]] = Inputs(v.get("attitude"), None if rng is None else float(rng))
+        vel = v.get("velocity_ned_mps")
+        rec.inputs[v["frame"]] = Inputs(v.get("attitude"), None if rng is None else float(rng),
+                                        None if vel is None else tuple(map(float, vel)))
     if rec.inputs:
         rec.used.append(f"attitude and rangefinder as the flight's pipeline got them, "
                         f"{len(rec.inputs)} frames (inputs.jsonl)")
@@ -73,12 +75,15 @@ def _attitude(v) -> bool:
 
 
 def _input(v) -> bool:
-    """An inputs.jsonl value: the frame index, its attitude (or null), its range (or null)."""
+    """An inputs.jsonl value: the frame index, its attitude (or null), its range (or null),
+    the vehicle's velocity (or null, or absent: logs before the rolling shutter's)."""
     if not isinstance(v, dict) or not isinstance(v.get("frame"), int) \
             or isinstance(v["frame"], bool):
         return False
-    att, rng = v.get("attitude"), v.get("rangefinder_m")
-    return (att is None or _attitude(att)) and (rng is None or (_number(rng) and rng >= 0))
+    att, rng, vel = v.get("attitude"), v.get("rangefinder_m"), v.get("velocity_ned_mps")
+    return (att is None or _attitude(att)) and (rng is None or (_number(rng) and rng >= 0)) \
+        and (vel is None or (isinstance(vel, (list, tuple)) and len(vel) == 3
+                             and all(_number(x) for x in vel)))
 
 
 def _telemetry(log: Log) -> TelemetryStore | None:

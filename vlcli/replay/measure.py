@@ -46,6 +46,7 @@ class Job:
     ref: FrameRef
     attitude: object = None  # the estimator's prior
     detections: tuple | None = None  # per spec, from an earlier pass
+    velocity_ned_mps: tuple | None = None  # the vehicle's (a rolling shutter's correction)
 
 
 @dataclass(frozen=True)
@@ -196,7 +197,8 @@ def _measure_chunk(part: list[Job], preview_args: tuple | None = None):
         row = []
         for i, (p, det) in enumerate(zip(pipelines, detectors)):
             given = job.detections[i] if job.detections is not None else found.get(det)
-            m = p.measure(frame, job.attitude, detections=given)
+            m = p.measure(frame, job.attitude, detections=given,
+                          velocity_ned_mps=job.velocity_ned_mps)
             if det not in found:
                 found[det] = m.detections
             row.append(m)

@@ -29,6 +29,7 @@ class Inputs:
 
     attitude: Any = None  # vlcli.mavlink.telemetry.Attitude
     rangefinder_m: float | None = None
+    velocity_ned_mps: tuple | None = None  # LOCAL_POSITION_NED's (the rolling shutter's)
 
 
 @dataclass

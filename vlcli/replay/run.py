@@ -81,7 +81,7 @@ def replay(rec: Recording, specs: list[Spec], *, jobs: int = 1, offset_s: float 
                              r.truth) for r in refs]
         inputs = [_inputs(rec, r) for r in refs]
         _overlap_note(rec, refs, inputs, telemetry_info)
-        jobs_ = [Job(r, i.attitude, None if given is None else given[k])
+        jobs_ = [Job(r, i.attitude, None if given is None else given[k], i.velocity_ned_mps)
                  for k, (r, i) in enumerate(zip(refs, inputs))]
         pipelines = [Pipeline.from_plugins(rec.pad, rec.camera, rec.mount,
                                            detector=s.detector, estimator=s.estimator,

@@ -19,6 +19,8 @@ telemetry); ``Frame.truth`` holds the true pose and marker corners, and the vehi
 
 from __future__ import annotations
 
+import dataclasses
+
 import math
 import time
 
@@ -383,6 +385,9 @@ def real_world(scenario, camera: CameraModel, pad: Pad) -> dict:
     calibrated = calibration_of(camera, scenario.seed, centre_sigma_px=w.calibration_centre_px,
                                 focal_sigma=w.calibration_focal,
                                 radial_sigma_px=w.calibration_radial_px)
+    if w.rolling_shutter_ms > 0:  # its camera file states the readout, as a user's would
+        calibrated = dataclasses.replace(calibrated, metadata={
+            **calibrated.metadata, "rolling_shutter_ms": float(w.rolling_shutter_ms)})
     # The pad's top edge (+y) faces compass pad.yaw_deg, +x faces 90 degrees clockwise of it.
     sun_pad_deg = 90.0 - (w.sun_azimuth_deg - scenario.pad.yaw_deg)
     effects = {"rolling_shutter_s": w.rolling_shutter_ms / 1000, "light_level": w.light_level,

@@ -321,7 +321,6 @@ def gate_report(shots, rendered, page: str) -> list[str]:
         printed = c["board"] if shot.target == "charuco" else c["pad"]
         if not dets or (wrong is not None and not wrong.testable(d.marker_id for d in dets)):
             return None
-        gate.noise.motion_known = False
         result = gate.estimate(dets, attitude=_attitude(shot, shot.pose(printed)),
                                image_size_px=size,
                                motion=camera_motion(shot, conditions(shot.seed), printed))

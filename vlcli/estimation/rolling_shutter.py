@@ -23,7 +23,8 @@ import numpy as np
 
 from vlcli.camera.file import READOUT_FIELD
 
-ITERATIONS = 3  # the plane from the corrected corners: each step cuts its error ~100x
+ITERATIONS = 4  # at most: the plane from the corrected corners, each step cuts the error ~25x
+CONVERGED_PX = 1e-3  # no further step once the corners move less than this
 
 
 def readout_s(camera) -> float:
@@ -83,59 +84,109 @@ def _rotate(vectors: np.ndarray, rotvec: np.ndarray) -> np.ndarray:
 def undo(detections, camera, motion: CameraMotion, readout: float) -> list:
     """``detections`` with their corners moved to the frame's time (new :class:`Detection`
     objects; the pad points unchanged). A marker whose plane cannot be found keeps its
-    corners."""
-    import cv2
-
+    corners. All markers are worked on together (a frame's few dozen corners: numpy's call
+    overhead, not arithmetic, is the cost)."""
     dets = list(detections)
     if not dets or readout <= 0 or motion is None or not motion.finite:
         return dets
     corners = np.concatenate([np.asarray(d.corners_px, float).reshape(-1, 2) for d in dets])
+    xy = np.concatenate([np.asarray(d.points_pad_m, float)[:, :2] for d in dets])
+    counts = [len(d.points_pad_m) for d in dets]
+    which = np.repeat(np.arange(len(dets)), counts)
     rays = np.column_stack([camera.undistort_points(corners), np.ones(len(corners))])
     dt = row_time_s(corners[:, 1], camera.height_px, readout)
     turned = _rotate(rays, np.outer(dt, motion.omega_cam_radps))  # Rot(omega dt) ray
     moved = np.outer(dt, motion.v_cam_mps)  # v dt
-    out, i = [], 0
-    for d in dets:
-        n = len(d.points_pad_m)
-        xy = np.asarray(d.points_pad_m, float)[:, :2]
-        r, m = turned[i:i + n], moved[i:i + n]
-        points = rays[i:i + n]
-        ok = True
-        for _ in range(ITERATIONS):
-            H, _ = cv2.findHomography(xy, points[:, :2] / points[:, 2:3], 0)
-            plane = _plane(H, xy.mean(axis=0))
-            if plane is None:
-                ok = False
-                break
-            normal, distance = plane
-            # the ray seen at dt, its point on the plane at the frame's time:
-            # n . (s Rot(omega dt) ray + v dt) = distance
-            s = (distance - m @ normal) / (r @ normal)
-            points = s[:, None] * r + m
-        if ok and np.all(points[:, 2] > 0) and np.all(np.isfinite(points)):
-            px = camera.project(points)
-            out.append(replace(d, corners_px=px))
-        else:
-            out.append(d)
-        i += n
-    return out
+    fit = _Homographies(xy, counts)
+    # the rotation's part needs no depth: the planes start from the rays turned back
+    image, ok = turned[:, :2] / turned[:, 2:3], np.ones(len(dets), bool)
+    points = turned
+    for _ in range(ITERATIONS):
+        normal, distance, good = fit.planes(image)
+        ok &= good
+        n, d = normal[which], distance[which]
+        # the ray seen at dt, its point on the plane at the frame's time:
+        # n . (s Rot(omega dt) ray + v dt) = d
+        with np.errstate(invalid="ignore", divide="ignore"):
+            depth = (d - (moved * n).sum(axis=1)) / (turned * n).sum(axis=1)
+            points = depth[:, None] * turned + moved
+            moved_to = points[:, :2] / points[:, 2:3]
+        change = np.abs(np.nan_to_num(moved_to - image, nan=np.inf)).max()
+        image = moved_to
+        if change * camera.fx < CONVERGED_PX:
+            break
+    fine = ok & np.logical_and.reduceat(np.isfinite(points).all(axis=1) & (points[:, 2] > 0),
+                                        fit.starts)
+    use = fine[which]
+    px = camera.project(np.where(use[:, None], points, rays))
+    return [replace(d, corners_px=px[i:i + n]) if good else d
+            for d, i, n, good in zip(dets, fit.starts, counts, fine)]
 
 
-def _plane(H, centre_xy) -> tuple[np.ndarray, float] | None:
-    """The pad plane in the camera frame (unit normal, distance) from a pad-to-normalised-image
-    homography, ``H = lambda [r1 r2 t]``, its sign such that the pad point ``centre_xy`` is in
-    front of the camera."""
-    if H is None or not np.all(np.isfinite(H)):
-        return None
-    h1, h2, h3 = H[:, 0], H[:, 1], H[:, 2]
-    scale = (np.linalg.norm(h1) + np.linalg.norm(h2)) / 2
-    if scale <= 0:
-        return None
-    if (H @ np.append(centre_xy, 1.0))[2] < 0:
-        h1, h2, h3 = -h1, -h2, -h3
-    normal = np.cross(h1, h2)
-    norm = np.linalg.norm(normal)
-    if norm <= 0:
-        return None
-    normal /= norm
-    return normal, float(normal @ (h3 / scale))
+class _Homographies:
+    """Each marker's pad-to-normalised-image homography, ``h33 = 1``, and the pad plane it
+    gives: the four-corner markers solved exactly, all at once; others by least squares
+    (OpenCV)."""
+
+    def __init__(self, xy: np.ndarray, counts) -> None:
+        self.xy, self.counts = xy, list(counts)
+        self.starts = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(int)
+        self.four = np.array([j for j, c in enumerate(counts) if c == 4], int)
+        self.others = [j for j, c in enumerate(counts) if c > 4]
+        self.idx = (self.starts[self.four][:, None] + np.arange(4)).ravel()
+        x, y = xy[self.idx, 0].reshape(-1, 4), xy[self.idx, 1].reshape(-1, 4)
+        self.x, self.y = x, y
+        one, zero = np.ones_like(x), np.zeros_like(x)
+        self.A = np.concatenate([
+            np.stack([x, y, one, zero, zero, zero, zero, zero], axis=-1),
+            np.stack([zero, zero, zero, x, y, one, zero, zero], axis=-1)], axis=1)
+        self.centres = np.column_stack([np.add.reduceat(xy, self.starts) /
+                                        np.asarray(counts, float)[:, None],
+                                        np.ones(len(counts))])
+
+    def homographies(self, image: np.ndarray) -> np.ndarray:
+        import cv2
+
+        H = np.full((len(self.counts), 3, 3), np.nan)
+        if len(self.four):
+            u = image[self.idx, 0].reshape(-1, 4)
+            v = image[self.idx, 1].reshape(-1, 4)
+            A = self.A.copy()
+            A[:, :4, 6], A[:, :4, 7] = -u * self.x, -u * self.y
+            A[:, 4:, 6], A[:, 4:, 7] = -v * self.x, -v * self.y
+            b = np.concatenate([u, v], axis=1)[..., None]
+            try:
+                h = np.linalg.solve(A, b)[..., 0]
+            except np.linalg.LinAlgError:  # a degenerate marker: the others one by one
+                h = np.full((len(self.four), 8), np.nan)
+                for k in range(len(self.four)):
+                    try:
+                        h[k] = np.linalg.solve(A[k], b[k])[:, 0]
+                    except np.linalg.LinAlgError:
+                        pass
+            H[self.four] = np.concatenate([h, np.ones((len(h), 1))], axis=1).reshape(-1, 3, 3)
+        for j in self.others:
+            s = slice(self.starts[j], self.starts[j] + self.counts[j])
+            found, _ = cv2.findHomography(self.xy[s], image[s], 0)
+            if found is not None:
+                H[j] = found
+        return H
+
+    def planes(self, image: np.ndarray):
+        """The pad plane in the camera frame per marker: unit normals (M, 3), distances (M,)
+        and which are valid (M,), from ``H = lambda [r1 r2 t]``, signed so that the marker's
+        centre is in front of the camera."""
+        H = self.homographies(image)
+        h1, h2, h3 = H[:, :, 0], H[:, :, 1], H[:, :, 2]
+        front = (H[:, 2, :] * self.centres).sum(axis=1)
+        h3 = np.where((front < 0)[:, None], -h3, h3)
+        scale = (np.sqrt((h1 * h1).sum(axis=1)) + np.sqrt((h2 * h2).sum(axis=1))) / 2
+        normal = np.column_stack([h1[:, 1] * h2[:, 2] - h1[:, 2] * h2[:, 1],
+                                  h1[:, 2] * h2[:, 0] - h1[:, 0] * h2[:, 2],
+                                  h1[:, 0] * h2[:, 1] - h1[:, 1] * h2[:, 0]])
+        norm = np.sqrt((normal * normal).sum(axis=1))
+        with np.errstate(invalid="ignore", divide="ignore"):
+            normal = normal / norm[:, None]
+            distance = (normal * h3).sum(axis=1) / scale
+        good = np.isfinite(distance) & (scale > 0) & (norm > 0)
+        return np.where(good[:, None], normal, 0.0), np.where(good, distance, 0.0), good

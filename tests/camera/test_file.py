@@ -231,7 +231,8 @@ def test_the_rolling_shutter_readout_a_camera_file_states(tmp_path):
 @pytest.mark.parametrize("value", [".nan", "-1", "1e4", ".inf", "'fast'", "true"])
 def test_a_bad_rolling_shutter_readout_names_the_field(tmp_path, value):
     path = tmp_path / "bad.yaml"
-    path.write_text("image_width: 640\nimage_height: 480\ncamera_matrix: [450,0,320,0,450,240,0,0,1]\n"
+    path.write_text("image_width: 640\nimage_height: 480\n"
+                    "camera_matrix: [450,0,320,0,450,240,0,0,1]\n"
                     f"vl:\n  rolling_shutter_ms: {value}\n")
     with pytest.raises(InputError) as info:
         load_camera(path)
@@ -245,7 +246,8 @@ def test_a_bad_rolling_shutter_readout_is_one_error_line(tmp_path):
     from vlcli.cli import app
 
     path = tmp_path / "bad.yaml"
-    path.write_text("image_width: 640\nimage_height: 480\ncamera_matrix: [450,0,320,0,450,240,0,0,1]\n"
+    path.write_text("image_width: 640\nimage_height: 480\n"
+                    "camera_matrix: [450,0,320,0,450,240,0,0,1]\n"
                     "vl:\n  rolling_shutter_ms: -3\n")
     result = CliRunner().invoke(app, ["locate", str(tmp_path / "x.png"), "--pad", "aruco-8",
                                       "--camera", str(path)])

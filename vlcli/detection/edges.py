@@ -148,7 +148,8 @@ def _undistorted_corners(camera, points_px: np.ndarray, ok: np.ndarray):
         corner = (p0 + u[..., None] * d0).reshape(-1, 2) / camera.fx
     finite = np.isfinite(corner).all(axis=1)
     if finite.all():
-        return camera.project(np.column_stack([corner, np.ones(len(corner))])).reshape(m, 4, 2), rss
+        pts = np.column_stack([corner, np.ones(len(corner))])
+        return camera.project(pts).reshape(m, 4, 2), rss
     out = np.full((m * 4, 2), np.nan)
     if finite.any():
         out[finite] = camera.project(np.column_stack([corner[finite],

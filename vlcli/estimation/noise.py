@@ -339,8 +339,9 @@ class NoiseModel:
         if self.readout_s > 0:
             how = "undone by the camera's motion" if self.motion_known \
                 else "the camera's motion unknown"
-            shutter = (f" + rolling shutter {_px(rms(math.sqrt(a.shutter_px2) for a in allowances))}"
-                       f" ({1000 * self.readout_s:g} ms readout, {how})")
+            part = rms(math.sqrt(a.shutter_px2) for a in allowances)
+            shutter = (f" + rolling shutter {_px(part)} ({1000 * self.readout_s:g} ms readout, "
+                       f"{how})")
         return (f"allowed {_px(total)} px = corner noise {_px(det)} + camera model {_px(cam)} "
                 f"({self.camera_error(image_size_px).source}) + pad tolerance {_px(pad)} "
                 f"({self.pad_source} {tol} mm){shutter}, in quadrature")

@@ -71,7 +71,7 @@ class CameraMotion:
         return all(math.isfinite(x) for x in self.v_cam_mps + self.omega_cam_radps)
 
 
-def _rotate(vectors: np.ndarray, rotvec: np.ndarray) -> np.ndarray:
+def rotate(vectors: np.ndarray, rotvec: np.ndarray) -> np.ndarray:
     """Rodrigues' formula, one rotation vector (N, 3) per vector (N, 3)."""
     theta = np.linalg.norm(rotvec, axis=1, keepdims=True)
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -95,7 +95,7 @@ def undo(detections, camera, motion: CameraMotion, readout: float) -> list:
     which = np.repeat(np.arange(len(dets)), counts)
     rays = np.column_stack([camera.undistort_points(corners), np.ones(len(corners))])
     dt = row_time_s(corners[:, 1], camera.height_px, readout)
-    turned = _rotate(rays, np.outer(dt, motion.omega_cam_radps))  # Rot(omega dt) ray
+    turned = rotate(rays, np.outer(dt, motion.omega_cam_radps))  # Rot(omega dt) ray
     moved = np.outer(dt, motion.v_cam_mps)  # v dt
     fit = _Homographies(xy, counts)
     # the rotation's part needs no depth: the planes start from the rays turned back

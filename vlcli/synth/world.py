@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from vlcli.camera import CameraModel
+from vlcli.estimation import rolling_shutter
 from vlcli.geometry import CameraPose
 
 SUN_DIAMETER_RAD = 0.0093  # the sun's angular size: a shadow's penumbra
@@ -43,16 +44,6 @@ class Motion:
                           pose.t_pad_cam_m + np.asarray(self.v_pad_mps, float) * dt_s)
 
 
-def _rotate(vectors: np.ndarray, rotvec: np.ndarray) -> np.ndarray:
-    """Rodrigues' formula, one rotation vector (N, 3) per vector (N, 3)."""
-    theta = np.linalg.norm(rotvec, axis=1, keepdims=True)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        k = np.where(theta > 1e-15, rotvec / theta, 0.0)
-    c, s = np.cos(theta), np.sin(theta)
-    return (vectors * c + np.cross(k, vectors) * s
-            + k * np.sum(k * vectors, axis=1, keepdims=True) * (1 - c))
-
-
 def camera_points(points_pad: np.ndarray, pose: CameraPose, motion: Motion | None = None,
                   dt_s: np.ndarray | float = 0.0) -> np.ndarray:
     """Pad-frame points (N, 3) in the camera frame at ``pose`` moved on ``dt_s`` (per point)."""
@@ -62,14 +53,13 @@ def camera_points(points_pad: np.ndarray, pose: CameraPose, motion: Motion | Non
     dt = np.broadcast_to(np.asarray(dt_s, float), (len(p),))[:, None]
     centre = pose.t_pad_cam_m + np.asarray(motion.v_pad_mps, float) * dt
     cam0 = (p - centre) @ pose.R_pad_cam  # R^T (p - c) per row
-    return _rotate(cam0, -np.asarray(motion.omega_cam_radps, float) * dt)
+    return rolling_shutter.rotate(cam0, -np.asarray(motion.omega_cam_radps, float) * dt)
 
 
 def row_time_s(rows_px: np.ndarray, camera: CameraModel, readout_s: float) -> np.ndarray:
     """When each image row is exposed, relative to the middle row (the frame's time): the
     rows are read one after another, top to bottom, over ``readout_s``."""
-    line_s = readout_s / max(camera.height_px - 1, 1)
-    return (np.asarray(rows_px, float) - (camera.height_px - 1) / 2) * line_s
+    return rolling_shutter.row_time_s(rows_px, camera.height_px, readout_s)
 
 
 def scene_points(points_xy: np.ndarray, surface: Surface | None) -> np.ndarray:

@@ -255,3 +255,23 @@ def test_a_log_without_inputs_counts_malformed_telemetry_lines(flight_copy):
     s = json.loads(result.stdout)
     assert "attitude and rangefinder interpolated from telemetry.jsonl" in s["used"]
     assert "skipped 2 malformed lines in telemetry.jsonl (lines 4, 7)" in s["skipped"]
+
+
+def test_the_vehicles_velocity_is_recorded_and_replayed(flight_copy):
+    """Each frame's inputs carry the LOCAL_POSITION_NED velocity the pipeline was given (for a
+    rolling shutter's correction), and the replay hands the same back; a bad one is a
+    malformed line."""
+    lines = (flight_copy / "inputs.jsonl").read_text().splitlines()
+    values = [json.loads(line)["value"] for line in lines]
+    with_velocity = [v for v in values if v.get("velocity_ned_mps") is not None]
+    assert len(with_velocity) > len(values) / 2
+    rec = read_log(flight_copy)
+    v = with_velocity[0]
+    assert rec.inputs[v["frame"]].velocity_ned_mps == pytest.approx(tuple(v["velocity_ned_mps"]))
+    bad = json.loads(lines[0])
+    bad["value"]["velocity_ned_mps"] = [1.0, "x", 0.0]
+    lines[0] = json.dumps(bad)
+    (flight_copy / "inputs.jsonl").write_text("\n".join(lines) + "\n")
+    rec = read_log(flight_copy)
+    assert bad["value"]["frame"] not in rec.inputs
+    assert any("inputs.jsonl (line 1)" in s for s in rec.skipped)

@@ -52,3 +52,11 @@ def test_a_pad_out_of_view_at_the_hand_over_is_found_by_climbing(fly, autopilot)
     states = [e.state for e in sink.events if e.kind == "state"]
     assert states.index("approach") > states.index("search")
     assert summary["landed"] and summary["touchdown_error_m"] < 0.05
+
+
+def test_the_truth_fed_baseline_lands(fly):
+    """bench/land.py's baseline: the target from the simulator's truth (the pipeline's stand-in
+    takes the frame's inputs as the camera pipeline does, the vehicle's velocity included)."""
+    summary, _ = fly({"seed": 2}, truth_fed=True, start_height_m=3.0)
+    assert summary["landed"] is True
+    assert summary["touchdown_error_m"] < 0.1

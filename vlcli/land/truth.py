@@ -21,7 +21,8 @@ class TruthPipeline:
     def check_frame_size(self, frame, source: str) -> None:
         self.inner.check_frame_size(frame, source)
 
-    def process(self, frame, attitude=None, rangefinder_m=None) -> FrameResult:
+    def process(self, frame, attitude=None, rangefinder_m=None,
+                velocity_ned_mps=None) -> FrameResult:
         start = time.perf_counter()
         rel = np.asarray(self.placement.origin_ned_m, dtype=float) - np.asarray(
             frame.truth["p_ned_m"], dtype=float)

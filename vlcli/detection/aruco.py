@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from vlcli.pad import dictionaries
-from vlcli.detection.edges import refine_quads, refine_quads_sigma
+from vlcli.detection.edges import refine_quads_sigma
 from vlcli.detection.small_markers import SmallMarkerReader, edge_px, worth_reading
 from vlcli.errors import InputError
 from vlcli.pad import Marker, Pad
@@ -149,7 +149,7 @@ class ArucoPadDetector:
                         k = int(np.argmin(((centres - corners.mean(axis=0)) ** 2).sum(axis=1)))
                         sigma[(name, marker.id)] = sigmas[len(keys) + k]
         if self._nested_detectors:
-            self._recover_outer_markers(gray, found)
+            self._recover_outer_markers(gray, found, sigma)
         out = []
         for key, corners in found.items():
             entry = self._entries[key]
@@ -192,7 +192,7 @@ class ArucoPadDetector:
         rejected = np.array(rejected, dtype=np.float64).reshape(-1, 4, 2)
         return found, rejected
 
-    def _recover_outer_markers(self, gray: np.ndarray, found: dict) -> None:
+    def _recover_outer_markers(self, gray: np.ndarray, found: dict, sigma: dict) -> None:
         """Look again for each outer marker whose nested marker was found but it was not."""
         queue = list(found)
         while queue:
@@ -200,10 +200,10 @@ class ArucoPadDetector:
             outer = entry.outer
             if outer is None or (outer.dictionary, outer.id) in found:
                 continue
-            corners = self._find_outer(gray, entry, found[(entry.marker.dictionary,
-                                                           entry.marker.id)])
-            if corners is not None:
-                found[(outer.dictionary, outer.id)] = corners
+            got = self._find_outer(gray, entry, found[(entry.marker.dictionary,
+                                                       entry.marker.id)])
+            if got is not None:
+                found[(outer.dictionary, outer.id)], sigma[(outer.dictionary, outer.id)] = got
                 queue.append((outer.dictionary, outer.id))
 
     def _find_outer(self, gray: np.ndarray, inner: _Entry, inner_px: np.ndarray):
@@ -233,11 +233,12 @@ class ArucoPadDetector:
         for c, marker_id in zip(corners, () if ids is None else ids.ravel()):
             if int(marker_id) == outer.id:
                 corners = c.reshape(1, 4, 2).astype(np.float64) + np.array([x0, y0], dtype=float)
-                if self.refine:
-                    corners = refine_quads(gray, corners, np.ones(1, dtype=bool),
-                                           _REACH_CELLS * edge_px(corners) / outer.cells,
-                                           self.camera)
-                return corners[0]
+                if not self.refine:
+                    return corners[0], math.nan
+                corners, s = refine_quads_sigma(gray, corners, np.ones(1, dtype=bool),
+                                                _REACH_CELLS * edge_px(corners) / outer.cells,
+                                                self.camera)
+                return corners[0], float(s[0])
         return None
 
 

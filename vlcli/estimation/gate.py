@@ -57,6 +57,8 @@ from vlcli.plugin_calls import call, wrong
 ALPHA = 1e-6  # how often a test may refuse a good frame under the noise model
 MODEL_PX = noise.DEFAULT_PROJECTION_PX  # a camera file that states no error of its own
 UNCALIBRATED_MODEL_FRACTION = noise.UNCALIBRATED_MODEL_FRACTION
+DROP_MIN_MARKERS = 2  # the robust step: markers left after dropping one ...
+DROP_MIN_SHARE = 2.0  # ... holding at least twice the dropped marker's corners
 
 
 @dataclass(frozen=True)
@@ -67,6 +69,7 @@ class GateResult:
     used_ids: tuple[int, ...]  # the markers the pose rests on
     rejected_ids: tuple[int, ...]  # detected markers that disagreed, dropped
     reason: str | None = None  # why no pose, naming the markers and the error
+    dropped_id: int | None = None  # the one marker the robust step dropped (step 6), if any
 
     @property
     def found(self) -> bool:
@@ -284,8 +287,11 @@ class PoseGate:
             members, why = tuple(range(len(dets))), None  # all agree: no vote needed
         else:
             members, why = self._consistent_set(dets, sigmas, attitude)
+        dropped = None
         if members is None:
-            return GateResult(None, (), tuple(d.marker_id for d in dets), why)
+            members, dropped = self._drop_one(dets, sigmas, attitude)
+            if members is None:
+                return GateResult(None, (), tuple(d.marker_id for d in dets), why)
         used = [dets[i] for i in members]
         rejected = [i for i in range(len(dets)) if i not in members]
         pose = first if not rejected else self._run(used, attitude, image_size_px)
@@ -299,6 +305,10 @@ class PoseGate:
                               f"the {self.name} estimator put the camera below the pad "
                               f"(height {pose.t_pad_cam_m[2]:.3f} m) from markers "
                               f"{_ids(dets, members)}")
+        if dropped is not None:
+            pose = _with_notes(pose, (dropped[1],))
+            return GateResult(_yaw_checked(pose, used), tuple(pose.marker_ids), rejected_ids,
+                              dropped_id=dets[dropped[0]].marker_id)
         if rejected:
             pose = _with_notes(pose, self._rejection_notes(dets, sigmas, members, attitude))
         return GateResult(_yaw_checked(pose, used), tuple(pose.marker_ids), rejected_ids)
@@ -437,6 +447,62 @@ class PoseGate:
             return None, self._refusal(dets, sigmas, attitude, "they do not fit one pose",
                                        members)
         return members, None
+
+    def _drop_one(self, dets, sigmas, attitude):
+        """The robust step (6): one marker dropped when the rest then pass the test, and
+        either they outvote it (the worst of the fit of all, by its share of the chi-square;
+        at least two markers left, with twice its corners) or it is the one marker whose
+        corners fit no pose even alone. ``(members, (index, note))``, or ``(None, None)``:
+        the refusal stands. One marker only, never two."""
+        counts = [len(d.points_pad_m) for d in dets]
+        best = None
+        for hyp in self._model.fit(dets, sigmas, attitude):
+            parts = [noise.chi2_of(r, a.independent_px2, a.shared_px2) if front else math.inf
+                     for (r, _, front), a in zip(self._residuals(hyp.params, dets), sigmas)]
+            if best is None or sum(parts) < sum(best):
+                best = parts
+        if best is None:
+            return None, None
+        worst = int(np.argmax(best))
+        rest = tuple(i for i in range(len(dets)) if i != worst)
+        why = "outnumbered"
+        if len(rest) < DROP_MIN_MARKERS or \
+                sum(counts[i] for i in rest) < DROP_MIN_SHARE * counts[worst]:
+            # too few to outvote it: dropped only if its corners are no square's image at all
+            # (a detector's blunder; a wrong pad file's markers are real squares, each fits)
+            fits = [self._fits_alone(d, a, attitude) for d, a in zip(dets, sigmas)]
+            alone = [i for i, ok in enumerate(fits) if ok is False]
+            if len(alone) != 1 or None in fits:
+                return None, None
+            worst, why = alone[0], "alone"
+            rest = tuple(i for i in range(len(dets)) if i != worst)
+        kept, kept_sigmas = [dets[i] for i in rest], [sigmas[i] for i in rest]
+        hyps = [h for h in self._model.fit(kept, kept_sigmas, attitude)
+                if self._passes(h.params, kept, kept_sigmas)]
+        if not hyps:
+            return None, None
+        d = dets[worst]
+        ((r, _, front),) = self._residuals(hyps[0].params, [d])
+        kept_ids = ("markers " if len(rest) > 1 else "marker ") + _ids(dets, rest)
+        text = (f"marker {d.marker_id} dropped: the markers together fail the chi-square test "
+                f"(its corners add {best[worst]:.3g} of {sum(best):.3g}, the limit "
+                f"{chi2_limit(2 * sum(counts) - self._model.k):.3g}); "
+                + (f"without it {kept_ids} pass" if why == "outnumbered" else
+                   "its corners fit no pose even alone (the detector's quadrilateral is wrong) "
+                   f"and {kept_ids} " + ("pass" if len(rest) > 1 else "passes")))
+        if front:
+            rms = math.sqrt(float(np.vdot(r, r)) / (2 * len(r)))
+            text += (f", and its corners lie {rms:.3g} px RMS per axis from where they put "
+                     f"them ({self._allowed(rms, [self._allowances[worst]])})")
+        return rest, (worst, text)
+
+    def _fits_alone(self, det, sigma, attitude) -> bool | None:
+        """Whether one marker's corners pass the test on their own; None when they cannot
+        fail it (no degrees of freedom left: a homography, or too few corners)."""
+        if 2 * len(det.points_pad_m) <= self._model.k:
+            return None
+        return any(self._passes(h.params, [det], [sigma])
+                   for h in self._model.fit([det], [sigma], attitude))
 
     def _refusal(self, dets, sigmas, attitude, what: str, members=None) -> str:
         members = tuple(range(len(dets))) if members is None else members

@@ -59,6 +59,7 @@ MODEL_PX = noise.DEFAULT_PROJECTION_PX  # a camera file that states no error of 
 UNCALIBRATED_MODEL_FRACTION = noise.UNCALIBRATED_MODEL_FRACTION
 DROP_MIN_MARKERS = 2  # the robust step: markers left after dropping one ...
 DROP_MIN_SHARE = 2.0  # ... holding at least twice the dropped marker's corners
+DROP_KEPT_ALPHA = 0.01  # too few to outvote it: each kept marker alone fits at least this well
 
 
 @dataclass(frozen=True)
@@ -452,8 +453,11 @@ class PoseGate:
         """The robust step (6): one marker dropped when the rest then pass the test, and
         either they outvote it (the worst of the fit of all, by its share of the chi-square;
         at least two markers left, with twice its corners) or it is the one marker whose
-        corners fit no pose even alone. ``(members, (index, note))``, or ``(None, None)``:
+        corners fit no pose even alone while each of the others alone fits well (p >=
+        ``DROP_KEPT_ALPHA``): a wrong pad file's markers are real squares, each fits alone. ``(members, (index, note))``, or ``(None, None)``:
         the refusal stands. One marker only, never two."""
+        if len(dets) < 2:
+            return None, None
         counts = [len(d.points_pad_m) for d in dets]
         best = None
         for hyp in self._model.fit(dets, sigmas, attitude):
@@ -470,9 +474,10 @@ class PoseGate:
                 sum(counts[i] for i in rest) < DROP_MIN_SHARE * counts[worst]:
             # too few to outvote it: dropped only if its corners are no square's image at all
             # (a detector's blunder; a wrong pad file's markers are real squares, each fits)
-            fits = [self._fits_alone(d, a, attitude) for d, a in zip(dets, sigmas)]
-            alone = [i for i, ok in enumerate(fits) if ok is False]
-            if len(alone) != 1 or None in fits:
+            p = [self._alone(d, a, attitude) for d, a in zip(dets, sigmas)]
+            alone = [i for i, pi in enumerate(p) if pi is not None and pi < ALPHA]
+            if None in p or len(alone) != 1 or \
+                    any(pi < DROP_KEPT_ALPHA for i, pi in enumerate(p) if i != alone[0]):
                 return None, None
             worst, why = alone[0], "alone"
             rest = tuple(i for i in range(len(dets)) if i != worst)
@@ -496,13 +501,18 @@ class PoseGate:
                      f"them ({self._allowed(rms, [self._allowances[worst]])})")
         return rest, (worst, text)
 
-    def _fits_alone(self, det, sigma, attitude) -> bool | None:
-        """Whether one marker's corners pass the test on their own; None when they cannot
-        fail it (no degrees of freedom left: a homography, or too few corners)."""
-        if 2 * len(det.points_pad_m) <= self._model.k:
+    def _alone(self, det, sigma, attitude) -> float | None:
+        """The p-value of one marker's corners fitted on their own (the chi-square test's
+        tail); None when they cannot fail it (no degrees of freedom left: a homography, or
+        too few corners) or no pose was found to test."""
+        from scipy.stats import chi2
+
+        dof = 2 * len(det.points_pad_m) - self._model.k
+        hyps = self._model.fit([det], [sigma], attitude) if dof > 0 else []
+        if not hyps:
             return None
-        return any(self._passes(h.params, [det], [sigma])
-                   for h in self._model.fit([det], [sigma], attitude))
+        best = min(self._chi2(h.params, [det], [sigma])[0] for h in hyps)
+        return float(chi2.sf(best, dof))
 
     def _refusal(self, dets, sigmas, attitude, what: str, members=None) -> str:
         members = tuple(range(len(dets))) if members is None else members

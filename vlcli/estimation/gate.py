@@ -22,9 +22,14 @@ call the gate, never an estimator alone. Per frame:
    camera must be in front of the pad: every point of the set in front of the lens, the
    camera above the pad (positive height).
 5. The estimator runs on the set; its pose must put the camera above the pad too.
+6. **The robust step**, only where 2-4 refuse: one marker (never two) is dropped when the rest
+   then pass the test and either outvote it (it adds most to the chi-square of the fit of
+   all; at least two markers left with twice its corners) or its corners fit no pose even
+   alone while each of the others alone fits well (a detector's blunder: a wrong pad file's
+   markers are real squares, each fits alone). The pose names it in a note.
 
 No consistent set (no two markers agree, two disjoint sets as large as each other, the test
-failed): no pose, and a reason naming the markers and the error.
+failed) and no marker step 6 may drop: no pose, and a reason naming the markers and the error.
 
 ``N_j`` is the allowance of :class:`vlcli.estimation.noise.NoiseModel`: the detector's corner
 noise (from the marker's size in the image), the camera model's own error (the camera file's

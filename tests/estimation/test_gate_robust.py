@@ -65,17 +65,20 @@ def test_two_markers_with_wrong_corners_are_refused(pad, camera, scenes, corner_
 
 
 def test_a_marker_the_others_outvote_is_dropped(pad, camera, scenes):
-    """Markers 1, 2 and 3, marker 3's corners 4.5 px off together: each marker's vote takes it
-    in (one marker's pose is loose), but the three do not fit one pose. It adds most to the
-    chi-square, markers 1 and 2 without it pass: dropped, the pose the truth."""
+    """Markers 1-4, marker 3's corners 4 px off together: each marker's vote takes it in (one
+    marker's pose is loose), but the four do not fit one pose. It adds most to the chi-square,
+    the other three without it pass: dropped, the pose the truth. With marker 4 not in view
+    two would be left, too few (a wrong layout at 8 m slipped through with two)."""
     gate = PoseGate.from_registry("joint", pad, camera)
-    result = gate.estimate(_frame(scenes, pad, camera, (1, 2, 3), (3,), shift_px=(4.0, -2.0)))
+    result = gate.estimate(_frame(scenes, pad, camera, (1, 2, 3, 4), (3,), shift_px=(4.0, 0.0)))
     assert result.found, result.reason
     assert result.dropped_id == 3 and result.rejected_ids == (3,)
-    assert any(n.startswith("marker 3 dropped: ") and "without it markers 1 and 2 pass" in n
+    assert any(n.startswith("marker 3 dropped: ") and "without it markers 1, 2 and 4 pass" in n
                for n in result.pose.notes)
     assert _truth_within_sigma(result.pose)
     np.testing.assert_allclose(result.pose.t_pad_cam_m, POSE.t_pad_cam_m, atol=0.005)
+    three = gate.estimate(_frame(scenes, pad, camera, (1, 2, 3), (3,), shift_px=(4.0, -2.0)))
+    assert not three.found and three.dropped_id is None
 
 
 def test_a_wrong_size_or_a_swapped_pair_is_not_fixed_by_a_drop(pad, camera, scenes):

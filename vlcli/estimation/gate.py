@@ -62,8 +62,8 @@ from vlcli.plugin_calls import call, wrong
 ALPHA = 1e-6  # how often a test may refuse a good frame under the noise model
 MODEL_PX = noise.DEFAULT_PROJECTION_PX  # a camera file that states no error of its own
 UNCALIBRATED_MODEL_FRACTION = noise.UNCALIBRATED_MODEL_FRACTION
-DROP_MIN_MARKERS = 2  # the robust step: markers left after dropping one ...
-DROP_MIN_SHARE = 2.0  # ... holding at least twice the dropped marker's corners
+DROP_MIN_MARKERS = 3  # the robust step: markers left after dropping one ...
+DROP_MIN_SHARE = 3.0  # ... holding at least three times the dropped marker's corners
 DROP_KEPT_ALPHA = 0.01  # too few to outvote it: each kept marker alone fits at least this well
 
 

@@ -24,9 +24,9 @@ call the gate, never an estimator alone. Per frame:
 5. The estimator runs on the set; its pose must put the camera above the pad too.
 6. **The robust step**, only where 2-4 refuse: one marker (never two) is dropped when the rest
    then pass the test and either outvote it (it adds most to the chi-square of the fit of
-   all; at least two markers left with twice its corners) or its corners fit no pose even
-   alone while each of the others alone fits well (a detector's blunder: a wrong pad file's
-   markers are real squares, each fits alone). The pose names it in a note.
+   all; at least three markers left, with three times its corners) or its corners fit no
+   pose even alone while each of the others alone fits well (a detector's blunder: a wrong
+   pad file's markers are real squares, each fits alone). The pose names it in a note.
 
 No consistent set (no two markers agree, two disjoint sets as large as each other, the test
 failed) and no marker step 6 may drop: no pose, and a reason naming the markers and the error.
@@ -457,10 +457,11 @@ class PoseGate:
     def _drop_one(self, dets, sigmas, attitude):
         """The robust step (6): one marker dropped when the rest then pass the test, and
         either they outvote it (the worst of the fit of all, by its share of the chi-square;
-        at least two markers left, with twice its corners) or it is the one marker whose
-        corners fit no pose even alone while each of the others alone fits well (p >=
-        ``DROP_KEPT_ALPHA``): a wrong pad file's markers are real squares, each fits alone. ``(members, (index, note))``, or ``(None, None)``:
-        the refusal stands. One marker only, never two."""
+        at least three markers left, with three times its corners) or it is the one marker
+        whose corners fit no pose even alone while each of the others alone fits well (p >=
+        ``DROP_KEPT_ALPHA``): a wrong pad file's markers are real squares, each fits alone.
+        ``(members, (index, note))``, or ``(None, None)``: the refusal stands. One marker
+        only, never two."""
         if len(dets) < 2:
             return None, None
         counts = [len(d.points_pad_m) for d in dets]

@@ -12,12 +12,13 @@ Everything per pad is built once (:class:`ArucoPadDetector`). docs/locate.md has
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from vlcli.pad import dictionaries
-from vlcli.detection.edges import refine_quads
+from vlcli.detection.edges import refine_quads, refine_quads_sigma
 from vlcli.detection.tracking import OUTER_EDGE_PX
 from vlcli.detection.small_markers import SmallMarkerReader, edge_px, worth_reading
 from vlcli.errors import InputError
@@ -160,24 +161,33 @@ class ArucoPadDetector:
         keys = list(found)
         quads = np.concatenate([np.array([found[k] for k in keys]).reshape(-1, 4, 2),
                                 candidates])
+        sigmas = np.full(len(quads), np.nan)
         if self.refine and len(quads):  # one pass over markers and candidates alike
             cells = [self._entries[k].marker.cells for k in keys] \
                 + [self._candidate_cells] * len(candidates)
-            quads = refine_quads(gray, quads, np.ones(len(quads), dtype=bool),
-                                 _REACH_CELLS * edge_px(quads) / np.array(cells), self.camera)
+            quads, sigmas = refine_quads_sigma(gray, quads, np.ones(len(quads), dtype=bool),
+                                               _REACH_CELLS * edge_px(quads) / np.array(cells),
+                                               self.camera)
         found = dict(zip(keys, quads[:len(keys)]))
+        sigma = dict(zip(keys, sigmas[:len(keys)]))
         if len(candidates):
+            centres = quads[len(keys):].mean(axis=1)
             for name, reader in self._readers.items():
                 for marker, corners in reader.read(gray, quads[len(keys):]):
-                    found.setdefault((name, marker.id), corners)
+                    if (name, marker.id) not in found:
+                        found[(name, marker.id)] = corners
+                        k = int(np.argmin(((centres - corners.mean(axis=0)) ** 2).sum(axis=1)))
+                        sigma[(name, marker.id)] = sigmas[len(keys) + k]
         if self._nested_detectors and hint is None:
-            self._recover_outer_markers(gray, found)
+            self._recover_outer_markers(gray, found, sigma=sigma)
         out = []
         for key, corners in found.items():
             entry = self._entries[key]
+            s = sigma.get(key, math.nan)
             out.append(Detection(marker_id=entry.marker.id, corners_px=corners,
                                  points_pad_m=entry.points_pad_m, size_m=entry.marker.size_m,
-                                 kind="aruco", dictionary=entry.marker.dictionary))
+                                 kind="aruco", dictionary=entry.marker.dictionary,
+                                 corner_sigma_px=float(s) if math.isfinite(s) else None))
         return out
 
     def _worth_reading(self, rejected: np.ndarray, found: dict) -> np.ndarray:
@@ -326,12 +336,13 @@ class ArucoPadDetector:
                                             _REACH_CELLS * edge_px(quads) / cells)))
 
     def _recover_outer_markers(self, gray: np.ndarray, found: dict,
-                               scales: dict | None = None, coarse: list | None = None) -> None:
+                               scales: dict | None = None, coarse: list | None = None,
+                               sigma: dict | None = None) -> None:
         """Look again for each outer marker whose nested marker was found but it was not.
         ``scales`` (tracking): the scale to look for each (dictionary, id) at (1 for any
         other), the corners left to the caller's refinement, the keys of those still to be
         brought within the edges' reach appended to ``coarse``; None: found at full
-        resolution, refined."""
+        resolution, refined, their corners' measured sigma (px) put in ``sigma``."""
         queue = list(found)
         while queue:
             entry = self._entries[queue.pop()]
@@ -343,15 +354,18 @@ class ArucoPadDetector:
                                    1 if scales is None else _power_of_two(scales.get(key, 1)),
                                    refine=scales is None)
             if got is not None:
-                found[key], within = got
+                found[key], within, s = got
+                if sigma is not None:
+                    sigma[key] = s
                 if not within:
                     coarse.append(key)
                 queue.append(key)
 
     def _find_outer(self, gray: np.ndarray, inner: _Entry, inner_px: np.ndarray,
                     scale: int = 1, refine: bool = True):
-        """The outer marker's corners (4, 2), looked for at 1/``scale``, and whether they are
-        within the edges' reach (:meth:`_back_up`); None if not found."""
+        """The outer marker's corners (4, 2), looked for at 1/``scale``, whether they are
+        within the edges' reach (:meth:`_back_up`) and their measured sigma (px; NaN unless
+        refined here); None if not found."""
         import cv2
 
         outer = inner.outer
@@ -389,11 +403,12 @@ class ArucoPadDetector:
                                                 (outer.dictionary, outer.id),
                                                 not refine and scale == 2)
                 corners = corners[None] + np.array([x0, y0], dtype=float)
-                if self.refine and refine:
-                    corners = refine_quads(gray, corners, np.ones(1, dtype=bool),
-                                           _REACH_CELLS * edge_px(corners) / outer.cells,
-                                           self.camera)
-                return corners[0], within
+                if not (self.refine and refine):
+                    return corners[0], within, math.nan
+                corners, s = refine_quads_sigma(gray, corners, np.ones(1, dtype=bool),
+                                                _REACH_CELLS * edge_px(corners) / outer.cells,
+                                                self.camera)
+                return corners[0], within, float(s[0])
         return None
 
 

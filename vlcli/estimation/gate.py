@@ -22,9 +22,14 @@ call the gate, never an estimator alone. Per frame:
    camera must be in front of the pad: every point of the set in front of the lens, the
    camera above the pad (positive height).
 5. The estimator runs on the set; its pose must put the camera above the pad too.
+6. **The robust step**, only where 2-4 refuse: one marker (never two) is dropped when the rest
+   then pass the test and either outvote it (it adds most to the chi-square of the fit of
+   all; at least three markers left, with three times its corners) or its corners fit no
+   pose even alone while each of the others alone fits well (a detector's blunder: a wrong
+   pad file's markers are real squares, each fits alone). The pose names it in a note.
 
 No consistent set (no two markers agree, two disjoint sets as large as each other, the test
-failed): no pose, and a reason naming the markers and the error.
+failed) and no marker step 6 may drop: no pose, and a reason naming the markers and the error.
 
 ``N_j`` is the allowance of :class:`vlcli.estimation.noise.NoiseModel`: the detector's corner
 noise (from the marker's size in the image), the camera model's own error (the camera file's
@@ -46,7 +51,7 @@ import numpy as np
 
 from vlcli.camera import CameraModel
 from vlcli.errors import InputError, PluginError, VlError
-from vlcli.estimation import fit, noise
+from vlcli.estimation import fit, noise, rolling_shutter
 from vlcli.estimation.attitude import as_attitude
 from vlcli.estimation.homography import ground_to_image_homography, homography_jacobian
 from vlcli.estimation.jacobian import pixel_jacobian
@@ -57,6 +62,9 @@ from vlcli.plugin_calls import call, wrong
 ALPHA = 1e-6  # how often a test may refuse a good frame under the noise model
 MODEL_PX = noise.DEFAULT_PROJECTION_PX  # a camera file that states no error of its own
 UNCALIBRATED_MODEL_FRACTION = noise.UNCALIBRATED_MODEL_FRACTION
+DROP_MIN_MARKERS = 3  # the robust step: markers left after dropping one ...
+DROP_MIN_SHARE = 3.0  # ... holding at least three times the dropped marker's corners
+DROP_KEPT_ALPHA = 0.01  # too few to outvote it: each kept marker alone fits at least this well
 
 
 @dataclass(frozen=True)
@@ -67,6 +75,7 @@ class GateResult:
     used_ids: tuple[int, ...]  # the markers the pose rests on
     rejected_ids: tuple[int, ...]  # detected markers that disagreed, dropped
     reason: str | None = None  # why no pose, naming the markers and the error
+    dropped_id: int | None = None  # the one marker the robust step dropped (step 6), if any
 
     @property
     def found(self) -> bool:
@@ -257,13 +266,22 @@ class PoseGate:
 
     # --- per frame ---------------------------------------------------------------------------
 
-    def estimate(self, detections, attitude=None, image_size_px=None) -> GateResult:
+    def estimate(self, detections, attitude=None, image_size_px=None,
+                 motion=None) -> GateResult:
         """The estimator's pose from the markers that agree with one another, or a refusal.
-        ``image_size_px`` (width, height) is needed without a camera file."""
+        ``image_size_px`` (width, height) is needed without a camera file. ``motion`` (a
+        :class:`vlcli.estimation.rolling_shutter.CameraMotion`, the camera's over the frame):
+        with a camera file that states a rolling shutter, the corners are first moved to the
+        frame's time; without it the allowance takes in the skew an unknown motion may
+        leave."""
         dets = list(detections)
         self._last_error = None
         if not dets:
             return GateResult(None, (), (), "no pad marker found")
+        readout = self.noise.readout_s
+        self.noise.motion_known = readout > 0 and motion is not None and motion.finite
+        if self.noise.motion_known:
+            dets = rolling_shutter.undo(dets, self.camera, motion, readout)
         attitude = as_attitude(attitude)
         self._size = image_size_px
         sigmas = self._sigmas(dets, image_size_px)
@@ -275,8 +293,11 @@ class PoseGate:
             members, why = tuple(range(len(dets))), None  # all agree: no vote needed
         else:
             members, why = self._consistent_set(dets, sigmas, attitude)
+        dropped = None
         if members is None:
-            return GateResult(None, (), tuple(d.marker_id for d in dets), why)
+            members, dropped = self._drop_one(dets, sigmas, attitude)
+            if members is None:
+                return GateResult(None, (), tuple(d.marker_id for d in dets), why)
         used = [dets[i] for i in members]
         rejected = [i for i in range(len(dets)) if i not in members]
         pose = first if not rejected else self._run(used, attitude, image_size_px)
@@ -290,6 +311,10 @@ class PoseGate:
                               f"the {self.name} estimator put the camera below the pad "
                               f"(height {pose.t_pad_cam_m[2]:.3f} m) from markers "
                               f"{_ids(dets, members)}")
+        if dropped is not None:
+            pose = _with_notes(pose, (dropped[1],))
+            return GateResult(_yaw_checked(pose, used), tuple(pose.marker_ids), rejected_ids,
+                              dropped_id=dets[dropped[0]].marker_id)
         if rejected:
             pose = _with_notes(pose, self._rejection_notes(dets, sigmas, members, attitude))
         return GateResult(_yaw_checked(pose, used), tuple(pose.marker_ids), rejected_ids)
@@ -428,6 +453,72 @@ class PoseGate:
             return None, self._refusal(dets, sigmas, attitude, "they do not fit one pose",
                                        members)
         return members, None
+
+    def _drop_one(self, dets, sigmas, attitude):
+        """The robust step (6): one marker dropped when the rest then pass the test, and
+        either they outvote it (the worst of the fit of all, by its share of the chi-square;
+        at least three markers left, with three times its corners) or it is the one marker
+        whose corners fit no pose even alone while each of the others alone fits well (p >=
+        ``DROP_KEPT_ALPHA``): a wrong pad file's markers are real squares, each fits alone.
+        ``(members, (index, note))``, or ``(None, None)``: the refusal stands. One marker
+        only, never two."""
+        if len(dets) < 2:
+            return None, None
+        counts = [len(d.points_pad_m) for d in dets]
+        best = None
+        for hyp in self._model.fit(dets, sigmas, attitude):
+            parts = [noise.chi2_of(r, a.independent_px2, a.shared_px2) if front else math.inf
+                     for (r, _, front), a in zip(self._residuals(hyp.params, dets), sigmas)]
+            if best is None or sum(parts) < sum(best):
+                best = parts
+        if best is None:
+            return None, None
+        worst = int(np.argmax(best))
+        rest = tuple(i for i in range(len(dets)) if i != worst)
+        why = "outnumbered"
+        if len(rest) < DROP_MIN_MARKERS or \
+                sum(counts[i] for i in rest) < DROP_MIN_SHARE * counts[worst]:
+            # too few to outvote it: dropped only if its corners are no square's image at all
+            # (a detector's blunder; a wrong pad file's markers are real squares, each fits)
+            p = [self._alone(d, a, attitude) for d, a in zip(dets, sigmas)]
+            alone = [i for i, pi in enumerate(p) if pi is not None and pi < ALPHA]
+            if None in p or len(alone) != 1 or \
+                    any(pi < DROP_KEPT_ALPHA for i, pi in enumerate(p) if i != alone[0]):
+                return None, None
+            worst, why = alone[0], "alone"
+            rest = tuple(i for i in range(len(dets)) if i != worst)
+        kept, kept_sigmas = [dets[i] for i in rest], [sigmas[i] for i in rest]
+        hyps = [h for h in self._model.fit(kept, kept_sigmas, attitude)
+                if self._passes(h.params, kept, kept_sigmas)]
+        if not hyps:
+            return None, None
+        d = dets[worst]
+        ((r, _, front),) = self._residuals(hyps[0].params, [d])
+        kept_ids = ("markers " if len(rest) > 1 else "marker ") + _ids(dets, rest)
+        text = (f"marker {d.marker_id} dropped: the markers together fail the chi-square test "
+                f"(its corners add {best[worst]:.3g} of {sum(best):.3g}, the limit "
+                f"{chi2_limit(2 * sum(counts) - self._model.k):.3g}); "
+                + (f"without it {kept_ids} pass" if why == "outnumbered" else
+                   "its corners fit no pose even alone (the detector's quadrilateral is wrong) "
+                   f"and {kept_ids} " + ("pass" if len(rest) > 1 else "passes")))
+        if front:
+            rms = math.sqrt(float(np.vdot(r, r)) / (2 * len(r)))
+            text += (f", and its corners lie {rms:.3g} px RMS per axis from where they put "
+                     f"them ({self._allowed(rms, [self._allowances[worst]])})")
+        return rest, (worst, text)
+
+    def _alone(self, det, sigma, attitude) -> float | None:
+        """The p-value of one marker's corners fitted on their own (the chi-square test's
+        tail); None when they cannot fail it (no degrees of freedom left: a homography, or
+        too few corners) or no pose was found to test."""
+        from scipy.stats import chi2
+
+        dof = 2 * len(det.points_pad_m) - self._model.k
+        hyps = self._model.fit([det], [sigma], attitude) if dof > 0 else []
+        if not hyps:
+            return None
+        best = min(self._chi2(h.params, [det], [sigma])[0] for h in hyps)
+        return float(chi2.sf(best, dof))
 
     def _refusal(self, dets, sigmas, attitude, what: str, members=None) -> str:
         members = tuple(range(len(dets))) if members is None else members

@@ -64,11 +64,13 @@ class Registry:
     def names(self, hook: str) -> list[str]:
         return sorted(self.items.get(hook, {}))
 
-    def get(self, hook: str, name: str) -> Registered:
+    def get(self, hook: str, name: str, option: str | None = None) -> Registered:
+        """The plugin ``name`` of ``hook``; an unknown one is an input error naming ``option``
+        (the command-line option that asked for it) when given."""
         things = self.items.get(hook, {})
         if name not in things:
             known = ", ".join(sorted(things)) or "none"
-            raise InputError(f"unknown {KINDS[hook]} {name!r} (known: {known})")
+            raise InputError(f"unknown {KINDS[hook]} {name!r} (known: {known})", field=option)
         return things[name]
 
     def all(self) -> Iterable[Registered]:

@@ -61,10 +61,7 @@ def prepare(spec: CampaignSpec) -> Prepared:
                              ("estimators", spec.estimator, "--estimator"),
                              ("filters", spec.filter, "--filter"),
                              ("controllers", spec.strategy, "--strategy")):
-        try:
-            registry.get(hook, name)
-        except InputError as exc:
-            raise InputError(str(exc), field=flag) from None
+        registry.get(hook, name, option=flag)
     config = controller_config(spec.strategy)
     overrides = dict(parse_set_option(text) for text in spec.sets)
     drawn = {c.key: c.option for name, c in CONDITIONS.items()

@@ -248,10 +248,7 @@ def _check_plugin_names(r: LandRequest) -> None:
     for hook, name, flag in (("detectors", r.detector, "--detector"),
                              ("estimators", r.estimator, "--estimator"),
                              ("filters", r.filter_, "--filter")):
-        try:
-            registry.get(hook, name)
-        except InputError as exc:
-            raise InputError(str(exc), field=flag) from None
+        registry.get(hook, name, option=flag)
 
 
 def _check_someone_lands(world) -> None:

@@ -80,12 +80,8 @@ class Pipeline:
         for hook, name, flag in (("detectors", detector, "--detector"),
                                  ("estimators", estimator, "--estimator"),
                                  ("filters", filter, "--filter")):
-            if name is None:
-                continue
-            try:
-                found[hook] = registry.get(hook, name)
-            except InputError as exc:
-                raise InputError(str(exc), field=flag) from None
+            if name is not None:
+                found[hook] = registry.get(hook, name, option=flag)
         made = call("estimator", estimator, "factory", found["estimators"].factory, pad, camera,
                     **(estimator_options or {}))
         return cls(pad, camera, mount,

@@ -1,4 +1,8 @@
-"""`vl land` tracks the pad by default; --no-tracking searches every frame whole."""
+"""`vl land --tracking` tracks the pad (off by default); --no-tracking searches every frame
+whole (tests/replay/test_replay_log.py: a replay does as the flight did)."""
+
+import dataclasses
+import re
 
 import pytest
 from typer.testing import CliRunner
@@ -31,6 +35,15 @@ def test_the_pipeline_is_built_tracking_or_not_and_the_log_says_which(tmp_path, 
         land(request, lambda recorder: NullSink())
     assert built and all((p.tracker is not None) == tracking for p in built)
     assert Log(tmp_path / "run").config["tracking"] is tracking
+
+
+def test_tracking_is_opt_in():
+    # its corners from half-size regions are not the whole-frame search's to the bit: a flight
+    # searches whole frames unless asked, so its replay gives its numbers back exactly
+    assert dataclasses.fields(LandRequest)[[f.name for f in dataclasses.fields(LandRequest)]
+                                           .index("tracking")].default is False
+    result = CliRunner().invoke(app, ["land", "--help"], env={"COLUMNS": "200"})
+    assert "Off by default" in re.sub(r"[\s│]+", " ", result.output)
 
 
 def test_land_and_replay_offer_no_tracking():

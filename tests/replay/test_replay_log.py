@@ -275,3 +275,10 @@ def test_the_vehicles_velocity_is_recorded_and_replayed(flight_copy):
     rec = read_log(flight_copy)
     assert bad["value"]["frame"] not in rec.inputs
     assert any("inputs.jsonl (line 1)" in s for s in rec.skipped)
+
+
+def test_a_log_is_replayed_tracking_as_its_flight_did(flight_copy):
+    assert read_log(flight_copy).tracking is False  # vl land's default: whole frames
+    config = json.loads((flight_copy / "config.json").read_text())
+    (flight_copy / "config.json").write_text(json.dumps({**config, "tracking": True}))
+    assert read_log(flight_copy).tracking is True

@@ -43,8 +43,9 @@ def land(
     detector: Annotated[str, typer.Option(help="Detector plugin.")] = "aruco",
     tracking: Annotated[bool, typer.Option(
         "--tracking/--no-tracking", help="Search each frame where the frames before put the "
-        "pad, the whole image every few frames and whenever it is lost (docs/land.md); "
-        "--no-tracking searches every frame whole.")] = True,
+        "pad, the whole image every few frames and whenever it is lost (docs/land.md). Off "
+        "by default: its corners from half-size regions differ from the whole-frame "
+        "search's by up to 0.3 px, so a replay is close to the flight, not exact.")] = False,
     estimator: Annotated[str, typer.Option(help="Estimator plugin.")] = "joint",
     filter_: Annotated[str, typer.Option("--filter", help="Filter plugin.")] = "none",
     strategy: Annotated[str, typer.Option(

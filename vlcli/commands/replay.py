@@ -35,9 +35,10 @@ def replay(
         "the log's; straight down).", **OPT)] = None,
     detector: Annotated[Optional[str], typer.Option(help="Detector plugin (default: the "
                                                     "flight's).", **OPT)] = None,
-    tracking: Annotated[bool, typer.Option(
+    tracking: Annotated[Optional[bool], typer.Option(
         "--tracking/--no-tracking", help="Search each frame where the frames before put the "
-        "pad (as vl land does); --no-tracking searches every frame whole.")] = True,
+        "pad (as vl land --tracking does), or every frame whole (default: as the flight did; "
+        "whole for videos and images).", show_default=False)] = None,
     estimator: Annotated[Optional[str], typer.Option(help="Estimator plugin.", **OPT)] = None,
     filter_: Annotated[Optional[str], typer.Option("--filter", help="Filter plugin.", **OPT)
                        ] = None,

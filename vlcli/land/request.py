@@ -50,7 +50,7 @@ class LandRequest:
     pad: str = "aruco-8"
     mount: str | None = None
     detector: str = "aruco"
-    tracking: bool = True
+    tracking: bool = False  # opt-in: docs/land.md, "Tracking"
     estimator: str = "joint"
     filter_: str = "none"
     strategy: str = "precland"

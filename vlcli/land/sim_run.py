@@ -45,7 +45,7 @@ def land_sim(scenario: Scenario, sinks, *, speedup: float = math.inf, start_heig
              detector: str = "aruco", estimator: str = "joint", filter: str = "none",
              strategy: str = "precland", camera=None, truth_fed: bool = False,
              controller_config: dict | None = None, pad=None,
-             tracking: bool = True) -> dict:
+             tracking: bool = False) -> dict:
     """Fly one landing; returns the summary (``event: summary``) with the simulator's truth.
     ``truth_fed``: LANDING_TARGET from the simulator's true pose instead of the camera pipeline
     (the benchmark's baseline). ``camera`` and ``pad`` replace the camera model and the pad

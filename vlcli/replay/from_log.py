@@ -27,7 +27,7 @@ def read_log(path: str | Path, *, pad=None, camera=None, mount: CameraMount | No
     dropped = [e for e in entries if e.path is None]
     rec = Recording(name, "log", frames, pad, camera, mount or _mount(log)
                     or _sim_mount(log.config),
-                    plugins=_plugins(log.config))
+                    plugins=_plugins(log.config), tracking=log.config.get("tracking") is True)
     if dropped:
         rec.skipped.append(f"{len(dropped)} frames the recorder dropped in flight (not on "
                            "disk): not replayed")

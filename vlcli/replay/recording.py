@@ -41,6 +41,7 @@ class Recording:
     camera: CameraModel
     mount: CameraMount = field(default_factory=CameraMount)
     plugins: dict[str, str] = field(default_factory=dict)  # what the flight ran
+    tracking: bool = False  # whether the flight's detector tracked (vl land --tracking)
     inputs: dict[int, Inputs] = field(default_factory=dict)  # frame index -> as in flight
     telemetry: Any = None  # a TelemetryStore on the vehicle clock (video + telemetry log)
     flight: dict[float, Any] = field(default_factory=dict)  # t_s -> in-flight TargetState

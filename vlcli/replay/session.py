@@ -31,7 +31,8 @@ class ReplayOptions:
     compare: tuple[str, ...] = ()
     jobs: int | None = None
     video: bool = True
-    tracking: bool = True  # detection in regions predicted from the frames before
+    # detection in regions predicted from the frames before; None: as the flight did
+    tracking: bool | None = None
 
 
 def check_options(opt: ReplayOptions) -> None:
@@ -167,7 +168,8 @@ def run_replay(path: str | Path, opt: ReplayOptions, progress=None) -> dict:
     try:
         result = replay(rec, specs, jobs=min(jobs, max(1, len(rec.frames) // 8)),
                         offset_s=opt.offset_s, telemetry_info=info, progress=progress,
-                        on_frame=video, tracking=opt.tracking,
+                        on_frame=video, tracking=rec.tracking if opt.tracking is None
+                        else opt.tracking,
                         video=None if video is None else video.video.preview)
     except BaseException:
         if video is not None:

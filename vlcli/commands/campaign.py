@@ -3,7 +3,6 @@ and mount, on this machine or a Dask cluster (docs/campaign.md)."""
 
 from __future__ import annotations
 
-import html
 import json
 from pathlib import Path
 from typing import Annotated, Optional
@@ -142,17 +141,12 @@ class _Progress:
 
 def _print(summary: dict) -> None:
     from vlcli.campaign.report import COLUMNS, summary_rows
-    from vlcli.commands.console import display_name, name_column, print_table, say, table
+    from vlcli.commands.console import display_name, print_summary_table, say
 
-    t = table(f"{summary['flown']} trials on {summary['engine']} in {summary['wall_s']} s; "
-              f"{summary['failed']} failed (raised, not landed or beyond "
-              f"{summary['miss_m'] * 100:g} cm)")
-    name_column(t, "flights")
-    for _, name in COLUMNS:
-        t.add_column(name, justify="right")
-    for label, cells in summary_rows(summary):
-        t.add_row(label, *[html.unescape(c) for c in cells])
-    print_table(t)
+    print_summary_table(f"{summary['flown']} trials on {summary['engine']} in "
+                        f"{summary['wall_s']} s; {summary['failed']} failed (raised, not "
+                        f"landed or beyond {summary['miss_m'] * 100:g} cm)", "flights",
+                        COLUMNS, summary_rows(summary))
     for log in summary["logs"]:
         say(f"log kept: vl replay {display_name(Path(summary['out']) / log)}")
     say(f"report: {display_name(Path(summary['out']) / 'report.html')}")

@@ -77,6 +77,20 @@ def print_table(t, *, stderr: bool = False) -> None:
     out.print(t)
 
 
+def print_summary_table(title: str, first: str, columns, rows) -> None:
+    """A summary table of report.html's cells (``vlcli.replay.report.summary_rows``): one row
+    per label, ``first`` heading the labels, ``columns`` ((key, name), ...) the rest."""
+    import html
+
+    t = table(title)
+    name_column(t, first)
+    for _, name in columns:
+        t.add_column(name, justify="right")
+    for label, cells in rows:
+        t.add_row(label, *[html.unescape(c) for c in cells])
+    print_table(t)
+
+
 def say(*parts, stderr: bool = False) -> None:
     """Print one line of text (and styled parts) as it is."""
     console(stderr=stderr, width=1_000_000).print(styled(*parts))

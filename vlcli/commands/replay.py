@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import html
 import json
 from pathlib import Path
 from typing import Annotated, Optional
@@ -120,7 +119,7 @@ class _Progress:
 
 
 def _print(summary: dict, summary_only: bool) -> None:
-    from vlcli.commands.console import name_column, print_table, say, table
+    from vlcli.commands.console import print_summary_table, say
     from vlcli.replay.report import COLUMNS, summary_rows
 
     if not summary_only:
@@ -128,15 +127,10 @@ def _print(summary: dict, summary_only: bool) -> None:
             say(f"used: {line}")
         for line in summary["skipped"]:
             say(f"skipped: {line}")
-    t = table(f"{summary['frames']} frames, {summary['duration_s']} s, replayed in "
-              f"{summary['wall_s']} s ({summary['realtime_factor']}x real time); in-flight "
-              f"latency median {summary['latency_ms_median']} ms")
-    name_column(t, "pipeline")
-    for _, name in COLUMNS:
-        t.add_column(name, justify="right")
-    for label, cells in summary_rows(summary):
-        t.add_row(label, *[html.unescape(c) for c in cells])
-    print_table(t)
+    print_summary_table(f"{summary['frames']} frames, {summary['duration_s']} s, replayed in "
+                        f"{summary['wall_s']} s ({summary['realtime_factor']}x real time); "
+                        f"in-flight latency median {summary['latency_ms_median']} ms",
+                        "pipeline", COLUMNS, summary_rows(summary))
     if not summary_only and summary.get("outputs"):
         say("wrote: " + ", ".join(sorted(summary["outputs"])))
 

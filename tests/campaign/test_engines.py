@@ -125,3 +125,26 @@ def test_a_worker_without_vl_or_with_another_is_refused_by_name(dask_cluster, tm
     assert "\n" not in line and line.startswith("error: --scheduler: worker tcp://127.0.0.1:")
     assert message in line, line
     assert not (tmp_path / "x").exists()
+
+
+def test_a_trial_keeps_large_arrays_on_the_heap_whatever_the_nanny_set(monkeypatch):
+    # a Dask nanny's MALLOC_TRIM_THRESHOLD_ turns glibc's dynamic mmap threshold off, and
+    # every frame-sized array is then mapped afresh (2.2x slower trials): run_trial sets both
+    # thresholds back, once per process
+    import ctypes
+
+    from vlcli.campaign import trial
+
+    calls = []
+
+    class Libc:
+        def mallopt(self, param, value):
+            calls.append((param, value))
+            return 1
+
+    monkeypatch.setattr(ctypes, "CDLL", lambda name: Libc())
+    trial._malloc_as_usual.cache_clear()
+    trial._malloc_as_usual()
+    trial._malloc_as_usual()  # once is enough
+    trial._malloc_as_usual.cache_clear()
+    assert calls == [(-3, 32 * 2**20), (-1, 128 * 2**20)]

@@ -8,6 +8,7 @@ Dask worker needs vl installed and nothing else of the client's."""
 from __future__ import annotations
 
 import dataclasses
+import functools
 import io
 import os
 import socket
@@ -102,3 +103,27 @@ def _one_thread() -> None:
     import cv2
 
     cv2.setNumThreads(1)  # one trial a core: the figures (and the pool) assume it
+    _malloc_as_usual()
+
+
+# glibc's mallopt parameters (malloc.h)
+_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3
+_MMAP_THRESHOLD_BYTES = 32 * 2**20  # glibc's own ceiling for its dynamic threshold (64-bit)
+
+
+@functools.cache
+def _malloc_as_usual() -> None:
+    """A Dask nanny starts its workers with ``MALLOC_TRIM_THRESHOLD_=65536``, which turns off
+    glibc's dynamic mmap threshold: every array over 128 KB (a frame is several MB) is then
+    mapped and unmapped afresh, page faults and all, and a full-size trial runs 2.2x slower
+    in the worker than in a process of its own (docs/performance.md, "Campaign engines").
+    Large allocations are kept on the heap again, in any process a trial runs in."""
+    import ctypes
+    import ctypes.util
+
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
+        libc.mallopt(_M_MMAP_THRESHOLD, _MMAP_THRESHOLD_BYTES)
+        libc.mallopt(_M_TRIM_THRESHOLD, 4 * _MMAP_THRESHOLD_BYTES)
+    except (OSError, AttributeError):  # not glibc (macOS, musl): nothing to undo
+        pass

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from vlcli.atomic import atomic_write
 from vlcli.campaign.spec import CONDITIONS, CampaignSpec
-from vlcli.replay.report import DECODED_SCRIPT, STYLE, cell, image_html
+from vlcli.replay.report import DECODED_SCRIPT, STYLE, cell, image_html, summary_table_html
 
 COLUMNS = (("trials", "trials"), ("errors", "raised"), ("landed", "landed"),
            ("landed_percent", "landed %"), ("within_5cm_percent", "within 5 cm %"),
@@ -36,13 +36,8 @@ def write_report(path: Path, spec: CampaignSpec, summary: dict, bins: dict,
              f"{spec.seed + spec.trials - 1}), strategy {e(spec.strategy)} on "
              f"{e(spec.autopilot)}, {e(spec.detector)} + {e(spec.estimator)} + "
              f"{e(spec.filter)}, world {e(spec.world)}; a miss is beyond "
-             f"{spec.miss_m * 100:g} cm. {summary['failed']} failed.</p>",
-             "<h2>Summary</h2><table id='summary'><tr><th>flights</th>"
-             + "".join(f"<th>{e(name)}</th>" for _, name in COLUMNS) + "</tr>"]
-    for label, cells in summary_rows(summary):
-        parts.append(f"<tr><td>{e(label)}</td>" + "".join(f"<td>{c}</td>" for c in cells)
-                     + "</tr>")
-    parts.append("</table>")
+             f"{spec.miss_m * 100:g} cm. {summary['failed']} failed.</p>"]
+    parts.extend(summary_table_html("flights", COLUMNS, summary_rows(summary)))
     parts.append("<h2>Conditions</h2><table id='conditions'><tr><th>condition</th>"
                  "<th>drawn</th></tr>")
     for name, c in CONDITIONS.items():

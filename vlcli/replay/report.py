@@ -43,6 +43,17 @@ def cell(value) -> str:
     return html.escape(str(value))
 
 
+def summary_table_html(first: str, columns, rows) -> list[str]:
+    """The report's summary table (id ``summary``): ``first`` heading the labels, ``columns``
+    ((key, name), ...) the cells of ``rows`` ((label, [cell, ...]), ...)."""
+    e = html.escape
+    return (["<h2>Summary</h2><table id='summary'><tr><th>" + e(first) + "</th>"
+             + "".join(f"<th>{e(name)}</th>" for _, name in columns) + "</tr>"]
+            + [f"<tr><td>{e(label)}</td>" + "".join(f"<td>{c}</td>" for c in cells) + "</tr>"
+               for label, cells in rows]
+            + ["</table>"])
+
+
 def summary_rows(summary: dict) -> list[tuple[str, list[str]]]:
     return [(label, [cell(p.get(key)) for key, _ in COLUMNS])
             for label, p in summary["pipelines"].items()]
@@ -55,13 +66,8 @@ def write_report(path: Path, summary: dict, plots: list[tuple[str, Path]]) -> No
              f"<h1>vl replay</h1><p>{e(summary['source'])} ({e(summary['kind'])}): "
              f"{summary['frames']} frames over {cell(summary['duration_s'])} s, replayed in "
              f"{cell(summary['wall_s'])} s; in-flight latency median "
-             f"{cell(summary['latency_ms_median'])} ms.</p>",
-             "<h2>Summary</h2><table id='summary'><tr><th>pipeline</th>"
-             + "".join(f"<th>{e(name)}</th>" for _, name in COLUMNS) + "</tr>"]
-    for label, cells in summary_rows(summary):
-        parts.append(f"<tr><td>{e(label)}</td>" + "".join(f"<td>{c}</td>" for c in cells)
-                     + "</tr>")
-    parts.append("</table>")
+             f"{cell(summary['latency_ms_median'])} ms.</p>"]
+    parts.extend(summary_table_html("pipeline", COLUMNS, summary_rows(summary)))
     parts.append("<h2>Plots</h2>")
     parts.extend(image_html(title, png) for title, png in plots)
     parts.append("<h2>Input</h2><ul>" + "".join(f"<li>{e(u)}</li>" for u in summary["used"])

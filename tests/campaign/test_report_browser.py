@@ -6,7 +6,7 @@ import re
 import numpy as np
 import pytest
 
-from support.browser import chromium, needs_chromium
+from support.browser import chromium, needs_chromium, table_rows
 
 pytestmark = needs_chromium
 
@@ -18,9 +18,7 @@ def test_the_report_renders_its_plots_and_summary(local_campaign, tmp_path):
     decoded = re.findall(r'data-decoded="(\d+)x(\d+)"', dom)
     assert len(decoded) == 3  # error CDF, error against wind and height, touchdown map
     assert all(int(w) > 300 and int(h) > 300 for w, h in decoded)
-    table = dom[dom.index('id="summary"'):]
-    table = table[:table.index("</table>")]
-    rows = re.findall(r"<tr>(.*?)</tr>", table, re.S)
+    rows = table_rows(dom, "summary")
     assert len(rows) == 3 and "vl (camera)" in rows[1] and "truth-fed baseline" in rows[2]
     cells = re.findall(r"<td>(.*?)</td>", rows[1])
     assert cells[1] == "4" and cells[3] == str(summary["landed"])

@@ -6,7 +6,7 @@ import re
 import numpy as np
 from typer.testing import CliRunner
 
-from support.browser import chromium, needs_chromium
+from support.browser import chromium, needs_chromium, table_rows
 from vlcli.cli import app
 
 pytestmark = needs_chromium
@@ -27,9 +27,7 @@ def test_report_renders_its_plots_and_table(flight_log, tmp_path):
     decoded = re.findall(r'data-decoded="(\d+)x(\d+)"', dom)
     assert len(decoded) == 3  # trajectory, error against height, latency
     assert all(int(w) > 300 and int(h) > 200 for w, h in decoded)
-    table = dom[dom.index('id="summary"'):]
-    table = table[:table.index("</table>")]
-    rows = re.findall(r"<tr>(.*?)</tr>", table, re.S)
+    rows = table_rows(dom, "summary")
     assert len(rows) == 3 and "joint" in rows[1] and "ippe" in rows[2]
     cells = re.findall(r"<td>(.*?)</td>", rows[1])
     assert cells[0] == "joint" and cells[1].isdigit() and int(cells[1]) > 50  # frames

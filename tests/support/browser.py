@@ -16,3 +16,11 @@ def chromium(*args, cwd):
     return subprocess.run([CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu",
                            "--disable-dev-shm-usage", "--virtual-time-budget=5000", *args],
                           capture_output=True, text=True, timeout=120, cwd=cwd)
+
+
+def table_rows(dom: str, table_id: str) -> list[str]:
+    """The rows (inner HTML) of the table with ``table_id`` in a page chromium dumped."""
+    import re
+
+    table = dom[dom.index(f'id="{table_id}"'):]
+    return re.findall(r"<tr>(.*?)</tr>", table[:table.index("</table>")], re.S)

@@ -14,7 +14,7 @@ apart, and the report after are left out):
 
 ``--size tiny`` (default) flies the test suite's trials (1 m up, 320x180 at 5 Hz, ~2-3 s a
 flight), ``--size full`` ``vl campaign``'s defaults (3-8 m up, 1280x720, ~15-30 s a flight).
-Run: ``python bench/campaign.py --trials 8``.
+Run: ``python bench/campaign.py --trials 16 --size full`` (docs/performance.md).
 """
 
 from __future__ import annotations

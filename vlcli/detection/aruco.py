@@ -19,7 +19,7 @@ import numpy as np
 
 from vlcli.pad import dictionaries
 from vlcli.detection.edges import refine_quads, refine_quads_sigma
-from vlcli.detection.tracking import OUTER_EDGE_PX
+from vlcli.detection.tracking import OUTER_EDGE_PX, OUTER_MAX_SCALE, downscale_for
 from vlcli.detection.small_markers import SmallMarkerReader, edge_px, worth_reading
 from vlcli.errors import InputError
 from vlcli.pad import Marker, Pad
@@ -38,6 +38,11 @@ _HALF_REFINED_EDGE_PX = 30.0
 # Tracking tells OpenCV the outer marker's perimeter, predicted from its nested marker, to this
 # fraction either way (the prediction is a few per cent off at most).
 _SIZE_SLACK = 0.3
+# A marker found downscaled is found again at full resolution in a box this much around its
+# corners (they are a pixel or two off; OpenCV's threshold windows reach 6 px), its perimeter
+# known to this fraction: OpenCV's corners there are the whole image's search's.
+_AGAIN_MARGIN_PX = 12
+_AGAIN_SLACK = 0.1
 
 
 def default_parameters():
@@ -154,7 +159,8 @@ class ArucoPadDetector:
                 # before the refinement, so that one pass refines every marker: the crops
                 # are cut with a margin that dwarfs the inner markers' unrefined corners' error
                 self._recover_outer_markers(gray, found, dict(zip(hint.tracked, hint.scales)),
-                                            coarse)
+                                            coarse, boxes=dict(zip(hint.tracked,
+                                                                   hint.regions_px)))
             if coarse:
                 self._coarse_refined(gray, found, coarse)
         candidates = self._worth_reading(rejected, found) if self._readers else rejected[:0]
@@ -259,8 +265,13 @@ class ArucoPadDetector:
             got, rejected = self._first_pass(crop, self._region_detector)
             offset = np.array([x0, y0], dtype=np.float64)
             for key, corners in got.items():
-                corners, within = self._back_up(levels, corners, key)
-                corners = corners + offset
+                again = None if scale == 1 else self._found_again(
+                    gray, key, _upscaled(corners, scale) + offset)
+                if again is None:
+                    corners, within = self._back_up(levels, corners, key)
+                    corners = corners + offset
+                else:
+                    corners, within = again, True
                 if key not in found or scale < best_scale[key] or (
                         scale == best_scale[key]
                         and edge_px(corners[None])[0] > edge_px(found[key][None])[0]):
@@ -283,7 +294,8 @@ class ArucoPadDetector:
         return DetectionHint(tuple(hint.regions_px[i] for i in keep),
                              tuple(hint.scales[i] for i in keep))
 
-    def _sized_detector(self, dictionary: str, perimeter_rate: float, subpixel: bool):
+    def _sized_detector(self, dictionary: str, perimeter_rate: float, subpixel: bool,
+                        slack: float = _SIZE_SLACK):
         """The nested markers' detector for an outline of about ``perimeter_rate`` (perimeter
         over the image's longer side): smaller and larger outlines (the outer marker's cells,
         its nested markers) are dropped before OpenCV fits and reads them. ``subpixel``: its
@@ -302,10 +314,32 @@ class ArucoPadDetector:
         detector, params = got
         params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX if subpixel \
             else self.params.cornerRefinementMethod
-        params.minMarkerPerimeterRate = (1 - _SIZE_SLACK) * perimeter_rate
-        params.maxMarkerPerimeterRate = (1 + _SIZE_SLACK) * perimeter_rate
+        params.minMarkerPerimeterRate = (1 - slack) * perimeter_rate
+        params.maxMarkerPerimeterRate = (1 + slack) * perimeter_rate
         detector.setDetectorParameters(params)
         return detector
+
+    def _found_again(self, image: np.ndarray, key, corners_px: np.ndarray):
+        """OpenCV's corners (4, 2) at full resolution of the marker ``key`` whose corners
+        ``corners_px`` (4, 2, in ``image``'s pixels) are known to a pixel or two (found
+        downscaled), from a box of ``image`` just around them, None if OpenCV misses it
+        there. The box holds every pixel OpenCV's thresholds and the marker's outline use, so
+        the corners are those the whole image's search gives (then refined alike)."""
+        h, w = image.shape
+        m = _AGAIN_MARGIN_PX
+        x0, y0 = np.maximum(np.floor(corners_px.min(axis=0) - m), 0).astype(int)
+        x1 = int(min(np.ceil(corners_px[:, 0].max() + m) + 1, w))
+        y1 = int(min(np.ceil(corners_px[:, 1].max() + m) + 1, h))
+        crop = image[y0:y1, x0:x1]
+        perimeter = float(np.linalg.norm(corners_px - np.roll(corners_px, 1, axis=0),
+                                         axis=1).sum())
+        detector = self._sized_detector(key[0], perimeter / max(crop.shape), False,
+                                        _AGAIN_SLACK)
+        corners, ids, _ = detector.detectMarkers(crop)
+        for c, marker_id in zip(corners, () if ids is None else ids.ravel()):
+            if int(marker_id) == key[1]:
+                return c.reshape(4, 2).astype(np.float64) + np.array([x0, y0], dtype=float)
+        return None
 
     def _back_up(self, levels: list, corners: np.ndarray, key, subpixel: bool = False):
         """Corners (4, 2) found on the last of ``levels`` (:func:`_pyramid`), in the first's
@@ -337,12 +371,13 @@ class ArucoPadDetector:
 
     def _recover_outer_markers(self, gray: np.ndarray, found: dict,
                                scales: dict | None = None, coarse: list | None = None,
-                               sigma: dict | None = None) -> None:
+                               sigma: dict | None = None, boxes: dict | None = None) -> None:
         """Look again for each outer marker whose nested marker was found but it was not.
         ``scales`` (tracking): the scale to look for each (dictionary, id) at (1 for any
-        other), the corners left to the caller's refinement, the keys of those still to be
-        brought within the edges' reach appended to ``coarse``; None: found at full
-        resolution, refined, their corners' measured sigma (px) put in ``sigma``."""
+        other; at 1 with a box in ``boxes``, in that box: where its own track puts it), the
+        corners left to the caller's refinement, the keys of those still to be brought
+        within the edges' reach appended to ``coarse``; None: found at full resolution,
+        refined, their corners' measured sigma (px) put in ``sigma``."""
         queue = list(found)
         while queue:
             entry = self._entries[queue.pop()]
@@ -350,9 +385,10 @@ class ArucoPadDetector:
             if outer is None or (outer.dictionary, outer.id) in found:
                 continue
             key = (outer.dictionary, outer.id)
+            scale = 1 if scales is None else _power_of_two(scales.get(key, 1))
             got = self._find_outer(gray, entry, found[(entry.marker.dictionary, entry.marker.id)],
-                                   1 if scales is None else _power_of_two(scales.get(key, 1)),
-                                   refine=scales is None)
+                                   scale, refine=scales is None,
+                                   box=boxes.get(key) if boxes and scale == 1 else None)
             if got is not None:
                 found[key], within, s = got
                 if sigma is not None:
@@ -362,10 +398,11 @@ class ArucoPadDetector:
                 queue.append(key)
 
     def _find_outer(self, gray: np.ndarray, inner: _Entry, inner_px: np.ndarray,
-                    scale: int = 1, refine: bool = True):
-        """The outer marker's corners (4, 2), looked for at 1/``scale``, whether they are
-        within the edges' reach (:meth:`_back_up`) and their measured sigma (px; NaN unless
-        refined here); None if not found."""
+                    scale: int = 1, refine: bool = True, box=None):
+        """The outer marker's corners (4, 2), looked for at 1/``scale`` around where the
+        nested marker puts it (first in ``box``, at full resolution, if given), whether they
+        are within the edges' reach (:meth:`_back_up`) and their measured sigma (px; NaN
+        unless refined here); None if not found."""
         import cv2
 
         outer = inner.outer
@@ -379,36 +416,66 @@ class ArucoPadDetector:
             return None  # not wholly in view: the detector would refuse it anyway
         sides = np.linalg.norm(predicted - np.roll(predicted, 1, axis=0), axis=1)
         side = float(sides.max())
-        margin = _ROI_MARGIN * side + _ROI_MARGIN_PX
-        x0, y0 = np.maximum(np.floor(predicted.min(axis=0) - margin), 0).astype(int)
-        x1 = int(min(np.ceil(predicted[:, 0].max() + margin) + 1, w))
-        y1 = int(min(np.ceil(predicted[:, 1].max() + margin) + 1, h))
-        while scale > 1 and side / scale < OUTER_EDGE_PX:  # OpenCV's corners too rough
-            scale //= 2
+        hole = cv2.perspectiveTransform(inner.hole_pad_m, H)[0]
+        got = None
+        if box is not None:
+            got = self._outer_in(gray, box, hole, outer, float(sides.sum()), 1, refine)
+            # else where its nested marker puts it, as if its track were new
+            scale = downscale_for(side, OUTER_EDGE_PX, OUTER_MAX_SCALE)
+        if got is None:
+            margin = _ROI_MARGIN * side + _ROI_MARGIN_PX
+            x0, y0 = np.floor(predicted.min(axis=0) - margin).astype(int)
+            x1, y1 = np.ceil(predicted.max(axis=0) + margin).astype(int) + 1
+            while scale > 1 and side / scale < OUTER_EDGE_PX:  # OpenCV's corners too rough
+                scale //= 2
+            got = self._outer_in(gray, (x0, y0, x1, y1), hole, outer, float(sides.sum()),
+                                 scale, refine)
+        if got is None:
+            return None
+        corners, within = got
+        if not (self.refine and refine):
+            return corners, within, math.nan
+        corners, s = refine_quads_sigma(gray, corners[None], np.ones(1, dtype=bool),
+                                        _REACH_CELLS * edge_px(corners[None]) / outer.cells,
+                                        self.camera)
+        return corners[0], within, float(s[0])
+
+    def _outer_in(self, gray: np.ndarray, box, hole_px: np.ndarray, outer: Marker,
+                  perimeter_px: float, scale: int, refine: bool):
+        """The outer marker's corners (4, 2) looked for in ``box`` (clipped to the image) at
+        1/``scale``, its nested marker's hole (``hole_px``, its outline) painted black, and
+        whether they are within the edges' reach; None if not found. ``refine`` False
+        (tracking): OpenCV told the outline's size (``perimeter_px``); found downscaled, found
+        again at full resolution (:meth:`_found_again`)."""
+        import cv2
+
+        h, w = gray.shape
+        x0, y0 = max(int(box[0]), 0), max(int(box[1]), 0)
+        x1, y1 = min(int(box[2]), w), min(int(box[3]), h)
         if scale > 1:  # whole blocks: cv2.resize's fast path (20x faster)
             x1, y1 = x0 + (x1 - x0) // scale * scale, y0 + (y1 - y0) // scale * scale
+        if x1 - x0 < 8 * scale or y1 - y0 < 8 * scale:
+            return None
         crop = gray[y0:y1, x0:x1].copy()
-        hole = cv2.perspectiveTransform(inner.hole_pad_m, H)[0]
-        hole -= np.array([x0, y0], dtype=np.float32)
+        offset = np.array([x0, y0], dtype=np.float64)
+        hole = hole_px - offset.astype(np.float32)
         cv2.fillPoly(crop, [np.round(hole * 16).astype(np.int32)], 0, cv2.LINE_8, 4)
         levels = _pyramid(crop, scale)
         detector = self._nested_detectors[outer.dictionary]
         if not refine:  # tracking: OpenCV told the outline's size, within what it may be
-            detector = self._sized_detector(outer.dictionary, float(sides.sum()) / scale
+            detector = self._sized_detector(outer.dictionary, perimeter_px / scale
                                             / max(levels[-1].shape), scale == 2)
         corners, ids, _ = detector.detectMarkers(levels[-1])
+        key = (outer.dictionary, outer.id)
         for c, marker_id in zip(corners, () if ids is None else ids.ravel()):
             if int(marker_id) == outer.id:
-                corners, within = self._back_up(levels, c.reshape(4, 2).astype(np.float64),
-                                                (outer.dictionary, outer.id),
-                                                not refine and scale == 2)
-                corners = corners[None] + np.array([x0, y0], dtype=float)
-                if not (self.refine and refine):
-                    return corners[0], within, math.nan
-                corners, s = refine_quads_sigma(gray, corners, np.ones(1, dtype=bool),
-                                                _REACH_CELLS * edge_px(corners) / outer.cells,
-                                                self.camera)
-                return corners[0], within, float(s[0])
+                c = c.reshape(4, 2).astype(np.float64)
+                again = None if scale == 1 or refine else self._found_again(
+                    crop, key, _upscaled(c, scale))
+                if again is not None:
+                    return again + offset, True
+                c, within = self._back_up(levels, c, key, not refine and scale == 2)
+                return c + offset, within
         return None
 
 

@@ -32,9 +32,16 @@ from vlcli.types import Detection, DetectionHint
 
 FULL_EVERY = 15  # frames: half a second at 30 Hz
 MAX_GAP_S = 0.25  # a longer gap between frames: the motion model no longer holds
-MARGIN_PX = 12.0  # around each predicted marker, plus MARGIN_EDGE of its edge
+MARGIN_PX = 12.0  # around each predicted marker (OpenCV's threshold windows reach 6 px)
+# plus, for a marker found in one frame only (its motion not measured yet), this much of its
+# edge and of the predicted motion (it may change that much)
 MARGIN_EDGE = 0.25
-MARGIN_MOTION = 1.0  # plus this much of the predicted motion (it may change that much)
+MARGIN_MOTION = 1.0
+# and for one whose motion was measured (predicted within 5 px through bench/tracking.py's
+# descents, against 17 px without): a box just around it, searched at full resolution, gives
+# the whole image's corners for less than a larger box searched downscaled
+TIGHT_EDGE = 0.06
+TIGHT_MOTION = 0.2
 UNSURE = 0.5  # a marker found farther than this part of its margin from its prediction
 BORDER_PX = 4.0  # a marker predicted this close to the image's edge may have left it
 # A region is searched at 1/2 while its markers stay this wide there: smaller ones are found
@@ -53,6 +60,7 @@ _EYE = np.eye(3)
 class _Track:
     corners_px: np.ndarray  # (4, 2) where it was last found
     velocity_pxps: np.ndarray  # (4, 2) image motion not explained by the camera's rotation
+    moving: bool = False  # the velocity measured (found in the frame before too)
 
 
 class Tracker:
@@ -116,7 +124,9 @@ class Tracker:
             return self._full("no prediction")
         motion = np.abs(corners - np.array([t.corners_px for t in tracks])).max(axis=(1, 2))
         edges = _edges(corners)
-        margins = MARGIN_PX + MARGIN_EDGE * edges + MARGIN_MOTION * motion
+        moving = np.array([t.moving for t in tracks])
+        margins = MARGIN_PX + np.where(moving, TIGHT_EDGE, MARGIN_EDGE) * edges \
+            + np.where(moving, TIGHT_MOTION, MARGIN_MOTION) * motion
         expected = _inside(corners, w, h, BORDER_PX) & (edges >= 1.5 * self.min_edge_px)
         self._expected = [k for k, e in zip(keys, expected.tolist()) if e]
         self.predicted = predicted = dict(zip(keys, zip(corners, margins.tolist())))
@@ -136,8 +146,10 @@ class Tracker:
         lo = np.floor(corners.min(axis=1) - margins[:, None]).astype(int)
         hi = np.ceil(corners.max(axis=1) + margins[:, None]).astype(int) + 1
         regions = [tuple(r) for r in np.column_stack([lo, hi]).tolist()]
-        scales = [downscale_for(e, OUTER_EDGE_PX, OUTER_MAX_SCALE) if k in self._outer
-                  else downscale_for(e) for k, e in zip(tracked, edges.tolist())]
+        still = [not m for m in moving.tolist()] + [True] * (len(tracked) - len(keys))
+        scales = [1 if not s else downscale_for(e, OUTER_EDGE_PX, OUTER_MAX_SCALE)
+                  if k in self._outer else downscale_for(e)
+                  for k, e, s in zip(tracked, edges.tolist(), still)]
         self.reason = "tracking"
         return DetectionHint(tuple(regions), tuple(scales), tuple(tracked))
 
@@ -168,13 +180,13 @@ class Tracker:
                 continue
             corners = np.asarray(d.corners_px[:4], dtype=np.float64)
             old = self._tracks.get(key)
-            velocity = np.zeros((4, 2))
+            velocity, moving = np.zeros((4, 2)), False
             if old is not None and dt is not None and 0 < dt <= MAX_GAP_S:
-                velocity = (corners - turned[key]) / dt
+                velocity, moving = (corners - turned[key]) / dt, True
                 guess = self.predicted.get(key)
                 if not full and guess is not None:
                     unsure |= float(np.abs(corners - guess[0]).max()) > UNSURE * guess[1]
-            tracks[key] = _Track(corners, velocity)
+            tracks[key] = _Track(corners, velocity, moving)
         self._tracks = tracks
         self._t_s = t_s
         self._R_ned_cam = None if R_ned_cam is None else np.asarray(R_ned_cam, dtype=float)

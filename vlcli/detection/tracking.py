@@ -59,6 +59,7 @@ _EYE = np.eye(3)
 @dataclass
 class _Track:
     corners_px: np.ndarray  # (4, 2) where it was last found
+    last: list  # the same as lists (plain Python for the few numbers of the prediction)
     velocity_pxps: np.ndarray  # (4, 2) image motion not explained by the camera's rotation
     moving: bool = False  # the velocity measured (found in the frame before too)
 
@@ -75,12 +76,11 @@ class Tracker:
         self.full_every = max(1, int(full_every))
         self.min_edge_px = float(min_edge_px)
         self._points = {(m.dictionary, m.id): m.corners_pad_m()[:, :2] for m in pad.markers}
+        self._points32 = {k: v.astype(np.float32) for k, v in self._points.items()}
         self._outer = {(m.dictionary, m.nested_in) for m in pad.markers
                        if m.nested_in is not None}
-        # every marker's corners in one array, for one homography product a frame
         self._keys = list(self._points)
-        self._all_points = np.column_stack([np.concatenate(list(self._points.values())),
-                                            np.ones(4 * len(self._keys))])
+        self._points = {k: v.tolist() for k, v in self._points.items()}
         self.reset()
 
     def reset(self) -> None:
@@ -114,42 +114,52 @@ class Tracker:
             return self._full("the last prediction was unsure")
         turned = self._turned(t_s, R_ned_cam)
         w, h = size_px
-        # every marker at once: a NumPy call costs more than its few numbers right after the
-        # detector ran
+        # plain Python over the few markers: right after the detector ran, each NumPy call
+        # costs more than its few numbers
         keys = list(self._tracks)
         tracks = [self._tracks[k] for k in keys]
-        corners = np.array([turned[k] for k in keys]) \
-            + np.array([t.velocity_pxps for t in tracks]) * dt
-        if not np.isfinite(corners).all():
+        quads = (np.array([turned[k] for k in keys])
+                 + np.array([t.velocity_pxps for t in tracks]) * dt).tolist()
+        if not all(math.isfinite(v) for q in quads for c in q for v in c):
             return self._full("no prediction")
-        motion = np.abs(corners - np.array([t.corners_px for t in tracks])).max(axis=(1, 2))
-        edges = _edges(corners)
-        moving = np.array([t.moving for t in tracks])
-        margins = MARGIN_PX + np.where(moving, TIGHT_EDGE, MARGIN_EDGE) * edges \
-            + np.where(moving, TIGHT_MOTION, MARGIN_MOTION) * motion
-        expected = _inside(corners, w, h, BORDER_PX) & (edges >= 1.5 * self.min_edge_px)
-        self._expected = [k for k, e in zip(keys, expected.tolist()) if e]
-        self.predicted = predicted = dict(zip(keys, zip(corners, margins.tolist())))
-        tracked = list(keys)
+        regions, scales, tracked, expected, predicted = [], [], [], [], {}
+        largest, largest_edge = 0, -1.0
+        for key, track, q in zip(keys, tracks, quads):
+            edge = _edge(q)
+            motion = max(abs(v - u) for c, o in zip(q, track.last) for v, u in zip(c, o))
+            if track.moving:
+                margin = MARGIN_PX + TIGHT_EDGE * edge + TIGHT_MOTION * motion
+                scale = 1
+            else:
+                margin = MARGIN_PX + MARGIN_EDGE * edge + MARGIN_MOTION * motion
+                scale = downscale_for(edge, OUTER_EDGE_PX, OUTER_MAX_SCALE) \
+                    if key in self._outer else downscale_for(edge)
+            if _inside(q, w, h, BORDER_PX) and edge >= 1.5 * self.min_edge_px:
+                expected.append(key)
+            predicted[key] = (np.array(q), margin)
+            regions.append(_box(q, margin))
+            scales.append(scale)
+            tracked.append(key)
+            if edge > largest_edge:
+                largest, largest_edge = len(tracked) - 1, edge
+        self._expected = expected
+        self.predicted = predicted
         if len(keys) < len(self._keys):
-            p = self._all_points @ self._homography(keys, corners, edges).T
-            with np.errstate(divide="ignore", invalid="ignore"):
-                others = (p[:, :2] / p[:, 2:]).reshape(-1, 4, 2)
-                other_edges = _edges(others)
-                new = np.array([k not in predicted for k in self._keys]) \
-                    & (other_edges >= self.min_edge_px) & _inside(others, w, h, 0.0)
-            if new.any():
-                corners = np.concatenate([corners, others[new]])
-                edges = np.concatenate([edges, other_edges[new]])
-                margins = np.concatenate([margins, MARGIN_PX + MARGIN_EDGE * other_edges[new]])
-                tracked += [None] * int(new.sum())
-        lo = np.floor(corners.min(axis=1) - margins[:, None]).astype(int)
-        hi = np.ceil(corners.max(axis=1) + margins[:, None]).astype(int) + 1
-        regions = [tuple(r) for r in np.column_stack([lo, hi]).tolist()]
-        still = [not m for m in moving.tolist()] + [True] * (len(tracked) - len(keys))
-        scales = [1 if not s else downscale_for(e, OUTER_EDGE_PX, OUTER_MAX_SCALE)
-                  if k in self._outer else downscale_for(e)
-                  for k, e, s in zip(tracked, edges.tolist(), still)]
+            # every other marker of the pad, through the largest one's homography
+            H = self._homography(keys[largest], quads[largest])
+            x, y = self._points[keys[largest]][0]
+            front = math.copysign(1.0, H[2][0] * x + H[2][1] * y + H[2][2])
+            for key in self._keys:
+                if key in predicted:
+                    continue
+                q = _mapped(H, self._points[key], front)
+                if q is None:
+                    continue
+                edge = _edge(q)
+                if edge >= self.min_edge_px and _inside(q, w, h, 0.0):
+                    regions.append(_box(q, MARGIN_PX + MARGIN_EDGE * edge))
+                    scales.append(downscale_for(edge))
+                    tracked.append(None)
         self.reason = "tracking"
         return DetectionHint(tuple(regions), tuple(scales), tuple(tracked))
 
@@ -186,7 +196,7 @@ class Tracker:
                 guess = self.predicted.get(key)
                 if not full and guess is not None:
                     unsure |= float(np.abs(corners - guess[0]).max()) > UNSURE * guess[1]
-            tracks[key] = _Track(corners, velocity, moving)
+            tracks[key] = _Track(corners, corners.tolist(), velocity, moving)
         self._tracks = tracks
         self._t_s = t_s
         self._R_ned_cam = None if R_ned_cam is None else np.asarray(R_ned_cam, dtype=float)
@@ -220,14 +230,12 @@ class Tracker:
         self._turn_cache = (t_s, turned)
         return turned
 
-    def _homography(self, keys: list, corners: np.ndarray, edges: np.ndarray) -> np.ndarray:
-        """Pad plane -> pixels, from the largest of the predicted markers (``corners``
-        (N, 4, 2) of ``keys``, ``edges`` their sizes)."""
+    def _homography(self, key, corners: list) -> list:
+        """Pad plane -> pixels (3x3, lists), from marker ``key``'s predicted ``corners``."""
         import cv2
 
-        i = int(np.argmax(edges))
-        return cv2.getPerspectiveTransform(self._points[keys[i]].astype(np.float32),
-                                           corners[i].astype(np.float32))
+        return cv2.getPerspectiveTransform(self._points32[key],
+                                           np.array(corners, dtype=np.float32)).tolist()
 
 
 def downscale_for(edge_px: float, min_edge_px: float = DOWNSCALED_EDGE_PX,
@@ -240,17 +248,37 @@ def downscale_for(edge_px: float, min_edge_px: float = DOWNSCALED_EDGE_PX,
     return scale
 
 
-def _edges(corners: np.ndarray) -> np.ndarray:
-    """The sizes (N,) of quadrilaterals (N, 4, 2): the root of their areas."""
-    d1, d2 = corners[:, 2] - corners[:, 0], corners[:, 3] - corners[:, 1]
-    return np.sqrt(np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]) / 2)
+def _edge(q: list) -> float:
+    """The size of a quadrilateral (four [x, y]): the root of its area."""
+    ax, ay = q[2][0] - q[0][0], q[2][1] - q[0][1]
+    bx, by = q[3][0] - q[1][0], q[3][1] - q[1][1]
+    return math.sqrt(abs(ax * by - ay * bx) / 2)
 
 
-def _inside(corners: np.ndarray, w: int, h: int, border_px: float) -> np.ndarray:
-    """Which quadrilaterals (N, 4, 2) lie wholly ``border_px`` or more inside the image."""
-    return (corners.min(axis=(1, 2)) >= border_px) \
-        & (corners[..., 0].max(axis=1) <= w - 1 - border_px) \
-        & (corners[..., 1].max(axis=1) <= h - 1 - border_px)
+def _inside(q: list, w: int, h: int, border_px: float) -> bool:
+    """Whether a quadrilateral lies wholly ``border_px`` or more inside a w x h image."""
+    return all(border_px <= x <= w - 1 - border_px and border_px <= y <= h - 1 - border_px
+               for x, y in q)
+
+
+def _box(q: list, margin_px: float) -> tuple[int, int, int, int]:
+    """The pixel box (x0, y0, x1, y1; x1, y1 exclusive) ``margin_px`` around a quadrilateral."""
+    xs, ys = [c[0] for c in q], [c[1] for c in q]
+    return (math.floor(min(xs) - margin_px), math.floor(min(ys) - margin_px),
+            math.ceil(max(xs) + margin_px) + 1, math.ceil(max(ys) + margin_px) + 1)
+
+
+def _mapped(H: list, points: list, front: float) -> list | None:
+    """``points`` ([x, y] on the pad) through the homography ``H``; None if one is not in
+    front (its homogeneous scale not of the sign ``front`` that points in front have)."""
+    out = []
+    for x, y in points:
+        z = H[2][0] * x + H[2][1] * y + H[2][2]
+        if not z * front > 1e-12:
+            return None
+        out.append([(H[0][0] * x + H[0][1] * y + H[0][2]) / z,
+                    (H[1][0] * x + H[1][1] * y + H[1][2]) / z])
+    return out if all(math.isfinite(v) for c in out for v in c) else None
 
 
 def takes_hint(detector) -> bool:

@@ -56,45 +56,39 @@ def test_tracking_keeps_every_marker_through_a_descent():
 
 
 def test_results_equal_the_whole_image_search_where_both_find_a_marker():
-    """At scale 1 the corners are the same bits. A region searched at half size (here every
-    region, whatever its markers' size; tracking halves only those of markers 240 px wide)
-    gives corners refined twice at full resolution: they differ from the whole-image search's
-    by up to ~0.3 px, as much as the whole-image search's own corners are off the truth,
-    because the refinement's edge centroids depend on where OpenCV's pixel-grid corners start
-    it; against the truth they are no worse."""
+    """Bit for bit (assert_array_equal, no tolerance: both searches hand the same OpenCV
+    corners to the same refinement, so anything but identity is a bug), with every region
+    searched at full resolution, at 1/2 and at 1/4 (a marker found downscaled is found again
+    at full resolution just around it), and with the tracker's own hints."""
     pad, cam, frames, poses = _descent()
     detector = ArucoPadDetector(pad, cam)
     tracked = Pipeline.from_plugins(pad, cam, tracking=True)
-    exact = downscaled = 0
-    worst = 0.0
-    error = {"whole": [], "halved": []}
-    for frame, pose in zip(frames, poses):
+    compared = {1: 0, 2: 0, 4: 0, "tracked": 0}
+    for frame in frames:
         hint = tracked.tracker.hint(frame.t_capture_s, cam.size)
         whole = {d.marker_id: d.corners_px for d in detector.detect(frame.image)}
         if hint is not None:
-            same_scale = DetectionHint(hint.regions_px, (1,) * len(hint.scales), hint.tracked)
-            for d in detector.detect(frame.image, same_scale):
-                if d.marker_id in whole:
-                    np.testing.assert_array_equal(d.corners_px, whole[d.marker_id])
-                    exact += 1
-            halved = DetectionHint(hint.regions_px, (2,) * len(hint.scales), hint.tracked)
-            for d in detector.detect(frame.image, halved):
-                if d.marker_id in whole:
-                    worst = max(worst, float(np.abs(d.corners_px - whole[d.marker_id]).max()))
-                    downscaled += 1
-                    truth = project(d.points_pad_m, cam, pose)
-                    error["halved"].append(np.abs(d.corners_px - truth).max())
-                    error["whole"].append(np.abs(whole[d.marker_id] - truth).max())
+            for scale in (1, 2, 4):
+                forced = DetectionHint(hint.regions_px, (scale,) * len(hint.scales),
+                                       hint.tracked)
+                for d in detector.detect(frame.image, forced):
+                    if d.marker_id in whole:
+                        np.testing.assert_array_equal(d.corners_px, whole[d.marker_id],
+                                                      f"frame {frame.index}, 1/{scale}")
+                        compared[scale] += 1
         found = detector.detect(frame.image, hint) if hint is not None else \
             detector.detect(frame.image)
         if hint is not None and tracked.tracker.search_whole(found):
             found = detector.detect(frame.image)
             hint = None
+        if hint is not None:
+            for d in found:
+                np.testing.assert_array_equal(d.corners_px, whole[d.marker_id])
+                compared["tracked"] += 1
         tracked.tracker.update(found, frame.t_capture_s, hint is None)
-    assert exact >= N and downscaled >= N // 2
-    assert worst <= 0.35
-    assert np.median(error["halved"]) <= np.median(error["whole"]) * 1.05
-    assert max(error["halved"]) <= max(error["whole"]) + 0.1
+    # (at 1/4, the smaller markers are too small to be found)
+    assert compared[1] >= N and compared["tracked"] >= N, compared
+    assert compared[2] >= N // 2 and compared[4] >= N // 4, compared
 
 
 def _marker(id_: int, side_px: int) -> np.ndarray:
@@ -201,11 +195,11 @@ def test_an_attitude_of_nan_predicts_nothing_wrong():
 
 
 
-def test_outer_markers_found_at_a_quarter_are_as_close_to_the_truth():
-    """At 1280x720 from 3.6 to 2.7 m, aruco-nested's 1 m marker is 240-350 px wide: tracking
-    looks for it from its nested marker at 1/4. Its corners refined at half size, then at full
-    resolution, are as close to the truth as the whole-image search's, within a few tenths of
-    a pixel of them."""
+def test_outer_markers_are_the_whole_image_search_s_at_1280x720():
+    """At 1280x720 from 3.6 to 2.7 m, aruco-nested's 1 m marker is 240-350 px wide. Tracking
+    looks for it in a box around its own track's prediction at full resolution; a new track
+    (or a box that misses it) looks around where its nested marker puts it at 1/4 and finds
+    it again at full resolution: both give the whole-image search's corners, bit for bit."""
     pad = resolve_pad("aruco-nested")
     cam = camera().scaled(1280, 720)
     target = PlanarTarget.from_pad(pad)
@@ -213,30 +207,28 @@ def test_outer_markers_found_at_a_quarter_are_as_close_to_the_truth():
     detector = ArucoPadDetector(pad, cam)
     tracked = Pipeline.from_plugins(pad, cam, tracking=True)
     key = (pad.marker(5).dictionary, 5)
-    quartered, worst = 0, 0.0
-    error = {"whole": [], "tracked": []}
+    boxed = quartered = 0
     for i, (t_s, pose) in enumerate(poses):
         image = gaussian_blur(render(target, cam, pose, oversample=2, mode="fast"), 1.0)
         frame = Frame(quantize(add_noise(image, np.random.default_rng(i), 3.0)), t_s, i)
         whole = {d.marker_id: d.corners_px for d in detector.detect(frame.image)}
         hint = tracked.tracker.hint(t_s, cam.size)
+        if hint is not None and key in hint.tracked:
+            boxed += dict(zip(hint.tracked, hint.scales))[key] == 1  # its motion measured
+            quarter = DetectionHint(hint.regions_px, tuple(
+                4 if k == key else s for k, s in zip(hint.tracked, hint.scales)), hint.tracked)
+            d = next(d for d in detector.detect(frame.image, quarter) if d.marker_id == 5)
+            np.testing.assert_array_equal(d.corners_px, whole[5])
+            quartered += 1
         got = detector.detect(frame.image, hint) if hint is not None else \
             detector.detect(frame.image)
         if hint is not None and tracked.tracker.search_whole(got):
             got, hint = detector.detect(frame.image), None
         tracked.tracker.update(got, t_s, hint is None)
         assert _ids(got) == set(whole), f"frame {i}"
-        if hint is not None and dict(zip(hint.tracked, hint.scales)).get(key) == 4:
-            quartered += 1
-            d = next(d for d in got if d.marker_id == 5)
-            truth = project(d.points_pad_m, cam, pose)
-            worst = max(worst, float(np.abs(d.corners_px - whole[5]).max()))
-            error["tracked"].append(np.abs(d.corners_px - truth).max())
-            error["whole"].append(np.abs(whole[5] - truth).max())
-    assert quartered >= 5
-    assert worst <= 0.35
-    assert np.median(error["tracked"]) <= np.median(error["whole"]) * 1.05
-    assert max(error["tracked"]) <= max(error["whole"]) + 0.1
+        for d in got:
+            np.testing.assert_array_equal(d.corners_px, whole[d.marker_id])
+    assert boxed >= 4 and quartered >= 5, (boxed, quartered)
 
 
 def test_region_scales_are_powers_of_two():

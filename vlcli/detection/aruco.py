@@ -39,10 +39,10 @@ _HALF_REFINED_EDGE_PX = 30.0
 # fraction either way (the prediction is a few per cent off at most).
 _SIZE_SLACK = 0.3
 # A marker found downscaled is found again at full resolution in a box this much around its
-# corners (they are a pixel or two off; OpenCV's threshold windows reach 6 px), its perimeter
-# known to this fraction: OpenCV's corners there are the whole image's search's.
+# corners (OpenCV's threshold windows reach 6 px), plus this much per times downscaled (its
+# corners' error): OpenCV's corners there are the whole image's search's.
 _AGAIN_MARGIN_PX = 12
-_AGAIN_SLACK = 0.1
+_AGAIN_MARGIN_SCALE_PX = 2
 
 
 def default_parameters():
@@ -266,7 +266,7 @@ class ArucoPadDetector:
             offset = np.array([x0, y0], dtype=np.float64)
             for key, corners in got.items():
                 again = None if scale == 1 else self._found_again(
-                    gray, key, _upscaled(corners, scale) + offset)
+                    gray, key, _upscaled(corners, scale) + offset, scale)
                 if again is None:
                     corners, within = self._back_up(levels, corners, key)
                     corners = corners + offset
@@ -294,8 +294,7 @@ class ArucoPadDetector:
         return DetectionHint(tuple(hint.regions_px[i] for i in keep),
                              tuple(hint.scales[i] for i in keep))
 
-    def _sized_detector(self, dictionary: str, perimeter_rate: float, subpixel: bool,
-                        slack: float = _SIZE_SLACK):
+    def _sized_detector(self, dictionary: str, perimeter_rate: float, subpixel: bool):
         """The nested markers' detector for an outline of about ``perimeter_rate`` (perimeter
         over the image's longer side): smaller and larger outlines (the outer marker's cells,
         its nested markers) are dropped before OpenCV fits and reads them. ``subpixel``: its
@@ -314,27 +313,26 @@ class ArucoPadDetector:
         detector, params = got
         params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX if subpixel \
             else self.params.cornerRefinementMethod
-        params.minMarkerPerimeterRate = (1 - slack) * perimeter_rate
-        params.maxMarkerPerimeterRate = (1 + slack) * perimeter_rate
+        params.minMarkerPerimeterRate = (1 - _SIZE_SLACK) * perimeter_rate
+        params.maxMarkerPerimeterRate = (1 + _SIZE_SLACK) * perimeter_rate
         detector.setDetectorParameters(params)
         return detector
 
-    def _found_again(self, image: np.ndarray, key, corners_px: np.ndarray):
+    def _found_again(self, image: np.ndarray, key, corners_px: np.ndarray, scale: int):
         """OpenCV's corners (4, 2) at full resolution of the marker ``key`` whose corners
-        ``corners_px`` (4, 2, in ``image``'s pixels) are known to a pixel or two (found
-        downscaled), from a box of ``image`` just around them, None if OpenCV misses it
-        there. The box holds every pixel OpenCV's thresholds and the marker's outline use, so
-        the corners are those the whole image's search gives (then refined alike)."""
+        ``corners_px`` (4, 2, in ``image``'s pixels) were found at 1/``scale``, from a box of
+        ``image`` just around them, None if OpenCV misses it there. The box holds every pixel
+        OpenCV's thresholds and the marker's outline use, so the corners are those the whole
+        image's search gives (then refined alike)."""
         h, w = image.shape
-        m = _AGAIN_MARGIN_PX
+        m = _AGAIN_MARGIN_PX + _AGAIN_MARGIN_SCALE_PX * scale
         x0, y0 = np.maximum(np.floor(corners_px.min(axis=0) - m), 0).astype(int)
         x1 = int(min(np.ceil(corners_px[:, 0].max() + m) + 1, w))
         y1 = int(min(np.ceil(corners_px[:, 1].max() + m) + 1, h))
         crop = image[y0:y1, x0:x1]
         perimeter = float(np.linalg.norm(corners_px - np.roll(corners_px, 1, axis=0),
                                          axis=1).sum())
-        detector = self._sized_detector(key[0], perimeter / max(crop.shape), False,
-                                        _AGAIN_SLACK)
+        detector = self._sized_detector(key[0], perimeter / max(crop.shape), False)
         corners, ids, _ = detector.detectMarkers(crop)
         for c, marker_id in zip(corners, () if ids is None else ids.ravel()):
             if int(marker_id) == key[1]:
@@ -471,7 +469,7 @@ class ArucoPadDetector:
             if int(marker_id) == outer.id:
                 c = c.reshape(4, 2).astype(np.float64)
                 again = None if scale == 1 or refine else self._found_again(
-                    crop, key, _upscaled(c, scale))
+                    crop, key, _upscaled(c, scale), scale)
                 if again is not None:
                     return again + offset, True
                 c, within = self._back_up(levels, c, key, not refine and scale == 2)

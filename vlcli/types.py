@@ -59,6 +59,10 @@ class DetectionHint:
     # for, None for others; a detector may find such a marker another way (aruco: an outer
     # marker from the marker nested in it)
     tracked: tuple[tuple[str, int] | None, ...] = ()
+    # per region of a tracked marker, its predicted corners ((x, y) four times; the region
+    # is the box around them plus a margin), None for others: a detector may leave out what
+    # lies farther from them than that margin
+    corners_px: tuple[tuple[tuple[float, float], ...] | None, ...] = ()
 
 
 @dataclass(frozen=True)

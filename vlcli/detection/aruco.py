@@ -159,8 +159,8 @@ class ArucoPadDetector:
                 # before the refinement, so that one pass refines every marker: the crops
                 # are cut with a margin that dwarfs the inner markers' unrefined corners' error
                 self._recover_outer_markers(gray, found, dict(zip(hint.tracked, hint.scales)),
-                                            coarse, boxes=dict(zip(hint.tracked,
-                                                                   hint.regions_px)))
+                                            coarse, boxes=dict(zip(hint.tracked, zip(
+                                                hint.regions_px, hint.corners_px))))
             if coarse:
                 self._coarse_refined(gray, found, coarse)
         candidates = self._worth_reading(rejected, found) if self._readers else rejected[:0]
@@ -329,7 +329,8 @@ class ArucoPadDetector:
         x0, y0 = np.maximum(np.floor(corners_px.min(axis=0) - m), 0).astype(int)
         x1 = int(min(np.ceil(corners_px[:, 0].max() + m) + 1, w))
         y1 = int(min(np.ceil(corners_px[:, 1].max() + m) + 1, h))
-        crop = image[y0:y1, x0:x1]
+        crop = image[y0:y1, x0:x1].copy()
+        _paint_outside(crop, (corners_px - np.array([x0, y0])).tolist(), m)
         perimeter = float(np.linalg.norm(corners_px - np.roll(corners_px, 1, axis=0),
                                          axis=1).sum())
         detector = self._sized_detector(key[0], perimeter / max(crop.shape), False)
@@ -417,7 +418,8 @@ class ArucoPadDetector:
         hole = cv2.perspectiveTransform(inner.hole_pad_m, H)[0]
         got = None
         if box is not None:
-            got = self._outer_in(gray, box, hole, outer, float(sides.sum()), 1, refine)
+            got = self._outer_in(gray, box[0], hole, outer, float(sides.sum()), 1, refine,
+                                 box[1])
             # else where its nested marker puts it, as if its track were new
             scale = downscale_for(side, OUTER_EDGE_PX, OUTER_MAX_SCALE)
         if got is None:
@@ -439,12 +441,14 @@ class ArucoPadDetector:
         return corners[0], within, float(s[0])
 
     def _outer_in(self, gray: np.ndarray, box, hole_px: np.ndarray, outer: Marker,
-                  perimeter_px: float, scale: int, refine: bool):
+                  perimeter_px: float, scale: int, refine: bool, outline=None):
         """The outer marker's corners (4, 2) looked for in ``box`` (clipped to the image) at
         1/``scale``, its nested marker's hole (``hole_px``, its outline) painted black, and
         whether they are within the edges' reach; None if not found. ``refine`` False
         (tracking): OpenCV told the outline's size (``perimeter_px``); found downscaled, found
-        again at full resolution (:meth:`_found_again`)."""
+        again at full resolution (:meth:`_found_again`). ``outline``: where its track
+        predicts its corners, ``box`` the box around them plus a margin: what lies farther
+        than that margin outside is painted white (:func:`_paint_outside`)."""
         import cv2
 
         h, w = gray.shape
@@ -458,6 +462,11 @@ class ArucoPadDetector:
         offset = np.array([x0, y0], dtype=np.float64)
         hole = hole_px - offset.astype(np.float32)
         cv2.fillPoly(crop, [np.round(hole * 16).astype(np.int32)], 0, cv2.LINE_8, 4)
+        if outline is not None:
+            xs, ys = [c[0] for c in outline], [c[1] for c in outline]
+            margin = min(min(xs) - box[0], min(ys) - box[1], box[2] - 1 - max(xs),
+                         box[3] - 1 - max(ys))
+            _paint_outside(crop, [(x - x0, y - y0) for x, y in outline], margin)
         levels = _pyramid(crop, scale)
         detector = self._nested_detectors[outer.dictionary]
         if not refine:  # tracking: OpenCV told the outline's size, within what it may be
@@ -475,6 +484,36 @@ class ArucoPadDetector:
                 c, within = self._back_up(levels, c, key, not refine and scale == 2)
                 return c + offset, within
         return None
+
+
+def _paint_outside(crop: np.ndarray, corners_px, margin_px: float) -> None:
+    """Paint ``crop`` white, in place, farther than ``margin_px`` outside the quadrilateral
+    ``corners_px`` (four (x, y), in its pixels): where a marker lies within a few pixels of
+    that quadrilateral, OpenCV's thresholds on its outline (their windows reach 6 px) and the
+    outline itself are as in the whole image, and the speckle contours the noise leaves in
+    the box's corners (much of OpenCV's time there) are gone."""
+    import cv2
+
+    q = [(float(x), float(y)) for x, y in corners_px]
+    area = sum(x0 * y1 - x1 * y0 for (x0, y0), (x1, y1) in zip(q, q[1:] + q[:1]))
+    normals = []  # outward, edge i from corner i to corner i+1
+    for (x0, y0), (x1, y1) in zip(q, q[1:] + q[:1]):
+        nx, ny = (y1 - y0, x0 - x1) if area > 0 else (y0 - y1, x1 - x0)
+        length = math.hypot(nx, ny)
+        if not length > 1e-9:
+            return
+        normals.append((nx / length, ny / length))
+    grown = []
+    for (x, y), (ax, ay), (bx, by) in zip(q, normals[-1:] + normals[:-1], normals):
+        cos = ax * bx + ay * by  # corner i: edges i-1 and i, each moved out by the margin
+        if not (cos > -0.5 and margin_px > 0):
+            return
+        grown.append((round(x + margin_px * (ax + bx) / (1 + cos)),
+                      round(y + margin_px * (ay + by) / (1 + cos))))
+    h, w = crop.shape
+    rect = np.array([[-2, -2], [w + 1, -2], [w + 1, h + 1], [-2, h + 1]], dtype=np.int32)
+    # between the rectangle and the grown quadrilateral (even-odd)
+    cv2.fillPoly(crop, [rect, np.array(grown, dtype=np.int32)], 255)
 
 
 def _power_of_two(scale) -> int:

@@ -40,8 +40,8 @@ MARGIN_MOTION = 1.0
 # and for one whose motion was measured (predicted within 5 px through bench/tracking.py's
 # descents, against 17 px without): a box just around it, searched at full resolution, gives
 # the whole image's corners for less than a larger box searched downscaled
-TIGHT_EDGE = 0.06
-TIGHT_MOTION = 0.2
+TIGHT_EDGE = 0.15
+TIGHT_MOTION = 0.1
 UNSURE = 0.5  # a marker found farther than this part of its margin from its prediction
 BORDER_PX = 4.0  # a marker predicted this close to the image's edge may have left it
 # A region is searched at 1/2 while its markers stay this wide there: smaller ones are found
@@ -123,6 +123,7 @@ class Tracker:
         if not all(math.isfinite(v) for q in quads for c in q for v in c):
             return self._full("no prediction")
         regions, scales, tracked, expected, predicted = [], [], [], [], {}
+        outlines: list = []
         largest, largest_edge = 0, -1.0
         for key, track, q in zip(keys, tracks, quads):
             edge = _edge(q)
@@ -140,6 +141,7 @@ class Tracker:
             regions.append(_box(q, margin))
             scales.append(scale)
             tracked.append(key)
+            outlines.append(tuple(map(tuple, q)))
             if edge > largest_edge:
                 largest, largest_edge = len(tracked) - 1, edge
         self._expected = expected
@@ -161,7 +163,8 @@ class Tracker:
                     scales.append(downscale_for(edge))
                     tracked.append(None)
         self.reason = "tracking"
-        return DetectionHint(tuple(regions), tuple(scales), tuple(tracked))
+        outlines += [None] * (len(tracked) - len(outlines))
+        return DetectionHint(tuple(regions), tuple(scales), tuple(tracked), tuple(outlines))
 
     def search_whole(self, detections: list[Detection]) -> bool:
         """Whether what the regions gave calls for searching the whole image now: nothing (a

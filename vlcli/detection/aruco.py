@@ -43,6 +43,12 @@ _SIZE_SLACK = 0.3
 # corners' error): OpenCV's corners there are the whole image's search's.
 _AGAIN_MARGIN_PX = 12
 _AGAIN_MARGIN_SCALE_PX = 2
+# An outer marker is looked for within this margin of where its track predicts it (within
+# 5 px through bench/tracking.py's descents), painted white beyond: white paper in its quiet
+# zone (a cell wide on vl's pads) stays white, the rest of what OpenCV would read there is
+# farther than that from its outline than its candidate filtering looks (a tenth of its edge).
+_OUTER_MARGIN_PX = 16
+_OUTER_MARGIN_EDGE = 0.03
 
 
 def default_parameters():
@@ -447,10 +453,18 @@ class ArucoPadDetector:
         whether they are within the edges' reach; None if not found. ``refine`` False
         (tracking): OpenCV told the outline's size (``perimeter_px``); found downscaled, found
         again at full resolution (:meth:`_found_again`). ``outline``: where its track
-        predicts its corners, ``box`` the box around them plus a margin: what lies farther
-        than that margin outside is painted white (:func:`_paint_outside`)."""
+        predicts its corners, ``box`` the box around them plus a margin: searched within that
+        margin (_OUTER_MARGIN's at most), what lies farther out painted white
+        (:func:`_paint_outside`)."""
         import cv2
 
+        if outline is not None:  # the margin the tracker gave, at most _OUTER_MARGIN's
+            xs, ys = [c[0] for c in outline], [c[1] for c in outline]
+            margin = min(min(xs) - box[0], min(ys) - box[1], box[2] - 1 - max(xs),
+                         box[3] - 1 - max(ys), _OUTER_MARGIN_PX + _OUTER_MARGIN_EDGE
+                         * math.sqrt((max(xs) - min(xs)) * (max(ys) - min(ys))))
+            box = (math.floor(min(xs) - margin), math.floor(min(ys) - margin),
+                   math.ceil(max(xs) + margin) + 1, math.ceil(max(ys) + margin) + 1)
         h, w = gray.shape
         x0, y0 = max(int(box[0]), 0), max(int(box[1]), 0)
         x1, y1 = min(int(box[2]), w), min(int(box[3]), h)
@@ -463,9 +477,6 @@ class ArucoPadDetector:
         hole = hole_px - offset.astype(np.float32)
         cv2.fillPoly(crop, [np.round(hole * 16).astype(np.int32)], 0, cv2.LINE_8, 4)
         if outline is not None:
-            xs, ys = [c[0] for c in outline], [c[1] for c in outline]
-            margin = min(min(xs) - box[0], min(ys) - box[1], box[2] - 1 - max(xs),
-                         box[3] - 1 - max(ys))
             _paint_outside(crop, [(x - x0, y - y0) for x, y in outline], margin)
         levels = _pyramid(crop, scale)
         detector = self._nested_detectors[outer.dictionary]

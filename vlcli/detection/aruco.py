@@ -257,16 +257,22 @@ class ArucoPadDetector:
         best_scale: dict = {}
         rejected_all = [np.zeros((0, 4, 2))]
         near: dict = {}  # whether each marker's corners are within the edges' reach
-        for (x0, y0, x1, y1), scale in zip(*merge_regions(self._searched(hint), w, h)):
+        searched = self._searched(hint)
+        boxes, scales = merge_regions(searched, w, h)
+        for (x0, y0, x1, y1), scale, sizes in zip(boxes, scales,
+                                                  _perimeters(searched, boxes, scales)):
             levels = _pyramid(gray[y0:y1, x0:x1], scale)
             crop = levels[-1]
             if min(crop.shape) < 8:
                 continue
             side = max(crop.shape) * scale
-            self._region_params.minMarkerPerimeterRate = \
-                self.params.minMarkerPerimeterRate * full / side
-            self._region_params.maxMarkerPerimeterRate = \
-                self.params.maxMarkerPerimeterRate * full / side
+            low = self.params.minMarkerPerimeterRate * full / side
+            high = self.params.maxMarkerPerimeterRate * full / side
+            if sizes is not None:  # only the markers predicted there (their cells dropped)
+                low = max(low, (1 - _SIZE_SLACK) * sizes[0] / side)
+                high = min(high, (1 + _SIZE_SLACK) * sizes[1] / side)
+            self._region_params.minMarkerPerimeterRate = low
+            self._region_params.maxMarkerPerimeterRate = high
             self._region_detector.setDetectorParameters(self._region_params)
             got, rejected = self._first_pass(crop, self._region_detector)
             offset = np.array([x0, y0], dtype=np.float64)
@@ -298,7 +304,10 @@ class ArucoPadDetector:
         keep = [i for i in range(len(hint.regions_px))
                 if i >= len(hint.tracked) or hint.tracked[i] not in skip]
         return DetectionHint(tuple(hint.regions_px[i] for i in keep),
-                             tuple(hint.scales[i] for i in keep))
+                             tuple(hint.scales[i] for i in keep),
+                             tuple(hint.tracked[i] for i in keep if i < len(hint.tracked)),
+                             tuple(hint.corners_px[i] for i in keep
+                                   if i < len(hint.corners_px)))
 
     def _sized_detector(self, dictionary: str, perimeter_rate: float, subpixel: bool):
         """The nested markers' detector for an outline of about ``perimeter_rate`` (perimeter
@@ -495,6 +504,27 @@ class ArucoPadDetector:
                 c, within = self._back_up(levels, c, key, not refine and scale == 2)
                 return c + offset, within
         return None
+
+
+def _perimeters(hint: DetectionHint, boxes: list, scales: list) -> list:
+    """Per merged box (:func:`merge_regions`): the least and largest perimeter (px) of the
+    markers predicted in the hint's regions merged into it, None if one of them comes
+    without predicted corners (any size may be there)."""
+    out = []
+    for (bx0, by0, bx1, by1), scale in zip(boxes, scales):
+        low, high = math.inf, 0.0
+        for i, ((x0, y0, x1, y1), s) in enumerate(zip(hint.regions_px, hint.scales)):
+            cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
+            if _power_of_two(s) != scale or not (bx0 <= cx <= bx1 and by0 <= cy <= by1):
+                continue
+            q = hint.corners_px[i] if i < len(hint.corners_px) else None
+            if q is None:
+                low = None
+                break
+            p = sum(math.dist(a, b) for a, b in zip(q, q[1:] + q[:1]))
+            low, high = min(low, p), max(high, p)
+        out.append(None if low is None or high == 0.0 else (low, high))
+    return out
 
 
 def _paint_outside(crop: np.ndarray, corners_px, margin_px: float) -> None:

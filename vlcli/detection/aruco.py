@@ -155,7 +155,8 @@ class ArucoPadDetector:
     def detect(self, image: np.ndarray, hint: DetectionHint | None = None) -> list[Detection]:
         """The pad's markers in ``image``; with a ``hint`` (tracking), only in its regions.
         A marker found in a region gets the corners the whole-image search gives it when
-        OpenCV outlines it alike there (always at scale 1; docs/locate.md, "Tracking")."""
+        OpenCV outlines it alike there (found downscaled, it is found again at full
+        resolution: docs/locate.md, "Tracking")."""
         gray = to_gray(image)
         if hint is None:
             found, rejected = self._first_pass(gray)

@@ -6,7 +6,9 @@ every frame is mostly waste. :class:`Tracker` predicts each marker's corners in 
 is known, plus the image motion that rotation did not explain in the frame before), and every
 other marker of the pad through the homography of the largest one predicted (a nested marker
 coming into view, a marker entering the image). The detector searches boxes around them
-(:class:`vlcli.types.DetectionHint`), large markers on a downscaled image.
+(:class:`vlcli.types.DetectionHint`): just around a marker whose image motion was measured, at
+full resolution; wider, and large markers on a downscaled image, around one found in one frame
+only or predicted through the homography.
 
 The whole image is searched instead:
 
@@ -39,7 +41,10 @@ MARGIN_EDGE = 0.25
 MARGIN_MOTION = 1.0
 # and for one whose motion was measured (predicted within 5 px through bench/tracking.py's
 # descents, against 17 px without): a box just around it, searched at full resolution, gives
-# the whole image's corners for less than a larger box searched downscaled
+# the whole image's corners for less than a larger box searched downscaled. Its edge's share
+# holds its quiet zone and what lies next to it: a sheet's edge cut by the box changes the
+# candidates OpenCV keeps (a pasted marker 8 px inside its tile was missed in a box 10-16 px
+# around it: tests/detection/test_tracking.py's scenes)
 TIGHT_EDGE = 0.15
 TIGHT_MOTION = 0.1
 UNSURE = 0.5  # a marker found farther than this part of its margin from its prediction

@@ -426,16 +426,16 @@ class ArucoPadDetector:
         predicted = cv2.perspectiveTransform(inner.outer_pad_m, H)[0]
         h, w = gray.shape
         border = self.params.minDistanceToBorder
-        if predicted.min() < border or predicted[:, 0].max() > w - 1 - border \
-                or predicted[:, 1].max() > h - 1 - border:
+        pts = predicted.tolist()  # plain Python for four points, right after OpenCV ran
+        if not all(border <= x <= w - 1 - border and border <= y <= h - 1 - border
+                   for x, y in pts):
             return None  # not wholly in view: the detector would refuse it anyway
-        sides = np.linalg.norm(predicted - np.roll(predicted, 1, axis=0), axis=1)
-        side = float(sides.max())
+        sides = [math.dist(a, b) for a, b in zip(pts, pts[-1:] + pts[:-1])]
+        side, perimeter = max(sides), sum(sides)
         hole = cv2.perspectiveTransform(inner.hole_pad_m, H)[0]
         got = None
         if box is not None:
-            got = self._outer_in(gray, box[0], hole, outer, float(sides.sum()), 1, refine,
-                                 box[1])
+            got = self._outer_in(gray, box[0], hole, outer, perimeter, 1, refine, box[1])
             # else where its nested marker puts it, as if its track were new
             scale = downscale_for(side, OUTER_EDGE_PX, OUTER_MAX_SCALE)
         if got is None:
@@ -444,8 +444,8 @@ class ArucoPadDetector:
             x1, y1 = np.ceil(predicted.max(axis=0) + margin).astype(int) + 1
             while scale > 1 and side / scale < OUTER_EDGE_PX:  # OpenCV's corners too rough
                 scale //= 2
-            got = self._outer_in(gray, (x0, y0, x1, y1), hole, outer, float(sides.sum()),
-                                 scale, refine)
+            got = self._outer_in(gray, (x0, y0, x1, y1), hole, outer, perimeter, scale,
+                                 refine)
         if got is None:
             return None
         corners, within = got

@@ -15,7 +15,7 @@ from vlcli.pad.resolve import resolve_pad
 from vlcli.pipeline.pipeline import Pipeline
 from vlcli.synth.effects import add_noise, gaussian_blur, quantize
 from vlcli.synth.poses import descent_poses
-from vlcli.synth.render import project, render
+from vlcli.synth.render import render
 from vlcli.synth.target import PlanarTarget
 from vlcli.types import DetectionHint, Frame
 

@@ -19,7 +19,7 @@ import numpy as np
 
 from vlcli.pad import dictionaries
 from vlcli.detection.edges import refine_quads, refine_quads_sigma
-from vlcli.detection.tracking import OUTER_EDGE_PX
+from vlcli.detection.tracking import OUTER_EDGE_PX, OUTER_MAX_SCALE, downscale_for
 from vlcli.detection.small_markers import SmallMarkerReader, edge_px, worth_reading
 from vlcli.errors import InputError
 from vlcli.pad import Marker, Pad
@@ -38,6 +38,17 @@ _HALF_REFINED_EDGE_PX = 30.0
 # Tracking tells OpenCV the outer marker's perimeter, predicted from its nested marker, to this
 # fraction either way (the prediction is a few per cent off at most).
 _SIZE_SLACK = 0.3
+# A marker found downscaled is found again at full resolution in a box this much around its
+# corners (OpenCV's threshold windows reach 6 px), plus this much per times downscaled (its
+# corners' error): OpenCV's corners there are the whole image's search's.
+_AGAIN_MARGIN_PX = 12
+_AGAIN_MARGIN_SCALE_PX = 2
+# An outer marker is looked for within this margin of where its track predicts it (within
+# 5 px through bench/tracking.py's descents), painted white beyond: white paper in its quiet
+# zone (a cell wide on vl's pads) stays white, the rest of what OpenCV would read there is
+# farther than that from its outline than its candidate filtering looks (a tenth of its edge).
+_OUTER_MARGIN_PX = 16
+_OUTER_MARGIN_EDGE = 0.03
 
 
 def default_parameters():
@@ -144,7 +155,8 @@ class ArucoPadDetector:
     def detect(self, image: np.ndarray, hint: DetectionHint | None = None) -> list[Detection]:
         """The pad's markers in ``image``; with a ``hint`` (tracking), only in its regions.
         A marker found in a region gets the corners the whole-image search gives it when
-        OpenCV outlines it alike there (always at scale 1; docs/locate.md, "Tracking")."""
+        OpenCV outlines it alike there (found downscaled, it is found again at full
+        resolution: docs/locate.md, "Tracking")."""
         gray = to_gray(image)
         if hint is None:
             found, rejected = self._first_pass(gray)
@@ -154,7 +166,8 @@ class ArucoPadDetector:
                 # before the refinement, so that one pass refines every marker: the crops
                 # are cut with a margin that dwarfs the inner markers' unrefined corners' error
                 self._recover_outer_markers(gray, found, dict(zip(hint.tracked, hint.scales)),
-                                            coarse)
+                                            coarse, boxes=dict(zip(hint.tracked, zip(
+                                                hint.regions_px, hint.corners_px))))
             if coarse:
                 self._coarse_refined(gray, found, coarse)
         candidates = self._worth_reading(rejected, found) if self._readers else rejected[:0]
@@ -245,22 +258,33 @@ class ArucoPadDetector:
         best_scale: dict = {}
         rejected_all = [np.zeros((0, 4, 2))]
         near: dict = {}  # whether each marker's corners are within the edges' reach
-        for (x0, y0, x1, y1), scale in zip(*merge_regions(self._searched(hint), w, h)):
+        searched = self._searched(hint)
+        boxes, scales = merge_regions(searched, w, h)
+        for (x0, y0, x1, y1), scale, sizes in zip(boxes, scales,
+                                                  _perimeters(searched, boxes, scales)):
             levels = _pyramid(gray[y0:y1, x0:x1], scale)
             crop = levels[-1]
             if min(crop.shape) < 8:
                 continue
             side = max(crop.shape) * scale
-            self._region_params.minMarkerPerimeterRate = \
-                self.params.minMarkerPerimeterRate * full / side
-            self._region_params.maxMarkerPerimeterRate = \
-                self.params.maxMarkerPerimeterRate * full / side
+            low = self.params.minMarkerPerimeterRate * full / side
+            high = self.params.maxMarkerPerimeterRate * full / side
+            if sizes is not None:  # only the markers predicted there (their cells dropped)
+                low = max(low, (1 - _SIZE_SLACK) * sizes[0] / side)
+                high = min(high, (1 + _SIZE_SLACK) * sizes[1] / side)
+            self._region_params.minMarkerPerimeterRate = low
+            self._region_params.maxMarkerPerimeterRate = high
             self._region_detector.setDetectorParameters(self._region_params)
             got, rejected = self._first_pass(crop, self._region_detector)
             offset = np.array([x0, y0], dtype=np.float64)
             for key, corners in got.items():
-                corners, within = self._back_up(levels, corners, key)
-                corners = corners + offset
+                again = None if scale == 1 else self._found_again(
+                    gray, key, _upscaled(corners, scale) + offset, scale)
+                if again is None:
+                    corners, within = self._back_up(levels, corners, key)
+                    corners = corners + offset
+                else:
+                    corners, within = again, True
                 if key not in found or scale < best_scale[key] or (
                         scale == best_scale[key]
                         and edge_px(corners[None])[0] > edge_px(found[key][None])[0]):
@@ -281,7 +305,10 @@ class ArucoPadDetector:
         keep = [i for i in range(len(hint.regions_px))
                 if i >= len(hint.tracked) or hint.tracked[i] not in skip]
         return DetectionHint(tuple(hint.regions_px[i] for i in keep),
-                             tuple(hint.scales[i] for i in keep))
+                             tuple(hint.scales[i] for i in keep),
+                             tuple(hint.tracked[i] for i in keep if i < len(hint.tracked)),
+                             tuple(hint.corners_px[i] for i in keep
+                                   if i < len(hint.corners_px)))
 
     def _sized_detector(self, dictionary: str, perimeter_rate: float, subpixel: bool):
         """The nested markers' detector for an outline of about ``perimeter_rate`` (perimeter
@@ -306,6 +333,28 @@ class ArucoPadDetector:
         params.maxMarkerPerimeterRate = (1 + _SIZE_SLACK) * perimeter_rate
         detector.setDetectorParameters(params)
         return detector
+
+    def _found_again(self, image: np.ndarray, key, corners_px: np.ndarray, scale: int):
+        """OpenCV's corners (4, 2) at full resolution of the marker ``key`` whose corners
+        ``corners_px`` (4, 2, in ``image``'s pixels) were found at 1/``scale``, from a box of
+        ``image`` just around them, None if OpenCV misses it there. The box holds every pixel
+        OpenCV's thresholds and the marker's outline use, so the corners are those the whole
+        image's search gives (then refined alike)."""
+        h, w = image.shape
+        m = _AGAIN_MARGIN_PX + _AGAIN_MARGIN_SCALE_PX * scale
+        x0, y0 = np.maximum(np.floor(corners_px.min(axis=0) - m), 0).astype(int)
+        x1 = int(min(np.ceil(corners_px[:, 0].max() + m) + 1, w))
+        y1 = int(min(np.ceil(corners_px[:, 1].max() + m) + 1, h))
+        crop = image[y0:y1, x0:x1].copy()
+        _paint_outside(crop, (corners_px - np.array([x0, y0])).tolist(), m)
+        perimeter = float(np.linalg.norm(corners_px - np.roll(corners_px, 1, axis=0),
+                                         axis=1).sum())
+        detector = self._sized_detector(key[0], perimeter / max(crop.shape), False)
+        corners, ids, _ = detector.detectMarkers(crop)
+        for c, marker_id in zip(corners, () if ids is None else ids.ravel()):
+            if int(marker_id) == key[1]:
+                return c.reshape(4, 2).astype(np.float64) + np.array([x0, y0], dtype=float)
+        return None
 
     def _back_up(self, levels: list, corners: np.ndarray, key, subpixel: bool = False):
         """Corners (4, 2) found on the last of ``levels`` (:func:`_pyramid`), in the first's
@@ -337,12 +386,13 @@ class ArucoPadDetector:
 
     def _recover_outer_markers(self, gray: np.ndarray, found: dict,
                                scales: dict | None = None, coarse: list | None = None,
-                               sigma: dict | None = None) -> None:
+                               sigma: dict | None = None, boxes: dict | None = None) -> None:
         """Look again for each outer marker whose nested marker was found but it was not.
         ``scales`` (tracking): the scale to look for each (dictionary, id) at (1 for any
-        other), the corners left to the caller's refinement, the keys of those still to be
-        brought within the edges' reach appended to ``coarse``; None: found at full
-        resolution, refined, their corners' measured sigma (px) put in ``sigma``."""
+        other; at 1 with a box in ``boxes``, in that box: where its own track puts it), the
+        corners left to the caller's refinement, the keys of those still to be brought
+        within the edges' reach appended to ``coarse``; None: found at full resolution,
+        refined, their corners' measured sigma (px) put in ``sigma``."""
         queue = list(found)
         while queue:
             entry = self._entries[queue.pop()]
@@ -350,9 +400,10 @@ class ArucoPadDetector:
             if outer is None or (outer.dictionary, outer.id) in found:
                 continue
             key = (outer.dictionary, outer.id)
+            scale = 1 if scales is None else _power_of_two(scales.get(key, 1))
             got = self._find_outer(gray, entry, found[(entry.marker.dictionary, entry.marker.id)],
-                                   1 if scales is None else _power_of_two(scales.get(key, 1)),
-                                   refine=scales is None)
+                                   scale, refine=scales is None,
+                                   box=boxes.get(key) if boxes and scale == 1 else None)
             if got is not None:
                 found[key], within, s = got
                 if sigma is not None:
@@ -362,10 +413,11 @@ class ArucoPadDetector:
                 queue.append(key)
 
     def _find_outer(self, gray: np.ndarray, inner: _Entry, inner_px: np.ndarray,
-                    scale: int = 1, refine: bool = True):
-        """The outer marker's corners (4, 2), looked for at 1/``scale``, whether they are
-        within the edges' reach (:meth:`_back_up`) and their measured sigma (px; NaN unless
-        refined here); None if not found."""
+                    scale: int = 1, refine: bool = True, box=None):
+        """The outer marker's corners (4, 2), looked for at 1/``scale`` around where the
+        nested marker puts it (first in ``box``, at full resolution, if given), whether they
+        are within the edges' reach (:meth:`_back_up`) and their measured sigma (px; NaN
+        unless refined here); None if not found."""
         import cv2
 
         outer = inner.outer
@@ -374,42 +426,136 @@ class ArucoPadDetector:
         predicted = cv2.perspectiveTransform(inner.outer_pad_m, H)[0]
         h, w = gray.shape
         border = self.params.minDistanceToBorder
-        if predicted.min() < border or predicted[:, 0].max() > w - 1 - border \
-                or predicted[:, 1].max() > h - 1 - border:
+        pts = predicted.tolist()  # plain Python for four points, right after OpenCV ran
+        if not all(border <= x <= w - 1 - border and border <= y <= h - 1 - border
+                   for x, y in pts):
             return None  # not wholly in view: the detector would refuse it anyway
-        sides = np.linalg.norm(predicted - np.roll(predicted, 1, axis=0), axis=1)
-        side = float(sides.max())
-        margin = _ROI_MARGIN * side + _ROI_MARGIN_PX
-        x0, y0 = np.maximum(np.floor(predicted.min(axis=0) - margin), 0).astype(int)
-        x1 = int(min(np.ceil(predicted[:, 0].max() + margin) + 1, w))
-        y1 = int(min(np.ceil(predicted[:, 1].max() + margin) + 1, h))
-        while scale > 1 and side / scale < OUTER_EDGE_PX:  # OpenCV's corners too rough
-            scale //= 2
+        sides = [math.dist(a, b) for a, b in zip(pts, pts[-1:] + pts[:-1])]
+        side, perimeter = max(sides), sum(sides)
+        hole = cv2.perspectiveTransform(inner.hole_pad_m, H)[0]
+        got = None
+        if box is not None:
+            got = self._outer_in(gray, box[0], hole, outer, perimeter, 1, refine, box[1])
+            # else where its nested marker puts it, as if its track were new
+            scale = downscale_for(side, OUTER_EDGE_PX, OUTER_MAX_SCALE)
+        if got is None:
+            margin = _ROI_MARGIN * side + _ROI_MARGIN_PX
+            x0, y0 = np.floor(predicted.min(axis=0) - margin).astype(int)
+            x1, y1 = np.ceil(predicted.max(axis=0) + margin).astype(int) + 1
+            while scale > 1 and side / scale < OUTER_EDGE_PX:  # OpenCV's corners too rough
+                scale //= 2
+            got = self._outer_in(gray, (x0, y0, x1, y1), hole, outer, perimeter, scale,
+                                 refine)
+        if got is None:
+            return None
+        corners, within = got
+        if not (self.refine and refine):
+            return corners, within, math.nan
+        corners, s = refine_quads_sigma(gray, corners[None], np.ones(1, dtype=bool),
+                                        _REACH_CELLS * edge_px(corners[None]) / outer.cells,
+                                        self.camera)
+        return corners[0], within, float(s[0])
+
+    def _outer_in(self, gray: np.ndarray, box, hole_px: np.ndarray, outer: Marker,
+                  perimeter_px: float, scale: int, refine: bool, outline=None):
+        """The outer marker's corners (4, 2) looked for in ``box`` (clipped to the image) at
+        1/``scale``, its nested marker's hole (``hole_px``, its outline) painted black, and
+        whether they are within the edges' reach; None if not found. ``refine`` False
+        (tracking): OpenCV told the outline's size (``perimeter_px``); found downscaled, found
+        again at full resolution (:meth:`_found_again`). ``outline``: where its track
+        predicts its corners, ``box`` the box around them plus a margin: searched within that
+        margin (_OUTER_MARGIN's at most), what lies farther out painted white
+        (:func:`_paint_outside`)."""
+        import cv2
+
+        if outline is not None:  # the margin the tracker gave, at most _OUTER_MARGIN's
+            xs, ys = [c[0] for c in outline], [c[1] for c in outline]
+            margin = min(min(xs) - box[0], min(ys) - box[1], box[2] - 1 - max(xs),
+                         box[3] - 1 - max(ys), _OUTER_MARGIN_PX + _OUTER_MARGIN_EDGE
+                         * math.sqrt((max(xs) - min(xs)) * (max(ys) - min(ys))))
+            box = (math.floor(min(xs) - margin), math.floor(min(ys) - margin),
+                   math.ceil(max(xs) + margin) + 1, math.ceil(max(ys) + margin) + 1)
+        h, w = gray.shape
+        x0, y0 = max(int(box[0]), 0), max(int(box[1]), 0)
+        x1, y1 = min(int(box[2]), w), min(int(box[3]), h)
         if scale > 1:  # whole blocks: cv2.resize's fast path (20x faster)
             x1, y1 = x0 + (x1 - x0) // scale * scale, y0 + (y1 - y0) // scale * scale
+        if x1 - x0 < 8 * scale or y1 - y0 < 8 * scale:
+            return None
         crop = gray[y0:y1, x0:x1].copy()
-        hole = cv2.perspectiveTransform(inner.hole_pad_m, H)[0]
-        hole -= np.array([x0, y0], dtype=np.float32)
+        offset = np.array([x0, y0], dtype=np.float64)
+        hole = hole_px - offset.astype(np.float32)
         cv2.fillPoly(crop, [np.round(hole * 16).astype(np.int32)], 0, cv2.LINE_8, 4)
+        if outline is not None:
+            _paint_outside(crop, [(x - x0, y - y0) for x, y in outline], margin)
         levels = _pyramid(crop, scale)
         detector = self._nested_detectors[outer.dictionary]
         if not refine:  # tracking: OpenCV told the outline's size, within what it may be
-            detector = self._sized_detector(outer.dictionary, float(sides.sum()) / scale
+            detector = self._sized_detector(outer.dictionary, perimeter_px / scale
                                             / max(levels[-1].shape), scale == 2)
         corners, ids, _ = detector.detectMarkers(levels[-1])
+        key = (outer.dictionary, outer.id)
         for c, marker_id in zip(corners, () if ids is None else ids.ravel()):
             if int(marker_id) == outer.id:
-                corners, within = self._back_up(levels, c.reshape(4, 2).astype(np.float64),
-                                                (outer.dictionary, outer.id),
-                                                not refine and scale == 2)
-                corners = corners[None] + np.array([x0, y0], dtype=float)
-                if not (self.refine and refine):
-                    return corners[0], within, math.nan
-                corners, s = refine_quads_sigma(gray, corners, np.ones(1, dtype=bool),
-                                                _REACH_CELLS * edge_px(corners) / outer.cells,
-                                                self.camera)
-                return corners[0], within, float(s[0])
+                c = c.reshape(4, 2).astype(np.float64)
+                again = None if scale == 1 or refine else self._found_again(
+                    crop, key, _upscaled(c, scale), scale)
+                if again is not None:
+                    return again + offset, True
+                c, within = self._back_up(levels, c, key, not refine and scale == 2)
+                return c + offset, within
         return None
+
+
+def _perimeters(hint: DetectionHint, boxes: list, scales: list) -> list:
+    """Per merged box (:func:`merge_regions`): the least and largest perimeter (px) of the
+    markers predicted in the hint's regions merged into it, None if one of them comes
+    without predicted corners (any size may be there)."""
+    out = []
+    for (bx0, by0, bx1, by1), scale in zip(boxes, scales):
+        low, high = math.inf, 0.0
+        for i, ((x0, y0, x1, y1), s) in enumerate(zip(hint.regions_px, hint.scales)):
+            cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
+            if _power_of_two(s) != scale or not (bx0 <= cx <= bx1 and by0 <= cy <= by1):
+                continue
+            q = hint.corners_px[i] if i < len(hint.corners_px) else None
+            if q is None:
+                low = None
+                break
+            p = sum(math.dist(a, b) for a, b in zip(q, q[1:] + q[:1]))
+            low, high = min(low, p), max(high, p)
+        out.append(None if low is None or high == 0.0 else (low, high))
+    return out
+
+
+def _paint_outside(crop: np.ndarray, corners_px, margin_px: float) -> None:
+    """Paint ``crop`` white, in place, farther than ``margin_px`` outside the quadrilateral
+    ``corners_px`` (four (x, y), in its pixels): where a marker lies within a few pixels of
+    that quadrilateral, OpenCV's thresholds on its outline (their windows reach 6 px) and the
+    outline itself are as in the whole image, and the speckle contours the noise leaves in
+    the box's corners (much of OpenCV's time there) are gone."""
+    import cv2
+
+    q = [(float(x), float(y)) for x, y in corners_px]
+    area = sum(x0 * y1 - x1 * y0 for (x0, y0), (x1, y1) in zip(q, q[1:] + q[:1]))
+    normals = []  # outward, edge i from corner i to corner i+1
+    for (x0, y0), (x1, y1) in zip(q, q[1:] + q[:1]):
+        nx, ny = (y1 - y0, x0 - x1) if area > 0 else (y0 - y1, x1 - x0)
+        length = math.hypot(nx, ny)
+        if not length > 1e-9:
+            return
+        normals.append((nx / length, ny / length))
+    grown = []
+    for (x, y), (ax, ay), (bx, by) in zip(q, normals[-1:] + normals[:-1], normals):
+        cos = ax * bx + ay * by  # corner i: edges i-1 and i, each moved out by the margin
+        if not (cos > -0.5 and margin_px > 0):
+            return
+        grown.append((round(x + margin_px * (ax + bx) / (1 + cos)),
+                      round(y + margin_px * (ay + by) / (1 + cos))))
+    h, w = crop.shape
+    rect = np.array([[-2, -2], [w + 1, -2], [w + 1, h + 1], [-2, h + 1]], dtype=np.int32)
+    # between the rectangle and the grown quadrilateral (even-odd)
+    cv2.fillPoly(crop, [rect, np.array(grown, dtype=np.int32)], 255)
 
 
 def _power_of_two(scale) -> int:

@@ -18,12 +18,23 @@ import numpy as np
 
 MAX_REACH_PX = 3.0  # how far across an edge it is searched, each way
 _STEP_PX = 0.5
+_MATCH = 2  # samples either side of a step: the matched filter's span (2.5 px)
+_NEAR_PX = 1.5  # an edge point's centroid: over the steps this near its strongest (and the
+_SHIFTS = 3  # sigma of the Gaussian weights of these mean-shift steps from there)
 _POINTS_PER_EDGE = 8
 _ALONG = np.linspace(0.12, 0.88, _POINTS_PER_EDGE)  # where on each edge, away from corners
 _OFFSETS = np.arange(-MAX_REACH_PX, MAX_REACH_PX + 1e-9, _STEP_PX)
 _MIDS = (_OFFSETS[1:] + _OFFSETS[:-1]) / 2
 _MIN_STEP = 8.0  # grey levels: weaker edges are not measured
 _MIN_POINTS = 3  # per edge
+_FOUND_POINTS = _POINTS_PER_EDGE // 2  # an edge with fewer edge points is looked for again
+# An edge point steps across its window by at least this share of the quadrilateral's
+# contrast (this percentile of its points' steps: most of them lie on its edges).
+_EDGE_SHARE, _CONTRAST_PERCENTILE = 0.4, 75
+_MID_SHARE = 0.5  # and it is found mid-window where the grey levels either side differ by this
+_PASSES = 2  # at most, after the first
+_BOX = 3  # px: the wide search's step is the mean grey level this far out minus this far in
+_INLIER_PX = 1.5  # the wide search's points on an edge's line
 CURVED_EDGE_PX = 120.0  # edges this long are fitted with a curve: lens distortion bends them
 
 
@@ -52,6 +63,42 @@ def refine_quads_sigma(gray: np.ndarray, corners_px: np.ndarray, dark_inside: np
     m = len(quads)
     if m == 0:
         return quads.copy(), np.zeros(0)
+    dark = np.asarray(dark_inside, dtype=bool).reshape(m)
+    wide = np.asarray(reach_px, dtype=np.float64).reshape(m)
+    out, sigma, good, centred = _refined(gray, quads, dark, wide, camera)
+    # An outline off by more than half the window somewhere (its edge points cut by the
+    # window's end, pulled in) or an edge not found along most of its length (low light:
+    # noise merged with the marker in OpenCV's threshold, its corner far out): refined again,
+    # from the refined corners or, for a marker larger than the window, from its edges
+    # looked for over most of a cell (the reach).
+    redo = np.flatnonzero(~centred.all(axis=1) & (good | (wide > MAX_REACH_PX)))
+    if len(redo):
+        wide_search = wide[redo] > MAX_REACH_PX
+        start = out[redo].copy()
+        if wide_search.any():
+            i = redo[wide_search]
+            # the edges found where they were looked for in that window still, the others wide
+            start[wide_search] = _searched(gray, quads[i], dark[i], np.where(
+                centred[i], MAX_REACH_PX, wide[i][:, None]))
+        ok = np.isfinite(start).all(axis=(1, 2))
+        redo, start = redo[ok], start[ok]
+        for _ in range(_PASSES):
+            if not len(redo):
+                break
+            out2, sigma2, good2, centred2 = _refined(gray, start, dark[redo], wide[redo], camera)
+            redo, start = redo[good2], out2[good2]
+            out[redo], sigma[redo] = start, sigma2[good2]
+            again = ~centred2[good2].all(axis=1)
+            redo, start = redo[again], start[again]
+    return out, sigma
+
+
+def _refined(gray: np.ndarray, quads: np.ndarray, dark: np.ndarray, reach_px: np.ndarray,
+             camera):
+    """One refinement pass: corners (M, 4, 2) (the given ones where it failed), sigma (M,)
+    (NaN there), whether they were refined (M,) and whether that found every edge along most
+    of its length within half the window of the given outline (M,)."""
+    m = len(quads)
     along = quads[:, _NEXT] - quads  # (M, 4, 2): edge i runs from corner i to corner i+1
     normal = along[..., ::-1] * _FLIP  # outward for a clockwise quadrilateral
     normal /= np.maximum(np.hypot(normal[..., 0], normal[..., 1]), 1e-9)[..., None]
@@ -61,21 +108,56 @@ def refine_quads_sigma(gray: np.ndarray, corners_px: np.ndarray, dark_inside: np
     my = (base[..., 1, None] + _OFFSETS * normal[:, :, None, None, 1]).astype(np.float32)
     k = len(_OFFSETS)
     profile = _bilinear(gray, mx, my).reshape(-1, k)
-    reach = np.clip(np.asarray(reach_px, dtype=np.float32).reshape(m, 1), 1.0, MAX_REACH_PX)
-    sign = np.where(np.asarray(dark_inside, dtype=bool).reshape(m, 1), 1.0, -1.0)
+    reach = np.clip(reach_px.astype(np.float32).reshape(m, 1), 1.0, MAX_REACH_PX)
+    sign = np.where(dark.reshape(m, 1), 1.0, -1.0)
     window = ((_ABS_MIDS <= reach) * sign).astype(np.float32)  # (M, K-1)
-    step = (profile[:, 1:] - profile[:, :-1]).reshape(m, -1, k - 1)
-    weight = np.maximum(step * window[:, None, :], 0.0)
+    step = (profile[:, 1:] - profile[:, :-1]).reshape(m, -1, k - 1) * window[:, None, :]
+    # Where the edge is: the largest step over a few samples (a matched filter: noise adds
+    # up little over them), and its centroid over the steps within _NEAR_PX of it: in a noisy
+    # frame noise steps over the whole window would pull the centroid to the window's middle
+    # (the initial line).
+    c = np.concatenate([np.zeros(step.shape[:2] + (1,), np.float32), np.cumsum(step, axis=2)],
+                       axis=2)
+    hi = np.minimum(np.arange(k - 1) + _MATCH + 1, k - 1)
+    lo = np.maximum(np.arange(k - 1) - _MATCH, 0)
+    strength = np.where((_ABS_MIDS <= reach)[:, None, :], c[..., hi] - c[..., lo], -np.inf)
+    at = strength.argmax(axis=2)
+    net = np.take_along_axis(strength, at[..., None], axis=2)[..., 0]  # (M, 4P)
+    edge_at = _MIDS32[at]
+    weight = np.maximum(step, 0.0) * (np.abs(_MIDS32 - edge_at[..., None]) <= _NEAR_PX)
     total = weight.sum(axis=2)  # (M, 4P)
-    ok = (total > _MIN_STEP).reshape(m, 4, -1)
-    shift = ((weight @ _MIDS32) / np.maximum(total, 1e-6)).reshape(m, 4, -1)
+    # An edge point steps by a good share of the quadrilateral's contrast there; noise alone
+    # steps as often against the edge's sense as with it, so its net over a few samples is
+    # small.
+    contrast = np.percentile(net, _CONTRAST_PERCENTILE, axis=1)[:, None]
+    ok = ((total > _MIN_STEP) & (net > _EDGE_SHARE * contrast)).reshape(m, 4, -1)
+    # Every edge found along most of its length mid-window (not cut by the window's end):
+    # the mean grey level outside the initial line exceeds the mean inside it by a good share
+    # of the contrast (measured so at fixed samples, noise rarely passes for an edge).
+    outside = (_OFFSETS > 0) & (_OFFSETS <= reach)
+    inside = (_OFFSETS < 0) & (_OFFSETS >= -reach)
+    halves = (outside / np.maximum(outside.sum(axis=1, keepdims=True), 1)
+              - inside / np.maximum(inside.sum(axis=1, keepdims=True), 1)) * sign
+    across = (profile.reshape(m, -1, k) * halves.astype(np.float32)[:, None, :]).sum(axis=2)
+    level = np.percentile(across, _CONTRAST_PERCENTILE, axis=1)[:, None]
+    mid = (across > _MID_SHARE * level).reshape(m, 4, -1)
+    found = (ok & mid).sum(axis=2) >= _FOUND_POINTS  # (M, 4) per edge
+    # the centroid of the steps weighted by a Gaussian about it (mean shift from the
+    # strongest step): a symmetric edge's centre is where it settles, whatever the grid
+    positive = np.maximum(step, 0.0)
+    shift = edge_at
+    for _ in range(_SHIFTS):
+        w = positive * np.exp(-0.5 * ((_MIDS32 - shift[..., None]) / _NEAR_PX) ** 2)
+        shift = (w @ _MIDS32) / np.maximum(w.sum(axis=2), 1e-6)
+    shift = shift.reshape(m, 4, -1)
     if camera is not None and any(camera.distortion):
         points = base + shift[..., None] * normal[:, :, None, :]
         out, rss = _undistorted_corners(camera, points, ok)
         s0 = ok.sum(axis=2)
         good = (s0 >= _MIN_POINTS).all(axis=1) & np.isfinite(out).all(axis=(1, 2)) \
             & (np.abs(out - quads).max(axis=(1, 2)) <= reach[:, 0] + 1.5)
-        return np.where(good[:, None, None], out, quads), _sigma(ok, rss, 2, good)
+        return np.where(good[:, None, None], out, quads), _sigma(ok, rss, 2, good), good, \
+            found & good[:, None]
     # Each edge as shift = alpha + beta t (+ gamma t^2 on long edges, which lens distortion
     # bends) across its initial line, t running 0..1 from its first corner to the next.
     w = ok.astype(np.float64)
@@ -102,7 +184,72 @@ def refine_quads_sigma(gray: np.ndarray, corners_px: np.ndarray, dark_inside: np
     good = (s0 >= _MIN_POINTS).all(axis=1) & np.isfinite(out).all(axis=(1, 2)) \
         & (np.abs(out - quads).max(axis=(1, 2)) <= reach[:, 0] + 1.5)
     params = np.where(long, 3, 2)[:, None]
-    return np.where(good[:, None, None], out, quads), _sigma(ok, rss, params, good)
+    return np.where(good[:, None, None], out, quads), _sigma(ok, rss, params, good), good, \
+        found & good[:, None]
+
+
+def _searched(gray: np.ndarray, quads: np.ndarray, dark: np.ndarray,
+              reach_px: np.ndarray) -> np.ndarray:
+    """Quadrilaterals (M, 4, 2) whose edges were looked for up to ``reach_px`` (M, 4, per
+    edge) either side of the given ones (whole pixels; each point where the grey level steps
+    most, in the edge's sense, over _BOX px), each edge the line most of its points lie on
+    (within ``_INLIER_PX``); NaN where an edge has fewer than ``_MIN_POINTS`` such points."""
+    m = len(quads)
+    reach = int(np.ceil(reach_px.max()))
+    offsets = np.arange(-reach - _BOX, reach + _BOX + 1, dtype=np.float64)
+    along = quads[:, _NEXT] - quads
+    normal = along[..., ::-1] * _FLIP
+    normal /= np.maximum(np.hypot(normal[..., 0], normal[..., 1]), 1e-9)[..., None]
+    base = quads[:, :, None, :] + _ALONG_COL * along[:, :, None, :]  # (M, 4, P, 2)
+    mx = (base[..., 0, None] + offsets * normal[:, :, None, None, 0]).astype(np.float32)
+    my = (base[..., 1, None] + offsets * normal[:, :, None, None, 1]).astype(np.float32)
+    profile = _bilinear(gray, mx, my).astype(np.float64)  # (M, 4, P, K)
+    c = np.concatenate([np.zeros(profile.shape[:-1] + (1,)), np.cumsum(profile, axis=-1)],
+                       axis=-1)
+    i = np.arange(len(offsets) - 2 * _BOX) + _BOX  # the offsets -reach..reach
+    # the mean of the _BOX samples outside each offset minus the mean of those inside it
+    strength = ((c[..., i + _BOX + 1] - c[..., i + 1]) - (c[..., i] - c[..., i - _BOX])) / _BOX
+    strength *= np.where(dark, 1.0, -1.0)[:, None, None, None]
+    strength = np.where(np.abs(offsets[i]) > reach_px[:, :, None, None], -np.inf, strength)
+    best = strength.argmax(axis=-1)
+    value = np.take_along_axis(strength, best[..., None], axis=-1)[..., 0]  # (M, 4, P)
+    contrast = np.percentile(value.reshape(m, -1), _CONTRAST_PERCENTILE, axis=1)
+    ok = (value > _MIN_STEP) & (value > _EDGE_SHARE * contrast[:, None, None])
+    points = base + offsets[i][best][..., None] * normal[:, :, None, :]
+    out = np.full((m, 4, 2), np.nan)
+    for q in range(m):
+        lines = [_consensus_line(points[q, e][ok[q, e]]) for e in range(4)]
+        if any(line is None for line in lines):
+            continue
+        for j in range(4):  # corner j: where edge j-1 meets edge j
+            (p0, d0), (p1, d1) = lines[j - 1], lines[j]
+            denom = _cross(d0, d1)
+            if abs(denom) > 1e-6:
+                out[q, j] = p0 + _cross(p1 - p0, d1) / denom * d0
+    far = np.abs(out - quads).max(axis=(1, 2)) > 2 * reach_px.max(axis=1)
+    out[far] = np.nan
+    return out
+
+
+def _consensus_line(points: np.ndarray):
+    """(a point, a unit direction) of the line through the most of ``points`` (N, 2) within
+    ``_INLIER_PX`` (every pair tried; its inliers then fitted by total least squares), or
+    None when fewer than ``_MIN_POINTS`` agree."""
+    if len(points) < _MIN_POINTS:
+        return None
+    a, b = np.triu_indices(len(points), 1)
+    d = points[b] - points[a]
+    nrm = np.stack([-d[:, 1], d[:, 0]], axis=1) / np.maximum(np.hypot(d[:, 0], d[:, 1]),
+                                                             1e-9)[:, None]
+    dist = np.abs(np.einsum("lk,lnk->ln", nrm, points[None] - points[a][:, None]))
+    inside = dist <= _INLIER_PX
+    score = inside.sum(axis=1) - (dist * inside).sum(axis=1) / (_INLIER_PX * len(points) + 1)
+    use = points[inside[int(np.argmax(score))]]
+    if len(use) < _MIN_POINTS:
+        return None
+    centre = use.mean(axis=0)
+    _, _, vt = np.linalg.svd(use - centre)
+    return centre, vt[0]
 
 
 def _sigma(ok: np.ndarray, rss: np.ndarray, params, good: np.ndarray) -> np.ndarray:

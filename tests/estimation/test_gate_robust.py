@@ -64,6 +64,24 @@ def test_two_markers_with_wrong_corners_are_refused(pad, camera, scenes, corner_
         assert sorted(result.rejected_ids) == sorted(ids)
 
 
+@pytest.mark.parametrize("corner_px", [10.0, 20.0, 30.0])
+def test_a_marker_and_its_nested_marker_broken_alike_are_refused(pad, camera, scenes,
+                                                                 corner_px):
+    """Markers 246, 164 (nested in it) and 1, the same corner of 246 and 164 moved (the
+    detector's blunder at both: the same noise blob): 164's quadrilateral then crosses
+    itself, which once made it look 0.7 px across and its allowance 100 px, and 164 and 1
+    fitted a pose 0.5 m off (tilted 22 deg) that the gate took. Refused, with or without the
+    attitude."""
+    from vlcli.estimation.attitude import attitude_of
+
+    dets = _frame(scenes, pad, camera, (246, 164, 1), (246, 164), corner_px)
+    truth = attitude_of(POSE.R_pad_cam)
+    for attitude in (None, truth):
+        result = PoseGate.from_registry("joint", pad, camera).estimate(dets, attitude=attitude)
+        assert not result.found, result.pose.t_pad_cam_m - POSE.t_pad_cam_m
+        assert sorted(result.rejected_ids) == [1, 164, 246]
+
+
 def test_a_marker_the_others_outvote_is_dropped(pad, camera, scenes):
     """Markers 1-4, marker 3's corners 4 px off together: each marker's vote takes it in (one
     marker's pose is loose), but the four do not fit one pose. It adds most to the chi-square,

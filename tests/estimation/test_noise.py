@@ -16,6 +16,20 @@ def test_side_is_the_square_root_of_the_area():
     assert noise.side_px(square[::-1]) == pytest.approx(40.0)  # either winding
 
 
+def test_a_quadrilateral_that_is_no_squares_image_is_as_large_as_its_edges():
+    """Crossing itself (one corner pulled across: the shoelace area is the difference of its
+    lobes) or bent in, a quadrilateral is the detector's blunder, not a tiny marker: its size
+    is its mean edge, so its allowance stays that of a marker its size."""
+    square = np.array([[10.0, 10.0], [50.0, 10.0], [50.0, 50.0], [10.0, 50.0]])
+    crossed = square[[0, 2, 1, 3]]
+    assert noise.side_px(crossed) == pytest.approx((40 + 40 + 2 * 40 * math.sqrt(2)) / 4)
+    dented = square.copy()
+    dented[2] = [20.0, 20.0]
+    assert noise.side_px(dented) == pytest.approx(
+        (40 + math.hypot(30, 10) * 2 + 40) / 4)
+    assert noise.prior_sigma_px(noise.side_px(crossed)) < 0.1
+
+
 def test_prior_falls_to_its_floor_as_markers_grow():
     small, mid, big = (noise.prior_sigma_px(s) for s in (15.0, 80.0, 600.0))
     assert small > 5 * mid and mid > big

@@ -38,13 +38,23 @@ PRIOR_DOF = 8.0
 
 
 def side_px(corners_px) -> float:
-    """A polygon's size in the image: the square root of its area (shoelace)."""
+    """A polygon's size in the image: the square root of its area (shoelace). A polygon that
+    is not convex (a quadrilateral crossing itself, a corner pulled in: no square's image, the
+    detector's blunder) is as large as its mean edge instead: its shoelace area, the
+    difference of its lobes, would make it look tiny and its allowance huge."""
     pts = corners_px.tolist() if hasattr(corners_px, "tolist") else list(corners_px)
-    area = 0.0
+    area, perimeter = 0.0, 0.0
+    turns = set()
     x0, y0 = pts[-1]
+    ex, ey = x0 - pts[-2][0], y0 - pts[-2][1]
     for x1, y1 in pts:
         area += x0 * y1 - y0 * x1
-        x0, y0 = x1, y1
+        dx, dy = x1 - x0, y1 - y0
+        perimeter += math.hypot(dx, dy)
+        turns.add(ex * dy - ey * dx > 0)
+        x0, y0, ex, ey = x1, y1, dx, dy
+    if len(turns) > 1:
+        return perimeter / len(pts)
     return math.sqrt(0.5 * abs(area))
 
 

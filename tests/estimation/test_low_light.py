@@ -16,7 +16,7 @@ from vlcli.synth import Effects, SyntheticCamera
 from vlcli.synth.wrong_pads import wrong_pad
 
 DUSK = Effects.none().with_(noise_sigma=3.0, shot_noise=0.02, blur_sigma_px=1.0,
-                            light_level=0.05)  # 5 % of daylight: the read noise 20x
+                            light_level=0.04)  # 4 % of daylight: the read noise 25x
 # Where the frames look from: over the pad's centre, and toward its largest marker (the
 # wrong size file's)
 POSES = {"centre": look_down_pose(0.027, -0.046, 1.5, 14.8, -9.7, 6.3),
@@ -35,8 +35,10 @@ def _gate(scenes, pad, camera):
 
 @pytest.mark.parametrize("where", sorted(POSES))
 def test_a_good_frame_at_dusk_is_accepted(pad, camera, scenes, dusk_frames, where):
-    """Every marker found is used, the pose within 10 cm (the corners err 0.7-2 px); the
-    same detections without the detector's measure (the size prior alone) are refused."""
+    """Every marker found is used, the pose within 10 cm (the corners err ~0.9 px RMS); the
+    same detections without the detector's measure (the size prior alone) are refused. (At
+    5 % of daylight the detector's corners since its low-light refinement err 0.46-0.76 px,
+    and the prior alone takes one of the two frames.)"""
     image, truth = dusk_frames[where]
     dets = ArucoPadDetector(pad, camera).detect(image)
     assert len(dets) >= 4

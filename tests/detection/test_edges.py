@@ -99,3 +99,48 @@ def test_an_unrefined_quadrilateral_has_no_sigma():
     out, s = refine_quads_sigma(np.full((120, 160), 128, np.uint8), QUAD[None],
                                 np.array([True]), np.array([3.0]))
     assert np.array_equal(out[0], QUAD) and np.isnan(s[0])
+
+
+BIG = np.array([[60.3, 40.7], [262.2, 52.1], [251.6, 214.4], [48.9, 201.2]])  # clockwise
+
+
+def _draw_big(noise_sigma: float, seed: int) -> np.ndarray:
+    import cv2
+
+    h, w = 260, 320
+    fine = np.full((h * SUPER, w * SUPER), 200, np.uint8)
+    pts = np.round(((BIG + 0.5) * SUPER - 0.5) * 16).astype(np.int32)
+    cv2.fillPoly(fine, [pts], 30, cv2.LINE_8, 4)
+    image = cv2.GaussianBlur(fine.reshape(h, SUPER, w, SUPER).mean(axis=(1, 3)).astype(
+        np.float32), (0, 0), 1.0)
+    image += np.random.default_rng(seed).normal(0.0, noise_sigma, image.shape)
+    return np.clip(np.round(image), 0, 255).astype(np.uint8)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_a_corner_far_out_in_a_noisy_frame_is_found_again(seed):
+    """At dusk OpenCV's outline can put a corner 10-36 px out in the background (noise merged
+    with the marker in its threshold; docs/performance.md). The two edges through it are
+    then nowhere near the window either side of them, and the noise there once passed for
+    edge points (every step over 8 grey levels counted): the corner stayed ~25 px off. Now
+    the edges are looked for over the reach (most of a cell) and the corners refined from
+    there: within 2 px at noise 30 (contrast 170), as the other corners."""
+    from vlcli.detection.edges import refine_quads_sigma
+
+    image = _draw_big(30.0, seed)
+    start = BIG.copy()
+    start[2] += [18.0, 16.0]  # 24 px out along the diagonal
+    out, sigma = refine_quads_sigma(image, start[None], np.array([True]), np.array([22.0]))
+    err = np.hypot(*(out[0] - BIG).T)
+    assert err.max() < 2.0, err
+    assert np.isfinite(sigma[0])
+
+
+def test_an_outline_beyond_the_window_is_refined_from_where_the_edges_went():
+    """A start 4 px off (beyond the 3 px window either side of an edge): the first pass's
+    edge points are cut by the window's end, so the corners are refined once more from where
+    they went, and land within the clean drawing's tolerance."""
+    image = _draw_big(0.0, 0)
+    start = BIG + np.array([[-4.0, -3.0], [4.0, -3.0], [3.0, 4.0], [-4.0, 3.0]])
+    out = refine_quads(image, start[None], np.array([True]), np.array([22.0]))[0]
+    assert np.abs(out - BIG).max() < TOL_PX

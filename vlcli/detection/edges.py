@@ -129,7 +129,7 @@ def _refined(gray: np.ndarray, quads: np.ndarray, dark: np.ndarray, reach_px: np
     # An edge point steps by a good share of the quadrilateral's contrast there; noise alone
     # steps as often against the edge's sense as with it, so its net over a few samples is
     # small.
-    contrast = np.percentile(net, _CONTRAST_PERCENTILE, axis=1)[:, None]
+    contrast = _row_percentile(net)[:, None]
     ok = ((total > _MIN_STEP) & (net > _EDGE_SHARE * contrast)).reshape(m, 4, -1)
     # Every edge found along most of its length mid-window (not cut by the window's end):
     # the mean grey level outside the initial line exceeds the mean inside it by a good share
@@ -139,7 +139,7 @@ def _refined(gray: np.ndarray, quads: np.ndarray, dark: np.ndarray, reach_px: np
     halves = (outside / np.maximum(outside.sum(axis=1, keepdims=True), 1)
               - inside / np.maximum(inside.sum(axis=1, keepdims=True), 1)) * sign
     across = (profile.reshape(m, -1, k) * halves.astype(np.float32)[:, None, :]).sum(axis=2)
-    level = np.percentile(across, _CONTRAST_PERCENTILE, axis=1)[:, None]
+    level = _row_percentile(across)[:, None]
     mid = (across > _MID_SHARE * level).reshape(m, 4, -1)
     found = (ok & mid).sum(axis=2) >= _FOUND_POINTS  # (M, 4) per edge
     # the centroid of the steps weighted by a Gaussian about it (mean shift from the
@@ -213,7 +213,7 @@ def _searched(gray: np.ndarray, quads: np.ndarray, dark: np.ndarray,
     strength = np.where(np.abs(offsets[i]) > reach_px[:, :, None, None], -np.inf, strength)
     best = strength.argmax(axis=-1)
     value = np.take_along_axis(strength, best[..., None], axis=-1)[..., 0]  # (M, 4, P)
-    contrast = np.percentile(value.reshape(m, -1), _CONTRAST_PERCENTILE, axis=1)
+    contrast = _row_percentile(value.reshape(m, -1))
     ok = (value > _MIN_STEP) & (value > _EDGE_SHARE * contrast[:, None, None])
     points = base + offsets[i][best][..., None] * normal[:, :, None, :]
     out = np.full((m, 4, 2), np.nan)
@@ -229,6 +229,17 @@ def _searched(gray: np.ndarray, quads: np.ndarray, dark: np.ndarray,
     far = np.abs(out - quads).max(axis=(1, 2)) > 2 * reach_px.max(axis=1)
     out[far] = np.nan
     return out
+
+
+def _row_percentile(x: np.ndarray) -> np.ndarray:
+    """Each row's ``_CONTRAST_PERCENTILE``-th percentile (np.percentile's linear one), by a
+    partial sort: np.percentile's own costs ~0.1 ms a call, a good part of a pass."""
+    n = x.shape[1]
+    pos = _CONTRAST_PERCENTILE / 100 * (n - 1)
+    lo = int(pos)
+    hi = min(lo + 1, n - 1)
+    part = np.partition(x, (lo, hi), axis=1)
+    return part[:, lo] + (part[:, hi] - part[:, lo]) * (pos - lo)
 
 
 def _consensus_line(points: np.ndarray):

@@ -19,8 +19,8 @@ import numpy as np
 MAX_REACH_PX = 3.0  # how far across an edge it is searched, each way
 _STEP_PX = 0.5
 _MATCH = 2  # samples either side of a step: the matched filter's span (2.5 px)
-_NEAR_PX = 1.5  # an edge point's centroid: over the steps this near its strongest (and the
-_SHIFTS = 3  # sigma of the Gaussian weights of these mean-shift steps from there)
+_NEAR_PX = 1.5  # an edge point: the centroid of the steps within about this of the strongest
+_SHIFTS = 3  # mean-shift steps of that centroid (Gaussian weights, sigma _NEAR_PX)
 _POINTS_PER_EDGE = 8
 _ALONG = np.linspace(0.12, 0.88, _POINTS_PER_EDGE)  # where on each edge, away from corners
 _OFFSETS = np.arange(-MAX_REACH_PX, MAX_REACH_PX + 1e-9, _STEP_PX)
@@ -96,8 +96,8 @@ def refine_quads_sigma(gray: np.ndarray, corners_px: np.ndarray, dark_inside: np
 def _refined(gray: np.ndarray, quads: np.ndarray, dark: np.ndarray, reach_px: np.ndarray,
              camera):
     """One refinement pass: corners (M, 4, 2) (the given ones where it failed), sigma (M,)
-    (NaN there), whether they were refined (M,) and whether that found every edge along most
-    of its length within half the window of the given outline (M,)."""
+    (NaN there), whether they were refined (M,) and, per edge (M, 4), whether it was found
+    mid-window along at least half its length (False throughout where not refined)."""
     m = len(quads)
     along = quads[:, _NEXT] - quads  # (M, 4, 2): edge i runs from corner i to corner i+1
     normal = along[..., ::-1] * _FLIP  # outward for a clockwise quadrilateral

@@ -98,6 +98,11 @@ class TargetState:
     valid: bool  # False before the first fix or once too stale to act on
     height_source: str = "vision"  # "vision" | "rangefinder"
     marker_ids: tuple[int, ...] = ()  # the markers of the last accepted update
+    # The pad's own velocity over ground, local NED (m/s; down is the deck's heave rate), and
+    # its 1-sigma per axis; None when the filter does not estimate it (it needs the vehicle's
+    # own velocity: ``Measurement.vehicle_velocity_ned_mps``)
+    pad_velocity_ned_mps: np.ndarray | None = None
+    pad_velocity_sigma_mps: np.ndarray | None = None
 
     @property
     def horizontal_error_m(self) -> float:
@@ -122,6 +127,9 @@ class Measurement:
     R_body_cam: np.ndarray  # (3, 3) camera mount rotation (vlcli.frames.CameraMount)
     t_body_cam_m: np.ndarray  # (3,) camera offset from the vehicle centre, body FRD
     rangefinder_m: float | None = None  # downward range at t_s, None when out of range/absent
+    # (3,) the vehicle's velocity over ground at t_s, local NED (LOCAL_POSITION_NED), m/s;
+    # None when unknown (a filter then cannot tell the pad's motion from the vehicle's)
+    vehicle_velocity_ned_mps: np.ndarray | None = None
 
 
 @dataclass(frozen=True)

@@ -38,6 +38,13 @@ class FilterConfig:
     # Older than this since the last accepted vision update, the state is not valid.
     stale_limit_s: float = 1.0
     init_velocity_sigma_mps: float = 1.0
+    # With the vehicle's own velocity (LOCAL_POSITION_NED) the filter estimates the pad's
+    # velocity over ground instead (docs/filters.md, "moving pad"): its white acceleration
+    # (a truck braking, a boat turning), (m/s^2)/sqrt(Hz); the autopilot's velocity error; and
+    # how fast the pad may be moving when first seen (a truck at 15 km/h is 4.2 m/s).
+    pad_accel_sigma_mps2: float = 0.5
+    vehicle_velocity_sigma_mps: float = 0.1
+    init_pad_velocity_sigma_mps: float = 5.0
 
     def __post_init__(self):
         for f in dataclasses.fields(self):

@@ -1,8 +1,14 @@
 """The ``kf`` filter: the pad's position and velocity relative to the vehicle (filterpy).
 
-State: the pad centre minus the vehicle centre, north/east/down (m), and its rate (m/s), with
-a constant-velocity model driven by white acceleration (the vehicle's own, the pad is still).
-Beside it a scalar filter keeps the pad's heading, wrapped to (-pi, pi].
+State: the pad centre minus the vehicle centre, north/east/down (m), and a velocity (m/s),
+with a constant-velocity model driven by white acceleration. Without the vehicle's own velocity
+the velocity is the position's rate (the pad is taken as still, the acceleration the vehicle's:
+``accel_sigma_mps2``). With it (``Measurement.vehicle_velocity_ned_mps``, LOCAL_POSITION_NED)
+the velocity is the pad's own over ground, the vehicle's velocity the model's known input
+(the position's rate is the pad's velocity less the vehicle's) and the acceleration the pad's
+(``pad_accel_sigma_mps2``): a truck's speed, a deck's heave rate. The first measurement with a
+velocity turns a filter from the first form into the second; a later one without holds the
+vehicle's last. Beside it a scalar filter keeps the pad's heading, wrapped to (-pi, pi].
 
 The posterior stays at the capture time of the last fused measurement; ``predict(t_s)`` only
 moves the time the ``state`` is reported at, so a frame captured before the last ``predict``
@@ -25,6 +31,7 @@ from vlcli.types import Measurement, TargetState
 
 UNKNOWN_VARIANCE = 1e6
 HEIGHT_ROW = np.array([[0.0, 0.0, 1.0, 0.0, 0.0, 0.0]])
+INPUT_ROWS = np.vstack([np.eye(3), np.zeros((3, 3))])  # the vehicle's velocity moves the position
 
 
 @lru_cache(maxsize=64)
@@ -35,6 +42,15 @@ def gate_threshold(probability: float, dof: int) -> float:
 
 def _wrap(a: float) -> float:
     return math.remainder(a, 2.0 * math.pi)
+
+
+def vehicle_velocity(m: Measurement) -> np.ndarray | None:
+    """The measurement's vehicle velocity as a (3,) array; None when absent or not finite."""
+    v = getattr(m, "vehicle_velocity_ned_mps", None)
+    if v is None:
+        return None
+    v = np.asarray(v, dtype=float).reshape(3)
+    return v if bool(np.all(np.isfinite(v))) else None
 
 
 class KalmanTargetFilter:
@@ -57,6 +73,8 @@ class KalmanTargetFilter:
         self._marker_ids: tuple[int, ...] = ()
         self._rejected_in_row = {"vision": 0, "rangefinder": 0, "yaw": 0}
         self.last_mahalanobis2: float | None = None  # of the last gated vision update
+        self._ground = False  # the velocity state is the pad's over ground (else the rate)
+        self._v_vehicle: np.ndarray | None = None  # the vehicle's, at the posterior's time
 
     # --- the hook's interface ---
 
@@ -73,22 +91,23 @@ class KalmanTargetFilter:
             return False  # older than what is already fused
         fix = pad_fix(m, self.config.attitude_sigma_rad)
         height = rangefinder_height_m(m, self.config.rangefinder_max_tilt_rad)
+        v_vehicle = vehicle_velocity(m)
         self._update_rangefinder_mode(height)
         stale = self._t_vision is None or m.t_s - self._t_vision > self.config.stale_limit_s
         accepted = False
         if fix is not None:
             if stale:
-                self._start(m.t_s, fix, height)
+                self._start(m.t_s, fix, height, v_vehicle)
                 accepted = True
             else:
-                self._propagate_to(m.t_s)
+                self._propagate_to(m.t_s, v_vehicle)
                 accepted = self._vision_update(m.t_s, fix, height)
             if accepted:
                 self._t_vision = m.t_s
                 self._marker_ids = tuple(m.pose.marker_ids)
         if self._rangefinder_mode and height is not None and not stale and not accepted:
             # a range on its own (no pose, or a refused one) still holds the height
-            self._propagate_to(m.t_s)
+            self._propagate_to(m.t_s, v_vehicle)
             range_ok = self._height_update(height)
             return range_ok if fix is None else False
         return accepted
@@ -104,9 +123,18 @@ class KalmanTargetFilter:
         x = F @ self._kf.x.ravel()
         P = F @ self._kf.P @ F.T + Q
         stale = self._t_now - self._t_vision
-        return TargetState(self._t_now, x[:3].copy(), x[3:].copy(), 0.5 * (P + P.T),
-                           self._yaw, stale, stale <= self.config.stale_limit_s,
-                           self._height_source, self._marker_ids)
+        valid = stale <= self.config.stale_limit_s
+        if not self._ground:
+            return TargetState(self._t_now, x[:3].copy(), x[3:].copy(), 0.5 * (P + P.T),
+                               self._yaw, stale, valid, self._height_source, self._marker_ids)
+        # the vehicle holds its last velocity: the position's rate is the pad's less it
+        x[:3] -= self._v_vehicle * dt
+        P = 0.5 * (P + P.T)
+        covariance = P.copy()
+        covariance[3:, 3:] += np.eye(3) * self.config.vehicle_velocity_sigma_mps**2
+        return TargetState(self._t_now, x[:3].copy(), x[3:] - self._v_vehicle, covariance,
+                           self._yaw, stale, valid, self._height_source, self._marker_ids,
+                           x[3:].copy(), np.sqrt(np.clip(np.diag(P)[3:], 0.0, None)))
 
     @property
     def yaw_sigma_rad(self) -> float | None:
@@ -118,26 +146,53 @@ class KalmanTargetFilter:
     # --- the model ---
 
     def _model(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        c = self.config
         F = np.eye(6)
         F[:3, 3:] = np.eye(3) * dt
-        Q = Q_continuous_white_noise(dim=2, dt=dt, spectral_density=self.config.accel_sigma_mps2**2,
+        accel = c.pad_accel_sigma_mps2 if self._ground else c.accel_sigma_mps2
+        Q = Q_continuous_white_noise(dim=2, dt=dt, spectral_density=accel**2,
                                      block_size=3, order_by_dim=False)
+        if self._ground:  # the autopilot's velocity error, carried into the position
+            Q[:3, :3] += np.eye(3) * (c.vehicle_velocity_sigma_mps * dt)**2
         return F, Q
 
-    def _propagate_to(self, t_s: float) -> None:
+    def _propagate_to(self, t_s: float, v_vehicle: np.ndarray | None = None) -> None:
+        if v_vehicle is not None and not self._ground:
+            self._to_ground(v_vehicle)
         dt = t_s - self._t_post
-        if dt > 0:
-            self._kf.F, self._kf.Q = self._model(dt)
-            self._kf.predict()
-            self._yaw_var += self.config.yaw_drift_sigma_rad**2 * dt
-            self._t_post = t_s
+        if dt <= 0:
+            return
+        F, Q = self._model(dt)
+        if self._ground:
+            v_new = self._v_vehicle if v_vehicle is None else v_vehicle
+            u = 0.5 * (self._v_vehicle + v_new)  # the vehicle's mean velocity over the step
+            self._kf.predict(u=u.reshape(3, 1), B=-dt * INPUT_ROWS, F=F, Q=Q)
+            self._v_vehicle = v_new
+        else:
+            self._kf.predict(F=F, Q=Q)
+        self._yaw_var += self.config.yaw_drift_sigma_rad**2 * dt
+        self._t_post = t_s
 
-    def _start(self, t_s: float, fix, height: float | None) -> None:
+    def _to_ground(self, v_vehicle: np.ndarray) -> None:
+        """From the position's rate to the pad's velocity over ground: add the vehicle's."""
+        self._kf.x[3:, 0] += v_vehicle
+        self._kf.P[3:, 3:] += np.eye(3) * self.config.vehicle_velocity_sigma_mps**2
+        self._ground, self._v_vehicle = True, v_vehicle
+
+    def _start(self, t_s: float, fix, height: float | None,
+               v_vehicle: np.ndarray | None = None) -> None:
+        c = self.config
         x = np.zeros(6)
         x[:3] = fix.position_ned_m
         P = np.zeros((6, 6))
         P[:3, :3] = fix.covariance
-        P[3:, 3:] = np.eye(3) * self.config.init_velocity_sigma_mps**2
+        self._ground = v_vehicle is not None or self._ground
+        if v_vehicle is not None:
+            self._v_vehicle = v_vehicle
+        # the pad's velocity over ground from nothing (it may be a truck driving), else the
+        # position's rate (0: the vehicle holds still over a still pad)
+        sigma = c.init_pad_velocity_sigma_mps if self._ground else c.init_velocity_sigma_mps
+        P[3:, 3:] = np.eye(3) * sigma**2
         self._height_source = "vision"
         if self._rangefinder_mode and height is not None:
             x[2] = height

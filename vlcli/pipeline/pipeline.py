@@ -10,6 +10,8 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
+import numpy as np
+
 
 from vlcli import plugins
 from vlcli.camera import CameraModel
@@ -186,9 +188,10 @@ class Pipeline:
         if self.tracker is not None:
             self.tracker.reset()
 
-    def fuse(self, measured: Measured, attitude=None,
-             rangefinder_m: float | None = None) -> FrameResult:
-        """The filter's part: sequential, frames in capture order."""
+    def fuse(self, measured: Measured, attitude=None, rangefinder_m: float | None = None,
+             velocity_ned_mps=None) -> FrameResult:
+        """The filter's part: sequential, frames in capture order; ``velocity_ned_mps`` (the
+        vehicle's) lets a filter tell the pad's own motion from the vehicle's."""
         start = time.perf_counter()
         R_ned_body = None if attitude is None else attitude.R_ned_body
         t_s, pose, reason = measured.t_capture_s, measured.pose, measured.reason
@@ -198,7 +201,8 @@ class Pipeline:
         if pose is not None:
             accepted = bool(call("filter", name, "update", self.filter.update, Measurement(
                 t_s, pose, R_ned_body, self._R_body_cam, self.mount.t_body_cam_m,
-                rangefinder_m)))
+                rangefinder_m, None if velocity_ned_mps is None
+                else np.asarray(velocity_ned_mps, dtype=float))))
             if not accepted:
                 reason = "the filter refused the pose"
         return FrameResult(measured.frame_index, t_s, measured.detections, pose, accepted,
@@ -218,7 +222,7 @@ class Pipeline:
         ``rangefinder_m`` and ``velocity_ned_mps`` at its capture time, ``None`` when
         unknown."""
         return self.fuse(self.measure(frame, attitude, velocity_ned_mps=velocity_ned_mps),
-                         attitude, rangefinder_m)
+                         attitude, rangefinder_m, velocity_ned_mps)
 
     def predict(self, t_s: float) -> TargetState:
         call("filter", self.names.get("filter"), "predict", self.filter.predict, t_s)

@@ -104,7 +104,8 @@ def replay(rec: Recording, specs: list[Spec], *, jobs: int = 1, offset_s: float 
                 for pipeline, run, m in zip(pipelines, out.runs, per_spec):
                     run.refs.append(ref)
                     run.inputs.append(inp)
-                    run.results.append(pipeline.fuse(m, inp.attitude, inp.rangefinder_m))
+                    run.results.append(pipeline.fuse(m, inp.attitude, inp.rangefinder_m,
+                                                      inp.velocity_ned_mps))
                 if on_frame is not None:
                     on_frame(out.runs[0].results[-1], previews[j] if previews else None)
             step(len(part))

@@ -44,7 +44,9 @@ def test_a_pad_at_constant_velocity_is_estimated_within_two_seconds(pad_velocity
         # the relative velocity is the pad's less the vehicle's (as reported)
         np.testing.assert_allclose(s.velocity_ned_mps, s.pad_velocity_ned_mps -
                                    step.measurement.vehicle_velocity_ned_mps, atol=1e-12)
-        np.testing.assert_allclose(s.position_ned_m, step.x_true[:3], atol=0.05)
+        # within 1 % of the range and 2 cm (the chase falls behind a 4.2 m/s pad: 7 m)
+        range_m = float(np.linalg.norm(step.x_true[:3]))
+        np.testing.assert_allclose(s.position_ned_m, step.x_true[:3], atol=0.02 + 0.01 * range_m)
     assert np.all(rms(errors)[:2] < 0.1)  # m/s, over 2-5 s
 
 

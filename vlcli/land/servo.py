@@ -14,12 +14,25 @@ cut: the motors are cut (a forced disarm) when the height is under ``cut_height_
 horizontal error under ``cut_radius_m``, and only then. The cascade's integrators work only
 within ``i_zone_m`` of the pad; its inner loop takes the filter's velocity, or the autopilot's.
 
+A moving pad (docs/land.md, "moving pad"), when the filter estimates the pad's velocity over
+ground (``kf`` with the vehicle's velocity): that velocity is the command's feed-forward (the
+laws correct the position relative to the pad on top of it, at most ``max_speed_mps``, the
+whole at most ``max_ground_speed_mps``); the descent runs only while the vehicle keeps up (its
+speed relative to the pad under ``rel_speed_mps`` widening by ``rel_speed_slope`` per metre of
+height); a lost pad is followed along its predicted path (its last position and velocity)
+while the vehicle climbs. A heaving deck (the pad's height over ground swinging by more than
+``deck_heave_m`` within ``deck_window_s``): the vehicle waits ``deck_wait_m`` above the deck's
+highest point, riding its heave, until the deck has just passed that top and starts down, then
+commits and descends at ``deck_touchdown_mps`` relative to the deck, so that it never meets
+the deck on its way up.
+
 Signs: ``state.position_ned_m`` is the pad minus the vehicle, so the vehicle flies along it.
 """
 
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -69,6 +82,17 @@ class ServoConfig:
     cut_radius_m: float = 0.1
     lock_fixes: int = 3
     max_stale_s: float = 0.5  # older states count as lost
+    # a moving pad (the filter's pad velocity over ground)
+    max_ground_speed_mps: float = 10.0  # the whole horizontal command (the vehicle's limit)
+    ff_max_sigma_mps: float = 0.5  # the pad's velocity is fed forward once this sure of it
+    moving_mps: float = 0.3  # faster than this the pad counts as moving (a loss follows it)
+    rel_speed_mps: float = 0.3  # descend only while the speed relative to the pad is below
+    rel_speed_slope: float = 0.15  # ... this plus this much per metre of height, m/s per m
+    # a heaving deck
+    deck_heave_m: float = 0.05  # half the swing of the pad's height that makes it a deck
+    deck_window_s: float = 10.0  # the deck's swing is measured over this long
+    deck_wait_m: float = 0.4  # feet this far above the deck's highest point until the commit
+    deck_touchdown_mps: float = 0.6  # the committed descent, relative to the deck
 
 
 def servo_config(options: dict | None) -> ServoConfig:
@@ -113,6 +137,12 @@ def _servo_maximum(name: str) -> float:
     return 1000.0
 
 
+def _clamp(v: np.ndarray, limit: float) -> np.ndarray:
+    """``v`` shortened to at most ``limit`` long."""
+    n = float(np.hypot(*v))
+    return v * (limit / n) if n > limit else v
+
+
 def wrap_pi(a: float) -> float:
     return (a + math.pi) % (2 * math.pi) - math.pi
 
@@ -132,6 +162,10 @@ class ServoController:
         self._last_height_m: float | None = None
         self.committed = False  # in the touchdown band: down at touchdown_mps, come what may
         self._pad_local_m: np.ndarray | None = None  # the pad in the autopilot's local frame
+        self._pad_seen_t_s: float | None = None  # ... at this time
+        self._pad_velocity: np.ndarray | None = None  # (3,) over ground, when estimated
+        self._deck: deque[tuple[float, float]] = deque()  # (t, the pad's down over ground)
+        self.deck_committed = False  # a heaving deck's touchdown: down, come what may
 
     def locked(self) -> bool:
         return self._fixes >= self.config.lock_fixes
@@ -151,27 +185,57 @@ class ServoController:
         c = self.config
         last = self._last_height_m
         self.reset()
-        if height_m is not None and height_m - c.gear_height_m > c.commit_height_m + 0.1:
+        if height_m is not None and height_m - c.gear_height_m > c.commit_height_m + 0.1 and \
+                not self.deck_committed:
             self.committed = False
-        if self.committed:
-            v_xy = np.zeros(2)
+        follow = self._follow_velocity()
+        if self.committed or self.deck_committed:
+            v_xy = np.zeros(2) if follow is None else follow.copy()
             lp = getattr(telemetry, "local_position", None)
-            if lp is not None and self._pad_local_m is not None:
-                v_xy = c.kp_pos * (self._pad_local_m - np.array([lp.x_m, lp.y_m]))
-                speed = float(np.hypot(*v_xy))
-                if speed > c.max_speed_mps:
-                    v_xy = v_xy * (c.max_speed_mps / speed)
+            pad = self.predicted_pad_local_m(t_s)
+            if lp is not None and pad is not None:
+                v_xy += _clamp(c.kp_pos * (pad - np.array([lp.x_m, lp.y_m])), c.max_speed_mps)
+            sinking = 0.0 if self._pad_velocity is None else float(self._pad_velocity[2])
+            down = c.touchdown_mps if not self.deck_committed else \
+                c.deck_touchdown_mps + max(0.0, sinking)
             return Command("velocity", t_s, velocity_ned_mps=np.array(
-                [v_xy[0], v_xy[1], c.touchdown_mps]), yaw_rate_radps=0.0,
+                [*_clamp(v_xy, c.max_ground_speed_mps), down]), yaw_rate_radps=0.0,
                 reason=reason.replace("hold and climb", "touchdown, on down over where the "
-                                      "pad was last seen"))
+                                      "pad was last seen" + (" (moving: where it is now by "
+                                                             "its velocity)" if follow is not
+                                                             None else "")))
         if last is not None and last < c.final_height_m:
+            v_xy = np.zeros(2) if follow is None else follow
             return Command("velocity", t_s, velocity_ned_mps=np.array(
-                [0.0, 0.0, c.min_descent_mps]), yaw_rate_radps=0.0,
-                reason=reason.replace("hold and climb", "straight down"))
+                [v_xy[0], v_xy[1], c.min_descent_mps]), yaw_rate_radps=0.0,
+                reason=reason.replace("hold and climb", "straight down" + (
+                    " along the pad's predicted path" if follow is not None else "")))
         climb = c.climb_mps if height_m is None or height_m < c.max_height_m else 0.0
+        if follow is not None:  # a moving pad: climb and follow its predicted path
+            return Command("velocity", t_s, velocity_ned_mps=np.array(
+                [follow[0], follow[1], -climb]), yaw_rate_radps=0.0,
+                reason=reason.replace("hold and climb", "climb and follow the pad's predicted "
+                                      f"path ({float(np.hypot(*follow)):.1f} m/s)"))
         return Command("velocity", t_s, velocity_ned_mps=np.array([0.0, 0.0, -climb]),
                        yaw_rate_radps=0.0, reason=reason)
+
+    def _follow_velocity(self) -> np.ndarray | None:
+        """The last known horizontal velocity of a moving pad, None for a still one (or
+        without an estimate): what a loss follows."""
+        v = self._pad_velocity
+        if v is None or float(np.hypot(v[0], v[1])) < self.config.moving_mps:
+            return None
+        return _clamp(np.array(v[:2], dtype=float), self.config.max_ground_speed_mps)
+
+    def predicted_pad_local_m(self, t_s: float) -> np.ndarray | None:
+        """Where the pad is at ``t_s`` in the autopilot's local frame (north, east): where it
+        was last seen, moved on by its last velocity when it moves."""
+        if self._pad_local_m is None:
+            return None
+        follow = self._follow_velocity()
+        if follow is None or self._pad_seen_t_s is None:
+            return self._pad_local_m.copy()
+        return self._pad_local_m + follow * max(0.0, t_s - self._pad_seen_t_s)
 
     def step(self, state: TargetState, telemetry) -> Command:
         c = self.config
@@ -186,10 +250,11 @@ class ServoController:
         self._remember_pad(state, p, telemetry)
         lp = getattr(telemetry, "local_position", None)
         reason = ""
-        if self.committed and state.stale_s > 0.0 and lp is not None and \
-                self._pad_local_m is not None:
+        pad = self.predicted_pad_local_m(state.t_s)
+        if (self.committed or self.deck_committed) and state.stale_s > 0.0 and lp is not None \
+                and pad is not None:
             # a stale fix in the touchdown band: the pad from the autopilot's odometry
-            p = np.array([*(self._pad_local_m - np.array([lp.x_m, lp.y_m])), p[2]])
+            p = np.array([*(pad - np.array([lp.x_m, lp.y_m])), p[2]])
             reason = f"touchdown band: fix {state.stale_s:.2f} s old, on down over where the " \
                 "pad was last seen"
         height = float(p[2]) - c.gear_height_m
@@ -200,23 +265,118 @@ class ServoController:
                            f"{error:.3f} m from the centre")
         dt = 0.0 if self._last_t_s is None else min(0.5, max(0.0, state.t_s - self._last_t_s))
         self._last_t_s = state.t_s
+        ff = self._feed_forward(state)
         if c.law == "p":
             v_xy = c.kp * p[:2]
         else:
-            v_xy = self._cascade(p[:2], self._vehicle_velocity(state, telemetry), dt)
-        speed = float(np.hypot(*v_xy))
-        if speed > c.max_speed_mps:
-            v_xy = v_xy * (c.max_speed_mps / speed)
-        if height > c.commit_height_m + 0.1:
+            v_xy = self._cascade(p[:2], self._vehicle_velocity(state, telemetry, ff), dt)
+        v_xy = _clamp(v_xy, c.max_speed_mps)
+        if ff is not None:
+            v_xy = _clamp(v_xy + ff[:2], c.max_ground_speed_mps)
+        rel_speed = self._relative_speed(state, ff)
+        deck = self._deck_state(state, p, telemetry)
+        if height > c.commit_height_m + 0.1 and not self.deck_committed:
             self.committed = False  # back above the band (a hold climbed)
-        elif height < c.commit_height_m and error < c.commit_radius_m:
+        elif deck is None and height < c.commit_height_m and error < c.commit_radius_m and \
+                (rel_speed is None or rel_speed < c.rel_speed_mps):
             self.committed = True
-        v_down = c.touchdown_mps if self.committed else self._descent(height, error)
-        if self.committed and not reason:
-            reason = f"touchdown band: down at {c.touchdown_mps:g} m/s"
+        if deck is not None and not self.committed:
+            v_down, reason = self._deck_descent(height, error, rel_speed, deck, ff)
+        elif self.committed:
+            v_down = c.touchdown_mps
+            reason = reason or f"touchdown band: down at {c.touchdown_mps:g} m/s"
+        else:
+            v_down = self._descent(height, error)
+            if rel_speed is not None:
+                v_down *= self._keeping_up(height, rel_speed)
+                if v_down == 0.0 and error < self.allowed_radius_m(height):
+                    reason = f"not keeping up with the pad ({rel_speed:.2f} m/s relative): " \
+                        "no descent"
         return Command("velocity", state.t_s,
                        velocity_ned_mps=np.array([v_xy[0], v_xy[1], v_down]),
                        yaw_rate_radps=self._yaw_rate(state, telemetry), reason=reason)
+
+    # --- a moving pad ---
+
+    def _feed_forward(self, state: TargetState) -> np.ndarray | None:
+        """The pad's velocity over ground (3,) when the filter estimates it surely enough."""
+        v, sigma = state.pad_velocity_ned_mps, state.pad_velocity_sigma_mps
+        if v is None or sigma is None:
+            self._pad_velocity = None
+            return None
+        v = np.asarray(v, dtype=float)
+        if not np.all(np.isfinite(v)) or max(float(sigma[0]), float(sigma[1])) > \
+                self.config.ff_max_sigma_mps:
+            return None
+        if state.stale_s == 0.0:
+            self._pad_velocity = v.copy()
+        return v
+
+    @staticmethod
+    def _relative_speed(state: TargetState, ff: np.ndarray | None) -> float | None:
+        """The vehicle's horizontal speed relative to the pad (the filter's), when the pad's
+        own velocity is known (else the rate is the vehicle's own, not the pad's)."""
+        if ff is None:
+            return None
+        return float(np.hypot(*np.asarray(state.velocity_ned_mps, dtype=float)[:2]))
+
+    def _keeping_up(self, height_m: float, rel_speed_mps: float) -> float:
+        """The descent's factor for the relative speed: 1 well under the limit, fading to 0
+        at it (the limit widens with the height)."""
+        c = self.config
+        limit = c.rel_speed_mps + c.rel_speed_slope * max(0.0, height_m)
+        return max(0.0, min(1.0, 2.0 * (1.0 - rel_speed_mps / limit)))
+
+    def _deck_state(self, state: TargetState, p: np.ndarray, telemetry):
+        """``(deck_down_m, top_down_m, heave_m, sinking)`` of a heaving deck (the pad's
+        height over ground from the local position), or None for a pad that does not heave."""
+        c = self.config
+        lp = getattr(telemetry, "local_position", None)
+        if lp is None or state.stale_s > 0.0:
+            return self._last_deck if self.deck_committed else None
+        dt = 0.0 if lp.time_boot_s is None else max(0.0, min(0.5, lp.time_boot_s - state.t_s))
+        down = float(lp.z_m - lp.vz_mps * dt + p[2])  # the pad's down over ground
+        self._deck.append((state.t_s, down))
+        while self._deck and self._deck[0][0] < state.t_s - c.deck_window_s:
+            self._deck.popleft()
+        downs = [d for _, d in self._deck]
+        heave = 0.5 * (max(downs) - min(downs))
+        if heave < c.deck_heave_m:
+            self._last_deck = None
+            return None
+        v = self._pad_velocity
+        sinking = v is not None and float(v[2]) >= 0.0
+        self._last_deck = (down, min(downs), heave, sinking)
+        return self._last_deck
+
+    _last_deck = None
+
+    def _deck_descent(self, height_m: float, error_m: float, rel_speed: float | None, deck,
+                      ff: np.ndarray | None) -> tuple[float, str]:
+        """A heaving deck: down toward ``deck_wait_m`` above its highest point (riding the
+        heave there), then, centred, keeping up, and with the deck just past its top, the
+        committed descent at ``deck_touchdown_mps`` relative to the deck."""
+        c = self.config
+        down, top, heave, sinking = deck
+        heave_rate = 0.0 if ff is None else float(ff[2])
+        above_top = height_m - (down - top)  # the feet above the deck's highest point
+        near_top = down - top < 0.5 * heave
+        steady = rel_speed is None or rel_speed < c.rel_speed_mps
+        if self.deck_committed and above_top > c.deck_wait_m + 0.5:
+            self.deck_committed = False  # a hold climbed it out: wait for the top again
+        if not self.deck_committed and above_top <= c.deck_wait_m + 0.1 and sinking and \
+                near_top and error_m < self.allowed_radius_m(height_m) and steady:
+            self.deck_committed = True
+        if self.deck_committed:
+            return c.deck_touchdown_mps + max(0.0, heave_rate), \
+                f"deck past its top: down at {c.deck_touchdown_mps:g} m/s onto it"
+        # ride the heave (the deck's rate as feed-forward), closing on the waiting height
+        approach = self._descent(above_top - c.deck_wait_m, error_m) \
+            if above_top > c.deck_wait_m else c.kp_z * (above_top - c.deck_wait_m)
+        if rel_speed is not None:
+            approach *= self._keeping_up(height_m, rel_speed) if approach > 0 else 1.0
+        return approach + heave_rate, f"deck heaving {2 * heave:.2f} m: waiting " \
+            f"{c.deck_wait_m:g} m above its top for it to pass"
 
     def _remember_pad(self, state: TargetState, p: np.ndarray, telemetry) -> None:
         """The pad in the local frame: the vehicle's local position carried back to the fix's
@@ -227,18 +387,22 @@ class ServoController:
         dt = 0.0 if lp.time_boot_s is None else max(0.0, min(0.5, lp.time_boot_s - state.t_s))
         self._pad_local_m = np.array([lp.x_m - lp.vx_mps * dt + p[0],
                                       lp.y_m - lp.vy_mps * dt + p[1]])
+        self._pad_seen_t_s = state.t_s
 
-    def _vehicle_velocity(self, state: TargetState, telemetry) -> np.ndarray | None:
-        """The inner loop's feedback: the filter's (the pad is still, so the vehicle's velocity
-        is minus the pad's relative one) when it estimates one, else the autopilot's own
-        (LOCAL_POSITION_NED); None without either (the inner loop then adds nothing: integrating
-        the wanted velocity with no feedback would wind up into a slow orbit)."""
+    def _vehicle_velocity(self, state: TargetState, telemetry,
+                          pad_velocity: np.ndarray | None = None) -> np.ndarray | None:
+        """The inner loop's feedback, the vehicle's velocity relative to the pad: minus the
+        filter's rate when it estimates one, else the autopilot's own (LOCAL_POSITION_NED)
+        less the pad's velocity (if known); None without either (the inner loop then adds
+        nothing: integrating the wanted velocity with no feedback would wind up into a slow
+        orbit)."""
         P = np.asarray(state.covariance, dtype=float)
         if P.shape == (6, 6) and max(P[3, 3], P[4, 4]) < VELOCITY_KNOWN_VAR:
             return -np.asarray(state.velocity_ned_mps[:2], dtype=float)
         lp = getattr(telemetry, "local_position", None)
         if lp is not None:
-            return np.array([lp.vx_mps, lp.vy_mps])
+            own = np.array([lp.vx_mps, lp.vy_mps])
+            return own if pad_velocity is None else own - pad_velocity[:2]
         return None
 
     def _cascade(self, e_m: np.ndarray, v_vehicle_mps: np.ndarray | None,

@@ -1,0 +1,145 @@
+"""Controller ``servo`` on a moving pad: the pad's velocity as feed-forward, the descent gated
+on the relative velocity, a loss followed along the predicted path, a heaving deck's timed
+touchdown (synthetic states; the filter's side: tests/filtering/test_kf_moving.py)."""
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from vlcli.land.servo import ServoConfig, ServoController
+from vlcli.types import TargetState
+
+TEL = SimpleNamespace(attitude=SimpleNamespace(yaw_rad=0.0))
+
+
+def _state(north, east, height, t=1.0, *, pad_v=(2.0, 0.0, 0.0), rel_v=None, sigma=0.05,
+           stale=0.0, valid=True):
+    pad_v = None if pad_v is None else np.array(pad_v, dtype=float)
+    rel = np.zeros(3) if rel_v is None else np.array(rel_v, dtype=float)
+    return TargetState(t, np.array([north, east, height]), rel, np.eye(6) * 1e-4, None, stale,
+                       valid, pad_velocity_ned_mps=pad_v,
+                       pad_velocity_sigma_mps=None if pad_v is None else np.full(3, sigma))
+
+
+def _tel(x=0.0, y=0.0, z=-3.0, vx=0.0, vy=0.0, vz=0.0, t=1.0):
+    lp = SimpleNamespace(x_m=x, y_m=y, z_m=z, vx_mps=vx, vy_mps=vy, vz_mps=vz, time_boot_s=t)
+    return SimpleNamespace(attitude=TEL.attitude, local_position=lp)
+
+
+@pytest.mark.parametrize("law", ["p", "pid"])
+def test_the_pads_velocity_is_fed_forward(law):
+    c = ServoController({"law": law, "gear_height_m": 0.0})
+    cmd = c.step(_state(0.0, 0.0, 3.0, pad_v=(2.0, -1.0, 0.0)), TEL)
+    np.testing.assert_allclose(cmd.velocity_ned_mps[:2], [2.0, -1.0])
+    # the correction toward the pad comes on top of it
+    cmd = ServoController({"law": "p", "kp": 0.5}).step(_state(0.4, 0.0, 3.0), TEL)
+    np.testing.assert_allclose(cmd.velocity_ned_mps[:2], [2.2, 0.0])
+
+
+def test_an_unsure_or_absent_pad_velocity_is_not_fed_forward():
+    for state in (_state(0.0, 0.0, 3.0, sigma=0.8), _state(0.0, 0.0, 3.0, pad_v=None)):
+        cmd = ServoController({"law": "p"}).step(state, TEL)
+        np.testing.assert_allclose(cmd.velocity_ned_mps[:2], [0.0, 0.0])
+
+
+def test_the_whole_command_is_held_to_the_vehicles_ground_speed():
+    c = ServoController({"law": "p", "kp": 1.0, "max_speed_mps": 1.5, "max_ground_speed_mps": 5})
+    cmd = c.step(_state(3.0, 0.0, 3.0, pad_v=(4.2, 0.0, 0.0)), TEL)
+    assert cmd.velocity_ned_mps[0] == pytest.approx(5.0)  # 4.2 + 1.5, held to 5
+    cmd = c.step(_state(3.0, 0.0, 3.0, pad_v=(0.0, 4.0, 0.0)), TEL)  # (1.5, 4): 4.27 m/s
+    np.testing.assert_allclose(cmd.velocity_ned_mps[:2], [1.5, 4.0])
+    cmd = c.step(_state(3.0, 0.0, 3.0, pad_v=(0.0, 6.0, 0.0)), TEL)  # (1.5, 6): held to 5
+    assert math.hypot(*cmd.velocity_ned_mps[:2]) == pytest.approx(5.0)
+
+
+def test_no_descent_while_not_keeping_up_with_the_pad():
+    c = ServoController({"law": "p", "gear_height_m": 0.0})
+    still = ServoController({"law": "p", "gear_height_m": 0.0}).step(
+        _state(0.05, 0.0, 3.0, pad_v=None), TEL).velocity_ned_mps[2]
+    assert still > 0
+    # centred, but falling behind at 1 m/s (the limit at 3 m: 0.3 + 0.15 * 3 = 0.75 m/s)
+    cmd = c.step(_state(0.05, 0.0, 3.0, rel_v=(1.0, 0.0, 0.0)), TEL)
+    assert cmd.velocity_ned_mps[2] == 0.0 and "not keeping up" in cmd.reason
+    # keeping up within 0.1 m/s: the same descent as over a still pad
+    cmd = c.step(_state(0.05, 0.0, 3.0, rel_v=(0.1, 0.0, 0.0)), TEL)
+    assert cmd.velocity_ned_mps[2] == pytest.approx(still)
+    # half-way to the limit: slower, and the touchdown band is not entered at speed
+    half = c.step(_state(0.05, 0.0, 3.0, rel_v=(0.5, 0.0, 0.0)), TEL).velocity_ned_mps[2]
+    assert 0 < half < still
+    c.step(_state(0.01, 0.0, 0.2, rel_v=(0.4, 0.0, 0.0)), TEL)
+    assert not c.committed
+    c.step(_state(0.01, 0.0, 0.2, rel_v=(0.1, 0.0, 0.0)), TEL)
+    assert c.committed
+
+
+def test_a_lost_moving_pad_is_followed_along_its_predicted_path_while_climbing():
+    c = ServoController()
+    c.step(_state(0.1, 0.0, 3.0, pad_v=(2.0, 1.0, 0.0)), _tel())
+    cmd = c.step(_state(0.1, 0.0, 3.0, t=1.8, stale=0.8, pad_v=(2.0, 1.0, 0.0)), _tel())
+    np.testing.assert_allclose(cmd.velocity_ned_mps, [2.0, 1.0, -ServoConfig().climb_mps])
+    assert "predicted path" in cmd.reason
+    cmd = c.lost_command(2.5, 3.5, "no frame: hold and climb")
+    np.testing.assert_allclose(cmd.velocity_ned_mps, [2.0, 1.0, -ServoConfig().climb_mps])
+    # a still pad (its velocity estimated at about 0): the hold and climb of old
+    c = ServoController()
+    c.step(_state(0.1, 0.0, 3.0, pad_v=(0.05, -0.02, 0.0)), _tel())
+    cmd = c.step(_state(0.1, 0.0, 3.0, t=1.8, stale=0.8), _tel())
+    np.testing.assert_allclose(cmd.velocity_ned_mps, [0.0, 0.0, -ServoConfig().climb_mps])
+
+
+def test_lost_in_the_touchdown_band_steers_onto_where_the_moving_pad_is_now():
+    c = ServoController({"gear_height_m": 0.0, "kp_pos": 1.0})
+    c.step(_state(0.02, 0.01, 0.2, t=1.0, rel_v=(0.0, 0.0, 0.0)), _tel(x=5.0, y=-2.0, t=1.0))
+    assert c.committed
+    np.testing.assert_allclose(c.predicted_pad_local_m(1.5), [5.02 + 1.0, -1.99])
+    # blind 0.5 s later, the vehicle 0.9 m on: the pad 1.0 m on (2 m/s): follow and close in
+    cmd = c.lost_command(1.5, 0.2, "target lost: hold and climb", _tel(x=5.9, y=-2.0, t=1.5))
+    np.testing.assert_allclose(cmd.velocity_ned_mps,
+                               [2.0 + 0.12, 0.01, ServoConfig().touchdown_mps], atol=1e-9)
+
+
+def _deck_landing(phase_rad: float, deck_aware: bool, period_s=6.0, heave_m=0.3):
+    """The servo over a deck heaving ``heave_m`` (period ``period_s``), the vehicle's vertical
+    speed exactly the commanded one; returns the deck's down speed and the vehicle's speed
+    relative to it at contact (or at the motor cut)."""
+    config = {"gear_height_m": 0.1} if deck_aware else {"gear_height_m": 0.1,
+                                                         "deck_heave_m": 10.0}
+    c = ServoController(config)
+    w = 2 * math.pi / period_s
+    dt = 1 / 30
+    vehicle_down = -2.0  # 2 m over the deck's mean level (down 0)
+    v_vehicle = 0.0
+    for k in range(30 * 60):
+        t = k * dt
+        deck = heave_m * math.sin(w * t + phase_rad)  # down of the deck
+        v_deck = heave_m * w * math.cos(w * t + phase_rad)
+        feet = vehicle_down + 0.1
+        if feet >= deck:
+            return v_deck, v_vehicle - v_deck
+        state = _state(0.0, 0.0, deck - vehicle_down, t=t, pad_v=(0.0, 0.0, v_deck))
+        cmd = c.step(state, _tel(z=vehicle_down, vz=v_vehicle, t=t))
+        if cmd.kind == "disarm":
+            return v_deck, v_vehicle - v_deck
+        v_vehicle = float(cmd.velocity_ned_mps[2])
+        vehicle_down += v_vehicle * dt
+    raise AssertionError("no touchdown in 60 s")
+
+
+def test_a_heaving_deck_is_met_past_its_top_never_on_its_way_up():
+    phases = np.linspace(0, 2 * math.pi, 12, endpoint=False)
+    aware = [_deck_landing(ph, True) for ph in phases]
+    for v_deck, v_rel in aware:
+        assert v_deck >= -0.05  # the deck is not coming up
+        assert 0 < v_rel <= 0.7  # the committed 0.6 m/s relative, no more
+    naive = [_deck_landing(ph, False) for ph in phases]
+    assert min(v for v, _ in naive) < -0.15  # without the timing it meets a rising deck
+
+
+def test_a_still_pad_is_no_deck():
+    c = ServoController({"gear_height_m": 0.0})
+    for k in range(60):
+        cmd = c.step(_state(0.0, 0.0, 2.0 - k * 0.01, t=k / 30, pad_v=(0.0, 0.0, 0.0)),
+                     _tel(z=-2.0 + k * 0.01, t=k / 30))
+        assert "deck" not in cmd.reason

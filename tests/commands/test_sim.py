@@ -47,6 +47,13 @@ def one_error_line(result, starts):
     (["--set", "oops"], "--set: 'oops': expected SECTION.FIELD=VALUE"),
     (["--mode-change-to", "FLIP"], "faults.mode_change_to: 'FLIP' is not one of"),
     (["--signing-key", "/nonexistent/key"], "/nonexistent/key: --signing-key: cannot read"),
+    (["--pad-motion", "boat"], "pad.motion.kind: 'boat' is not one of none, straight, circle"),
+    (["--pad-motion", "straight", "--pad-speed-mps", "-1"],
+     "--pad-speed-mps: -1 is out of range [0, 30]"),
+    (["--pad-speed-mps", "2"], "pad.motion.speed_mps: 2 with pad.motion.kind none"),
+    (["--pad-motion", "circle", "--pad-radius-m", "inf"], "--pad-radius-m: inf is not a finite"),
+    (["--pad-motion", "straight", "--deck-heave-m", "0.5"],
+     "pad.motion.heave_m: 0.5 needs pad.motion.kind deck, not straight"),
 ])
 def test_bad_input_is_one_line_and_exit_2(args, starts):
     one_error_line(run("--duration-s", "0.1", *args), starts)
@@ -56,7 +63,7 @@ def test_bad_scenario_file(tmp_path):
     path = tmp_path / "s.yaml"
     path.write_text("pad: {north_m: 3, yaw: 10}\n")
     one_error_line(run("--scenario", str(path)),
-                   f"{path}: pad.yaw: unknown field (known: name, north_m, east_m, yaw_deg)")
+                   f"{path}: pad.yaw: unknown field (known: name, north_m, east_m, yaw_deg, motion)")
 
 
 def test_port_in_use():
@@ -79,6 +86,17 @@ def test_duration_and_json_summary():
     assert summary["distance_from_pad_m"] == 5.0
     assert re.search(r"vl sim: serving MAVLink on tcpin:127.0.0.1:0 \(clients: tcp:127.0.0.1:\d+\)",
                      result.stderr)
+
+
+def test_the_pad_moves_on_its_course_and_the_summary_says_where_it_is():
+    result = run("--mavlink", "tcpin:127.0.0.1:0", "--duration-s", "3", "--speedup", "50",
+                 "--json", "--pad-north-m", "3", "--pad-motion", "straight", "--pad-speed-mps",
+                 "2", "--pad-course-deg", "90", "--set", "pad.motion.accel_mps2=0")
+    assert result.exit_code == 0, result.output
+    summary = json.loads(result.stdout)
+    assert summary["pad_ned_m"] == [3.0, 6.0]  # 3 s east at 2 m/s
+    assert summary["distance_from_pad_m"] == pytest.approx(math.hypot(3.0, 6.0), abs=1e-3)
+    assert "moving straight at 2 m/s" in result.stderr
 
 
 def test_px4_flavour_without_gps_from_the_command_line():

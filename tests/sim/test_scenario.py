@@ -85,3 +85,32 @@ def test_real_world_is_off_by_default_and_its_fields_are_checked():
         load_scenario(None, {"real_world.light_level": 0})
     with pytest.raises(InputError, match=r"real_world.rolling_shutter_ms: .*finite"):
         load_scenario(None, {"real_world.rolling_shutter_ms": float("nan")})
+
+
+def test_pad_motion_is_still_by_default_and_reads_from_a_file(tmp_path):
+    assert load_scenario(None).pad.motion.kind == "none"
+    path = tmp_path / "truck.yaml"
+    path.write_text("pad: {north_m: 2, motion: {kind: circle, speed_mps: 4.2, radius_m: 20,"
+                    " clockwise: false, start_s: 12}}\n")
+    m = load_scenario(path).pad.motion
+    assert (m.kind, m.speed_mps, m.radius_m, m.clockwise, m.start_s) == \
+        ("circle", 4.2, 20.0, False, 12.0)
+
+
+@pytest.mark.parametrize("motion, message", [
+    ({"kind": "boat"}, "pad.motion.kind: 'boat' is not one of none, straight, circle, stop-go, "
+                       "deck"),
+    ({"speed_mps": 2}, "pad.motion.speed_mps: 2 with pad.motion.kind none"),
+    ({"kind": "straight", "heave_m": 0.5}, "pad.motion.heave_m: 0.5 needs pad.motion.kind deck"),
+    ({"kind": "deck", "period_s": 0.2}, "pad.motion.period_s: 0.2 is out of range [1, 60]"),
+    ({"kind": "straight", "speed_mps": float("nan")},
+     "pad.motion.speed_mps: nan is not a finite number"),
+    ({"kind": "circle", "speed_mps": 20, "radius_m": 5},
+     "pad.motion.radius_m: 5 m at 20 m/s is a turn no vehicle drives"),
+    ({"kind": "straight", "sped_mps": 2}, "pad.motion.sped_mps: unknown field (known: kind,"),
+])
+def test_bad_pad_motion_is_one_line_naming_the_key(motion, message):
+    with pytest.raises(InputError) as exc:
+        scenario_from_dict({"pad": {"motion": motion}}, source="s.yaml")
+    assert str(exc.value).startswith("s.yaml: " + message)
+    assert "\n" not in str(exc.value)

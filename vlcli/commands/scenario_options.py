@@ -20,6 +20,15 @@ Seed = Annotated[Optional[int], _option("Random seed (wind gusts, noise, faults)
 PadNorthM = Annotated[Optional[float], _option("Pad centre in the local NED frame, m.")]
 PadEastM = Annotated[Optional[float], _option()]
 PadYawDeg = Annotated[Optional[float], _option("Compass heading of the pad's top edge, degrees.")]
+PadMotion = Annotated[Optional[str], typer.Option(
+    "--pad-motion", show_default=False, rich_help_panel=PANEL, metavar="KIND",
+    help="The pad moves: straight, circle, stop-go or deck (a boat: heave, roll, pitch); "
+    "more in pad.motion.* (--set).")]
+PadSpeedMps = Annotated[Optional[float], _option("The moving pad's speed, m/s.")]
+PadCourseDeg = Annotated[Optional[float], _option("The compass course it sets off on, degrees.")]
+PadRadiusM = Annotated[Optional[float], _option("--pad-motion circle: the circle's radius, m.")]
+DeckHeaveM = Annotated[Optional[float], _option(
+    "--pad-motion deck: the heave's amplitude, m (about its mean).")]
 StartNorthM = Annotated[Optional[float], _option(
     "Where the vehicle sits at start, local NED, m (default: the origin).")]
 StartEastM = Annotated[Optional[float], _option()]

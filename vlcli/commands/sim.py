@@ -38,6 +38,11 @@ def sim(
     pad_north_m: opts.PadNorthM = None,
     pad_east_m: opts.PadEastM = None,
     pad_yaw_deg: opts.PadYawDeg = None,
+    pad_motion: opts.PadMotion = None,
+    pad_speed_mps: opts.PadSpeedMps = None,
+    pad_course_deg: opts.PadCourseDeg = None,
+    pad_radius_m: opts.PadRadiusM = None,
+    deck_heave_m: opts.DeckHeaveM = None,
     start_north_m: opts.StartNorthM = None,
     start_east_m: opts.StartEastM = None,
     start_yaw_deg: opts.StartYawDeg = None,
@@ -90,9 +95,11 @@ def sim(
         pace = "" if speedup == 1 else f" at {speedup:g}x real time"
         who = "PX4" if world.vehicle.autopilot == "px4" else "ArduPilot"
         gps = "" if world.vehicle.gps else ", no GPS (vision position only)"
+        m = world.pad.motion
+        moving = "" if m.kind == "none" else f", moving {m.kind} at {m.speed_mps:g} m/s"
         typer.echo(f"vl sim: simulated {who} Copter{gps}, pad {world.pad.name} at "
-                   f"N {world.pad.north_m:g} m E {world.pad.east_m:g} m{pace}; Ctrl-C to stop",
-                   err=True)
+                   f"N {world.pad.north_m:g} m E {world.pad.east_m:g} m{moving}{pace}; "
+                   "Ctrl-C to stop", err=True)
 
     summary = serve(world, endpoints, speedup=speedup, duration_s=duration_s, signing_key=key,
                     on_ready=ready)

@@ -109,11 +109,17 @@ def land_sim(scenario: Scenario, sinks, *, speedup: float = math.inf, start_heig
 def _summary(scenario: Scenario, result, runner, truth: dict, sinks) -> dict:
     """The run's summary against the simulator's truth, reported as the last event; with the
     simulator's own events."""
-    pad = np.array([scenario.pad.north_m, scenario.pad.east_m])
     touchdowns = truth["touchdowns"]
     error = offset = None
+    on_pad = contact_mps = None
     if touchdowns:  # the last contact: a gust during take-off may have touched down first
-        offset = np.array(touchdowns[-1]["position_ned_m"][:2]) - pad
+        last = touchdowns[-1]
+        if "offset_ne_m" in last:  # against the pad where it was at that first contact
+            offset = np.array(last["offset_ne_m"])
+            on_pad, contact_mps = last["on_pad"], last["contact_speed_mps"]
+        else:
+            offset = np.array(last["position_ned_m"][:2]) - np.array(
+                [scenario.pad.north_m, scenario.pad.east_m])
         error = float(np.hypot(*offset))
     summary = {
         "event": "summary", "landed": bool(result.landed and truth["landed"]),
@@ -121,6 +127,8 @@ def _summary(scenario: Scenario, result, runner, truth: dict, sinks) -> dict:
         # where it touched down from the pad centre, local north and east (campaign maps)
         "touchdown_north_m": None if offset is None else round(float(offset[0]), 4),
         "touchdown_east_m": None if offset is None else round(float(offset[1]), 4),
+        # came down on the pad's surface; the vertical speed relative to it then (down +)
+        "on_pad": on_pad, "contact_speed_mps": contact_mps,
         "duration_s": round(result.end_t_s - result.start_t_s, 3),
         "frames": result.frames,
         "latency_ms_median": None if result.latency_ms_median is None

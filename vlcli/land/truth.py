@@ -1,4 +1,6 @@
-"""The benchmark's baseline: the target from the simulator's truth instead of the camera."""
+"""The benchmark's baseline: the target from the simulator's truth instead of the camera: the
+pad's position relative to the vehicle at the frame's capture time, and its relative velocity
+(a moving pad's own less the vehicle's)."""
 
 from __future__ import annotations
 
@@ -24,9 +26,13 @@ class TruthPipeline:
     def process(self, frame, attitude=None, rangefinder_m=None,
                 velocity_ned_mps=None) -> FrameResult:
         start = time.perf_counter()
-        rel = np.asarray(self.placement.origin_ned_m, dtype=float) - np.asarray(
-            frame.truth["p_ned_m"], dtype=float)
-        state = TargetState(frame.t_capture_s, rel, np.zeros(3), np.eye(6) * 1e-6, None, 0.0,
+        truth = frame.truth
+        pad = truth.get("pad_ned_m", self.placement.origin_ned_m)
+        rel = np.asarray(pad, dtype=float) - np.asarray(truth["p_ned_m"], dtype=float)
+        # a moving pad: the target's velocity relative to the vehicle too
+        rel_v = np.asarray(truth.get("pad_v_ned_mps", np.zeros(3)), dtype=float) - np.asarray(
+            truth.get("v_ned_mps", np.zeros(3)), dtype=float)
+        state = TargetState(frame.t_capture_s, rel, rel_v, np.eye(6) * 1e-6, None, 0.0,
                             True, "truth")
         return FrameResult(frame.index, frame.t_capture_s, (), None, True, state,
                            time.perf_counter() - start)

@@ -60,15 +60,19 @@ class BodyCamera:
                  mount: CameraMount = CameraMount(), *, exposure_s: float = 0.0,
                  oversample: int = 2, effects: Effects | None = None, seed: int = 0,
                  draw: bool = True, surface=None, auto_exposure: AutoExposure | None = None,
-                 camera_file: CameraModel | None = None, pad_file: Pad | None = None):
+                 camera_file: CameraModel | None = None, pad_file: Pad | None = None,
+                 pad_motion=None):
         """``camera`` and ``pad`` are the truth rendered (a pad as built, its ``surface``
         curl); ``camera_file`` and ``pad_file`` what the estimator is told (default: the
-        truth). ``auto_exposure`` sets each frame's exposure from the last one."""
+        truth). ``auto_exposure`` sets each frame's exposure from the last one.
+        ``pad_motion`` (:class:`vlcli.sim.pad_motion.PadMotion`) moves the pad from
+        ``placement`` on the vehicle's clock: each render shows it where it is then."""
         self.camera = camera
         self.pad = pad
         self.camera_file = camera if camera_file is None else camera_file
         self.pad_file = pad if pad_file is None else pad_file
         self.placement = placement
+        self.pad_motion = pad_motion if pad_motion is not None and pad_motion.moves else None
         self.mount = mount
         self.exposure_s = exposure_s
         self.effects = Effects.none() if effects is None else effects
@@ -86,9 +90,17 @@ class BodyCamera:
         rvec, _ = cv2.Rodrigues(a.R_pad_cam.T @ b.R_pad_cam)
         return Motion(tuple((b.t_pad_cam_m - a.t_pad_cam_m) / dt_s), tuple(rvec.ravel() / dt_s))
 
+    def placement_at(self, t_s: float):
+        """The pad at ``t_s`` (vehicle time): ``placement``, or where its motion has it
+        (:class:`vlcli.sim.pad_motion.PadPose`, tilted, with its velocity)."""
+        if self.pad_motion is None:
+            return self.placement
+        return self.pad_motion.at(t_s)
+
     def pose_of(self, truth: TruePose):
-        """The camera's pose in the pad frame."""
-        return camera_pose_in_pad(truth.p_ned_m, truth.R_ned_body, self.mount, self.placement)
+        """The camera's pose in the pad frame, the pad where it is at the pose's time."""
+        return camera_pose_in_pad(truth.p_ned_m, truth.R_ned_body, self.mount,
+                                  self.placement_at(truth.time_boot_s))
 
     def render(self, truth: TruePose):
         """(uint8 image, :class:`vlcli.synth.capture.Truth` at mid-exposure). With an
@@ -325,6 +337,7 @@ class SimCamera:
 
     def _deliver(self, truth: TruePose, image, shown, now: float) -> Frame:
         t_capture = truth.time_boot_s
+        pad = self.view.placement_at(t_capture)
         # The next capture on the camera's own grid; frames it could not keep up with are skipped.
         nxt = t_capture + self.period_s
         if nxt < now:
@@ -334,8 +347,9 @@ class SimCamera:
             **shown.as_dict(), "t_vehicle_s": t_capture, "p_ned_m": truth.p_ned_m,
             "v_ned_mps": truth.v_ned_mps, "R_ned_body": truth.R_ned_body,
             "omega_body_radps": truth.omega_body_radps,
-            "pad_ned_m": self.view.placement.origin_ned_m,
-            "pad_yaw_deg": self.view.placement.yaw_deg,
+            "pad_ned_m": pad.origin_ned_m, "pad_yaw_deg": pad.yaw_deg,
+            "pad_R_ned_pad": pad.R_ned_pad,
+            "pad_v_ned_mps": getattr(pad, "v_ned_mps", np.zeros(3)),
             "pose_source": self.pose_kind, "render_s": self.render_s,
         })
         self.index += 1
@@ -348,6 +362,7 @@ def sim_camera_from_scenario(link, scenario, *, camera: CameraModel | None = Non
     """The camera a scenario describes (its ``camera`` and ``pad`` sections); ``draw``: see
     :class:`BodyCamera`."""
     from vlcli.pad.resolve import resolve_pad
+    from vlcli.sim.pad_motion import from_scenario
 
     c = scenario.camera
     camera = camera if camera is not None else scenario_camera(scenario)
@@ -363,7 +378,7 @@ def sim_camera_from_scenario(link, scenario, *, camera: CameraModel | None = Non
     view = BodyCamera(camera, world.pop("pad", pad), placement, mount, exposure_s=c.exposure_s,
                       oversample=c.oversample, effects=effects,
                       seed=np.random.SeedSequence([scenario.seed, 1]).generate_state(1)[0],
-                      draw=draw, **world)
+                      draw=draw, pad_motion=from_scenario(scenario, pad), **world)
     return SimCamera(link, view, rate_hz=c.rate_hz, latency_s=c.latency_s, owns_link=owns_link,
                      timeout_s=timeout_s)
 

@@ -306,18 +306,31 @@ class Wind:
 
 
 class RigidBody:
-    """Integrates eq. 19-21 with ground contact at down = 0 (semi-implicit Euler)."""
+    """Integrates eq. 19-21 with ground contact at down = 0 (semi-implicit Euler), or on a
+    moving pad's surface (``ground``: :class:`vlcli.sim.pad_motion.PadGround`), which carries
+    the vehicle resting on it along."""
 
-    def __init__(self, airframe: Airframe = Airframe(), state: State | None = None):
+    def __init__(self, airframe: Airframe = Airframe(), state: State | None = None,
+                 ground=None):
         self.airframe = airframe
         self.J = np.diag(airframe.inertia_kgm2)
         self.J_inv = np.linalg.inv(self.J)
         self.state = state if state is not None else State()
-        self.touchdowns: list[dict] = []  # {"p_ned_m", "speed_mps"} at each first contact
+        self.ground = ground
+        # at each first contact: {"p_ned_m", "speed_mps"}, and with a ground its truth
+        # (PadGround.touchdown: the pad then, the error from it, on_pad, contact_speed_mps)
+        self.touchdowns: list[dict] = []
         self._steps = 0
 
+    def _contact(self, t_s: float) -> tuple[float, np.ndarray]:
+        if self.ground is None:
+            return 0.0, None
+        down, v, _ = self.ground.contact(self.state.p_ned_m, t_s)
+        return down, v
+
     def step(self, dt: float, thrust_cmd_n: float, torque_nm: np.ndarray,
-             wind_ned_mps: np.ndarray) -> None:
+             wind_ned_mps: np.ndarray, t_s: float = 0.0) -> None:
+        """One step of ``dt`` ending at ``t_s`` (the time a moving ground is taken at)."""
         af, s = self.airframe, self.state
         s.thrust_n += (thrust_cmd_n - s.thrust_n) * min(1.0, dt / af.motor_tau_s)
         b3 = s.R_ned_body @ E3
@@ -327,7 +340,7 @@ class RigidBody:
         w = s.omega_body_radps
         w_dot = self.J_inv @ (torque_nm - cross(w, self.J @ w))
         if s.on_ground and a[2] >= 0.0:  # pressed onto the ground: the ground pushes back
-            self._rest(dt)
+            self._rest(dt, *self._contact(t_s))
             s.accel_ned_mps2 = np.zeros(3)
             return
         s.on_ground = False
@@ -339,17 +352,27 @@ class RigidBody:
         self._steps += 1
         if self._steps % 200 == 0:
             s.R_ned_body = reorthonormalize(s.R_ned_body)
-        if s.p_ned_m[2] >= 0.0:
-            self.touchdowns.append({"p_ned_m": s.p_ned_m.copy(),
-                                    "speed_mps": norm(s.v_ned_mps)})
+        down, v_ground = self._contact(t_s)
+        if s.p_ned_m[2] >= down:
+            touchdown = {"p_ned_m": s.p_ned_m.copy(), "speed_mps": norm(s.v_ned_mps)}
+            if self.ground is not None:
+                touchdown.update(self.ground.touchdown(s.p_ned_m, s.v_ned_mps, t_s))
+            self.touchdowns.append(touchdown)
             s.on_ground = True
-            self._rest(dt)
+            self._rest(dt, down, v_ground)
 
-    def _rest(self, dt: float) -> None:
-        """On the ground: no sinking, friction stops sliding, the legs level the body."""
+    def _rest(self, dt: float, down_m: float = 0.0, v_ground_ned_mps=None) -> None:
+        """On the ground: no sinking, friction stops sliding (on a moving surface: it carries
+        the vehicle along), the legs level the body."""
         s = self.state
-        s.p_ned_m = np.array([s.p_ned_m[0], s.p_ned_m[1], 0.0])
-        s.v_ned_mps = np.zeros(3)
+        if v_ground_ned_mps is None or not v_ground_ned_mps.any():
+            s.p_ned_m = np.array([s.p_ned_m[0], s.p_ned_m[1], down_m])
+            s.v_ned_mps = np.zeros(3)
+        else:
+            s.p_ned_m = np.array([s.p_ned_m[0] + v_ground_ned_mps[0] * dt,
+                                  s.p_ned_m[1] + v_ground_ned_mps[1] * dt,
+                                  down_m + v_ground_ned_mps[2] * dt])
+            s.v_ned_mps = np.array(v_ground_ned_mps, dtype=float)
         s.omega_body_radps = np.zeros(3)
         s.R_ned_body = rot_z(s.yaw_rad)
         s.on_ground = True

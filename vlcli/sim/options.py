@@ -18,6 +18,10 @@ SCENARIO_OPTIONS: dict[str, tuple[str, str, float]] = {
     "pad_north_m": ("--pad-north-m", "pad.north_m", 1.0),
     "pad_east_m": ("--pad-east-m", "pad.east_m", 1.0),
     "pad_yaw_deg": ("--pad-yaw-deg", "pad.yaw_deg", 1.0),
+    "pad_speed_mps": ("--pad-speed-mps", "pad.motion.speed_mps", 1.0),
+    "pad_course_deg": ("--pad-course-deg", "pad.motion.course_deg", 1.0),
+    "pad_radius_m": ("--pad-radius-m", "pad.motion.radius_m", 1.0),
+    "deck_heave_m": ("--deck-heave-m", "pad.motion.heave_m", 1.0),
     "start_north_m": ("--start-north-m", "start.north_m", 1.0),
     "start_east_m": ("--start-east-m", "start.east_m", 1.0),
     "start_yaw_deg": ("--start-yaw-deg", "start.yaw_deg", 1.0),
@@ -32,7 +36,8 @@ SCENARIO_OPTIONS: dict[str, tuple[str, str, float]] = {
     "mode_change_at_s": ("--mode-change-at-s", "faults.mode_change_at_s", 1.0),
 }
 # Options that set a field as they are.
-PLAIN_OPTIONS: dict[str, str] = {"seed": "seed", "mode_change_to": "faults.mode_change_to"}
+PLAIN_OPTIONS: dict[str, str] = {"seed": "seed", "mode_change_to": "faults.mode_change_to",
+                                 "pad_motion": "pad.motion.kind"}
 AUTOPILOTS = ("ardupilot", "px4")
 
 

@@ -5,7 +5,8 @@ value out of range is refused with one line naming the file, the field and the v
 
     seed: 7
     start: {north_m: 0, east_m: 0, yaw_deg: 0}           # on the ground
-    pad: {name: aruco-8, north_m: 3, east_m: -2, yaw_deg: 30}
+    pad: {name: aruco-8, north_m: 3, east_m: -2, yaw_deg: 30,
+          motion: {kind: circle, speed_mps: 2, course_deg: 90, radius_m: 15, start_s: 12}}
     wind: {speed_mps: 3, from_deg: 270, gust_mps: 1}
     camera: {model: seed-002, width_px: 640, height_px: 360, rate_hz: 15, latency_s: 0.05}
     real_world: {enabled: true, pad_joint_mm: 0.5, rolling_shutter_ms: 25, light_level: 1}
@@ -37,11 +38,35 @@ class Start:
 
 
 @dataclass(frozen=True)
+class PadMotionSection:
+    """How the pad moves (:mod:`vlcli.sim.pad_motion`): from where ``pad`` puts it."""
+
+    kind: str = _f("none", doc="none, straight, circle, stop-go or deck (a boat in a small "
+                   "sea: heave, roll, pitch, and straight at speed_mps)")
+    speed_mps: float = _f(0.0, 0, 30, doc="its speed over the ground (MBZIRC's truck: 4.2)")
+    course_deg: float = _f(0.0, -360, 360, doc="compass course it sets off on")
+    radius_m: float = _f(10.0, 1, 1000, doc="circle: its radius")
+    clockwise: bool = _f(True, doc="circle: turning right (false: left)")
+    accel_mps2: float = _f(1.0, 0, 10, doc="speeding up and slowing down (0: at once)")
+    start_s: float = _f(0.0, 0, 1e5, doc="it stands still until this time since boot")
+    go_s: float = _f(8.0, 0.5, 600, doc="stop-go: each leg's time moving, ramps included")
+    stop_s: float = _f(4.0, 0, 600, doc="stop-go: each stop's time")
+    heave_m: float = _f(0.0, 0, 5, doc="deck: the heave's amplitude (it rises and falls this "
+                        "much about its mean)")
+    roll_deg: float = _f(0.0, 0, 30, doc="deck: the roll's amplitude")
+    pitch_deg: float = _f(0.0, 0, 30, doc="deck: the pitch's amplitude")
+    period_s: float = _f(6.0, 1, 60, doc="deck: the swell's period")
+    surface_m: float = _f(0.0, 0, 100, doc="the moving surface (truck bed, deck) around the "
+                          "pad, a square this wide; 0: the pad's own extent")
+
+
+@dataclass(frozen=True)
 class PadSection:
     name: str = _f("aruco-8", doc="a pad name (vl plugins) or pad YAML file")
     north_m: float = _f(0.0, -1e4, 1e4)
     east_m: float = _f(0.0, -1e4, 1e4)
     yaw_deg: float = _f(0.0, -360, 360, doc="compass heading of the pad's top edge")
+    motion: PadMotionSection = field(default_factory=PadMotionSection)
 
 
 @dataclass(frozen=True)
@@ -325,9 +350,30 @@ def _cross_checks(s: Scenario) -> list[str]:
     except InputError:
         problems.append(f"real_world.pad_page: {s.real_world.pad_page!r} is not a page size "
                         "(a4, letter, a3, a0, WxHmm such as 300x200mm, or fit)")
+    problems.extend(_motion_checks(s.pad.motion))
     if (s.camera.width_px == 0) != (s.camera.height_px == 0):
         problems.append("camera.width_px: give both width_px and height_px, or neither")
     problems.extend(_resolvable(s))
+    return problems
+
+
+def _motion_checks(m: PadMotionSection) -> list[str]:
+    from vlcli.sim.pad_motion import KINDS
+
+    if m.kind not in KINDS:
+        return [f"pad.motion.kind: {m.kind!r} is not one of {', '.join(KINDS)}"]
+    problems = []
+    if m.kind == "none" and m.speed_mps > 0:
+        problems.append(f"pad.motion.speed_mps: {m.speed_mps:g} with pad.motion.kind none "
+                        "(give straight, circle, stop-go or deck)")
+    if m.kind != "deck":
+        for name in ("heave_m", "roll_deg", "pitch_deg"):
+            if getattr(m, name) > 0:
+                problems.append(f"pad.motion.{name}: {getattr(m, name):g} needs "
+                                f"pad.motion.kind deck, not {m.kind}")
+    if m.kind == "circle" and m.speed_mps ** 2 / m.radius_m > 9.81:
+        problems.append(f"pad.motion.radius_m: {m.radius_m:g} m at {m.speed_mps:g} m/s is a "
+                        "turn no vehicle drives (over 1 g sideways)")
     return problems
 
 

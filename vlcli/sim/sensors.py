@@ -198,7 +198,9 @@ class Sensors:
         down = float((s.R_ned_body @ E3)[2])  # cosine of the tilt
         if down < 0.1:
             return None  # looking at the horizon
-        return (self.sc.vehicle.gear_height_m - s.p_ned_m[2]) / down
+        ground = self.v.body.ground
+        rest_m = 0.0 if ground is None else ground.below(s.p_ned_m, self.v.t_s)[0]
+        return (self.sc.vehicle.gear_height_m + rest_m - s.p_ned_m[2]) / down
 
     def distance_sensor(self):
         rf = self.sc.rangefinder

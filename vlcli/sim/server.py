@@ -113,7 +113,8 @@ def build_vehicle(scenario: Scenario, rng: np.random.Generator) -> Vehicle:
     airframe = Airframe(mass_kg=v.mass_kg)
     kwargs = dict(params=params, airframe=airframe, wind=wind, nav=nav,
                   start_ned_m=(st.north_m, st.east_m, 0.0),
-                  start_yaw_rad=math.radians(st.yaw_deg), dt_s=1.0 / PHYSICS_HZ)
+                  start_yaw_rad=math.radians(st.yaw_deg), dt_s=1.0 / PHYSICS_HZ,
+                  ground=pad_ground(scenario))
     if flavour.is_px4:
         from vlcli.sim.px4 import Px4Vehicle
 
@@ -122,6 +123,16 @@ def build_vehicle(scenario: Scenario, rng: np.random.Generator) -> Vehicle:
         vehicle.origin = Origin(o.lat_deg, o.lon_deg, o.alt_m)
         return vehicle
     return Vehicle(**kwargs)
+
+
+def pad_ground(scenario: Scenario):
+    """The pad's surface the vehicle comes down on (:class:`vlcli.sim.pad_motion.PadGround`),
+    moving as ``pad.motion`` says."""
+    from vlcli.pad.resolve import resolve_pad
+    from vlcli.sim.pad_motion import PadGround, from_scenario
+
+    pad = resolve_pad(scenario.pad.name)
+    return PadGround(from_scenario(scenario, pad), scenario.vehicle.gear_height_m, pad.bounds_m)
 
 
 class SimServer:
@@ -506,8 +517,12 @@ class SimServer:
     def summary(self) -> dict:
         v = self.vehicle
         s = v.state
-        pad = self.scenario.pad
-        off = s.p_ned_m[:2] - np.array([pad.north_m, pad.east_m])
+        ground = v.body.ground
+        if ground is not None:  # where the pad is now: it may move
+            pad_now = ground.motion.at(v.t_s, velocity=False).origin_ned_m[:2]
+        else:
+            pad_now = np.array([self.scenario.pad.north_m, self.scenario.pad.east_m])
+        off = s.p_ned_m[:2] - pad_now
         return {
             "t_s": round(v.t_s, 3),
             "autopilot": self.flavour.name,
@@ -516,8 +531,8 @@ class SimServer:
             "landed": v.land_complete,
             "position_ned_m": [round(float(x), 4) for x in s.p_ned_m],
             "distance_from_pad_m": round(float(np.hypot(*off)), 4),
-            "touchdowns": [{"position_ned_m": [round(float(x), 4) for x in t["p_ned_m"]],
-                            "speed_mps": round(t["speed_mps"], 3)} for t in v.body.touchdowns],
+            "pad_ned_m": [round(float(x), 4) for x in pad_now],
+            "touchdowns": [touchdown_summary(t) for t in v.body.touchdowns],
             "landing_targets": v.landing_targets,
             "landing_targets_rejected": v.landing_targets_rejected,
             "vision_estimates": v.vision_estimates,
@@ -530,6 +545,21 @@ class SimServer:
                           for ep in self.endpoints],
             "behind_s": round(self.behind_s, 3),
         }
+
+
+def touchdown_summary(t: dict) -> dict:
+    """A first contact (:attr:`vlcli.sim.dynamics.RigidBody.touchdowns`) for the summary: where,
+    how fast, and against the pad (where it was then, error from its centre, on it or not, the
+    vertical speed relative to its surface)."""
+    out = {"position_ned_m": [round(float(x), 4) for x in t["p_ned_m"]],
+           "speed_mps": round(t["speed_mps"], 3)}
+    if "pad_ned_m" in t:
+        out.update({"t_s": round(t["t_s"], 3),
+                    "pad_ned_m": [round(float(x), 4) for x in t["pad_ned_m"]],
+                    "offset_ne_m": [round(float(x), 4) for x in t["offset_ne_m"]],
+                    "error_m": round(t["error_m"], 4), "on_pad": t["on_pad"],
+                    "contact_speed_mps": round(t["contact_speed_mps"], 3)})
+    return out
 
 
 def _whole(x: float) -> int | None:

@@ -82,14 +82,16 @@ class Vehicle:
     def __init__(self, *, params: Params = Params(), airframe: Airframe = Airframe(),
                  wind: Wind | None = None, nav: NavEstimate | None = None,
                  start_ned_m=(0.0, 0.0, 0.0), start_yaw_rad: float = 0.0,
-                 dt_s: float = 1 / 200):
+                 dt_s: float = 1 / 200, ground=None):
+        """``ground``: a moving pad's surface (:class:`vlcli.sim.pad_motion.PadGround`);
+        default the plane down = 0."""
         self.params = params
         self.dt_s = dt_s
         state = State()
         state.p_ned_m = np.array(start_ned_m, dtype=float)
         state.p_ned_m[2] = 0.0  # starts on the ground
         state.R_ned_body = rot_z(start_yaw_rad)
-        self.body = RigidBody(airframe, state)
+        self.body = RigidBody(airframe, state, ground)
         self.loops = InnerLoops(airframe, params.psc)
         self.wind = wind if wind is not None else Wind()
         self.nav_estimate = nav if nav is not None else NavEstimate()
@@ -351,7 +353,7 @@ class Vehicle:
         if self.spool != "unlimited":  # the motors' throttle ceiling while they spool
             thrust = min(thrust, self._spool_fraction() * self.body.airframe.max_thrust_n)
         self.wind_ned_mps = self.wind.step(dt, self.state.on_ground)
-        self.body.step(dt, thrust, torque, self.wind_ned_mps)
+        self.body.step(dt, thrust, torque, self.wind_ned_mps, (self.steps + 1) * dt)
         self.steps += 1
         self.t_s = self.steps * dt
         s = self.state

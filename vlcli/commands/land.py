@@ -71,6 +71,17 @@ def land(
     hold_s: Annotated[float, typer.Option(
         help="Hold where the vehicle is this long before landing, s (with --vision-position: "
         "on vl's position over the pad).")] = 0.0,
+    moving_pad: Annotated[bool, typer.Option(
+        "--moving-pad", help="The pad moves (a truck, a boat; docs/land.md, \"moving pad\"): "
+        "preflight checks the autopilot lets a target move (precland: ArduPilot's "
+        "PLND_OPTIONS bit 0, PX4's LTEST_MODE=0) and reads the vehicle's maximum speed "
+        "(WPNAV_SPEED, MPC_XY_VEL_MAX); --strategy servo needs --filter kf.")] = False,
+    max_speed_mps: Annotated[Optional[float], typer.Option(
+        help="The vehicle's maximum horizontal speed, m/s (default: the autopilot's "
+        "parameter with --moving-pad); a pad faster than this less --speed-margin-mps "
+        "ends the landing.", **OPT)] = None,
+    speed_margin_mps: Annotated[float, typer.Option(
+        help="Kept in hand for the wind and for catching up with a moving pad, m/s.")] = 1.0,
     arm: Annotated[bool, typer.Option("--arm", help="Arm in GUIDED and take off (with "
                                       "--takeoff); never without it.")] = False,
     takeoff: Annotated[Optional[float], typer.Option(

@@ -109,5 +109,67 @@ def check_vision(autopilot: int, params: dict[str, float | None], device: str = 
                          + "; ".join(wrong) + " (reboot after)", field=where)
 
 
+# A moving pad (docs/land.md, "moving pad"). ArduPilot: AC_PrecLand feeds the target's
+# velocity to the position controller only with PLND_OPTIONS bit 0 (PLND_OPTION_MOVING_TARGET)
+# and its Kalman filter (PLND_EST_TYPE 1; the raw estimator gives no velocity); GUIDED and LAND
+# fly at most WPNAV_SPEED (cm/s). PX4: the landing-target estimator's LTEST_MODE 0 (Moving)
+# lets the target move (1, Stationary, takes it as still and aids the vehicle's velocity with
+# it); MPC_XY_VEL_MAX (m/s) is the fastest horizontal speed.
+PLND_OPTION_MOVING_TARGET = 1
+SPEED_PARAMS = {m.ARDUPILOT: ("WPNAV_SPEED", 0.01), m.PX4: ("MPC_XY_VEL_MAX", 1.0)}
+
+
+def speed_param(autopilot: int) -> str:
+    return SPEED_PARAMS[m.PX4 if autopilot == m.PX4 else m.ARDUPILOT][0]
+
+
+def moving_pad_param_names(autopilot: int, by_velocity: bool, speed: bool) -> tuple[str, ...]:
+    """What ``--moving-pad`` reads beyond the strategy's own: the moving-target setting
+    (precland on ArduPilot; PX4's LTEST_MODE is among its precland parameters already) and,
+    with ``speed``, the maximum horizontal speed."""
+    names = ("PLND_OPTIONS",) if autopilot != m.PX4 and not by_velocity else ()
+    return names + ((speed_param(autopilot),) if speed else ())
+
+
+def check_moving_pad(autopilot: int, by_velocity: bool, params: dict[str, float | None],
+                     device: str = "") -> None:
+    """Refuse ``--moving-pad`` with precland unless the autopilot lets its target move,
+    naming the parameter to set."""
+    if by_velocity:
+        return  # vl flies the chase itself: nothing of the autopilot's to set
+    where = f"--device {device}" if device else "--moving-pad"
+    if autopilot == m.PX4:
+        mode = params.get("LTEST_MODE")
+        if mode is not None and int(mode) != 0:
+            raise InputError(f"--moving-pad: LTEST_MODE is {int(mode)} (Stationary): PX4's "
+                             "landing-target estimator takes the target as still; set "
+                             "LTEST_MODE=0 (Moving) for a moving pad", field=where)
+        return
+    options = params.get("PLND_OPTIONS")
+    if options is None:
+        raise InputError("--moving-pad: the autopilot has no PLND_OPTIONS: its precision "
+                         "landing cannot follow a moving target (update ArduCopter), or use "
+                         "--strategy servo", field=where)
+    if not int(options) & PLND_OPTION_MOVING_TARGET:
+        raise InputError(f"--moving-pad: PLND_OPTIONS is {int(options)}: set bit 0 "
+                         f"(PLND_OPTIONS={int(options) | PLND_OPTION_MOVING_TARGET}) for a "
+                         "moving pad (ArduPilot then flies with the target's velocity)",
+                         field=where)
+    est = params.get("PLND_EST_TYPE")
+    if est is not None and int(est) != 1:
+        raise InputError(f"--moving-pad: PLND_EST_TYPE is {int(est)} (raw sensor): ArduPilot "
+                         "estimates the target's velocity only with its Kalman filter; set "
+                         "PLND_EST_TYPE=1", field=where)
+
+
+def max_speed_mps(autopilot: int, params: dict[str, float | None]) -> tuple[float, str] | None:
+    """The vehicle's maximum horizontal speed from its parameters, m/s, with its source."""
+    name, scale = SPEED_PARAMS[m.PX4 if autopilot == m.PX4 else m.ARDUPILOT]
+    value = params.get(name)
+    if value is None or not value > 0:
+        return None
+    return float(value) * scale, name
+
+
 def _v(value) -> str:
     return "absent" if value is None else f"{value:g}"

@@ -42,6 +42,13 @@ class Limits:
     search_climb_s: float = 3.0
     search_height_m: float = 10.0
     mode_change_s: float = 2.0  # the autopilot has this long to enter a commanded mode
+    # a moving pad: faster than this (what the vehicle can follow: its maximum horizontal
+    # speed less a margin for the wind) for too_fast_s, vl gives up; below 1 m a loss of a
+    # pad moving faster than pad_moving_mps climbs and searches along its path, as above
+    max_pad_speed_mps: float = math.inf
+    max_pad_speed_why: str = ""  # where the limit comes from, for the reason
+    too_fast_s: float = 1.0
+    pad_moving_mps: float = 0.3
 
 
 @dataclass(frozen=True)
@@ -58,6 +65,7 @@ class Observation:
     locked: bool  # the controller's lock on the target
     sigma_m: float | None = None
     rc_override: bool = False
+    pad_speed_mps: float | None = None  # the pad's over ground, when the filter estimates it
 
 
 @dataclass(frozen=True)
@@ -93,6 +101,8 @@ class Machine:
     _regained_s: float = -math.inf
     _search_step_s: float = 0.0  # when search last climbed (or began)
     _told_to_land: bool = False  # --engage auto: the pilot was told to switch to LAND
+    _too_fast_since_s: float | None = None
+    _pad_moving: bool = False  # the pad's last known speed is above pad_moving_mps
 
     def start(self, t_s: float, mode: int | None, reason: str) -> list[Event]:
         self._expected_mode = mode
@@ -194,6 +204,10 @@ class Machine:
 
         landing = o.mode in self._autoland_modes
         fix_ok = o.horizontal_error_m is not None and o.target_age_s < L.target_lost_s
+        too_fast = self._too_fast(o)
+        if too_fast is not None and self.state in (SEARCH, APPROACH, DESCEND, FINAL, HOLD):
+            events += self._give_up(o, too_fast, actions)
+            return events, actions
         problem = None
         if o.link_age_s >= 0.5 * L.camera_stall_s:
             pass  # a quiet link silences a sim camera too: the link's verdict comes first
@@ -239,8 +253,10 @@ class Machine:
                                         f"{L.hold_timeout_s:g} s", actions)
             return events, actions
 
-        # approach, descend, final
-        low = o.height_m is not None and o.height_m < L.final_height_m
+        # approach, descend, final; a moving pad lost low is searched for along its path too
+        # (the autopilot's LAND would come down where the pad was, not where it is)
+        low = o.height_m is not None and o.height_m < L.final_height_m and \
+            not (self._pad_moving and self.velocity)
         if problem is not None and not low:
             if self.engage == "auto":
                 return events, actions  # the pilot flies; the autopilot times the target out
@@ -297,6 +313,24 @@ class Machine:
         if not math.isfinite(o.target_age_s):
             return f"no target seen yet ({searching})"
         return f"target last seen {o.target_age_s:.0f} s ago ({searching})"
+
+    def _too_fast(self, o: Observation) -> str | None:
+        """Why the landing cannot go on when the pad has moved faster than the vehicle can
+        follow for ``too_fast_s`` (one noisy estimate is not enough); None otherwise."""
+        L = self.limits
+        if o.pad_speed_mps is None:
+            return None
+        self._pad_moving = o.pad_speed_mps > L.pad_moving_mps
+        if o.pad_speed_mps <= L.max_pad_speed_mps:
+            self._too_fast_since_s = None
+            return None
+        if self._too_fast_since_s is None:
+            self._too_fast_since_s = o.t_s
+        if o.t_s - self._too_fast_since_s < L.too_fast_s:
+            return None
+        return (f"the pad moves at {o.pad_speed_mps:.1f} m/s, faster than the vehicle can "
+                f"follow ({L.max_pad_speed_mps:.1f} m/s"
+                + (f": {L.max_pad_speed_why}" if L.max_pad_speed_why else "") + ")")
 
     def _diverging(self, o: Observation) -> bool:
         """A sigma above the limit on every fix for ``target_lost_s`` (one uncertain frame, a

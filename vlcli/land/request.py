@@ -61,6 +61,9 @@ class LandRequest:
     no_gps: bool = False
     vision_position: bool = False
     hold_s: float = _number(0.0, 0, 3600)
+    moving_pad: bool = False  # docs/land.md, "moving pad"
+    max_speed_mps: float | None = _number(None, 0, 100, above=True)
+    speed_margin_mps: float = _number(1.0, 0, 100)
     arm: bool = False
     takeoff: float | None = _number(None, 0, _HEIGHT, above=True)
     max_height_m: float = _number(MAX_HEIGHT_M, 0, 10_000, above=True)
@@ -123,6 +126,10 @@ def _land(request: LandRequest, output: Callable[[Recorder], Sink],
         raise InputError("--sim's link is in-process and unsigned: --signing-key is for "
                          "--device", field="--signing-key")
     config = controller_config(r.strategy, engage=r.engage, law=r.law, servo=r.servo)
+    if r.moving_pad and r.strategy == "servo" and r.filter_ == "none":
+        raise InputError("--moving-pad with --strategy servo needs a filter that estimates the "
+                         "pad's velocity: --filter kf (the none filter gives none)",
+                         field="--filter")
     if r.autopilot not in AUTOPILOTS:
         raise InputError(f"{r.autopilot!r} is not auto, ardupilot or px4", field="--autopilot")
     if r.no_gps and not r.sim:
@@ -157,7 +164,9 @@ def _land(request: LandRequest, output: Callable[[Recorder], Sink],
     sinks = Sinks(output(recorder), recorder, *(() if web is None else (web.view,)))
     options = LandOptions(engage=r.engage, arm=r.arm, takeoff_m=r.takeoff,
                           vision_position=r.vision_position, hold_s=r.hold_s,
-                          autopilot=r.autopilot, ready_timeout_s=r.ready_timeout_s)
+                          autopilot=r.autopilot, ready_timeout_s=r.ready_timeout_s,
+                          moving_pad=r.moving_pad, max_speed_mps=r.max_speed_mps,
+                          speed_margin_mps=r.speed_margin_mps)
     try:
         if web is not None:
             web.log_to(recorder)
@@ -207,6 +216,8 @@ def _recorder(r: LandRequest, pad, camera, world) -> Recorder:
                         "strategy": r.strategy, "law": r.law, "servo": r.servo,
                         "autopilot": r.autopilot, "vision_position": r.vision_position,
                         "hold_s": r.hold_s, "engage": r.engage, "arm": r.arm,
+                        "moving_pad": r.moving_pad, "max_speed_mps": r.max_speed_mps,
+                        "speed_margin_mps": r.speed_margin_mps,
                         "takeoff_m": r.takeoff, "max_height_m": r.max_height_m,
                         "scenario": dataclasses.asdict(world) if r.sim else None,
                         "web": r.web, "web_control": r.web_control})

@@ -76,6 +76,12 @@ class LandOptions:
     stream_after_release_s: float = math.inf
     hold_s: float = 0.0  # hold over the pad this long before vl lands
     autopilot: str = "auto"  # auto (from the heartbeat) | ardupilot | px4
+    # a moving pad (docs/land.md): preflight checks the autopilot's moving-target settings and
+    # reads the vehicle's maximum horizontal speed (unless max_speed_mps gives it); a pad
+    # faster than that less speed_margin_mps (the wind, catching up) ends the landing
+    moving_pad: bool = False
+    max_speed_mps: float | None = None
+    speed_margin_mps: float = 1.0
 
 
 @dataclass
@@ -143,6 +149,9 @@ class Runner:
         self._first_frame = None
         self._started = False  # commands go out only once vl is in control
         self._pad_local_m = None  # where the pad was last seen, local frame (servo's holds)
+        self._pad_velocity_xy = None  # a moving pad's velocity then (north, east), m/s
+        self._pad_seen_s = None  # ... and when (vehicle clock)
+        self._hold_path = None  # a hold that follows a moving pad's predicted path
         self.vision_sent = 0
         self._relayed_text_s = -math.inf
         self._notes_said = 0
@@ -192,8 +201,8 @@ class Runner:
         self._event("info", f"autopilot: {self.flavour.name}; landing in "
                     f"{self.flavour.mode_name(self.flavour.landing_mode)}")
         link.request_streams(STREAMS_HZ)
-        if self.opt.check_params:
-            self._check_params(autopilot)
+        params = self._check_params(autopilot) if self.opt.check_params else {}
+        self._follow_limit(autopilot, params)
         self._wait_first_frame()
         self._say_camera_notes()
         self.pipeline.check_frame_size(self._first_frame, self.source)
@@ -213,12 +222,15 @@ class Runner:
                                   "/ EKF2_EV_CTRL; docs/land.md)" if self.opt.vision_position
                                   else "(GPS fix? EKF origin set?)") + "; landing needs one")
 
-    def _check_params(self, autopilot: int) -> None:
+    def _check_params(self, autopilot: int) -> dict[str, float | None]:
         names = ap.param_names(autopilot, self.by_velocity, self.opt.vision_position)
         if autopilot != PX4 and not self.by_velocity:
             names = PARAMS + names
+        if self.opt.moving_pad:
+            names = names + ap.moving_pad_param_names(autopilot, self.by_velocity,
+                                                      self.opt.max_speed_mps is None)
         if not names:
-            return
+            return {}
         params = read_params(self.link, self.clock, names)
         notes = []
         if autopilot == PX4 and not self.by_velocity:
@@ -227,10 +239,35 @@ class Runner:
             report = check_params(params, self.device)
             self.result.lag_s = report.lag_s
             notes += report.notes
+        if self.opt.moving_pad:
+            ap.check_moving_pad(autopilot, self.by_velocity, params, self.device)
         if self.opt.vision_position:
             ap.check_vision(autopilot, params, self.device)
         for note in notes:
             self._event("info", note)
+        return params
+
+    def _follow_limit(self, autopilot: int, params: dict[str, float | None]) -> None:
+        """The fastest pad the vehicle can follow (``--max-speed-mps`` or the autopilot's
+        maximum horizontal speed, less ``speed_margin_mps``), into the state machine's limits;
+        said once. Without --moving-pad nor --max-speed-mps: no limit."""
+        o = self.opt
+        found = ap.max_speed_mps(autopilot, params) if o.max_speed_mps is None else \
+            (o.max_speed_mps, "--max-speed-mps")
+        if found is None:
+            if o.moving_pad:
+                self._event("info", "the vehicle's maximum horizontal speed is unknown (" +
+                            ap.speed_param(autopilot) + " absent): give --max-speed-mps for "
+                            "vl to refuse a pad too fast to follow")
+            return
+        speed, source = found
+        limit = max(0.0, speed - o.speed_margin_mps)
+        why = f"{source} {speed:g} m/s less {o.speed_margin_mps:g} m/s for the wind"
+        self.opt = replace(o, limits=replace(o.limits, max_pad_speed_mps=limit,
+                                             max_pad_speed_why=why))
+        self.machine = self._machine()
+        self._event("info", f"a moving pad is followed up to {limit:.1f} m/s ({why})",
+                    max_pad_speed_mps=round(limit, 3))
 
     def _wait_first_frame(self) -> None:
         """The first frame within ``camera_timeout_s`` of the source being able to give one:
@@ -632,6 +669,8 @@ class Runner:
             if lp is not None and res.state.valid:
                 p = res.state.position_ned_m
                 self._pad_local_m = (lp.x_m + float(p[0]), lp.y_m + float(p[1]))
+                self._pad_seen_s = frame.t_capture_s
+                self._pad_velocity_xy = _pad_velocity_xy(res.state)
         self.sinks.record("detections", frame.t_capture_s, list(res.detections))
         if res.pose is not None:
             self.sinks.record("estimates", frame.t_capture_s, res.pose)
@@ -771,8 +810,10 @@ class Runner:
             abs(a - b) > RC_OVERRIDE_US for a, b in zip(rc, self._rc_baseline))
         camera_age = math.inf if self._last_frame_clock_s is None else \
             now - self._last_frame_clock_s
+        pad_v = _pad_velocity_xy(state) if fresh else None
         obs = sm.Observation(
             t_s=vnow, mode=self._mode(), armed=tel.armed,
+            pad_speed_mps=None if pad_v is None else float(math.hypot(*pad_v)),
             on_ground=tel.landed_state == "ON_GROUND" if tel.landed is not None
             else not tel.armed,
             height_m=height, horizontal_error_m=state.horizontal_error_m if fresh else None,
@@ -805,13 +846,35 @@ class Runner:
             self._hold_target = None
         elif action.kind == "hold":
             lp = tel.local_position
+            self._hold_path = None
             if lp is not None:
                 self._hold_target = (lp.x_m, lp.y_m, lp.z_m - action.climb_m)
                 if self.by_velocity and self._pad_local_m is not None and action.climb_m > 0:
                     # vl flew itself off the pad (a link loss flies the last setpoint for
                     # 3 s): the hold goes back over where the pad was last seen
                     self._hold_target = (*self._pad_local_m, lp.z_m - action.climb_m)
+                if self._moving() and action.climb_m > 0 and self.machine.state == sm.HOLD:
+                    # a moving pad lost: climb and search along its predicted path
+                    self._hold_path = (self._pad_local_m, self._pad_velocity_xy,
+                                       self._pad_seen_s, lp.z_m - action.climb_m)
+                    self._event("info", "the pad moves at {:.1f} m/s: searching along its "
+                                "predicted path".format(math.hypot(*self._pad_velocity_xy)),
+                                pad_velocity_ne_mps=[round(float(v), 3)
+                                                     for v in self._pad_velocity_xy])
                 self._hold_sent_s = -math.inf
+
+    def _moving(self) -> bool:
+        """The pad was last seen moving (its speed above the machine's pad_moving_mps)."""
+        v = self._pad_velocity_xy
+        return v is not None and self._pad_local_m is not None and \
+            math.hypot(*v) > self.opt.limits.pad_moving_mps
+
+    def _predicted_hold(self, vnow: float) -> tuple[float, float, float]:
+        """The hold target on a moving pad's predicted path now (at most hold_timeout_s
+        ahead of when it was last seen)."""
+        (x, y), (vx, vy), t_seen, down = self._hold_path
+        dt = min(self.opt.limits.hold_timeout_s, max(0.0, vnow - t_seen))
+        return (x + vx * dt, y + vy * dt, down)
 
     def _keep_up(self, tel, now: float) -> None:
         """Re-send a mode change the autopilot has not taken, and the hold target in GUIDED."""
@@ -841,6 +904,8 @@ class Runner:
         if self._hold_target is not None and self.machine.state in (sm.HOLD, sm.SEARCH) and \
                 (searching or self.flavour.hold_takes_setpoints) and \
                 self._mode() in (steer_mode, None) and now - self._hold_sent_s >= 0.3:
+            if self._hold_path is not None and self.machine.state == sm.HOLD:
+                self._hold_target = self._predicted_hold(self._vehicle_now())
             self.link.send_position_ned(*self._hold_target)
             self._hold_sent_s = now
 
@@ -881,6 +946,18 @@ class Runner:
 
 
 VELOCITY_MAX_AGE_S = 0.5  # LOCAL_POSITION_NED comes at 20 Hz: older, it no longer says
+PAD_VELOCITY_MAX_SIGMA_MPS = 0.5  # a pad velocity less sure than this is not acted on
+
+
+def _pad_velocity_xy(state) -> tuple[float, float] | None:
+    """The pad's horizontal velocity over ground from the filter, when it estimates it surely
+    enough; None otherwise."""
+    v = getattr(state, "pad_velocity_ned_mps", None)
+    sigma = getattr(state, "pad_velocity_sigma_mps", None)
+    if v is None or sigma is None or max(float(sigma[0]), float(sigma[1])) > \
+            PAD_VELOCITY_MAX_SIGMA_MPS or not all(math.isfinite(float(x)) for x in v[:2]):
+        return None
+    return float(v[0]), float(v[1])
 
 
 def _velocity(lp, t_capture_s: float) -> tuple[float, float, float] | None:

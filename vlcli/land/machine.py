@@ -49,6 +49,7 @@ class Limits:
     max_pad_speed_why: str = ""  # where the limit comes from, for the reason
     too_fast_s: float = 1.0
     pad_moving_mps: float = 0.3
+    moving_final_height_m: float = 0.5  # a moving pad lost below this: on down along its path
 
 
 @dataclass(frozen=True)
@@ -253,11 +254,20 @@ class Machine:
                                         f"{L.hold_timeout_s:g} s", actions)
             return events, actions
 
-        # approach, descend, final; a moving pad lost low is searched for along its path too
-        # (the autopilot's LAND would come down where the pad was, not where it is)
-        low = o.height_m is not None and o.height_m < L.final_height_m and \
-            not (self._pad_moving and self.velocity)
-        if problem is not None and not low:
+        # approach, descend, final
+        low = o.height_m is not None and o.height_m < L.final_height_m
+        moving = self._pad_moving and self.velocity
+        if problem is not None and moving and o.height_m is not None and \
+                o.height_m < L.moving_final_height_m:
+            # a moving pad lost in the last half metre: vl's servo keeps descending along its
+            # predicted path (the autopilot's LAND would come down where it was, not where it is)
+            if self.state != FINAL:
+                events += self._go(o.t_s, FINAL, f"{problem} below {L.moving_final_height_m:g} "
+                                   "m: vl keeps descending along the moving pad's predicted "
+                                   "path")
+            return events, actions
+        if problem is not None and (not low or moving):
+            # a moving pad lost higher up is searched for along its predicted path, as above
             if self.engage == "auto":
                 return events, actions  # the pilot flies; the autopilot times the target out
             if self.retries >= L.max_retries:

@@ -88,8 +88,10 @@ class ServoConfig:
     moving_mps: float = 0.3  # faster than this the pad counts as moving (a loss follows it)
     rel_speed_mps: float = 0.3  # descend only while the speed relative to the pad is below
     rel_speed_slope: float = 0.15  # ... this plus this much per metre of height, m/s per m
+    ff_lead_s: float = 0.6  # a turning or braking pad: its velocity this far ahead is fed
+    accel_window_s: float = 0.6  # ... its acceleration from this long of its velocity
     # a heaving deck
-    deck_heave_m: float = 0.05  # half the swing of the pad's height that makes it a deck
+    deck_heave_m: float = 0.1  # half the swing of the pad's height that makes it a deck
     deck_window_s: float = 10.0  # the deck's swing is measured over this long
     deck_wait_m: float = 0.4  # feet this far above the deck's highest point until the commit
     deck_touchdown_mps: float = 0.6  # the committed descent, relative to the deck
@@ -166,6 +168,9 @@ class ServoController:
         self._pad_velocity: np.ndarray | None = None  # (3,) over ground, when estimated
         self._deck: deque[tuple[float, float]] = deque()  # (t, the pad's down over ground)
         self.deck_committed = False  # a heaving deck's touchdown: down, come what may
+        self._pad_velocities: deque[tuple[float, np.ndarray]] = deque()  # (t, v_xy)
+        self._pad_accel = np.zeros(2)
+        self._deck_down_m: float | None = None  # the pad's down over ground, smoothed
 
     def locked(self) -> bool:
         return self._fixes >= self.config.lock_fixes
@@ -272,7 +277,8 @@ class ServoController:
             v_xy = self._cascade(p[:2], self._vehicle_velocity(state, telemetry, ff), dt)
         v_xy = _clamp(v_xy, c.max_speed_mps)
         if ff is not None:
-            v_xy = _clamp(v_xy + ff[:2], c.max_ground_speed_mps)
+            lead = self._pad_turn(state) * c.ff_lead_s  # where its velocity is heading
+            v_xy = _clamp(v_xy + ff[:2] + lead, c.max_ground_speed_mps)
         rel_speed = self._relative_speed(state, ff)
         deck = self._deck_state(state, p, telemetry)
         if height > c.commit_height_m + 0.1 and not self.deck_committed:
@@ -312,6 +318,24 @@ class ServoController:
             self._pad_velocity = v.copy()
         return v
 
+    def _pad_turn(self, state: TargetState) -> np.ndarray:
+        """The pad's horizontal acceleration (a truck turning, braking) over the last
+        ``accel_window_s`` of its velocity estimates, smoothed; 0 for a still pad."""
+        c = self.config
+        v = self._pad_velocity
+        if v is None or state.stale_s > 0.0:
+            return self._pad_accel
+        self._pad_velocities.append((state.t_s, v[:2].copy()))
+        while self._pad_velocities[0][0] < state.t_s - c.accel_window_s:
+            self._pad_velocities.popleft()
+        t0, v0 = self._pad_velocities[0]
+        if state.t_s - t0 < 0.5 * c.accel_window_s:
+            return self._pad_accel
+        self._pad_accel = (v[:2] - v0) / (state.t_s - t0)
+        if float(np.hypot(*v[:2])) < c.moving_mps:
+            return np.zeros(2)
+        return self._pad_accel
+
     @staticmethod
     def _relative_speed(state: TargetState, ff: np.ndarray | None) -> float | None:
         """The vehicle's horizontal speed relative to the pad (the filter's), when the pad's
@@ -335,7 +359,11 @@ class ServoController:
         if lp is None or state.stale_s > 0.0:
             return self._last_deck if self.deck_committed else None
         dt = 0.0 if lp.time_boot_s is None else max(0.0, min(0.5, lp.time_boot_s - state.t_s))
-        down = float(lp.z_m - lp.vz_mps * dt + p[2])  # the pad's down over ground
+        raw = float(lp.z_m - lp.vz_mps * dt + p[2])  # the pad's down over ground
+        # smoothed over ~0.3 s: a frame's height noise is no heave
+        prev = self._deck_down_m
+        down = raw if prev is None else prev + 0.1 * (raw - prev)
+        self._deck_down_m = down
         self._deck.append((state.t_s, down))
         while self._deck and self._deck[0][0] < state.t_s - c.deck_window_s:
             self._deck.popleft()

@@ -871,9 +871,12 @@ class Runner:
 
     def _predicted_hold(self, vnow: float) -> tuple[float, float, float]:
         """The hold target on a moving pad's predicted path now (at most hold_timeout_s
-        ahead of when it was last seen)."""
+        ahead of when it was last seen), led by HOLD_LEAD_S: a position controller follows a
+        moving target behind it by its speed over its position gain (ArduPilot's
+        PSC_POSXY_P, 1/s), so the target runs that far ahead for the vehicle to be over the
+        pad."""
         (x, y), (vx, vy), t_seen, down = self._hold_path
-        dt = min(self.opt.limits.hold_timeout_s, max(0.0, vnow - t_seen))
+        dt = min(self.opt.limits.hold_timeout_s, max(0.0, vnow - t_seen)) + HOLD_LEAD_S
         return (x + vx * dt, y + vy * dt, down)
 
     def _keep_up(self, tel, now: float) -> None:
@@ -947,6 +950,7 @@ class Runner:
 
 VELOCITY_MAX_AGE_S = 0.5  # LOCAL_POSITION_NED comes at 20 Hz: older, it no longer says
 PAD_VELOCITY_MAX_SIGMA_MPS = 0.5  # a pad velocity less sure than this is not acted on
+HOLD_LEAD_S = 1.0  # 1 / PSC_POSXY_P (ArduPilot's default 1/s; PX4's MPC_XY_P is 0.95)
 
 
 def _pad_velocity_xy(state) -> tuple[float, float] | None:

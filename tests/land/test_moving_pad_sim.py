@@ -1,0 +1,112 @@
+"""Landing on a moving pad in ``vl land --sim`` with the servo and the ``kf`` filter: each
+motion type lands on the pad, a pad too fast to follow ends the landing with its reason, a
+loss during the chase climbs and searches along the pad's predicted path, and --moving-pad's
+preflight (small camera, 3 m: each landing takes ~12 s)."""
+
+import json
+import re
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from vlcli.cli import app
+from vlcli.land.camera_faults import CameraFaults
+from vlcli.land.events import NullSink
+from vlcli.land.runner import LandOptions
+
+SMALL = ["--set", "camera.width_px=320", "--set", "camera.height_px=180",
+         "--start-height-m", "3", "--seed", "3", "--set", "pad.motion.start_s=8"]
+# the pad sets off as vl takes control (8.2 s after boot): the chase, not the take-off
+WORLD = {"camera.width_px": 320, "camera.height_px": 180, "seed": 3, "pad.motion.start_s": 8.0}
+
+
+def _land(*args, tmp_path):
+    result = CliRunner().invoke(app, ["land", "--sim", "--json", "--strategy", "servo",
+                                      "--filter", "kf", *SMALL, *args,
+                                      "--log-dir", str(tmp_path / "run")])
+    lines = [json.loads(line) for line in result.stdout.splitlines() if line.startswith("{")]
+    return result, lines
+
+
+def test_vl_land_sim_lands_on_a_pad_driving_at_1_mps(tmp_path):
+    result, lines = _land("--pad-motion", "straight", "--pad-speed-mps", "1", "--moving-pad",
+                          tmp_path=tmp_path)
+    assert result.exit_code == 0, result.output
+    summary = lines[-1]
+    assert summary["landed"] and summary["on_pad"] and summary["touchdown_error_m"] < 0.1
+    # --moving-pad read the vehicle's maximum speed from the simulator's WPNAV_SPEED (10 m/s)
+    assert any("followed up to 9.0 m/s (WPNAV_SPEED 10 m/s less 1 m/s for the wind)"
+               in e["reason"] for e in lines)
+
+
+@pytest.mark.parametrize("motion", [
+    {"pad.motion.kind": "circle", "pad.motion.speed_mps": 2.0, "pad.motion.radius_m": 10.0},
+    {"pad.motion.kind": "stop-go", "pad.motion.speed_mps": 2.0},
+    {"pad.motion.kind": "deck", "pad.motion.speed_mps": 0.5, "pad.motion.heave_m": 0.4},
+], ids=["circle", "stop-go", "deck"])
+def test_each_motion_type_lands_on_the_pad(fly, motion):
+    summary, _ = fly({**WORLD, **motion}, strategy="servo", filter="kf", start_height_m=3.0)
+    assert summary["landed"] and summary["on_pad"], summary
+    assert summary["touchdown_error_m"] < 0.1
+    assert summary["contact_speed_mps"] < 1.0  # the deck: not met on its way up
+
+
+def test_a_pad_too_fast_to_follow_ends_the_landing_with_its_reason(tmp_path):
+    result, lines = _land("--pad-motion", "straight", "--pad-speed-mps", "4.2", "--moving-pad",
+                          "--max-speed-mps", "4", tmp_path=tmp_path)
+    assert result.exit_code == 1, result.output
+    summary = lines[-1]
+    assert not summary["landed"] and summary["state"] == "released"
+    aborts = [e for e in lines if e["event"] == "abort"]
+    # the pad speeds up at 1 m/s^2: caught past 3 m/s, held there 1 s
+    found = re.match(r"the pad moves at ([0-9.]+) m/s, faster than the vehicle can follow "
+                     r"\(3.0 m/s: --max-speed-mps 4 m/s less 1 m/s for the wind\): holding "
+                     r"position in GUIDED", aborts[-1]["reason"])
+    assert found and 3.0 < float(found.group(1)) <= 4.3, aborts[-1]["reason"]
+    assert summary["outcome"] == aborts[-1]["reason"]
+
+
+class Velocities(NullSink):
+    """The events, and the vehicle's velocity at each frame (the pipeline's inputs)."""
+
+    def __init__(self):
+        self.events, self.velocities = [], []
+
+    def event(self, event):
+        self.events.append(event)
+
+    def record(self, stream, t_s, item):
+        if stream == "inputs" and item["velocity_ned_mps"] is not None:
+            self.velocities.append((t_s, item["velocity_ned_mps"]))
+
+
+def test_a_loss_during_the_chase_climbs_and_searches_along_the_predicted_path(fly):
+    sink = Velocities()
+    summary, _ = fly({**WORLD, "pad.motion.kind": "straight", "pad.motion.speed_mps": 1.5},
+                     sink=sink, strategy="servo", filter="kf", start_height_m=3.0,
+                     camera_faults=CameraFaults(target_lost_at_m=2.0, target_lost_s=3.0))
+    holds = [e for e in sink.events if e.state == "hold"]
+    assert holds and "target lost" in holds[0].reason and "climb 1.0 m" in holds[0].reason
+    search = [e for e in sink.events if "searching along its predicted path" in e.reason]
+    assert search and search[0].data["pad_velocity_ne_mps"][0] == pytest.approx(1.5, abs=0.3)
+    # during the hold the vehicle kept flying along the pad's course, not holding still
+    t0 = holds[0].t_s
+    back = next(e.t_s for e in sink.events if "re-acquired" in e.reason)
+    during = np.array([v for t, v in sink.velocities if t0 + 0.5 < t < back])
+    assert len(during) > 5 and np.mean(during[:, 0]) > 0.8
+    assert summary["landed"] and summary["on_pad"] and summary["touchdown_error_m"] < 0.1
+
+
+def test_moving_pad_precland_refuses_an_ardupilot_without_the_moving_target_option(tmp_path):
+    # vl sim's ArduPilot has no PLND_OPTIONS yet: the preflight says so and refuses
+    result = CliRunner().invoke(app, ["land", "--sim", "--moving-pad", *SMALL,
+                                      "--log-dir", str(tmp_path / "run")])
+    assert result.exit_code == 2
+    assert "--moving-pad: the autopilot has no PLND_OPTIONS" in result.output
+
+
+def test_moving_pad_servo_needs_a_filter_that_estimates_the_pads_velocity(tmp_path):
+    result = CliRunner().invoke(app, ["land", "--sim", "--moving-pad", "--strategy", "servo",
+                                      "--log-dir", str(tmp_path / "run")])
+    assert result.exit_code == 2 and "--filter kf" in result.output

@@ -116,7 +116,7 @@ def ardupilot_params(scenario: Scenario) -> dict[str, float]:
         "PLND_XY_DIST_MAX": v.plnd_xy_dist_max_m, "PLND_STRICT": float(v.plnd_strict),
         "PLND_RET_MAX": float(v.plnd_ret_max), "PLND_TIMEOUT": v.plnd_timeout_s,
         "PLND_ALT_MIN": v.plnd_alt_min_m, "PLND_ALT_MAX": v.plnd_alt_max_m,
-        "PLND_ORIENT": 25.0,
+        "PLND_ORIENT": 25.0, "PLND_OPTIONS": float(v.plnd_options),
         "RNGFND1_TYPE": 10.0 if rf.enabled else 0.0, "RNGFND1_ORIENT": 25.0,
         "RNGFND1_MIN_CM": rf.min_m * 100, "RNGFND1_MAX_CM": rf.max_m * 100,
         # GPS-denied: no GPS, MAVLink vision (VISO_TYPE 1) as EKF3's horizontal source (6)
@@ -142,7 +142,7 @@ def px4_params(scenario: Scenario) -> dict[str, float]:
         "PLD_BTOUT": p.pld_btout_s, "PLD_HACC_RAD": p.pld_hacc_rad_m,
         "PLD_FAPPR_ALT": p.pld_fappr_alt_m, "PLD_SRCH_ALT": p.pld_srch_alt_m,
         "PLD_SRCH_TOUT": p.pld_srch_tout_s, "PLD_MAX_SRCH": p.pld_max_srch,
-        "LTEST_MODE": 0, "LTEST_ACC_UNC": 10.0, "LTEST_MEAS_UNC": 0.005,
+        "LTEST_MODE": v.ltest_mode, "LTEST_ACC_UNC": 10.0, "LTEST_MEAS_UNC": 0.005,
         "LTEST_POS_UNC_IN": 0.1, "LTEST_VEL_UNC_IN": 0.1, "LTEST_SCALE_X": 1.0,
         "LTEST_SCALE_Y": 1.0, "LTEST_SENS_ROT": 2,
         "MPC_LAND_SPEED": p.mpc_land_speed_mps, "MPC_LAND_ALT1": p.mpc_land_alt1_m,

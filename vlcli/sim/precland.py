@@ -2,7 +2,11 @@
 line-of-sight measurements turned into the target's position relative to the vehicle, by the
 raw estimator (PLND_EST_TYPE 0) or the Kalman filter (PLND_EST_TYPE 1, PosVelEKF), with the
 lag buffer (PLND_LAG), the STATUSTEXTs, the target states and the retry state machine
-(PLND_STRICT, PLND_RET_MAX, PLND_TIMEOUT). Pure: the vehicle hands it times and states.
+(PLND_STRICT, PLND_RET_MAX, PLND_TIMEOUT). PLND_OPTIONS bit 0 (a moving target): the filter's
+relative velocity plus the vehicle's is the target's own, which LAND hands the position
+controller as feed-forward with the target's position (``get_target_velocity_ms``); without
+it the target is taken as still and the vehicle trails a moving one. Pure: the vehicle hands
+it times and states.
 """
 
 from __future__ import annotations
@@ -44,6 +48,10 @@ class PrecLandParams:
     ret_behave: int = 0  # PLND_RET_BEHAVE: 0 last vehicle position, 1 last target position
     alt_min_m: float = 0.75  # PLND_ALT_MIN
     alt_max_m: float = 8.0  # PLND_ALT_MAX
+    options: int = 0  # PLND_OPTIONS: bit 0 moving target (the others are not simulated)
+
+
+MOVING_TARGET = 1  # PLND_OPTION_MOVING_TARGET
 
 
 class PosVelEKF:
@@ -103,6 +111,7 @@ class PrecLand:
         self.est_rel_ne = np.zeros(2)
         self.est_vel_ne = np.zeros(2)
         self.out_rel_ne = np.zeros(2)  # _target_pos_rel_out_NE
+        self.out_vel_ne = np.zeros(2)  # _target_vel_rel_out_NE
         self.last_target_ned_m = np.zeros(3)  # _last_target_pos_rel_origin_NED
         self.last_vehicle_ned_m = np.zeros(3)
         self.state = NEVER_SEEN
@@ -127,6 +136,15 @@ class PrecLand:
         if not self.target_acquired(t_s):
             return None
         return self.out_rel_ne + nav_p_ned[:2]
+
+    def target_velocity_ne(self, t_s: float, nav_v_ned: np.ndarray) -> np.ndarray:
+        """``get_target_velocity_ms``: the target's own velocity (its estimated relative one
+        plus the vehicle's) with PLND_OPTIONS bit 0 and the Kalman filter; else zero (a
+        still target, or the raw estimator that has no velocity of its own)."""
+        if not self.p.options & MOVING_TARGET or self.p.est_type == RAW_SENSOR or \
+                not self.target_acquired(t_s):
+            return np.zeros(2)
+        return self.out_vel_ne + np.asarray(nav_v_ned[:2], dtype=float)
 
     # --- AC_PrecLand::update ---
 
@@ -243,7 +261,7 @@ class PrecLand:
         for frame in list(self.history)[1:]:
             vel -= frame.dv_ned_mps[:2]
             pos += vel * frame.dt_s
-        self.out_rel_ne = pos
+        self.out_rel_ne, self.out_vel_ne = pos, vel
         newest = self.history[-1]
         self.last_target_ned_m[:2] = pos + newest.p_ned_m[:2]
         self.last_valid_target_s = t_s

@@ -105,6 +105,9 @@ class VehicleSection:
     plnd_timeout_s: float = _f(4.0, 0, 20, doc="PLND_TIMEOUT")
     plnd_alt_min_m: float = _f(0.75, 0, 5, doc="PLND_ALT_MIN (needs a rangefinder)")
     plnd_alt_max_m: float = _f(8.0, 0, 50, doc="PLND_ALT_MAX (needs a rangefinder)")
+    plnd_options: int = _f(0, 0, 7, doc="PLND_OPTIONS: bit 0 (1) a moving target, its "
+                           "velocity fed forward to the position controller")
+    ltest_mode: int = _f(0, 0, 1, doc="PX4's LTEST_MODE: 0 a moving target, 1 stationary")
 
 
 @dataclass(frozen=True)

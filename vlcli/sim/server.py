@@ -99,7 +99,8 @@ def build_vehicle(scenario: Scenario, rng: np.random.Generator) -> Vehicle:
     plnd = PrecLandParams(enabled=v.plnd_enabled, est_type=v.plnd_est_type, lag_s=v.plnd_lag_s,
                           xy_dist_max_m=v.plnd_xy_dist_max_m, strict=v.plnd_strict,
                           retry_max=v.plnd_ret_max, timeout_s=v.plnd_timeout_s,
-                          alt_min_m=v.plnd_alt_min_m, alt_max_m=v.plnd_alt_max_m)
+                          alt_min_m=v.plnd_alt_min_m, alt_max_m=v.plnd_alt_max_m,
+                          options=v.plnd_options)
     params = Params(ekf_ready_s=ready_s, land_speed_mps=v.land_speed_mps,
                     position_ready_s=position_s,
                     vision_delay_s=flavour_mod.vision_delay_s(scenario),

@@ -38,6 +38,8 @@ PARAM_FIELDS = {"DISARM_DELAY": ("disarm_delay_s", 1.0), "LAND_SPEED": ("land_sp
                 "LAND_ALT_LOW": ("land_alt_low_m", 0.01), "RTL_ALT": ("rtl_alt_m", 0.01),
                 "MOT_SPOOL_TIME": ("spool_time_s", 1.0),
                 "TKOFF_SLEW_TIME": ("takeoff_slew_s", 1.0)}
+# PLND_* a PARAM_SET changes the behaviour of (PrecLandParams fields, whole numbers)
+PLND_FIELDS = {"PLND_OPTIONS": "options", "PLND_EST_TYPE": "est_type"}
 
 # LANDED_STATE values of EXTENDED_SYS_STATE
 ON_GROUND, IN_AIR, TAKEOFF, LANDING = (mav.MAV_LANDED_STATE_ON_GROUND, mav.MAV_LANDED_STATE_IN_AIR,
@@ -186,6 +188,10 @@ class Vehicle:
         if name in PARAM_FIELDS:
             field_name, factor = PARAM_FIELDS[name]
             self.params = replace(self.params, **{field_name: value * factor})
+        elif name in PLND_FIELDS:
+            plnd = replace(self.params.plnd, **{PLND_FIELDS[name]: int(value)})
+            self.params = replace(self.params, plnd=plnd)
+            self.precland.p = plnd
 
     # --- commands (return a MAV_RESULT, as the COMMAND_ACK says) ---
 
@@ -535,7 +541,9 @@ class Vehicle:
         target = self.precland.target_position_ne(self.t_s, self.nav.p_ned_m)
         climb, ignore_limit = self._land_climb_rate(pause, target)
         if target is not None:  # prec_land_active: fly the shaped path onto the target
-            return Setpoint("position", (target[0], target[1], math.nan), (0.0, 0.0, -climb),
+            # with PLND_OPTIONS bit 0 at the target's own velocity (input_pos_vel_accel_NE)
+            v = self.precland.target_velocity_ne(self.t_s, self.nav.v_ned_mps)
+            return Setpoint("position", (target[0], target[1], math.nan), (v[0], v[1], -climb),
                             yaw_rad=self.hold_yaw_rad, ignore_descent_limit=ignore_limit)
         return Setpoint("velocity", tuple(self.nav.p_ned_m), (0.0, 0.0, -climb),
                         yaw_rad=self.hold_yaw_rad, ignore_descent_limit=ignore_limit)

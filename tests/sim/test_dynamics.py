@@ -121,3 +121,34 @@ def test_velocity_target_is_tracked_within_the_limits():
     fly(body, loops, Setpoint("velocity", (0, 0, -10.0), (30.0, 0.0, 0.0)), 8.0)
     tilt = math.degrees(body.state.tilt_rad)
     assert tilt <= PscParams().angle_max_deg + 1.0  # ANGLE_MAX holds against the drag
+
+
+def test_a_body_dropped_on_a_heaving_moving_deck_meets_its_surface_and_rides_it():
+    from vlcli.sim.pad_motion import PadGround, PadMotion
+
+    deck = PadMotion(0.0, 0.0, 0.1, 0.0, kind="deck", speed_mps=1.5, accel_mps2=0.0,
+                     heave_m=0.4, roll_deg=5.0, pitch_deg=3.0, period_s=5.0,
+                     bounds_m=(-2.0, -2.0, 2.0, 2.0), seed=2)
+    ground = PadGround(deck, 0.1, (-0.5, -0.5, 0.5, 0.5))
+    s = State(p_ned_m=np.array([0.0, 0.0, -1.5]), v_ned_mps=np.array([1.5, 0.0, 0.0]),
+              on_ground=False)
+    body = RigidBody(Airframe(drag_kg_per_m=0.0), s, ground)
+    t = 0.0
+    while not s.on_ground:
+        t += DT
+        body.step(DT, 0.0, np.zeros(3), np.zeros(3), t)
+    [td] = body.touchdowns
+    # first contact on the deck's surface where it was then, not on the plane down = 0
+    surface = deck.surface_point(td["p_ned_m"][0], td["p_ned_m"][1], t)
+    assert td["p_ned_m"][2] == pytest.approx(surface[0] - 0.1, abs=0.02)
+    assert td["on_pad"] and td["error_m"] < 0.05  # it fell with the deck's speed
+    assert td["contact_speed_mps"] == pytest.approx(
+        math.sqrt(2 * G_MPS2 * (1.5 + td["p_ned_m"][2])) - surface[1][2], abs=0.08)
+    for _ in range(400):  # two seconds riding: with the deck, on it, at its speed
+        t += DT
+        body.step(DT, 0.0, np.zeros(3), np.zeros(3), t)
+    now = deck.surface_point(s.p_ned_m[0], s.p_ned_m[1], t)
+    assert now is not None and s.p_ned_m[2] == pytest.approx(now[0] - 0.1, abs=0.01)
+    assert s.p_ned_m[0] == pytest.approx(td["p_ned_m"][0] + 1.5 * 2.0, abs=0.02)
+    assert s.v_ned_mps[:2] == pytest.approx([1.5, 0.0], abs=0.05)
+    assert len(body.touchdowns) == 1

@@ -150,3 +150,44 @@ def test_takeoff_spools_up_then_climbs_and_arming_speaks_ardupilot():
     climb = np.diff(heights) / v.dt_s
     assert climb.max() == pytest.approx(v.params.psc.speed_up_mps, abs=0.2)  # WPNAV_SPEED_UP
     assert heights[-1] == pytest.approx(8.0, abs=0.05)
+
+
+def moving_camera(v0_ned, speed_ne, t0_s):
+    """LANDING_TARGET of a target moving at ``speed_ne`` from ``v0_ned`` at ``t0_s``."""
+    def send(v):
+        target = np.asarray(v0_ned, dtype=float) + np.array([*speed_ne, 0.0]) * (v.t_s - t0_s)
+        camera(target)(v)
+    return send
+
+
+def trail_after_land(options, seconds=10.0, param_set=False):
+    """(horizontal distance from the moving target, the target velocity LAND feeds forward)
+    after ``seconds`` of LAND over a target driving north-east at 1.5 m/s."""
+    v = hovering(height_m=8.0, options=0 if param_set else options)
+    if param_set:
+        v.param_set("PLND_OPTIONS", options)
+    speed = (1.2, 0.9)
+    send = moving_camera((0.0, 0.0, 0.1), speed, v.t_s)
+    run(v, 3.0, send)  # the filter finds it, learns its velocity
+    v.set_mode(LAND)
+    run(v, seconds, send)
+    target = np.array(speed) * (v.t_s - (v.t_s - 3.0 - seconds))
+    return (float(np.hypot(*(target - v.state.p_ned_m[:2]))),
+            v.precland.target_velocity_ne(v.t_s, v.nav.v_ned_mps))
+
+
+def test_plnd_options_bit_0_feeds_the_moving_targets_velocity_to_land():
+    still_error, still_v = trail_after_land(0)
+    moving_error, moving_v = trail_after_land(1)
+    assert not still_v.any()  # a still target: no feed-forward, the vehicle trails
+    assert moving_v == pytest.approx([1.2, 0.9], abs=0.1)  # AC_PrecLand's velocity, absolute
+    assert still_error > 0.5 and moving_error < 0.1
+
+
+def test_plnd_options_set_over_mavlink_changes_land_and_the_raw_estimator_has_no_velocity():
+    error, v = trail_after_land(1, param_set=True)
+    assert error < 0.1 and v.any()
+    raw = hovering(est_type=0, options=1)
+    run(raw, 1.0, moving_camera((0.0, 0.0, 0.1), (1.0, 0.0), raw.t_s))
+    assert raw.precland.target_acquired(raw.t_s)
+    assert not raw.precland.target_velocity_ne(raw.t_s, raw.nav.v_ned_mps).any()

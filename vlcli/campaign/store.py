@@ -18,7 +18,7 @@ from vlcli.errors import InputError
 
 INTS = {"trial", "seed", "frames", "fixes", "targets_sent", "landing_targets_received",
         "vision_sent", "vision_received"}
-BOOLS = {"landed"}
+BOOLS = {"landed", "on_pad"}
 STRINGS = {"world", "outcome", "state", "mode", "error", "worker"}
 
 

@@ -19,7 +19,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 # the summary's figures a row keeps, per flight (the baseline's with "baseline_" in front)
-FIGURES = ("landed", "touchdown_error_m", "touchdown_north_m", "touchdown_east_m", "duration_s",
+FIGURES = ("landed", "touchdown_error_m", "touchdown_north_m", "touchdown_east_m", "on_pad",
+           "contact_speed_mps", "duration_s",
            "frames", "fixes", "targets_sent", "landing_targets_received", "vision_sent",
            "vision_received", "latency_ms_median", "pipeline_ms_median", "outcome", "state",
            "mode", "error")

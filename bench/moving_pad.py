@@ -1,0 +1,143 @@
+"""Landing on a moving pad (issue 22): seeded trials for each pad speed, straight and circling,
+in wind 0-5 m/s (gusts a fifth of it), for each strategy, each flown through the camera and
+truth-fed on the same seed; then the heaving deck, and the vertical speed at contact.
+
+Each trial: the vehicle takes off 5 m (vl land --sim) above a pad 0-1 m away, which drives off
+at ``pad.motion.start_s`` 14 s (the landing begun, ArduPilot's target filter initialised),
+speeding up at 1 m/s2 to its speed on a random course (circle: radius 15 m, either way). ArduPilot's precision
+landing is told the target moves (PLND_OPTIONS 1; PX4's LTEST_MODE stays 0, moving). The deck:
+a boat at 0-1 m/s heaving 0.3-0.5 m, rolling 3-5 and pitching 2-3 degrees with a 6-8 s swell.
+
+Printed per motion, speed and strategy: landed, on the pad and within 10 cm of its centre at
+first contact (``touchdown_error_m``, against the pad where it was then), camera and truth-fed;
+for the deck the largest vertical speed relative to the deck at contact. The trials are
+``vlcli.campaign.trial``'s (:func:`run_trial` with the baseline), on a process pool.
+Run: ``python bench/moving_pad.py --trials 2`` (``--camera-px 640x360`` for a quick look,
+``--jobs 2`` flies two at once).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+
+from vlcli.campaign.trial import Task, run_trial
+from vlcli.sim.scenario import load_scenario
+
+SPEEDS_MPS = (0.5, 1.0, 2.0, 4.2)
+KINDS = ("straight", "circle")
+STRATEGIES = ("precland", "servo")
+START_S = 14.0
+HEIGHT_M = 5.0
+
+
+def conditions(kind: str, speed: float, strategy: str, autopilot: str, seed: int) -> dict:
+    rng = np.random.default_rng([seed, 22])
+    wind = float(rng.uniform(0, 5))
+    off, bearing = float(rng.uniform(0, 1)), float(rng.uniform(0, 2 * np.pi))
+    return {"kind": kind, "speed_mps": speed, "strategy": strategy, "autopilot": autopilot,
+            "seed": seed, "wind_mps": round(wind, 2), "wind_from_deg": round(float(
+                rng.uniform(0, 360)), 1), "course_deg": round(float(rng.uniform(0, 360)), 1),
+            "clockwise": bool(rng.random() < 0.5), "pad_north_m": round(off * np.cos(bearing), 3),
+            "pad_east_m": round(off * np.sin(bearing), 3),
+            "heave_m": round(float(rng.uniform(0.3, 0.5)), 2),
+            "roll_deg": round(float(rng.uniform(3, 5)), 1),
+            "pitch_deg": round(float(rng.uniform(2, 3)), 1),
+            "period_s": round(float(rng.uniform(6, 8)), 1)}
+
+
+def scenario(c: dict, camera_px: str | None):
+    world = {"seed": c["seed"], "vehicle.autopilot": c["autopilot"],
+             "vehicle.ekf_ready_s": 5.0, "vehicle.plnd_options": 1,
+             "pad.north_m": c["pad_north_m"], "pad.east_m": c["pad_east_m"],
+             "wind.speed_mps": c["wind_mps"], "wind.from_deg": c["wind_from_deg"],
+             "wind.gust_mps": c["wind_mps"] / 5, "pad.motion.kind": c["kind"],
+             "pad.motion.speed_mps": c["speed_mps"], "pad.motion.course_deg": c["course_deg"],
+             "pad.motion.start_s": START_S, "pad.motion.accel_mps2": 1.0}
+    if c["kind"] == "circle":
+        world.update({"pad.motion.radius_m": 15.0, "pad.motion.clockwise": c["clockwise"]})
+    if c["kind"] == "deck":
+        world.update({f"pad.motion.{k}": c[k] for k in ("heave_m", "roll_deg", "pitch_deg",
+                                                        "period_s")})
+    if camera_px:
+        w, h = (int(x) for x in camera_px.lower().split("x"))
+        world.update({"camera.width_px": w, "camera.height_px": h})
+    return load_scenario(None, world)
+
+
+def task(i: int, c: dict, camera_px: str | None) -> Task:
+    return Task(i, c, scenario(c, camera_px), HEIGHT_M, strategy=c["strategy"], baseline=True)
+
+
+def _one(t: Task) -> dict:
+    import cv2
+
+    cv2.setNumThreads(1)
+    return run_trial(t)
+
+
+def share(rows: list[dict], test) -> str:
+    n = sum(1 for r in rows if test(r))
+    return f"{n}/{len(rows)} ({100 * n / max(1, len(rows)):.0f} %)"
+
+
+def report(rows: list[dict]) -> None:
+    groups: dict[tuple, list[dict]] = {}
+    for r in rows:
+        groups.setdefault((r["kind"], r["speed_mps"], r["strategy"], r["autopilot"]),
+                          []).append(r)
+    print("| motion | speed (m/s) | strategy | autopilot | flight | landed | on pad | "
+          "within 10 cm | max contact (m/s) |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for (kind, speed, strategy, autopilot), group in sorted(groups.items()):
+        for label, p in (("camera", ""), ("truth-fed", "baseline_")):
+            contact = [r[p + "contact_speed_mps"] for r in group
+                       if r.get(p + "contact_speed_mps") is not None]
+            print(f"| {kind} | {speed:g} | {strategy} | {autopilot} | {label} | "
+                  f"{share(group, lambda r: r[p + 'landed'])} | "
+                  f"{share(group, lambda r: bool(r[p + 'on_pad']))} | "
+                  f"{share(group, lambda r: (r[p + 'touchdown_error_m'] or 9) <= 0.10)} | "
+                  f"{max(contact) if contact else '-'} |")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--trials", type=int, default=5, help="seeds per motion, speed, strategy")
+    ap.add_argument("--first-seed", type=int, default=1)
+    ap.add_argument("--speeds", default=",".join(map(str, SPEEDS_MPS)))
+    ap.add_argument("--kinds", default="straight,circle,deck")
+    ap.add_argument("--strategies", default=",".join(STRATEGIES))
+    ap.add_argument("--autopilots", default="ardupilot")
+    ap.add_argument("--camera-px", default=None, help="WxH render size (default the model's)")
+    ap.add_argument("--jobs", type=int, default=1)
+    args = ap.parse_args()
+    cells = []
+    for kind in args.kinds.split(","):
+        speeds = [0.5] if kind == "deck" else [float(s) for s in args.speeds.split(",")]
+        for speed in speeds:
+            for strategy in args.strategies.split(","):
+                for autopilot in args.autopilots.split(","):
+                    for k in range(args.trials):
+                        cells.append(conditions(kind, speed, strategy, autopilot,
+                                                args.first_seed + k))
+    tasks = [task(i, c, args.camera_px) for i, c in enumerate(cells)]
+    start = time.perf_counter()
+    rows = []
+    with ProcessPoolExecutor(args.jobs) as pool:
+        for row in pool.map(_one, tasks):
+            rows.append(row)
+            print(f"{row['kind']} {row['speed_mps']:g} m/s {row['strategy']} "
+                  f"{row['autopilot']} seed {row['seed']} wind {row['wind_mps']:g}: camera "
+                  f"{row['touchdown_error_m']} m on_pad {row['on_pad']} contact "
+                  f"{row['contact_speed_mps']} ({row['outcome']}); truth-fed "
+                  f"{row['baseline_touchdown_error_m']} m on_pad {row['baseline_on_pad']} "
+                  f"({row['wall_s']:.0f} s)", flush=True)
+    print(f"\n{len(rows)} trials in {time.perf_counter() - start:.0f} s\n")
+    report(rows)
+
+
+if __name__ == "__main__":
+    main()

@@ -311,3 +311,29 @@ def test_every_command_is_acknowledged(drive):
     d.m.mav.ping_send(123, 7, 0, 0)
     d.pump(0.1)
     assert d.last["PING"].seq == 7 and d.last["PING"].target_system == 255
+
+
+@pytest.mark.parametrize("ltest_mode", [0, 1])
+def test_ltest_mode_stationary_makes_ekf2_fly_on_the_velocity_relative_to_a_moving_pad(
+        ltest_mode):
+    """LTEST_MODE 1: EKF2 fuses the IR-LOCK target's relative velocity as the vehicle's own
+    (right only for a still pad); 0 (moving, PX4's default): it does not."""
+    from vlcli.sim.pad_motion import PadGround, PadMotion
+    from vlcli.sim.px4 import Px4Params, Px4Vehicle
+    from vlcli.sim.vehicle import Params
+
+    truck = PadMotion(0.0, 0.0, 0.1, kind="straight", speed_mps=2.0, accel_mps2=0.0,
+                      course_deg=90.0)
+    v = Px4Vehicle(params=Params(ekf_ready_s=0.0), px4=Px4Params(ltest_mode=ltest_mode),
+                   ground=PadGround(truck, 0.1, (-0.7, -0.7, 0.7, 0.7)))
+    v.state.p_ned_m = np.array([0.0, 0.0, -4.0])
+    v.state.on_ground = False
+    v.rangefinder_m = 4.0
+    v.step()
+    assert v.landing_target(mav.MAV_FRAME_BODY_FRD, False, 0, 0, 0, 0.0, 0.0, 0)
+    v.step()
+    east = v.nav.v_ned_mps[1] - v.state.v_ned_mps[1]
+    assert east == pytest.approx(-2.0 if ltest_mode == 1 else 0.0, abs=0.1)
+    for _ in range(120):  # 0.6 s without a report: EKF2 stops fusing it
+        v.step()
+    assert v.nav.v_ned_mps[1] - v.state.v_ned_mps[1] == pytest.approx(0.0, abs=0.1)

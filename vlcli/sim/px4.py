@@ -64,6 +64,7 @@ class Px4Params:
     nav_mc_alt_rad_m: float = 0.8  # NAV_MC_ALT_RAD: a takeoff is done this far below its altitude
     com_of_loss_t_s: float = 1.0  # COM_OF_LOSS_T: offboard signal lost after this
     com_disarm_land_s: float = 2.0  # COM_DISARM_LAND
+    ltest_mode: int = 0  # LTEST_MODE: 0 the target may move, 1 stationary (EKF2 aux velocity)
 
 
 # PARAM_SET of these changes the behaviour (Px4Params fields; COM_DISARM_PRFLT is Params'
@@ -78,8 +79,9 @@ PX4_PARAM_FIELDS = {
     "MPC_XY_CRUISE": "mpc_xy_cruise_mps", "MPC_ACC_HOR": "mpc_acc_hor_mps2",
     "MIS_TAKEOFF_ALT": "mis_takeoff_alt_m", "NAV_ACC_RAD": "nav_acc_rad_m",
     "NAV_MC_ALT_RAD": "nav_mc_alt_rad_m", "COM_OF_LOSS_T": "com_of_loss_t_s",
-    "COM_DISARM_LAND": "com_disarm_land_s",
+    "COM_DISARM_LAND": "com_disarm_land_s", "LTEST_MODE": "ltest_mode",
 }
+AUX_VEL_TIMEOUT_S = 0.5  # EKF2 stops fusing the landing target's velocity this long after it
 assert set(PX4_PARAM_FIELDS.values()) <= {f.name for f in fields(Px4Params)}
 
 
@@ -116,6 +118,7 @@ class Px4Vehicle(Vehicle):
         self._takeoff_from_m = 0.0  # the AMSL altitude the takeoff started from
         self._land_xy = np.zeros(2)
         self._said: dict[str, float] = {}
+        self._irlock_s = -math.inf  # the last IR-LOCK report through landing_target_estimator
 
     @property
     def origin_alt_m(self) -> float:
@@ -306,6 +309,7 @@ class Px4Vehicle(Vehicle):
             if pose is None:
                 self.landing_targets_rejected += 1
                 return False
+            self._irlock_s = self.t_s
         if not np.all(np.isfinite(pose)):
             self.landing_targets_rejected += 1
             return False
@@ -325,6 +329,22 @@ class Px4Vehicle(Vehicle):
         rel = ray * (self.rangefinder_m / ray[2])
         return self.nav.p_ned_m + rel
 
+    def _aux_velocity(self) -> None:
+        """LTEST_MODE 1 (stationary): landing_target_estimator publishes its target as static
+        and EKF2 fuses minus its relative velocity as the vehicle's own (auxiliary velocity).
+        Right for a still pad; on a moving one the estimate becomes the velocity relative to
+        the pad, and the position controller flies on it. Taken as fully trusted (its variance
+        is small); only the IR-LOCK path runs the estimator (a LOCAL_NED position does not)."""
+        if self.px4.ltest_mode != 1 or self.t_s - self._irlock_s > AUX_VEL_TIMEOUT_S:
+            return
+        ground = self.body.ground
+        if ground is None or not ground.motion.moves:
+            return
+        pad_v = ground.motion.at(self.t_s).v_ned_mps
+        v = self.nav.v_ned_mps.copy()
+        v[:2] -= pad_v[:2]
+        self.nav = replace(self.nav, v_ned_mps=v)
+
     def _say_rate_limited(self, text: str, severity: int, period_s: float = 1.0) -> None:
         if self.t_s - self._said.get(text, -math.inf) >= period_s:
             self._said[text] = self.t_s
@@ -334,6 +354,7 @@ class Px4Vehicle(Vehicle):
 
     def step(self) -> None:
         super().step()
+        self._aux_velocity()
         if self.armed and self.mode == GUIDED and not self._offboard_signal():
             # the offboard-loss failsafe (COM_OBL_RC_ACT, no RC: Hold; no position: Land)
             target = m.PX4_LOITER if self.position_ok else m.PX4_LAND

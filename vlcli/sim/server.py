@@ -117,9 +117,9 @@ def build_vehicle(scenario: Scenario, rng: np.random.Generator) -> Vehicle:
                   start_yaw_rad=math.radians(st.yaw_deg), dt_s=1.0 / PHYSICS_HZ,
                   ground=pad_ground(scenario))
     if flavour.is_px4:
-        from vlcli.sim.px4 import Px4Vehicle
+        from vlcli.sim.px4 import Px4Params, Px4Vehicle
 
-        vehicle = Px4Vehicle(**kwargs)
+        vehicle = Px4Vehicle(px4=Px4Params(ltest_mode=v.ltest_mode), **kwargs)
         o = scenario.origin
         vehicle.origin = Origin(o.lat_deg, o.lon_deg, o.alt_m)
         return vehicle

@@ -195,3 +195,16 @@ def test_default_streams_flag_keeps_the_old_unasked_telemetry(monkeypatch):
     assert run("--duration-s", "1").exit_code == 0
     assert run("--duration-s", "1", "--default-streams").exit_code == 0
     assert seen == [False, True]
+
+
+def test_the_text_summary_gives_each_touchdown_against_the_pad(capsys):
+    from vlcli.commands.sim import _print_summary
+
+    _print_summary({"position_ned_m": [10.0, 2.0, 0.0], "armed": False, "landed": True,
+                    "t_s": 30.0, "mode": "LAND", "distance_from_pad_m": 3.2, "behind_s": 0.0,
+                    "touchdowns": [{"position_ned_m": [10.0, 2.0, 0.0], "speed_mps": 0.5,
+                                    "error_m": 0.031, "on_pad": True,
+                                    "contact_speed_mps": 0.42}]})
+    out = capsys.readouterr().out
+    assert "touchdown at N 10.000 m E 2.000 m, 0.50 m/s; 0.031 m from the pad centre " \
+           "(on the pad), 0.42 m/s down onto its surface" in out

@@ -117,7 +117,13 @@ def _print_summary(s: dict) -> None:
                f"N {n:.2f} m E {e:.2f} m, {s['distance_from_pad_m']:.3f} m from the pad centre")
     for td in s["touchdowns"]:
         tn, te, _ = td["position_ned_m"]
-        typer.echo(f"  touchdown at N {tn:.3f} m E {te:.3f} m, {td['speed_mps']:.2f} m/s")
+        against = ""
+        if "error_m" in td:  # against the pad where it was then
+            where = "on the pad" if td["on_pad"] else "off the pad"
+            against = (f"; {td['error_m']:.3f} m from the pad centre ({where}), "
+                       f"{td['contact_speed_mps']:.2f} m/s down onto its surface")
+        typer.echo(f"  touchdown at N {tn:.3f} m E {te:.3f} m, {td['speed_mps']:.2f} m/s"
+                   f"{against}")
     if s["behind_s"] > 0 and not math.isclose(s["behind_s"], 0.0):
         typer.echo(f"  (the machine fell {s['behind_s']:.1f} s behind the requested speedup)")
 

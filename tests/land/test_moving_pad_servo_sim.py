@@ -98,12 +98,40 @@ def test_a_loss_during_the_chase_climbs_and_searches_along_the_predicted_path(fl
     assert summary["landed"] and summary["on_pad"] and summary["touchdown_error_m"] < 0.1
 
 
-def test_moving_pad_precland_refuses_an_ardupilot_without_the_moving_target_option(tmp_path):
-    # vl sim's ArduPilot has no PLND_OPTIONS yet: the preflight says so and refuses
-    result = CliRunner().invoke(app, ["land", "--sim", "--moving-pad", *SMALL,
+@pytest.mark.parametrize("autopilot, setting, words", [
+    ("ardupilot", "vehicle.plnd_options=0",
+     "--moving-pad: PLND_OPTIONS is 0: set bit 0 (PLND_OPTIONS=1) for a moving pad"),
+    ("ardupilot", "vehicle.plnd_options=4",
+     "--moving-pad: PLND_OPTIONS is 4: set bit 0 (PLND_OPTIONS=5) for a moving pad"),
+    ("px4", "vehicle.ltest_mode=1",
+     "--moving-pad: LTEST_MODE is 1 (Stationary): PX4's landing-target estimator takes the "
+     "target as still; set LTEST_MODE=0 (Moving) for a moving pad"),
+])
+def test_moving_pad_precland_preflight_refuses_with_the_parameter_to_set(tmp_path, autopilot,
+                                                                         setting, words):
+    # against vl sim's parameter server: refused before anything flies, exit 2
+    result = CliRunner().invoke(app, ["land", "--sim", "--moving-pad", "--autopilot",
+                                      autopilot, "--set", setting, *SMALL,
                                       "--log-dir", str(tmp_path / "run")])
-    assert result.exit_code == 2
-    assert "--moving-pad: the autopilot has no PLND_OPTIONS" in result.output
+    assert result.exit_code == 2, result.output
+    assert words in " ".join(result.output.split())
+    events = [json.loads(line) for line in (tmp_path / "run" / "events.jsonl").read_text()
+              .splitlines()]
+    last = events[-1]["value"]
+    assert last["kind"] == "abort" and last["data"]["cause"] == "refused"
+    assert not any("taking off" in e["value"]["reason"] for e in events)
+
+
+def test_moving_pad_precland_lands_with_plnd_options_bit_0(tmp_path):
+    # kf: a loss is searched for along the pad's predicted path (its velocity estimated)
+    result = CliRunner().invoke(app, ["land", "--sim", "--json", "--moving-pad", "--filter",
+                                      "kf", "--set", "vehicle.plnd_options=1", "--pad-motion",
+                                      "straight",
+                                      "--pad-speed-mps", "1", *SMALL,
+                                      "--log-dir", str(tmp_path / "run")])
+    assert result.exit_code == 0, result.output
+    summary = json.loads(result.stdout.splitlines()[-1])
+    assert summary["landed"] and summary["on_pad"], summary
 
 
 def test_moving_pad_servo_needs_a_filter_that_estimates_the_pads_velocity(tmp_path):

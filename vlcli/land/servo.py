@@ -280,7 +280,7 @@ class ServoController:
             lead = self._pad_turn(state) * c.ff_lead_s  # where its velocity is heading
             v_xy = _clamp(v_xy + ff[:2] + lead, c.max_ground_speed_mps)
         rel_speed = self._relative_speed(state, ff)
-        deck = self._deck_state(state, p, telemetry)
+        deck = None if ff is None else self._deck_state(state, p, telemetry)
         if height > c.commit_height_m + 0.1 and not self.deck_committed:
             self.committed = False  # back above the band (a hold climbed)
         elif deck is None and height < c.commit_height_m and error < c.commit_radius_m and \

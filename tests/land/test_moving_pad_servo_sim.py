@@ -13,7 +13,6 @@ from typer.testing import CliRunner
 from vlcli.cli import app
 from vlcli.land.camera_faults import CameraFaults
 from vlcli.land.events import NullSink
-from vlcli.land.runner import LandOptions
 
 SMALL = ["--set", "camera.width_px=320", "--set", "camera.height_px=180",
          "--start-height-m", "3", "--seed", "3", "--set", "pad.motion.start_s=8"]

@@ -171,6 +171,7 @@ class ServoController:
         self._pad_velocities: deque[tuple[float, np.ndarray]] = deque()  # (t, v_xy)
         self._pad_accel = np.zeros(2)
         self._deck_down_m: float | None = None  # the pad's down over ground, smoothed
+        self._last_deck = None  # the deck's last (down, top, heave, sinking)
 
     def locked(self) -> bool:
         return self._fixes >= self.config.lock_fixes
@@ -319,8 +320,8 @@ class ServoController:
         return v
 
     def _pad_turn(self, state: TargetState) -> np.ndarray:
-        """The pad's horizontal acceleration (a truck turning, braking) over the last
-        ``accel_window_s`` of its velocity estimates, smoothed; 0 for a still pad."""
+        """The pad's horizontal acceleration (a truck turning, braking): the change of its
+        velocity estimate over the last ``accel_window_s``; 0 for a still pad."""
         c = self.config
         v = self._pad_velocity
         if v is None or state.stale_s > 0.0:
@@ -376,8 +377,6 @@ class ServoController:
         sinking = v is not None and float(v[2]) >= 0.0
         self._last_deck = (down, min(downs), heave, sinking)
         return self._last_deck
-
-    _last_deck = None
 
     def _deck_descent(self, height_m: float, error_m: float, rel_speed: float | None, deck,
                       ff: np.ndarray | None) -> tuple[float, str]:

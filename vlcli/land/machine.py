@@ -43,8 +43,9 @@ class Limits:
     search_height_m: float = 10.0
     mode_change_s: float = 2.0  # the autopilot has this long to enter a commanded mode
     # a moving pad: faster than this (what the vehicle can follow: its maximum horizontal
-    # speed less a margin for the wind) for too_fast_s, vl gives up; below 1 m a loss of a
-    # pad moving faster than pad_moving_mps climbs and searches along its path, as above
+    # speed less a margin for the wind) for too_fast_s, vl gives up; with the servo a loss of
+    # a pad moving faster than pad_moving_mps climbs and searches along its path below 1 m too,
+    # and below moving_final_height_m the servo keeps descending along it
     max_pad_speed_mps: float = math.inf
     max_pad_speed_why: str = ""  # where the limit comes from, for the reason
     too_fast_s: float = 1.0

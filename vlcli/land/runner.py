@@ -257,7 +257,7 @@ class Runner:
         if found is None:
             if o.moving_pad:
                 self._event("info", "the vehicle's maximum horizontal speed is unknown (" +
-                            ap.speed_param(autopilot) + " absent): give --max-speed-mps for "
+                            ap.speed_param(autopilot) + " not read or absent): give --max-speed-mps for "
                             "vl to refuse a pad too fast to follow")
             return
         speed, source = found

@@ -143,3 +143,30 @@ def test_a_still_pad_is_no_deck():
         cmd = c.step(_state(0.0, 0.0, 2.0 - k * 0.01, t=k / 30, pad_v=(0.0, 0.0, 0.0)),
                      _tel(z=-2.0 + k * 0.01, t=k / 30))
         assert "deck" not in cmd.reason
+
+
+def test_a_lost_circling_pad_is_predicted_round_its_circle():
+    """A truck on a 10 m circle at 4 m/s (0.4 rad/s): lost for 1 s, the prediction turns with
+    it; a straight one would be 0.8 m off (half its 1.6 m/s^2 times 1 s squared)."""
+    r, speed = 10.0, 4.0
+    w = speed / r
+
+    def pad(t):  # from north toward east: centre at (0, r)... the pad starts at the origin
+        return np.array([r * math.sin(w * t), r * (1 - math.cos(w * t))]), \
+            np.array([speed * math.cos(w * t), speed * math.sin(w * t), 0.0])
+
+    c = ServoController({"gear_height_m": 0.0})
+    for k in range(61):
+        t = k / 30
+        (n, e), v = pad(t)
+        c.step(_state(0.0, 0.0, 2.0, t=t, pad_v=v), _tel(x=n, y=e, z=-2.0, vx=v[0], vy=v[1],
+                                                         t=t))
+    seen = 60 / 30
+    predicted = c.predicted_pad_local_m(seen + 1.0)
+    truth, v_then = pad(seen + 1.0)
+    straight = pad(seen)[0] + pad(seen)[1][:2] * 1.0
+    assert np.hypot(*(straight - truth)) > 0.7
+    assert np.hypot(*(predicted - truth)) < 0.1
+    # and a loss follows the turning velocity
+    cmd = c.lost_command(seen + 1.0, 3.0, "target lost: hold and climb")
+    np.testing.assert_allclose(cmd.velocity_ned_mps[:2], v_then[:2], atol=0.1)

@@ -42,6 +42,7 @@ from vlcli.types import Command, TargetState
 
 LAWS = ("p", "pid")
 VELOCITY_KNOWN_VAR = 1e2  # (m/s)^2: a filter's velocity variance above this is "not estimated"
+MAX_TURN_RAD = math.pi / 2  # a lost pad's turn is predicted at most a quarter turn on
 
 
 @dataclass(frozen=True)
@@ -86,6 +87,7 @@ class ServoConfig:
     max_ground_speed_mps: float = 10.0  # the whole horizontal command (the vehicle's limit)
     ff_max_sigma_mps: float = 0.5  # the pad's velocity is fed forward once this sure of it
     moving_mps: float = 0.3  # faster than this the pad counts as moving (a loss follows it)
+    moving_commit_radius_m: float = 0.15  # a moving pad's touchdown band radius
     rel_speed_mps: float = 0.3  # descend only while the speed relative to the pad is below
     rel_speed_slope: float = 0.15  # ... this plus this much per metre of height, m/s per m
     ff_lead_s: float = 0.6  # a turning or braking pad: its velocity this far ahead is fed
@@ -137,6 +139,12 @@ def _servo_maximum(name: str) -> float:
         if name.endswith(suffix):
             return top
     return 1000.0
+
+
+def _rotate(v: np.ndarray, theta: float) -> np.ndarray:
+    """``v`` (north, east) turned by ``theta`` from north toward east."""
+    c, s = math.cos(theta), math.sin(theta)
+    return np.array([c * v[0] - s * v[1], s * v[0] + c * v[1]])
 
 
 def _clamp(v: np.ndarray, limit: float) -> np.ndarray:
@@ -194,7 +202,7 @@ class ServoController:
         if height_m is not None and height_m - c.gear_height_m > c.commit_height_m + 0.1 and \
                 not self.deck_committed:
             self.committed = False
-        follow = self._follow_velocity()
+        follow = self._follow_velocity(t_s)
         if self.committed or self.deck_committed:
             v_xy = np.zeros(2) if follow is None else follow.copy()
             lp = getattr(telemetry, "local_position", None)
@@ -225,23 +233,47 @@ class ServoController:
         return Command("velocity", t_s, velocity_ned_mps=np.array([0.0, 0.0, -climb]),
                        yaw_rate_radps=0.0, reason=reason)
 
-    def _follow_velocity(self) -> np.ndarray | None:
-        """The last known horizontal velocity of a moving pad, None for a still one (or
-        without an estimate): what a loss follows."""
+    def _follow_velocity(self, t_s: float | None = None) -> np.ndarray | None:
+        """A moving pad's horizontal velocity at ``t_s`` as predicted from when it was last
+        seen (its last velocity, turned at its last turn rate: a truck on a circle), None for
+        a still one (or without an estimate): what a loss follows."""
         v = self._pad_velocity
         if v is None or float(np.hypot(v[0], v[1])) < self.config.moving_mps:
             return None
-        return _clamp(np.array(v[:2], dtype=float), self.config.max_ground_speed_mps)
+        v = _clamp(np.array(v[:2], dtype=float), self.config.max_ground_speed_mps)
+        theta = self._turn_rate() * self._blind_s(t_s)
+        return _rotate(v, max(-MAX_TURN_RAD, min(MAX_TURN_RAD, theta)))
+
+    def _blind_s(self, t_s: float | None) -> float:
+        if t_s is None or self._pad_seen_t_s is None:
+            return 0.0
+        return max(0.0, t_s - self._pad_seen_t_s)
+
+    def _turn_rate(self) -> float:
+        """The pad's turn rate (rad/s, from north toward east) from its velocity and its
+        acceleration across it."""
+        v, a = self._pad_velocity[:2], self._pad_accel
+        n2 = float(v @ v)
+        return float(v[0] * a[1] - v[1] * a[0]) / n2 if n2 > 0 else 0.0
 
     def predicted_pad_local_m(self, t_s: float) -> np.ndarray | None:
         """Where the pad is at ``t_s`` in the autopilot's local frame (north, east): where it
-        was last seen, moved on by its last velocity when it moves."""
+        was last seen, moved on along its last velocity turning at its last turn rate (at most
+        a quarter turn, then straight on) when it moves."""
         if self._pad_local_m is None:
             return None
-        follow = self._follow_velocity()
-        if follow is None or self._pad_seen_t_s is None:
+        v0 = self._follow_velocity()
+        if v0 is None or self._pad_seen_t_s is None:
             return self._pad_local_m.copy()
-        return self._pad_local_m + follow * max(0.0, t_s - self._pad_seen_t_s)
+        dt, w = self._blind_s(t_s), self._turn_rate()
+        turning = min(dt, MAX_TURN_RAD / abs(w)) if abs(w) > 1e-6 else 0.0
+        if turning > 0:  # the integral of the turning velocity: an arc
+            th = w * turning
+            arc = np.array([[math.sin(th), math.cos(th) - 1.0],
+                            [1.0 - math.cos(th), math.sin(th)]]) @ v0 / w
+        else:
+            arc = np.zeros(2)
+        return self._pad_local_m + arc + _rotate(v0, w * turning) * (dt - turning)
 
     def step(self, state: TargetState, telemetry) -> Command:
         c = self.config
@@ -284,8 +316,8 @@ class ServoController:
         deck = None if ff is None else self._deck_state(state, p, telemetry)
         if height > c.commit_height_m + 0.1 and not self.deck_committed:
             self.committed = False  # back above the band (a hold climbed)
-        elif deck is None and height < c.commit_height_m and error < c.commit_radius_m and \
-                (rel_speed is None or rel_speed < c.rel_speed_mps):
+        elif deck is None and height < c.commit_height_m and error < self._commit_radius_m() \
+                and (rel_speed is None or rel_speed < c.rel_speed_mps):
             self.committed = True
         if deck is not None and not self.committed:
             v_down, reason = self._deck_descent(height, error, rel_speed, deck, ff)
@@ -304,6 +336,13 @@ class ServoController:
                        yaw_rate_radps=self._yaw_rate(state, telemetry), reason=reason)
 
     # --- a moving pad ---
+
+    def _commit_radius_m(self) -> float:
+        """The touchdown band's radius: a moving pad's is wider (a turning truck is followed
+        a little behind; in the blind centimetres its path is predicted)."""
+        c = self.config
+        moving = self._follow_velocity() is not None
+        return max(c.commit_radius_m, c.moving_commit_radius_m) if moving else c.commit_radius_m
 
     def _feed_forward(self, state: TargetState) -> np.ndarray | None:
         """The pad's velocity over ground (3,) when the filter estimates it surely enough."""

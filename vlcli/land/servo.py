@@ -43,6 +43,7 @@ from vlcli.types import Command, TargetState
 LAWS = ("p", "pid")
 VELOCITY_KNOWN_VAR = 1e2  # (m/s)^2: a filter's velocity variance above this is "not estimated"
 MAX_TURN_RAD = math.pi / 2  # a lost pad's turn is predicted at most a quarter turn on
+TURN_MIN_SPEED_MPS = 1.0  # ... and only when it moves faster than this
 
 
 @dataclass(frozen=True)
@@ -87,7 +88,7 @@ class ServoConfig:
     max_ground_speed_mps: float = 10.0  # the whole horizontal command (the vehicle's limit)
     ff_max_sigma_mps: float = 0.5  # the pad's velocity is fed forward once this sure of it
     moving_mps: float = 0.3  # faster than this the pad counts as moving (a loss follows it)
-    moving_commit_radius_m: float = 0.15  # a moving pad's touchdown band radius
+    moving_commit_s: float = 0.025  # a moving pad's touchdown band is wider by its speed x this
     rel_speed_mps: float = 0.3  # descend only while the speed relative to the pad is below
     rel_speed_slope: float = 0.15  # ... this plus this much per metre of height, m/s per m
     ff_lead_s: float = 0.6  # a turning or braking pad: its velocity this far ahead is fed
@@ -254,7 +255,9 @@ class ServoController:
         acceleration across it."""
         v, a = self._pad_velocity[:2], self._pad_accel
         n2 = float(v @ v)
-        return float(v[0] * a[1] - v[1] * a[0]) / n2 if n2 > 0 else 0.0
+        if n2 < TURN_MIN_SPEED_MPS**2:  # slow (braking, starting): its noise is no turn
+            return 0.0
+        return float(v[0] * a[1] - v[1] * a[0]) / n2
 
     def predicted_pad_local_m(self, t_s: float) -> np.ndarray | None:
         """Where the pad is at ``t_s`` in the autopilot's local frame (north, east): where it
@@ -338,11 +341,12 @@ class ServoController:
     # --- a moving pad ---
 
     def _commit_radius_m(self) -> float:
-        """The touchdown band's radius: a moving pad's is wider (a turning truck is followed
-        a little behind; in the blind centimetres its path is predicted)."""
+        """The touchdown band's radius: a moving pad's is wider by ``moving_commit_s`` times
+        its speed (a turning truck is followed a little behind; in the blind centimetres its
+        path is predicted)."""
         c = self.config
-        moving = self._follow_velocity() is not None
-        return max(c.commit_radius_m, c.moving_commit_radius_m) if moving else c.commit_radius_m
+        v = self._follow_velocity()
+        return c.commit_radius_m + (0.0 if v is None else c.moving_commit_s * float(np.hypot(*v)))
 
     def _feed_forward(self, state: TargetState) -> np.ndarray | None:
         """The pad's velocity over ground (3,) when the filter estimates it surely enough."""

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from vlcli.frames import PadPlacement
 from vlcli.geometry import rot_x, rot_y, rot_z
 
 KINDS = ("none", "straight", "circle", "stop-go", "deck")
@@ -46,10 +47,8 @@ class PadPose:
 
 
 def _level_R(yaw_deg: float) -> np.ndarray:
-    a = math.radians(yaw_deg)
-    return np.array([[-math.sin(a), math.cos(a), 0.0],
-                     [math.cos(a), math.sin(a), 0.0],
-                     [0.0, 0.0, -1.0]])
+    """A level pad's axes in NED, top edge toward compass ``yaw_deg`` (docs/frames.md)."""
+    return PadPlacement(yaw_deg=yaw_deg).R_ned_pad
 
 
 def _ramp_distance(tau_s: float, speed: float, accel: float) -> float:

@@ -1,0 +1,32 @@
+"""The truth-fed baseline's target (vlcli.land.truth): the pad where the frame saw it, moving."""
+
+import numpy as np
+import pytest
+
+from vlcli.frames import PadPlacement
+from vlcli.land.truth import TruthPipeline
+from vlcli.types import Frame
+
+
+class Inner:
+    camera = None
+
+
+def test_the_target_is_the_pad_at_capture_relative_to_the_vehicle_position_and_velocity():
+    truth = TruthPipeline(Inner(), PadPlacement(0.0, 0.0, 0.1, 0.0))
+    frame = Frame(np.zeros((2, 2), np.uint8), 12.5, 3, truth={
+        "p_ned_m": np.array([4.0, 1.0, -3.0]), "v_ned_mps": np.array([1.5, 0.2, 0.3]),
+        "pad_ned_m": np.array([4.5, 0.5, 0.1]), "pad_v_ned_mps": np.array([2.0, 0.0, 0.0])})
+    state = truth.process(frame).state
+    assert state.t_s == 12.5 and state.valid
+    assert state.position_ned_m == pytest.approx([0.5, -0.5, 3.1])
+    assert state.velocity_ned_mps == pytest.approx([0.5, -0.2, -0.3])
+
+
+def test_without_the_pad_in_the_frame_the_placement_stands_still():
+    truth = TruthPipeline(Inner(), PadPlacement(1.0, 2.0, 0.1, 0.0))
+    frame = Frame(np.zeros((2, 2), np.uint8), 1.0, 0, truth={
+        "p_ned_m": np.array([0.0, 0.0, -2.0]), "v_ned_mps": np.array([0.4, 0.0, 0.0])})
+    state = truth.process(frame).state
+    assert state.position_ned_m == pytest.approx([1.0, 2.0, 2.1])
+    assert state.velocity_ned_mps == pytest.approx([-0.4, 0.0, 0.0])

@@ -85,6 +85,10 @@ def test_takeoff_needs_arm_and_sim_excludes_device():
     (["--wind-mps", "40"], "--wind-mps: 40 is out of range [0, 25]"),
     (["--speedup", "fast"], "--speedup: 'fast' is not a number in (0, 1000] or max"),
     (["--mount", "0,0"], "--mount: '0,0': expected ROLL,PITCH,YAW"),
+    (["--pad-motion", "ship"], "pad.motion.kind: 'ship' is not one of none, straight, circle"),
+    (["--pad-motion", "circle", "--pad-radius-m", "0.2"],
+     "--pad-radius-m: 0.2 is out of range [1, 1000]"),
+    (["--pad-motion", "deck", "--deck-heave-m", "nan"], "--deck-heave-m: nan is not a finite"),
 ])
 def test_world_options_are_checked_in_the_unit_typed_before_anything_is_recorded(
         tmp_path, args, message):

@@ -41,8 +41,9 @@ def conditions(kind: str, speed: float, strategy: str, autopilot: str, seed: int
     return {"kind": kind, "speed_mps": speed, "strategy": strategy, "autopilot": autopilot,
             "seed": seed, "wind_mps": round(wind, 2), "wind_from_deg": round(float(
                 rng.uniform(0, 360)), 1), "course_deg": round(float(rng.uniform(0, 360)), 1),
-            "clockwise": bool(rng.random() < 0.5), "pad_north_m": round(off * np.cos(bearing), 3),
-            "pad_east_m": round(off * np.sin(bearing), 3),
+            "clockwise": bool(rng.random() < 0.5),
+            "pad_north_m": round(float(off * np.cos(bearing)), 3),
+            "pad_east_m": round(float(off * np.sin(bearing)), 3),
             "heave_m": round(float(rng.uniform(0.3, 0.5)), 2),
             "roll_deg": round(float(rng.uniform(3, 5)), 1),
             "pitch_deg": round(float(rng.uniform(2, 3)), 1),

@@ -173,3 +173,15 @@ def test_auto_exposure_steps_a_third_of_a_stop_a_frame_toward_its_target():
     flat = np.full((20, 20), 90.0, np.float32)
     out = fx.Effects.none().with_(exposure=gains[0]).apply(flat)
     assert np.all(out == np.rint(90.0 * 2 ** (-1 / 3)))
+
+
+def test_noise_is_its_formula_bit_for_bit_and_leaves_the_image_alone():
+    image = np.random.default_rng(1).uniform(-5, 260, (90, 70)).astype(np.float32)
+    kept = image.copy()
+    for sigma, shot in ((1.5, 0.02), (0.0, 0.1), (3.0, 0.0)):
+        got = fx.add_noise(image, np.random.default_rng(9), sigma, shot)
+        var = np.float32(sigma * sigma) + np.float32(shot) * np.maximum(image, 0)
+        normal = np.random.default_rng(9).standard_normal(image.shape, dtype=np.float32)
+        assert got.dtype == np.float32
+        assert got.tobytes() == (image + np.sqrt(var) * normal).tobytes()
+    assert np.array_equal(image, kept)

@@ -136,3 +136,73 @@ def test_glare_peaks_at_the_suns_mirror_point(pinhole, pad):
     assert added.max() == pytest.approx(80.0, rel=0.02)
     # The reflection is the sun's mirror: opposite the shadow about the nadir.
     np.testing.assert_allclose(p, 1.2 * sun[:2] / sun[2])
+
+
+@pytest.mark.parametrize("size", [(1280, 720), (1000, 563)])
+def test_blur_near_is_the_whole_frames_blur_bit_for_bit(size):
+    import cv2
+
+    from vlcli.synth.world import blur_near
+
+    w, h = size
+    rng = np.random.default_rng(3)
+    patches = [(0, h, 0, w), (0, 9, 0, 9), (h - 5, h, w - 70, w), (300, 301, 640, 641)]
+    patches += [tuple(sorted(rng.integers(0, h, 2))) + tuple(sorted(rng.integers(0, w, 2)))
+                for _ in range(30)]
+    for i, (r0, r1, c0, c1) in enumerate(patches):
+        shade = np.zeros((h, w), np.float32)
+        shade[r0:r1 + 1, c0:c1 + 1] = rng.uniform(0, 1, (min(r1 + 1, h) - r0,
+                                                         min(c1 + 1, w) - c0))
+        sigma = [0.31, 0.8, 2.0, 5.5][i % 4]
+        whole = cv2.GaussianBlur(shade, (0, 0), sigma, borderType=cv2.BORDER_REPLICATE)
+        assert blur_near(shade, sigma).tobytes() == whole.tobytes(), (r0, r1, c0, c1, sigma)
+    empty = np.zeros((h, w), np.float32)
+    assert not blur_near(empty, 1.5).any()
+
+
+def test_glare_is_the_same_with_its_camera_grid_cached_or_not(camera, pad):
+    from vlcli.synth.world import _glare_grid, glare
+
+    sun = sun_direction(60.0, 40.0)
+    args = (sun, 70.0, 4.0, pad.bounds_m)
+    first = glare(camera, look_down_pose(0.1, -0.2, 1.5, 0.3), *args)
+    glare(camera, look_down_pose(-0.4, 0.3, 0.8, 1.0), *args)  # another pose between
+    _glare_grid.cache_clear()
+    again = glare(camera, look_down_pose(0.1, -0.2, 1.5, 0.3), *args)
+    assert first.max() > 10 and first.tobytes() == again.tobytes()
+    with pytest.raises(ValueError):
+        _glare_grid(camera, 4)[1][0, 0] = 1.0  # the cached rays cannot be changed
+
+
+def test_shadow_factor_is_the_whole_frames_bit_for_bit(camera):
+    """Worked over the shadow's window only, it equals the whole frame's masks averaged down
+    and blurred (the reference below), at heights where the shadow is small, large, cut by
+    the image edge or out of view."""
+    import cv2
+
+    from vlcli.synth.outline import to_pixels, visible_polygons
+    from vlcli.synth.raster import paint
+    from vlcli.synth.world import SUN_DIAMETER_RAD, shadow_factor
+
+    h, w, k = camera.height_px, camera.width_px, 2
+    sun = sun_direction(50.0, 200.0)
+    shaded = 0
+    for x, y, height, yaw in ((0.0, 0.0, 0.5, 0), (0.2, -0.1, 1.3, 30), (0.0, 0.0, 4.0, 80),
+                              (1.1, 0.4, 0.9, 10), (0.3, 0.0, 0.25, 45)):
+        pose = look_down_pose(x, y, height, yaw)
+        pieces = shadow_polygons(pose, sun, 0.45)
+        keep, visible = visible_polygons([p for p, _ in pieces], camera, pose)
+        shade = np.zeros((h, w), np.float32)
+        outlines = to_pixels(visible, camera, pose)
+        for opacity in sorted({pieces[i][1] for i in keep}):
+            group = [o for i, o in zip(keep, outlines) if pieces[i][1] == opacity]
+            mask = paint(np.zeros((h * k, w * k), np.uint8), group, [255] * len(group), scale=k)
+            alpha = cv2.resize(mask, (w, h), interpolation=cv2.INTER_AREA).astype(np.float32)
+            shade = np.maximum(shade, alpha / 255 * opacity)
+        sigma_px = 0.5 * SUN_DIAMETER_RAD * height / sun[2] * camera.fx / height
+        if sigma_px > 0.3:
+            shade = cv2.GaussianBlur(shade, (0, 0), sigma_px, borderType=cv2.BORDER_REPLICATE)
+        got = shadow_factor(camera, pose, sun, 0.6, 0.45, oversample=k)
+        assert got.tobytes() == (1 - 0.6 * shade).tobytes(), (x, y, height)
+        shaded += bool((got < 1).any())
+    assert shaded >= 3

@@ -23,8 +23,16 @@ def add_noise(image: np.ndarray, rng: np.random.Generator, sigma: float,
     """Sensor noise: Gaussian read noise of ``sigma`` grey levels plus shot noise whose
     variance grows ``shot`` grey levels² per grey level of signal."""
     image = np.asarray(image, dtype=np.float32)
-    var = np.float32(sigma * sigma) + np.float32(shot) * np.maximum(image, 0)
-    return image + np.sqrt(var) * rng.standard_normal(image.shape, dtype=np.float32)
+    # In place on two frame-sized buffers (the same float32 operations as
+    # image + sqrt(sigma² + shot * max(image, 0)) * normal, bit for bit).
+    std = np.maximum(image, 0)
+    std *= np.float32(shot)
+    std += np.float32(sigma * sigma)
+    np.sqrt(std, out=std)
+    noise = rng.standard_normal(image.shape, dtype=np.float32)
+    noise *= std
+    noise += image
+    return noise
 
 
 def gaussian_blur(image: np.ndarray, sigma_px: float) -> np.ndarray:

@@ -118,9 +118,10 @@ def to_pixels(polygons: list[np.ndarray], camera: CameraModel, pose: CameraPose,
         return []
     info = lens(camera)
     if to_camera is not None:
-        polygons = [_subdivide(p, WARP_STEP_M) for p in polygons]
-    sizes = np.array([len(p) for p in polygons])
-    q = np.concatenate(polygons)
+        q, sizes = _subdivide(polygons, WARP_STEP_M)
+    else:
+        sizes = np.array([len(p) for p in polygons])
+        q = np.concatenate(polygons)
     if to_camera is None:
         cam = q @ plane_to_camera(pose)[:, :2].T + plane_to_camera(pose)[:, 2]
     else:
@@ -155,13 +156,22 @@ def project_layers(target: PlanarTarget, camera: CameraModel, pose: CameraPose,
     return keep, to_pixels(pieces, camera, pose, to_camera)
 
 
-def _subdivide(poly: np.ndarray, step_m: float) -> np.ndarray:
-    """``poly`` with every edge longer than ``step_m`` cut into equal pieces."""
-    nxt = np.roll(poly, -1, axis=0)
-    pieces = np.maximum(1, np.ceil(np.hypot(*(nxt - poly).T) / step_m)).astype(np.int64)
-    if (pieces == 1).all():
-        return poly
-    edge = np.repeat(np.arange(len(poly)), pieces)
+def _subdivide(polygons: list[np.ndarray], step_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """Closed ``polygons`` with every edge longer than ``step_m`` cut into equal pieces, all
+    in one pass: their vertices concatenated (M, 2) and each one's vertex count. A polygon
+    with no edge to cut keeps its vertices exactly."""
+    sizes = np.array([len(p) for p in polygons])
+    a = np.concatenate(polygons)
+    ends = np.cumsum(sizes)
+    starts = ends - sizes
+    nxt = np.arange(len(a)) + 1
+    nxt[ends - 1] = starts
+    b = a[nxt]
+    pieces = np.maximum(1, np.ceil(np.hypot(*(b - a).T) / step_m)).astype(np.int64)
+    edge = np.repeat(np.arange(len(a)), pieces)
     t = (np.arange(pieces.sum()) - np.repeat(np.cumsum(pieces) - pieces, pieces)) / pieces[edge]
-    return poly[edge] + t[:, None] * (nxt[edge] - poly[edge])
-
+    out = a[edge] + t[:, None] * (b[edge] - a[edge])
+    whole = (np.maximum.reduceat(pieces, starts) == 1)[np.repeat(np.arange(len(sizes)), sizes)]
+    kept = whole[edge]
+    out[kept] = a[edge[kept]]
+    return out, np.add.reduceat(pieces, starts)

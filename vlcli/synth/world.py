@@ -10,6 +10,7 @@ effects (:mod:`vlcli.synth.effects`).
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -167,18 +168,53 @@ def shadow_factor(camera: CameraModel, pose: CameraPose, sun: np.ndarray, depth:
     k = oversample
     outlines = to_pixels(visible, camera, pose)
     shade = np.zeros((h, w), np.float32)
+    # Only the pixels the outlines reach can be shaded: the masks are averaged down and
+    # combined over that window alone (the same k x k block averages as the whole frame's).
+    pts = np.concatenate(outlines)
+    c0, r0 = (max(int(math.floor(v)) - 2, 0) for v in pts.min(axis=0))
+    c1, r1 = (min(int(math.ceil(v)) + 3, n) for v, n in zip(pts.max(axis=0), (w, h)))
+    if c1 <= c0 or r1 <= r0:
+        return out
+    window = shade[r0:r1, c0:c1]
     # One paint per opacity, the see-through rotors first, the solid parts over them.
     for opacity in sorted({pieces[i][1] for i in keep}):
         group = [o for i, o in zip(keep, outlines) if pieces[i][1] == opacity]
         mask = paint(np.zeros((h * k, w * k), np.uint8), group, [255] * len(group), scale=k)
-        alpha = cv2.resize(mask, (w, h), interpolation=cv2.INTER_AREA).astype(np.float32) / 255
-        shade = np.maximum(shade, alpha * opacity)
+        alpha = cv2.resize(mask[k * r0:k * r1, k * c0:k * c1], (c1 - c0, r1 - r0),
+                           interpolation=cv2.INTER_AREA).astype(np.float32) / 255
+        np.maximum(window, alpha * opacity, out=window)
     height = float(pose.t_pad_cam_m[2])
     penumbra_m = SUN_DIAMETER_RAD * height / sun[2]
     sigma_px = 0.5 * penumbra_m * camera.fx / max(height, 1e-6)
     if sigma_px > 0.3:
-        shade = cv2.GaussianBlur(shade, (0, 0), sigma_px, borderType=cv2.BORDER_REPLICATE)
+        shade = blur_near(shade, sigma_px)
     return 1 - depth * shade
+
+
+_ALIGN_PX = 64  # column multiple of a partial blur (OpenCV's vector loops: see blur_near)
+
+
+def blur_near(image: np.ndarray, sigma_px: float) -> np.ndarray:
+    """``cv2.GaussianBlur(image, (0, 0), sigma_px, borderType=BORDER_REPLICATE)`` of a
+    non-negative float32 image that is zero but for a patch (a shadow), blurred over the
+    patch and the kernel's reach only: bit for bit the whole frame's blur (tested), which is
+    exactly zero beyond. The window's columns start and end on multiples of ``_ALIGN_PX`` (or
+    the image's edges), so OpenCV's vector loops meet every pixel as they do in the whole
+    frame; otherwise the last bit can differ."""
+    import cv2
+
+    rows, cols = np.flatnonzero(image.max(axis=1) > 0), np.flatnonzero(image.max(axis=0) > 0)
+    if not len(rows):
+        return image
+    h, w = image.shape
+    reach = int(round(8 * sigma_px + 1)) // 2 + 2  # OpenCV's float kernel: 8 sigma + 1 wide
+    r0, r1 = max(rows[0] - reach, 0), min(rows[-1] + 1 + reach, h)
+    c0 = max(cols[0] - reach, 0) // _ALIGN_PX * _ALIGN_PX
+    c1 = min(-(-(cols[-1] + 1 + reach) // _ALIGN_PX) * _ALIGN_PX, w)
+    out = np.zeros_like(image)
+    out[r0:r1, c0:c1] = cv2.GaussianBlur(np.ascontiguousarray(image[r0:r1, c0:c1]), (0, 0),
+                                         sigma_px, borderType=cv2.BORDER_REPLICATE)
+    return out
 
 
 def mirror_point(pose: CameraPose, sun: np.ndarray) -> np.ndarray:
@@ -196,17 +232,11 @@ def glare(camera: CameraModel, pose: CameraPose, sun: np.ndarray, level: float,
     pixels and interpolated (it is smooth)."""
     import cv2
 
-    from vlcli.synth.lens import lens
-
     h, w = camera.height_px, camera.width_px
     if level <= 0 or sun[2] <= 0:
         return np.zeros((h, w), np.float32)
-    corners = lens(camera).corners_xy
-    rows, cols = np.arange(0, h, step_px), np.arange(0, w, step_px)
-    centre = 0.25 * (corners[rows][:, cols] + corners[rows + 1][:, cols]
-                     + corners[rows][:, cols + 1] + corners[rows + 1][:, cols + 1])
-    xy = centre.reshape(-1, 2)
-    rays = np.column_stack([xy, np.ones(len(xy))]) @ pose.R_pad_cam.T
+    shape, xy1, map_x, map_y = _glare_grid(camera, step_px)
+    rays = xy1 @ pose.R_pad_cam.T
     c = pose.t_pad_cam_m
     with np.errstate(divide="ignore", invalid="ignore"):
         s = -c[2] / rays[:, 2]
@@ -218,9 +248,28 @@ def glare(camera: CameraModel, pose: CameraPose, sun: np.ndarray, level: float,
     on = (s > 0) & (ground[:, 0] >= x0) & (ground[:, 0] <= x1) & (ground[:, 1] >= y0) \
         & (ground[:, 1] <= y1)
     value = np.where(on, level * np.exp(-0.5 * (angle / math.radians(width_deg)) ** 2), 0.0)
-    coarse = value.reshape(len(rows), len(cols)).astype(np.float32)
-    # Sample centres sit at (rows, cols); map them back onto the full grid exactly.
-    map_x = np.broadcast_to((np.arange(w, dtype=np.float32) / step_px)[None, :], (h, w))
-    map_y = np.broadcast_to((np.arange(h, dtype=np.float32) / step_px)[:, None], (h, w))
-    return cv2.remap(coarse, np.ascontiguousarray(map_x), np.ascontiguousarray(map_y),
-                     cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    coarse = value.reshape(shape).astype(np.float32)
+    return cv2.remap(coarse, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+
+
+@functools.lru_cache(maxsize=4)
+def _glare_grid(camera: CameraModel, step_px: int):
+    """What :func:`glare` computes once per camera: the (rows, cols) shape of its samples,
+    their rays (N, 3: the normalised pixel centres every ``step_px``, and 1) and the remap
+    maps (H, W) that put the sample centres back onto the full grid exactly."""
+    from vlcli.synth.lens import lens
+
+    h, w = camera.height_px, camera.width_px
+    corners = lens(camera).corners_xy
+    rows, cols = np.arange(0, h, step_px), np.arange(0, w, step_px)
+    centre = 0.25 * (corners[rows][:, cols] + corners[rows + 1][:, cols]
+                     + corners[rows][:, cols + 1] + corners[rows + 1][:, cols + 1])
+    xy = centre.reshape(-1, 2)
+    xy1 = np.column_stack([xy, np.ones(len(xy))])
+    map_x = np.ascontiguousarray(np.broadcast_to(
+        (np.arange(w, dtype=np.float32) / step_px)[None, :], (h, w)))
+    map_y = np.ascontiguousarray(np.broadcast_to(
+        (np.arange(h, dtype=np.float32) / step_px)[:, None], (h, w)))
+    for a in (xy1, map_x, map_y):
+        a.setflags(write=False)
+    return (len(rows), len(cols)), xy1, map_x, map_y

@@ -19,13 +19,16 @@ shutter driven by the vehicle's motion, auto-exposure, and either sun (the vehic
 glare on the pad, the sun 35-80 degrees high at a random bearing) or, one trial in three, dusk
 (3-30 % of daylight). ``--world ideal`` flies the world exactly as the files say.
 The trials are ``vl campaign``'s (vlcli.campaign: its default conditions, ``--baseline
-truth``), flown on its local process pool; ``--out DIR`` keeps each campaign's directory.
-Run: ``python bench/land.py --trials 10`` (``--jobs 2`` flies two at once).
+truth``), flown on its local process pool; ``--out DIR`` keeps each campaign's directory, and
+``--resume`` (with the same ``--out`` and options; ``--trials`` may grow) flies only the trials
+missing there: a run stopped by Ctrl-C, or a longer one, goes on in a later session on the
+same code. Run: ``python bench/land.py --trials 10`` (``--jobs 2`` flies two at once).
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import statistics
 import tempfile
@@ -36,7 +39,7 @@ import numpy as np
 
 from vlcli.campaign.draw import real_world
 from vlcli.campaign.engines import LocalPool
-from vlcli.campaign.run import run_campaign
+from vlcli.campaign.run import SPEC_FILE, read_spec, run_campaign
 from vlcli.campaign.spec import CampaignSpec
 from vlcli.land.events import NullSink, Sinks
 from vlcli.land.runner import LandOptions
@@ -112,7 +115,14 @@ def campaign(args, strategy: str, flavour: str, out: Path) -> list[dict]:
     spec = CampaignSpec(trials=args.trials, seed=args.first_seed, baseline="truth",
                         world=WORLD, strategy=strategy, autopilot=flavour,
                         sets=("vehicle.ekf_ready_s=5.0",), keep_worst=0)
-    run_campaign(spec, out, lambda: LocalPool(args.jobs), logs=False)
+    resume = args.resume and (out / SPEC_FILE).exists()
+    if resume:  # the directory's campaign must be this one (it may hold fewer trials)
+        held = read_spec(out)
+        if dataclasses.replace(held, trials=spec.trials) != spec or held.trials > spec.trials:
+            raise SystemExit(f"error: {out} holds another campaign ({held.trials} trials, "
+                             f"seed {held.seed}, world {held.world}) than this run's "
+                             f"({spec.trials} trials, seed {spec.seed}, world {spec.world})")
+    run_campaign(spec, out, lambda: LocalPool(args.jobs), resume=resume, logs=False)
     from vlcli.campaign.store import read_rows
 
     return sorted(read_rows(out / "rows.csv"), key=lambda r: r["trial"])
@@ -171,9 +181,14 @@ def main() -> None:
     ap.add_argument("--skip-trials", action="store_true")
     ap.add_argument("--out", help="keep each strategy and flavour's campaign directory here "
                     "(rows, report.html); default: a temporary one")
+    ap.add_argument("--resume", action="store_true",
+                    help="with --out: fly only the trials its campaign directories are missing "
+                    "(an interrupted run, or more --trials); the rows already there are kept")
     ap.add_argument("--world", choices=("real", "ideal"), default="real",
                     help="real: the imperfect world (default); ideal: exactly as the files say")
     args = ap.parse_args()
+    if args.resume and not args.out:
+        ap.error("--resume needs --out (the directory of the run to go on with)")
     global WORLD
     WORLD = args.world
     print(f"world: {WORLD}", flush=True)

@@ -118,7 +118,8 @@ def campaign(args, strategy: str, flavour: str, out: Path) -> list[dict]:
     resume = args.resume and (out / SPEC_FILE).exists()
     if resume:  # the directory's campaign must be this one (it may hold fewer trials)
         held = read_spec(out)
-        if dataclasses.replace(held, trials=spec.trials) != spec or held.trials > spec.trials:
+        same = dataclasses.replace(held, trials=spec.trials).to_json() == spec.to_json()
+        if not same or held.trials > spec.trials:
             raise SystemExit(f"error: {out} holds another campaign ({held.trials} trials, "
                              f"seed {held.seed}, world {held.world}) than this run's "
                              f"({spec.trials} trials, seed {spec.seed}, world {spec.world})")

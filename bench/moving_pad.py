@@ -69,8 +69,12 @@ def scenario(c: dict, camera_px: str | None):
     return load_scenario(None, world)
 
 
-def task(i: int, c: dict, camera_px: str | None) -> Task:
-    return Task(i, c, scenario(c, camera_px), HEIGHT_M, strategy=c["strategy"], baseline=True)
+def task(i: int, c: dict, camera_px: str | None, filter: str = "kf") -> Task:
+    # kf: the only filter that estimates the pad's velocity, without which servo does not
+    # chase (docs/land.md, "Moving pad"); precland too, so both strategies see the same target
+    # (its search after a loss follows the pad's estimated path)
+    return Task(i, c, scenario(c, camera_px), HEIGHT_M, filter=filter, strategy=c["strategy"],
+                baseline=True)
 
 
 def _one(t: Task) -> dict:
@@ -113,6 +117,7 @@ def main() -> None:
     ap.add_argument("--strategies", default=",".join(STRATEGIES))
     ap.add_argument("--autopilots", default="ardupilot")
     ap.add_argument("--camera-px", default=None, help="WxH render size (default the model's)")
+    ap.add_argument("--filter", default="kf", help="the camera flights' filter (kf)")
     ap.add_argument("--jobs", type=int, default=1)
     args = ap.parse_args()
     cells = []
@@ -124,7 +129,7 @@ def main() -> None:
                     for k in range(args.trials):
                         cells.append(conditions(kind, speed, strategy, autopilot,
                                                 args.first_seed + k))
-    tasks = [task(i, c, args.camera_px) for i, c in enumerate(cells)]
+    tasks = [task(i, c, args.camera_px, args.filter) for i, c in enumerate(cells)]
     start = time.perf_counter()
     rows = []
     with ProcessPoolExecutor(args.jobs) as pool:

@@ -1,6 +1,7 @@
 """The benchmark's baseline: the target from the simulator's truth instead of the camera: the
 pad's position relative to the vehicle at the frame's capture time, and its relative velocity
-(a moving pad's own less the vehicle's)."""
+(a moving pad's own less the vehicle's), and the pad's own velocity over ground, known to
+within ``PAD_VELOCITY_SIGMA_MPS`` (what the kf filter estimates, so servo chases as it would)."""
 
 from __future__ import annotations
 
@@ -10,6 +11,8 @@ import numpy as np
 
 from vlcli.pipeline.pipeline import FrameResult
 from vlcli.types import TargetState
+
+PAD_VELOCITY_SIGMA_MPS = 0.01  # the truth's: far under servo's ff_max_sigma_mps
 
 
 class TruthPipeline:
@@ -30,9 +33,10 @@ class TruthPipeline:
         pad = truth.get("pad_ned_m", self.placement.origin_ned_m)
         rel = np.asarray(pad, dtype=float) - np.asarray(truth["p_ned_m"], dtype=float)
         # a moving pad: the target's velocity relative to the vehicle too
-        rel_v = np.asarray(truth.get("pad_v_ned_mps", np.zeros(3)), dtype=float) - np.asarray(
-            truth.get("v_ned_mps", np.zeros(3)), dtype=float)
+        pad_v = np.asarray(truth.get("pad_v_ned_mps", np.zeros(3)), dtype=float)
+        rel_v = pad_v - np.asarray(truth.get("v_ned_mps", np.zeros(3)), dtype=float)
         state = TargetState(frame.t_capture_s, rel, rel_v, np.eye(6) * 1e-6, None, 0.0,
-                            True, "truth")
+                            True, "truth", pad_velocity_ned_mps=pad_v.copy(),
+                            pad_velocity_sigma_mps=np.full(3, PAD_VELOCITY_SIGMA_MPS))
         return FrameResult(frame.index, frame.t_capture_s, (), None, True, state,
                            time.perf_counter() - start)

@@ -11,7 +11,9 @@ a boat at 0-1 m/s heaving 0.3-0.5 m, rolling 3-5 and pitching 2-3 degrees with a
 Printed per motion, speed and strategy: landed, on the pad and within 10 cm of its centre at
 first contact (``touchdown_error_m``, against the pad where it was then), camera and truth-fed;
 for the deck the largest vertical speed relative to the deck at contact. The trials are
-``vlcli.campaign.trial``'s (:func:`run_trial` with the baseline), on a process pool.
+``vlcli.campaign.trial``'s (:func:`run_trial` with the baseline), on a process pool; the
+camera flights with the ``kf`` filter (``--filter``), the truth-fed ones given the pad's true
+velocity (vlcli.land.truth), so servo chases in both.
 Run: ``python bench/moving_pad.py --trials 2`` (``--camera-px 640x360`` for a quick look,
 ``--jobs 2`` flies two at once).
 """

@@ -60,3 +60,12 @@ def test_a_still_pads_own_velocity_is_zero():
         "p_ned_m": np.array([0.0, 0.0, -2.0]), "v_ned_mps": np.array([0.4, 0.0, 0.0])})
     state = truth.process(frame).state
     assert state.pad_velocity_ned_mps == pytest.approx([0.0, 0.0, 0.0])
+
+
+def test_servo_truth_fed_lands_on_a_still_pad_in_wind(fly):
+    """A still pad's truth-fed rate is minus the vehicle's velocity and its own velocity 0:
+    servo damps on the first and feeds forward nothing, and lands as on the camera."""
+    summary, _ = fly({"seed": 2, "wind.speed_mps": 3.0, "pad.north_m": 0.6}, truth_fed=True,
+                     strategy="servo", start_height_m=3.0)
+    assert summary["landed"] is True and summary["on_pad"] is True
+    assert summary["touchdown_error_m"] < 0.05

@@ -11,7 +11,9 @@ a boat at 0-1 m/s heaving 0.3-0.5 m, rolling 3-5 and pitching 2-3 degrees with a
 Printed per motion, speed and strategy: landed, on the pad and within 10 cm of its centre at
 first contact (``touchdown_error_m``, against the pad where it was then), camera and truth-fed;
 for the deck the largest vertical speed relative to the deck at contact. The trials are
-``vlcli.campaign.trial``'s (:func:`run_trial` with the baseline), on a process pool.
+``vlcli.campaign.trial``'s (:func:`run_trial` with the baseline), on a process pool; the
+camera flights with the ``kf`` filter (``--filter``), the truth-fed ones given the pad's true
+velocity (vlcli.land.truth), so servo chases in both.
 Run: ``python bench/moving_pad.py --trials 2`` (``--camera-px 640x360`` for a quick look,
 ``--jobs 2`` flies two at once).
 """
@@ -69,8 +71,12 @@ def scenario(c: dict, camera_px: str | None):
     return load_scenario(None, world)
 
 
-def task(i: int, c: dict, camera_px: str | None) -> Task:
-    return Task(i, c, scenario(c, camera_px), HEIGHT_M, strategy=c["strategy"], baseline=True)
+def task(i: int, c: dict, camera_px: str | None, filter: str = "kf") -> Task:
+    # kf: the only filter that estimates the pad's velocity, without which servo does not
+    # chase (docs/land.md, "Moving pad"); precland too, so both strategies see the same target
+    # (its search after a loss follows the pad's estimated path)
+    return Task(i, c, scenario(c, camera_px), HEIGHT_M, filter=filter, strategy=c["strategy"],
+                baseline=True)
 
 
 def _one(t: Task) -> dict:
@@ -113,6 +119,7 @@ def main() -> None:
     ap.add_argument("--strategies", default=",".join(STRATEGIES))
     ap.add_argument("--autopilots", default="ardupilot")
     ap.add_argument("--camera-px", default=None, help="WxH render size (default the model's)")
+    ap.add_argument("--filter", default="kf", help="the camera flights' filter (kf)")
     ap.add_argument("--jobs", type=int, default=1)
     args = ap.parse_args()
     cells = []
@@ -124,7 +131,7 @@ def main() -> None:
                     for k in range(args.trials):
                         cells.append(conditions(kind, speed, strategy, autopilot,
                                                 args.first_seed + k))
-    tasks = [task(i, c, args.camera_px) for i, c in enumerate(cells)]
+    tasks = [task(i, c, args.camera_px, args.filter) for i, c in enumerate(cells)]
     start = time.perf_counter()
     rows = []
     with ProcessPoolExecutor(args.jobs) as pool:

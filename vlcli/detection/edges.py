@@ -116,15 +116,14 @@ def _refined(gray: np.ndarray, quads: np.ndarray, dark: np.ndarray, reach_px: np
     # up little over them), and its centroid over the steps within _NEAR_PX of it: in a noisy
     # frame noise steps over the whole window would pull the centroid to the window's middle
     # (the initial line).
-    c = np.concatenate([np.zeros(step.shape[:2] + (1,), np.float32), np.cumsum(step, axis=2)],
-                       axis=2)
-    hi = np.minimum(np.arange(k - 1) + _MATCH + 1, k - 1)
-    lo = np.maximum(np.arange(k - 1) - _MATCH, 0)
-    strength = np.where((_ABS_MIDS <= reach)[:, None, :], c[..., hi] - c[..., lo], -np.inf)
+    c = np.zeros(step.shape[:2] + (k,), np.float32)
+    np.cumsum(step, axis=2, out=c[..., 1:])
+    strength = np.where((_ABS_MIDS <= reach)[:, None, :], c[..., _HI] - c[..., _LO], -np.inf)
     at = strength.argmax(axis=2)
-    net = np.take_along_axis(strength, at[..., None], axis=2)[..., 0]  # (M, 4P)
+    net = strength.max(axis=2)  # (M, 4P)
     edge_at = _MIDS32[at]
-    weight = np.maximum(step, 0.0) * (np.abs(_MIDS32 - edge_at[..., None]) <= _NEAR_PX)
+    positive = np.maximum(step, 0.0)
+    weight = positive * (np.abs(_MIDS32 - edge_at[..., None]) <= _NEAR_PX)
     total = weight.sum(axis=2)  # (M, 4P)
     # An edge point steps by a good share of the quadrilateral's contrast there; noise alone
     # steps as often against the edge's sense as with it, so its net over a few samples is
@@ -144,7 +143,6 @@ def _refined(gray: np.ndarray, quads: np.ndarray, dark: np.ndarray, reach_px: np
     found = (ok & mid).sum(axis=2) >= _FOUND_POINTS  # (M, 4) per edge
     # the centroid of the steps weighted by a Gaussian about it (mean shift from the
     # strongest step): a symmetric edge's centre is where it settles, whatever the grid
-    positive = np.maximum(step, 0.0)
     shift = edge_at
     for _ in range(_SHIFTS):
         w = positive * np.exp(-0.5 * ((_MIDS32 - shift[..., None]) / _NEAR_PX) ** 2)
@@ -271,8 +269,8 @@ def _sigma(ok: np.ndarray, rss: np.ndarray, params, good: np.ndarray) -> np.ndar
     its two edges' offsets, so its variance per axis is their mean."""
     w = ok.astype(np.float64)
     n = w.sum(axis=2)
-    dof = np.maximum(n.sum(axis=1) - 4 * np.broadcast_to(params, n.shape)[:, 0], 1.0)
-    s2 = np.nansum(rss, axis=1) / dof  # (M,) the edge points' scatter, pooled
+    dof = np.maximum(n.sum(axis=1) - 4 * np.reshape(params, -1), 1.0)
+    s2 = np.where(np.isnan(rss), 0.0, rss).sum(axis=1) / dof  # (M,) the edge points' scatter, pooled
     with np.errstate(invalid="ignore", divide="ignore"):
         mean_t = (w @ _ALONG) / n
         stt = np.einsum("mep,mep->me", w, (_ALONG - mean_t[..., None]) ** 2)
@@ -287,7 +285,12 @@ def _undistorted_corners(camera, points_px: np.ndarray, ok: np.ndarray):
     P) the points measured. Each line is the weighted total least-squares fit: through the
     points' centroid along their principal direction."""
     m = len(points_px)
-    xy = (camera.undistort_points(points_px.reshape(-1, 2)) * camera.fx).reshape(points_px.shape)
+    # only the points measured (the others weigh nothing; undistorting one is ~3 us)
+    measured = ok.reshape(-1)
+    xy = np.zeros((len(measured), 2))
+    if measured.any():
+        xy[measured] = camera.undistort_points(points_px.reshape(-1, 2)[measured]) * camera.fx
+    xy = xy.reshape(points_px.shape)
     w = ok.astype(np.float64)
     n = np.maximum(w.sum(axis=2), 1.0)[..., None]
     centre = np.einsum("mep,mepk->mek", w, xy) / n  # (M, 4, 2), ~pixel units
@@ -329,8 +332,8 @@ def _bilinear(gray: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
     """Grey levels (float32) at sub-pixel points (float32 arrays, clipped in place to the
     image). cv2.remap costs ~60 us a call, more than this for a frame's few thousand points."""
     h, w = gray.shape
-    np.clip(x, 0, w - 1.001, out=x)
-    np.clip(y, 0, h - 1.001, out=y)
+    np.minimum(np.maximum(x, 0, out=x), w - 1.001, out=x)  # np.clip's own overhead: ~10 us
+    np.minimum(np.maximum(y, 0, out=y), h - 1.001, out=y)
     x0, y0 = np.floor(x), np.floor(y)
     fx, fy = x - x0, y - y0
     i = y0.astype(np.intp) * w + x0.astype(np.intp)
@@ -353,3 +356,5 @@ _ALONG_COL = _ALONG[:, None]
 _ALONG_SQ = _ALONG**2
 _ABS_MIDS = np.abs(_MIDS).astype(np.float32)
 _MIDS32 = _MIDS.astype(np.float32)
+_HI = np.minimum(np.arange(len(_MIDS)) + _MATCH + 1, len(_MIDS))  # the matched filter's ends
+_LO = np.maximum(np.arange(len(_MIDS)) - _MATCH, 0)

@@ -108,7 +108,7 @@ def _refined(gray: np.ndarray, quads: np.ndarray, dark: np.ndarray, reach_px: np
     my = (base[..., 1, None] + _OFFSETS * normal[:, :, None, None, 1]).astype(np.float32)
     k = len(_OFFSETS)
     profile = _bilinear(gray, mx, my).reshape(-1, k)
-    reach = np.clip(reach_px.astype(np.float32).reshape(m, 1), 1.0, MAX_REACH_PX)
+    reach = np.minimum(np.maximum(reach_px.astype(np.float32).reshape(m, 1), 1.0), MAX_REACH_PX)
     sign = np.where(dark.reshape(m, 1), 1.0, -1.0)
     window = ((_ABS_MIDS <= reach) * sign).astype(np.float32)  # (M, K-1)
     step = (profile[:, 1:] - profile[:, :-1]).reshape(m, -1, k - 1) * window[:, None, :]
@@ -210,14 +210,18 @@ def _searched(gray: np.ndarray, quads: np.ndarray, dark: np.ndarray,
     strength *= np.where(dark, 1.0, -1.0)[:, None, None, None]
     strength = np.where(np.abs(offsets[i]) > reach_px[:, :, None, None], -np.inf, strength)
     best = strength.argmax(axis=-1)
-    value = np.take_along_axis(strength, best[..., None], axis=-1)[..., 0]  # (M, 4, P)
+    value = strength.max(axis=-1)  # (M, 4, P)
     contrast = _row_percentile(value.reshape(m, -1))
     ok = (value > _MIN_STEP) & (value > _EDGE_SHARE * contrast[:, None, None])
     points = base + offsets[i][best][..., None] * normal[:, :, None, :]
     out = np.full((m, 4, 2), np.nan)
-    for q in range(m):
-        lines = [_consensus_line(points[q, e][ok[q, e]]) for e in range(4)]
-        if any(line is None for line in lines):
+    for q in np.flatnonzero((ok.sum(axis=2) >= _MIN_POINTS).all(axis=1)):
+        lines = []
+        for e in range(4):
+            lines.append(_consensus_line(points[q, e][ok[q, e]]))
+            if lines[-1] is None:
+                break
+        if lines[-1] is None:
             continue
         for j in range(4):  # corner j: where edge j-1 meets edge j
             (p0, d0), (p1, d1) = lines[j - 1], lines[j]
@@ -236,7 +240,7 @@ def _row_percentile(x: np.ndarray) -> np.ndarray:
     pos = _CONTRAST_PERCENTILE / 100 * (n - 1)
     lo = int(pos)
     hi = min(lo + 1, n - 1)
-    part = np.partition(x, (lo, hi), axis=1)
+    part = np.sort(x, axis=1)  # the same order statistics; cheaper than np.partition's
     return part[:, lo] + (part[:, hi] - part[:, lo]) * (pos - lo)
 
 
@@ -299,22 +303,24 @@ def _undistorted_corners(camera, points_px: np.ndarray, ok: np.ndarray):
     syy = np.einsum("mep,mep->me", d[..., 1], d[..., 1])
     sxy = np.einsum("mep,mep->me", d[..., 0], d[..., 1])
     angle = 0.5 * np.arctan2(2 * sxy, sxx - syy)
-    direction = np.stack([np.cos(angle), np.sin(angle)], axis=-1)  # (M, 4, 2)
+    cos, sin = np.cos(angle), np.sin(angle)  # each line's direction (M, 4)
     # the smaller eigenvalue of the scatter: the squared distances from the line
     rss = np.maximum((sxx + syy) / 2 - np.sqrt(((sxx - syy) / 2) ** 2 + sxy**2), 0.0)
     # corner i: where edge i-1 meets edge i
-    p0, d0 = centre[:, _PREV], direction[:, _PREV]
+    p0, c0, s0 = centre[:, _PREV], cos[:, _PREV], sin[:, _PREV]
+    pts = np.ones((m * 4, 3))  # the corners, normalised
+    corner = pts[:, :2].reshape(m, 4, 2)
     with np.errstate(invalid="ignore", divide="ignore"):
-        u = _cross(centre - p0, direction) / _cross(d0, direction)
-        corner = (p0 + u[..., None] * d0).reshape(-1, 2) / camera.fx
-    finite = np.isfinite(corner).all(axis=1)
+        rel = centre - p0
+        u = (rel[..., 0] * sin - rel[..., 1] * cos) / (c0 * sin - s0 * cos)
+        corner[..., 0] = (p0[..., 0] + u * c0) / camera.fx
+        corner[..., 1] = (p0[..., 1] + u * s0) / camera.fx
+    finite = np.isfinite(pts).all(axis=1)
     if finite.all():
-        pts = np.column_stack([corner, np.ones(len(corner))])
         return camera.project(pts).reshape(m, 4, 2), rss
     out = np.full((m * 4, 2), np.nan)
     if finite.any():
-        out[finite] = camera.project(np.column_stack([corner[finite],
-                                                      np.ones(int(finite.sum()))]))
+        out[finite] = camera.project(pts[finite])
     return out.reshape(m, 4, 2), rss
 
 

@@ -109,8 +109,9 @@ def _refined(gray: np.ndarray, quads: np.ndarray, dark: np.ndarray, reach_px: np
     k = len(_OFFSETS)
     profile = _bilinear(gray, mx, my).reshape(-1, k)
     reach = np.minimum(np.maximum(reach_px.astype(np.float32).reshape(m, 1), 1.0), MAX_REACH_PX)
-    sign = np.where(dark.reshape(m, 1), 1.0, -1.0)
-    window = ((_ABS_MIDS <= reach) * sign).astype(np.float32)  # (M, K-1)
+    # the window's masks and weights: they change with the reach only at its quarter pixels
+    q, light = np.floor(4 * reach[:, 0]).astype(np.intp), (~dark.reshape(m)).astype(np.intp)
+    window = _WINDOW[q, light]  # (M, K-1)
     step = (profile[:, 1:] - profile[:, :-1]).reshape(m, -1, k - 1) * window[:, None, :]
     # Where the edge is: the largest step over a few samples (a matched filter: noise adds
     # up little over them), and its centroid over the steps within _NEAR_PX of it: in a noisy
@@ -118,7 +119,7 @@ def _refined(gray: np.ndarray, quads: np.ndarray, dark: np.ndarray, reach_px: np
     # (the initial line).
     c = np.zeros(step.shape[:2] + (k,), np.float32)
     np.cumsum(step, axis=2, out=c[..., 1:])
-    strength = np.where((_ABS_MIDS <= reach)[:, None, :], c[..., _HI] - c[..., _LO], -np.inf)
+    strength = np.where(_IN_WINDOW[q][:, None, :], c[..., _HI] - c[..., _LO], -np.inf)
     at = strength.argmax(axis=2)
     net = strength.max(axis=2)  # (M, 4P)
     edge_at = _MIDS32[at]
@@ -133,11 +134,7 @@ def _refined(gray: np.ndarray, quads: np.ndarray, dark: np.ndarray, reach_px: np
     # Every edge found along most of its length mid-window (not cut by the window's end):
     # the mean grey level outside the initial line exceeds the mean inside it by a good share
     # of the contrast (measured so at fixed samples, noise rarely passes for an edge).
-    outside = (_OFFSETS > 0) & (_OFFSETS <= reach)
-    inside = (_OFFSETS < 0) & (_OFFSETS >= -reach)
-    halves = (outside / np.maximum(outside.sum(axis=1, keepdims=True), 1)
-              - inside / np.maximum(inside.sum(axis=1, keepdims=True), 1)) * sign
-    across = (profile.reshape(m, -1, k) * halves.astype(np.float32)[:, None, :]).sum(axis=2)
+    across = (profile.reshape(m, -1, k) * _HALVES[q, light][:, None, :]).sum(axis=2)
     level = _row_percentile(across)[:, None]
     mid = (across > _MID_SHARE * level).reshape(m, 4, -1)
     found = (ok & mid).sum(axis=2) >= _FOUND_POINTS  # (M, 4) per edge
@@ -364,3 +361,23 @@ _ABS_MIDS = np.abs(_MIDS).astype(np.float32)
 _MIDS32 = _MIDS.astype(np.float32)
 _HI = np.minimum(np.arange(len(_MIDS)) + _MATCH + 1, len(_MIDS))  # the matched filter's ends
 _LO = np.maximum(np.arange(len(_MIDS)) - _MATCH, 0)
+
+
+def _window_tables():
+    """Per reach in quarter pixels (0..4 MAX_REACH_PX) and side (dark inside, light): which
+    steps lie in the window, their signs (float32) and the weights of the grey levels
+    outside the initial line less those inside it (float32): all the window's reach
+    changes, at its quarter pixels (the steps' mid-points lie on odd quarters, the samples
+    on halves)."""
+    reach = (np.arange(int(4 * MAX_REACH_PX) + 1) / 4).astype(np.float32)[:, None]
+    in_window = _ABS_MIDS <= reach
+    outside = (_OFFSETS > 0) & (_OFFSETS <= reach)
+    inside = (_OFFSETS < 0) & (_OFFSETS >= -reach)
+    halves = (outside / np.maximum(outside.sum(axis=1, keepdims=True), 1)
+              - inside / np.maximum(inside.sum(axis=1, keepdims=True), 1))
+    sign = np.array([1.0, -1.0])[:, None]
+    return (in_window, (in_window[:, None] * sign).astype(np.float32),
+            (halves[:, None] * sign).astype(np.float32))
+
+
+_IN_WINDOW, _WINDOW, _HALVES = _window_tables()

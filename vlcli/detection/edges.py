@@ -271,7 +271,8 @@ def _sigma(ok: np.ndarray, rss: np.ndarray, params, good: np.ndarray) -> np.ndar
     w = ok.astype(np.float64)
     n = w.sum(axis=2)
     dof = np.maximum(n.sum(axis=1) - 4 * np.reshape(params, -1), 1.0)
-    s2 = np.where(np.isnan(rss), 0.0, rss).sum(axis=1) / dof  # (M,) the edge points' scatter, pooled
+    # (M,) the edge points' scatter, pooled (np.nansum's sum, less its overhead)
+    s2 = np.where(np.isnan(rss), 0.0, rss).sum(axis=1) / dof
     with np.errstate(invalid="ignore", divide="ignore"):
         mean_t = (w @ _ALONG) / n
         stt = np.einsum("mep,mep->me", w, (_ALONG - mean_t[..., None]) ** 2)

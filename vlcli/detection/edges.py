@@ -110,7 +110,9 @@ def _refined(gray: np.ndarray, quads: np.ndarray, dark: np.ndarray, reach_px: np
     profile = _bilinear(gray, mx, my).reshape(-1, k)
     reach = np.minimum(np.maximum(reach_px.astype(np.float32).reshape(m, 1), 1.0), MAX_REACH_PX)
     # the window's masks and weights: they change with the reach only at its quarter pixels
-    q, light = np.floor(4 * reach[:, 0]).astype(np.intp), (~dark.reshape(m)).astype(np.intp)
+    quarters = 4 * reach[:, 0]
+    q = np.floor(np.where(np.isnan(quarters), _NAN_ROW, quarters)).astype(np.intp)
+    light = (~dark.reshape(m)).astype(np.intp)
     window = _WINDOW[q, light]  # (M, K-1)
     step = (profile[:, 1:] - profile[:, :-1]).reshape(m, -1, k - 1) * window[:, None, :]
     # Where the edge is: the largest step over a few samples (a matched filter: noise adds
@@ -365,12 +367,12 @@ _LO = np.maximum(np.arange(len(_MIDS)) - _MATCH, 0)
 
 
 def _window_tables():
-    """Per reach in quarter pixels (0..4 MAX_REACH_PX) and side (dark inside, light): which
-    steps lie in the window, their signs (float32) and the weights of the grey levels
-    outside the initial line less those inside it (float32): all the window's reach
-    changes, at its quarter pixels (the steps' mid-points lie on odd quarters, the samples
-    on halves)."""
-    reach = (np.arange(int(4 * MAX_REACH_PX) + 1) / 4).astype(np.float32)[:, None]
+    """Per reach in quarter pixels (0..4 MAX_REACH_PX, then NaN: nothing in the window) and
+    side (dark inside, light): which steps lie in the window, their signs (float32) and the
+    weights of the grey levels outside the initial line less those inside it (float32): all
+    the window's reach changes, at its quarter pixels (the steps' mid-points lie on odd
+    quarters, the samples on halves)."""
+    reach = np.append(np.arange(_NAN_ROW) / 4, np.nan).astype(np.float32)[:, None]
     in_window = _ABS_MIDS <= reach
     outside = (_OFFSETS > 0) & (_OFFSETS <= reach)
     inside = (_OFFSETS < 0) & (_OFFSETS >= -reach)
@@ -381,4 +383,5 @@ def _window_tables():
             (halves[:, None] * sign).astype(np.float32))
 
 
+_NAN_ROW = int(4 * MAX_REACH_PX) + 1  # the tables' row for a NaN reach
 _IN_WINDOW, _WINDOW, _HALVES = _window_tables()

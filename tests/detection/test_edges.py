@@ -101,6 +101,34 @@ def test_an_unrefined_quadrilateral_has_no_sigma():
     assert np.array_equal(out[0], QUAD) and np.isnan(s[0])
 
 
+
+@pytest.mark.filterwarnings("ignore:invalid value:RuntimeWarning")  # inf - inf: no edge
+def test_a_nan_reach_keeps_its_corners_and_the_others_are_refined():
+    from vlcli.detection.edges import refine_quads_sigma
+
+    image = _draw(QUAD, True)
+    start = np.stack([QUAD + 0.6, QUAD + 0.6])
+    out, s = refine_quads_sigma(image, start, np.array([True, True]), np.array([np.nan, 3.0]))
+    np.testing.assert_array_equal(out[0], start[0])
+    assert np.isnan(s[0])
+    assert np.abs(out[1] - QUAD).max() < TOL_PX and np.isfinite(s[1])
+
+
+@pytest.mark.parametrize("dark_inside", [True, False])
+def test_the_window_changes_with_the_reach_only_at_quarter_pixels(dark_inside):
+    """The samples lie every half pixel, the steps between them: a reach within one quarter
+    pixel gives the same corners, the next quarter other ones."""
+    image = _draw(QUAD, dark_inside, 1.0)
+    start = QUAD + np.random.default_rng(3).uniform(-1.0, 1.0, QUAD.shape)
+
+    def refined(reach):
+        return refine_quads(image, start[None], np.array([dark_inside]), np.array([reach]))[0]
+
+    np.testing.assert_array_equal(refined(1.5), refined(1.74))
+    np.testing.assert_array_equal(refined(1.25), refined(1.3))
+    assert not np.array_equal(refined(1.5), refined(1.75))
+
+
 BIG = np.array([[60.3, 40.7], [262.2, 52.1], [251.6, 214.4], [48.9, 201.2]])  # clockwise
 
 

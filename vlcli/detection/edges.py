@@ -108,23 +108,25 @@ def _refined(gray: np.ndarray, quads: np.ndarray, dark: np.ndarray, reach_px: np
     my = (base[..., 1, None] + _OFFSETS * normal[:, :, None, None, 1]).astype(np.float32)
     k = len(_OFFSETS)
     profile = _bilinear(gray, mx, my).reshape(-1, k)
-    reach = np.clip(reach_px.astype(np.float32).reshape(m, 1), 1.0, MAX_REACH_PX)
-    sign = np.where(dark.reshape(m, 1), 1.0, -1.0)
-    window = ((_ABS_MIDS <= reach) * sign).astype(np.float32)  # (M, K-1)
+    reach = np.minimum(np.maximum(reach_px.astype(np.float32).reshape(m, 1), 1.0), MAX_REACH_PX)
+    # the window's masks and weights: they change with the reach only at its quarter pixels
+    quarters = 4 * reach[:, 0]
+    q = np.floor(np.where(np.isnan(quarters), _NAN_ROW, quarters)).astype(np.intp)
+    light = (~dark.reshape(m)).astype(np.intp)
+    window = _WINDOW[q, light]  # (M, K-1)
     step = (profile[:, 1:] - profile[:, :-1]).reshape(m, -1, k - 1) * window[:, None, :]
     # Where the edge is: the largest step over a few samples (a matched filter: noise adds
     # up little over them), and its centroid over the steps within _NEAR_PX of it: in a noisy
     # frame noise steps over the whole window would pull the centroid to the window's middle
     # (the initial line).
-    c = np.concatenate([np.zeros(step.shape[:2] + (1,), np.float32), np.cumsum(step, axis=2)],
-                       axis=2)
-    hi = np.minimum(np.arange(k - 1) + _MATCH + 1, k - 1)
-    lo = np.maximum(np.arange(k - 1) - _MATCH, 0)
-    strength = np.where((_ABS_MIDS <= reach)[:, None, :], c[..., hi] - c[..., lo], -np.inf)
+    c = np.zeros(step.shape[:2] + (k,), np.float32)
+    np.cumsum(step, axis=2, out=c[..., 1:])
+    strength = np.where(_IN_WINDOW[q][:, None, :], c[..., _HI] - c[..., _LO], -np.inf)
     at = strength.argmax(axis=2)
-    net = np.take_along_axis(strength, at[..., None], axis=2)[..., 0]  # (M, 4P)
+    net = strength.max(axis=2)  # (M, 4P)
     edge_at = _MIDS32[at]
-    weight = np.maximum(step, 0.0) * (np.abs(_MIDS32 - edge_at[..., None]) <= _NEAR_PX)
+    positive = np.maximum(step, 0.0)
+    weight = positive * (np.abs(_MIDS32 - edge_at[..., None]) <= _NEAR_PX)
     total = weight.sum(axis=2)  # (M, 4P)
     # An edge point steps by a good share of the quadrilateral's contrast there; noise alone
     # steps as often against the edge's sense as with it, so its net over a few samples is
@@ -134,17 +136,12 @@ def _refined(gray: np.ndarray, quads: np.ndarray, dark: np.ndarray, reach_px: np
     # Every edge found along most of its length mid-window (not cut by the window's end):
     # the mean grey level outside the initial line exceeds the mean inside it by a good share
     # of the contrast (measured so at fixed samples, noise rarely passes for an edge).
-    outside = (_OFFSETS > 0) & (_OFFSETS <= reach)
-    inside = (_OFFSETS < 0) & (_OFFSETS >= -reach)
-    halves = (outside / np.maximum(outside.sum(axis=1, keepdims=True), 1)
-              - inside / np.maximum(inside.sum(axis=1, keepdims=True), 1)) * sign
-    across = (profile.reshape(m, -1, k) * halves.astype(np.float32)[:, None, :]).sum(axis=2)
+    across = (profile.reshape(m, -1, k) * _HALVES[q, light][:, None, :]).sum(axis=2)
     level = _row_percentile(across)[:, None]
     mid = (across > _MID_SHARE * level).reshape(m, 4, -1)
     found = (ok & mid).sum(axis=2) >= _FOUND_POINTS  # (M, 4) per edge
     # the centroid of the steps weighted by a Gaussian about it (mean shift from the
     # strongest step): a symmetric edge's centre is where it settles, whatever the grid
-    positive = np.maximum(step, 0.0)
     shift = edge_at
     for _ in range(_SHIFTS):
         w = positive * np.exp(-0.5 * ((_MIDS32 - shift[..., None]) / _NEAR_PX) ** 2)
@@ -212,14 +209,18 @@ def _searched(gray: np.ndarray, quads: np.ndarray, dark: np.ndarray,
     strength *= np.where(dark, 1.0, -1.0)[:, None, None, None]
     strength = np.where(np.abs(offsets[i]) > reach_px[:, :, None, None], -np.inf, strength)
     best = strength.argmax(axis=-1)
-    value = np.take_along_axis(strength, best[..., None], axis=-1)[..., 0]  # (M, 4, P)
+    value = strength.max(axis=-1)  # (M, 4, P)
     contrast = _row_percentile(value.reshape(m, -1))
     ok = (value > _MIN_STEP) & (value > _EDGE_SHARE * contrast[:, None, None])
     points = base + offsets[i][best][..., None] * normal[:, :, None, :]
     out = np.full((m, 4, 2), np.nan)
-    for q in range(m):
-        lines = [_consensus_line(points[q, e][ok[q, e]]) for e in range(4)]
-        if any(line is None for line in lines):
+    for q in np.flatnonzero((ok.sum(axis=2) >= _MIN_POINTS).all(axis=1)):
+        lines = []
+        for e in range(4):
+            lines.append(_consensus_line(points[q, e][ok[q, e]]))
+            if lines[-1] is None:
+                break
+        if lines[-1] is None:
             continue
         for j in range(4):  # corner j: where edge j-1 meets edge j
             (p0, d0), (p1, d1) = lines[j - 1], lines[j]
@@ -238,7 +239,7 @@ def _row_percentile(x: np.ndarray) -> np.ndarray:
     pos = _CONTRAST_PERCENTILE / 100 * (n - 1)
     lo = int(pos)
     hi = min(lo + 1, n - 1)
-    part = np.partition(x, (lo, hi), axis=1)
+    part = np.sort(x, axis=1)  # the same order statistics; cheaper than np.partition's
     return part[:, lo] + (part[:, hi] - part[:, lo]) * (pos - lo)
 
 
@@ -271,8 +272,9 @@ def _sigma(ok: np.ndarray, rss: np.ndarray, params, good: np.ndarray) -> np.ndar
     its two edges' offsets, so its variance per axis is their mean."""
     w = ok.astype(np.float64)
     n = w.sum(axis=2)
-    dof = np.maximum(n.sum(axis=1) - 4 * np.broadcast_to(params, n.shape)[:, 0], 1.0)
-    s2 = np.nansum(rss, axis=1) / dof  # (M,) the edge points' scatter, pooled
+    dof = np.maximum(n.sum(axis=1) - 4 * np.reshape(params, -1), 1.0)
+    # (M,) the edge points' scatter, pooled (np.nansum's sum, less its overhead)
+    s2 = np.where(np.isnan(rss), 0.0, rss).sum(axis=1) / dof
     with np.errstate(invalid="ignore", divide="ignore"):
         mean_t = (w @ _ALONG) / n
         stt = np.einsum("mep,mep->me", w, (_ALONG - mean_t[..., None]) ** 2)
@@ -287,7 +289,12 @@ def _undistorted_corners(camera, points_px: np.ndarray, ok: np.ndarray):
     P) the points measured. Each line is the weighted total least-squares fit: through the
     points' centroid along their principal direction."""
     m = len(points_px)
-    xy = (camera.undistort_points(points_px.reshape(-1, 2)) * camera.fx).reshape(points_px.shape)
+    # only the points measured (the others weigh nothing; undistorting one is ~3 us)
+    measured = ok.reshape(-1)
+    xy = np.zeros((len(measured), 2))
+    if measured.any():
+        xy[measured] = camera.undistort_points(points_px.reshape(-1, 2)[measured]) * camera.fx
+    xy = xy.reshape(points_px.shape)
     w = ok.astype(np.float64)
     n = np.maximum(w.sum(axis=2), 1.0)[..., None]
     centre = np.einsum("mep,mepk->mek", w, xy) / n  # (M, 4, 2), ~pixel units
@@ -296,22 +303,24 @@ def _undistorted_corners(camera, points_px: np.ndarray, ok: np.ndarray):
     syy = np.einsum("mep,mep->me", d[..., 1], d[..., 1])
     sxy = np.einsum("mep,mep->me", d[..., 0], d[..., 1])
     angle = 0.5 * np.arctan2(2 * sxy, sxx - syy)
-    direction = np.stack([np.cos(angle), np.sin(angle)], axis=-1)  # (M, 4, 2)
+    cos, sin = np.cos(angle), np.sin(angle)  # each line's direction (M, 4)
     # the smaller eigenvalue of the scatter: the squared distances from the line
     rss = np.maximum((sxx + syy) / 2 - np.sqrt(((sxx - syy) / 2) ** 2 + sxy**2), 0.0)
     # corner i: where edge i-1 meets edge i
-    p0, d0 = centre[:, _PREV], direction[:, _PREV]
+    p0, c0, s0 = centre[:, _PREV], cos[:, _PREV], sin[:, _PREV]
+    pts = np.ones((m * 4, 3))  # the corners, normalised
+    corner = pts[:, :2].reshape(m, 4, 2)
     with np.errstate(invalid="ignore", divide="ignore"):
-        u = _cross(centre - p0, direction) / _cross(d0, direction)
-        corner = (p0 + u[..., None] * d0).reshape(-1, 2) / camera.fx
-    finite = np.isfinite(corner).all(axis=1)
+        rel = centre - p0
+        u = (rel[..., 0] * sin - rel[..., 1] * cos) / (c0 * sin - s0 * cos)
+        corner[..., 0] = (p0[..., 0] + u * c0) / camera.fx
+        corner[..., 1] = (p0[..., 1] + u * s0) / camera.fx
+    finite = np.isfinite(pts).all(axis=1)
     if finite.all():
-        pts = np.column_stack([corner, np.ones(len(corner))])
         return camera.project(pts).reshape(m, 4, 2), rss
     out = np.full((m * 4, 2), np.nan)
     if finite.any():
-        out[finite] = camera.project(np.column_stack([corner[finite],
-                                                      np.ones(int(finite.sum()))]))
+        out[finite] = camera.project(pts[finite])
     return out.reshape(m, 4, 2), rss
 
 
@@ -329,8 +338,8 @@ def _bilinear(gray: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
     """Grey levels (float32) at sub-pixel points (float32 arrays, clipped in place to the
     image). cv2.remap costs ~60 us a call, more than this for a frame's few thousand points."""
     h, w = gray.shape
-    np.clip(x, 0, w - 1.001, out=x)
-    np.clip(y, 0, h - 1.001, out=y)
+    np.minimum(np.maximum(x, 0, out=x), w - 1.001, out=x)  # np.clip's own overhead: ~10 us
+    np.minimum(np.maximum(y, 0, out=y), h - 1.001, out=y)
     x0, y0 = np.floor(x), np.floor(y)
     fx, fy = x - x0, y - y0
     i = y0.astype(np.intp) * w + x0.astype(np.intp)
@@ -353,3 +362,26 @@ _ALONG_COL = _ALONG[:, None]
 _ALONG_SQ = _ALONG**2
 _ABS_MIDS = np.abs(_MIDS).astype(np.float32)
 _MIDS32 = _MIDS.astype(np.float32)
+_HI = np.minimum(np.arange(len(_MIDS)) + _MATCH + 1, len(_MIDS))  # the matched filter's ends
+_LO = np.maximum(np.arange(len(_MIDS)) - _MATCH, 0)
+
+
+def _window_tables():
+    """Per reach in quarter pixels (0..4 MAX_REACH_PX, then NaN: nothing in the window) and
+    side (dark inside, light): which steps lie in the window, their signs (float32) and the
+    weights of the grey levels outside the initial line less those inside it (float32): all
+    the window's reach changes, at its quarter pixels (the steps' mid-points lie on odd
+    quarters, the samples on halves)."""
+    reach = np.append(np.arange(_NAN_ROW) / 4, np.nan).astype(np.float32)[:, None]
+    in_window = _ABS_MIDS <= reach
+    outside = (_OFFSETS > 0) & (_OFFSETS <= reach)
+    inside = (_OFFSETS < 0) & (_OFFSETS >= -reach)
+    halves = (outside / np.maximum(outside.sum(axis=1, keepdims=True), 1)
+              - inside / np.maximum(inside.sum(axis=1, keepdims=True), 1))
+    sign = np.array([1.0, -1.0])[:, None]
+    return (in_window, (in_window[:, None] * sign).astype(np.float32),
+            (halves[:, None] * sign).astype(np.float32))
+
+
+_NAN_ROW = int(4 * MAX_REACH_PX) + 1  # the tables' row for a NaN reach
+_IN_WINDOW, _WINDOW, _HALVES = _window_tables()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -64,16 +65,30 @@ class CameraModel:
             return "equidistant"
         return "rational_polynomial" if len(self.distortion) > 5 else "plumb_bob"
 
+    @functools.cached_property
+    def _cv(self) -> tuple:
+        """K, D, a zero vector, the identity (read-only) and undistortPoints' criteria, for
+        :meth:`project` and :meth:`undistort_points`, which run several times a frame (the
+        model is frozen, so these never go stale; :attr:`K` and :attr:`D` stay fresh arrays
+        a caller may change)."""
+        import cv2
+
+        arrays = (self.K, self.D, np.zeros(3), np.eye(3))
+        for a in arrays:
+            a.setflags(write=False)
+        # OpenCV's default is 5 fixed iterations: 0.4 px off at the corners of a wide lens.
+        return arrays + ((cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 50, 1e-12),)
+
     def project(self, points_cam: np.ndarray) -> np.ndarray:
         """Camera-frame points (N, 3) to distorted pixel coordinates (N, 2)."""
         import cv2
 
         pts = np.asarray(points_cam, dtype=np.float64).reshape(-1, 1, 3)
-        zero = np.zeros(3)
+        K, D, zero, _, _ = self._cv
         if self.model == FISHEYE:
-            out, _ = cv2.fisheye.projectPoints(pts, zero, zero, self.K, self.D)
+            out, _ = cv2.fisheye.projectPoints(pts, zero, zero, K, D)
         else:
-            out, _ = cv2.projectPoints(pts, zero, zero, self.K, self.D)
+            out, _ = cv2.projectPoints(pts, zero, zero, K, D)
         return out.reshape(-1, 2)
 
     def undistort_points(self, pixels: np.ndarray) -> np.ndarray:
@@ -81,13 +96,11 @@ class CameraModel:
         import cv2
 
         pts = np.asarray(pixels, dtype=np.float64).reshape(-1, 1, 2)
+        K, D, _, eye, criteria = self._cv
         if self.model == FISHEYE:
-            out = cv2.fisheye.undistortPoints(pts, self.K, self.D)
+            out = cv2.fisheye.undistortPoints(pts, K, D)
         else:
-            # OpenCV's default is 5 fixed iterations: 0.4 px off at the corners of a wide lens.
-            criteria = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 50, 1e-12)
-            out = cv2.undistortPoints(pts, self.K, self.D, R=np.eye(3), P=np.eye(3),
-                                      criteria=criteria)
+            out = cv2.undistortPoints(pts, K, D, R=eye, P=eye, criteria=criteria)
         return out.reshape(-1, 2)
 
     def scaled(self, width_px: int, height_px: int) -> "CameraModel":

@@ -64,7 +64,6 @@ _EYE = np.eye(3)
 @dataclass
 class _Track:
     corners_px: np.ndarray  # (4, 2) where it was last found
-    last: list  # the same as lists (plain Python for the few numbers of the prediction)
     velocity_pxps: np.ndarray  # (4, 2) image motion not explained by the camera's rotation
     moving: bool = False  # the velocity measured (found in the frame before too)
 
@@ -123,16 +122,18 @@ class Tracker:
         # costs more than its few numbers
         keys = list(self._tracks)
         tracks = [self._tracks[k] for k in keys]
-        quads = (np.array([turned[k] for k in keys])
-                 + np.array([t.velocity_pxps for t in tracks]) * dt).tolist()
-        if not all(math.isfinite(v) for q in quads for c in q for v in c):
+        ahead = np.array([turned[k] for k in keys]) \
+            + np.array([t.velocity_pxps for t in tracks]) * dt
+        if not np.isfinite(ahead).all():
             return self._full("no prediction")
+        quads = ahead.tolist()
+        # each track's predicted motion: its largest corner coordinate's change
+        motions = np.abs(ahead - np.array([t.corners_px for t in tracks])).max(axis=(1, 2))
         regions, scales, tracked, expected, predicted = [], [], [], [], {}
         outlines: list = []
         largest, largest_edge = 0, -1.0
-        for key, track, q in zip(keys, tracks, quads):
+        for key, track, q, a, motion in zip(keys, tracks, quads, ahead, motions.tolist()):
             edge = _edge(q)
-            motion = max(abs(v - u) for c, o in zip(q, track.last) for v, u in zip(c, o))
             if track.moving:
                 margin = MARGIN_PX + TIGHT_EDGE * edge + TIGHT_MOTION * motion
                 scale = 1
@@ -142,7 +143,7 @@ class Tracker:
                     if key in self._outer else downscale_for(edge)
             if _inside(q, w, h, BORDER_PX) and edge >= 1.5 * self.min_edge_px:
                 expected.append(key)
-            predicted[key] = (np.array(q), margin)
+            predicted[key] = (a, margin)
             regions.append(_box(q, margin))
             scales.append(scale)
             tracked.append(key)
@@ -204,7 +205,7 @@ class Tracker:
                 guess = self.predicted.get(key)
                 if not full and guess is not None:
                     unsure |= float(np.abs(corners - guess[0]).max()) > UNSURE * guess[1]
-            tracks[key] = _Track(corners, corners.tolist(), velocity, moving)
+            tracks[key] = _Track(corners, velocity, moving)
         self._tracks = tracks
         self._t_s = t_s
         self._R_ned_cam = None if R_ned_cam is None else np.asarray(R_ned_cam, dtype=float)

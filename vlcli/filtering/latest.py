@@ -13,6 +13,9 @@ from vlcli.filtering.measurement import pad_fix, rangefinder_height_m
 from vlcli.types import Measurement, TargetState
 
 
+_UNKNOWN = np.eye(6) * UNKNOWN_VARIANCE  # copied per update: built once
+
+
 class LatestMeasurement:
     name = "none"
 
@@ -45,7 +48,7 @@ class LatestMeasurement:
             covariance[2, 2] = self.config.rangefinder_sigma_m**2
             self._height_source = "rangefinder"
         self._position = position
-        self._covariance = np.eye(6) * UNKNOWN_VARIANCE  # velocity: unknown
+        self._covariance = _UNKNOWN.copy()  # velocity: unknown
         self._covariance[:3, :3] = covariance
         self._yaw = fix.yaw_pad_rad
         self._t_vision = m.t_s

@@ -19,6 +19,10 @@ import numpy as np
 from vlcli.types import Measurement
 
 
+_EYE3 = np.eye(3)
+_EYE3.setflags(write=False)
+
+
 def skew(v) -> np.ndarray:
     x, y, z = (float(a) for a in v)
     return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
@@ -46,7 +50,7 @@ def pad_fix(m: Measurement, attitude_sigma_rad: float = 0.0) -> PadFix | None:
     pad_in_cam = -R_cam_pad @ C  # OpenCV's tvec
     position = R_ned_body @ np.asarray(m.t_body_cam_m, dtype=float) + R_ned_cam @ pad_in_cam
     # d(pad_in_cam) = -R_cam_pad (dC + [C]x dtheta)
-    J = -R_ned_cam @ R_cam_pad @ np.hstack([np.eye(3), skew(C)])
+    J = -R_ned_cam @ R_cam_pad @ np.hstack([_EYE3, skew(C)])
     cov = J @ np.asarray(m.pose.covariance, dtype=float) @ J.T
     if attitude_sigma_rad > 0:
         # R_ned_body <- exp([dphi]x) R_ned_body moves the position by -[position]x dphi; the

@@ -59,6 +59,7 @@ class Pipeline:
         self.camera = camera
         self.mount = mount
         self._R_body_cam = mount.R_body_cam  # used thrice a frame; the mount is frozen
+        self._attitude_R: tuple = (None, None)  # the last attitude and its R_ned_body
         self.detector = detector
         self.estimator = estimator
         self.filter = filter
@@ -128,6 +129,18 @@ class Pipeline:
             raise wrong("detector", name, "detect", got, "a list of Detection")
         return tuple(got)
 
+    def _R_ned_body(self, attitude, required: bool = True):
+        """``attitude.R_ned_body``, worked out once per attitude: the tracker and the filter
+        both use it (an attitude is frozen: it cannot go stale). Not ``required``: None for
+        an attitude without one."""
+        last, R = self._attitude_R
+        if last is not attitude:
+            R = getattr(attitude, "R_ned_body", None)
+            self._attitude_R = (attitude, R)
+        if R is None and required:
+            return attitude.R_ned_body  # its AttributeError
+        return R
+
     def camera_motion(self, attitude, velocity_ned_mps) -> CameraMotion | None:
         """The camera's motion from the vehicle's attitude and body rates (ATTITUDE) and
         velocity (LOCAL_POSITION_NED, m/s), through the mount; None without either."""
@@ -135,7 +148,7 @@ class Pipeline:
                 or not hasattr(attitude, "rollspeed_radps"):
             return None
         return CameraMotion.of_vehicle(
-            attitude.R_ned_body, velocity_ned_mps,
+            self._R_ned_body(attitude), velocity_ned_mps,
             (attitude.rollspeed_radps, attitude.pitchspeed_radps, attitude.yawspeed_radps),
             self.mount.R_body_cam, self.mount.t_body_cam_m)
 
@@ -168,7 +181,7 @@ class Pipeline:
 
     def _detect_tracked(self, frame: Frame, attitude) -> tuple[Detection, ...]:
         """Detection in the regions the tracker predicts, the whole image when it says so."""
-        R_body = getattr(attitude, "R_ned_body", None)
+        R_body = self._R_ned_body(attitude, required=False)
         R_ned_cam = None if R_body is None else R_body @ self._R_body_cam
         h, w = frame.image.shape[:2]
         hint = self.tracker.hint(frame.t_capture_s, (w, h), R_ned_cam)
@@ -193,7 +206,7 @@ class Pipeline:
         """The filter's part: sequential, frames in capture order; ``velocity_ned_mps`` (the
         vehicle's) lets a filter tell the pad's own motion from the vehicle's."""
         start = time.perf_counter()
-        R_ned_body = None if attitude is None else attitude.R_ned_body
+        R_ned_body = None if attitude is None else self._R_ned_body(attitude)
         t_s, pose, reason = measured.t_capture_s, measured.pose, measured.reason
         name = self.names.get("filter")
         call("filter", name, "predict", self.filter.predict, t_s)

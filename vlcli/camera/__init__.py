@@ -66,11 +66,11 @@ class CameraModel:
         return "rational_polynomial" if len(self.distortion) > 5 else "plumb_bob"
 
     @functools.cached_property
-    def _cv(self) -> tuple:
-        """K, D, a zero vector, the identity (read-only) and undistortPoints' criteria, for
-        :meth:`project` and :meth:`undistort_points`, which run several times a frame (the
-        model is frozen, so these never go stale; :attr:`K` and :attr:`D` stay fresh arrays
-        a caller may change)."""
+    def cv_arrays(self) -> tuple:
+        """K, D, a zero vector, the identity (read-only) and undistortPoints' criteria: what
+        OpenCV's projections take, several times a frame (:meth:`project`,
+        :meth:`undistort_points`, the estimators), built once (the model is frozen, so they
+        never go stale; :attr:`K` and :attr:`D` stay fresh arrays a caller may change)."""
         import cv2
 
         arrays = (self.K, self.D, np.zeros(3), np.eye(3))
@@ -84,7 +84,7 @@ class CameraModel:
         import cv2
 
         pts = np.asarray(points_cam, dtype=np.float64).reshape(-1, 1, 3)
-        K, D, zero, _, _ = self._cv
+        K, D, zero, _, _ = self.cv_arrays
         if self.model == FISHEYE:
             out, _ = cv2.fisheye.projectPoints(pts, zero, zero, K, D)
         else:
@@ -96,7 +96,7 @@ class CameraModel:
         import cv2
 
         pts = np.asarray(pixels, dtype=np.float64).reshape(-1, 1, 2)
-        K, D, _, eye, criteria = self._cv
+        K, D, _, eye, criteria = self.cv_arrays
         if self.model == FISHEYE:
             out = cv2.fisheye.undistortPoints(pts, K, D)
         else:

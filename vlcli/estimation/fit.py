@@ -93,7 +93,8 @@ def _same(a: Candidate, b: Candidate, cov: np.ndarray) -> bool:
     uncertainty (a quarter of a standard deviation)."""
     dR = a.pose.R_pad_cam.T @ b.pose.R_pad_cam
     angle = math.acos(max(-1.0, min(1.0, (np.trace(dR) - 1) / 2)))
-    shift = float(np.linalg.norm(a.pose.t_pad_cam_m - b.pose.t_pad_cam_m))
+    d = a.pose.t_pad_cam_m - b.pose.t_pad_cam_m
+    shift = math.sqrt(float(d.dot(d)))  # np.linalg.norm's own sum, less its overhead
     return (angle <= 0.25 * math.sqrt(max(np.trace(cov[3:, 3:]), 1e-24))
             and shift <= 0.25 * math.sqrt(max(np.trace(cov[:3, :3]), 1e-24)))
 

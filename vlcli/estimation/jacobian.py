@@ -58,11 +58,12 @@ def project_with_jacobian(camera: CameraModel, pose: CameraPose, points_pad: np.
     pts = np.asarray(points_pad, dtype=np.float64).reshape(-1, 1, 3)
     rvec = np.asarray(rvec, dtype=np.float64).reshape(3, 1)
     tvec = np.asarray(tvec, dtype=np.float64).reshape(3, 1)
+    K, D = camera.cv_arrays[:2]
     if camera.model == FISHEYE:
-        px, jac = cv2.fisheye.projectPoints(pts, rvec, tvec, camera.K, camera.D)
+        px, jac = cv2.fisheye.projectPoints(pts, rvec, tvec, K, D)
         J = jac[:, 8:14]
     else:
-        px, jac = cv2.projectPoints(pts, rvec, tvec, camera.K, camera.D)
+        px, jac = cv2.projectPoints(pts, rvec, tvec, K, D)
         J = jac[:, :6]
     return px.reshape(-1, 2), J
 

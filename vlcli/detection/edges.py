@@ -60,9 +60,17 @@ def refine_quads_sigma(gray: np.ndarray, corners_px: np.ndarray, dark_inside: np
     corners.
     """
     quads = np.asarray(corners_px, dtype=np.float64).reshape(-1, 4, 2)
-    m = len(quads)
-    if m == 0:
+    if len(quads) == 0:
         return quads.copy(), np.zeros(0)
+    # NaN and inf stand for edges without points and parallel lines, and are checked for:
+    # silenced once per call here (each np.errstate costs ~10 us right after the detector ran)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return _refine(gray, quads, dark_inside, reach_px, camera)
+
+
+def _refine(gray, quads, dark_inside, reach_px, camera):
+    """:func:`refine_quads_sigma` on quadrilaterals (M, 4, 2), M > 0."""
+    m = len(quads)
     dark = np.asarray(dark_inside, dtype=bool).reshape(m)
     wide = np.asarray(reach_px, dtype=np.float64).reshape(m)
     out, sigma, good, centred = _refined(gray, quads, dark, wide, camera)
@@ -161,23 +169,22 @@ def _refined(gray: np.ndarray, quads: np.ndarray, dark: np.ndarray, reach_px: np
     ws = w * shift
     s0, s1, s2 = w.sum(axis=2), w @ _ALONG, w @ _ALONG_SQ
     sy, sty = ws.sum(axis=2), ws @ _ALONG
-    with np.errstate(invalid="ignore", divide="ignore"):
-        beta = (s0 * sty - s1 * sy) / (s0 * s2 - s1 * s1)
-        alpha = (sy - beta * s1) / s0
-        gamma = np.zeros_like(alpha)
-        long = (np.hypot(along[..., 0], along[..., 1]).min(axis=1) >= CURVED_EDGE_PX) \
-            & (s0 >= 4).all(axis=1)
-        if long.any():
-            alpha[long], beta[long], gamma[long] = _quadratic(w[long], ws[long])
-        # the tangents at both ends of each edge; corner i: edge i-1's end, edge i's start
-        start_p = quads + alpha[..., None] * normal
-        start_d = along + beta[..., None] * normal
-        end_p = (quads + along + (alpha + beta + gamma)[..., None] * normal)[:, _PREV]
-        end_d = (along + (beta + 2 * gamma)[..., None] * normal)[:, _PREV]
-        u = _cross(start_p - end_p, start_d) / _cross(end_d, start_d)
-        out = end_p + u[..., None] * end_d
-        fitted = alpha[..., None] + beta[..., None] * _ALONG + gamma[..., None] * _ALONG_SQ
-        rss = (w * (shift - fitted) ** 2).sum(axis=2)
+    beta = (s0 * sty - s1 * sy) / (s0 * s2 - s1 * s1)
+    alpha = (sy - beta * s1) / s0
+    gamma = np.zeros_like(alpha)
+    long = (np.hypot(along[..., 0], along[..., 1]).min(axis=1) >= CURVED_EDGE_PX) \
+        & (s0 >= 4).all(axis=1)
+    if long.any():
+        alpha[long], beta[long], gamma[long] = _quadratic(w[long], ws[long])
+    # the tangents at both ends of each edge; corner i: edge i-1's end, edge i's start
+    start_p = quads + alpha[..., None] * normal
+    start_d = along + beta[..., None] * normal
+    end_p = (quads + along + (alpha + beta + gamma)[..., None] * normal)[:, _PREV]
+    end_d = (along + (beta + 2 * gamma)[..., None] * normal)[:, _PREV]
+    u = _cross(start_p - end_p, start_d) / _cross(end_d, start_d)
+    out = end_p + u[..., None] * end_d
+    fitted = alpha[..., None] + beta[..., None] * _ALONG + gamma[..., None] * _ALONG_SQ
+    rss = (w * (shift - fitted) ** 2).sum(axis=2)
     good = (s0 >= _MIN_POINTS).all(axis=1) & np.isfinite(out).all(axis=(1, 2)) \
         & (np.abs(out - quads).max(axis=(1, 2)) <= reach[:, 0] + 1.5)
     params = np.where(long, 3, 2)[:, None]
@@ -275,11 +282,11 @@ def _sigma(ok: np.ndarray, rss: np.ndarray, params, good: np.ndarray) -> np.ndar
     dof = np.maximum(n.sum(axis=1) - 4 * np.reshape(params, -1), 1.0)
     # (M,) the edge points' scatter, pooled (np.nansum's sum, less its overhead)
     s2 = np.where(np.isnan(rss), 0.0, rss).sum(axis=1) / dof
-    with np.errstate(invalid="ignore", divide="ignore"):
-        mean_t = (w @ _ALONG) / n
-        stt = np.einsum("mep,mep->me", w, (_ALONG - mean_t[..., None]) ** 2)
-        ends = 1 / n + ((mean_t**2 + (1 - mean_t) ** 2) / 2) / stt  # (M, 4)
-        sigma = np.sqrt(s2 * ends.mean(axis=1))
+    # (NaN where an edge has no points: the caller silences the warnings)
+    mean_t = (w @ _ALONG) / n
+    stt = np.einsum("mep,mep->me", w, (_ALONG - mean_t[..., None]) ** 2)
+    ends = 1 / n + ((mean_t**2 + (1 - mean_t) ** 2) / 2) / stt  # (M, 4)
+    sigma = np.sqrt(s2 * (ends.sum(axis=1) / 4))  # np.mean's sum and division, less its overhead
     return np.where(good & np.isfinite(sigma), sigma, np.nan)
 
 
@@ -310,11 +317,10 @@ def _undistorted_corners(camera, points_px: np.ndarray, ok: np.ndarray):
     p0, c0, s0 = centre[:, _PREV], cos[:, _PREV], sin[:, _PREV]
     pts = np.ones((m * 4, 3))  # the corners, normalised
     corner = pts[:, :2].reshape(m, 4, 2)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        rel = centre - p0
-        u = (rel[..., 0] * sin - rel[..., 1] * cos) / (c0 * sin - s0 * cos)
-        corner[..., 0] = (p0[..., 0] + u * c0) / camera.fx
-        corner[..., 1] = (p0[..., 1] + u * s0) / camera.fx
+    rel = centre - p0  # (parallel lines: inf and NaN, checked below; the caller silences them)
+    u = (rel[..., 0] * sin - rel[..., 1] * cos) / (c0 * sin - s0 * cos)
+    corner[..., 0] = (p0[..., 0] + u * c0) / camera.fx
+    corner[..., 1] = (p0[..., 1] + u * s0) / camera.fx
     finite = np.isfinite(pts).all(axis=1)
     if finite.all():
         return camera.project(pts).reshape(m, 4, 2), rss

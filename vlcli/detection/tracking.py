@@ -231,9 +231,10 @@ class Tracker:
             turn = float(np.abs(R - _EYE).max())
             if math.isfinite(turn) and turn > 1e-9:
                 px = np.concatenate(list(turned.values()))
-                rays = np.column_stack([self.camera.undistort_points(px),
-                                        np.ones(len(px))]) @ R.T
-                if np.all(rays[:, 2] > 1e-6):
+                rays = np.ones((len(px), 3))
+                rays[:, :2] = self.camera.undistort_points(px)
+                rays = rays @ R.T
+                if (rays[:, 2] > 1e-6).all():
                     moved = self.camera.project(rays).reshape(-1, 4, 2)
                     turned = dict(zip(turned, moved))
         self._turn_cache = (t_s, turned)

@@ -112,10 +112,8 @@ def _refined(gray: np.ndarray, quads: np.ndarray, dark: np.ndarray, reach_px: np
     normal /= np.maximum(np.hypot(normal[..., 0], normal[..., 1]), 1e-9)[..., None]
     # sample points: P along each edge, K across it
     base = quads[:, :, None, :] + _ALONG_COL * along[:, :, None, :]  # (M, 4, P, 2)
-    mx = (base[..., 0, None] + _OFFSETS * normal[:, :, None, None, 0]).astype(np.float32)
-    my = (base[..., 1, None] + _OFFSETS * normal[:, :, None, None, 1]).astype(np.float32)
     k = len(_OFFSETS)
-    profile = _bilinear(gray, mx, my).reshape(-1, k)
+    profile = _bilinear(gray, _samples(base, _OFFSETS_COL, normal)).reshape(-1, k)
     reach = np.minimum(np.maximum(reach_px.astype(np.float32).reshape(m, 1), 1.0), MAX_REACH_PX)
     # the window's masks and weights: they change with the reach only at its quarter pixels
     quarters = 4 * reach[:, 0]
@@ -205,9 +203,8 @@ def _searched(gray: np.ndarray, quads: np.ndarray, dark: np.ndarray,
     normal = along[..., ::-1] * _FLIP
     normal /= np.maximum(np.hypot(normal[..., 0], normal[..., 1]), 1e-9)[..., None]
     base = quads[:, :, None, :] + _ALONG_COL * along[:, :, None, :]  # (M, 4, P, 2)
-    mx = (base[..., 0, None] + offsets * normal[:, :, None, None, 0]).astype(np.float32)
-    my = (base[..., 1, None] + offsets * normal[:, :, None, None, 1]).astype(np.float32)
-    profile = _bilinear(gray, mx, my).astype(np.float64)  # (M, 4, P, K)
+    profile = _bilinear(gray, _samples(base, offsets[:, None], normal)).astype(np.float64)
+    # (M, 4, P, K)
     c = np.concatenate([np.zeros(profile.shape[:-1] + (1,)), np.cumsum(profile, axis=-1)],
                        axis=-1)
     i = np.arange(len(offsets) - 2 * _BOX) + _BOX  # the offsets -reach..reach
@@ -340,15 +337,25 @@ def _quadratic(w: np.ndarray, ws: np.ndarray):
     return x[..., 0], x[..., 1], x[..., 2]
 
 
-def _bilinear(gray: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Grey levels (float32) at sub-pixel points (float32 arrays, clipped in place to the
-    image). cv2.remap costs ~60 us a call, more than this for a frame's few thousand points."""
+def _samples(base: np.ndarray, offsets_col: np.ndarray, normal: np.ndarray) -> np.ndarray:
+    """Sample points (M, 4, P, K, 2), float32: each edge's points ``base`` (M, 4, P, 2) moved
+    along its ``normal`` (M, 4, 2) by each of ``offsets_col`` (K, 1) px (x and y in one
+    array: half the NumPy calls of two)."""
+    return (base[..., None, :] + offsets_col * normal[:, :, None, None, :]).astype(np.float32)
+
+
+def _bilinear(gray: np.ndarray, xy: np.ndarray) -> np.ndarray:
+    """Grey levels (float32) at sub-pixel points ``xy`` (..., 2) (float32, clipped in place to
+    the image). cv2.remap costs ~60 us a call, more than this for a frame's few thousand
+    points."""
     h, w = gray.shape
-    np.minimum(np.maximum(x, 0, out=x), w - 1.001, out=x)  # np.clip's own overhead: ~10 us
-    np.minimum(np.maximum(y, 0, out=y), h - 1.001, out=y)
-    x0, y0 = np.floor(x), np.floor(y)
-    fx, fy = x - x0, y - y0
-    i = y0.astype(np.intp) * w + x0.astype(np.intp)
+    # np.clip's own overhead: ~10 us; the bounds are float32 as a Python float's would be
+    np.minimum(np.maximum(xy, 0, out=xy), np.array([w - 1.001, h - 1.001], np.float32), out=xy)
+    corner = np.floor(xy)
+    frac = xy - corner
+    ij = corner.astype(np.intp)
+    i = ij[..., 1] * w + ij[..., 0]
+    fx, fy = frac[..., 0], frac[..., 1]
     flat = np.ascontiguousarray(gray).reshape(-1)
     a, b = flat.take(i).astype(np.float32), flat.take(i + 1).astype(np.float32)
     c, d = flat.take(i + w).astype(np.float32), flat.take(i + w + 1).astype(np.float32)
@@ -365,6 +372,7 @@ _NEXT = np.array([1, 2, 3, 0])
 _PREV = np.array([3, 0, 1, 2])
 _FLIP = np.array([1.0, -1.0])
 _ALONG_COL = _ALONG[:, None]
+_OFFSETS_COL = _OFFSETS[:, None]
 _ALONG_SQ = _ALONG**2
 _ABS_MIDS = np.abs(_MIDS).astype(np.float32)
 _MIDS32 = _MIDS.astype(np.float32)

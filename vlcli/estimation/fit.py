@@ -14,7 +14,7 @@ import numpy as np
 from vlcli.camera import CameraModel
 from vlcli.estimation import ambiguity, noise
 from vlcli.estimation.attitude import Attitude
-from vlcli.estimation.refine import Candidate, ippe_candidates, refine_lm, stack
+from vlcli.estimation.refine import Candidate, evaluated, ippe_candidates, refine_lm, stack
 from vlcli.geometry import CameraPose
 from vlcli.types import Detection
 
@@ -125,9 +125,11 @@ def solve(camera: CameraModel, detections: list[Detection], attitude: Attitude |
         other = found[1]
         rss_other = len(points) * other.rms_px**2
         if (rss_other - len(points) * rms**2) / pooled**2 < _HOPELESS:
-            other = refine_lm(camera, points, corners, other)
-            if not _same(best, other, cov):  # else both branches ended in one minimum
-                candidates.append(other)
+            # its projections and Jacobian only if it is kept: mostly both branches end in
+            # one minimum
+            other = refine_lm(camera, points, corners, other, evaluate=False)
+            if not _same(best, other, cov):
+                candidates.append(evaluated(camera, points, corners, other))
         else:
             candidates.append(other)
     if attitude is not None:

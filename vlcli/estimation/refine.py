@@ -9,6 +9,7 @@ frame on the landing loop's hot path, so they keep to few, whole-array calls.
 from __future__ import annotations
 
 import functools
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -76,21 +77,32 @@ def ippe_candidates(camera: CameraModel, points_pad: np.ndarray,
 
 
 def refine_lm(camera: CameraModel, points_pad: np.ndarray, corners_px: np.ndarray,
-              start: Candidate) -> Candidate:
+              start: Candidate, evaluate: bool = True) -> Candidate:
     """Levenberg-Marquardt on the reprojection error (OpenCV's solvePnPRefineLM), from
-    ``start``; the projections and the Jacobian come back evaluated at the result."""
+    ``start``; the projections and the Jacobian come back evaluated at the result
+    (``evaluate`` False: its pose only, RMS NaN, for :func:`evaluated` to finish if it is
+    kept)."""
     import cv2
 
     image, K, D = cv_inputs(camera, corners_px)
     # (3, 1) float64 arrays: OpenCV refines them in place (1-D ones come back unchanged).
     rvec, tvec = start.rvec.reshape(3, 1).astype(float), start.tvec.reshape(3, 1).astype(float)
     cv2.solvePnPRefineLM(points_pad.reshape(-1, 1, 3), image.reshape(-1, 1, 2), K, D, rvec, tvec)
-    pose = CameraPose.from_rvec_tvec(rvec, tvec)
-    projected, J = pixel_jacobian(camera, pose, points_pad, rvec, tvec)
+    refined = Candidate(rvec, tvec, math.nan)
+    refined.__dict__["pose"] = CameraPose.from_rvec_tvec(rvec, tvec)
+    return evaluated(camera, points_pad, corners_px, refined) if evaluate else refined
+
+
+def evaluated(camera: CameraModel, points_pad: np.ndarray, corners_px: np.ndarray,
+              refined: Candidate) -> Candidate:
+    """A refined candidate (:func:`refine_lm`) with its projections, Jacobian and RMS."""
+    pose = refined.pose
+    projected, J = pixel_jacobian(camera, pose, points_pad, refined.rvec, refined.tvec)
     d = projected - corners_px
-    refined = Candidate(rvec, tvec, float(np.sqrt(np.vdot(d, d) / len(d))), projected, J)
-    refined.__dict__["pose"] = pose  # already computed
-    return refined
+    out = Candidate(refined.rvec, refined.tvec, float(np.sqrt(np.vdot(d, d) / len(d))),
+                    projected, J)
+    out.__dict__["pose"] = pose  # already computed
+    return out
 
 
 def reprojection_rms_px(camera: CameraModel, pose: CameraPose, points_pad: np.ndarray,

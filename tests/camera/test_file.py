@@ -1,5 +1,7 @@
 """Camera files: ROS camera_info and OpenCV FileStorage, presets, errors."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 import yaml
@@ -80,6 +82,35 @@ def test_project_and_undistort_are_inverse():
     pts = np.column_stack([rng.uniform(-0.5, 0.5, 50), rng.uniform(-0.3, 0.3, 50), np.ones(50)])
     px = cam.project(pts)
     assert np.allclose(cam.undistort_points(px), pts[:, :2], atol=1e-7)
+
+
+def test_a_camera_changed_projects_with_its_own_lens_not_the_cached_one():
+    """OpenCV's arrays are built once per camera model (CameraModel.cv_arrays): a model
+    changed (scaled, replaced, another lens) between frames uses its own, bit for bit what
+    OpenCV gives with fresh K and D; K and D stay fresh arrays."""
+    import cv2
+
+    cam = load_camera("seed-002")
+    rng = np.random.default_rng(4)
+    pts = np.column_stack([rng.uniform(-0.5, 0.5, 20), rng.uniform(-0.3, 0.3, 20), np.ones(20)])
+    cam.project(pts), cam.undistort_points(np.array([[10.0, 20.0]]))  # the first one's cache
+    for other in (cam.scaled(1920, 1080), dataclasses.replace(cam, fx=700.0),
+                  dataclasses.replace(cam, distortion=(-0.3, 0.1, 0.0, 0.0, 0.0)),
+                  dataclasses.replace(cam, model="fisheye", distortion=(0.1, 0.0, 0.0, 0.0))):
+        for c in (other, cam):
+            zero = np.zeros(3)
+            if c.model == "fisheye":
+                want, _ = cv2.fisheye.projectPoints(pts.reshape(-1, 1, 3), zero, zero, c.K, c.D)
+            else:
+                want, _ = cv2.projectPoints(pts.reshape(-1, 1, 3), zero, zero, c.K, c.D)
+            assert np.array_equal(c.project(pts), want.reshape(-1, 2))
+            assert np.allclose(c.undistort_points(c.project(pts)), pts[:, :2], atol=1e-7)
+        assert not np.array_equal(other.project(pts), cam.project(pts))
+    K = cam.K
+    K[0, 0] = 1.0  # a caller's own copy: the camera is unchanged
+    assert cam.K[0, 0] == cam.fx and cam.cv_arrays[0][0, 0] == cam.fx
+    with pytest.raises(ValueError):
+        cam.cv_arrays[0][0, 0] = 1.0
 
 
 @pytest.mark.parametrize("text, message", [

@@ -67,3 +67,21 @@ def test_the_velocity_undoes_the_skew(scene):
     assert told.pose is not None and blind.pose is not None
     assert np.linalg.norm(told.pose.t_pad_cam_m - pose.t_pad_cam_m) < 0.003
     assert np.linalg.norm(blind.pose.t_pad_cam_m - pose.t_pad_cam_m) > 0.01
+
+
+def test_each_frames_attitude_reaches_the_filter_and_the_tracker(scene):
+    """R_ned_body is worked out once per attitude (the tracker and the filter both use it):
+    another attitude in the next frame, or an equal one anew, gives its own."""
+    pad, camera, mount, frame, _, _, _, _ = scene
+    pipeline = Pipeline.from_plugins(pad, camera, mount, filter="none", tracking=True)
+    seen = []
+    update = pipeline.filter.update
+    pipeline.filter.update = lambda m: seen.append(m.R_ned_body) or update(m)
+    turns = [Attitude(0.0, 0.0, 0.0, 0.0, 0.0), Attitude(0.0, 0.0, 0.05, -0.03, 0.2),
+             Attitude(0.0, 0.0, 0.05, -0.03, 0.2), Attitude(0.0, 0.0, 0.0, 0.0, 0.0)]
+    for i, att in enumerate(turns):
+        result = pipeline.process(Frame(frame.image, i / 30, i), att)
+        assert result.pose is not None
+        assert np.array_equal(seen[-1], att.R_ned_body)
+        assert np.array_equal(pipeline.tracker._R_ned_cam, att.R_ned_body @ mount.R_body_cam)
+    assert not np.array_equal(seen[0], seen[1])

@@ -15,12 +15,17 @@ for the deck the largest vertical speed relative to the deck at contact. The tri
 camera flights with the ``kf`` filter (``--filter``), the truth-fed ones given the pad's true
 velocity (vlcli.land.truth), so servo chases in both.
 Run: ``python bench/moving_pad.py --trials 2`` (``--camera-px 640x360`` for a quick look,
-``--jobs 2`` flies two at once).
+``--jobs 2`` flies two at once). A subset: ``--strategies servo --speeds 2,4.2 --kinds
+straight,circle`` (``--no-deck`` leaves the deck out, ``--deck`` flies it alone), ``--seeds
+1-20`` (or ``3,7,9``); then the issue's targets as rates with their counts, and with
+``--json`` one last line holding the rows' summary (per cell and per target).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import subprocess
 import time
 from concurrent.futures import ProcessPoolExecutor
 
@@ -110,41 +115,139 @@ def report(rows: list[dict]) -> None:
                   f"{max(contact) if contact else '-'} |")
 
 
+# the issue's targets: (name, the cells' test, the trial's test for a flight prefix)
+TARGETS = (
+    ("2 m/s (straight and circle): within 10 cm",
+     lambda r: r["kind"] in KINDS and r["speed_mps"] == 2.0,
+     lambda r, p: (r[p + "touchdown_error_m"] if r[p + "touchdown_error_m"] is not None
+                   else 9) <= 0.10),
+    ("4.2 m/s (straight and circle): on the pad",
+     lambda r: r["kind"] in KINDS and r["speed_mps"] == 4.2,
+     lambda r, p: bool(r[p + "on_pad"])),
+    ("deck: contact under 1 m/s",
+     lambda r: r["kind"] == "deck",
+     lambda r, p: r[p + "landed"] and r[p + "contact_speed_mps"] is not None
+     and abs(r[p + "contact_speed_mps"]) <= 1.0),
+)
+
+
+def flights(baseline: bool) -> tuple[tuple[str, str], ...]:
+    return (("camera", ""),) + ((("truth-fed", "baseline_"),) if baseline else ())
+
+
+def targets(rows: list[dict], baseline: bool = True) -> list[dict]:
+    """Per target, strategy and flight: the trials that meet it out of those flown."""
+    out = []
+    for name, cell, test in TARGETS:
+        for strategy in sorted({r["strategy"] for r in rows}):
+            group = [r for r in rows if cell(r) and r["strategy"] == strategy]
+            if not group:
+                continue
+            for label, p in flights(baseline):
+                met = [r for r in group if test(r, p)]
+                out.append({"target": name, "strategy": strategy, "flight": label,
+                            "met": len(met), "trials": len(group),
+                            "seeds": sorted({r["seed"] for r in group}),
+                            "missed": sorted(f"{r['kind']} {r['speed_mps']:g} seed {r['seed']}"
+                                             for r in group if not test(r, p))})
+    return out
+
+
+def report_targets(found: list[dict]) -> None:
+    print("\n| target | strategy | flight | met | rate | missed |")
+    print("|---|---|---|---|---|---|")
+    for t in found:
+        print(f"| {t['target']} | {t['strategy']} | {t['flight']} | {t['met']}/{t['trials']} "
+              f"| {100 * t['met'] / t['trials']:.0f} % | {', '.join(t['missed']) or '-'} |")
+
+
+def parse_seeds(text: str) -> list[int]:
+    """``1-20`` or ``3,7,9`` (or both: ``1-5,9``)."""
+    seeds = []
+    for part in text.split(","):
+        a, _, b = part.partition("-")
+        seeds += list(range(int(a), int(b) + 1)) if b else [int(a)]
+    return seeds
+
+
+def commit() -> str:
+    try:
+        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
+                              text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "?"
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--trials", type=int, default=5, help="seeds per motion, speed, strategy")
     ap.add_argument("--first-seed", type=int, default=1)
+    ap.add_argument("--seeds", default=None,
+                    help="the seeds, e.g. 1-20 or 3,7,9 (instead of --trials/--first-seed)")
     ap.add_argument("--speeds", default=",".join(map(str, SPEEDS_MPS)))
-    ap.add_argument("--kinds", default="straight,circle,deck")
+    ap.add_argument("--kinds", default=",".join(KINDS), help="straight,circle")
+    ap.add_argument("--deck", action=argparse.BooleanOptionalAction, default=None,
+                    help="--deck: the deck alone; --no-deck: without it (default: with it)")
+    ap.add_argument("--deck-seeds", default=None, help="the deck's seeds (default --seeds)")
     ap.add_argument("--strategies", default=",".join(STRATEGIES))
+    ap.add_argument("--deck-strategies", default=None,
+                    help="the deck's strategies (default --strategies)")
     ap.add_argument("--autopilots", default="ardupilot")
     ap.add_argument("--camera-px", default=None, help="WxH render size (default the model's)")
     ap.add_argument("--filter", default="kf", help="the camera flights' filter (kf)")
     ap.add_argument("--jobs", type=int, default=1)
+    ap.add_argument("--json", action="store_true", help="a last line: the summary as JSON")
+    ap.add_argument("--rows", default=None, help="append each trial's row here (JSON lines)")
     args = ap.parse_args()
+    seeds = parse_seeds(args.seeds) if args.seeds else \
+        list(range(args.first_seed, args.first_seed + args.trials))
+    kinds = [k for k in args.kinds.split(",") if k and k != "deck"]
+    if args.deck:
+        kinds = ["deck"]
+    elif args.deck is None:
+        kinds.append("deck")
+    deck_seeds = parse_seeds(args.deck_seeds) if args.deck_seeds else seeds
+    strategies = args.strategies.split(",")
+    deck_strategies = args.deck_strategies.split(",") if args.deck_strategies else strategies
     cells = []
-    for kind in args.kinds.split(","):
-        speeds = [0.5] if kind == "deck" else [float(s) for s in args.speeds.split(",")]
-        for speed in speeds:
-            for strategy in args.strategies.split(","):
-                for autopilot in args.autopilots.split(","):
-                    for k in range(args.trials):
-                        cells.append(conditions(kind, speed, strategy, autopilot,
-                                                args.first_seed + k))
+    for seed in sorted(set(seeds) | set(deck_seeds)):  # seed by seed: a cut-short run is whole
+        for kind in kinds:
+            if seed not in (deck_seeds if kind == "deck" else seeds):
+                continue
+            speeds = [0.5] if kind == "deck" else [float(s) for s in args.speeds.split(",")]
+            for speed in speeds:
+                for strategy in (deck_strategies if kind == "deck" else strategies):
+                    for autopilot in args.autopilots.split(","):
+                        cells.append(conditions(kind, speed, strategy, autopilot, seed))
     tasks = [task(i, c, args.camera_px, args.filter) for i, c in enumerate(cells)]
     start = time.perf_counter()
     rows = []
     with ProcessPoolExecutor(args.jobs) as pool:
         for row in pool.map(_one, tasks):
             rows.append(row)
+            if args.rows:
+                with open(args.rows, "a") as f:
+                    f.write(json.dumps(row, default=str) + "\n")
             print(f"{row['kind']} {row['speed_mps']:g} m/s {row['strategy']} "
                   f"{row['autopilot']} seed {row['seed']} wind {row['wind_mps']:g}: camera "
                   f"{row['touchdown_error_m']} m on_pad {row['on_pad']} contact "
                   f"{row['contact_speed_mps']} ({row['outcome']}); truth-fed "
                   f"{row['baseline_touchdown_error_m']} m on_pad {row['baseline_on_pad']} "
-                  f"({row['wall_s']:.0f} s)", flush=True)
-    print(f"\n{len(rows)} trials in {time.perf_counter() - start:.0f} s\n")
+                  f"contact {row['baseline_contact_speed_mps']} ({row['wall_s']:.0f} s)",
+                  flush=True)
+    wall_s = time.perf_counter() - start
+    print(f"\n{len(rows)} trials in {wall_s:.0f} s\n")
     report(rows)
+    found = targets(rows)
+    report_targets(found)
+    if args.json:
+        print(json.dumps({"commit": commit(), "seeds": seeds, "kinds": kinds,
+                          "speeds_mps": [float(s) for s in args.speeds.split(",")],
+                          "strategies": strategies, "deck_seeds": deck_seeds,
+                          "deck_strategies": deck_strategies,
+                          "camera_px": args.camera_px, "filter": args.filter,
+                          "trials": len(rows), "wall_s": round(wall_s, 1), "targets": found,
+                          "rows": rows}, default=str))
 
 
 if __name__ == "__main__":

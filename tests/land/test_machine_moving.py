@@ -10,7 +10,8 @@ FAST = Limits(max_pad_speed_mps=3.0, max_pad_speed_why="WPNAV_SPEED 4 m/s less 1
               "the wind")
 FLYING = Observation(t_s=10.0, mode=GUIDED, armed=True, on_ground=False, height_m=4.0,
                      horizontal_error_m=0.1, target_age_s=0.05, camera_age_s=0.05,
-                     link_age_s=0.05, locked=True, sigma_m=0.05, pad_speed_mps=2.0)
+                     link_age_s=0.05, locked=True, sigma_m=0.05, pad_speed_mps=2.0,
+                     pad_moving=True)
 
 
 def _servo(limits=FAST):
@@ -61,15 +62,31 @@ def test_without_a_limit_or_a_pad_velocity_nothing_is_too_fast():
 
 
 def test_a_moving_pad_lost_low_climbs_and_searches_instead_of_landing_blind():
+    # the runner's verdict: last seen moving (at 2 m/s), through the loss
     lost = dict(height_m=0.6, target_age_s=2.0, horizontal_error_m=None, pad_speed_mps=None)
     m = _servo()
-    m.step(replace(FLYING, t_s=11.0, height_m=0.8))  # last seen moving at 2 m/s
+    m.step(replace(FLYING, t_s=11.0, height_m=0.8))
     events, actions = m.step(replace(FLYING, t_s=13.0, **lost))
     assert m.state == "hold" and "climb 1.0 m" in events[-1].reason
     assert any(a.kind == "hold" and a.climb_m == 1.0 for a in actions)
     # a still pad (its speed about 0) lost as low: the autopilot's LAND, as before
     m = _servo()
-    m.step(replace(FLYING, t_s=11.0, height_m=0.8, pad_speed_mps=0.05))
-    events, actions = m.step(replace(FLYING, t_s=13.0, **lost))
+    m.step(replace(FLYING, t_s=11.0, height_m=0.8, pad_speed_mps=0.05, pad_moving=False))
+    events, actions = m.step(replace(FLYING, t_s=13.0, **lost, pad_moving=False))
     assert m.state == "final" and "lands straight down (LAND)" in events[-1].reason
     assert any(a.kind == "set_mode" and a.mode == LAND for a in actions)
+
+
+def test_the_machine_takes_the_runners_verdict_on_moving_not_the_speed_it_is_told():
+    # one threshold (the controller's moving_mps, the runner's verdict): a pad estimated at
+    # 2 m/s the runner does not call moving (e.g. --servo moving_mps=5) is lost low as a still
+    # one, and vice versa
+    lost = dict(height_m=0.6, target_age_s=2.0, horizontal_error_m=None, pad_speed_mps=None)
+    m = _servo()
+    m.step(replace(FLYING, t_s=11.0, height_m=0.8, pad_moving=False))
+    m.step(replace(FLYING, t_s=13.0, **lost, pad_moving=False))
+    assert m.state == "final"
+    m = _servo()
+    m.step(replace(FLYING, t_s=11.0, height_m=0.8, pad_speed_mps=0.05))
+    m.step(replace(FLYING, t_s=13.0, **lost))
+    assert m.state == "hold"

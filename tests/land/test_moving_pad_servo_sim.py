@@ -45,14 +45,17 @@ def test_vl_land_sim_lands_on_a_pad_driving_at_1_mps(tmp_path):
     {"pad.motion.kind": "deck", "pad.motion.speed_mps": 0.5, "pad.motion.heave_m": 0.4},
 ], ids=["circle", "stop-go", "deck"])
 def test_each_motion_type_lands_on_the_pad(fly, motion):
-    summary, _ = fly({**WORLD, **motion}, strategy="servo", filter="kf", start_height_m=3.0)
+    summary, sink = fly({**WORLD, **motion}, strategy="servo", filter="kf", start_height_m=3.0)
     assert summary["landed"] and summary["on_pad"], summary
-    # stop-go on this seed: the servo commits to the touchdown 0.33 m up just as the pad drives
-    # off again (1 m/s^2), the fix goes stale in the last decimetres and the feet meet the pad
-    # 0.31 m behind its centre, on it. A known weakness (issue 22 is open): a pad driving off
-    # under a committed touchdown does not undo the commit yet.
-    limit_m = 0.4 if motion["pad.motion.kind"] == "stop-go" else 0.1
-    assert summary["touchdown_error_m"] < limit_m
+    assert summary["touchdown_error_m"] < 0.1
+    if motion["pad.motion.kind"] == "stop-go":
+        # on this seed the servo commits to the touchdown 0.33 m up just as the stopped pad
+        # drives off again (1 m/s^2), and the fix goes stale in the last decimetres: a
+        # committed descent came down 0.31 m behind its centre (then steered back at 1.5 m/s
+        # standing on it). The drive-off ends the commitment: up, after it, found, landed.
+        searched = [e for e in sink.events if "drove off from under the touchdown" in e.reason]
+        assert searched and any("re-acquired" in e.reason for e in sink.events
+                                if e.t_s > searched[0].t_s)
     assert summary["contact_speed_mps"] < 1.0  # the deck: not met on its way up
 
 

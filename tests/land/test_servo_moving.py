@@ -170,3 +170,82 @@ def test_a_lost_circling_pad_is_predicted_round_its_circle():
     # and a loss follows the turning velocity
     cmd = c.lost_command(seen + 1.0, 3.0, "target lost: hold and climb")
     np.testing.assert_allclose(cmd.velocity_ned_mps[:2], v_then[:2], atol=0.1)
+
+
+def _committed_over_a_still_pad(gear_height_m=0.0):
+    """A servo committed to the touchdown over a pad standing still (speed 0.05 m/s)."""
+    c = ServoController({"gear_height_m": gear_height_m, "kp_pos": 1.0})
+    c.step(_state(0.02, 0.0, 0.25, t=1.0, pad_v=(0.05, 0.0, 0.0)), _tel(x=5.0, t=1.0))
+    assert c.committed and not c.driven_off
+    return c
+
+
+def test_a_still_pad_driving_off_under_the_touchdown_ends_the_commitment_climbing_after_it():
+    c = _committed_over_a_still_pad()
+    # its velocity changes by 0.1 m/s: noise, still committed, on down
+    cmd = c.step(_state(0.02, 0.0, 0.24, t=1.1, pad_v=(0.15, 0.0, 0.0)), _tel(x=5.0, t=1.1))
+    assert c.committed and cmd.velocity_ned_mps[2] == ServoConfig().touchdown_mps
+    # 0.2 m/s faster 0.2 s after the commit: it drives off (1 m/s^2): up and after it
+    cmd = c.step(_state(0.03, 0.0, 0.24, t=1.2, pad_v=(0.25, 0.0, 0.0)), _tel(x=5.0, t=1.2))
+    assert not c.committed and c.driven_off
+    assert cmd.velocity_ned_mps[2] == -ServoConfig().max_descent_mps
+    assert cmd.velocity_ned_mps[0] > 0.25 and "drove off" in cmd.reason
+    np.testing.assert_allclose(c._drive_off_accel, [1.0, 0.0])
+    # not committed again while it is driven off, however centred and low
+    c.step(_state(0.0, 0.0, 0.2, t=1.3, pad_v=(0.35, 0.0, 0.0)), _tel(x=5.0, t=1.3))
+    assert not c.committed and c.driven_off
+
+
+def test_a_pad_driven_off_out_of_sight_is_chased_speeding_up_as_it_did_not_landed_on_blind():
+    c = _committed_over_a_still_pad()
+    c.step(_state(0.03, 0.0, 0.24, t=1.2, pad_v=(0.25, 0.0, 0.0)), _tel(x=5.0, t=1.2))
+    assert c.driven_off
+    # 0.5 s unseen: predicted at 0.25 + 1.0 * 0.5 m/s, 0.25 * 0.5 + 0.5 * 0.5^2 m on
+    np.testing.assert_allclose(c.predicted_pad_local_m(1.7), [5.03 + 0.125 + 0.125, 0.0])
+    cmd = c.lost_command(1.7, 0.3, "target lost: hold and climb", _tel(x=5.1, t=1.7))
+    np.testing.assert_allclose(cmd.velocity_ned_mps,
+                               [0.75 + 1.0 * (5.28 - 5.1), 0.0, -ServoConfig().max_descent_mps])
+    assert "drove off" in cmd.reason and "predicted path" in cmd.reason
+    # up at the final height: level, still after it
+    cmd = c.lost_command(1.7, 1.2, "target lost: hold and climb", _tel(x=5.1, t=1.7))
+    assert cmd.velocity_ned_mps[2] == 0.0
+    # the speeding up is predicted for at most DRIVE_OFF_S (3 s), then on at that speed
+    assert c._follow_velocity(1.2 + 10.0)[0] == pytest.approx(0.25 + 3.0)
+    # re-found over it and keeping up above the band: an ordinary landing on a moving pad
+    c.step(_state(0.05, 0.0, 1.0, t=3.0, pad_v=(2.0, 0.0, 0.0)), _tel(x=8.0, t=3.0))
+    assert not c.driven_off
+
+
+def test_a_pad_moving_at_the_commit_is_no_drive_off():
+    # committed on a pad moving at 2 m/s: its velocity's changes (a turn, braking) are the
+    # feed-forward's, the commitment holds
+    c = ServoController({"gear_height_m": 0.0})
+    c.step(_state(0.02, 0.0, 0.25, t=1.0), _tel(t=1.0))
+    assert c.committed
+    c.step(_state(0.02, 0.0, 0.24, t=1.1, pad_v=(1.5, 0.5, 0.0)), _tel(t=1.1))
+    assert c.committed and not c.driven_off
+
+
+def test_on_a_moving_pads_surface_it_never_steers_back():
+    c = ServoController({"gear_height_m": 0.0})
+    c.step(_state(0.02, 0.0, 0.25, t=1.0), _tel(t=1.0, vx=2.0))
+    cmd = c.step(_state(0.02, 0.0, 0.2, t=1.1), _tel(t=1.1, vx=2.0, vz=0.4))  # sinking
+    assert not c.on_surface and "touchdown band" in cmd.reason
+    # the feet on the pad (it stopped sinking), 0.3 m behind its centre, the pad pulling away:
+    # the command is the vehicle's own velocity (the surface's), no steering back, on down
+    for stale, t in ((0.0, 1.2), (0.3, 1.5)):
+        cmd = c.step(_state(0.3, 0.0, 0.1, t=t, stale=stale), _tel(x=0.1, t=t, vx=1.8))
+        np.testing.assert_allclose(cmd.velocity_ned_mps, [1.8, 0.0, ServoConfig().touchdown_mps])
+        assert "surface" in cmd.reason
+    cmd = c.lost_command(2.5, 0.1, "target lost: hold and climb", _tel(x=0.1, t=2.5, vx=1.5))
+    np.testing.assert_allclose(cmd.velocity_ned_mps, [1.5, 0.0, ServoConfig().touchdown_mps])
+
+
+def test_on_a_still_pad_the_touchdown_is_as_it_was():
+    # a pad never seen moving: no surface rule, the blind touchdown steers as before
+    c = ServoController({"gear_height_m": 0.0, "kp_pos": 1.0})
+    c.step(_state(0.02, 0.0, 0.25, t=1.0, pad_v=None), _tel(t=1.0))
+    c.step(_state(0.02, 0.0, 0.2, t=1.1, pad_v=None), _tel(t=1.1, vz=0.4))
+    cmd = c.lost_command(1.8, 0.1, "target lost: hold and climb", _tel(x=-0.1, t=1.8))
+    np.testing.assert_allclose(cmd.velocity_ned_mps, [0.12, 0.0, ServoConfig().touchdown_mps])
+    assert not c.on_surface and not c.driven_off

@@ -44,12 +44,11 @@ class Limits:
     mode_change_s: float = 2.0  # the autopilot has this long to enter a commanded mode
     # a moving pad: faster than this (what the vehicle can follow: its maximum horizontal
     # speed less a margin for the wind) for too_fast_s, vl gives up; with the servo a loss of
-    # a pad moving faster than pad_moving_mps climbs and searches along its path below 1 m too,
-    # and below moving_final_height_m the servo keeps descending along it
+    # a pad last seen moving (Observation.pad_moving) climbs and searches along its path
+    # below 1 m too, and below moving_final_height_m the servo keeps descending along it
     max_pad_speed_mps: float = math.inf
     max_pad_speed_why: str = ""  # where the limit comes from, for the reason
     too_fast_s: float = 1.0
-    pad_moving_mps: float = 0.3
     moving_final_height_m: float = 0.5  # a moving pad lost below this: on down along its path
 
 
@@ -68,6 +67,9 @@ class Observation:
     sigma_m: float | None = None
     rc_override: bool = False
     pad_speed_mps: float | None = None  # the pad's over ground, when the filter estimates it
+    # the pad was last seen moving (faster than the controller's moving_mps, vlcli.land's
+    # PAD_MOVING_MPS by default), or drove off from under the servo's touchdown: the runner's
+    pad_moving: bool = False
 
 
 @dataclass(frozen=True)
@@ -104,7 +106,6 @@ class Machine:
     _search_step_s: float = 0.0  # when search last climbed (or began)
     _told_to_land: bool = False  # --engage auto: the pilot was told to switch to LAND
     _too_fast_since_s: float | None = None
-    _pad_moving: bool = False  # the pad's last known speed is above pad_moving_mps
 
     def start(self, t_s: float, mode: int | None, reason: str) -> list[Event]:
         self._expected_mode = mode
@@ -257,7 +258,7 @@ class Machine:
 
         # approach, descend, final
         low = o.height_m is not None and o.height_m < L.final_height_m
-        moving = self._pad_moving and self.velocity
+        moving = o.pad_moving and self.velocity
         if problem is not None and moving and o.height_m is not None and \
                 o.height_m < L.moving_final_height_m:
             # a moving pad lost in the last half metre: vl's servo keeps descending along its
@@ -331,7 +332,6 @@ class Machine:
         L = self.limits
         if o.pad_speed_mps is None:
             return None
-        self._pad_moving = o.pad_speed_mps > L.pad_moving_mps
         if o.pad_speed_mps <= L.max_pad_speed_mps:
             self._too_fast_since_s = None
             return None

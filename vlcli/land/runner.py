@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from vlcli.errors import InputError, InternalError, PluginError, VlError
+from vlcli.land import PAD_MOVING_MPS
 from vlcli.land import autopilot as ap
 from vlcli.land import interrupt
 from vlcli.land import machine as sm
@@ -814,6 +815,7 @@ class Runner:
         obs = sm.Observation(
             t_s=vnow, mode=self._mode(), armed=tel.armed,
             pad_speed_mps=None if pad_v is None else float(math.hypot(*pad_v)),
+            pad_moving=self._moving(),
             on_ground=tel.landed_state == "ON_GROUND" if tel.landed is not None
             else not tel.armed,
             height_m=height, horizontal_error_m=state.horizontal_error_m if fresh else None,
@@ -857,17 +859,30 @@ class Runner:
                     # a moving pad lost: climb and search along its predicted path
                     self._hold_path = (self._pad_local_m, self._pad_velocity_xy,
                                        self._pad_seen_s, lp.z_m - action.climb_m)
-                    self._event("info", "the pad moves at {:.1f} m/s: searching along its "
-                                "predicted path".format(math.hypot(*self._pad_velocity_xy)),
-                                pad_velocity_ne_mps=[round(float(v), 3)
-                                                     for v in self._pad_velocity_xy])
+                    if self._driven_off():
+                        self._event("info", "the pad drove off from under the touchdown: "
+                                    "searching along its predicted path, speeding up as it "
+                                    "did")
+                    else:
+                        self._event("info", "the pad moves at {:.1f} m/s: searching along "
+                                    "its predicted path".format(
+                                        math.hypot(*self._pad_velocity_xy)),
+                                    pad_velocity_ne_mps=[round(float(v), 3)
+                                                         for v in self._pad_velocity_xy])
                 self._hold_sent_s = -math.inf
 
     def _moving(self) -> bool:
-        """The pad was last seen moving (its speed above the machine's pad_moving_mps)."""
+        """The pad was last seen moving (its speed above the controller's moving_mps, by
+        default PAD_MOVING_MPS), or driving off from under the servo's touchdown."""
         v = self._pad_velocity_xy
-        return v is not None and self._pad_local_m is not None and \
-            math.hypot(*v) > self.opt.limits.pad_moving_mps
+        threshold = getattr(self.controller, "moving_mps", PAD_MOVING_MPS)
+        return v is not None and self._pad_local_m is not None and (
+            math.hypot(*v) > threshold or self._driven_off())
+
+    def _driven_off(self) -> bool:
+        """The servo saw the pad drive off from under its touchdown (its prediction, speeding
+        up, is then the hold's path: the filter's last velocity lags it)."""
+        return bool(getattr(self.controller, "driven_off", False))
 
     def _predicted_hold(self, vnow: float) -> tuple[float, float, float]:
         """The hold target on a moving pad's predicted path now (at most hold_timeout_s
@@ -876,8 +891,12 @@ class Runner:
         PSC_POSXY_P, 1/s), so the target runs that far ahead for the vehicle to be over the
         pad."""
         (x, y), (vx, vy), t_seen, down = self._hold_path
-        dt = min(self.opt.limits.hold_timeout_s, max(0.0, vnow - t_seen)) + HOLD_LEAD_S
-        return (x + vx * dt, y + vy * dt, down)
+        t_ahead = min(self.opt.limits.hold_timeout_s, max(0.0, vnow - t_seen)) + HOLD_LEAD_S
+        if self._driven_off():
+            predicted = self.controller.predicted_pad_local_m(t_seen + t_ahead)
+            if predicted is not None:
+                return (float(predicted[0]), float(predicted[1]), down)
+        return (x + vx * t_ahead, y + vy * t_ahead, down)
 
     def _keep_up(self, tel, now: float) -> None:
         """Re-send a mode change the autopilot has not taken, and the hold target in GUIDED."""

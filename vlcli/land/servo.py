@@ -38,12 +38,15 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from vlcli.errors import InputError
+from vlcli.land import PAD_MOVING_MPS
 from vlcli.types import Command, TargetState
 
 LAWS = ("p", "pid")
 VELOCITY_KNOWN_VAR = 1e2  # (m/s)^2: a filter's velocity variance above this is "not estimated"
 MAX_TURN_RAD = math.pi / 2  # a lost pad's turn is predicted at most a quarter turn on
 TURN_MIN_SPEED_MPS = 1.0  # ... and only when it moves faster than this
+DRIVE_OFF_MAX_ACCEL_MPS2 = 3.0  # a pad driving off is predicted speeding up at most this hard
+DRIVE_OFF_S = 3.0  # ... for at most this long after it was last seen
 
 
 @dataclass(frozen=True)
@@ -87,11 +90,15 @@ class ServoConfig:
     # a moving pad (the filter's pad velocity over ground)
     max_ground_speed_mps: float = 10.0  # the whole horizontal command (the vehicle's limit)
     ff_max_sigma_mps: float = 0.5  # the pad's velocity is fed forward once this sure of it
-    moving_mps: float = 0.3  # faster than this the pad counts as moving (a loss follows it)
+    moving_mps: float = PAD_MOVING_MPS  # faster, the pad counts as moving (a loss follows it)
     moving_commit_s: float = 0.025  # a moving pad's touchdown band is wider by its speed x this
     rel_speed_mps: float = 0.3  # descend only while the speed relative to the pad is below
     rel_speed_slope: float = 0.15  # ... this plus this much per metre of height, m/s per m
     ff_lead_s: float = 0.6  # a turning or braking pad: its velocity this far ahead is fed
+    # a pad committed to standing still (slower than moving_mps) whose velocity then changes
+    # by more than this drives off: the commitment ends, the vehicle climbs back above the
+    # touchdown band chasing it, and comes down again keeping up
+    drive_off_mps: float = 0.15
     accel_window_s: float = 0.6  # ... its acceleration from this long of its velocity
     # a heaving deck
     deck_heave_m: float = 0.1  # half the swing of the pad's height that makes it a deck
@@ -154,6 +161,9 @@ def _clamp(v: np.ndarray, limit: float) -> np.ndarray:
     return v * (limit / n) if n > limit else v
 
 
+_ON_SURFACE = "on the pad's surface: no steering (its own velocity, the surface's), on down"
+
+
 def wrap_pi(a: float) -> float:
     return (a + math.pi) % (2 * math.pi) - math.pi
 
@@ -181,6 +191,19 @@ class ServoController:
         self._pad_accel = np.zeros(2)
         self._deck_down_m: float | None = None  # the pad's down over ground, smoothed
         self._last_deck = None  # the deck's last (down, top, heave, sinking)
+        self._commit_pad_v: np.ndarray | None = None  # a still pad's velocity at the commit
+        self._commit_t_s = 0.0  # ... and when
+        self._drive_off_accel = np.zeros(2)  # a pad driving off: its speeding up since then
+        self.driven_off = False  # the pad drove off under the commitment: climb and chase
+        self._seen_moving = False  # the pad moved (faster than moving_mps) in this landing
+        self._sinking = False  # the committed descent under way (sinking onto the pad)
+        self.on_surface = False  # ... and then stopped: the feet are on the pad's surface
+
+    @property
+    def moving_mps(self) -> float:
+        """Faster than this the pad counts as moving, for the runner and the state machine
+        too (one threshold)."""
+        return self.config.moving_mps
 
     def locked(self) -> bool:
         return self._fixes >= self.config.lock_fixes
@@ -204,21 +227,34 @@ class ServoController:
                 not self.deck_committed:
             self.committed = False
         follow = self._follow_velocity(t_s)
+        lp = getattr(telemetry, "local_position", None)
         if self.committed or self.deck_committed:
             v_xy = np.zeros(2) if follow is None else follow.copy()
-            lp = getattr(telemetry, "local_position", None)
             pad = self.predicted_pad_local_m(t_s)
             if lp is not None and pad is not None:
                 v_xy += _clamp(c.kp_pos * (pad - np.array([lp.x_m, lp.y_m])), c.max_speed_mps)
             sinking = 0.0 if self._pad_velocity is None else float(self._pad_velocity[2])
             down = c.touchdown_mps if not self.deck_committed else \
                 c.deck_touchdown_mps + max(0.0, sinking)
+            words = "touchdown, on down over where the pad was last seen" + (
+                " (moving: where it is now by its velocity)" if follow is not None else "")
+            if self._touching(lp, down):
+                v_xy, words = np.array([lp.vx_mps, lp.vy_mps]), _ON_SURFACE
             return Command("velocity", t_s, velocity_ned_mps=np.array(
                 [*_clamp(v_xy, c.max_ground_speed_mps), down]), yaw_rate_radps=0.0,
-                reason=reason.replace("hold and climb", "touchdown, on down over where the "
-                                      "pad was last seen" + (" (moving: where it is now by "
-                                                             "its velocity)" if follow is not
-                                                             None else "")))
+                reason=reason.replace("hold and climb", words))
+        if self.driven_off:
+            # the pad drove off under the touchdown and is out of sight: not down blind where
+            # it was, but up (the camera sees more) and after it, along its predicted path
+            v_xy = np.zeros(2) if follow is None else follow.copy()
+            pad = self.predicted_pad_local_m(t_s)
+            if lp is not None and pad is not None:
+                v_xy += _clamp(c.kp_pos * (pad - np.array([lp.x_m, lp.y_m])), c.max_speed_mps)
+            return Command("velocity", t_s, velocity_ned_mps=np.array(
+                [*_clamp(v_xy, c.max_ground_speed_mps), -self._drive_off_climb(
+                    height_m if height_m is not None else last)]), yaw_rate_radps=0.0,
+                reason=reason.replace("hold and climb", "the pad drove off under the "
+                                      "touchdown: climb and follow its predicted path"))
         if last is not None and last < c.final_height_m:
             v_xy = np.zeros(2) if follow is None else follow
             return Command("velocity", t_s, velocity_ned_mps=np.array(
@@ -236,9 +272,13 @@ class ServoController:
 
     def _follow_velocity(self, t_s: float | None = None) -> np.ndarray | None:
         """A moving pad's horizontal velocity at ``t_s`` as predicted from when it was last
-        seen (its last velocity, turned at its last turn rate: a truck on a circle), None for
-        a still one (or without an estimate): what a loss follows."""
+        seen (its last velocity, turned at its last turn rate: a truck on a circle; one
+        driving off from under the touchdown speeding up as it did, for at most DRIVE_OFF_S),
+        None for a still one (or without an estimate): what a loss follows."""
         v = self._pad_velocity
+        if v is not None and self.driven_off:
+            return _clamp(v[:2] + self._drive_off_accel * min(DRIVE_OFF_S, self._blind_s(t_s)),
+                          self.config.max_ground_speed_mps)
         if v is None or float(np.hypot(v[0], v[1])) < self.config.moving_mps:
             return None
         v = _clamp(np.array(v[:2], dtype=float), self.config.max_ground_speed_mps)
@@ -265,6 +305,12 @@ class ServoController:
         a quarter turn, then straight on) when it moves."""
         if self._pad_local_m is None:
             return None
+        if self.driven_off and self._pad_velocity is not None:
+            dt = self._blind_s(t_s)
+            tau = min(dt, DRIVE_OFF_S)  # speeding up this long, then on at that speed
+            return self._pad_local_m + _clamp(self._pad_velocity[:2], self.config.
+                                              max_ground_speed_mps) * dt + \
+                self._drive_off_accel * (0.5 * tau * tau + tau * (dt - tau))
         v0 = self._follow_velocity()
         if v0 is None or self._pad_seen_t_s is None:
             return self._pad_local_m.copy()
@@ -292,12 +338,13 @@ class ServoController:
         lp = getattr(telemetry, "local_position", None)
         reason = ""
         pad = self.predicted_pad_local_m(state.t_s)
-        if (self.committed or self.deck_committed) and state.stale_s > 0.0 and lp is not None \
-                and pad is not None:
+        if (self.committed or self.deck_committed or self.driven_off) and state.stale_s > 0.0 \
+                and lp is not None and pad is not None:
             # a stale fix in the touchdown band: the pad from the autopilot's odometry
             p = np.array([*(pad - np.array([lp.x_m, lp.y_m])), p[2]])
-            reason = f"touchdown band: fix {state.stale_s:.2f} s old, on down over where the " \
-                "pad was last seen"
+            reason = f"the pad drove off: fix {state.stale_s:.2f} s old, chasing its " \
+                "predicted path" if self.driven_off else f"touchdown band: fix " \
+                f"{state.stale_s:.2f} s old, on down over where the pad was last seen"
         height = float(p[2]) - c.gear_height_m
         self._last_height_m = height
         error = float(math.hypot(p[0], p[1]))
@@ -307,22 +354,40 @@ class ServoController:
         dt = 0.0 if self._last_t_s is None else min(0.5, max(0.0, state.t_s - self._last_t_s))
         self._last_t_s = state.t_s
         ff = self._feed_forward(state)
+        if ff is not None and self.driven_off and state.stale_s > 0.0:
+            ff = np.array([*self._follow_velocity(state.t_s), ff[2]])  # speeding up, unseen
         if c.law == "p":
             v_xy = c.kp * p[:2]
         else:
             v_xy = self._cascade(p[:2], self._vehicle_velocity(state, telemetry, ff), dt)
         v_xy = _clamp(v_xy, c.max_speed_mps)
         if ff is not None:
-            lead = self._pad_turn(state) * c.ff_lead_s  # where its velocity is heading
+            accel = self._pad_turn(state)
+            if self.driven_off:  # speeding up from a standstill: led by it from the start
+                accel = self._pad_accel
+            lead = accel * c.ff_lead_s  # where its velocity is heading
             v_xy = _clamp(v_xy + ff[:2] + lead, c.max_ground_speed_mps)
         rel_speed = self._relative_speed(state, ff)
         deck = None if ff is None else self._deck_state(state, p, telemetry)
         if height > c.commit_height_m + 0.1 and not self.deck_committed:
             self.committed = False  # back above the band (a hold climbed)
+            if self.driven_off and state.stale_s == 0.0 and rel_speed is not None and \
+                    rel_speed < c.rel_speed_mps and error < self.allowed_radius_m(height):
+                self.driven_off = False  # over it again and keeping up: down as on any pad
         elif deck is None and height < c.commit_height_m and error < self._commit_radius_m() \
-                and (rel_speed is None or rel_speed < c.rel_speed_mps):
+                and (rel_speed is None or rel_speed < c.rel_speed_mps) and not self.driven_off:
+            if not self.committed:
+                self._commit_pad_v = None if ff is None or self._follow_velocity() is not None \
+                    else ff[:2].copy()
+                self._commit_t_s = state.t_s
             self.committed = True
-        if deck is not None and not self.committed:
+        self._track_drive_off(state, ff)
+        if not (self.committed or self.deck_committed):
+            self._sinking = self.on_surface = False
+        if self.driven_off:
+            v_down = -self._drive_off_climb(height)
+            reason = reason or "the pad drove off under the touchdown: climb and chase it"
+        elif deck is not None and not self.committed:
             v_down, reason = self._deck_descent(height, error, rel_speed, deck, ff)
         elif self.committed:
             v_down = c.touchdown_mps
@@ -334,11 +399,51 @@ class ServoController:
                 if v_down == 0.0 and error < self.allowed_radius_m(height):
                     reason = f"not keeping up with the pad ({rel_speed:.2f} m/s relative): " \
                         "no descent"
+        if (self.committed or self.deck_committed) and self._touching(lp, v_down):
+            v_xy, reason = np.array([lp.vx_mps, lp.vy_mps]), _ON_SURFACE
         return Command("velocity", state.t_s,
                        velocity_ned_mps=np.array([v_xy[0], v_xy[1], v_down]),
                        yaw_rate_radps=self._yaw_rate(state, telemetry), reason=reason)
 
     # --- a moving pad ---
+
+    def _track_drive_off(self, state: TargetState, ff: np.ndarray | None) -> None:
+        """A pad committed to as still (its speed under ``moving_mps``) whose fresh velocity
+        estimate has since changed by more than ``drive_off_mps`` drives off (or is pushed)
+        from under the touchdown: a committed descent would land where it was. The commitment
+        ends, and its speeding up since the commit (the filter's velocity lags it) is kept for
+        the chase: unseen, the pad is predicted speeding up so."""
+        if self._commit_pad_v is None or ff is None or state.stale_s > 0.0 or \
+                not (self.committed or self.driven_off):
+            return
+        change = ff[:2] - self._commit_pad_v
+        if self.committed and float(np.hypot(*change)) > self.config.drive_off_mps:
+            self.committed, self.driven_off, self._seen_moving = False, True, True
+        if self.driven_off:
+            self._drive_off_accel = _clamp(change / max(0.1, state.t_s - self._commit_t_s),
+                                           DRIVE_OFF_MAX_ACCEL_MPS2)
+
+    def _drive_off_climb(self, height_m: float | None) -> float:
+        """The climb after the pad drove off: fast, to ``final_height_m`` (the camera sees
+        more of the ground), then level."""
+        c = self.config
+        return c.max_descent_mps if height_m is None or height_m < c.final_height_m else 0.0
+
+    def _touching(self, lp, down_mps: float) -> bool:
+        """Under the committed descent, once the pad has been seen moving: the vehicle sank
+        (at half the commanded rate, relative to the pad's own vertical motion) and then
+        stopped sinking (under a tenth of it): its feet are on the pad. From then on its
+        horizontal command is its own velocity (the surface's): it never steers back over
+        the centre while standing on a moving deck. A still pad's landing is left as it was."""
+        if lp is None or not self._seen_moving or down_mps <= 0.0:
+            return False
+        pad_down = 0.0 if self._pad_velocity is None else float(self._pad_velocity[2])
+        sink = float(lp.vz_mps) - pad_down
+        if sink >= 0.5 * down_mps:
+            self._sinking = True
+        elif self._sinking and sink < 0.1 * down_mps:
+            self.on_surface = True
+        return self.on_surface
 
     def _commit_radius_m(self) -> float:
         """The touchdown band's radius: a moving pad's is wider by ``moving_commit_s`` times
@@ -360,6 +465,7 @@ class ServoController:
             return None
         if state.stale_s == 0.0:
             self._pad_velocity = v.copy()
+            self._seen_moving |= float(np.hypot(v[0], v[1])) >= self.config.moving_mps
         return v
 
     def _pad_turn(self, state: TargetState) -> np.ndarray:

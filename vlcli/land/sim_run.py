@@ -106,14 +106,29 @@ def land_sim(scenario: Scenario, sinks, *, speedup: float = math.inf, start_heig
     return _summary(scenario, result, runner, truth, sinks)
 
 
+BOUNCE_S = 0.5  # a contact this soon after the one before is that touchdown's bounce
+
+
+def _last_touchdown(touchdowns: list[dict]) -> int:
+    """The index of the last touchdown's first contact. The contacts that follow a contact
+    within BOUNCE_S are its bounces: the vehicle lifted off its surface by the thrust still
+    spinning down (a hop of a simulator step or a few) and met it again at about 0 m/s, which
+    is no touchdown's contact speed."""
+    i = len(touchdowns) - 1
+    while i > 0 and "t_s" in touchdowns[i] and "t_s" in touchdowns[i - 1] and \
+            touchdowns[i]["t_s"] - touchdowns[i - 1]["t_s"] < BOUNCE_S:
+        i -= 1
+    return i
+
+
 def _summary(scenario: Scenario, result, runner, truth: dict, sinks) -> dict:
     """The run's summary against the simulator's truth, reported as the last event; with the
     simulator's own events."""
     touchdowns = truth["touchdowns"]
     error = offset = None
     on_pad = contact_mps = None
-    if touchdowns:  # the last contact: a gust during take-off may have touched down first
-        last = touchdowns[-1]
+    if touchdowns:  # the last touchdown: a gust during take-off may have touched down first
+        last = touchdowns[_last_touchdown(touchdowns)]
         if "offset_ne_m" in last:  # against the pad where it was at that first contact
             offset = np.array(last["offset_ne_m"])
             on_pad, contact_mps = last["on_pad"], last["contact_speed_mps"]

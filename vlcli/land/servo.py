@@ -20,11 +20,14 @@ laws correct the position relative to the pad on top of it, at most ``max_speed_
 whole at most ``max_ground_speed_mps``); the descent runs only while the vehicle keeps up (its
 speed relative to the pad under ``rel_speed_mps`` widening by ``rel_speed_slope`` per metre of
 height); a lost pad is followed along its predicted path (its last position and velocity)
-while the vehicle climbs. A heaving deck (the pad's height over ground swinging by more than
-``deck_heave_m`` within ``deck_window_s``): the vehicle waits ``deck_wait_m`` above the deck's
-highest point, riding its heave, until the deck has just passed that top and starts down, then
-commits and descends at ``deck_touchdown_mps`` relative to the deck, so that it never meets
-the deck on its way up.
+while the vehicle climbs; a pad that drives off from under a touchdown committed to while it
+stood still ends the commitment (a committed descent would land where it was): the vehicle
+climbs and chases it, predicted speeding up as it did, and lands once over it again; on a
+moving pad's surface the vehicle never steers back over the centre. A heaving deck (the pad's
+height over ground swinging by more than ``deck_heave_m`` within ``deck_window_s``): the
+vehicle waits ``deck_wait_m`` above the deck's highest point, riding its heave, until the deck
+has just passed that top and starts down, then commits and descends at
+``deck_touchdown_mps`` relative to the deck, so that it never meets the deck on its way up.
 
 Signs: ``state.position_ned_m`` is the pad minus the vehicle, so the vehicle flies along it.
 """
@@ -95,11 +98,11 @@ class ServoConfig:
     rel_speed_mps: float = 0.3  # descend only while the speed relative to the pad is below
     rel_speed_slope: float = 0.15  # ... this plus this much per metre of height, m/s per m
     ff_lead_s: float = 0.6  # a turning or braking pad: its velocity this far ahead is fed
-    # a pad committed to standing still (slower than moving_mps) whose velocity then changes
-    # by more than this drives off: the commitment ends, the vehicle climbs back above the
-    # touchdown band chasing it, and comes down again keeping up
-    drive_off_mps: float = 0.15
     accel_window_s: float = 0.6  # ... its acceleration from this long of its velocity
+    # a pad committed to standing still (slower than moving_mps) whose velocity then changes
+    # by more than this drives off: the commitment ends, the vehicle climbs (to
+    # final_height_m) chasing it, and comes down again once over it and keeping up
+    drive_off_mps: float = 0.15
     # a heaving deck
     deck_heave_m: float = 0.1  # half the swing of the pad's height that makes it a deck
     deck_window_s: float = 10.0  # the deck's swing is measured over this long

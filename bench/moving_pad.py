@@ -135,8 +135,15 @@ def flights(baseline: bool) -> tuple[tuple[str, str], ...]:
     return (("camera", ""),) + ((("truth-fed", "baseline_"),) if baseline else ())
 
 
+def no_takeoff(r: dict, p: str) -> bool:
+    """The flight never got to land: the take-off did not reach its height (a deck heaving
+    under a vehicle taking off in strong wind), vl gave the vehicle back before the landing."""
+    return str(r.get(p + "outcome") or "").startswith("the vehicle did not reach")
+
+
 def targets(rows: list[dict], baseline: bool = True) -> list[dict]:
-    """Per target, strategy and flight: the trials that meet it out of those flown."""
+    """Per target, strategy and flight: the trials that meet it out of those flown (a take-off
+    that failed is no landing: counted apart)."""
     out = []
     for name, cell, test in TARGETS:
         for strategy in sorted({r["strategy"] for r in rows}):
@@ -144,21 +151,26 @@ def targets(rows: list[dict], baseline: bool = True) -> list[dict]:
             if not group:
                 continue
             for label, p in flights(baseline):
-                met = [r for r in group if test(r, p)]
+                flown = [r for r in group if not no_takeoff(r, p)]
+                met = [r for r in flown if test(r, p)]
                 out.append({"target": name, "strategy": strategy, "flight": label,
-                            "met": len(met), "trials": len(group),
+                            "met": len(met), "trials": len(flown),
                             "seeds": sorted({r["seed"] for r in group}),
                             "missed": sorted(f"{r['kind']} {r['speed_mps']:g} seed {r['seed']}"
-                                             for r in group if not test(r, p))})
+                                             for r in flown if not test(r, p)),
+                            "no_takeoff": sorted(r["seed"] for r in group
+                                                 if no_takeoff(r, p))})
     return out
 
 
 def report_targets(found: list[dict]) -> None:
-    print("\n| target | strategy | flight | met | rate | missed |")
-    print("|---|---|---|---|---|---|")
+    print("\n| target | strategy | flight | met | rate | missed | take-off failed (seeds) |")
+    print("|---|---|---|---|---|---|---|")
     for t in found:
+        rate = f"{100 * t['met'] / t['trials']:.0f} %" if t["trials"] else "-"
         print(f"| {t['target']} | {t['strategy']} | {t['flight']} | {t['met']}/{t['trials']} "
-              f"| {100 * t['met'] / t['trials']:.0f} % | {', '.join(t['missed']) or '-'} |")
+              f"| {rate} | {', '.join(t['missed']) or '-'} | "
+              f"{', '.join(map(str, t['no_takeoff'])) or '-'} |")
 
 
 def parse_seeds(text: str) -> list[int]:
@@ -198,7 +210,18 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--json", action="store_true", help="a last line: the summary as JSON")
     ap.add_argument("--rows", default=None, help="append each trial's row here (JSON lines)")
+    ap.add_argument("--from-rows", default=None,
+                    help="fly nothing: the tables of the rows in this file (--rows's)")
     args = ap.parse_args()
+    if args.from_rows:
+        with open(args.from_rows) as f:
+            rows = [json.loads(line) for line in f if line.strip()]
+        report(rows)
+        found = targets(rows)
+        report_targets(found)
+        if args.json:
+            print(json.dumps({"trials": len(rows), "targets": found}, default=str))
+        return
     seeds = parse_seeds(args.seeds) if args.seeds else \
         list(range(args.first_seed, args.first_seed + args.trials))
     kinds = [k for k in args.kinds.split(",") if k and k != "deck"]

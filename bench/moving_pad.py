@@ -156,8 +156,10 @@ def targets(rows: list[dict], baseline: bool = True) -> list[dict]:
                 out.append({"target": name, "strategy": strategy, "flight": label,
                             "met": len(met), "trials": len(flown),
                             "seeds": sorted({r["seed"] for r in group}),
-                            "missed": sorted(f"{r['kind']} {r['speed_mps']:g} seed {r['seed']}"
-                                             for r in flown if not test(r, p)),
+                            "missed": [f"{r['kind']} {r['speed_mps']:g} seed {r['seed']}"
+                                       for r in sorted(flown, key=lambda r: (
+                                           r["kind"], r["speed_mps"], r["seed"]))
+                                       if not test(r, p)],
                             "no_takeoff": sorted(r["seed"] for r in group
                                                  if no_takeoff(r, p))})
     return out
@@ -243,6 +245,7 @@ def main() -> None:
                     for autopilot in args.autopilots.split(","):
                         cells.append(conditions(kind, speed, strategy, autopilot, seed))
     tasks = [task(i, c, args.camera_px, args.filter) for i, c in enumerate(cells)]
+    flown_at = commit()  # the code the workers import now (HEAD may move during the run)
     start = time.perf_counter()
     rows = []
     with ProcessPoolExecutor(args.jobs) as pool:
@@ -264,13 +267,13 @@ def main() -> None:
     found = targets(rows)
     report_targets(found)
     if args.json:
-        print(json.dumps({"commit": commit(), "seeds": seeds, "kinds": kinds,
+        print(json.dumps({"commit": flown_at, "seeds": seeds, "kinds": kinds,
                           "speeds_mps": [float(s) for s in args.speeds.split(",")],
                           "strategies": strategies, "deck_seeds": deck_seeds,
                           "deck_strategies": deck_strategies,
                           "camera_px": args.camera_px, "filter": args.filter,
-                          "trials": len(rows), "wall_s": round(wall_s, 1), "targets": found,
-                          "rows": rows}, default=str))
+                          "trials": len(rows), "wall_s": round(wall_s, 1), "targets": found},
+                         default=str))
 
 
 if __name__ == "__main__":

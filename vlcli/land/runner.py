@@ -889,11 +889,14 @@ class Runner:
         ahead of when it was last seen), led by HOLD_LEAD_S: a position controller follows a
         moving target behind it by its speed over its position gain (ArduPilot's
         PSC_POSXY_P, 1/s), so the target runs that far ahead for the vehicle to be over the
-        pad."""
+        pad. The servo predicts the path (turning, speeding up as the pad was; docs/land.md)
+        and the target runs its view_lead_s further ahead (a leaning vehicle's camera looks
+        back); otherwise a straight line at the pad's last velocity."""
         (x, y), (vx, vy), t_seen, down = self._hold_path
         t_ahead = min(self.opt.limits.hold_timeout_s, max(0.0, vnow - t_seen)) + HOLD_LEAD_S
-        if self._driven_off():
-            predicted = self.controller.predicted_pad_local_m(t_seen + t_ahead)
+        if getattr(self.controller, "follows_pad", lambda: False)():
+            lead = 0.0 if self._driven_off() else self.controller.view_lead_s
+            predicted = self.controller.predicted_pad_local_m(t_seen + t_ahead + lead)
             if predicted is not None:
                 return (float(predicted[0]), float(predicted[1]), down)
         return (x + vx * t_ahead, y + vy * t_ahead, down)

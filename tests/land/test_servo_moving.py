@@ -178,23 +178,53 @@ def test_a_lost_circling_pad_is_predicted_round_its_circle():
     np.testing.assert_allclose(cmd.velocity_ned_mps[:2], v_then[:2], atol=0.1)
 
 
-def test_a_lost_circling_pad_is_predicted_round_its_circle_for_a_quarter_turn():
-    """Lost 3.5 s on a 10 m circle at 4 m/s (0.4 rad/s, 80 degrees): still on the circle,
-    where the straight line at its last velocity is 6 m off."""
-    r, speed = 10.0, 4.0
-    w = speed / r
+def _circling(seen_s: float, r=10.0, speed=4.0, clockwise=True):
+    """A servo that saw a pad circling (radius ``r``, ``speed``) for ``seen_s``, then lost it;
+    and the pad's position at a time."""
+    w = (1 if clockwise else -1) * speed / r
+
+    def pad(t):
+        return np.array([r * math.sin(abs(w) * t), np.sign(w) * r * (1 - math.cos(w * t))])
+
     c = ServoController({"gear_height_m": 0.0})
-    for k in range(61):
+    for k in range(round(seen_s * 30) + 1):
         t = k / 30
-        n, e = r * math.sin(w * t), r * (1 - math.cos(w * t))
         v = np.array([speed * math.cos(w * t), speed * math.sin(w * t), 0.0])
+        (n, e) = pad(t)
         c.step(_state(0.0, 0.0, 2.0, t=t, pad_v=v), _tel(x=n, y=e, z=-2.0, vx=v[0], vy=v[1],
                                                          t=t))
-    later = 2.0 + 3.5
-    truth = np.array([r * math.sin(w * later), r * (1 - math.cos(w * later))])
-    straight = np.array([r * math.sin(w * 2), r * (1 - math.cos(w * 2))]) + v[:2] * 3.5
-    assert np.hypot(*(straight - truth)) > 5.0
-    assert np.hypot(*(c.predicted_pad_local_m(later) - truth)) < 0.15
+    return c, pad
+
+
+@pytest.mark.parametrize("clockwise", [True, False])
+def test_a_pad_seen_circling_is_predicted_round_its_circle_as_long_as_it_was_seen_turning(
+        clockwise):
+    """The circle misses (issue 22): a pad seen 8 s on a 10 m circle at 4 m/s (0.4 rad/s) is
+    predicted round it for 8 s blind (3.2 rad: past the quarter turn the prediction used to
+    stop at, where it was 9 m off, and the straight line at its last velocity 20 m off)."""
+    c, pad = _circling(8.0, clockwise=clockwise)
+    seen, later = 8.0, 8.0 + 7.5
+    truth = pad(later)
+    straight = pad(seen) + np.array([math.cos(3.2), (1 if clockwise else -1) * math.sin(3.2)]) \
+        * 4.0 * 7.5
+    assert np.hypot(*(straight - truth)) > 15.0
+    assert np.hypot(*(c.predicted_pad_local_m(later) - truth)) < 0.6
+    v = c.lost_command(later, 3.0, "target lost: hold and climb").velocity_ned_mps[:2]
+    w = (1 if clockwise else -1) * 0.4
+    np.testing.assert_allclose(v, [4 * math.cos(w * later), 4 * math.sin(w * later)], atol=0.2)
+
+
+def test_a_brief_turn_is_predicted_only_as_far_as_it_was_seen():
+    """A pad seen turning only 1 s (a lane change, a noisy estimate) is not predicted round
+    a circle: the turn goes on at most as far as it had gone, then straight."""
+    c, pad = _circling(1.0)
+    a = c.predicted_pad_local_m(1.0 + 6.0) - c.predicted_pad_local_m(1.0 + 5.0)
+    b = c.predicted_pad_local_m(1.0 + 10.0) - c.predicted_pad_local_m(1.0 + 9.0)
+    np.testing.assert_allclose(a, b, atol=1e-9)  # straight on by then
+    # heading 0.4 rad when lost; on by at most the 0.4 rad it was seen turning (a quarter
+    # turn on, as before, would be 1.97)
+    heading = math.atan2(a[1], a[0])
+    assert 0.4 + 0.1 < heading < 0.8 + 0.02
 
 
 def _speeding_up(accel_mps2=1.0, top_mps=4.2, v0_mps=2.2):

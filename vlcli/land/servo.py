@@ -46,7 +46,10 @@ from vlcli.types import Command, TargetState
 
 LAWS = ("p", "pid")
 VELOCITY_KNOWN_VAR = 1e2  # (m/s)^2: a filter's velocity variance above this is "not estimated"
-MAX_TURN_RAD = math.pi / 2  # a lost pad's turn is predicted at most a quarter turn on
+# a lost pad's turn is predicted on for as long as it had been seen turning (one way, faster
+# than TURN_SEEN_RADPS: a truck on a circle, not a lane change), at most a full turn
+MAX_TURN_RAD = 2 * math.pi
+TURN_SEEN_RADPS = 0.05
 TURN_MIN_SPEED_MPS = 1.0  # ... and only when it moves faster than this
 DRIVE_OFF_MAX_ACCEL_MPS2 = 3.0  # a pad driving off is predicted speeding up at most this hard
 DRIVE_OFF_S = 3.0  # ... for at most this long after it was last seen
@@ -201,6 +204,8 @@ class ServoController:
         self._pad_velocities: deque[tuple[float, np.ndarray]] = deque()  # (t, v_xy)
         self._pad_accel = np.zeros(2)
         self._pad_speed_rate = 0.0  # m/s^2: how fast its speed changes (speeding up, braking)
+        self._turning_since: tuple[float, float] | None = None  # (t, sign) seen turning since
+        self._turn_seen_s = 0.0  # ... this long, when last seen
         self._deck_down_m: float | None = None  # the pad's down over ground, smoothed
         self._last_deck = None  # the deck's last (down, top, heave, sinking)
         self._commit_pad_v: np.ndarray | None = None  # a still pad's velocity at the commit
@@ -299,17 +304,34 @@ class ServoController:
 
     def _path_velocities(self, blind_s: np.ndarray) -> np.ndarray:
         """A lost moving pad's predicted velocities (n, 2) ``blind_s`` after it was last
-        seen: its last velocity turned at its last turn rate (at most MAX_TURN_RAD), its speed
+        seen: its last velocity turned at its last turn rate (as far as _max_turn_rad), its speed
         changing as it was along it (speeding up, braking) for at most SPEED_UP_S, within 0
         and ``max_ground_speed_mps``."""
         c = self.config
         v = _clamp(np.array(self._pad_velocity[:2], dtype=float), c.max_ground_speed_mps)
         speed = float(np.hypot(*v))
-        theta = np.clip(self._turn_rate() * blind_s, -MAX_TURN_RAD, MAX_TURN_RAD)
+        most = self._max_turn_rad()
+        theta = np.clip(self._turn_rate() * blind_s, -most, most)
         now = np.clip(speed + self._speed_rate() * np.minimum(blind_s, SPEED_UP_S), 0.0,
                       c.max_ground_speed_mps) / speed
         cos, sin = np.cos(theta) * now, np.sin(theta) * now
         return np.stack([cos * v[0] - sin * v[1], sin * v[0] + cos * v[1]], axis=1)
+
+    def _track_turning(self, t_s: float) -> None:
+        """How long the pad has been seen turning one way (its turn rate above
+        TURN_SEEN_RADPS): a lost pad's turn is predicted on that long at most."""
+        w = self._turn_rate()
+        sign = math.copysign(1.0, w)
+        if abs(w) < TURN_SEEN_RADPS:
+            self._turning_since = None
+        elif self._turning_since is None or self._turning_since[1] != sign:
+            self._turning_since = (t_s, sign)
+        self._turn_seen_s = 0.0 if self._turning_since is None else t_s - self._turning_since[0]
+
+    def _max_turn_rad(self) -> float:
+        """The most a lost pad is predicted to turn: as much as it turned while seen turning
+        (at its last rate), at most MAX_TURN_RAD."""
+        return min(MAX_TURN_RAD, abs(self._turn_rate()) * self._turn_seen_s)
 
     def _speed_rate(self) -> float:
         """How fast the pad's speed was changing (m/s^2) when last seen; 0 when slow (its
@@ -343,8 +365,9 @@ class ServoController:
 
     def predicted_pad_local_m(self, t_s: float) -> np.ndarray | None:
         """Where the pad is at ``t_s`` in the autopilot's local frame (north, east): where it
-        was last seen, moved on along its last velocity turning at its last turn rate (at most
-        a quarter turn, then straight on) when it moves."""
+        was last seen, moved on along its last velocity turning at its last turn rate (for as
+        long as it had been seen turning, at most a full turn) and speeding up (or braking) as
+        it was (for SPEED_UP_S), then straight on, when it moves."""
         if self._pad_local_m is None:
             return None
         if self.driven_off and self._pad_velocity is not None:
@@ -357,7 +380,8 @@ class ServoController:
             return self._pad_local_m.copy()
         dt, w = self._blind_s(t_s), self._turn_rate()
         # the path changes (turns, speeds up) this long, then goes straight on at one speed
-        changing = min(dt, max(SPEED_UP_S, MAX_TURN_RAD / abs(w) if abs(w) > 1e-6 else 0.0))
+        changing = min(dt, max(SPEED_UP_S, self._max_turn_rad() / abs(w) if abs(w) > 1e-6
+                               else 0.0))
         n = max(1, math.ceil(changing / PATH_STEP_S))
         v = self._path_velocities(np.linspace(0.0, changing, n + 1))
         bent = (0.5 * (v[0] + v[-1]) + v[1:-1].sum(axis=0)) * (changing / n)  # trapezoids
@@ -531,6 +555,7 @@ class ServoController:
         # along the velocity: no speeding up)
         self._pad_speed_rate = (float(np.hypot(*v[:2])) - float(np.hypot(*v0))) / \
             (state.t_s - t0)
+        self._track_turning(state.t_s)
         if float(np.hypot(*v[:2])) < c.moving_mps:
             return np.zeros(2)
         return self._pad_accel

@@ -857,8 +857,12 @@ class Runner:
                     self._hold_target = (*self._pad_local_m, lp.z_m - action.climb_m)
                 if self._moving() and action.climb_m > 0 and self.machine.state == sm.HOLD:
                     # a moving pad lost: climb and search along its predicted path
+                    # at least MOVING_SEARCH_HEIGHT_M up: the prediction is metres out after
+                    # seconds blind, and the camera sees more of the ground up there
+                    down = max(-self.opt.limits.max_hold_height_m,
+                               min(lp.z_m - action.climb_m, -MOVING_SEARCH_HEIGHT_M))
                     self._hold_path = (self._pad_local_m, self._pad_velocity_xy,
-                                       self._pad_seen_s, lp.z_m - action.climb_m)
+                                       self._pad_seen_s, down)
                     if self._driven_off():
                         self._event("info", "the pad drove off from under the touchdown: "
                                     "searching along its predicted path, speeding up as it "
@@ -973,6 +977,7 @@ class Runner:
 VELOCITY_MAX_AGE_S = 0.5  # LOCAL_POSITION_NED comes at 20 Hz: older, it no longer says
 PAD_VELOCITY_MAX_SIGMA_MPS = 0.5  # a pad velocity less sure than this is not acted on
 HOLD_LEAD_S = 1.0  # 1 / PSC_POSXY_P (ArduPilot's default 1/s; PX4's MPC_XY_P is 0.95)
+MOVING_SEARCH_HEIGHT_M = 3.5  # a moving pad's search flies at least this high (local frame)
 
 
 def _pad_velocity_xy(state) -> tuple[float, float] | None:

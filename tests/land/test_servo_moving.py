@@ -77,15 +77,9 @@ def test_no_descent_while_not_keeping_up_with_the_pad():
 def test_a_lost_moving_pad_is_followed_along_its_predicted_path_while_climbing():
     c = ServoController()
     c.step(_state(0.1, 0.0, 3.0, pad_v=(2.0, 1.0, 0.0)), _tel())
-    # 0.8 s blind the pad is predicted at (0.1, 0) + (2, 1) x (0.8 + VIEW_LEAD_S 0.25) ahead:
-    # the vehicle 0.5 m behind that closes in at kp_pos on top of the pad's velocity
-    ahead = np.array([0.1, 0.0]) + np.array([2.0, 1.0]) * 1.05
-    cmd = c.step(_state(0.1, 0.0, 3.0, t=1.8, stale=0.8, pad_v=(2.0, 1.0, 0.0)),
-                 _tel(x=ahead[0] - 0.5, y=ahead[1], t=1.8))
-    np.testing.assert_allclose(cmd.velocity_ned_mps, [2.0 + ServoConfig().kp_pos * 0.5, 1.0,
-                                                      -ServoConfig().climb_mps])
+    cmd = c.step(_state(0.1, 0.0, 3.0, t=1.8, stale=0.8, pad_v=(2.0, 1.0, 0.0)), _tel())
+    np.testing.assert_allclose(cmd.velocity_ned_mps, [2.0, 1.0, -ServoConfig().climb_mps])
     assert "predicted path" in cmd.reason
-    # without the vehicle's position: the pad's predicted velocity alone
     cmd = c.lost_command(2.5, 3.5, "no frame: hold and climb")
     np.testing.assert_allclose(cmd.velocity_ned_mps, [2.0, 1.0, -ServoConfig().climb_mps])
     # a still pad (its velocity estimated at about 0): the hold and climb of old
@@ -225,48 +219,6 @@ def test_a_brief_turn_is_predicted_only_as_far_as_it_was_seen():
     # turn on, as before, would be 1.97)
     heading = math.atan2(a[1], a[0])
     assert 0.4 + 0.1 < heading < 0.8 + 0.02
-
-
-def _speeding_up(accel_mps2=1.0, top_mps=4.2, v0_mps=2.2):
-    """A servo that saw a pad driving north speeding up at ``accel_mps2`` from ``v0_mps``
-    (toward ``top_mps``) for 1 s, the vehicle over it; lost then (t 1 s, 3.2 m/s)."""
-    c = ServoController({"gear_height_m": 0.0})
-    for k in range(31):
-        t = k / 30
-        v = min(top_mps, v0_mps + accel_mps2 * t)
-        n = v0_mps * t + 0.5 * accel_mps2 * t * t
-        c.step(_state(0.0, 0.0, 2.0, t=t, pad_v=(v, 0.0, 0.0)), _tel(x=n, z=-2.0, vx=v, t=t))
-    return c
-
-
-def _ramp_north(t_s, accel_mps2=1.0, top_mps=4.2, v0_mps=2.2):
-    up = min(t_s, (top_mps - v0_mps) / accel_mps2)
-    return v0_mps * up + 0.5 * accel_mps2 * up * up + top_mps * (t_s - up)
-
-
-def test_a_lost_pad_speeding_up_is_predicted_speeding_up_for_a_while_not_at_its_last_speed():
-    """The straight 4.2 m/s miss (issue 22): lost at 3.2 m/s while still speeding up at 1
-    m/s^2 toward 4.2. The prediction speeds up too (for SPEED_UP_S, 1.5 s: to 4.7 m/s), so
-    3 s on it is within 1 m of the pad (ahead: the leaning vehicle's camera looks back), where
-    the old straight line at 3.2 m/s was 2.5 m behind; the loss's velocity speeds up so."""
-    c = _speeding_up()
-    seen = 1.0
-    truth = _ramp_north(seen + 3.0)
-    predicted = c.predicted_pad_local_m(seen + 3.0)
-    old = _ramp_north(seen) + 3.2 * 3.0
-    assert truth - old > 2.4
-    assert 0.0 < predicted[0] - truth < 1.0 and abs(predicted[1]) < 1e-9
-    # the speed-up estimate is the filter velocity's over accel_window_s: about 1 m/s^2
-    v_lost = c.lost_command(seen + 1.0, 3.0, "target lost: hold and climb").velocity_ned_mps
-    assert v_lost[0] == pytest.approx(4.2, abs=0.05)
-    v_later = c.lost_command(seen + 5.0, 3.0, "target lost: hold and climb").velocity_ned_mps
-    assert v_later[0] == pytest.approx(4.7, abs=0.05)  # SPEED_UP_S, then on at that speed
-    # a braking pad is predicted slowing, never backward
-    c = _speeding_up(accel_mps2=-1.0, v0_mps=2.0, top_mps=10)
-    assert c.lost_command(seen + 5.0, 3.0, "lost: hold and climb").velocity_ned_mps[0] == \
-        pytest.approx(0.0)
-    assert c.predicted_pad_local_m(seen + 5.0)[0] == pytest.approx(
-        c.predicted_pad_local_m(seen + 1.0)[0])  # standing after its 1 m/s and 1 s of braking
 
 
 def _committed_over_a_still_pad(gear_height_m=0.0):

@@ -53,13 +53,9 @@ TURN_SEEN_RADPS = 0.05
 TURN_MIN_SPEED_MPS = 1.0  # ... and only when it moves faster than this
 DRIVE_OFF_MAX_ACCEL_MPS2 = 3.0  # a pad driving off is predicted speeding up at most this hard
 DRIVE_OFF_S = 3.0  # ... for at most this long after it was last seen
-# a lost moving pad's speeding up (or braking), along its velocity, is predicted on this long
-# (a truck still getting up to speed; further out its speed is a guess): then on at that speed
-SPEED_UP_S = 1.5
-# the search flies this far ahead of a lost moving pad, in seconds of its velocity: a vehicle
-# leaning into the chase tilts its body-fixed camera back, which sees the ground behind it
+# the hold's search flies this far ahead of a lost moving pad, in seconds of its velocity: a
+# vehicle leaning into the chase tilts its body-fixed camera back, at the ground behind it
 VIEW_LEAD_S = 0.25
-PATH_STEP_S = 0.05  # the predicted path's integration step
 
 
 @dataclass(frozen=True)
@@ -203,7 +199,6 @@ class ServoController:
         self.deck_committed = False  # a heaving deck's touchdown: down, come what may
         self._pad_velocities: deque[tuple[float, np.ndarray]] = deque()  # (t, v_xy)
         self._pad_accel = np.zeros(2)
-        self._pad_speed_rate = 0.0  # m/s^2: how fast its speed changes (speeding up, braking)
         self._turning_since: tuple[float, float] | None = None  # (t, sign) seen turning since
         self._turn_seen_s = 0.0  # ... this long, when last seen
         self._deck_down_m: float | None = None  # the pad's down over ground, smoothed
@@ -273,17 +268,15 @@ class ServoController:
                 reason=reason.replace("hold and climb", "the pad drove off under the "
                                       "touchdown: climb and follow its predicted path"))
         if last is not None and last < c.final_height_m:
-            v_xy = np.zeros(2) if follow is None else _clamp(
-                follow + self._catch_up(t_s, lp, 0.0), c.max_ground_speed_mps)
+            v_xy = np.zeros(2) if follow is None else follow
             return Command("velocity", t_s, velocity_ned_mps=np.array(
                 [v_xy[0], v_xy[1], c.min_descent_mps]), yaw_rate_radps=0.0,
                 reason=reason.replace("hold and climb", "straight down" + (
                     " along the pad's predicted path" if follow is not None else "")))
         climb = c.climb_mps if height_m is None or height_m < c.max_height_m else 0.0
         if follow is not None:  # a moving pad: climb and follow its predicted path
-            v_xy = _clamp(follow + self._catch_up(t_s, lp, VIEW_LEAD_S), c.max_ground_speed_mps)
             return Command("velocity", t_s, velocity_ned_mps=np.array(
-                [v_xy[0], v_xy[1], -climb]), yaw_rate_radps=0.0,
+                [follow[0], follow[1], -climb]), yaw_rate_radps=0.0,
                 reason=reason.replace("hold and climb", "climb and follow the pad's predicted "
                                       f"path ({float(np.hypot(*follow)):.1f} m/s)"))
         return Command("velocity", t_s, velocity_ned_mps=np.array([0.0, 0.0, -climb]),
@@ -300,22 +293,9 @@ class ServoController:
                           self.config.max_ground_speed_mps)
         if v is None or float(np.hypot(v[0], v[1])) < self.config.moving_mps:
             return None
-        return self._path_velocities(np.array([self._blind_s(t_s)]))[0]
-
-    def _path_velocities(self, blind_s: np.ndarray) -> np.ndarray:
-        """A lost moving pad's predicted velocities (n, 2) ``blind_s`` after it was last
-        seen: its last velocity turned at its last turn rate (as far as _max_turn_rad), its speed
-        changing as it was along it (speeding up, braking) for at most SPEED_UP_S, within 0
-        and ``max_ground_speed_mps``."""
-        c = self.config
-        v = _clamp(np.array(self._pad_velocity[:2], dtype=float), c.max_ground_speed_mps)
-        speed = float(np.hypot(*v))
+        v = _clamp(np.array(v[:2], dtype=float), self.config.max_ground_speed_mps)
         most = self._max_turn_rad()
-        theta = np.clip(self._turn_rate() * blind_s, -most, most)
-        now = np.clip(speed + self._speed_rate() * np.minimum(blind_s, SPEED_UP_S), 0.0,
-                      c.max_ground_speed_mps) / speed
-        cos, sin = np.cos(theta) * now, np.sin(theta) * now
-        return np.stack([cos * v[0] - sin * v[1], sin * v[0] + cos * v[1]], axis=1)
+        return _rotate(v, max(-most, min(most, self._turn_rate() * self._blind_s(t_s))))
 
     def _track_turning(self, t_s: float) -> None:
         """How long the pad has been seen turning one way (its turn rate above
@@ -332,22 +312,6 @@ class ServoController:
         """The most a lost pad is predicted to turn: as much as it turned while seen turning
         (at its last rate), at most MAX_TURN_RAD."""
         return min(MAX_TURN_RAD, abs(self._turn_rate()) * self._turn_seen_s)
-
-    def _speed_rate(self) -> float:
-        """How fast the pad's speed was changing (m/s^2) when last seen; 0 when slow (its
-        noise is no speeding up)."""
-        slow = float(np.hypot(*self._pad_velocity[:2])) < TURN_MIN_SPEED_MPS
-        return 0.0 if slow else self._pad_speed_rate
-
-    def _catch_up(self, t_s: float, lp, lead_s: float) -> np.ndarray:
-        """On top of a lost moving pad's predicted velocity: toward where it is predicted
-        now, ``lead_s`` of its velocity ahead (at most ``max_speed_mps``), so the vehicle
-        catches up rather than trails it at its speed; nothing without a local position."""
-        c = self.config
-        pad = self.predicted_pad_local_m(t_s + lead_s)
-        if lp is None or pad is None:
-            return np.zeros(2)
-        return _clamp(c.kp_pos * (pad - np.array([lp.x_m, lp.y_m])), c.max_speed_mps)
 
     def _blind_s(self, t_s: float | None) -> float:
         if t_s is None or self._pad_seen_t_s is None:
@@ -366,8 +330,8 @@ class ServoController:
     def predicted_pad_local_m(self, t_s: float) -> np.ndarray | None:
         """Where the pad is at ``t_s`` in the autopilot's local frame (north, east): where it
         was last seen, moved on along its last velocity turning at its last turn rate (for as
-        long as it had been seen turning, at most a full turn) and speeding up (or braking) as
-        it was (for SPEED_UP_S), then straight on, when it moves."""
+        long as it had been seen turning, at most a full turn), then straight on, when it
+        moves."""
         if self._pad_local_m is None:
             return None
         if self.driven_off and self._pad_velocity is not None:
@@ -376,16 +340,18 @@ class ServoController:
             return self._pad_local_m + _clamp(self._pad_velocity[:2], self.config.
                                               max_ground_speed_mps) * dt + \
                 self._drive_off_accel * (0.5 * tau * tau + tau * (dt - tau))
-        if self._follow_velocity() is None or self._pad_seen_t_s is None:
+        v0 = self._follow_velocity()
+        if v0 is None or self._pad_seen_t_s is None:
             return self._pad_local_m.copy()
         dt, w = self._blind_s(t_s), self._turn_rate()
-        # the path changes (turns, speeds up) this long, then goes straight on at one speed
-        changing = min(dt, max(SPEED_UP_S, self._max_turn_rad() / abs(w) if abs(w) > 1e-6
-                               else 0.0))
-        n = max(1, math.ceil(changing / PATH_STEP_S))
-        v = self._path_velocities(np.linspace(0.0, changing, n + 1))
-        bent = (0.5 * (v[0] + v[-1]) + v[1:-1].sum(axis=0)) * (changing / n)  # trapezoids
-        return self._pad_local_m + bent + v[-1] * (dt - changing)
+        turning = min(dt, self._max_turn_rad() / abs(w)) if abs(w) > 1e-6 else 0.0
+        if turning > 0:  # the integral of the turning velocity: an arc
+            th = w * turning
+            arc = np.array([[math.sin(th), math.cos(th) - 1.0],
+                            [1.0 - math.cos(th), math.sin(th)]]) @ v0 / w
+        else:
+            arc = np.zeros(2)
+        return self._pad_local_m + arc + _rotate(v0, w * turning) * (dt - turning)
 
     def follows_pad(self) -> bool:
         """A moving pad is followed along its predicted path (predicted_pad_local_m) when
@@ -551,10 +517,6 @@ class ServoController:
         if state.t_s - t0 < 0.5 * c.accel_window_s:
             return self._pad_accel
         self._pad_accel = (v[:2] - v0) / (state.t_s - t0)
-        # its speeding up from the speeds (on a circle the chord's acceleration has a part
-        # along the velocity: no speeding up)
-        self._pad_speed_rate = (float(np.hypot(*v[:2])) - float(np.hypot(*v0))) / \
-            (state.t_s - t0)
         self._track_turning(state.t_s)
         if float(np.hypot(*v[:2])) < c.moving_mps:
             return np.zeros(2)

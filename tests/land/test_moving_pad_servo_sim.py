@@ -104,8 +104,8 @@ def test_a_loss_during_the_chase_climbs_and_searches_along_the_predicted_path(fl
     back = next(e.t_s for e in sink.events if "re-acquired" in e.reason)
     during = np.array([v for t, v in sink.velocities if t0 + 0.5 < t < back])
     assert len(during) > 5 and np.mean(during[:, 0]) > 0.8
-    # ... climbing toward MOVING_SEARCH_HEIGHT_M, 3.5 m (lost at about 2.2 m: the 1 m climb
-    # alone, to 3.2 m, reached 2.23 m before the pad was found again; this 3.05)
+    # ... climbing toward MOVING_SEARCH_HEIGHT_M, 3.5 m (lost at 2 m: the 1 m climb alone
+    # reached 2.23 m before the pad was found again; this 3.05 m)
     assert max(h for t, h in sink.heights if t0 < t < back) > 2.8
     assert summary["landed"] and summary["on_pad"] and summary["touchdown_error_m"] < 0.1
 

@@ -893,9 +893,10 @@ class Runner:
         ahead of when it was last seen), led by HOLD_LEAD_S: a position controller follows a
         moving target behind it by its speed over its position gain (ArduPilot's
         PSC_POSXY_P, 1/s), so the target runs that far ahead for the vehicle to be over the
-        pad. The servo predicts the path (turning, speeding up as the pad was; docs/land.md)
-        and the target runs its view_lead_s further ahead (a leaning vehicle's camera looks
-        back); otherwise a straight line at the pad's last velocity."""
+        pad. The servo predicts the path (turning as the pad was, or speeding up as one that
+        drove off from under the touchdown did; docs/land.md) and, but for a drive-off, the
+        target runs its view_lead_s further ahead (a leaning vehicle's camera looks back);
+        otherwise a straight line at the pad's last velocity."""
         (x, y), (vx, vy), t_seen, down = self._hold_path
         t_ahead = min(self.opt.limits.hold_timeout_s, max(0.0, vnow - t_seen)) + HOLD_LEAD_S
         if getattr(self.controller, "follows_pad", lambda: False)():

@@ -241,10 +241,7 @@ class ServoController:
         follow = self._follow_velocity(t_s)
         lp = getattr(telemetry, "local_position", None)
         if self.committed or self.deck_committed:
-            v_xy = np.zeros(2) if follow is None else follow.copy()
-            pad = self.predicted_pad_local_m(t_s)
-            if lp is not None and pad is not None:
-                v_xy += _clamp(c.kp_pos * (pad - np.array([lp.x_m, lp.y_m])), c.max_speed_mps)
+            v_xy = self._onto_predicted_pad(t_s, follow, lp)
             sinking = 0.0 if self._pad_velocity is None else float(self._pad_velocity[2])
             down = c.touchdown_mps if not self.deck_committed else \
                 c.deck_touchdown_mps + max(0.0, sinking)
@@ -258,10 +255,7 @@ class ServoController:
         if self.driven_off:
             # the pad drove off under the touchdown and is out of sight: not down blind where
             # it was, but up (the camera sees more) and after it, along its predicted path
-            v_xy = np.zeros(2) if follow is None else follow.copy()
-            pad = self.predicted_pad_local_m(t_s)
-            if lp is not None and pad is not None:
-                v_xy += _clamp(c.kp_pos * (pad - np.array([lp.x_m, lp.y_m])), c.max_speed_mps)
+            v_xy = self._onto_predicted_pad(t_s, follow, lp)
             return Command("velocity", t_s, velocity_ned_mps=np.array(
                 [*_clamp(v_xy, c.max_ground_speed_mps), -self._drive_off_climb(
                     height_m if height_m is not None else last)]), yaw_rate_radps=0.0,
@@ -281,6 +275,16 @@ class ServoController:
                                       f"path ({float(np.hypot(*follow)):.1f} m/s)"))
         return Command("velocity", t_s, velocity_ned_mps=np.array([0.0, 0.0, -climb]),
                        yaw_rate_radps=0.0, reason=reason)
+
+    def _onto_predicted_pad(self, t_s: float, follow: np.ndarray | None, lp) -> np.ndarray:
+        """Unseen: the pad's predicted velocity (``follow``, none for a still pad) and a pull
+        onto where it is predicted to be, from the autopilot's odometry (``lp``)."""
+        v_xy = np.zeros(2) if follow is None else follow.copy()
+        pad = self.predicted_pad_local_m(t_s)
+        if lp is not None and pad is not None:
+            c = self.config
+            v_xy += _clamp(c.kp_pos * (pad - np.array([lp.x_m, lp.y_m])), c.max_speed_mps)
+        return v_xy
 
     def _follow_velocity(self, t_s: float | None = None) -> np.ndarray | None:
         """A moving pad's horizontal velocity at ``t_s`` as predicted from when it was last
